@@ -1,0 +1,69 @@
+//! One error type for everything a user writes (URDF, scenario, flags) and for
+//! runs that fail. Every message names the file, the field and the fix, in the
+//! manner of MuJoCo's model compiler (see `shared/STYLE.md`, "Errors").
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A user-facing error: where it is, what is wrong, and how to fix it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Error {
+    /// The file the problem is in (URDF, scenario, CSV, output), if any.
+    pub file: Option<PathBuf>,
+    /// The element or field, e.g. `link "arm1" <inertial><mass>`.
+    pub field: String,
+    /// What is wrong.
+    pub problem: String,
+    /// What the user can do about it.
+    pub fix: String,
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    pub fn new(
+        field: impl Into<String>,
+        problem: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
+        Error {
+            file: None,
+            field: field.into(),
+            problem: problem.into(),
+            fix: fix.into(),
+        }
+    }
+
+    /// Attach the file the error belongs to (keeps an already attached one).
+    pub fn in_file(mut self, file: impl AsRef<Path>) -> Self {
+        if self.file.is_none() {
+            self.file = Some(file.as_ref().to_path_buf());
+        }
+        self
+    }
+
+    /// An I/O failure on `file` while doing `what`.
+    pub fn io(file: impl AsRef<Path>, what: &str, err: std::io::Error) -> Self {
+        Error::new(
+            what,
+            err.to_string(),
+            "check that the path exists and is readable/writable",
+        )
+        .in_file(file)
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(file) = &self.file {
+            write!(f, "{}: ", file.display())?;
+        }
+        write!(f, "{}: {}", self.field, self.problem)?;
+        if !self.fix.is_empty() {
+            write!(f, "\n  fix: {}", self.fix)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Error {}

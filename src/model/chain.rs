@@ -1,0 +1,162 @@
+//! The validated serial chain a URDF describes: the data every algorithm reads.
+//!
+//! Frames (all right-handed, SI units):
+//! * **world** = the base link's frame; the base is fixed there.
+//! * **body k** (k = 1…n) = the frame of the k-th moving link, i.e. joint k's
+//!   frame displaced by q_k. Body 0 is the fixed base. URDF links attached by
+//!   fixed joints are merged into the body they hang from: their inertia is
+//!   added to it and their frames are kept in [`Chain::frames`].
+
+use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
+
+/// Index of a rigid body of the chain: 0 is the fixed base, k ≥ 1 the body
+/// moved by joint k (stored at `Chain::links[k - 1]`).
+pub type BodyId = usize;
+
+/// Kind of a one-DoF joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation by q (rad) about the axis; URDF `revolute` and `continuous`.
+    Revolute,
+    /// Translation by q (m) along the axis; URDF `prismatic`.
+    Prismatic,
+}
+
+/// Rigid-body inertia, expressed in the frame of the body it belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inertia {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in the body frame (m).
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, body-frame axes (kg·m²), symmetric.
+    pub inertia: Matrix3<f64>,
+}
+
+impl Inertia {
+    pub fn zero() -> Self {
+        Inertia {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
+    }
+
+    /// This inertia expressed in a frame in which its own frame has pose `x`
+    /// (`x` maps its coordinates into the new frame).
+    pub fn transformed(&self, x: &Isometry3<f64>) -> Inertia {
+        let r = x.rotation.to_rotation_matrix();
+        Inertia {
+            mass: self.mass,
+            com: x.transform_point(&nalgebra::Point3::from(self.com)).coords,
+            inertia: r.matrix() * self.inertia * r.matrix().transpose(),
+        }
+    }
+
+    /// The combined inertia of two bodies expressed in the same frame
+    /// (parallel-axis theorem about the common centre of mass).
+    pub fn combined(&self, other: &Inertia) -> Inertia {
+        let mass = self.mass + other.mass;
+        if mass <= 0.0 {
+            return Inertia::zero();
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        let shift = |i: &Inertia| {
+            let d = i.com - com;
+            i.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Inertia {
+            mass,
+            com,
+            inertia: shift(self) + shift(other),
+        }
+    }
+}
+
+/// One actuated joint and what it moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// URDF joint name.
+    pub name: String,
+    pub kind: JointKind,
+    /// Pose of the joint frame (at q = 0) in the parent body's frame; fixed
+    /// joints between the two moving links are folded into it.
+    pub origin: Isometry3<f64>,
+    /// Unit joint axis, in the joint frame (= the body frame).
+    pub axis: Unit<Vector3<f64>>,
+    /// Position limits (rad or m); ±∞ for a continuous joint.
+    pub lower: f64,
+    pub upper: f64,
+    /// Effort limit (N·m or N), if the URDF gives one (> 0).
+    pub effort: Option<f64>,
+    /// Viscous damping (N·m·s/rad or N·s/m), URDF `<dynamics damping>`, 0 when absent.
+    pub damping: f64,
+}
+
+/// A moving body of the chain: its joint, and its inertia with every fixed
+/// child merged in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    /// URDF name of the link the joint moves.
+    pub name: String,
+    pub joint: Joint,
+    /// In this body's frame.
+    pub inertia: Inertia,
+}
+
+/// Where a URDF link's frame sits: on which body, at which pose in its frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkFrame {
+    pub name: String,
+    pub body: BodyId,
+    /// Pose of the URDF link frame in the body frame.
+    pub pose: Isometry3<f64>,
+}
+
+/// A fixed-base serial chain with n one-DoF joints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    /// URDF robot name.
+    pub name: String,
+    /// URDF name of the base link.
+    pub base_name: String,
+    /// Inertia of the fixed base (irrelevant to the dynamics; kept for the engine).
+    pub base_inertia: Inertia,
+    /// The moving bodies, from the base outwards; `links[k - 1]` is body k.
+    pub links: Vec<Link>,
+    /// Every URDF link's frame, so tool points and force points can be named by link.
+    pub frames: Vec<LinkFrame>,
+}
+
+impl Chain {
+    /// Number of joints (degrees of freedom).
+    pub fn dof(&self) -> usize {
+        self.links.len()
+    }
+
+    /// The frame of the URDF link called `name`.
+    pub fn frame(&self, name: &str) -> Option<&LinkFrame> {
+        self.frames.iter().find(|f| f.name == name)
+    }
+
+    /// The inertia of body `b` (base included).
+    pub fn inertia(&self, b: BodyId) -> &Inertia {
+        if b == 0 {
+            &self.base_inertia
+        } else {
+            &self.links[b - 1].inertia
+        }
+    }
+
+    /// Name of the last URDF link of the chain in the tree (the default tool link):
+    /// the deepest frame attached to the last body, else the last moving link.
+    pub fn last_frame_name(&self) -> &str {
+        let n = self.dof();
+        self.frames
+            .iter()
+            .rev()
+            .find(|f| f.body == n)
+            .map(|f| f.name.as_str())
+            .unwrap_or(&self.links[n - 1].name)
+    }
+}

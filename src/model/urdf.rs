@@ -1,0 +1,366 @@
+//! URDF → validated [`Chain`].
+//!
+//! Accepted: one tree of links, a single path of revolute / continuous /
+//! prismatic joints from the root, with fixed joints anywhere (merged into the
+//! body they hang from). Rejected, each with an error naming the element and
+//! the fix: floating / planar / spherical joints, branching or looping trees,
+//! joints naming missing links, zero or negative mass, inertia that is not
+//! positive definite or breaks the triangle inequality, non-finite numbers.
+
+use super::chain::{Chain, Inertia, Joint, JointKind, Link, LinkFrame};
+use crate::error::{Error, Result};
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Read and validate the URDF file at `path`.
+pub fn load_chain(path: &Path) -> Result<Chain> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::new(
+            "URDF file",
+            format!("cannot read it: {e}"),
+            "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
+        )
+        .in_file(path)
+    })?;
+    parse_chain(&text).map_err(|e| e.in_file(path))
+}
+
+/// Parse and validate URDF text.
+pub fn parse_chain(text: &str) -> Result<Chain> {
+    let robot = urdf_rs::read_from_string(text).map_err(|e| {
+        Error::new(
+            "<robot>",
+            format!("not valid URDF XML: {e}"),
+            "fix the XML so it follows http://wiki.ros.org/urdf/XML (every <joint> needs type, <parent link>, <child link>)",
+        )
+    })?;
+    build_chain(&robot)
+}
+
+fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
+    let [x, y, z] = p.xyz.0;
+    let [r, pi, ya] = p.rpy.0;
+    if ![x, y, z, r, pi, ya].iter().all(|v| v.is_finite()) {
+        return Err(Error::new(
+            format!("{what} <origin>"),
+            "xyz/rpy contain a non-finite number",
+            "write finite numbers in xyz and rpy",
+        ));
+    }
+    // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
+    Ok(Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, pi, ya),
+    ))
+}
+
+/// Validate one link's `<inertial>` and express it in the link frame.
+/// `Ok(None)` for a massless frame (no `<inertial>`, or all zeros).
+fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
+    let what = format!("link \"{}\" <inertial>", link.name);
+    let i = &link.inertial.inertia;
+    let m = link.inertial.mass.value;
+    let vals = [m, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+    if !vals.iter().all(|v| v.is_finite()) {
+        return Err(Error::new(
+            what,
+            "mass or inertia is not a finite number",
+            "write finite numbers in <mass value> and <inertia>",
+        ));
+    }
+    if vals.iter().all(|v| *v == 0.0) {
+        return Ok(None);
+    }
+    if m <= 0.0 {
+        return Err(Error::new(
+            format!("{what} <mass value>"),
+            format!("mass is {m}, but a link with inertia must have a positive mass"),
+            "give the link's real mass in kg (> 0), or remove <inertial> for a massless frame",
+        ));
+    }
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    let eig = tensor.symmetric_eigen().eigenvalues;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    let scale = a.abs().max(b.abs()).max(c.abs()).max(1e-300);
+    if a <= 0.0 || b <= 0.0 || c <= 0.0 {
+        return Err(Error::new(
+            format!("{what} <inertia>"),
+            format!(
+                "the inertia tensor is not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²)"
+            ),
+            "use the inertia about the link's centre of mass: ixx, iyy, izz > 0 and the off-diagonal terms small enough that every principal moment is positive",
+        ));
+    }
+    let tol = 1e-12 * scale;
+    if a > b + c + tol || b > a + c + tol || c > a + b + tol {
+        return Err(Error::new(
+            format!("{what} <inertia>"),
+            format!(
+                "principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m² break the triangle inequality (each must be ≤ the sum of the other two); no rigid body has this inertia"
+            ),
+            "recompute the inertia from the link's geometry (e.g. a solid box or cylinder formula)",
+        ));
+    }
+    // Rotate the tensor from the inertial frame (origin rpy) into the link frame.
+    let x = pose(&link.inertial.origin, &what)?;
+    let local = Inertia {
+        mass: m,
+        com: Vector3::zeros(),
+        inertia: tensor,
+    };
+    Ok(Some(local.transformed(&x)))
+}
+
+fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>> {
+    use urdf_rs::JointType as T;
+    match j.joint_type {
+        T::Fixed => Ok(None),
+        T::Revolute | T::Continuous => Ok(Some(JointKind::Revolute)),
+        T::Prismatic => Ok(Some(JointKind::Prismatic)),
+        ref other => Err(Error::new(
+            format!("joint \"{}\" type", j.name),
+            format!(
+                "type {other:?} is not supported: tsm-testbed simulates fixed-base serial arms with one-DoF joints"
+            ),
+            "use revolute, continuous, prismatic or fixed joints (a multi-DoF joint can be written as a series of one-DoF joints with massless links between them)",
+        )),
+    }
+}
+
+fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
+    if robot.links.is_empty() {
+        return Err(Error::new(
+            "<robot>",
+            "the robot has no <link>",
+            "describe at least a base link and one moving link",
+        ));
+    }
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for (k, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), k).is_some() {
+            return Err(Error::new(
+                format!("link \"{}\"", l.name),
+                "two links have this name",
+                "give every <link> a unique name",
+            ));
+        }
+    }
+    // children[link] = joints whose parent is that link; parent_joint[link] = the joint whose child it is.
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    for (k, j) in robot.joints.iter().enumerate() {
+        joint_kind(j)?;
+        let find = |name: &str, role: &str| {
+            link_index.get(name).copied().ok_or_else(|| {
+                Error::new(
+                    format!("joint \"{}\" <{role} link=\"{name}\">", j.name),
+                    format!("there is no <link name=\"{name}\">"),
+                    "add the missing link or correct the name",
+                )
+            })
+        };
+        let p = find(&j.parent.link, "parent")?;
+        let c = find(&j.child.link, "child")?;
+        if let Some(other) = parent_joint[c] {
+            return Err(Error::new(
+                format!("joint \"{}\" <child link=\"{}\">", j.name, j.child.link),
+                format!(
+                    "link \"{}\" is already the child of joint \"{}\": the links form a loop, not a tree",
+                    j.child.link, robot.joints[other].name
+                ),
+                "give every link at most one parent joint (closed chains are not supported)",
+            ));
+        }
+        parent_joint[c] = Some(k);
+        children[p].push(k);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    let root = match roots.as_slice() {
+        [r] => *r,
+        [] => {
+            return Err(Error::new(
+                "<joint> tree",
+                "every link has a parent joint: the joints form a loop",
+                "remove the joint that closes the loop so that one base link has no parent",
+            ));
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|&l| robot.links[l].name.as_str()).collect();
+            return Err(Error::new(
+                "<link> tree",
+                format!(
+                    "{} links have no parent joint ({}): the robot is not one connected tree",
+                    names.len(),
+                    names.join(", ")
+                ),
+                "connect every link but the base to the tree with a joint",
+            ));
+        }
+    };
+    // Does the subtree below link `l` contain a moving joint?
+    fn has_moving(
+        robot: &urdf_rs::Robot,
+        children: &[Vec<usize>],
+        idx: &HashMap<&str, usize>,
+        l: usize,
+    ) -> bool {
+        children[l].iter().any(|&j| {
+            let jt = &robot.joints[j];
+            jt.joint_type != urdf_rs::JointType::Fixed
+                || has_moving(robot, children, idx, idx[jt.child.link.as_str()])
+        })
+    }
+
+    let mut chain = Chain {
+        name: robot.name.clone(),
+        base_name: robot.links[root].name.clone(),
+        base_inertia: Inertia::zero(),
+        links: Vec::new(),
+        frames: Vec::new(),
+    };
+    // Walk from the root: `body` is the current chain body, `x` the pose of the
+    // current URDF link in that body's frame.
+    let mut stack: Vec<(usize, usize, Isometry3<f64>)> = vec![(root, 0, Isometry3::identity())];
+    // The one link (and its pose) from which the next moving joint leaves, if any.
+    let mut next: Option<usize> = None; // the moving joint that leaves the current body
+    let mut pending_pose: HashMap<usize, Isometry3<f64>> = HashMap::new();
+    loop {
+        while let Some((l, body, x)) = stack.pop() {
+            let link = &robot.links[l];
+            chain.frames.push(LinkFrame {
+                name: link.name.clone(),
+                body,
+                pose: x,
+            });
+            if let Some(inertia) = link_inertia(link)? {
+                let merged = inertia.transformed(&x);
+                let target = if body == 0 {
+                    &mut chain.base_inertia
+                } else {
+                    &mut chain.links[body - 1].inertia
+                };
+                *target = target.combined(&merged);
+            }
+            let moving_children: Vec<usize> = children[l]
+                .iter()
+                .copied()
+                .filter(|&j| {
+                    let jt = &robot.joints[j];
+                    jt.joint_type != urdf_rs::JointType::Fixed
+                        || has_moving(
+                            robot,
+                            &children,
+                            &link_index,
+                            link_index[jt.child.link.as_str()],
+                        )
+                })
+                .collect();
+            for &j in &children[l] {
+                let jt = &robot.joints[j];
+                let origin = x * pose(&jt.origin, &format!("joint \"{}\"", jt.name))?;
+                if jt.joint_type == urdf_rs::JointType::Fixed {
+                    stack.push((link_index[jt.child.link.as_str()], body, origin));
+                } else if next.is_some() || moving_children.len() > 1 {
+                    return Err(branch_error(robot, l, &moving_children));
+                } else {
+                    next = Some(j);
+                    pending_pose.insert(j, origin);
+                }
+            }
+            if moving_children.len() > 1 {
+                return Err(branch_error(robot, l, &moving_children));
+            }
+        }
+        let Some(j) = next.take() else { break };
+        let jt = &robot.joints[j];
+        let kind = joint_kind(jt)?.expect("moving joint");
+        let axis_v = Vector3::from(jt.axis.xyz.0);
+        if !axis_v.iter().all(|v| v.is_finite()) || axis_v.norm() < 1e-9 {
+            return Err(Error::new(
+                format!("joint \"{}\" <axis xyz>", jt.name),
+                format!("axis {:?} has no direction", jt.axis.xyz.0),
+                "give a non-zero axis, e.g. <axis xyz=\"0 0 1\"/>",
+            ));
+        }
+        let (lower, upper) = if jt.joint_type == urdf_rs::JointType::Continuous {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (jt.limit.lower, jt.limit.upper)
+        };
+        if lower.is_nan() || upper.is_nan() || lower > upper {
+            return Err(Error::new(
+                format!("joint \"{}\" <limit>", jt.name),
+                format!("lower = {lower} is above upper = {upper}"),
+                "set lower ≤ upper (rad for revolute, m for prismatic)",
+            ));
+        }
+        let damping = jt.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0);
+        if !damping.is_finite() || damping < 0.0 {
+            return Err(Error::new(
+                format!("joint \"{}\" <dynamics damping>", jt.name),
+                format!("damping = {damping} is not a finite non-negative number"),
+                "write a damping ≥ 0 (N·m·s/rad or N·s/m), or remove the attribute",
+            ));
+        }
+        let effort = jt.limit.effort;
+        chain.links.push(Link {
+            name: jt.child.link.clone(),
+            joint: Joint {
+                name: jt.name.clone(),
+                kind,
+                origin: pending_pose[&j],
+                axis: Unit::new_normalize(axis_v),
+                lower,
+                upper,
+                effort: (effort.is_finite() && effort > 0.0).then_some(effort),
+                damping,
+            },
+            inertia: Inertia::zero(),
+        });
+        stack.push((
+            link_index[jt.child.link.as_str()],
+            chain.links.len(),
+            Isometry3::identity(),
+        ));
+    }
+    if chain.links.is_empty() {
+        return Err(Error::new(
+            "<joint>",
+            "the robot has no revolute, continuous or prismatic joint",
+            "add at least one moving joint",
+        ));
+    }
+    for link in &chain.links {
+        if link.inertia.mass <= 0.0 {
+            return Err(Error::new(
+                format!("link \"{}\" <inertial>", link.name),
+                format!(
+                    "the body moved by joint \"{}\" has zero mass (neither it nor any link fixed to it has an <inertial>)",
+                    link.joint.name
+                ),
+                "give the link an <inertial> with its mass (kg) and inertia (kg·m²)",
+            ));
+        }
+    }
+    Ok(chain)
+}
+
+fn branch_error(robot: &urdf_rs::Robot, l: usize, joints: &[usize]) -> Error {
+    let names: Vec<&str> = joints
+        .iter()
+        .map(|&j| robot.joints[j].name.as_str())
+        .collect();
+    Error::new(
+        format!("link \"{}\"", robot.links[l].name),
+        format!(
+            "the tree branches here into several moving chains (joints {}); only serial arms are supported",
+            names.join(", ")
+        ),
+        "keep one serial chain of moving joints (side branches may only contain fixed joints)",
+    )
+}

@@ -1,0 +1,49 @@
+//! Plants: what is "true" in a simulation. One [`Plant`] trait; two
+//! implementations, the analytic model integrated by RK4 ([`AnalyticPlant`])
+//! and the Rapier multibody engine ([`EnginePlant`]).
+
+pub mod analytic;
+
+pub use analytic::AnalyticPlant;
+
+use nalgebra::{DVector, Vector3};
+
+use crate::model::BodyId;
+
+/// Joint state of a plant (n-vectors).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointState {
+    /// Positions q (rad | m).
+    pub q: DVector<f64>,
+    /// Velocities q̇ (rad/s | m/s).
+    pub qd: DVector<f64>,
+}
+
+/// An external force on a link, set afresh every step (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkForce {
+    /// The body the force acts on.
+    pub body: BodyId,
+    /// Application point, in the body's frame (m).
+    pub point: Vector3<f64>,
+    /// Force, world frame (N).
+    pub force: Vector3<f64>,
+}
+
+/// A simulated robot: set its state, step it under joint torques and external
+/// link forces held constant over the step, read its state.
+pub trait Plant {
+    /// Number of joints.
+    fn dof(&self) -> usize;
+    /// Reset the joint state (and clear any internal history).
+    fn set_state(&mut self, state: &JointState);
+    /// The current joint state.
+    fn state(&self) -> JointState;
+    /// Advance by one step of `dt` seconds with joint torques `tau` (N·m | N)
+    /// and external forces `forces`, both held over the step.
+    fn step(&mut self, tau: &DVector<f64>, forces: &[LinkForce]);
+    /// The step length (s).
+    fn dt(&self) -> f64;
+    /// q̈ measured as the change of q̇ over the last step divided by dt (zeros before the first step).
+    fn measured_qdd(&self) -> DVector<f64>;
+}
