@@ -1,0 +1,302 @@
+//! The general model (URDF → RNEA/CRBA, generic over dual numbers) against
+//! independent computations: the SCARA closed form of DESIGN §1, finite
+//! differences, structural identities (Ṁ − 2N skew, CRBA vs RNEA) and physics
+//! (static weight on the prismatic joint, energy conservation).
+
+use nalgebra::{DMatrix, DVector};
+use std::path::Path;
+use tsm_testbed::model::Model;
+use tsm_testbed::plant::{AnalyticPlant, JointState, Plant};
+use tsm_testbed::rng::Rng;
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+fn rrp() -> Model {
+    Model::from_urdf(Path::new("robots/rrp.urdf"), None).unwrap()
+}
+
+/// DESIGN §1 parameters, as written in robots/scara.urdf.
+const M1: f64 = 3.0;
+const LC1: f64 = 0.2;
+const I1: f64 = 0.05;
+const M2: f64 = 2.0;
+const LC2: f64 = 0.15;
+const I2: f64 = 0.02;
+const L1: f64 = 0.4;
+const L2: f64 = 0.3;
+
+struct ClosedForm {
+    m: DMatrix<f64>,
+    h: DVector<f64>,
+    j: DMatrix<f64>,
+    p: DVector<f64>,
+}
+
+/// The 2R SCARA closed form of DESIGN §1 (G = 0 for vertical axes).
+fn closed_form(q: &[f64], qd: &[f64]) -> ClosedForm {
+    let (c2, s2) = (q[1].cos(), q[1].sin());
+    let m11 = I1 + I2 + M1 * LC1 * LC1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2);
+    let m12 = I2 + M2 * (LC2 * LC2 + L1 * LC2 * c2);
+    let m22 = I2 + M2 * LC2 * LC2;
+    let h = M2 * L1 * LC2 * s2;
+    let (s1, c1) = (q[0].sin(), q[0].cos());
+    let (s12, c12) = ((q[0] + q[1]).sin(), (q[0] + q[1]).cos());
+    ClosedForm {
+        m: DMatrix::from_row_slice(2, 2, &[m11, m12, m12, m22]),
+        h: DVector::from_column_slice(&[-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0]]),
+        j: DMatrix::from_row_slice(2, 2, &[-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12]),
+        p: DVector::from_column_slice(&[L1 * c1 + L2 * c12, L1 * s1 + L2 * s12]),
+    }
+}
+
+fn rel_close(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: f64) -> bool {
+    (a - b).norm() <= tol * b.norm().max(1e-300)
+}
+
+fn random_state(rng: &mut Rng, n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let q = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
+    let qd = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+    let qdd = (0..n).map(|_| rng.range(-5.0, 5.0)).collect();
+    (q, qd, qdd)
+}
+
+#[test]
+fn design_reference_mass_matrix_at_q2_0_7() {
+    let m = scara().mass_matrix(&[0.3, 0.7]);
+    let expected = DMatrix::from_row_slice(2, 2, &[0.73856, 0.15678, 0.15678, 0.065]);
+    // DESIGN §1 prints five significant digits.
+    assert!((m - expected).abs().max() < 5e-6);
+}
+
+#[test]
+fn general_model_equals_scara_closed_form_at_random_states() {
+    let model = scara();
+    let mut rng = Rng::new(1);
+    for _ in 0..200 {
+        let (q, qd, qdd) = random_state(&mut rng, 2);
+        let cf = closed_form(&q, &qd);
+        let m = model.mass_matrix(&q);
+        let h = model.bias(&q, &qd);
+        let tau = model.inverse_dynamics(&q, &qd, &qdd);
+        let tau_cf = &cf.m * DVector::from_column_slice(&qdd) + &cf.h;
+        assert!(rel_close(&m, &cf.m, 1e-10), "M at {q:?}: {m} vs {}", cf.m);
+        // H is zero at q̇ = 0 or q2 = 0; compare against the scale of M q̇².
+        let scale = cf.m.norm() * (qd[0].abs() + qd[1].abs()).powi(2) + 1e-12;
+        assert!((&h - &cf.h).norm() <= 1e-10 * scale, "H at {q:?} {qd:?}");
+        assert!((&tau - &tau_cf).norm() <= 1e-10 * (tau_cf.norm() + scale));
+        assert!(rel_close(&model.task_jacobian(&q), &cf.j, 1e-10));
+        assert!((model.task_position(&q) - &cf.p).norm() <= 1e-12);
+        // det J = l1 l2 sin q2.
+        assert!((model.task_jacobian(&q).determinant() - L1 * L2 * q[1].sin()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite() {
+    let mut rng = Rng::new(2);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..100 {
+            let (q, _, _) = random_state(&mut rng, n);
+            let m = model.mass_matrix(&q);
+            assert!((&m - m.transpose()).norm() <= 1e-14 * m.norm());
+            let eig = m.clone().symmetric_eigen().eigenvalues;
+            assert!(eig.min() > 0.0, "eigenvalues {eig}");
+        }
+    }
+}
+
+/// CRBA (composite inertias) against RNEA (Newton–Euler recursion): column k
+/// of M is ID(q, q̇, e_k) − ID(q, q̇, 0).
+#[test]
+fn crba_columns_equal_rnea_with_unit_accelerations() {
+    let mut rng = Rng::new(3);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..50 {
+            let (q, qd, _) = random_state(&mut rng, n);
+            let m = model.mass_matrix(&q);
+            let h = model.bias(&q, &qd);
+            for k in 0..n {
+                let mut e = vec![0.0; n];
+                e[k] = 1.0;
+                let col = model.inverse_dynamics(&q, &qd, &e) - &h;
+                assert!((col - m.column(k)).norm() <= 1e-12 * m.norm());
+            }
+        }
+    }
+}
+
+/// Ṁ − 2N skew-symmetric, with Ṁ from a central finite difference of M along
+/// q̇ and N from the Christoffel symbols; and H = N q̇ equals RNEA's bias
+/// (gravity removed).
+#[test]
+fn mdot_minus_2n_is_skew_and_christoffel_reproduces_h() {
+    let mut rng = Rng::new(4);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..50 {
+            let (q, qd, _) = random_state(&mut rng, n);
+            let eps = 1e-6;
+            let qp: Vec<f64> = (0..n).map(|i| q[i] + eps * qd[i]).collect();
+            let qm: Vec<f64> = (0..n).map(|i| q[i] - eps * qd[i]).collect();
+            let mdot = (model.mass_matrix(&qp) - model.mass_matrix(&qm)) / (2.0 * eps);
+            let nmat = model.coriolis_matrix(&q, &qd);
+            let s = &mdot - &nmat * 2.0;
+            // Central-difference error: truncation eps²‖M'''‖ ≈ 1e-12 plus round-off
+            // ≈ 1e-16 ‖M‖ / eps = 1e-10 ‖M‖; the bound leaves a factor 50 over the latter.
+            let sym = (&s + s.transpose()).norm();
+            assert!(sym <= 5e-9 * model.mass_matrix(&q).norm(), "Ṁ − 2N not skew: {s}");
+            let h = model.bias(&q, &qd) - model.gravity_torque(&q);
+            let nq = &nmat * DVector::from_column_slice(&qd);
+            assert!((h - &nq).norm() <= 1e-10 * nq.norm().max(1e-3));
+            // The paper's B (q̇·q̇) + C (q̇²) is the same H.
+            let (b, c) = model.coriolis_centrifugal(&q);
+            let pairs: Vec<f64> = (0..n).flat_map(|j| (j + 1..n).map(move |k| (j, k))).map(|(j, k)| qd[j] * qd[k]).collect();
+            let sq: Vec<f64> = qd.iter().map(|v| v * v).collect();
+            let h_bc = b * DVector::from_vec(pairs) + c * DVector::from_vec(sq);
+            assert!((h_bc - nq).norm() <= 1e-10 * (1.0 + model.bias(&q, &qd).norm()));
+        }
+    }
+}
+
+/// F_model (dual numbers) equals the central finite difference of
+/// ID(q + t q̇, q̇ + t q̈, q̈) in t.
+#[test]
+fn f_model_equals_finite_difference_of_inverse_dynamics() {
+    let mut rng = Rng::new(5);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..50 {
+            let (q, qd, qdd) = random_state(&mut rng, n);
+            let eps = 1e-6;
+            let at = |t: f64| {
+                let qq: Vec<f64> = (0..n).map(|i| q[i] + t * qd[i]).collect();
+                let vv: Vec<f64> = (0..n).map(|i| qd[i] + t * qdd[i]).collect();
+                model.inverse_dynamics(&qq, &vv, &qdd)
+            };
+            let fd = (at(eps) - at(-eps)) / (2.0 * eps);
+            let f = model.f_model(&q, &qd, &qdd);
+            assert!((&f - &fd).norm() <= 1e-6 * fd.norm().max(1.0), "{f} vs {fd}");
+        }
+    }
+}
+
+#[test]
+fn mass_matrix_derivatives_equal_finite_differences() {
+    let mut rng = Rng::new(6);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..30 {
+            let (q, _, _) = random_state(&mut rng, n);
+            let dm = model.mass_matrix_derivatives(&q);
+            for k in 0..n {
+                let eps = 1e-6;
+                let mut qp = q.clone();
+                let mut qm = q.clone();
+                qp[k] += eps;
+                qm[k] -= eps;
+                let fd = (model.mass_matrix(&qp) - model.mass_matrix(&qm)) / (2.0 * eps);
+                assert!((&dm[k] - &fd).norm() <= 1e-7 * (1.0 + fd.norm()));
+            }
+        }
+    }
+}
+
+/// J̇q̇ and the known jerk 2J̇q̈ + J̈q̇ against finite differences of the task
+/// velocity J q̇ and task acceleration J q̈ + J̇ q̇ along q(t) = q + q̇t + q̈t²/2.
+#[test]
+fn task_derivatives_equal_finite_differences() {
+    let mut rng = Rng::new(7);
+    for model in [scara(), rrp()] {
+        let n = model.dof();
+        for _ in 0..30 {
+            let (q, qd, qdd) = random_state(&mut rng, n);
+            let traj = |t: f64| -> (Vec<f64>, Vec<f64>) {
+                let qq = (0..n).map(|i| q[i] + qd[i] * t + 0.5 * qdd[i] * t * t).collect();
+                let vv = (0..n).map(|i| qd[i] + qdd[i] * t).collect();
+                (qq, vv)
+            };
+            let vel = |t: f64| {
+                let (qq, vv) = traj(t);
+                model.task_jacobian(&qq) * DVector::from_vec(vv)
+            };
+            let acc = |t: f64| {
+                let (qq, vv) = traj(t);
+                model.task_jacobian(&qq) * DVector::from_column_slice(&qdd) + model.task_jdot_qdot(&qq, &vv)
+            };
+            let eps = 1e-5;
+            let fd_acc = (vel(eps) - vel(-eps)) / (2.0 * eps);
+            assert!((acc(0.0) - &fd_acc).norm() <= 1e-7 * (1.0 + fd_acc.norm()));
+            let fd_jerk = (acc(eps) - acc(-eps)) / (2.0 * eps);
+            let jerk = model.task_known_jerk(&q, &qd, &qdd);
+            assert!((&jerk - &fd_jerk).norm() <= 1e-6 * (1.0 + fd_jerk.norm()), "{jerk} vs {fd_jerk}");
+        }
+    }
+}
+
+/// On the RRP arm at rest the prismatic (vertical) joint holds the weight of
+/// everything below it, and the vertical revolute joints hold nothing.
+#[test]
+fn static_torque_on_prismatic_joint_equals_weight_it_holds() {
+    let model = rrp();
+    let below: f64 = model.chain.links[2].inertia.mass; // the quill and its (massless) tool
+    assert_eq!(below, 1.0, "robots/rrp.urdf: quill_link is 1 kg");
+    let mut rng = Rng::new(8);
+    for _ in 0..20 {
+        let q = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(-0.2, 0.0)];
+        let g = model.gravity_torque(&q);
+        assert!((g[2] - below * 9.81).abs() < 1e-12, "{g}");
+        assert!(g[0].abs() < 1e-12 && g[1].abs() < 1e-12);
+    }
+}
+
+/// The rotated inertial origin of rrp.urdf's link2 (rpy = 0.1 0 π/2) must be
+/// honoured: rotating the tensor diag(0.02, 0.002, 0.02) by yaw π/2 and roll 0.1
+/// gives an izz that a test can compute by hand.
+#[test]
+fn inertial_rpy_is_applied() {
+    let model = rrp();
+    let i = &model.chain.links[1].inertia;
+    // R = Rz(π/2) Rx(0.1); izz = Σ_k R_zk² d_k with d = (0.02, 0.002, 0.02):
+    // row z of R = (0, sin 0.1, cos 0.1) → izz = 0.002 sin²0.1 + 0.02 cos²0.1.
+    let izz = 0.002 * 0.1f64.sin().powi(2) + 0.02 * 0.1f64.cos().powi(2);
+    // quill_mount (0.8 kg, fixed to link2 at x = 0.3 m) is merged into link2's body.
+    assert!((i.mass - 2.8).abs() < 1e-12, "link2 (2 kg) + quill_mount (0.8 kg)");
+    // Merged izz about the combined COM, computed by hand from the two parts.
+    let c2 = nalgebra::Vector3::new(0.15, 0.01, -0.02);
+    let c3 = nalgebra::Vector3::new(0.3, 0.0, 0.05);
+    let c = (c2 * 2.0 + c3 * 0.8) / 2.8;
+    let dz = |p: &nalgebra::Vector3<f64>| (p.x - c.x).powi(2) + (p.y - c.y).powi(2);
+    let expected = izz + 2.0 * dz(&c2) + 0.0006 + 0.8 * dz(&c3);
+    assert!((i.inertia[(2, 2)] - expected).abs() < 1e-14, "{} vs {expected}", i.inertia[(2, 2)]);
+    assert!((i.com - c).norm() < 1e-15);
+}
+
+/// Zero torque, no damping: total energy is conserved by the analytic plant
+/// (RK4, 1 ms, 10 s) to < 1e-9 relative.
+#[test]
+fn analytic_plant_conserves_energy() {
+    for (model, q0, qd0) in [
+        (scara(), vec![0.3, 1.0], vec![1.5, -2.0]),
+        (rrp(), vec![0.3, 1.0, -0.1], vec![1.5, -2.0, 0.3]),
+    ] {
+        let mut model = model;
+        for l in &mut model.chain.links {
+            l.joint.damping = 0.0; // rrp.urdf has damping; energy is conserved only without it
+        }
+        let energy = |q: &[f64], qd: &[f64]| model.kinetic_energy(q, qd) + model.potential_energy(q);
+        let mut plant = AnalyticPlant::new(model.clone(), 1e-3, 1);
+        plant.set_state(&JointState { q: DVector::from_vec(q0.clone()), qd: DVector::from_vec(qd0.clone()) });
+        let e0 = energy(&q0, &qd0);
+        let tau = DVector::zeros(model.dof());
+        let mut worst: f64 = 0.0;
+        for _ in 0..10_000 {
+            plant.step(&tau, &[]);
+            let s = plant.state();
+            worst = worst.max((energy(s.q.as_slice(), s.qd.as_slice()) - e0).abs() / e0.abs());
+        }
+        assert!(worst < 1e-9, "{}: relative energy drift {worst:e}", model.chain.name);
+    }
+}
