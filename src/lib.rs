@@ -8,5 +8,6 @@
 pub mod error;
 pub mod model;
 pub mod plant;
+pub mod rng;
 
 pub use error::{Error, Result};
