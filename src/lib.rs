@@ -5,9 +5,16 @@
 //! Data flow (DESIGN §7): robot description → [`model`] → [`plant`] and
 //! controller → the loop → report.
 
+pub mod commands;
+pub mod control;
+pub mod disturbance;
 pub mod error;
 pub mod model;
 pub mod plant;
+pub mod report;
 pub mod rng;
+pub mod scenario;
+pub mod sim;
+pub mod trajectory;
 
 pub use error::{Error, Result};

@@ -1,1 +1,197 @@
-fn main() {}
+//! `tsm-testbed`: the command line. Parses arguments and calls the library.
+
+use clap::{ArgGroup, Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use tsm_testbed::commands;
+
+#[derive(Parser)]
+#[command(
+    name = "tsm-testbed",
+    version,
+    about = "Finite-time task-space terminal-sliding-mode control (Galicki 2016) against a Rapier physics plant",
+    long_about = "tsm-testbed puts Galicki's finite-time task-space controller (Automatica 67, 2016) against a plant \
+it does not know exactly: a URDF robot simulated by the Rapier physics engine.\n\n\
+Run the default scenario: tsm-testbed --urdf robots/scara.urdf\n\
+Another scenario:       tsm-testbed --scenario scenarios/paper.toml --plant analytic\n\
+Inspect a robot:        tsm-testbed model --urdf robots/scara.urdf --q 0.3,0.7\n\
+Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf"
+)]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// With no subcommand: run a scenario (same flags as `run`).
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// Run a scenario: closed loop on the plant, report in the output directory.
+#[derive(clap::Args, Clone)]
+struct RunArgs {
+    /// Scenario file (TOML).
+    #[arg(long, default_value = "scenarios/default.toml")]
+    scenario: PathBuf,
+    /// The plant's URDF (overrides plant.urdf; the controller uses it too unless model.urdf is set).
+    #[arg(long)]
+    urdf: Option<PathBuf>,
+    /// Plant: engine (Rapier multibody) or analytic (eq. 1 by RK4).
+    #[arg(long, value_enum)]
+    plant: Option<tsm_testbed::scenario::PlantKind>,
+    /// Simulated time (s).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Plant substeps per control period.
+    #[arg(long)]
+    substeps: Option<usize>,
+    /// Seed of every random quantity.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output directory (default out/<scenario name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Do not write SVG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (the default when no subcommand is given).
+    Run(RunArgs),
+    /// Print the model at one state: task position p, Jacobian J, mass matrix M,
+    /// bias h = H + G, inverse dynamics tau = ID(q, q̇, q̈) and F_model.
+    Model {
+        /// The robot's URDF file.
+        #[arg(long)]
+        urdf: PathBuf,
+        /// Link whose origin is the tool point (default: the chain's last link).
+        #[arg(long)]
+        tool: Option<String>,
+        /// Joint positions (rad | m), comma-separated, one per joint.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        q: Option<Vec<f64>>,
+        /// Joint velocities (rad/s | m/s); default 0.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        qd: Option<Vec<f64>>,
+        /// Joint accelerations (rad/s² | m/s²); default 0.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        qdd: Option<Vec<f64>>,
+        /// One JSON object with exactly the keys p, J, M, h, tau, F (matrices as arrays of rows).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Compare the engine plant with the analytic plant.
+    #[command(group(ArgGroup::new("mode").required(true).args(["open_loop", "free_motion"])))]
+    Compare {
+        /// Open loop: both plants from the same state under the same torque sequence;
+        /// prints max |Δq| per substep count and writes OUT/open_loop.csv.
+        #[arg(long)]
+        open_loop: bool,
+        /// Free motion (zero torque): the energy drift of each plant.
+        #[arg(long)]
+        free_motion: bool,
+        /// The robot's URDF file.
+        #[arg(long, default_value = "robots/scara.urdf")]
+        urdf: PathBuf,
+        /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
+        /// default: a built-in multi-sine.
+        #[arg(long)]
+        torque_csv: Option<PathBuf>,
+        /// Step of both plants (s).
+        #[arg(long, default_value_t = 1e-3)]
+        dt: f64,
+        /// Engine substeps per step; a list prints one row each (the CSV is for the last).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16")]
+        substeps: Vec<usize>,
+        /// Simulated time (s); default 2 s open loop, 10 s free motion.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Initial joint positions (default 0).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        q0: Option<Vec<f64>>,
+        /// Initial joint velocities (default 0 open loop; ±1.5 free motion).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        qd0: Option<Vec<f64>>,
+        /// Output directory.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Run(cli.run)) {
+        Command::Run(a) => {
+            let o = commands::RunOverrides {
+                urdf: a.urdf,
+                plant: a.plant,
+                duration: a.duration,
+                out: a.out,
+                seed: a.seed,
+                substeps: a.substeps,
+                no_plots: a.no_plots,
+            };
+            commands::run(&a.scenario, &o, a.quiet)
+        }
+        Command::Model {
+            urdf,
+            tool,
+            q,
+            qd,
+            qdd,
+            json,
+        } => commands::model(
+            &urdf,
+            tool.as_deref(),
+            q.as_deref(),
+            qd.as_deref(),
+            qdd.as_deref(),
+            json,
+        ),
+        Command::Compare {
+            open_loop,
+            free_motion: _,
+            urdf,
+            torque_csv,
+            dt,
+            substeps,
+            duration,
+            q0,
+            qd0,
+            out,
+        } => {
+            let o = commands::OpenLoopOptions {
+                urdf,
+                torque_csv,
+                dt,
+                substeps,
+                duration: duration.unwrap_or(if open_loop { 2.0 } else { 10.0 }),
+                out,
+                q0,
+                qd0,
+            };
+            if open_loop {
+                commands::compare_open_loop(&o)
+            } else {
+                commands::compare_free_motion(&o)
+            }
+        }
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            if !text.ends_with('\n') {
+                println!();
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

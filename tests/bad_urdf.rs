@@ -2,8 +2,8 @@
 //! element and the fix — and never a panic.
 
 use std::path::Path;
-use tsm_testbed::model::urdf::parse_chain;
 use tsm_testbed::model::Model;
+use tsm_testbed::model::urdf::parse_chain;
 
 /// A 2R arm whose pieces the tests replace.
 fn arm(joint1_type: &str, link2_inertial: &str, extra: &str) -> String {
@@ -46,19 +46,32 @@ fn the_test_arm_itself_is_valid() {
 #[test]
 fn missing_file_names_the_file() {
     let e = Model::from_urdf(Path::new("robots/no_such_robot.urdf"), None).unwrap_err();
-    assert_mentions(&e.to_string(), &["robots/no_such_robot.urdf", "cannot read", "fix:"]);
+    assert_mentions(
+        &e.to_string(),
+        &["robots/no_such_robot.urdf", "cannot read", "fix:"],
+    );
 }
 
 #[test]
 fn malformed_xml() {
-    assert_mentions(&err("<robot name='x'><link name='a'>"), &["not valid URDF", "fix:"]);
+    assert_mentions(
+        &err("<robot name='x'><link name='a'>"),
+        &["not valid URDF", "fix:"],
+    );
 }
 
 #[test]
 fn floating_and_planar_joints_are_unsupported() {
     for t in ["floating", "planar"] {
         let msg = err(&arm(t, GOOD_INERTIAL, ""));
-        assert_mentions(&msg, &["joint \"j1\"", "not supported", "revolute, continuous, prismatic or fixed"]);
+        assert_mentions(
+            &msg,
+            &[
+                "joint \"j1\"",
+                "not supported",
+                "revolute, continuous, prismatic or fixed",
+            ],
+        );
     }
 }
 
@@ -67,52 +80,82 @@ fn branching_tree_is_rejected() {
     let extra = r#"<joint name="j3" type="revolute"><parent link="l1"/><child link="l3"/>
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
         <link name="l3"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
-    assert_mentions(&err(&arm("revolute", GOOD_INERTIAL, extra)), &["link \"l1\"", "branches", "j2", "j3"]);
+    assert_mentions(
+        &err(&arm("revolute", GOOD_INERTIAL, extra)),
+        &["link \"l1\"", "branches", "j2", "j3"],
+    );
 }
 
 #[test]
 fn a_fixed_side_branch_is_fine() {
     let extra = r#"<joint name="cam" type="fixed"><parent link="l1"/><child link="camera"/></joint><link name="camera"/>"#;
-    assert_eq!(parse_chain(&arm("revolute", GOOD_INERTIAL, extra)).unwrap().dof(), 2);
+    assert_eq!(
+        parse_chain(&arm("revolute", GOOD_INERTIAL, extra)).unwrap().dof(),
+        2
+    );
 }
 
 #[test]
 fn loop_is_rejected() {
     let extra = r#"<joint name="back" type="fixed"><parent link="l2"/><child link="l1"/></joint>"#;
-    assert_mentions(&err(&arm("revolute", GOOD_INERTIAL, extra)), &["joint \"back\"", "loop"]);
+    assert_mentions(
+        &err(&arm("revolute", GOOD_INERTIAL, extra)),
+        &["joint \"back\"", "loop"],
+    );
 }
 
 #[test]
 fn missing_link_is_named() {
     let extra = r#"<joint name="j3" type="fixed"><parent link="l2"/><child link="ghost"/></joint>"#;
-    assert_mentions(&err(&arm("revolute", GOOD_INERTIAL, extra)), &["joint \"j3\"", "\"ghost\"", "no <link"]);
+    assert_mentions(
+        &err(&arm("revolute", GOOD_INERTIAL, extra)),
+        &["joint \"j3\"", "\"ghost\"", "no <link"],
+    );
 }
 
 #[test]
 fn disconnected_links_are_rejected() {
-    assert_mentions(&err(&arm("revolute", GOOD_INERTIAL, r#"<link name="stray"/>"#)), &["no parent joint", "stray"]);
+    assert_mentions(
+        &err(&arm("revolute", GOOD_INERTIAL, r#"<link name="stray"/>"#)),
+        &["no parent joint", "stray"],
+    );
 }
 
 #[test]
 fn zero_and_negative_mass_are_rejected() {
     let neg = r#"<inertial><mass value="-1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
-    assert_mentions(&err(&arm("revolute", neg, "")), &["link \"l2\"", "<mass value>", "positive mass"]);
+    assert_mentions(
+        &err(&arm("revolute", neg, "")),
+        &["link \"l2\"", "<mass value>", "positive mass"],
+    );
     let zero = r#"<inertial><mass value="0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
-    assert_mentions(&err(&arm("revolute", zero, "")), &["link \"l2\"", "positive mass"]);
+    assert_mentions(
+        &err(&arm("revolute", zero, "")),
+        &["link \"l2\"", "positive mass"],
+    );
     // A moving link with no inertial at all, and nothing fixed to it.
-    assert_mentions(&err(&arm("revolute", "", "")), &["link \"l2\"", "zero mass", "j2"]);
+    assert_mentions(
+        &err(&arm("revolute", "", "")),
+        &["link \"l2\"", "zero mass", "j2"],
+    );
 }
 
 #[test]
 fn inertia_not_positive_definite_is_rejected() {
     let bad = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
-    assert_mentions(&err(&arm("revolute", bad, "")), &["link \"l2\"", "not positive definite"]);
+    assert_mentions(
+        &err(&arm("revolute", bad, "")),
+        &["link \"l2\"", "not positive definite"],
+    );
 }
 
 #[test]
 fn inertia_breaking_triangle_inequality_is_rejected() {
     let bad = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.05"/></inertial>"#;
-    assert_mentions(&err(&arm("revolute", bad, "")), &["link \"l2\"", "triangle inequality"]);
+    assert_mentions(
+        &err(&arm("revolute", bad, "")),
+        &["link \"l2\"", "triangle inequality"],
+    );
 }
 
 #[test]
@@ -123,7 +166,8 @@ fn non_finite_numbers_are_rejected() {
 
 #[test]
 fn zero_axis_is_rejected() {
-    let text = arm("revolute", GOOD_INERTIAL, "").replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1);
+    let text =
+        arm("revolute", GOOD_INERTIAL, "").replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1);
     assert_mentions(&err(&text), &["joint \"j1\" <axis xyz>", "no direction"]);
 }
 
@@ -143,5 +187,8 @@ fn four_joint_robot_has_no_square_task() {
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
         <link name="l4"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
     let chain = parse_chain(&arm("revolute", GOOD_INERTIAL, extra)).unwrap();
-    assert_mentions(&Model::new(chain, None).unwrap_err().to_string(), &["4 joints", "m = n"]);
+    assert_mentions(
+        &Model::new(chain, None).unwrap_err().to_string(),
+        &["4 joints", "m = n"],
+    );
 }

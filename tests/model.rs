@@ -45,7 +45,11 @@ fn closed_form(q: &[f64], qd: &[f64]) -> ClosedForm {
     ClosedForm {
         m: DMatrix::from_row_slice(2, 2, &[m11, m12, m12, m22]),
         h: DVector::from_column_slice(&[-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0]]),
-        j: DMatrix::from_row_slice(2, 2, &[-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12]),
+        j: DMatrix::from_row_slice(
+            2,
+            2,
+            &[-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12],
+        ),
         p: DVector::from_column_slice(&[L1 * c1 + L2 * c12, L1 * s1 + L2 * s12]),
     }
 }
@@ -153,7 +157,10 @@ fn mdot_minus_2n_is_skew_and_christoffel_reproduces_h() {
             assert!((h - &nq).norm() <= 1e-10 * nq.norm().max(1e-3));
             // The paper's B (q̇·q̇) + C (q̇²) is the same H.
             let (b, c) = model.coriolis_centrifugal(&q);
-            let pairs: Vec<f64> = (0..n).flat_map(|j| (j + 1..n).map(move |k| (j, k))).map(|(j, k)| qd[j] * qd[k]).collect();
+            let pairs: Vec<f64> = (0..n)
+                .flat_map(|j| (j + 1..n).map(move |k| (j, k)))
+                .map(|(j, k)| qd[j] * qd[k])
+                .collect();
             let sq: Vec<f64> = qd.iter().map(|v| v * v).collect();
             let h_bc = b * DVector::from_vec(pairs) + c * DVector::from_vec(sq);
             assert!((h_bc - nq).norm() <= 1e-10 * (1.0 + model.bias(&q, &qd).norm()));
@@ -231,7 +238,10 @@ fn task_derivatives_equal_finite_differences() {
             assert!((acc(0.0) - &fd_acc).norm() <= 1e-7 * (1.0 + fd_acc.norm()));
             let fd_jerk = (acc(eps) - acc(-eps)) / (2.0 * eps);
             let jerk = model.task_known_jerk(&q, &qd, &qdd);
-            assert!((&jerk - &fd_jerk).norm() <= 1e-6 * (1.0 + fd_jerk.norm()), "{jerk} vs {fd_jerk}");
+            assert!(
+                (&jerk - &fd_jerk).norm() <= 1e-6 * (1.0 + fd_jerk.norm()),
+                "{jerk} vs {fd_jerk}"
+            );
         }
     }
 }
@@ -263,14 +273,21 @@ fn inertial_rpy_is_applied() {
     // row z of R = (0, sin 0.1, cos 0.1) → izz = 0.002 sin²0.1 + 0.02 cos²0.1.
     let izz = 0.002 * 0.1f64.sin().powi(2) + 0.02 * 0.1f64.cos().powi(2);
     // quill_mount (0.8 kg, fixed to link2 at x = 0.3 m) is merged into link2's body.
-    assert!((i.mass - 2.8).abs() < 1e-12, "link2 (2 kg) + quill_mount (0.8 kg)");
+    assert!(
+        (i.mass - 2.8).abs() < 1e-12,
+        "link2 (2 kg) + quill_mount (0.8 kg)"
+    );
     // Merged izz about the combined COM, computed by hand from the two parts.
     let c2 = nalgebra::Vector3::new(0.15, 0.01, -0.02);
     let c3 = nalgebra::Vector3::new(0.3, 0.0, 0.05);
     let c = (c2 * 2.0 + c3 * 0.8) / 2.8;
     let dz = |p: &nalgebra::Vector3<f64>| (p.x - c.x).powi(2) + (p.y - c.y).powi(2);
     let expected = izz + 2.0 * dz(&c2) + 0.0006 + 0.8 * dz(&c3);
-    assert!((i.inertia[(2, 2)] - expected).abs() < 1e-14, "{} vs {expected}", i.inertia[(2, 2)]);
+    assert!(
+        (i.inertia[(2, 2)] - expected).abs() < 1e-14,
+        "{} vs {expected}",
+        i.inertia[(2, 2)]
+    );
     assert!((i.com - c).norm() < 1e-15);
 }
 
@@ -288,7 +305,10 @@ fn analytic_plant_conserves_energy() {
         }
         let energy = |q: &[f64], qd: &[f64]| model.kinetic_energy(q, qd) + model.potential_energy(q);
         let mut plant = AnalyticPlant::new(model.clone(), 1e-3, 1);
-        plant.set_state(&JointState { q: DVector::from_vec(q0.clone()), qd: DVector::from_vec(qd0.clone()) });
+        plant.set_state(&JointState {
+            q: DVector::from_vec(q0.clone()),
+            qd: DVector::from_vec(qd0.clone()),
+        });
         let e0 = energy(&q0, &qd0);
         let tau = DVector::zeros(model.dof());
         let mut worst: f64 = 0.0;
@@ -297,6 +317,10 @@ fn analytic_plant_conserves_energy() {
             let s = plant.state();
             worst = worst.max((energy(s.q.as_slice(), s.qd.as_slice()) - e0).abs() / e0.abs());
         }
-        assert!(worst < 1e-9, "{}: relative energy drift {worst:e}", model.chain.name);
+        assert!(
+            worst < 1e-9,
+            "{}: relative energy drift {worst:e}",
+            model.chain.name
+        );
     }
 }

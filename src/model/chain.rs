@@ -160,3 +160,83 @@ impl Chain {
             .unwrap_or(&self.links[n - 1].name)
     }
 }
+
+/// Scale factors that turn the plant's description into the controller's
+/// (model mismatch, DESIGN §6: "scenario-given parameter scales").
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterScales {
+    /// Every link mass × this.
+    #[serde(default = "one")]
+    pub mass: f64,
+    /// Every rotational inertia (about the COM) × this.
+    #[serde(default = "one")]
+    pub inertia: f64,
+    /// Every COM offset (in its body frame) × this.
+    #[serde(default = "one")]
+    pub com: f64,
+    /// Every joint-origin translation and frame offset × this (link lengths).
+    #[serde(default = "one")]
+    pub length: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for ParameterScales {
+    fn default() -> Self {
+        ParameterScales {
+            mass: 1.0,
+            inertia: 1.0,
+            com: 1.0,
+            length: 1.0,
+        }
+    }
+}
+
+impl ParameterScales {
+    pub fn is_identity(&self) -> bool {
+        *self == ParameterScales::default()
+    }
+
+    /// Each factor must be a positive finite number.
+    pub fn validate(&self, section: &str) -> crate::error::Result<()> {
+        for (name, v) in [
+            ("mass", self.mass),
+            ("inertia", self.inertia),
+            ("com", self.com),
+            ("length", self.length),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(crate::error::Error::new(
+                    format!("{section}.{name}"),
+                    format!("scale factor {v} is not a positive number"),
+                    "use a factor > 0 (1 = as in the URDF; 1.3 = 30 % more)",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Chain {
+    /// This chain with its parameters scaled (the controller's belief).
+    pub fn scaled(&self, s: &ParameterScales) -> Chain {
+        let mut c = self.clone();
+        let scale_inertia = |i: &mut Inertia| {
+            i.mass *= s.mass;
+            i.com *= s.com;
+            i.inertia *= s.inertia;
+        };
+        scale_inertia(&mut c.base_inertia);
+        for l in &mut c.links {
+            scale_inertia(&mut l.inertia);
+            l.joint.origin.translation.vector *= s.length;
+        }
+        for f in &mut c.frames {
+            f.pose.translation.vector *= s.length;
+        }
+        c
+    }
+}

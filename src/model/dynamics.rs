@@ -193,9 +193,7 @@ impl Model {
     pub fn coriolis_centrifugal<T: Real>(&self, q: &[T]) -> (DMatrix<T>, DMatrix<T>) {
         let g = self.christoffel(q);
         let n = q.len();
-        let pairs: Vec<(usize, usize)> = (0..n)
-            .flat_map(|j| (j + 1..n).map(move |k| (j, k)))
-            .collect();
+        let pairs: Vec<(usize, usize)> = (0..n).flat_map(|j| (j + 1..n).map(move |k| (j, k))).collect();
         let two = T::cst(2.0);
         let b = DMatrix::from_fn(n, pairs.len(), |i, p| g[i][pairs[p].0][pairs[p].1] * two);
         let c = DMatrix::from_fn(n, n, |i, j| g[i][j][j]);

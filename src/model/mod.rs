@@ -9,6 +9,7 @@
 
 pub mod chain;
 pub mod dynamics;
+pub mod ik;
 pub mod kinematics;
 pub mod scalar;
 pub mod urdf;

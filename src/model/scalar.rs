@@ -108,10 +108,7 @@ impl<T: Real> Div for Dual<T> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
         let inv = T::one() / o.re;
-        Dual::new(
-            self.re * inv,
-            (self.eps * o.re - self.re * o.eps) * inv * inv,
-        )
+        Dual::new(self.re * inv, (self.eps * o.re - self.re * o.eps) * inv * inv)
     }
 }
 impl<T: Real> Neg for Dual<T> {
@@ -169,20 +166,12 @@ mod tests {
     fn dual_derivatives_match_closed_forms() {
         let x = 0.7_f64;
         // f(x) = sin(x) cos(x) / (1 + x²) + sqrt(2 + x)
-        let f = |x: Dual<f64>| {
-            x.sin() * x.cos() / (Dual::cst(1.0) + x * x) + (Dual::cst(2.0) + x).sqrt()
-        };
+        let f = |x: Dual<f64>| x.sin() * x.cos() / (Dual::cst(1.0) + x * x) + (Dual::cst(2.0) + x).sqrt();
         let d = f(Dual::var(x, 1.0));
         let g = 1.0 + x * x;
-        let expected = ((x.cos().powi(2) - x.sin().powi(2)) * g - x.sin() * x.cos() * 2.0 * x)
-            / (g * g)
+        let expected = ((x.cos().powi(2) - x.sin().powi(2)) * g - x.sin() * x.cos() * 2.0 * x) / (g * g)
             + 0.5 / (2.0 + x).sqrt();
-        assert!(
-            (d.eps - expected).abs() < 1e-14,
-            "{} vs {}",
-            d.eps,
-            expected
-        );
+        assert!((d.eps - expected).abs() < 1e-14, "{} vs {}", d.eps, expected);
     }
 
     /// Nested duals give second derivatives: d²/dx² sin(x)·x = 2cos x − x sin x.

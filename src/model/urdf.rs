@@ -79,9 +79,7 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
             "give the link's real mass in kg (> 0), or remove <inertial> for a massless frame",
         ));
     }
-    let tensor = Matrix3::new(
-        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-    );
+    let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
     let eig = tensor.symmetric_eigen().eigenvalues;
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     let scale = a.abs().max(b.abs()).max(c.abs()).max(1e-300);
@@ -252,12 +250,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 .filter(|&j| {
                     let jt = &robot.joints[j];
                     jt.joint_type != urdf_rs::JointType::Fixed
-                        || has_moving(
-                            robot,
-                            &children,
-                            &link_index,
-                            link_index[jt.child.link.as_str()],
-                        )
+                        || has_moving(robot, &children, &link_index, link_index[jt.child.link.as_str()])
                 })
                 .collect();
             for &j in &children[l] {
@@ -351,10 +344,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
 }
 
 fn branch_error(robot: &urdf_rs::Robot, l: usize, joints: &[usize]) -> Error {
-    let names: Vec<&str> = joints
-        .iter()
-        .map(|&j| robot.joints[j].name.as_str())
-        .collect();
+    let names: Vec<&str> = joints.iter().map(|&j| robot.joints[j].name.as_str()).collect();
     Error::new(
         format!("link \"{}\"", robot.links[l].name),
         format!(

@@ -66,10 +66,9 @@ impl AnalyticPlant {
             self.model.dof(),
             self.model.chain.links.iter().map(|l| l.joint.damping),
         );
-        let total = tau + Self::generalized_force(&self.model, q.as_slice(), forces)
-            - damping.component_mul(qd);
-        self.model
-            .forward_dynamics(q.as_slice(), qd.as_slice(), &total)
+        let total =
+            tau + Self::generalized_force(&self.model, q.as_slice(), forces) - damping.component_mul(qd);
+        self.model.forward_dynamics(q.as_slice(), qd.as_slice(), &total)
     }
 }
 

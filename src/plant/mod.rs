@@ -3,8 +3,10 @@
 //! and the Rapier multibody engine ([`EnginePlant`]).
 
 pub mod analytic;
+pub mod engine;
 
 pub use analytic::AnalyticPlant;
+pub use engine::EnginePlant;
 
 use nalgebra::{DVector, Vector3};
 

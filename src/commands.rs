@@ -1,0 +1,260 @@
+//! The commands of the `tsm-testbed` binary, as library functions: `main.rs`
+//! parses arguments and calls these.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::plant::JointState;
+use crate::report::ModelReport;
+use crate::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
+use nalgebra::DVector;
+use std::path::{Path, PathBuf};
+
+/// Check a user-given joint vector: length n, finite. `flag` names it in errors.
+pub fn joint_vector(flag: &str, values: Option<&[f64]>, n: usize) -> Result<Vec<f64>> {
+    let Some(v) = values else { return Ok(vec![0.0; n]) };
+    if v.len() != n {
+        return Err(Error::new(
+            flag,
+            format!("{} values given, the robot has {n} joints", v.len()),
+            format!(
+                "give {n} comma-separated numbers, e.g. {flag} {}",
+                vec!["0.1"; n].join(",")
+            ),
+        ));
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(Error::new(
+            flag,
+            format!("{bad} is not a finite number"),
+            "give finite numbers",
+        ));
+    }
+    Ok(v.to_vec())
+}
+
+/// `tsm-testbed model`: print p, J, M, h, τ, F at one state.
+pub fn model(
+    urdf: &Path,
+    tool: Option<&str>,
+    q: Option<&[f64]>,
+    qd: Option<&[f64]>,
+    qdd: Option<&[f64]>,
+    json: bool,
+) -> Result<String> {
+    let model = Model::from_urdf(urdf, tool)?;
+    let n = model.dof();
+    let q = joint_vector("--q", q, n)?;
+    let qd = joint_vector("--qd", qd, n)?;
+    let qdd = joint_vector("--qdd", qdd, n)?;
+    let r = ModelReport::at(&model, &q, &qd, &qdd);
+    Ok(if json { r.to_json() } else { r.to_text(&model) })
+}
+
+/// Positive finite number check for flags.
+pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::new(
+            flag,
+            format!("{v} is not a positive number of {unit}"),
+            format!("give a positive {flag} in {unit}"),
+        ))
+    }
+}
+
+/// Options of `compare --open-loop` and `compare --free-motion`.
+#[derive(Debug, Clone)]
+pub struct OpenLoopOptions {
+    pub urdf: PathBuf,
+    pub torque_csv: Option<PathBuf>,
+    pub dt: f64,
+    pub substeps: Vec<usize>,
+    pub duration: f64,
+    pub out: PathBuf,
+    pub q0: Option<Vec<f64>>,
+    pub qd0: Option<Vec<f64>>,
+}
+
+fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
+    positive("--dt", o.dt, "seconds")?;
+    positive("--duration", o.duration, "seconds")?;
+    if o.duration / o.dt > 1e8 {
+        return Err(Error::new(
+            "--duration",
+            "more than 10⁸ steps",
+            "shorten --duration or raise --dt",
+        ));
+    }
+    if o.substeps.is_empty() || o.substeps.contains(&0) {
+        return Err(Error::new(
+            "--substeps",
+            "every substep count must be ≥ 1",
+            "e.g. --substeps 1,2,4,8,16",
+        ));
+    }
+    let model = Model::from_urdf(&o.urdf, None)?;
+    let n = model.dof();
+    let initial = JointState {
+        q: DVector::from_vec(joint_vector("--q0", o.q0.as_deref(), n)?),
+        qd: DVector::from_vec(joint_vector("--qd0", o.qd0.as_deref(), n)?),
+    };
+    Ok((model, initial))
+}
+
+/// `compare --open-loop`: both plants under one torque sequence, for each
+/// substep count; writes `OUT/open_loop.csv` for the last one and returns the
+/// printed table.
+pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
+    let (model, initial) = validate_open_loop(o)?;
+    let program = match &o.torque_csv {
+        Some(p) => TorqueProgram::from_csv(p, model.dof())?,
+        None => TorqueProgram::multi_sine(&model, initial.q.as_slice()),
+    };
+    let source = match &o.torque_csv {
+        Some(p) => format!("torque table {}", p.display()),
+        None => "built-in multi-sine torque".to_string(),
+    };
+    let mut s = format!(
+        "open loop: engine (Rapier multibody) vs analytic (RK4 × {}) plant, robot \"{}\", {source}, dt = {} s, {} s\n\n",
+        open_loop::ANALYTIC_SUBSTEPS,
+        model.chain.name,
+        o.dt,
+        o.duration
+    );
+    let quarter = |k: f64| format!("t≤{:.3}s", o.duration * k);
+    s += &format!(
+        "{:>9} {:>14} {:>10} | max |Δq| over [0, t] (rad | m): {:>10} {:>10} {:>10} {:>10}\n",
+        "substeps",
+        "max |Δq|",
+        "× substeps",
+        quarter(0.125),
+        quarter(0.25),
+        quarter(0.5),
+        quarter(1.0)
+    );
+    let mut last = None;
+    for &sub in &o.substeps {
+        let spec = OpenLoopSpec {
+            dt: o.dt,
+            substeps: sub,
+            duration: o.duration,
+            initial: initial.clone(),
+        };
+        let r = open_loop::run(&model, &program, &spec)?;
+        s += &format!(
+            "{:>9} {:>14.4e} {:>10.4e} |                                 {}\n",
+            sub,
+            r.max_q_diff,
+            r.max_q_diff * sub as f64,
+            r.growth
+                .iter()
+                .map(|(_, d)| format!("{d:>10.3e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        last = Some(r);
+    }
+    let r = last.expect("at least one substep count");
+    let path = o.out.join("open_loop.csv");
+    open_loop::write_csv(&r, model.dof(), &path)?;
+    s += &format!("\nwrote {} (substeps = {})\n", path.display(), r.substeps);
+    Ok(s)
+}
+
+/// `compare --free-motion`: energy drift of τ = 0 motion on both plants.
+pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
+    let (model, mut initial) = validate_open_loop(o)?;
+    if o.qd0.is_none() {
+        // Default: a brisk free motion, 1.5 rad/s (or m/s) on every joint, alternating sign.
+        initial.qd = DVector::from_fn(model.dof(), |i, _| if i % 2 == 0 { 1.5 } else { -1.5 });
+    }
+    let mut s = format!(
+        "free motion (τ = 0) of robot \"{}\" from q0 = {:?}, q̇0 = {:?}, dt = {} s, {} s; energy = kinetic + potential\n\n{:>9} {:>9} {:>14} {:>16} {:>16}\n",
+        model.chain.name,
+        initial.q.as_slice(),
+        initial.qd.as_slice(),
+        o.dt,
+        o.duration,
+        "plant",
+        "substeps",
+        "E(0) (J)",
+        "(E(T)−E0)/E0",
+        "max |ΔE|/E0"
+    );
+    for &sub in &o.substeps {
+        for d in open_loop::free_motion_drift(&model, &initial, o.dt, sub, o.duration)? {
+            if d.plant == "analytic" && sub != o.substeps[0] {
+                continue; // the analytic plant does not depend on the engine's substeps
+            }
+            s += &format!(
+                "{:>9} {:>9} {:>14.6} {:>16.4e} {:>16.4e}\n",
+                d.plant, d.substeps, d.initial, d.final_relative, d.max_relative
+            );
+        }
+    }
+    Ok(s)
+}
+
+/// Flags of a run that override scenario fields.
+#[derive(Debug, Clone, Default)]
+pub struct RunOverrides {
+    pub urdf: Option<PathBuf>,
+    pub plant: Option<crate::scenario::PlantKind>,
+    pub duration: Option<f64>,
+    pub out: Option<PathBuf>,
+    pub seed: Option<u64>,
+    pub substeps: Option<usize>,
+    pub no_plots: bool,
+}
+
+/// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the report.
+pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String> {
+    use crate::scenario::Scenario;
+    use crate::sim::closed_loop::{self, Setup};
+    let mut sc = Scenario::load(scenario_path)?;
+    if let Some(u) = &o.urdf {
+        sc.plant.urdf = u.clone();
+    }
+    if let Some(p) = o.plant {
+        sc.plant.kind = p;
+    }
+    if let Some(d) = o.duration {
+        sc.duration = d;
+    }
+    if let Some(s) = o.seed {
+        sc.seed = s;
+    }
+    if let Some(s) = o.substeps {
+        sc.plant.substeps = s;
+    }
+    if let Some(out) = &o.out {
+        sc.output.dir = Some(out.clone());
+    }
+    if o.no_plots {
+        sc.output.plots = false;
+    }
+    sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    let setup = Setup::new(&sc).map_err(|e| {
+        if e.file.is_none() {
+            e.in_file(scenario_path)
+        } else {
+            e
+        }
+    })?;
+    let mut plant = setup.plant(sc.plant.kind)?;
+    let mut controller = setup.controller()?;
+    let mut bar =
+        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
+    let log = closed_loop::run(
+        &setup,
+        plant.as_mut(),
+        controller.as_mut(),
+        sc.plant.kind,
+        &mut |f| bar.update(f),
+    );
+    bar.finish();
+    let dir = sc.output_dir();
+    let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;
+    Ok(format!("{table}  outputs in {}/\n", dir.display()))
+}

@@ -1,0 +1,205 @@
+//! Gains and exponents of the nominal finite-time chain (DESIGN §4, [R]):
+//! e⃛ = w = −k1 sig(e)^a1 − k2 sig(ė)^a2 − k3 sig(ë)^a3, with
+//! a3 = α, a2 = α/(2 − α), a1 = a2 a3/(2 a3 − a2) (Bhat & Bernstein 2005,
+//! Prop. 8.1), and s³ + k3 s² + k2 s + k1 Hurwitz.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// The exponents (a1, a2, a3) of the chain for a given α ∈ (0, 1].
+pub fn exponents(alpha: f64) -> (f64, f64, f64) {
+    let a3 = alpha;
+    let a2 = alpha / (2.0 - alpha);
+    let a1 = a2 * a3 / (2.0 * a3 - a2);
+    (a1, a2, a3)
+}
+
+/// Routh–Hurwitz for s³ + k3 s² + k2 s + k1: all coefficients > 0 and k3 k2 > k1.
+pub fn is_hurwitz(k1: f64, k2: f64, k3: f64) -> bool {
+    k1 > 0.0 && k2 > 0.0 && k3 > 0.0 && k3 * k2 > k1
+}
+
+/// Gains of the nominal chain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FiniteTimeGains {
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    /// α ∈ (0, 1]; 1 = the exponential (asymptotic) baseline.
+    pub alpha: f64,
+}
+
+impl FiniteTimeGains {
+    /// Triple pole at −p: k3 = 3p, k2 = 3p², k1 = p³.
+    pub fn triple_pole(p: f64, alpha: f64) -> Self {
+        FiniteTimeGains {
+            k1: p * p * p,
+            k2: 3.0 * p * p,
+            k3: 3.0 * p,
+            alpha,
+        }
+    }
+
+    pub fn exponents(&self) -> (f64, f64, f64) {
+        exponents(self.alpha)
+    }
+
+    /// w(e, ė, ë) for one coordinate.
+    pub fn w(&self, e: f64, ed: f64, edd: f64) -> f64 {
+        let (a1, a2, a3) = self.exponents();
+        let sig = |x: f64, a: f64| x.abs().powf(a).copysign(x);
+        -self.k1 * sig(e, a1) - self.k2 * sig(ed, a2) - self.k3 * sig(edd, a3)
+    }
+
+    /// Refuse gains that cannot work: non-finite, not Hurwitz, α outside (0, 1].
+    pub fn validate(&self) -> Result<()> {
+        let FiniteTimeGains { k1, k2, k3, alpha } = *self;
+        if ![k1, k2, k3, alpha].iter().all(|v| v.is_finite()) {
+            return Err(Error::new(
+                "controller.gains",
+                "a gain or α is not a finite number",
+                "write finite numbers",
+            ));
+        }
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(Error::new(
+                "controller.alpha",
+                format!("α = {alpha} is outside (0, 1]"),
+                "use α in (0, 1): 0.9 is the default for finite time; α = 1 is the exponential baseline",
+            ));
+        }
+        if !is_hurwitz(k1, k2, k3) {
+            return Err(Error::new(
+                "controller.k1/k2/k3",
+                format!("s³ + {k3} s² + {k2} s + {k1} is not Hurwitz (need k1, k2, k3 > 0 and k3·k2 > k1)"),
+                "choose a triple pole p > 0: k3 = 3p, k2 = 3p², k1 = p³ (e.g. `poles = 8`)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Numerical check of the proposition's "α close enough to 1" (DESIGN §4):
+    /// simulate the bare chain e⃛ = w from e(0) = `e0` (RK4, 1e-4 s, `horizon`
+    /// s) and report whether it converged (|e|, |ė|, |ë| all below 1e-9·(1 + e0))
+    /// without the successive peaks of |e| growing. Returns the outcome.
+    pub fn check_chain(&self, e0: f64, horizon: f64) -> ChainCheck {
+        let h = 1e-4;
+        let steps = (horizon / h).round() as usize;
+        let f = |x: [f64; 3]| [x[1], x[2], self.w(x[0], x[1], x[2])];
+        let mut x = [e0, 0.0, 0.0];
+        let mut peaks: Vec<f64> = Vec::new();
+        let (mut prev, mut prev2) = (e0.abs(), e0.abs());
+        let floor = 1e-9 * (1.0 + e0.abs());
+        let mut settled_at = None;
+        for k in 0..steps {
+            let add = |a: [f64; 3], b: [f64; 3], s: f64| [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]];
+            let k1 = f(x);
+            let k2 = f(add(x, k1, h / 2.0));
+            let k3 = f(add(x, k2, h / 2.0));
+            let k4 = f(add(x, k3, h));
+            for i in 0..3 {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            if !x.iter().all(|v| v.is_finite()) {
+                return ChainCheck {
+                    converged: false,
+                    growing: true,
+                    settled_at: None,
+                };
+            }
+            let a = x[0].abs();
+            if prev > prev2 && prev > a && prev > floor {
+                peaks.push(prev);
+            }
+            prev2 = prev;
+            prev = a;
+            let norm = x[0].abs().max(x[1].abs()).max(x[2].abs());
+            if norm < floor {
+                settled_at.get_or_insert((k + 1) as f64 * h);
+            } else {
+                settled_at = None;
+            }
+        }
+        let growing = peaks.windows(2).any(|w| w[1] > w[0] * 1.0001);
+        ChainCheck {
+            converged: settled_at.is_some() && !growing,
+            growing,
+            settled_at,
+        }
+    }
+}
+
+/// Outcome of [`FiniteTimeGains::check_chain`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainCheck {
+    pub converged: bool,
+    /// Successive peaks of |e| grew: the chain oscillates with growing amplitude.
+    pub growing: bool,
+    /// The time from which the state stayed below the floor.
+    pub settled_at: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exponent_chain_from_alpha() {
+        let (a1, a2, a3) = exponents(0.9);
+        assert!((a3 - 0.9).abs() < 1e-15);
+        assert!((a2 - 0.9 / 1.1).abs() < 1e-15);
+        // Homogeneity (Bhat & Bernstein): a_{i-1} = a_i a_{i+1} / (2 a_{i+1} − a_i) with a4 = 1.
+        assert!((a2 - a3 * 1.0 / (2.0 * 1.0 - a3)).abs() < 1e-15);
+        assert!((a1 - a2 * a3 / (2.0 * a3 - a2)).abs() < 1e-15);
+        assert!(a1 < a2 && a2 < a3 && a3 < 1.0);
+        assert_eq!(exponents(1.0), (1.0, 1.0, 1.0));
+    }
+
+    #[test]
+    fn hurwitz_check() {
+        let g = FiniteTimeGains::triple_pole(8.0, 0.9);
+        assert_eq!((g.k1, g.k2, g.k3), (512.0, 192.0, 24.0));
+        assert!(is_hurwitz(512.0, 192.0, 24.0));
+        assert!(!is_hurwitz(1.0, 1.0, 1.0)); // k3 k2 = k1: a pair of imaginary roots
+        assert!(!is_hurwitz(10.0, 1.0, 1.0));
+        assert!(!is_hurwitz(-1.0, 3.0, 3.0));
+        assert!(
+            FiniteTimeGains {
+                k1: 10.0,
+                k2: 1.0,
+                k3: 1.0,
+                alpha: 0.9
+            }
+            .validate()
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn alpha_out_of_range_is_refused() {
+        for alpha in [0.0, -0.5, 1.2, f64::NAN] {
+            let e = FiniteTimeGains::triple_pole(8.0, alpha).validate().unwrap_err();
+            assert!(
+                e.to_string().contains("controller.alpha") || e.to_string().contains("finite"),
+                "{e}"
+            );
+        }
+        assert!(FiniteTimeGains::triple_pole(8.0, 1.0).validate().is_ok());
+    }
+
+    /// DESIGN §4: poles at −8, α = 0.9 and 0.8 converge; α = 0.7 oscillates
+    /// with growing amplitude. α = 1 converges only exponentially: it does not
+    /// reach 1e-9 relative in 2 s (e⁻⁸ᵗ·t² ≈ 4e-7 at 2 s).
+    #[test]
+    fn bare_chain_alpha_window_matches_design() {
+        for (alpha, ok) in [(0.9, true), (0.8, true), (0.7, false)] {
+            let c = FiniteTimeGains::triple_pole(8.0, alpha).check_chain(0.05, 6.0);
+            assert_eq!(c.converged, ok, "α = {alpha}: {c:?}");
+            if !ok {
+                assert!(c.growing);
+            }
+        }
+        let lin = FiniteTimeGains::triple_pole(8.0, 1.0).check_chain(0.05, 2.0);
+        assert!(!lin.converged && !lin.growing, "{lin:?}");
+    }
+}

@@ -1,0 +1,63 @@
+//! Controllers. One [`Controller`] trait; the finite-time law of the paper
+//! ([`finite_time`]), and the bound estimation it needs ([`bounds`]).
+//!
+//! ```text
+//!   plant ──q, q̇, q̈──▶ Measurement ──▶ Controller ──τ (held over h)──▶ plant
+//!                                         ▲
+//!   trajectory ──p_d, ṗ_d, p̈_d, p⃛_d──────┘
+//! ```
+
+pub mod bounds;
+pub mod finite_time;
+pub mod gains;
+
+pub use bounds::{BoundEstimate, JointRegion};
+pub use finite_time::{FHatMode, FiniteTimeConfig, FiniteTimeController, MHatChoice};
+pub use gains::FiniteTimeGains;
+
+use crate::trajectory::TaskReference;
+use nalgebra::DVector;
+
+/// What the controller sees of the plant at a control instant (n-vectors).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement {
+    /// q (rad | m).
+    pub q: DVector<f64>,
+    /// q̇ (rad/s | m/s).
+    pub qd: DVector<f64>,
+    /// q̈ (rad/s² | m/s²): the plant's own acceleration over the last step
+    /// (finite difference of q̇), possibly filtered (DESIGN §4, "Measurements").
+    pub qdd: DVector<f64>,
+}
+
+/// What a controller returns each period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlOutput {
+    /// Joint torques to hold over the next period (N·m | N).
+    pub tau: DVector<f64>,
+    /// Sliding variable s (m/s²); zeros for controllers without one.
+    pub s: DVector<f64>,
+    /// Switching gain γ (m/s³); 0 for controllers without one.
+    pub gamma: f64,
+    /// Task error e = f(q) − p_d (m).
+    pub e: DVector<f64>,
+    /// Task position p = f(q) (m).
+    pub p: DVector<f64>,
+}
+
+/// A feedback law run at a fixed period.
+pub trait Controller {
+    /// Short name for reports, e.g. "finite-time".
+    fn name(&self) -> String;
+    /// The torque to hold over [t, t + h), given the measurement at t and the
+    /// reference at t. The first call initialises internal state (s(0) = 0).
+    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput;
+    /// Lines describing the configuration, bounds and options (printed and
+    /// saved with every run).
+    fn describe(&self) -> Vec<(String, String)>;
+}
+
+/// sig(x)^a = |x|^a sign(x), element-wise (DESIGN §4).
+pub fn sig(x: &DVector<f64>, a: f64) -> DVector<f64> {
+    x.map(|v| v.abs().powf(a).copysign(v))
+}

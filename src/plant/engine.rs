@@ -1,0 +1,939 @@
+//! The engine plant (DESIGN §6): the robot's chain built as a Rapier
+//! multibody — reduced coordinates, fixed base, f64 (`rapier3d-f64` 0.36.1) —
+//! stepped by the engine's own integrator.
+//!
+//! Construction, body k = 1…n of the [`Chain`]:
+//! * a dynamic rigid body with no collider whose mass properties are
+//!   `chain.links[k-1].inertia` (mass, centre of mass and full 3 × 3 tensor in
+//!   the body frame; the tensor is diagonalised here with nalgebra and handed
+//!   to Rapier as principal moments + principal-frame rotation);
+//! * a multibody joint from body k−1 to body k whose frame in the parent is
+//!   `joint.origin · R_a` and in the child `R_a`, where R_a is a rotation taking
+//!   Rapier's joint x axis onto `joint.axis`. The parent-to-child transform is then
+//!   `origin · R_a · X(q) · R_aᵀ`, i.e. rotation by q about +axis (revolute) or
+//!   translation by q along +axis (prismatic) — the model's convention, and body
+//!   k's Rapier frame is the model's body-k frame.
+//!
+//! Rapier defaults that would make the engine differ from eq. (1), and what is
+//! done about each (the tests check the ones that can be observed):
+//! * per-DoF multibody damping: Rapier gives every free *angular* DoF 0.1
+//!   (`MultibodyJoint::default_damping`), prismatic DoFs 0; it is overwritten
+//!   with the URDF `<dynamics damping>` (0 when absent) through `damping_mut()`.
+//!   Rapier integrates it implicitly (d·h on the mass-matrix diagonal).
+//! * per-DoF armature and dry friction (`armature_mut()`, `frictions_mut()`):
+//!   default 0, set to 0 explicitly; no joint springs are set (default 0).
+//! * joint motors and limits: none enabled (`motor_axes`, `limit_axes` empty),
+//!   so the multibody produces no joint constraints at all; URDF limits are
+//!   deliberately not enforced (the analytic plant has none either).
+//! * sleeping: disabled on every body (`can_sleep(false)`).
+//! * rigid-body linear/angular damping: 0 (Rapier's multibody dynamics ignores
+//!   them anyway); gravity scale 1. The multibody always includes the links'
+//!   gyroscopic terms ω × Iω (they belong to eq. 1); the per-body flag is left on.
+//! * speed caps: `normalized_max_linear_velocity` (400 m/s) is lifted to
+//!   `f64::MAX` and every body may rotate fast (`allow_fast_rotation`), so
+//!   Rapier's per-step ~45° rotation clamp can never act.
+//! * collisions: no colliders, joint contacts disabled, CCD off world-wide
+//!   (`max_ccd_substeps = 0`).
+//! * the root becomes a fixed (0-DoF) root only at the first
+//!   `forward_kinematics` (DESIGN §6), so that is called right after the
+//!   joints are inserted, before any DoF index is read or displacement applied.
+//!
+//! Stepping: one plant step of `dt` = `substeps` calls of the Rapier pipeline,
+//! each of length h = dt / substeps with one internal solver iteration
+//! (`num_solver_iterations = 1`; Rapier's default 4 would silently split every
+//! call into 4 internal substeps). Before each call the joint torques and
+//! external forces are applied afresh at the current link poses, so τ is held
+//! in joint space and each external force keeps its body-fixed application
+//! point over the step — the same hold as the analytic plant's. Each Rapier
+//! call is semi-implicit Euler on the multibody (first order in h), with the
+//! Coriolis/gyroscopic and damping terms linearly implicit. For unloaded motion
+//! this is bit-identical to one call with `num_solver_iterations = substeps`
+//! (Rapier's internal substeps), which is cheaper (release build, 2-link SCARA:
+//! ≈ 12 µs per ×4 step this way, ≈ 7 µs that way, ≈ 3.3 µs at ×1) but would
+//! freeze the loads' world directions and application points at the step's start.
+//!
+//! State: q and q̇ are read from the multibody itself (joint coordinates and
+//! `generalized_velocity()`), never from the link bodies, whose velocities lag
+//! one substep behind (DESIGN §6).
+
+use super::{JointState, LinkForce, Plant};
+use crate::error::{Error, Result};
+use crate::model::kinematics::body_poses;
+use crate::model::{BodyId, Inertia, JointKind, Model};
+use nalgebra::{
+    DVector, Isometry3, Matrix3, Quaternion, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
+};
+use rapier3d_f64::prelude::{
+    GenericJointBuilder, JointAxesMask, MassProperties, MultibodyIndex, PhysicsWorld, Pose, RigidBodyBuilder,
+    RigidBodyHandle, Rotation, Vector,
+};
+
+/// Index of Rapier's free joint coordinate in `MultibodyJoint::coords()`:
+/// linear x for a prismatic joint, angular x for a revolute one.
+const PRISMATIC_COORD: usize = 0;
+const REVOLUTE_COORD: usize = 3;
+
+/// The chain as a Rapier multibody (see the module docs).
+///
+/// `set_state` and `step` panic (programming errors) on vectors whose length
+/// is not n or on a [`LinkForce`] naming a body > n; user input is checked by `new`.
+pub struct EnginePlant {
+    /// The plant's own model: joint kinds and axes, inertias for the energy.
+    model: Model,
+    /// Plant step (s).
+    dt: f64,
+    /// Rapier pipeline calls per plant step.
+    substeps: usize,
+    /// Every Rapier set and the pipeline, kept across steps (scratch memory is reused).
+    world: PhysicsWorld,
+    /// Rigid body of each chain body, indexed by [`BodyId`] (0 = fixed base), n + 1.
+    bodies: Vec<RigidBodyHandle>,
+    /// The multibody holding the chain.
+    multibody: MultibodyIndex,
+    /// Multibody link id of each chain body, indexed by [`BodyId`], n + 1.
+    links: Vec<usize>,
+    /// Index of joint k's DoF in the multibody's generalized vectors, indexed k − 1, n.
+    dofs: Vec<usize>,
+    /// Scratch: generalized displacement for `set_state` (multibody DoF order), n.
+    disp: Vec<f64>,
+    /// q̇ at the start of the current step, n.
+    qd_before: DVector<f64>,
+    /// q̈ measured over the last step (zeros before the first), n.
+    qdd_measured: DVector<f64>,
+}
+
+impl EnginePlant {
+    /// Build the multibody of `model.chain` at rest at q = 0. Steps of `dt` (s,
+    /// finite, > 0), each made of `substeps` (≥ 1) Rapier steps of dt/substeps.
+    pub fn new(model: &Model, dt: f64, substeps: usize) -> Result<EnginePlant> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::new(
+                "engine plant dt",
+                format!("the plant step is {dt} s, but it must be a positive, finite number"),
+                "give a step > 0, e.g. 0.001 s for a 1 kHz control loop",
+            ));
+        }
+        if substeps == 0 {
+            return Err(Error::new(
+                "engine plant substeps",
+                "0 substeps per step would never advance the engine",
+                "give at least 1 substep per step (4 is a good default)",
+            ));
+        }
+        validate(model)?;
+        let chain = &model.chain;
+        let n = chain.dof();
+
+        let mut world = PhysicsWorld::new();
+        world.gravity = gl(&model.gravity);
+        let params = &mut world.integration_parameters;
+        params.dt = dt / substeps as f64;
+        params.num_solver_iterations = 1;
+        params.num_internal_pgs_iterations = 1;
+        params.max_ccd_substeps = 0;
+        params.normalized_max_linear_velocity = f64::MAX;
+
+        // Bodies at their q = 0 poses.
+        let poses = body_poses::<f64>(chain, &vec![0.0; n]);
+        let mut bodies = Vec::with_capacity(n + 1);
+        let mut base = RigidBodyBuilder::fixed().can_sleep(false);
+        if let Some(mp) = mass_properties(&chain.base_inertia) {
+            // Irrelevant to the dynamics of a fixed base; kept so the engine's base is the URDF's.
+            base = base.additional_mass_properties(mp);
+        }
+        bodies.push(world.bodies.insert(base));
+        for k in 1..=n {
+            let mp = mass_properties(&chain.links[k - 1].inertia)
+                .expect("validate() checked every moving body's inertia");
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(pose(&poses.rot[k], &poses.pos[k]))
+                .additional_mass_properties(mp)
+                .can_sleep(false)
+                .linear_damping(0.0)
+                .angular_damping(0.0)
+                .gravity_scale(1.0)
+                .ccd_enabled(false)
+                .allow_fast_rotation(true)
+                .gyroscopic_forces_enabled(true);
+            bodies.push(world.bodies.insert(rb));
+        }
+        // Mass properties are otherwise only computed at the first pipeline step;
+        // forward kinematics below needs the centres of mass now.
+        for &h in &bodies {
+            let rb = world.bodies.get_mut(h).expect("just inserted");
+            rb.recompute_mass_properties_from_colliders(&world.colliders);
+        }
+
+        // Joints k = 1…n: frame origin·R_a in the parent, R_a in the child.
+        for (k, link) in chain.links.iter().enumerate() {
+            let j = &link.joint;
+            let r_a = Isometry3::from_parts(Translation3::identity(), x_onto(&j.axis));
+            let locked = match j.kind {
+                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+            };
+            let joint = GenericJointBuilder::new(locked)
+                .local_frame1(iso_to_pose(&(j.origin * r_a)))
+                .local_frame2(iso_to_pose(&r_a))
+                .contacts_enabled(false)
+                .build();
+            world
+                .multibody_joints
+                .insert(bodies[k], bodies[k + 1], joint, true)
+                .expect("a serial chain inserted base-outwards is a valid multibody");
+        }
+
+        let link_of = |h: RigidBodyHandle| {
+            *world
+                .multibody_joints
+                .rigid_body_link(h)
+                .expect("every body is a multibody link")
+        };
+        let multibody = link_of(bodies[0]).multibody;
+        let links: Vec<usize> = bodies.iter().map(|&h| link_of(h).id).collect();
+
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(multibody)
+            .expect("the chain's multibody exists");
+        // Fix the root (6 → 0 DoFs) before reading DoF indices (DESIGN §6).
+        mb.forward_kinematics(&world.bodies, true);
+        assert_eq!(mb.ndofs(), n, "fixed-base multibody has one DoF per joint");
+        let dofs: Vec<usize> = (1..=n)
+            .map(|k| mb.link(links[k]).expect("link exists").assembly_id())
+            .collect();
+        for (k, &d) in dofs.iter().enumerate() {
+            mb.damping_mut()[d] = chain.links[k].joint.damping;
+            mb.armature_mut()[d] = 0.0;
+            mb.frictions_mut()[d] = 0.0;
+        }
+        mb.update_rigid_bodies(&mut world.bodies, true);
+
+        let mut plant = EnginePlant {
+            model: model.clone(),
+            dt,
+            substeps,
+            world,
+            bodies,
+            multibody,
+            links,
+            dofs,
+            disp: vec![0.0; n],
+            qd_before: DVector::zeros(n),
+            qdd_measured: DVector::zeros(n),
+        };
+        plant.set_state(&JointState {
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+        });
+        Ok(plant)
+    }
+
+    /// The plant's model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Rapier pipeline steps per plant step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// World pose of body `b` as Rapier holds it: (rotation body → world, origin in world, m).
+    pub fn body_world_pose(&self, b: BodyId) -> (Matrix3<f64>, Vector3<f64>) {
+        let p = self.world.bodies[self.bodies[b]].position();
+        (quat_to_matrix(&p.rotation), na(p.translation))
+    }
+
+    /// Kinetic energy ½ q̇ᵀ M(q) q̇ (J) of the multibody's own state, through the
+    /// plant's model: the link bodies' velocities lag a substep (DESIGN §6), so
+    /// summing ½ m v² + ½ ωᵀ I ω over them would not be the energy at this q̇.
+    pub fn kinetic_energy(&self) -> f64 {
+        let s = self.state();
+        self.model.kinetic_energy(s.q.as_slice(), s.qd.as_slice())
+    }
+
+    fn multibody(&self) -> &rapier3d_f64::prelude::Multibody {
+        &self.world.multibody_joints[self.multibody]
+    }
+
+    /// Joint k's coordinate q_k (k = 1…n) from the multibody.
+    fn joint_coord(&self, k: usize) -> f64 {
+        let link = self.multibody().link(self.links[k]).expect("link exists");
+        let axis = match self.model.chain.links[k - 1].joint.kind {
+            JointKind::Revolute => REVOLUTE_COORD,
+            JointKind::Prismatic => PRISMATIC_COORD,
+        };
+        link.joint().coords()[axis]
+    }
+
+    /// Write q̇ into `out` from the multibody's generalized velocity.
+    fn read_qd(&self, out: &mut DVector<f64>) {
+        let v = self.multibody().generalized_velocity();
+        for (k, &d) in self.dofs.iter().enumerate() {
+            out[k] = v[d];
+        }
+    }
+
+    /// Clear every user force, then apply τ and the external forces at the
+    /// current poses (DESIGN §6). Joint k: a couple τ_k z_k on body k and −τ_k z_k
+    /// on body k−1 (revolute), or forces ±τ_k z_k at body k's origin on both
+    /// bodies (prismatic), so joint k alone receives τ_k.
+    fn apply_loads(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
+        let set = &mut self.world.bodies;
+        for &h in &self.bodies {
+            let rb = set.get_mut(h).expect("body exists");
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+        for (k, link) in self.model.chain.links.iter().enumerate() {
+            let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
+            let (z, o) = {
+                let p = set[child].position();
+                (p.rotation * gl(&link.joint.axis), p.translation)
+            };
+            let t = tau[k];
+            match link.joint.kind {
+                JointKind::Revolute => {
+                    set.get_mut(child).expect("body").add_torque(z * t, false);
+                    set.get_mut(parent).expect("body").add_torque(-z * t, false);
+                }
+                JointKind::Prismatic => {
+                    let f = z * t;
+                    set.get_mut(child).expect("body").add_force_at_point(f, o, false);
+                    set.get_mut(parent)
+                        .expect("body")
+                        .add_force_at_point(-f, o, false);
+                }
+            }
+        }
+        for f in forces {
+            let h = self.bodies[f.body];
+            let point = set[h].position().transform_point(gl(&f.point));
+            set.get_mut(h)
+                .expect("body")
+                .add_force_at_point(gl(&f.force), point, false);
+        }
+    }
+}
+
+impl Plant for EnginePlant {
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    /// Set q and q̇ of the multibody (coordinates by displacement from the
+    /// current ones), re-run its forward kinematics and move the link bodies
+    /// there; clears the user forces and the measured q̈.
+    fn set_state(&mut self, state: &JointState) {
+        let n = self.dof();
+        assert!(
+            state.q.len() == n && state.qd.len() == n,
+            "set_state: the plant has {n} joints, the state has q: {}, q̇: {}",
+            state.q.len(),
+            state.qd.len()
+        );
+        for k in 1..=n {
+            self.disp[self.dofs[k - 1]] = state.q[k - 1] - self.joint_coord(k);
+        }
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("the chain's multibody exists");
+        mb.apply_displacements(&self.disp);
+        let mut v = mb.generalized_velocity_mut();
+        for (k, &d) in self.dofs.iter().enumerate() {
+            v[d] = state.qd[k];
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        for &h in &self.bodies {
+            let rb = self.world.bodies.get_mut(h).expect("body exists");
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+        self.qdd_measured.fill(0.0);
+    }
+
+    fn state(&self) -> JointState {
+        let n = self.dof();
+        let q = DVector::from_iterator(n, (1..=n).map(|k| self.joint_coord(k)));
+        let mut qd = DVector::zeros(n);
+        self.read_qd(&mut qd);
+        JointState { q, qd }
+    }
+
+    /// `substeps` Rapier steps of dt/substeps, the loads re-applied before each;
+    /// then q̈ = (q̇_new − q̇_old)/dt.
+    fn step(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
+        let n = self.dof();
+        assert_eq!(
+            tau.len(),
+            n,
+            "step: the plant has {n} joints, τ has {}",
+            tau.len()
+        );
+        for f in forces {
+            assert!(
+                f.body <= n,
+                "step: force on body {}, but the chain has bodies 0…{n}",
+                f.body
+            );
+        }
+        let mut qd_before = std::mem::take(&mut self.qd_before);
+        self.read_qd(&mut qd_before);
+        for _ in 0..self.substeps {
+            self.apply_loads(tau, forces);
+            self.world.step();
+        }
+        let mut qd_after = std::mem::take(&mut self.qdd_measured);
+        self.read_qd(&mut qd_after);
+        // q̈ = (q̇_after − q̇_before)/dt, in place.
+        qd_after -= &qd_before;
+        qd_after /= self.dt;
+        self.qdd_measured = qd_after;
+        self.qd_before = qd_before;
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn measured_qdd(&self) -> DVector<f64> {
+        self.qdd_measured.clone()
+    }
+}
+
+/// Reject a model the engine cannot represent (a hand-built model can bypass
+/// the URDF loader's checks): no joints, non-positive mass, a tensor that is not
+/// positive definite, non-finite numbers.
+fn validate(model: &Model) -> Result<()> {
+    let chain = &model.chain;
+    if chain.dof() == 0 {
+        return Err(Error::new(
+            "robot",
+            format!("robot \"{}\" has no moving joint", chain.name),
+            "use a URDF with at least one revolute or prismatic joint",
+        ));
+    }
+    if !model.gravity.iter().all(|g| g.is_finite()) {
+        return Err(Error::new(
+            "gravity",
+            format!("gravity {:?} is not finite", model.gravity.as_slice()),
+            "give finite gravity components (m/s²)",
+        ));
+    }
+    for link in &chain.links {
+        if mass_properties(&link.inertia).is_none() {
+            return Err(Error::new(
+                format!("link \"{}\" <inertial>", link.name),
+                format!(
+                    "the engine needs a positive mass and a positive-definite inertia tensor, got mass {} and tensor {:?}",
+                    link.inertia.mass,
+                    link.inertia.inertia.as_slice()
+                ),
+                "give the link its real mass (kg) and inertia about its centre of mass (kg·m²)",
+            ));
+        }
+        let j = &link.joint;
+        let finite = j.axis.iter().all(|a| a.is_finite())
+            && j.origin.translation.vector.iter().all(|a| a.is_finite())
+            && j.origin.rotation.coords.iter().all(|a| a.is_finite())
+            && j.damping.is_finite()
+            && j.damping >= 0.0;
+        if !finite {
+            return Err(Error::new(
+                format!("joint \"{}\"", j.name),
+                "its origin, axis or damping is not finite (or the damping is negative)",
+                "write finite numbers in <origin>, <axis> and <dynamics damping ≥ 0>",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Rapier mass properties of a body inertia: the tensor is diagonalised here
+/// (nalgebra's iterative symmetric eigensolver, accurate to rounding also for
+/// repeated moments) and passed as principal moments plus the rotation whose
+/// columns are the principal axes in the body frame. `None` unless the mass
+/// and all three moments are positive and finite.
+fn mass_properties(i: &Inertia) -> Option<MassProperties> {
+    let finite =
+        i.mass.is_finite() && i.com.iter().all(|c| c.is_finite()) && i.inertia.iter().all(|c| c.is_finite());
+    if !finite || i.mass <= 0.0 {
+        return None;
+    }
+    let sym = (i.inertia + i.inertia.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym);
+    if eig.eigenvalues.iter().any(|&e| e <= 0.0) {
+        return None;
+    }
+    let mut axes = eig.eigenvectors;
+    if axes.determinant() < 0.0 {
+        axes.column_mut(2).neg_mut();
+    }
+    let frame = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(axes));
+    Some(MassProperties::with_principal_inertia_frame(
+        gl(&i.com),
+        i.mass,
+        gl(&eig.eigenvalues),
+        quat(&frame),
+    ))
+}
+
+/// A rotation taking the x axis onto the unit vector `a` (Rapier's joint axis
+/// is the joint frame's x). Any such rotation gives the same joint motion.
+fn x_onto(a: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), a)
+        // a = −x: half a turn about z.
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI))
+}
+
+// nalgebra ↔ Rapier (glam) conversions at the boundary.
+
+fn gl(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn na(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn quat(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::from_xyzw(q.i, q.j, q.k, q.w)
+}
+
+fn quat_to_matrix(q: &Rotation) -> Matrix3<f64> {
+    UnitQuaternion::new_normalize(Quaternion::new(q.w, q.x, q.y, q.z))
+        .to_rotation_matrix()
+        .into_inner()
+}
+
+fn iso_to_pose(x: &Isometry3<f64>) -> Pose {
+    Pose::from_parts(gl(&x.translation.vector), quat(&x.rotation))
+}
+
+fn pose(rot: &Matrix3<f64>, pos: &Vector3<f64>) -> Pose {
+    let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rot));
+    Pose::from_parts(gl(pos), quat(&r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::urdf::parse_chain;
+    use crate::plant::AnalyticPlant;
+    use std::path::Path;
+
+    /// A general 3-DoF chain: a vertical revolute, a revolute about a skew
+    /// axis in a rotated frame (gravity loads it), and a prismatic joint along
+    /// −x (Rapier's joint x antiparallel to it), every inertial frame rotated
+    /// and every tensor with products of inertia.
+    const TILTED: &str = r#"<?xml version="1.0"?>
+<robot name="tilted">
+  <link name="base_link"/>
+  <joint name="yaw" type="revolute">
+    <parent link="base_link"/> <child link="l1"/>
+    <origin xyz="0 0 0.3" rpy="0 0 0"/> <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>
+  <link name="l1">
+    <inertial>
+      <origin xyz="0.02 0.01 0.1" rpy="0.3 -0.2 0.5"/> <mass value="2"/>
+      <inertia ixx="0.02" ixy="0.001" ixz="-0.002" iyy="0.03" iyz="0.0015" izz="0.015"/>
+    </inertial>
+  </link>
+  <joint name="pitch" type="revolute">
+    <parent link="l1"/> <child link="l2"/>
+    <origin xyz="0.1 0.05 0.2" rpy="0.2 0.1 -0.3"/> <axis xyz="0.2 1 0.1"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>
+  <link name="l2">
+    <inertial>
+      <origin xyz="0.2 0.02 -0.01" rpy="0.1 0.4 -0.2"/> <mass value="1.5"/>
+      <inertia ixx="0.004" ixy="-0.0005" ixz="0.0003" iyy="0.02" iyz="0.0002" izz="0.021"/>
+    </inertial>
+  </link>
+  <joint name="slide" type="prismatic">
+    <parent link="l2"/> <child link="l3"/>
+    <origin xyz="0.4 0 0" rpy="0 0.3 0"/> <axis xyz="-1 0 0"/>
+    <limit lower="-0.2" upper="0.2" effort="50" velocity="1"/>
+  </joint>
+  <link name="l3">
+    <inertial>
+      <origin xyz="-0.05 0.01 0.02" rpy="0.3 0 0.2"/> <mass value="0.8"/>
+      <inertia ixx="0.001" ixy="0.0001" ixz="0" iyy="0.004" iyz="-0.0002" izz="0.0045"/>
+    </inertial>
+  </link>
+  <joint name="tool_mount" type="fixed">
+    <parent link="l3"/> <child link="tool"/> <origin xyz="-0.1 0 0.03"/>
+  </joint>
+  <link name="tool"/>
+</robot>"#;
+
+    fn robot(name: &str) -> Model {
+        match name {
+            "tilted" => Model::new(parse_chain(TILTED).unwrap(), None).unwrap(),
+            file => Model::from_urdf(Path::new(&format!("robots/{file}.urdf")), None).unwrap(),
+        }
+    }
+
+    fn state(q: &[f64], qd: &[f64]) -> JointState {
+        JointState {
+            q: DVector::from_column_slice(q),
+            qd: DVector::from_column_slice(qd),
+        }
+    }
+
+    /// Configurations per robot, with prismatic coordinates of both signs.
+    fn configurations(name: &str) -> Vec<Vec<f64>> {
+        match name {
+            "scara" => vec![vec![0.0, 0.0], vec![0.7, -1.9], vec![-2.5, 2.2]],
+            "rrp" => vec![vec![0.0, 0.0, 0.0], vec![0.4, -0.7, -0.15], vec![-2.0, 2.4, 0.04]],
+            _ => vec![vec![0.0, 0.0, 0.0], vec![0.8, -0.6, 0.12], vec![-2.2, 1.3, -0.17]],
+        }
+    }
+
+    fn max_abs(v: impl IntoIterator<Item = f64>) -> f64 {
+        v.into_iter().fold(0.0, |m, x| m.max(x.abs()))
+    }
+
+    #[test]
+    fn bad_step_parameters_are_errors() {
+        let m = robot("scara");
+        for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            let e = EnginePlant::new(&m, dt, 4).err().expect("dt must be rejected");
+            assert_eq!(e.field, "engine plant dt", "{e}");
+        }
+        let e = EnginePlant::new(&m, 1e-3, 0).err().expect("0 substeps rejected");
+        assert_eq!(e.field, "engine plant substeps");
+        let mut massless = m.clone();
+        massless.chain.links[1].inertia.mass = 0.0;
+        let e = EnginePlant::new(&massless, 1e-3, 1)
+            .err()
+            .expect("zero mass rejected");
+        assert!(e.field.contains("link2"), "{e}");
+        let mut flat = m.clone();
+        flat.chain.links[0].inertia.inertia = Matrix3::zeros();
+        assert!(EnginePlant::new(&flat, 1e-3, 1).is_err());
+    }
+
+    /// Rapier's defaults that would change eq. (1) are set deliberately.
+    #[test]
+    fn engine_defaults_are_overridden() {
+        for name in ["scara", "rrp", "tilted"] {
+            let m = robot(name);
+            let p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            let urdf: Vec<f64> = m.chain.links.iter().map(|l| l.joint.damping).collect();
+            let mb = p.multibody();
+            let damping: Vec<f64> = p.dofs.iter().map(|&d| mb.damping()[d]).collect();
+            assert_eq!(damping, urdf, "{name}: Rapier's default 0.1 must be replaced");
+            assert_eq!(mb.damping().len(), m.dof(), "{name}: fixed root has 0 DoFs");
+            assert!(mb.armature().iter().all(|&a| a == 0.0));
+            assert!(mb.frictions().iter().all(|&f| f == 0.0));
+            for k in 1..=m.dof() {
+                let data = &mb.link(p.links[k]).unwrap().joint().data;
+                assert!(data.motor_axes.is_empty() && data.limit_axes.is_empty());
+                assert!(!data.contacts_enabled);
+            }
+            for &h in &p.bodies {
+                let rb = &p.world.bodies[h];
+                assert_eq!(rb.linear_damping(), 0.0);
+                assert_eq!(rb.angular_damping(), 0.0);
+                assert!(
+                    rb.activation().normalized_linear_threshold < 0.0,
+                    "can_sleep(false)"
+                );
+                assert!(rb.colliders().is_empty());
+            }
+            assert_eq!(p.world.integration_parameters.num_solver_iterations, 1);
+            assert_eq!(p.world.integration_parameters.max_ccd_substeps, 0);
+        }
+    }
+
+    /// Mass, centre of mass and the full tensor (principal moments and axes)
+    /// reach Rapier unchanged.
+    #[test]
+    fn mass_properties_match_the_chain() {
+        for name in ["scara", "rrp", "tilted"] {
+            let m = robot(name);
+            let p = EnginePlant::new(&m, 1e-3, 1).unwrap();
+            for k in 1..=m.dof() {
+                let i = &m.chain.links[k - 1].inertia;
+                let mp = p.world.bodies[p.bodies[k]].mass_properties().local_mprops;
+                assert!(
+                    (mp.mass() - i.mass).abs() < 1e-14 * i.mass,
+                    "{name} body {k} mass"
+                );
+                assert!((na(mp.local_com) - i.com).norm() < 1e-15, "{name} body {k} com");
+                let t = mp.reconstruct_inertia_matrix();
+                let t = Matrix3::from_fn(|r, c| t.col(c)[r]);
+                let err = (t - i.inertia).norm() / i.inertia.norm();
+                assert!(err < 1e-13, "{name} body {k}: tensor error {err:e}");
+            }
+        }
+    }
+
+    /// (1) After set_state(q) every Rapier body sits at the model's forward
+    /// kinematics, and the state reads back exactly.
+    #[test]
+    fn poses_match_forward_kinematics() {
+        for name in ["scara", "rrp", "tilted"] {
+            let m = robot(name);
+            let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            let mut worst: f64 = 0.0;
+            for q in configurations(name) {
+                let qd: Vec<f64> = (0..q.len()).map(|i| 0.3 * i as f64 - 0.4).collect();
+                p.set_state(&state(&q, &qd));
+                let s = p.state();
+                assert!(max_abs((&s.q - DVector::from_column_slice(&q)).iter().copied()) < 1e-15);
+                assert_eq!(s.qd.as_slice(), qd.as_slice());
+                let fk = body_poses::<f64>(&m.chain, &q);
+                for b in 0..=m.dof() {
+                    let (r, o) = p.body_world_pose(b);
+                    worst = worst.max((o - fk.pos[b]).amax()).max((r - fk.rot[b]).amax());
+                }
+            }
+            assert!(worst < 1e-12, "{name}: pose error {worst:e}");
+        }
+    }
+
+    /// After stepping, the link bodies still sit at the forward kinematics of
+    /// the multibody's coordinates (q is read from the multibody).
+    #[test]
+    fn poses_follow_the_multibody_while_stepping() {
+        let m = robot("tilted");
+        let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+        p.set_state(&state(&[0.3, -0.4, 0.05], &[1.0, -2.0, 0.5]));
+        let tau = DVector::from_column_slice(&[0.5, -1.0, 2.0]);
+        for _ in 0..200 {
+            p.step(&tau, &[]);
+        }
+        let q = p.state().q;
+        let fk = body_poses::<f64>(&m.chain, q.as_slice());
+        for b in 0..=m.dof() {
+            let (r, o) = p.body_world_pose(b);
+            assert!((o - fk.pos[b]).amax() < 1e-12 && (r - fk.rot[b]).amax() < 1e-12);
+        }
+    }
+
+    /// (2) RRP: the model's gravity torque holds the arm still; without it the
+    /// quill falls with the model's acceleration.
+    #[test]
+    fn gravity_torque_holds_and_quill_falls() {
+        let m = robot("rrp");
+        let q0 = [0.4, -0.7, -0.1];
+        let dt = 1e-3;
+        let mut p = EnginePlant::new(&m, dt, 4).unwrap();
+        p.set_state(&state(&q0, &[0.0; 3]));
+        let g = m.gravity_torque(&q0);
+        for _ in 0..500 {
+            p.step(&g, &[]);
+        }
+        let s = p.state();
+        let drift = max_abs((&s.q - DVector::from_column_slice(&q0)).iter().copied());
+        assert!(drift < 1e-12, "held arm drifted {drift:e} in 0.5 s");
+        assert!(max_abs(s.qd.iter().copied()) < 1e-12);
+
+        // Zero torque: first step from rest ≈ forward dynamics (−9.81 m/s² on the quill).
+        p.set_state(&state(&q0, &[0.0; 3]));
+        let zero = DVector::zeros(3);
+        p.step(&zero, &[]);
+        let fd = m.forward_dynamics(&q0, &[0.0; 3], &zero);
+        let a = p.measured_qdd();
+        // Implicit quill damping d = 0.5 N·s/m on a ~1 kg quill over the step
+        // costs ≈ d·dt/2/m ≈ 2.5e-4 of the acceleration.
+        assert!((a[2] - fd[2]).abs() < 5e-4 * fd[2].abs(), "{a} vs {fd}");
+        assert!(
+            a[0].abs() < 1e-12 && a[1].abs() < 1e-12,
+            "gravity leaked into the revolutes"
+        );
+
+        // 0.3 s of free fall against the RK4 analytic plant (damping included).
+        let mut ana = AnalyticPlant::new(m.clone(), dt, 4);
+        ana.set_state(&state(&q0, &[0.0; 3]));
+        p.set_state(&state(&q0, &[0.0; 3]));
+        for _ in 0..300 {
+            p.step(&zero, &[]);
+            ana.step(&zero, &[]);
+        }
+        let (e, r) = (p.state(), ana.state());
+        let fall = r.q[2] - q0[2];
+        // Semi-implicit Euler with h = 0.25 ms: position error ≈ v·h/2 ≈ 4e-4 m here.
+        assert!(
+            (e.q[2] - r.q[2]).abs() < 2e-3 * fall.abs(),
+            "{} vs {}",
+            e.q[2],
+            r.q[2]
+        );
+    }
+
+    /// (3) One step from rest under a torque: measured q̈ ≈ M⁻¹(τ − G)
+    /// (first order: q moves only O(q̈ dt²) during the step). Measured: 4–5e-6
+    /// relative on the undamped robots, 4e-4 on the RRP, whose implicit quill
+    /// damping (0.5 N·s/m) already acts within the step.
+    #[test]
+    fn first_step_acceleration_matches_forward_dynamics() {
+        let cases: [(&str, &[f64], &[f64]); 3] = [
+            ("scara", &[0.7, -1.9], &[3.0, -1.5]),
+            ("rrp", &[0.4, -0.7, -0.15], &[2.0, 1.0, 15.0]),
+            ("tilted", &[0.8, -0.6, 0.12], &[1.5, -4.0, 6.0]),
+        ];
+        for (name, q, tau) in cases {
+            let m = robot(name);
+            let n = m.dof();
+            let tau = DVector::from_column_slice(tau);
+            let fd = m.forward_dynamics(q, &vec![0.0; n], &tau);
+            let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            p.set_state(&state(q, &vec![0.0; n]));
+            p.step(&tau, &[]);
+            let err = (p.measured_qdd() - &fd).norm() / fd.norm();
+            assert!(
+                err < 1e-3,
+                "{name}: relative q̈ error {err:e}: {} vs {fd}",
+                p.measured_qdd()
+            );
+        }
+    }
+
+    /// A torque on joint k alone moves only what M⁻¹ e_k moves: the reaction on
+    /// the parent cancels the couple for every upstream joint, and a prismatic
+    /// force pair at one point adds no moment (tilted chain: skew axes).
+    #[test]
+    fn single_joint_torque_acts_on_that_joint_only() {
+        let m = robot("tilted");
+        let q = [0.8, -0.6, 0.12];
+        // Gravity off so that only the unit torque acts.
+        let mut m0 = m.clone();
+        m0.gravity = Vector3::zeros();
+        let minv = m0.mass_matrix(&q).try_inverse().unwrap();
+        let mut p = EnginePlant::new(&m0, 1e-3, 4).unwrap();
+        for k in 0..3 {
+            let tau = DVector::from_fn(3, |i, _| if i == k { 1.0 } else { 0.0 });
+            p.set_state(&state(&q, &[0.0; 3]));
+            p.step(&tau, &[]);
+            let expect = minv.column(k).into_owned();
+            let err = (p.measured_qdd() - &expect).norm() / expect.norm();
+            assert!(
+                err < 1e-3,
+                "joint {}: {err:e}: {} vs {expect}",
+                k + 1,
+                p.measured_qdd()
+            );
+        }
+    }
+
+    fn energy_loss(m: &Model, seconds: f64) -> f64 {
+        let mut p = EnginePlant::new(m, 1e-3, 4).unwrap();
+        p.set_state(&state(&[0.3, 0.8], &[2.0, -3.0]));
+        let e0 = p.kinetic_energy();
+        let zero = DVector::zeros(2);
+        for _ in 0..(seconds / 1e-3).round() as usize {
+            p.step(&zero, &[]);
+        }
+        (e0 - p.kinetic_energy()) / e0
+    }
+
+    /// (4) Free SCARA motion keeps its kinetic energy (no hidden damping, no
+    /// actuation leak); with damping it decays as the analytic plant's does.
+    #[test]
+    fn free_motion_conserves_energy_and_damping_is_urdf() {
+        let m = robot("scara");
+        // DESIGN §6: the engine loses 0.69 % of the kinetic energy of free
+        // motion in 10 s at 1 ms × 4, i.e. ≈ 0.07 %/s on average, a first-order
+        // drift (this motion: a 0.008 % gain after 1 s, a 0.42 % loss after
+        // 10 s). 1 s is allowed 0.2 % (3× the average rate) — far below the
+        // 44 % that Rapier's default 0.1 N·m·s/rad per joint removes (below).
+        let undamped = energy_loss(&m, 1.0);
+        assert!(undamped.abs() < 2e-3, "energy drift {undamped:e} in 1 s");
+
+        let mut damped = m.clone();
+        for l in &mut damped.chain.links {
+            l.joint.damping = 0.1;
+        }
+        let loss = energy_loss(&damped, 1.0);
+        assert!(
+            undamped.abs() < loss / 20.0,
+            "undamped {undamped:e} vs damped {loss:e}"
+        );
+        // The same damped motion in the RK4 analytic plant (measured: 1e-4 apart).
+        let mut ana = AnalyticPlant::new(damped.clone(), 1e-3, 4);
+        ana.set_state(&state(&[0.3, 0.8], &[2.0, -3.0]));
+        let e0 = damped.kinetic_energy(&[0.3, 0.8], &[2.0, -3.0]);
+        for _ in 0..1000 {
+            ana.step(&DVector::zeros(2), &[]);
+        }
+        let s = ana.state();
+        let ana_loss = (e0 - damped.kinetic_energy(s.q.as_slice(), s.qd.as_slice())) / e0;
+        assert!(
+            (loss - ana_loss).abs() < 2e-3 * ana_loss,
+            "engine {loss:e} vs analytic {ana_loss:e}"
+        );
+    }
+
+    /// Work–energy with actuation on the general chain: Δ(T + V) = ∫ τᵀq̇ dt.
+    /// A missing or misplaced reaction would do work nobody accounts for.
+    #[test]
+    fn joint_torques_do_exactly_their_work() {
+        let m = robot("tilted");
+        let dt = 1e-3;
+        let mut p = EnginePlant::new(&m, dt, 4).unwrap();
+        let q0 = [0.3, -0.4, 0.05];
+        p.set_state(&state(&q0, &[0.5, -0.5, 0.2]));
+        let energy = |p: &EnginePlant| {
+            let s = p.state();
+            p.kinetic_energy() + m.potential_energy(s.q.as_slice())
+        };
+        let e0 = energy(&p);
+        let mut work = 0.0;
+        let mut work_abs = 0.0;
+        for i in 0..300 {
+            let t = i as f64 * dt;
+            let tau = DVector::from_column_slice(&[
+                2.0 * (3.0 * t).sin(),
+                m.gravity_torque(&q0)[1] + 1.5 * (5.0 * t).cos(),
+                m.gravity_torque(&q0)[2] + 3.0 * (4.0 * t).sin(),
+            ]);
+            let q_before = p.state().q;
+            p.step(&tau, &[]);
+            // τ is held in joint space over the step, so its work is exactly τᵀΔq.
+            let dq = p.state().q - q_before;
+            work += tau.dot(&dq);
+            work_abs += tau.abs().dot(&dq.abs());
+        }
+        let mismatch = (energy(&p) - e0 - work).abs();
+        // What remains is the integrator's first-order energy error: measured
+        // 1.3e-4 of Σ|τ||Δq| at 1 ms × 4 (it shrinks ∝ 1/substeps).
+        assert!(
+            mismatch < 2e-3 * work_abs,
+            "Δ(T+V) − W = {mismatch:e}, Σ|τ||Δq| = {work_abs:e}"
+        );
+    }
+
+    /// (5) A force at the tool point: first-step q̈ ≈ M⁻¹(Jᵀ F − G), the analytic
+    /// plant's mapping of the same force.
+    #[test]
+    fn tool_force_matches_generalized_force() {
+        for (name, q) in [("rrp", [0.4, -0.7, -0.15]), ("tilted", [0.8, -0.6, 0.12])] {
+            let m = robot(name);
+            let f = [LinkForce {
+                body: m.tool.body,
+                point: m.tool.offset,
+                force: Vector3::new(3.0, -2.0, 5.0),
+            }];
+            let tau_f = AnalyticPlant::generalized_force(&m, &q, &f);
+            let fd = m.forward_dynamics(&q, &[0.0; 3], &tau_f);
+            let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            p.set_state(&state(&q, &[0.0; 3]));
+            p.step(&DVector::zeros(3), &f);
+            let err = (p.measured_qdd() - &fd).norm() / fd.norm();
+            assert!(err < 1e-3, "{name}: {err:e}: {} vs {fd}", p.measured_qdd());
+            // And the force is not left behind for the next step.
+            p.set_state(&state(&q, &[0.0; 3]));
+            p.step(&DVector::zeros(3), &[]);
+            let free = m.forward_dynamics(&q, &[0.0; 3], &DVector::zeros(3));
+            assert!((p.measured_qdd() - &free).norm() < 1e-3 * free.norm().max(1.0));
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! Reports: what a run or a command shows a person (terminal tables, plots)
+//! and writes for tools (CSV, JSON), always through [`output`] so files are whole.
+
+pub mod convergence;
+pub mod model_report;
+pub mod output;
+pub mod plot;
+pub mod progress;
+pub mod run_plots;
+pub mod run_report;
+
+pub use model_report::ModelReport;

@@ -1,0 +1,88 @@
+//! `tsm-testbed model`: the model's quantities at one state, for a person
+//! (text) or a tool (JSON with exactly the keys p, J, M, h, tau, F).
+
+use crate::model::Model;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// p = f(q), J, M(q), h = H + G, τ = ID(q, q̇, q̈), F_model(q, q̇, q̈) (DESIGN §2).
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelReport {
+    pub p: Vec<f64>,
+    #[serde(rename = "J")]
+    pub j: Vec<Vec<f64>>,
+    #[serde(rename = "M")]
+    pub m: Vec<Vec<f64>>,
+    pub h: Vec<f64>,
+    pub tau: Vec<f64>,
+    #[serde(rename = "F")]
+    pub f: Vec<f64>,
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|r| m.row(r).iter().copied().collect())
+        .collect()
+}
+
+fn vec(v: &DVector<f64>) -> Vec<f64> {
+    v.iter().copied().collect()
+}
+
+impl ModelReport {
+    pub fn at(model: &Model, q: &[f64], qd: &[f64], qdd: &[f64]) -> ModelReport {
+        ModelReport {
+            p: vec(&model.task_position(q)),
+            j: rows(&model.task_jacobian(q)),
+            m: rows(&model.mass_matrix(q)),
+            h: vec(&model.bias(q, qd)),
+            tau: vec(&model.inverse_dynamics(q, qd, qdd)),
+            f: vec(&model.f_model(q, qd, qdd)),
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plain numbers serialize")
+    }
+
+    /// A human-readable block, one quantity per paragraph.
+    pub fn to_text(&self, model: &Model) -> String {
+        let mut s = String::new();
+        let names: Vec<&str> = model.chain.links.iter().map(|l| l.joint.name.as_str()).collect();
+        s += &format!(
+            "robot \"{}\": n = {} joints ({}), tool point = origin of link \"{}\", task axes {}\n",
+            model.chain.name,
+            model.dof(),
+            names.join(", "),
+            model.tool.link,
+            model
+                .task_axes
+                .iter()
+                .map(|&a| ["x", "y", "z"][a])
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        let v = |x: &[f64]| {
+            x.iter()
+                .map(|v| format!("{v:>14.8}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        s += &format!("p   = [{}]  m (task position)\n", v(&self.p));
+        s += "J   = (m × n, m/rad | m/m)\n";
+        for r in &self.j {
+            s += &format!("      [{}]\n", v(r));
+        }
+        s += "M   = (n × n, kg·m² | kg)\n";
+        for r in &self.m {
+            s += &format!("      [{}]\n", v(r));
+        }
+        s += &format!("h   = [{}]  H + G (N·m | N)\n", v(&self.h));
+        s += &format!("tau = [{}]  ID(q, q̇, q̈) (N·m | N)\n", v(&self.tau));
+        s += &format!(
+            "F   = [{}]  F_model = ∂ID/∂q·q̇ + ∂ID/∂q̇·q̈ (N·m/s | N/s)\n",
+            v(&self.f)
+        );
+        s
+    }
+}

@@ -1,0 +1,250 @@
+//! The report of a closed-loop run: metrics (summary.json), the log
+//! (log.csv), plots, and the terminal table.
+
+use super::output::{CsvOut, numbered, write_file};
+use crate::control::bounds::BoundEstimate;
+use crate::error::Result;
+use crate::scenario::{PlantKind, Scenario};
+use crate::sim::closed_loop::{RunLog, Setup};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Error levels of the convergence times T(ε) (m).
+pub const EPSILONS: [f64; 3] = [1e-3, 1e-4, 1e-5];
+/// Start of the steady-state window for the error floor (s).
+pub const STEADY_FROM: f64 = 2.0;
+/// Start of the window for torque steps (s): after the initial transient.
+pub const DTAU_FROM: f64 = 0.5;
+
+/// The metrics of one run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    /// T(ε): the first time after which ‖e‖ stays below ε (s); None if never.
+    pub convergence_time: BTreeMap<String, Option<f64>>,
+    /// max ‖e‖ over [2 s, end] (m).
+    pub max_error_after_2s: f64,
+    /// RMS ‖e‖ over [2 s, end] (m).
+    pub rms_error_after_2s: f64,
+    /// max over joints and time of |τ| (N·m | N).
+    pub max_abs_tau: f64,
+    /// max over joints and steps after 0.5 s of |τ_{k+1} − τ_k| (N·m | N).
+    pub max_abs_dtau_after_0_5s: f64,
+    /// max |Δτ| / max |τ|.
+    pub dtau_ratio: f64,
+    /// Σ_k ‖τ_{k+1} − τ_k‖₁ (N·m | N): total variation of the torque.
+    pub torque_total_variation: f64,
+    /// ∫ ‖τ‖² dt (N²·m²·s).
+    pub control_effort: f64,
+    /// The run's final time (s) — less than the duration if it failed.
+    pub final_time: f64,
+}
+
+/// ε as a JSON key: "1e-3".
+pub fn eps_key(eps: f64) -> String {
+    format!("{eps:e}")
+}
+
+/// First time after which `norms` (sampled at `t`) stays below `eps`.
+pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
+    match norms.iter().rposition(|&v| v >= eps || v.is_nan()) {
+        None => Some(t[0]),
+        Some(k) if k + 1 < t.len() => Some(t[k + 1]),
+        Some(_) => None,
+    }
+}
+
+impl Metrics {
+    pub fn of(log: &RunLog, dt: f64) -> Metrics {
+        let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
+        let en: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
+        let convergence_time = EPSILONS
+            .iter()
+            .map(|&eps| {
+                (
+                    eps_key(eps),
+                    if log.failure.is_some() {
+                        None
+                    } else {
+                        convergence_time(&t, &en, eps)
+                    },
+                )
+            })
+            .collect();
+        let steady: Vec<f64> = t
+            .iter()
+            .zip(&en)
+            .filter(|(t, _)| **t >= STEADY_FROM - 1e-12)
+            .map(|(_, e)| *e)
+            .collect();
+        let max_error_after_2s = steady.iter().copied().fold(f64::NAN, f64::max);
+        let rms_error_after_2s = (steady.iter().map(|e| e * e).sum::<f64>() / steady.len() as f64).sqrt();
+        let max_abs_tau = log.rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max);
+        let mut max_dtau: f64 = 0.0;
+        let mut tv = 0.0;
+        for w in log.rows.windows(2) {
+            let d = &w[1].tau - &w[0].tau;
+            tv += d.lp_norm(1);
+            if w[1].t >= DTAU_FROM {
+                max_dtau = max_dtau.max(d.amax());
+            }
+        }
+        let control_effort = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
+        Metrics {
+            convergence_time,
+            max_error_after_2s,
+            rms_error_after_2s,
+            max_abs_tau,
+            max_abs_dtau_after_0_5s: max_dtau,
+            dtau_ratio: max_dtau / max_abs_tau,
+            torque_total_variation: tv,
+            control_effort,
+            final_time: t.last().copied().unwrap_or(0.0),
+        }
+    }
+}
+
+/// summary.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary<'a> {
+    pub scenario: &'a str,
+    pub description: &'a str,
+    /// "ok", or why the run failed (then the metrics are not a floor).
+    pub status: String,
+    pub plant: PlantKind,
+    pub plant_urdf: String,
+    pub dt: f64,
+    pub substeps: usize,
+    pub duration: f64,
+    pub seed: u64,
+    pub controller: String,
+    /// The controller's configuration and options, as printed.
+    pub options: BTreeMap<String, String>,
+    pub bounds: &'a BoundEstimate,
+    /// Model mismatch: the controller's URDF and scale factors.
+    pub mismatch: serde_json::Value,
+    pub disturbances: serde_json::Value,
+    pub metrics: Metrics,
+}
+
+/// Write log.csv and summary.json (and plots) into `dir`; return the terminal table.
+pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result<(Metrics, String)> {
+    let sc: &Scenario = &setup.scenario;
+    let n = setup.plant_model.dof();
+    let m = setup.plant_model.task_dim();
+    let metrics = Metrics::of(log, sc.plant.dt);
+    write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
+    let summary = Summary {
+        scenario: &sc.name,
+        description: &sc.description,
+        status: log
+            .failure
+            .clone()
+            .map_or("ok".into(), |f| format!("failed: {f}")),
+        plant: log.plant,
+        plant_urdf: sc.plant.urdf.display().to_string(),
+        dt: sc.plant.dt,
+        substeps: sc.plant.substeps,
+        duration: sc.duration,
+        seed: sc.seed,
+        controller: log.controller.clone(),
+        options: log.description.iter().cloned().collect(),
+        bounds: &setup.bounds,
+        mismatch: serde_json::to_value(&sc.model).expect("plain data"),
+        disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
+        metrics: metrics.clone(),
+    };
+    write_file(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .expect("plain data")
+            .as_bytes(),
+    )?;
+    if plots {
+        super::run_plots::write_plots(dir, setup, log)?;
+    }
+    Ok((metrics.clone(), table(sc, log, &metrics)))
+}
+
+fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) -> Result<()> {
+    let mut header = vec!["t".to_string()];
+    for (p, k) in [
+        ("q", n),
+        ("qd", n),
+        ("qdd", n),
+        ("p", m),
+        ("pd", m),
+        ("e", m),
+        ("s", m),
+        ("tau", n),
+    ] {
+        header.extend(numbered(p, k));
+    }
+    header.push("gamma".into());
+    let mut csv = CsvOut::create(path, &header)?;
+    let mut row = Vec::with_capacity(header.len());
+    for (k, r) in log.rows.iter().enumerate() {
+        if k % every != 0 && k + 1 != log.rows.len() {
+            continue;
+        }
+        row.clear();
+        row.push(r.t);
+        for v in [&r.q, &r.qd, &r.qdd, &r.p, &r.pd, &r.e, &r.s, &r.tau] {
+            row.extend(v.iter());
+        }
+        row.push(r.gamma);
+        csv.row(&row)?;
+    }
+    csv.commit()
+}
+
+fn fmt_time(t: &Option<f64>) -> String {
+    t.map_or("never".into(), |t| format!("{t:.3} s"))
+}
+
+/// The short terminal table of a run.
+pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
+    let mut s = String::new();
+    s += &format!(
+        "scenario \"{}\" on the {:?} plant ({}), {} s at dt = {} s × {} substeps\n",
+        sc.name,
+        log.plant,
+        sc.plant.urdf.display(),
+        sc.duration,
+        sc.plant.dt,
+        sc.plant.substeps
+    );
+    for (k, v) in &log.description {
+        s += &format!("  {k:<36} {v}\n");
+    }
+    if let Some(f) = &log.failure {
+        s += &format!(
+            "  FAILED: {f}\n  (the numbers below describe the run up to the failure; they are not an error floor)\n"
+        );
+    }
+    for eps in EPSILONS {
+        s += &format!(
+            "  T(‖e‖ < {:<5})                       {}\n",
+            eps_key(eps),
+            fmt_time(&m.convergence_time[&eps_key(eps)])
+        );
+    }
+    s += &format!(
+        "  max ‖e‖ after {STEADY_FROM} s                     {:.3e} m\n",
+        m.max_error_after_2s
+    );
+    s += &format!(
+        "  RMS ‖e‖ after {STEADY_FROM} s                     {:.3e} m\n",
+        m.rms_error_after_2s
+    );
+    s += &format!(
+        "  max |τ|                              {:.3} N·m\n",
+        m.max_abs_tau
+    );
+    s += &format!(
+        "  max |Δτ| per step after {DTAU_FROM} s         {:.4} N·m ({:.2} % of max |τ|)\n",
+        m.max_abs_dtau_after_0_5s,
+        100.0 * m.dtau_ratio
+    );
+    s
+}

@@ -1,0 +1,6 @@
+//! Simulation loops: [`closed_loop`] (a scenario: plant, sensor, controller),
+//! [`open_loop`] (both plants under one torque sequence), and the [`sensor`].
+
+pub mod closed_loop;
+pub mod open_loop;
+pub mod sensor;

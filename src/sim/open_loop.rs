@@ -1,0 +1,305 @@
+//! Open-loop comparison of the engine plant and the analytic plant
+//! (`tsm-testbed compare --open-loop` / `--free-motion`): same robot, same
+//! initial state, same torque sequence; the only differences left are the
+//! engine's own numerics (DESIGN §6).
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
+use crate::report::output::{CsvOut, numbered};
+use nalgebra::DVector;
+use std::path::Path;
+
+/// Substeps of the analytic (RK4) reference: its error is ~1e-12 rad, far
+/// below the engine's, so the difference measures the engine alone.
+pub const ANALYTIC_SUBSTEPS: usize = 4;
+
+/// A joint-torque sequence over time.
+#[derive(Debug, Clone)]
+pub enum TorqueProgram {
+    /// τ_i(t) = G_i(q0) + a_i [sin(2π f_i t + φ_i) + ½ sin(2π g_i t + ψ_i)] with
+    /// a_i = 5 % of joint i's URDF effort limit (1 N·m or N when it has none),
+    /// f_i = 0.5 + 0.2 i Hz, g_i = 1.3 + 0.6 i Hz, φ_i = 0.7 i, ψ_i = 0.3 + 1.1 i:
+    /// smooth, several frequencies per joint, about the gravity torque of the
+    /// start so a vertical prismatic joint does not simply fall.
+    MultiSine { amplitude: Vec<f64>, offset: Vec<f64> },
+    /// Rows (t, τ) from a CSV, zero-order hold between rows.
+    Table { t: Vec<f64>, tau: Vec<Vec<f64>> },
+    /// τ = 0.
+    Zero(usize),
+}
+
+impl TorqueProgram {
+    pub fn multi_sine(model: &Model, q0: &[f64]) -> TorqueProgram {
+        let g = model.gravity_torque(q0);
+        TorqueProgram::MultiSine {
+            amplitude: model
+                .chain
+                .links
+                .iter()
+                .map(|l| 0.05 * l.joint.effort.unwrap_or(20.0))
+                .collect(),
+            offset: g.iter().copied().collect(),
+        }
+    }
+
+    /// Read a torque CSV with header `t,tau1,…,taun` (s, N·m | N).
+    pub fn from_csv(path: &Path, n: usize) -> Result<TorqueProgram> {
+        let fix_header = format!("the first line must be t,{}", numbered("tau", n).join(","));
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .map_err(|e| {
+                Error::new(
+                    "torque CSV",
+                    format!("cannot read it: {e}"),
+                    "pass an existing CSV file",
+                )
+                .in_file(path)
+            })?;
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(|e| Error::new("header", e.to_string(), fix_header.clone()).in_file(path))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let mut expected = vec!["t".to_string()];
+        expected.extend(numbered("tau", n));
+        if header != expected {
+            return Err(Error::new(
+                "header",
+                format!("found columns {:?}, the robot has {n} joints", header),
+                fix_header,
+            )
+            .in_file(path));
+        }
+        let (mut ts, mut taus) = (Vec::new(), Vec::new());
+        for (i, rec) in rdr.records().enumerate() {
+            let line = i + 2;
+            let rec = rec.map_err(|e| {
+                Error::new(
+                    format!("line {line}"),
+                    e.to_string(),
+                    "give n + 1 numbers per row",
+                )
+                .in_file(path)
+            })?;
+            let vals: Vec<f64> = rec
+                .iter()
+                .map(|s| s.parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|e| {
+                    Error::new(
+                        format!("line {line}"),
+                        format!("not a number: {e}"),
+                        "write plain decimal numbers",
+                    )
+                    .in_file(path)
+                })?;
+            if vals.iter().any(|v| !v.is_finite()) {
+                return Err(Error::new(
+                    format!("line {line}"),
+                    "NaN or infinite value",
+                    "write finite numbers",
+                )
+                .in_file(path));
+            }
+            if let Some(&last) = ts.last()
+                && vals[0] <= last
+            {
+                return Err(Error::new(
+                    format!("line {line} column t"),
+                    format!("t = {} does not increase (previous row t = {last})", vals[0]),
+                    "sort the rows by strictly increasing time",
+                )
+                .in_file(path));
+            }
+            ts.push(vals[0]);
+            taus.push(vals[1..].to_vec());
+        }
+        match ts.first() {
+            None => Err(Error::new(
+                "rows",
+                "the file has a header but no rows",
+                "add at least the row for t = 0",
+            )
+            .in_file(path)),
+            Some(&t0) if t0 != 0.0 => Err(Error::new(
+                "line 2 column t",
+                format!("the first row is at t = {t0}, so the torque before it is undefined"),
+                "start the table at t = 0",
+            )
+            .in_file(path)),
+            _ => Ok(TorqueProgram::Table { t: ts, tau: taus }),
+        }
+    }
+
+    /// τ(t).
+    pub fn at(&self, t: f64) -> DVector<f64> {
+        match self {
+            TorqueProgram::MultiSine { amplitude, offset } => DVector::from_iterator(
+                amplitude.len(),
+                amplitude.iter().zip(offset).enumerate().map(|(i, (a, g))| {
+                    let i = i as f64;
+                    let tau = std::f64::consts::TAU;
+                    g + a
+                        * ((tau * (0.5 + 0.2 * i) * t + 0.7 * i).sin()
+                            + 0.5 * (tau * (1.3 + 0.6 * i) * t + 0.3 + 1.1 * i).sin())
+                }),
+            ),
+            TorqueProgram::Table { t: ts, tau } => {
+                let k = ts.partition_point(|&tk| tk <= t).saturating_sub(1);
+                DVector::from_column_slice(&tau[k])
+            }
+            TorqueProgram::Zero(n) => DVector::zeros(*n),
+        }
+    }
+}
+
+/// Settings of one open-loop comparison.
+#[derive(Debug, Clone)]
+pub struct OpenLoopSpec {
+    pub dt: f64,
+    pub substeps: usize,
+    pub duration: f64,
+    pub initial: JointState,
+}
+
+/// What one comparison measured.
+#[derive(Debug, Clone)]
+pub struct OpenLoopResult {
+    pub substeps: usize,
+    /// Times of the samples (s), one per step, starting at 0.
+    pub t: Vec<f64>,
+    pub engine: Vec<JointState>,
+    pub analytic: Vec<JointState>,
+    /// max over joints and time of |q_engine − q_analytic| (rad | m).
+    pub max_q_diff: f64,
+    /// (t, max |Δq| over [0, t]) at 1/8, 1/4, 1/2 and all of the duration.
+    pub growth: Vec<(f64, f64)>,
+}
+
+/// Run both plants from `spec.initial` under `program`.
+pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Result<OpenLoopResult> {
+    let steps = (spec.duration / spec.dt).round() as usize;
+    let mut engine = EnginePlant::new(model, spec.dt, spec.substeps)?;
+    let mut analytic = AnalyticPlant::new(model.clone(), spec.dt, ANALYTIC_SUBSTEPS);
+    engine.set_state(&spec.initial);
+    analytic.set_state(&spec.initial);
+    let mut res = OpenLoopResult {
+        substeps: spec.substeps,
+        t: Vec::with_capacity(steps + 1),
+        engine: Vec::with_capacity(steps + 1),
+        analytic: Vec::with_capacity(steps + 1),
+        max_q_diff: 0.0,
+        growth: Vec::new(),
+    };
+    let mut running_max = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let t = k as f64 * spec.dt;
+        let (se, sa) = (engine.state(), analytic.state());
+        if !se.q.iter().chain(se.qd.iter()).all(|v| v.is_finite()) {
+            return Err(Error::new(
+                "engine plant",
+                format!("the state became non-finite at t = {t:.4} s"),
+                "lower the torque amplitude or dt, or raise --substeps",
+            ));
+        }
+        res.max_q_diff = res.max_q_diff.max((&se.q - &sa.q).amax());
+        running_max.push(res.max_q_diff);
+        res.t.push(t);
+        res.engine.push(se);
+        res.analytic.push(sa);
+        if k < steps {
+            let tau = program.at(t);
+            engine.step(&tau, &[]);
+            analytic.step(&tau, &[]);
+        }
+    }
+    for frac in [0.125, 0.25, 0.5, 1.0] {
+        let k = ((steps as f64) * frac).round() as usize;
+        res.growth.push((res.t[k], running_max[k]));
+    }
+    Ok(res)
+}
+
+/// Write `DIR/open_loop.csv`: t, engine_q*, engine_qd*, analytic_q*, analytic_qd*.
+pub fn write_csv(res: &OpenLoopResult, n: usize, path: &Path) -> Result<()> {
+    let mut header = vec!["t".to_string()];
+    for side in ["engine", "analytic"] {
+        header.extend(numbered(&format!("{side}_q"), n));
+        header.extend(numbered(&format!("{side}_qd"), n));
+    }
+    let mut csv = CsvOut::create(path, &header)?;
+    let mut row = Vec::with_capacity(header.len());
+    for k in 0..res.t.len() {
+        row.clear();
+        row.push(res.t[k]);
+        for s in [&res.engine[k], &res.analytic[k]] {
+            row.extend(s.q.iter());
+            row.extend(s.qd.iter());
+        }
+        csv.row(&row)?;
+    }
+    csv.commit()
+}
+
+/// Kinetic-energy drift of free motion (τ = 0) on one plant.
+#[derive(Debug, Clone)]
+pub struct EnergyDrift {
+    pub plant: &'static str,
+    pub substeps: usize,
+    /// Initial kinetic + potential energy (J).
+    pub initial: f64,
+    /// (E(T) − E(0)) / E(0).
+    pub final_relative: f64,
+    /// max over t of |E(t) − E(0)| / E(0).
+    pub max_relative: f64,
+}
+
+/// Free motion from `initial` with zero torque for `duration` on both plants;
+/// energy = kinetic + potential of the model (joint damping included in the
+/// plants, so a damped URDF shows its dissipation).
+pub fn free_motion_drift(
+    model: &Model,
+    initial: &JointState,
+    dt: f64,
+    substeps: usize,
+    duration: f64,
+) -> Result<Vec<EnergyDrift>> {
+    let steps = (duration / dt).round() as usize;
+    let energy = |s: &JointState| {
+        model.kinetic_energy(s.q.as_slice(), s.qd.as_slice()) + model.potential_energy(s.q.as_slice())
+    };
+    let mut out = Vec::new();
+    let mut plants: Vec<(&'static str, usize, Box<dyn Plant>)> = vec![
+        (
+            "engine",
+            substeps,
+            Box::new(EnginePlant::new(model, dt, substeps)?),
+        ),
+        (
+            "analytic",
+            ANALYTIC_SUBSTEPS,
+            Box::new(AnalyticPlant::new(model.clone(), dt, ANALYTIC_SUBSTEPS)),
+        ),
+    ];
+    let tau = DVector::zeros(model.dof());
+    for (name, sub, plant) in plants.iter_mut() {
+        plant.set_state(initial);
+        let e0 = energy(initial);
+        let mut max_rel: f64 = 0.0;
+        for _ in 0..steps {
+            plant.step(&tau, &[]);
+            max_rel = max_rel.max(((energy(&plant.state()) - e0) / e0).abs());
+        }
+        out.push(EnergyDrift {
+            plant: name,
+            substeps: *sub,
+            initial: e0,
+            final_relative: (energy(&plant.state()) - e0) / e0,
+            max_relative: max_rel,
+        });
+    }
+    Ok(out)
+}

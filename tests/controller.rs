@@ -1,0 +1,219 @@
+//! Unit-level checks of the finite-time law (DESIGN §2–§4) against
+//! computations made independently in the test.
+
+use nalgebra::{DMatrix, DVector};
+use std::path::Path;
+use tsm_testbed::control::bounds::{self, BoundEstimate, JointRegion, MHatKind};
+use tsm_testbed::control::finite_time::{FHatMode, FiniteTimeConfig, MHatChoice};
+use tsm_testbed::control::{Controller, FiniteTimeController, FiniteTimeGains, Measurement, sig};
+use tsm_testbed::model::Model;
+use tsm_testbed::trajectory::TaskReference;
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+
+fn plain_bounds(mu: f64, rho: f64) -> BoundEstimate {
+    BoundEstimate {
+        safety: 1.0,
+        samples: 0,
+        region: JointRegion { lower: vec![0.0; 2], upper: vec![0.0; 2] },
+        lambda: 0.0,
+        lambda_cap: 0.0,
+        mu,
+        rho,
+        lambda_max: 0.0,
+        c3: 0.0,
+        c4_dyn: 0.0,
+        c4_kin: 0.0,
+        c5_dyn: 0.0,
+        c5_kin: 0.0,
+        c6: 0.0,
+    }
+}
+
+fn config(mhat: MHatChoice) -> FiniteTimeConfig {
+    FiniteTimeConfig {
+        gains: FiniteTimeGains::triple_pole(8.0, 0.9),
+        eta: 0.05,
+        period: 1e-3,
+        f_hat: FHatMode::ModelFree,
+        m_hat: mhat,
+        compensate_kinematics: false,
+        boundary_layer: None,
+    }
+}
+
+fn meas(q: [f64; 2], qd: [f64; 2], qdd: [f64; 2]) -> Measurement {
+    Measurement { q: DVector::from_row_slice(&q), qd: DVector::from_row_slice(&qd), qdd: DVector::from_row_slice(&qdd) }
+}
+
+#[test]
+fn sig_is_signed_power() {
+    let x = DVector::from_row_slice(&[-8.0, 0.0, 0.25]);
+    let y = sig(&x, 1.0 / 3.0);
+    assert!((y[0] + 2.0).abs() < 1e-12 && y[1] == 0.0 && (y[2] - 0.25f64.powf(1.0 / 3.0)).abs() < 1e-15);
+}
+
+/// s(0) = 0 whatever the initial error, and the law reproduces DESIGN §4 by
+/// hand on the second period: s = ë₁ − ë₀ − h w₀, γ = (ρ‖p⃛_d + w‖ + W + η)/(1 − ρ)
+/// with W = 0 (F̂ = 0, every c = 0, no disturbance), u = p⃛_d + w − γ s/‖s‖,
+/// v̇ = Jᵀ μ u, τ = v + (h/2) v̇.
+#[test]
+fn law_reproduces_a_hand_computed_case() {
+    let model = scara();
+    let (mu, rho) = (0.8, 0.5);
+    let mut c = FiniteTimeController::new(model.clone(), config(MHatChoice::ScaledIdentity), plain_bounds(mu, rho), Box::new(|_, _| 0.0));
+    let r = TaskReference {
+        p: DVector::from_row_slice(&[0.45, 0.2]),
+        v: DVector::from_row_slice(&[0.01, -0.02]),
+        a: DVector::from_row_slice(&[0.1, 0.05]),
+        j: DVector::from_row_slice(&[0.3, -0.4]),
+    };
+    let m0 = meas([0.2, 1.4], [0.1, -0.2], [0.5, 0.3]);
+    let out0 = c.update(0.0, &m0, &r);
+    assert_eq!(out0.s.norm(), 0.0, "s(0) = 0");
+
+    // Task errors at t = 0 and h, by hand from the closed-form SCARA kinematics.
+    let (l1, l2) = (0.4, 0.3);
+    let task = |m: &Measurement| {
+        let (q1, q2) = (m.q[0], m.q[1]);
+        let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
+        let p = DVector::from_row_slice(&[l1 * c1 + l2 * c12, l1 * s1 + l2 * s12]);
+        let j = DMatrix::from_row_slice(2, 2, &[-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12]);
+        let w12 = m.qd[0] + m.qd[1];
+        // J̇ q̇ = −(l1 q̇1² c1 + l2 w12² c12, l1 q̇1² s1 + l2 w12² s12)
+        let jdqd = DVector::from_row_slice(&[
+            -(l1 * m.qd[0].powi(2) * c1 + l2 * w12 * w12 * c12),
+            -(l1 * m.qd[0].powi(2) * s1 + l2 * w12 * w12 * s12),
+        ]);
+        let pd = &j * &m.qd;
+        let pdd = &j * &m.qdd + jdqd;
+        (p - &r.p, pd - &r.v, pdd - &r.a, j)
+    };
+    let (a1, a2, a3) = (0.75, 0.9 / 1.1, 0.9);
+    let w_of = |e: &DVector<f64>, ed: &DVector<f64>, edd: &DVector<f64>| {
+        DVector::from_fn(2, |i, _| {
+            let sg = |x: f64, a: f64| x.abs().powf(a) * x.signum();
+            -512.0 * sg(e[i], a1) - 192.0 * sg(ed[i], a2) - 24.0 * sg(edd[i], a3)
+        })
+    };
+    let (e0, ed0, edd0, j0) = task(&m0);
+    let w0 = w_of(&e0, &ed0, &edd0);
+    // First period: s = 0 → u = p⃛_d + w, v(0) = ID_model(q, q̇, q̈).
+    let v0 = model.inverse_dynamics(m0.q.as_slice(), m0.qd.as_slice(), m0.qdd.as_slice());
+    let vdot0 = j0.transpose() * (&r.j + &w0) * mu;
+    assert!((&out0.tau - (&v0 + &vdot0 * 0.5e-3)).norm() < 1e-12);
+
+    let m1 = meas([0.2001, 1.3998], [0.11, -0.21], [0.7, 0.1]);
+    let out1 = c.update(1e-3, &m1, &r);
+    let (e1, ed1, edd1, j1) = task(&m1);
+    let s1 = &edd1 - &edd0 - &w0 * 1e-3;
+    assert!((&out1.s - &s1).norm() < 1e-12, "{} vs {}", out1.s, s1);
+    let w1 = w_of(&e1, &ed1, &edd1);
+    let feed = &r.j + &w1;
+    let gamma = (rho * feed.norm() + 0.05) / (1.0 - rho);
+    assert!((out1.gamma - gamma).abs() < 1e-12 * gamma);
+    let u = feed - &s1 / s1.norm() * gamma;
+    let v1 = &v0 + &vdot0 * 1e-3;
+    let vdot1 = j1.transpose() * u * mu;
+    assert!((&out1.tau - (&v1 + &vdot1 * 0.5e-3)).norm() < 1e-12, "{} vs {}", out1.tau, v1 + vdot1 * 0.5e-3);
+}
+
+/// The default path (M̂ = μ I) inverts neither J nor J M⁻¹ Jᵀ: at an exactly
+/// singular configuration (q2 = 0, det J = 0) it returns finite torques,
+/// while the damped task-space option with ε_d = 0 must invert a singular matrix.
+#[test]
+fn default_path_needs_no_inverse_of_j() {
+    let model = scara();
+    assert_eq!(model.task_jacobian(&[0.3, 0.0]).determinant().abs() < 1e-15, true);
+    let mut c = FiniteTimeController::new(model.clone(), config(MHatChoice::ScaledIdentity), plain_bounds(0.8, 0.5), Box::new(|_, _| 0.0));
+    let r = TaskReference::at_rest(DVector::from_row_slice(&[0.65, 0.2]));
+    for k in 0..3 {
+        let out = c.update(k as f64 * 1e-3, &meas([0.3, 0.0], [0.0, 0.0], [0.0, 0.0]), &r);
+        assert!(out.tau.iter().all(|v| v.is_finite()), "{}", out.tau);
+    }
+    let undamped = FiniteTimeController::new(model, config(MHatChoice::DampedTaskInertia { eps_d: 0.0 }), plain_bounds(0.8, 0.5), Box::new(|_, _| 0.0));
+    let j = undamped_j();
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| undamped.m_hat(&[0.3, 0.0], &j)));
+    assert!(result.is_err() || result.unwrap().iter().any(|v| !v.is_finite() || v.abs() > 1e12));
+}
+
+fn undamped_j() -> DMatrix<f64> {
+    scara().task_jacobian(&[0.3, 0.0])
+}
+
+/// The sampled estimate agrees with a brute-force dense grid over the same
+/// region (the SCARA's quantities depend on q2 only, so a 400-point grid in q2
+/// is dense): within 1 % for every bound.
+#[test]
+fn bound_estimator_agrees_with_dense_sampling() {
+    let model = scara();
+    let region = JointRegion { lower: vec![-0.5, 0.6], upper: vec![0.8, 2.2] };
+    let est = bounds::estimate(&model, &region, 400, 1.0, MHatKind::ScaledIdentity);
+    let (mut lo, mut hi, mut c3, mut lmax) = (f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
+    let (mut c4d, mut c4k, mut c5d, mut c5k) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for i in 0..=400 {
+        let q2 = 0.6 + 1.6 * i as f64 / 400.0;
+        let q = [0.1, q2];
+        // Independent pieces: eigenvalues of J M⁻¹ Jᵀ from the closed form's 2 × 2 algebra.
+        let m = model.mass_matrix(&q);
+        let minv = m.try_inverse().unwrap();
+        let j = model.task_jacobian(&q);
+        let a = &j * &minv * j.transpose();
+        let (tr, det) = (a[(0, 0)] + a[(1, 1)], a.determinant());
+        let disc = (tr * tr / 4.0 - det).sqrt();
+        lo = lo.min(tr / 2.0 - disc);
+        hi = hi.max(tr / 2.0 + disc);
+        c3 = c3.max(j.norm());
+        lmax = lmax.max(minv.norm());
+        let pb = bounds::at_point(&model, &q);
+        c4d = c4d.max(pb.c4_dyn);
+        c4k = c4k.max(pb.c4_kin);
+        c5d = c5d.max(pb.c5_dyn);
+        c5k = c5k.max(pb.c5_kin);
+    }
+    let close = |a: f64, b: f64| (a - b).abs() <= 0.01 * b.abs();
+    assert!(close(est.lambda, lo), "λ {} vs {lo}", est.lambda);
+    assert!(close(est.lambda_cap, hi), "Λ {} vs {hi}", est.lambda_cap);
+    assert!(close(est.c3, c3) && close(est.lambda_max, lmax));
+    // Dynamic and kinematic shares are bounded separately (so either can be dropped).
+    assert!(close(est.c4_dyn, c4d) && close(est.c4_kin, c4k), "c4 {} {} vs {c4d} {c4k}", est.c4_dyn, est.c4_kin);
+    assert!(close(est.c5_dyn, c5d) && close(est.c5_kin, c5k), "c5 {} {} vs {c5d} {c5k}", est.c5_dyn, est.c5_kin);
+    assert!((est.mu - 2.0 / (est.lambda + est.lambda_cap)).abs() < 1e-15);
+    assert!((est.rho - (est.lambda_cap - est.lambda) / (est.lambda_cap + est.lambda)).abs() < 1e-15);
+}
+
+/// ‖∂J/∂q‖ and ‖∂²J/∂q²‖ inside c4, c5 against finite differences of J.
+#[test]
+fn jacobian_derivative_norms_match_finite_differences() {
+    let model = scara();
+    let q = [0.4, 1.1];
+    let pb = bounds::at_point(&model, &q);
+    let h = 1e-5;
+    let mut dj2 = 0.0;
+    let mut ddj2 = 0.0;
+    for k in 0..2 {
+        let mut qp = q;
+        let mut qm = q;
+        qp[k] += h;
+        qm[k] -= h;
+        let d = (model.task_jacobian(&qp) - model.task_jacobian(&qm)) / (2.0 * h);
+        dj2 += d.norm_squared();
+        for l in 0..2 {
+            let f = |dq: [f64; 2]| model.task_jacobian(&[q[0] + dq[0], q[1] + dq[1]]);
+            let mut ek = [0.0; 2];
+            let mut el = [0.0; 2];
+            ek[k] = h * 10.0;
+            el[l] = h * 10.0;
+            let pp = f([ek[0] + el[0], ek[1] + el[1]]);
+            let pm = f([ek[0] - el[0], ek[1] - el[1]]);
+            let mp = f([-ek[0] + el[0], -ek[1] + el[1]]);
+            let mm = f([-ek[0] - el[0], -ek[1] - el[1]]);
+            let dd = (pp - pm - mp + mm) / (4.0 * 1e-8);
+            ddj2 += dd.norm_squared();
+        }
+    }
+    assert!((pb.c4_kin - 3.0 * dj2.sqrt()).abs() < 1e-8);
+    assert!((pb.c5_kin - ddj2.sqrt()).abs() < 1e-5 * ddj2.sqrt(), "{} vs {}", pb.c5_kin, ddj2.sqrt());
+}
