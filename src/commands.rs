@@ -95,8 +95,25 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     }
     let model = Model::from_urdf(&o.urdf, None)?;
     let n = model.dof();
+    // Default start: half way to each joint's upper limit (0 for a continuous
+    // joint) — away from the SCARA's stretched singularity at q = 0.
+    let default_q0: Vec<f64> = model
+        .chain
+        .links
+        .iter()
+        .map(|l| {
+            if l.joint.upper.is_finite() {
+                0.5 * l.joint.upper
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let initial = JointState {
-        q: DVector::from_vec(joint_vector("--q0", o.q0.as_deref(), n)?),
+        q: DVector::from_vec(match &o.q0 {
+            Some(_) => joint_vector("--q0", o.q0.as_deref(), n)?,
+            None => default_q0,
+        }),
         qd: DVector::from_vec(joint_vector("--qd0", o.qd0.as_deref(), n)?),
     };
     Ok((model, initial))
@@ -178,9 +195,9 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
         o.duration,
         "plant",
         "substeps",
-        "E(0) (J)",
-        "(E(T)−E0)/E0",
-        "max |ΔE|/E0"
+        "K(0) (J)",
+        "(E(T)−E0)/K0",
+        "max |ΔE|/K0"
     );
     for &sub in &o.substeps {
         for d in open_loop::free_motion_drift(&model, &initial, o.dt, sub, o.duration)? {
@@ -189,7 +206,7 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
             }
             s += &format!(
                 "{:>9} {:>9} {:>14.6} {:>16.4e} {:>16.4e}\n",
-                d.plant, d.substeps, d.initial, d.final_relative, d.max_relative
+                d.plant, d.substeps, d.initial_kinetic, d.final_relative, d.max_relative
             );
         }
     }

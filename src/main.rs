@@ -110,7 +110,7 @@ enum Command {
         /// Simulated time (s); default 2 s open loop, 10 s free motion.
         #[arg(long)]
         duration: Option<f64>,
-        /// Initial joint positions (default 0).
+        /// Initial joint positions (default: half of each joint's upper limit).
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         q0: Option<Vec<f64>>,
         /// Initial joint velocities (default 0 open loop; ±1.5 free motion).

@@ -17,7 +17,10 @@ fn plain_bounds(mu: f64, rho: f64) -> BoundEstimate {
     BoundEstimate {
         safety: 1.0,
         samples: 0,
-        region: JointRegion { lower: vec![0.0; 2], upper: vec![0.0; 2] },
+        region: JointRegion {
+            lower: vec![0.0; 2],
+            upper: vec![0.0; 2],
+        },
         lambda: 0.0,
         lambda_cap: 0.0,
         mu,
@@ -45,7 +48,11 @@ fn config(mhat: MHatChoice) -> FiniteTimeConfig {
 }
 
 fn meas(q: [f64; 2], qd: [f64; 2], qdd: [f64; 2]) -> Measurement {
-    Measurement { q: DVector::from_row_slice(&q), qd: DVector::from_row_slice(&qd), qdd: DVector::from_row_slice(&qdd) }
+    Measurement {
+        q: DVector::from_row_slice(&q),
+        qd: DVector::from_row_slice(&qd),
+        qdd: DVector::from_row_slice(&qdd),
+    }
 }
 
 #[test]
@@ -63,7 +70,12 @@ fn sig_is_signed_power() {
 fn law_reproduces_a_hand_computed_case() {
     let model = scara();
     let (mu, rho) = (0.8, 0.5);
-    let mut c = FiniteTimeController::new(model.clone(), config(MHatChoice::ScaledIdentity), plain_bounds(mu, rho), Box::new(|_, _| 0.0));
+    let mut c = FiniteTimeController::new(
+        model.clone(),
+        config(MHatChoice::ScaledIdentity),
+        plain_bounds(mu, rho),
+        Box::new(|_, _| 0.0),
+    );
     let r = TaskReference {
         p: DVector::from_row_slice(&[0.45, 0.2]),
         v: DVector::from_row_slice(&[0.01, -0.02]),
@@ -80,7 +92,11 @@ fn law_reproduces_a_hand_computed_case() {
         let (q1, q2) = (m.q[0], m.q[1]);
         let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
         let p = DVector::from_row_slice(&[l1 * c1 + l2 * c12, l1 * s1 + l2 * s12]);
-        let j = DMatrix::from_row_slice(2, 2, &[-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12]);
+        let j = DMatrix::from_row_slice(
+            2,
+            2,
+            &[-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12],
+        );
         let w12 = m.qd[0] + m.qd[1];
         // J̇ q̇ = −(l1 q̇1² c1 + l2 w12² c12, l1 q̇1² s1 + l2 w12² s12)
         let jdqd = DVector::from_row_slice(&[
@@ -117,7 +133,12 @@ fn law_reproduces_a_hand_computed_case() {
     let u = feed - &s1 / s1.norm() * gamma;
     let v1 = &v0 + &vdot0 * 1e-3;
     let vdot1 = j1.transpose() * u * mu;
-    assert!((&out1.tau - (&v1 + &vdot1 * 0.5e-3)).norm() < 1e-12, "{} vs {}", out1.tau, v1 + vdot1 * 0.5e-3);
+    assert!(
+        (&out1.tau - (&v1 + &vdot1 * 0.5e-3)).norm() < 1e-12,
+        "{} vs {}",
+        out1.tau,
+        v1 + vdot1 * 0.5e-3
+    );
 }
 
 /// The default path (M̂ = μ I) inverts neither J nor J M⁻¹ Jᵀ: at an exactly
@@ -126,14 +147,24 @@ fn law_reproduces_a_hand_computed_case() {
 #[test]
 fn default_path_needs_no_inverse_of_j() {
     let model = scara();
-    assert_eq!(model.task_jacobian(&[0.3, 0.0]).determinant().abs() < 1e-15, true);
-    let mut c = FiniteTimeController::new(model.clone(), config(MHatChoice::ScaledIdentity), plain_bounds(0.8, 0.5), Box::new(|_, _| 0.0));
+    assert!(model.task_jacobian(&[0.3, 0.0]).determinant().abs() < 1e-15);
+    let mut c = FiniteTimeController::new(
+        model.clone(),
+        config(MHatChoice::ScaledIdentity),
+        plain_bounds(0.8, 0.5),
+        Box::new(|_, _| 0.0),
+    );
     let r = TaskReference::at_rest(DVector::from_row_slice(&[0.65, 0.2]));
     for k in 0..3 {
         let out = c.update(k as f64 * 1e-3, &meas([0.3, 0.0], [0.0, 0.0], [0.0, 0.0]), &r);
         assert!(out.tau.iter().all(|v| v.is_finite()), "{}", out.tau);
     }
-    let undamped = FiniteTimeController::new(model, config(MHatChoice::DampedTaskInertia { eps_d: 0.0 }), plain_bounds(0.8, 0.5), Box::new(|_, _| 0.0));
+    let undamped = FiniteTimeController::new(
+        model,
+        config(MHatChoice::DampedTaskInertia { eps_d: 0.0 }),
+        plain_bounds(0.8, 0.5),
+        Box::new(|_, _| 0.0),
+    );
     let j = undamped_j();
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| undamped.m_hat(&[0.3, 0.0], &j)));
     assert!(result.is_err() || result.unwrap().iter().any(|v| !v.is_finite() || v.abs() > 1e12));
@@ -149,7 +180,10 @@ fn undamped_j() -> DMatrix<f64> {
 #[test]
 fn bound_estimator_agrees_with_dense_sampling() {
     let model = scara();
-    let region = JointRegion { lower: vec![-0.5, 0.6], upper: vec![0.8, 2.2] };
+    let region = JointRegion {
+        lower: vec![-0.5, 0.6],
+        upper: vec![0.8, 2.2],
+    };
     let est = bounds::estimate(&model, &region, 400, 1.0, MHatKind::ScaledIdentity);
     let (mut lo, mut hi, mut c3, mut lmax) = (f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
     let (mut c4d, mut c4k, mut c5d, mut c5k) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
@@ -178,8 +212,18 @@ fn bound_estimator_agrees_with_dense_sampling() {
     assert!(close(est.lambda_cap, hi), "Λ {} vs {hi}", est.lambda_cap);
     assert!(close(est.c3, c3) && close(est.lambda_max, lmax));
     // Dynamic and kinematic shares are bounded separately (so either can be dropped).
-    assert!(close(est.c4_dyn, c4d) && close(est.c4_kin, c4k), "c4 {} {} vs {c4d} {c4k}", est.c4_dyn, est.c4_kin);
-    assert!(close(est.c5_dyn, c5d) && close(est.c5_kin, c5k), "c5 {} {} vs {c5d} {c5k}", est.c5_dyn, est.c5_kin);
+    assert!(
+        close(est.c4_dyn, c4d) && close(est.c4_kin, c4k),
+        "c4 {} {} vs {c4d} {c4k}",
+        est.c4_dyn,
+        est.c4_kin
+    );
+    assert!(
+        close(est.c5_dyn, c5d) && close(est.c5_kin, c5k),
+        "c5 {} {} vs {c5d} {c5k}",
+        est.c5_dyn,
+        est.c5_kin
+    );
     assert!((est.mu - 2.0 / (est.lambda + est.lambda_cap)).abs() < 1e-15);
     assert!((est.rho - (est.lambda_cap - est.lambda) / (est.lambda_cap + est.lambda)).abs() < 1e-15);
 }
@@ -215,5 +259,10 @@ fn jacobian_derivative_norms_match_finite_differences() {
         }
     }
     assert!((pb.c4_kin - 3.0 * dj2.sqrt()).abs() < 1e-8);
-    assert!((pb.c5_kin - ddj2.sqrt()).abs() < 1e-5 * ddj2.sqrt(), "{} vs {}", pb.c5_kin, ddj2.sqrt());
+    assert!(
+        (pb.c5_kin - ddj2.sqrt()).abs() < 1e-5 * ddj2.sqrt(),
+        "{} vs {}",
+        pb.c5_kin,
+        ddj2.sqrt()
+    );
 }

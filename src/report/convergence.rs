@@ -35,12 +35,18 @@ pub fn decade_times(t: &[f64], norms: &[f64], top: f64) -> Vec<Decade> {
     let env = envelope(norms);
     let mut out = Vec::new();
     let mut level = top;
-    let Some(mut t_prev) = crossing(t, &env, level) else { return out };
+    let Some(mut t_prev) = crossing(t, &env, level) else {
+        return out;
+    };
     loop {
         let next = level / 10.0;
         match crossing(t, &env, next) {
             Some(tn) => {
-                out.push(Decade { from: level, to: next, duration: tn - t_prev });
+                out.push(Decade {
+                    from: level,
+                    to: next,
+                    duration: tn - t_prev,
+                });
                 t_prev = tn;
                 level = next;
             }
@@ -72,10 +78,16 @@ mod tests {
         let e: Vec<f64> = t.iter().map(|t| (1.5 - t).max(0.0).powi(2)).collect();
         // Decades are spaced by (T − t) ∝ 10^(−k/2): each takes 1/√10 of the one
         // before; compare those resolved by at least 20 samples.
-        let d: Vec<Decade> = decade_times(&t, &e, 0.1).into_iter().filter(|d| d.duration > 2e-3).collect();
+        let d: Vec<Decade> = decade_times(&t, &e, 0.1)
+            .into_iter()
+            .filter(|d| d.duration > 2e-3)
+            .collect();
         assert!(d.len() >= 3);
         for w in d.windows(2) {
-            assert!((w[1].duration / w[0].duration - 10f64.sqrt().recip()).abs() < 0.05, "{d:?}");
+            assert!(
+                (w[1].duration / w[0].duration - 10f64.sqrt().recip()).abs() < 0.05,
+                "{d:?}"
+            );
         }
     }
 

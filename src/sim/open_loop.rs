@@ -4,7 +4,7 @@
 //! engine's own numerics (DESIGN §6).
 
 use crate::error::{Error, Result};
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use crate::report::output::{CsvOut, numbered};
 use nalgebra::DVector;
@@ -17,11 +17,14 @@ pub const ANALYTIC_SUBSTEPS: usize = 4;
 /// A joint-torque sequence over time.
 #[derive(Debug, Clone)]
 pub enum TorqueProgram {
-    /// τ_i(t) = G_i(q0) + a_i [sin(2π f_i t + φ_i) + ½ sin(2π g_i t + ψ_i)] with
-    /// a_i = 5 % of joint i's URDF effort limit (1 N·m or N when it has none),
-    /// f_i = 0.5 + 0.2 i Hz, g_i = 1.3 + 0.6 i Hz, φ_i = 0.7 i, ψ_i = 0.3 + 1.1 i:
+    /// τ_i(t) = G_i(q0) + a_i [cos(2π f_i t + φ_i) + ½ cos(2π g_i t + ψ_i)] with
+    /// a_i = M_ii(q0) · 4 rad/s² (revolute) or · 0.5 m/s² (prismatic), so every
+    /// joint moves by a few tenths of a radian (centimetres) at a few rad/s;
+    /// f_i = 0.5 + 0.2 i Hz, g_i = 1.3 + 0.6 i Hz, φ_i = 0.15 i, ψ_i = 0.1 i:
     /// smooth, several frequencies per joint, about the gravity torque of the
-    /// start so a vertical prismatic joint does not simply fall.
+    /// start so a vertical prismatic joint does not simply fall. Cosines with
+    /// small phases start from the peak, so the velocity they integrate to has
+    /// (nearly) zero mean and the arm oscillates instead of drifting away.
     MultiSine { amplitude: Vec<f64>, offset: Vec<f64> },
     /// Rows (t, τ) from a CSV, zero-order hold between rows.
     Table { t: Vec<f64>, tau: Vec<Vec<f64>> },
@@ -32,12 +35,21 @@ pub enum TorqueProgram {
 impl TorqueProgram {
     pub fn multi_sine(model: &Model, q0: &[f64]) -> TorqueProgram {
         let g = model.gravity_torque(q0);
+        let m = model.mass_matrix(q0);
         TorqueProgram::MultiSine {
             amplitude: model
                 .chain
                 .links
                 .iter()
-                .map(|l| 0.05 * l.joint.effort.unwrap_or(20.0))
+                .enumerate()
+                .map(|(i, l)| {
+                    m[(i, i)]
+                        * if l.joint.kind == JointKind::Revolute {
+                            4.0
+                        } else {
+                            0.5
+                        }
+                })
                 .collect(),
             offset: g.iter().copied().collect(),
         }
@@ -143,8 +155,8 @@ impl TorqueProgram {
                     let i = i as f64;
                     let tau = std::f64::consts::TAU;
                     g + a
-                        * ((tau * (0.5 + 0.2 * i) * t + 0.7 * i).sin()
-                            + 0.5 * (tau * (1.3 + 0.6 * i) * t + 0.3 + 1.1 * i).sin())
+                        * ((tau * (0.5 + 0.2 * i) * t + 0.15 * i).cos()
+                            + 0.5 * (tau * (1.3 + 0.6 * i) * t + 0.1 * i).cos())
                 }),
             ),
             TorqueProgram::Table { t: ts, tau } => {
@@ -249,11 +261,13 @@ pub fn write_csv(res: &OpenLoopResult, n: usize, path: &Path) -> Result<()> {
 pub struct EnergyDrift {
     pub plant: &'static str,
     pub substeps: usize,
-    /// Initial kinetic + potential energy (J).
-    pub initial: f64,
-    /// (E(T) − E(0)) / E(0).
+    /// Initial kinetic energy K(0) (J).
+    pub initial_kinetic: f64,
+    /// (E(T) − E(0)) / K(0), E = kinetic + potential. Relative to the kinetic
+    /// energy, so a large constant potential (the SCARA's links sit 0.5 m up)
+    /// cannot make the drift look small.
     pub final_relative: f64,
-    /// max over t of |E(t) − E(0)| / E(0).
+    /// max over t of |E(t) − E(0)| / K(0).
     pub max_relative: f64,
 }
 
@@ -288,16 +302,17 @@ pub fn free_motion_drift(
     for (name, sub, plant) in plants.iter_mut() {
         plant.set_state(initial);
         let e0 = energy(initial);
+        let k0 = model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice());
         let mut max_rel: f64 = 0.0;
         for _ in 0..steps {
             plant.step(&tau, &[]);
-            max_rel = max_rel.max(((energy(&plant.state()) - e0) / e0).abs());
+            max_rel = max_rel.max(((energy(&plant.state()) - e0) / k0).abs());
         }
         out.push(EnergyDrift {
             plant: name,
             substeps: *sub,
-            initial: e0,
-            final_relative: (energy(&plant.state()) - e0) / e0,
+            initial_kinetic: k0,
+            final_relative: (energy(&plant.state()) - e0) / k0,
             max_relative: max_rel,
         });
     }

@@ -1,0 +1,104 @@
+//! Engine plant (Rapier) against analytic plant (RK4 of eq. 1), open loop:
+//! the same robot, state and torques; only the engine's numerics differ.
+
+use nalgebra::DVector;
+use std::path::Path;
+use tsm_testbed::model::Model;
+use tsm_testbed::plant::JointState;
+use tsm_testbed::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+
+/// Rapier's integrator is first order in dt/substeps (DESIGN §6), so the
+/// engine-vs-analytic difference must halve with each doubling of substeps
+/// (ratio 2 ± 15 %), and be below 2e-3 rad at 8 substeps, over 2 s of
+/// multi-sine torque at dt = 1 ms.
+#[test]
+fn open_loop_difference_falls_as_one_over_substeps() {
+    let model = scara();
+    let q0 = vec![1.4, 1.3]; // the compare command's default start: half the upper limits
+    let program = TorqueProgram::multi_sine(&model, &q0);
+    let mut diffs = Vec::new();
+    for substeps in [1, 2, 4, 8, 16] {
+        let spec = OpenLoopSpec {
+            dt: 1e-3,
+            substeps,
+            duration: 2.0,
+            initial: JointState {
+                q: DVector::from_vec(q0.clone()),
+                qd: DVector::zeros(2),
+            },
+        };
+        let r = open_loop::run(&model, &program, &spec).unwrap();
+        // The motion must be a real one, not a near-rest that makes any integrator look good.
+        let travel = r
+            .analytic
+            .iter()
+            .map(|s| (&s.q - &r.analytic[0].q).amax())
+            .fold(0.0, f64::max);
+        assert!(travel > 0.3, "the multi-sine moves the arm by {travel} rad only");
+        diffs.push((substeps, r.max_q_diff));
+    }
+    for w in diffs.windows(2) {
+        let ratio = w[0].1 / w[1].1;
+        assert!(
+            (1.7..2.3).contains(&ratio),
+            "{diffs:?}: ratio {ratio} between {} and {} substeps",
+            w[0].0,
+            w[1].0
+        );
+    }
+    let at8 = diffs.iter().find(|d| d.0 == 8).unwrap().1;
+    assert!(at8 < 2e-3, "max |Δq| at 8 substeps = {at8}");
+}
+
+/// Free motion: the analytic plant conserves energy to < 1e-9 of the kinetic
+/// energy over 10 s; the engine's drift is first order in dt/substeps (about
+/// halving per doubling) — a property of the true plant, reported, not hidden.
+#[test]
+fn free_motion_energy_drift() {
+    let model = scara();
+    let initial = JointState {
+        q: DVector::from_vec(vec![1.4, 1.3]),
+        qd: DVector::from_vec(vec![1.5, -1.5]),
+    };
+    let d4 = open_loop::free_motion_drift(&model, &initial, 1e-3, 4, 10.0).unwrap();
+    let d8 = open_loop::free_motion_drift(&model, &initial, 1e-3, 8, 10.0).unwrap();
+    let analytic = d4.iter().find(|d| d.plant == "analytic").unwrap();
+    assert!(analytic.max_relative < 1e-9, "{analytic:?}");
+    let (e4, e8) = (d4[0].max_relative, d8[0].max_relative);
+    assert_eq!(d4[0].plant, "engine");
+    assert!(
+        e4 > 1e-5,
+        "an engine without any drift would mean the comparison is not running Rapier: {e4}"
+    );
+    assert!((1.7..2.3).contains(&(e4 / e8)), "{e4} vs {e8}");
+}
+
+#[test]
+fn torque_csv_is_read_with_zero_order_hold_and_checked() {
+    let dir = std::env::temp_dir().join(format!("tsm-torque-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.csv");
+    std::fs::write(&good, "t,tau1,tau2\n0,1,2\n0.5,3,4\n").unwrap();
+    let p = TorqueProgram::from_csv(&good, 2).unwrap();
+    assert_eq!(p.at(0.0).as_slice(), &[1.0, 2.0]);
+    assert_eq!(p.at(0.4999).as_slice(), &[1.0, 2.0]);
+    assert_eq!(p.at(0.5).as_slice(), &[3.0, 4.0]);
+    assert_eq!(p.at(7.0).as_slice(), &[3.0, 4.0]);
+    for (name, text, expect) in [
+        ("header.csv", "t,tau1\n0,1\n", "header"),
+        ("order.csv", "t,tau1,tau2\n0,1,2\n0,3,4\n", "does not increase"),
+        ("nan.csv", "t,tau1,tau2\n0,NaN,2\n", "NaN"),
+        ("late.csv", "t,tau1,tau2\n0.1,1,2\n", "start the table at t = 0"),
+        ("text.csv", "t,tau1,tau2\n0,one,2\n", "not a number"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let e = TorqueProgram::from_csv(&path, 2).unwrap_err().to_string();
+        assert!(e.contains(expect) && e.contains(name), "{name}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
