@@ -1,0 +1,117 @@
+//! The finite-time law in closed loop: the default scenario's acceptance
+//! numbers on both plants, the paper-pure and 3-DOF scenarios, and finite-time
+//! convergence shown against the α = 1 (exponential) baseline.
+
+use std::path::Path;
+use tsm_testbed::report::convergence::{Decade, decade_times};
+use tsm_testbed::report::run_report::{Metrics, eps_key};
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
+
+fn run(mut sc: Scenario, kind: PlantKind) -> RunLog {
+    sc.plant.kind = kind;
+    let setup = Setup::new(&sc).expect("scenario sets up");
+    let mut plant = setup.plant(kind).unwrap();
+    let mut ctrl = setup.controller().unwrap();
+    closed_loop::run(&setup, plant.as_mut(), ctrl.as_mut(), kind, &mut |_| {})
+}
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap()
+}
+
+/// DESIGN/issue targets: ‖e‖ < 1e-4 m from t = 1.5 s on, max ‖e‖ ≤ 2e-5 m over
+/// [2 s, end], max |Δτ| per step after 0.5 s ≤ 2 % of max |τ|.
+fn assert_targets(name: &str, log: &RunLog) -> Metrics {
+    assert!(log.failure.is_none(), "{name}: {:?}", log.failure);
+    let m = Metrics::of(log, 1e-3);
+    let t4 = m.convergence_time[&eps_key(1e-4)].expect("converges below 1e-4");
+    assert!(t4 <= 1.5, "{name}: ‖e‖ < 1e-4 only from {t4} s");
+    assert!(
+        m.max_error_after_2s <= 2e-5,
+        "{name}: max ‖e‖ after 2 s = {:e}",
+        m.max_error_after_2s
+    );
+    assert!(
+        m.dtau_ratio <= 0.02,
+        "{name}: max |Δτ| = {} % of max |τ|",
+        100.0 * m.dtau_ratio
+    );
+    m
+}
+
+#[test]
+fn default_scenario_meets_targets_on_the_engine_plant() {
+    assert_targets("default/engine", &run(load("default"), PlantKind::Engine));
+}
+
+#[test]
+fn default_scenario_meets_targets_on_the_analytic_plant() {
+    assert_targets("default/analytic", &run(load("default"), PlantKind::Analytic));
+}
+
+/// The same law, unchanged, on the 3-DOF RRP arm (task x, y, z; gravity on the quill).
+#[test]
+fn rrp_scenario_meets_targets_on_the_engine_plant() {
+    assert_targets("rrp/engine", &run(load("rrp"), PlantKind::Engine));
+}
+
+/// The paper-pure configuration (M̂ = μI, no [R] option) runs and tracks;
+/// its switching gain is larger (ρ ≈ 0.85), so its floor is higher than the
+/// default's, but it must still be far below the 3.6 cm start.
+#[test]
+fn paper_scenario_runs_and_tracks() {
+    let log = run(load("paper"), PlantKind::Engine);
+    assert!(log.failure.is_none(), "{:?}", log.failure);
+    let m = Metrics::of(&log, 1e-3);
+    assert!(m.max_error_after_2s < 1e-4, "{m:?}");
+}
+
+fn decades_from(log: &RunLog, top: f64) -> Vec<Decade> {
+    let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
+    let e: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
+    decade_times(&t, &e, top)
+}
+
+/// Finite time, shown: on the analytic plant (no disturbance), the error
+/// envelope's time per decade falls from decade to decade for α = 0.9 and
+/// stays constant for α = 1.
+///
+/// Thresholds: on s ≡ 0 the error obeys e⃛ = w, homogeneous of negative
+/// degree for α < 1, whose trajectories from 10× smaller errors are the same
+/// curves run 10^((a1 − 1)/3) times faster: with a1 = 0.75 (α = 0.9) each
+/// decade takes ≈ 0.83 of the previous one; for α = 1 the system is linear
+/// and every decade takes the same ln 10 / (decay rate). We assert ratios
+/// ≤ 0.9 and a total fall ≥ 25 % for α = 0.9, and ratios within 15 % of 1
+/// for α = 1. The first decade below the 3.6 cm start (1e-2 → 1e-3) holds the
+/// reaching transient and is not compared. The controller runs at 4 kHz here:
+/// at 1 kHz the discrete-time floor (≈ 1e-6 m) leaves too few decades to see
+/// a trend; at 4 kHz it is ≈ 2e-7 m.
+#[test]
+fn finite_time_decades_shrink_for_alpha_below_one_and_not_for_alpha_one() {
+    let mut durations = Vec::new();
+    for alpha in [0.9, 1.0] {
+        let mut sc = load("default");
+        sc.controller.alpha = alpha;
+        sc.plant.dt = 2.5e-4;
+        let d = decades_from(&run(sc, PlantKind::Analytic), 1e-3);
+        durations.push(d.iter().map(|d| d.duration).collect::<Vec<_>>());
+    }
+    let (fast, lin) = (&durations[0], &durations[1]);
+    assert!(
+        fast.len() >= 3,
+        "α = 0.9 reaches only {} decades below 1e-3 m: {fast:?}",
+        fast.len()
+    );
+    for w in fast.windows(2) {
+        assert!(w[1] <= 0.9 * w[0], "α = 0.9 decades {fast:?}");
+    }
+    assert!(
+        fast.last().unwrap() <= &(0.75 * fast[0]),
+        "α = 0.9 decades {fast:?}"
+    );
+    assert!(lin.len() >= 2, "α = 1 decades {lin:?}");
+    for w in lin.windows(2) {
+        assert!((w[1] / w[0] - 1.0).abs() <= 0.15, "α = 1 decades {lin:?}");
+    }
+}
