@@ -228,7 +228,7 @@ pub struct RunOverrides {
 /// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the report.
 pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String> {
     use crate::scenario::Scenario;
-    use crate::sim::closed_loop::{self, Setup};
+    use crate::sim::closed_loop;
     let mut sc = Scenario::load(scenario_path)?;
     if let Some(u) = &o.urdf {
         sc.plant.urdf = u.clone();
@@ -252,24 +252,9 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String
         sc.output.plots = false;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
-    let setup = Setup::new(&sc).map_err(|e| {
-        if e.file.is_none() {
-            e.in_file(scenario_path)
-        } else {
-            e
-        }
-    })?;
-    let mut plant = setup.plant(sc.plant.kind)?;
-    let mut controller = setup.controller()?;
-    let mut bar =
-        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
-    let log = closed_loop::run(
-        &setup,
-        plant.as_mut(),
-        controller.as_mut(),
-        sc.plant.kind,
-        &mut |f| bar.update(f),
-    );
+    let mut bar = crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
+    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f))
+        .map_err(|e| if e.file.is_none() { e.in_file(scenario_path) } else { e })?;
     bar.finish();
     let dir = sc.output_dir();
     let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;

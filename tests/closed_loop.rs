@@ -6,14 +6,11 @@ use std::path::Path;
 use tsm_testbed::report::convergence::{Decade, decade_times};
 use tsm_testbed::report::run_report::{Metrics, eps_key};
 use tsm_testbed::scenario::{PlantKind, Scenario};
-use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
+use tsm_testbed::sim::closed_loop::{self, RunLog};
 
 fn run(mut sc: Scenario, kind: PlantKind) -> RunLog {
     sc.plant.kind = kind;
-    let setup = Setup::new(&sc).expect("scenario sets up");
-    let mut plant = setup.plant(kind).unwrap();
-    let mut ctrl = setup.controller().unwrap();
-    closed_loop::run(&setup, plant.as_mut(), ctrl.as_mut(), kind, &mut |_| {})
+    closed_loop::simulate(&sc).expect("scenario sets up").1
 }
 
 fn load(name: &str) -> Scenario {

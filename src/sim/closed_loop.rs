@@ -398,3 +398,19 @@ pub fn run(
         description: controller.describe(),
     }
 }
+
+/// Set up and run a scenario on its own plant kind, silently: the one entry
+/// point for tests, comparisons and sweeps.
+pub fn simulate(sc: &Scenario) -> Result<(Setup, RunLog)> {
+    simulate_with(sc, &mut |_| {})
+}
+
+/// [`simulate`] with a progress callback (fraction done).
+pub fn simulate_with(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<(Setup, RunLog)> {
+    let setup = Setup::new(sc)?;
+    let kind = sc.plant.kind;
+    let mut plant = setup.plant(kind)?;
+    let mut controller = setup.controller()?;
+    let log = run(&setup, plant.as_mut(), controller.as_mut(), kind, progress);
+    Ok((setup, log))
+}
