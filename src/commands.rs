@@ -252,11 +252,91 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String
         sc.output.plots = false;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
-    let mut bar = crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
-    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f))
-        .map_err(|e| if e.file.is_none() { e.in_file(scenario_path) } else { e })?;
+    let mut bar =
+        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
+    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f)).map_err(|e| {
+        if e.file.is_none() {
+            e.in_file(scenario_path)
+        } else {
+            e
+        }
+    })?;
     bar.finish();
     let dir = sc.output_dir();
     let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;
+    if let Some(f) = &log.failure {
+        // The outputs are written (whole, with status "failed" in summary.json);
+        // the command still fails so scripts notice.
+        print!("{table}");
+        return Err(Error::new(
+            "run",
+            format!("{f} (outputs up to the failure are in {}/)", dir.display()),
+            "lower the gains or the disturbance, raise plant.substeps, or check the bounds in summary.json",
+        )
+        .in_file(scenario_path));
+    }
     Ok(format!("{table}  outputs in {}/\n", dir.display()))
+}
+
+/// `tsm-testbed finite-time`: the scenario once per α on one plant; prints
+/// the time the error envelope spends in each decade and writes an overlay
+/// of log ‖e‖ (DESIGN §5: finite time shown, not claimed).
+pub fn finite_time(
+    scenario_path: &Path,
+    alphas: &[f64],
+    plant: crate::scenario::PlantKind,
+    dt: Option<f64>,
+    out: &Path,
+) -> Result<String> {
+    use crate::report::convergence::decade_times;
+    use crate::report::output::write_file;
+    use crate::report::plot::{Figure, Series};
+    use crate::scenario::Scenario;
+    let base = Scenario::load(scenario_path)?;
+    let mut fig = Figure::new(
+        format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),
+        "t (s)",
+        "‖e‖ (m)",
+    )
+    .with_log_y();
+    let mut s = String::new();
+    let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
+    for &alpha in alphas {
+        let mut sc = base.clone();
+        sc.controller.alpha = alpha;
+        sc.plant.kind = plant;
+        if let Some(dt) = dt {
+            sc.plant.dt = dt;
+        }
+        sc.validate().map_err(|e| e.in_file(scenario_path))?;
+        let (_, log) = crate::sim::closed_loop::simulate(&sc).map_err(|e| e.in_file(scenario_path))?;
+        let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
+        let e: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
+        let decades = decade_times(&t, &e, 1e-2);
+        s += &format!(
+            "α = {alpha}{}\n",
+            log.failure
+                .as_ref()
+                .map_or(String::new(), |f| format!(" (FAILED: {f})"))
+        );
+        for d in &decades {
+            s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
+            md += &format!(
+                "| {alpha} | {:.0e} → {:.0e} | {:.3} |\n",
+                d.from, d.to, d.duration
+            );
+        }
+        let floor = e.iter().rev().take(e.len() / 4).copied().fold(0.0, f64::max);
+        s += &format!("  floor (max ‖e‖ over the last quarter): {floor:.2e} m\n");
+        fig.push(Series::new(format!("α = {alpha}"), t, e));
+    }
+    let path = out.join("finite_time.svg");
+    write_file(&path, fig.to_svg().as_bytes())?;
+    write_file(&out.join("decades.md"), md.as_bytes())?;
+    s += &format!(
+        "wrote {} and {}\n",
+        path.display(),
+        out.join("decades.md").display()
+    );
+    Ok(s)
 }

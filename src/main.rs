@@ -84,6 +84,26 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Finite time shown, not claimed: the scenario once per α, the time the
+    /// error envelope spends in each decade, and an overlay plot of log ‖e‖.
+    FiniteTime {
+        /// Scenario file.
+        #[arg(long, default_value = "scenarios/default.toml")]
+        scenario: PathBuf,
+        /// Values of α to run (α = 1 is the exponential baseline).
+        #[arg(long, value_delimiter = ',', default_value = "0.9,1")]
+        alphas: Vec<f64>,
+        /// Plant (default analytic: no engine numerics in the way of the decades).
+        #[arg(long, value_enum, default_value = "analytic")]
+        plant: tsm_testbed::scenario::PlantKind,
+        /// Controller period (s); default the scenario's. 0.00025 lowers the
+        /// discrete-time floor so more decades are visible.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Output directory.
+        #[arg(long, default_value = "out/finite_time")]
+        out: PathBuf,
+    },
     /// Compare the engine plant with the analytic plant.
     #[command(group(ArgGroup::new("mode").required(true).args(["open_loop", "free_motion"])))]
     Compare {
@@ -152,6 +172,13 @@ fn main() -> ExitCode {
             qdd.as_deref(),
             json,
         ),
+        Command::FiniteTime {
+            scenario,
+            alphas,
+            plant,
+            dt,
+            out,
+        } => commands::finite_time(&scenario, &alphas, plant, dt, &out),
         Command::Compare {
             open_loop,
             free_motion: _,

@@ -201,12 +201,15 @@ impl Model {
     }
 
     /// Forward dynamics q̈ = M⁻¹ (τ − h) (Cholesky; M is positive definite).
+    /// Non-finite inputs (a diverged simulation) give a NaN q̈, which the loop
+    /// reports with its time, rather than a panic.
     pub fn forward_dynamics(&self, q: &[f64], qd: &[f64], tau: &DVector<f64>) -> DVector<f64> {
         let m = self.mass_matrix(q);
         let rhs = tau - self.bias(q, qd);
-        m.cholesky()
-            .expect("mass matrix of a validated chain is positive definite")
-            .solve(&rhs)
+        match m.cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => DVector::from_element(q.len(), f64::NAN),
+        }
     }
 
     /// Kinetic energy ½ q̇ᵀ M q̇ (J).

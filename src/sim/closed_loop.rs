@@ -348,15 +348,15 @@ pub fn run(
     for k in 0..=steps {
         let t = k as f64 * h;
         let state = plant.state();
+        if !state.q.iter().chain(state.qd.iter()).all(|v| v.is_finite()) {
+            failure = Some(format!(
+                "the plant state became non-finite at t = {t:.4} s: the loop diverged"
+            ));
+            break;
+        }
         let meas = sensor.measure(plant, &state);
         let reference = sc.trajectory.at(t);
         let out = controller.update(t, &meas, &reference);
-        let finite = state
-            .q
-            .iter()
-            .chain(state.qd.iter())
-            .chain(out.tau.iter())
-            .all(|v| v.is_finite());
         let e_norm = out.e.norm();
         rows.push(LogRow {
             t,
@@ -370,8 +370,10 @@ pub fn run(
             tau: out.tau.clone(),
             gamma: out.gamma,
         });
-        if !finite {
-            failure = Some(format!("the state or torque became non-finite at t = {t:.4} s"));
+        if !out.tau.iter().all(|v| v.is_finite()) {
+            failure = Some(format!(
+                "the controller's torque became non-finite at t = {t:.4} s"
+            ));
             break;
         }
         if e_norm >= DIVERGED_ERROR || e_norm.is_nan() {

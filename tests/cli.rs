@@ -1,0 +1,309 @@
+//! The `tsm-testbed` binary as a user meets it: the model command against the
+//! closed form, bad input with clear errors (never a panic), whole outputs,
+//! and bit-identical reruns.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tsm-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A failed command: exit code 2, a message naming `parts`, and no panic.
+fn assert_user_error(o: &Output, parts: &[&str]) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for p in parts {
+        assert!(e.contains(p), "error {e:?} should mention {p:?}");
+    }
+}
+
+#[test]
+fn model_json_has_exactly_the_keys_and_matches_the_closed_form() {
+    let o = run(&[
+        "model",
+        "--urdf",
+        "robots/scara.urdf",
+        "--q",
+        "0.3,0.7",
+        "--qd",
+        "0.5,-1",
+        "--qdd",
+        "1,2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort();
+    assert_eq!(keys, ["F", "J", "M", "h", "p", "tau"]);
+    // DESIGN §1 closed form at q2 = 0.7.
+    let m = &v["M"];
+    assert!((m[0][0].as_f64().unwrap() - 0.73856).abs() < 5e-6);
+    assert!((m[0][1].as_f64().unwrap() - 0.15678).abs() < 5e-6);
+    assert!((m[1][1].as_f64().unwrap() - 0.065).abs() < 1e-12);
+    // H = [−h(2 q̇1 q̇2 + q̇2²), h q̇1²], h = m2 l1 lc2 sin q2.
+    let h = 2.0 * 0.4 * 0.15 * 0.7f64.sin();
+    assert!((v["h"][0].as_f64().unwrap() - (-h * (2.0 * 0.5 * -1.0 + 1.0))).abs() < 1e-12);
+    assert!((v["h"][1].as_f64().unwrap() - h * 0.25).abs() < 1e-12);
+    let (c1, c12) = (0.3f64.cos(), 1.0f64.cos());
+    assert!((v["p"][0].as_f64().unwrap() - (0.4 * c1 + 0.3 * c12)).abs() < 1e-12);
+}
+
+#[test]
+fn model_rejects_a_wrong_joint_vector() {
+    assert_user_error(
+        &run(&["model", "--urdf", "robots/scara.urdf", "--q", "0.3"]),
+        &["--q", "2 joints"],
+    );
+    assert_user_error(
+        &run(&["model", "--urdf", "robots/missing.urdf"]),
+        &["robots/missing.urdf", "cannot read"],
+    );
+}
+
+fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The default scenario with one line replaced (or appended).
+fn variant(replace: &str, with: &str) -> String {
+    let base = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    assert!(
+        replace.is_empty() || base.contains(replace),
+        "default.toml has no {replace:?}"
+    );
+    if replace.is_empty() {
+        format!("{base}\n{with}\n")
+    } else {
+        base.replacen(replace, with, 1)
+    }
+}
+
+#[test]
+fn bad_scenarios_get_clear_errors() {
+    let dir = tmp("bad");
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "unknown_key.toml",
+            variant("alpha = 0.9", "alpha = 0.9\nalpah = 0.8"),
+            vec!["unknown field `alpah`", "unknown_key.toml"],
+        ),
+        (
+            "negative_time.toml",
+            variant("duration = 6.0", "duration = -1.0"),
+            vec!["duration", "positive"],
+        ),
+        (
+            "nan.toml",
+            variant("radius = 0.1", "radius = nan"),
+            vec!["trajectory.radius"],
+        ),
+        (
+            "alpha.toml",
+            variant("alpha = 0.9", "alpha = 1.5"),
+            vec!["controller.alpha", "(0, 1]"],
+        ),
+        (
+            "alpha_small.toml",
+            variant("alpha = 0.9", "alpha = 0.6"),
+            vec!["controller.alpha", "does not converge"],
+        ),
+        (
+            "outside.toml",
+            variant("radius = 0.1", "radius = 0.5"),
+            vec!["trajectory", "leaves the workspace", "t = "],
+        ),
+        (
+            "hurwitz.toml",
+            variant("poles = 8 ", "k1 = 100\nk2 = 1\nk3 = 1 "),
+            vec!["Hurwitz"],
+        ),
+        (
+            "unknown_controller.toml",
+            variant("kind = \"finite_time\"", "kind = \"magic\""),
+            vec!["controller.kind", "magic"],
+        ),
+        (
+            "no_plant.toml",
+            variant("urdf = \"robots/scara.urdf\"", "urdf = \"robots/nope.urdf\""),
+            vec!["robots/nope.urdf", "cannot read"],
+        ),
+        (
+            "bad_scale.toml",
+            variant("mass = 1.3", "mass = -1.3"),
+            vec!["model.scale.mass"],
+        ),
+    ];
+    for (name, text, parts) in cases {
+        let p = write_scenario(&dir, name, &text);
+        let out = dir.join(format!("{name}.out"));
+        let o = run(&[
+            "--scenario",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ]);
+        assert_user_error(&o, &parts);
+        assert!(!out.exists(), "{name}: a refused run must write nothing");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Near the stretched singularity the μ I choice has ρ ≥ 1 over the region:
+/// the run is refused with the reason, not started.
+#[test]
+fn rho_at_least_one_is_refused() {
+    let dir = tmp("rho");
+    let text = variant("m_hat = \"damped_task_inertia\"", "m_hat = \"scaled_identity\"")
+        .replacen("center = [0.35, 0.25]", "center = [0.45, 0.3]", 1)
+        .replacen(
+            "margin = 0.1",
+            "margin = 0.1\nregion_lower = [-1.0, 0.0]\nregion_upper = [1.0, 2.0]",
+            1,
+        );
+    let p = write_scenario(&dir, "rho.toml", &text);
+    assert_user_error(
+        &run(&[
+            "--scenario",
+            p.to_str().unwrap(),
+            "-q",
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]),
+        &["ρ", "≥ 1", "singularity"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A diverging loop is stopped with its time and cause; the outputs written
+/// are whole and say "failed", and the command fails.
+#[test]
+fn diverging_run_is_reported_as_failed() {
+    let dir = tmp("div");
+    let text = variant("poles = 8 ", "poles = 400 ").replacen("alpha = 0.9", "alpha = 0.95", 1);
+    let p = write_scenario(&dir, "div.toml", &text);
+    let out = dir.join("o");
+    let o = run(&[
+        "--scenario",
+        p.to_str().unwrap(),
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--no-plots",
+    ]);
+    assert_user_error(&o, &["non-finite", "t = "]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        summary["status"].as_str().unwrap().starts_with("failed"),
+        "{}",
+        summary["status"]
+    );
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".partial"))
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Same scenario and seed → bit-identical log.csv and summary.json.
+#[test]
+fn runs_are_bit_identical() {
+    let dir = tmp("det");
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let out = dir.join(format!("run{k}"));
+        let o = run(&[
+            "--urdf",
+            "robots/scara.urdf",
+            "--duration",
+            "1",
+            "-q",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        files.push((
+            std::fs::read(out.join("log.csv")).unwrap(),
+            std::fs::read(out.join("summary.json")).unwrap(),
+        ));
+    }
+    assert!(files[0].0.len() > 1000);
+    assert!(files[0] == files[1], "two runs of the same scenario differ");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn default_run_writes_every_output() {
+    let dir = tmp("outputs");
+    let o = run(&[
+        "--urdf",
+        "robots/scara.urdf",
+        "--duration",
+        "2.5",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "log.csv",
+        "summary.json",
+        "path.svg",
+        "error.svg",
+        "torques.svg",
+        "sliding.svg",
+        "dashboard.svg",
+    ] {
+        assert!(dir.join(f).exists(), "missing {f}");
+    }
+    let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    let header = log.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "t,q1,q2,qd1,qd2,qdd1,qdd2,p1,p2,pd1,pd2,e1,e2,s1,s2,tau1,tau2,gamma"
+    );
+    assert_eq!(log.lines().count(), 1 + 2501);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "ok");
+    for k in ["1e-3", "1e-4", "1e-5"] {
+        assert!(summary["metrics"]["convergence_time"][k].is_number(), "{k}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn help_teaches_the_main_commands() {
+    let o = run(&["--help"]);
+    let h = String::from_utf8_lossy(&o.stdout);
+    for part in ["--urdf", "--scenario", "model", "compare", "finite-time"] {
+        assert!(h.contains(part), "--help should mention {part}");
+    }
+}
