@@ -60,7 +60,8 @@ fn model_json_has_exactly_the_keys_and_matches_the_closed_form() {
     assert!((m[1][1].as_f64().unwrap() - 0.065).abs() < 1e-12);
     // H = [−h(2 q̇1 q̇2 + q̇2²), h q̇1²], h = m2 l1 lc2 sin q2.
     let h = 2.0 * 0.4 * 0.15 * 0.7f64.sin();
-    assert!((v["h"][0].as_f64().unwrap() - (-h * (2.0 * 0.5 * -1.0 + 1.0))).abs() < 1e-12);
+    let (qd1, qd2) = (0.5, -1.0);
+    assert!((v["h"][0].as_f64().unwrap() - (-h * (2.0 * qd1 * qd2 + qd2 * qd2))).abs() < 1e-12);
     assert!((v["h"][1].as_f64().unwrap() - h * 0.25).abs() < 1e-12);
     let (c1, c12) = (0.3f64.cos(), 1.0f64.cos());
     assert!((v["p"][0].as_f64().unwrap() - (0.4 * c1 + 0.3 * c12)).abs() < 1e-12);
