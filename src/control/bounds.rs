@@ -248,10 +248,13 @@ pub fn estimate(
     }
 }
 
-/// ρ for the damped task inertia at q: with A = J M_model⁻¹ Jᵀ and the true
-/// A_true between A/s and s A (in the Loewner order, for a plant whose inertia
-/// is within a factor s of the model's), R = A_true (A + ε_d I)⁻¹ has
-/// ‖R − I‖ ≤ max over the eigenvalues a of A of max(|s a/(a+ε) − 1|, |a/(s(a+ε)) − 1|).
+/// ρ for the damped task inertia at q (an estimate, [R]): with
+/// A = J M_model⁻¹ Jᵀ and M̂ = (A + ε_d I)⁻¹, a plant whose inertia is the
+/// model's divided by a scalar c ∈ [1/s, s] gives R = c A (A + ε_d I)⁻¹, whose
+/// eigenvalues are c a/(a + ε_d) over the eigenvalues a of A; so
+/// ‖R − I‖ = max over a and the two extreme c of |c a/(a + ε_d) − 1|. Exact
+/// for a scalar mismatch within s; for a mismatch that is not a scalar
+/// multiple it is an estimate, which is why `safety` should carry a margin.
 pub fn damped_rho_at(model: &Model, q: &[f64], eps_d: f64, safety: f64) -> f64 {
     let m = model.mass_matrix(q);
     let minv = m.cholesky().expect("M > 0").inverse();
