@@ -3,6 +3,7 @@
 //! options, bounds, disturbances, seed, duration, outputs. Unknown keys are
 //! errors; every value is checked before anything runs.
 
+use crate::control::baselines::BaselineGains;
 use crate::control::finite_time::{FHatMode, FiniteTimeConfig, MHatChoice};
 use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
@@ -101,13 +102,66 @@ pub struct InitialSpec {
     pub qd: Option<Vec<f64>>,
 }
 
-/// The controller and its options.
+/// Which controller a scenario runs (DESIGN §4, §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The paper's finite-time law (α = 1: its exponential limit).
+    #[default]
+    FiniteTime,
+    /// Task-space computed torque, inverse J, PD (`kp` 1/s², `kd` 1/s).
+    ComputedTorque,
+    /// Jacobian-transpose PD with ĥ compensation (`kp` N/m, `kd` N·s/m).
+    TransposePd,
+    /// Boundary-layer sliding mode, inverse J (`lambda` 1/s, `k` m/s², `phi` m/s).
+    SlidingMode,
+}
+
+impl ControllerKind {
+    /// The scenario's name of the kind.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::FiniteTime => "finite_time",
+            ControllerKind::ComputedTorque => "computed_torque",
+            ControllerKind::TransposePd => "transpose_pd",
+            ControllerKind::SlidingMode => "sliding_mode",
+        }
+    }
+
+    /// The `[controller]` keys this kind accepts besides `kind`; the first
+    /// `required` of them must be given.
+    pub fn keys(self) -> (&'static [&'static str], usize) {
+        match self {
+            ControllerKind::FiniteTime => (
+                &[
+                    "poles",
+                    "k1",
+                    "k2",
+                    "k3",
+                    "alpha",
+                    "eta",
+                    "f_hat",
+                    "m_hat",
+                    "eps_d",
+                    "compensate_kinematics",
+                    "boundary_layer",
+                ],
+                0,
+            ),
+            ControllerKind::ComputedTorque | ControllerKind::TransposePd => (&["kp", "kd"], 2),
+            ControllerKind::SlidingMode => (&["lambda", "k", "phi"], 3),
+        }
+    }
+}
+
+/// The controller and its options. `kind` decides which of the other fields
+/// belong (see [`ControllerKind::keys`]); a field of another kind is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// `finite_time` (the paper's law).
-    #[serde(default = "default_controller")]
-    pub kind: String,
+    /// `finite_time` (the paper's law, default), `computed_torque`, `transpose_pd`, `sliding_mode`.
+    #[serde(default)]
+    pub kind: ControllerKind,
     /// Triple pole p (1/s) of s³ + k3 s² + k2 s + k1 (k3 = 3p, k2 = 3p², k1 = p³), unless k1..k3 given.
     #[serde(default)]
     pub poles: Option<f64>,
@@ -138,11 +192,165 @@ pub struct ControllerSpec {
     /// [R] boundary layer δ (m/s²); absent = the pure unit vector.
     #[serde(default)]
     pub boundary_layer: Option<f64>,
+    /// Baselines: K_p — computed torque 1/s², transpose PD N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<f64>,
+    /// Baselines: K_d — computed torque 1/s, transpose PD N·s/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<f64>,
+    /// Sliding mode: Λ of s = ė + Λ e (1/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    /// Sliding mode: switching gain K (m/s²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<f64>,
+    /// Sliding mode: boundary layer φ of sat(s/φ) (m/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
 }
 
-fn default_controller() -> String {
-    "finite_time".into()
+impl ControllerSpec {
+    /// A `[controller]` table given alone (TOML text with or without the
+    /// `[controller]` header), checked like a scenario's.
+    pub fn parse(text: &str) -> Result<ControllerSpec> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            Error::new(
+                "controller",
+                e.message().to_string(),
+                "write a TOML [controller] table",
+            )
+        })?;
+        let table = match table.get("controller") {
+            Some(toml::Value::Table(t)) if table.len() == 1 => t.clone(),
+            _ => table,
+        };
+        check_controller_keys(&table)?;
+        let spec: ControllerSpec = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                Error::new("controller", e.message().to_string(), "fix the key or value")
+            })?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// The baseline gains, if this is a baseline (checked: present, finite, > 0).
+    pub fn baseline_gains(&self) -> Result<Option<BaselineGains>> {
+        let need = |name: &str, v: Option<f64>, unit: &str| -> Result<f64> {
+            match v {
+                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Some(v) => Err(Error::new(
+                    format!("controller.{name}"),
+                    format!("{v} is not a positive number ({unit})"),
+                    format!("give controller.{name} > 0 in {unit}"),
+                )),
+                None => Err(Error::new(
+                    format!("controller.{name}"),
+                    format!("kind = \"{}\" needs {name} ({unit})", self.kind.name()),
+                    format!(
+                        "add {name} = … to [controller]; {} needs {}",
+                        self.kind.name(),
+                        self.kind.keys().0.join(", ")
+                    ),
+                )),
+            }
+        };
+        Ok(match self.kind {
+            ControllerKind::FiniteTime => None,
+            ControllerKind::ComputedTorque => Some(BaselineGains::ComputedTorque {
+                kp: need("kp", self.kp, "1/s²")?,
+                kd: need("kd", self.kd, "1/s")?,
+            }),
+            ControllerKind::TransposePd => Some(BaselineGains::TransposePd {
+                kp: need("kp", self.kp, "N/m")?,
+                kd: need("kd", self.kd, "N·s/m")?,
+            }),
+            ControllerKind::SlidingMode => Some(BaselineGains::SlidingMode {
+                lambda: need("lambda", self.lambda, "1/s")?,
+                k: need("k", self.k, "m/s²")?,
+                phi: need("phi", self.phi, "m/s")?,
+            }),
+        })
+    }
+
+    /// A baseline with the given gains (every finite-time field at its default).
+    pub fn baseline(gains: BaselineGains) -> ControllerSpec {
+        let mut spec: ControllerSpec = toml::from_str("").expect("every field has a default");
+        match gains {
+            BaselineGains::ComputedTorque { kp, kd } => {
+                spec.kind = ControllerKind::ComputedTorque;
+                (spec.kp, spec.kd) = (Some(kp), Some(kd));
+            }
+            BaselineGains::TransposePd { kp, kd } => {
+                spec.kind = ControllerKind::TransposePd;
+                (spec.kp, spec.kd) = (Some(kp), Some(kd));
+            }
+            BaselineGains::SlidingMode { lambda, k, phi } => {
+                spec.kind = ControllerKind::SlidingMode;
+                (spec.lambda, spec.k, spec.phi) = (Some(lambda), Some(k), Some(phi));
+            }
+        }
+        spec
+    }
+
+    /// Check the fields of the chosen kind, and that the optional fields of
+    /// the other kinds are absent (the defaulted finite-time fields can only be
+    /// caught in the file, by [`check_controller_keys`]).
+    pub fn validate(&self) -> Result<()> {
+        let (own, _) = self.kind.keys();
+        let given = [
+            ("poles", self.poles.is_some()),
+            ("k1", self.k1.is_some()),
+            ("k2", self.k2.is_some()),
+            ("k3", self.k3.is_some()),
+            ("boundary_layer", self.boundary_layer.is_some()),
+            ("kp", self.kp.is_some()),
+            ("kd", self.kd.is_some()),
+            ("lambda", self.lambda.is_some()),
+            ("k", self.k.is_some()),
+            ("phi", self.phi.is_some()),
+        ];
+        if let Some((name, _)) = given.iter().find(|(name, set)| *set && !own.contains(name)) {
+            return Err(foreign_key(self.kind, name));
+        }
+        self.baseline_gains()?;
+        Ok(())
+    }
 }
+
+fn foreign_key(kind: ControllerKind, key: &str) -> Error {
+    Error::new(
+        format!("controller.{key}"),
+        format!("{key} does not belong to kind = \"{}\"", kind.name()),
+        format!(
+            "remove {key}, or choose the kind it belongs to; {} takes {}",
+            kind.name(),
+            kind.keys().0.join(", ")
+        ),
+    )
+}
+
+/// Every key of a raw `[controller]` table must belong to its kind.
+pub fn check_controller_keys(table: &toml::Table) -> Result<()> {
+    let kind: ControllerKind = match table.get("kind") {
+        None => ControllerKind::FiniteTime,
+        Some(v) => v.clone().try_into().map_err(|_| {
+            Error::new(
+                "controller.kind",
+                format!("unknown controller {v}"),
+                "use kind = \"finite_time\", \"computed_torque\", \"transpose_pd\" or \"sliding_mode\"",
+            )
+        })?,
+    };
+    let (own, _) = kind.keys();
+    for key in table.keys() {
+        if key != "kind" && !own.contains(&key.as_str()) {
+            return Err(foreign_key(kind, key));
+        }
+    }
+    Ok(())
+}
+
 fn default_alpha() -> f64 {
     0.9
 }
@@ -280,6 +488,12 @@ impl Scenario {
                 "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
             )
         })?;
+        // Keys of another controller kind (TOML types alone cannot tell).
+        if let Ok(raw) = toml::from_str::<toml::Table>(text)
+            && let Some(toml::Value::Table(c)) = raw.get("controller")
+        {
+            check_controller_keys(c)?;
+        }
         s.validate()?;
         Ok(s)
     }
@@ -316,24 +530,20 @@ impl Scenario {
         self.model.scale.validate("model.scale")?;
         self.trajectory.validate()?;
         let c = &self.controller;
-        if c.kind != "finite_time" {
-            return Err(Error::new(
-                "controller.kind",
-                format!("unknown controller \"{}\"", c.kind),
-                "use kind = \"finite_time\"",
-            ));
-        }
-        self.gains()?.validate()?;
-        pos("controller.eta", c.eta, "m/s³")?;
-        if let Some(d) = c.boundary_layer {
-            pos("controller.boundary_layer", d, "m/s²")?;
-        }
-        if !(c.eps_d.is_finite() && c.eps_d >= 0.0) {
-            return Err(Error::new(
-                "controller.eps_d",
-                format!("{} is not ≥ 0", c.eps_d),
-                "use eps_d ≥ 0 (0 = the undamped task inertia)",
-            ));
+        c.validate()?;
+        if c.kind == ControllerKind::FiniteTime {
+            self.gains()?.validate()?;
+            pos("controller.eta", c.eta, "m/s³")?;
+            if let Some(d) = c.boundary_layer {
+                pos("controller.boundary_layer", d, "m/s²")?;
+            }
+            if !(c.eps_d.is_finite() && c.eps_d >= 0.0) {
+                return Err(Error::new(
+                    "controller.eps_d",
+                    format!("{} is not ≥ 0", c.eps_d),
+                    "use eps_d ≥ 0 (0 = the undamped task inertia)",
+                ));
+            }
         }
         let b = &self.bounds;
         if !(b.safety.is_finite() && b.safety >= 1.0) {

@@ -1,5 +1,6 @@
 //! Controllers. One [`Controller`] trait; the finite-time law of the paper
-//! ([`finite_time`]), and the bound estimation it needs ([`bounds`]).
+//! ([`finite_time`]), the bound estimation it needs ([`bounds`]), and the
+//! asymptotic baselines it is compared with ([`baselines`], DESIGN §5).
 //!
 //! ```text
 //!   plant ──q, q̇, q̈──▶ Measurement ──▶ Controller ──τ (held over h)──▶ plant
@@ -7,10 +8,12 @@
 //!   trajectory ──p_d, ṗ_d, p̈_d, p⃛_d──────┘
 //! ```
 
+pub mod baselines;
 pub mod bounds;
 pub mod finite_time;
 pub mod gains;
 
+pub use baselines::{BaselineController, BaselineGains};
 pub use bounds::{BoundEstimate, JointRegion};
 pub use finite_time::{FHatMode, FiniteTimeConfig, FiniteTimeController, MHatChoice};
 pub use gains::FiniteTimeGains;
@@ -55,6 +58,11 @@ pub trait Controller {
     /// Lines describing the configuration, bounds and options (printed and
     /// saved with every run).
     fn describe(&self) -> Vec<(String, String)>;
+    /// Why the law could not produce a torque (e.g. it needs J⁻¹ and J is
+    /// singular), once that has happened; the loop reports it as the failure.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// sig(x)^a = |x|^a sign(x), element-wise (DESIGN §4).

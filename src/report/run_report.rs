@@ -36,6 +36,13 @@ pub struct Metrics {
     pub torque_total_variation: f64,
     /// ∫ ‖τ‖² dt (N²·m²·s).
     pub control_effort: f64,
+    /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
+    pub rms_tau: f64,
+    /// max over joints and time of |τ_i| / effort_i, the URDF effort limits
+    /// (joints without one are skipped); None when no limit is known.
+    pub max_effort_ratio: Option<f64>,
+    /// The first time some |τ_i| exceeded its joint's effort limit (s).
+    pub effort_exceeded_at: Option<f64>,
     /// The run's final time (s) — less than the duration if it failed.
     pub final_time: f64,
 }
@@ -55,7 +62,26 @@ pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
 }
 
 impl Metrics {
+    /// The metrics of `log` without effort limits (`max_effort_ratio` = None).
     pub fn of(log: &RunLog, dt: f64) -> Metrics {
+        Metrics::with_effort_limits(log, dt, &[])
+    }
+
+    /// The metrics of a run of `setup`, checked against the plant's URDF
+    /// effort limits.
+    pub fn of_run(setup: &Setup, log: &RunLog) -> Metrics {
+        let limits: Vec<Option<f64>> = setup
+            .plant_model
+            .chain
+            .links
+            .iter()
+            .map(|l| l.joint.effort)
+            .collect();
+        Metrics::with_effort_limits(log, setup.scenario.plant.dt, &limits)
+    }
+
+    /// The metrics of `log`; `effort[i]` is joint i's effort limit (N·m | N), if any.
+    pub fn with_effort_limits(log: &RunLog, dt: f64, effort: &[Option<f64>]) -> Metrics {
         let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
         let en: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
         let convergence_time = EPSILONS
@@ -89,7 +115,24 @@ impl Metrics {
                 max_dtau = max_dtau.max(d.amax());
             }
         }
-        let control_effort = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
+        let control_effort: f64 = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
+        let rms_tau =
+            (log.rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() / log.rows.len() as f64).sqrt();
+        let mut max_effort_ratio: Option<f64> = None;
+        let mut effort_exceeded_at = None;
+        for r in &log.rows {
+            for (tau, limit) in r.tau.iter().zip(effort) {
+                if let Some(limit) = limit {
+                    let ratio = tau.abs() / limit;
+                    // NaN torques count as beyond the limit.
+                    let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
+                    max_effort_ratio = Some(max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
+                    if ratio > 1.0 {
+                        effort_exceeded_at.get_or_insert(r.t);
+                    }
+                }
+            }
+        }
         Metrics {
             convergence_time,
             max_error_after_2s,
@@ -99,6 +142,9 @@ impl Metrics {
             dtau_ratio: max_dtau / max_abs_tau,
             torque_total_variation: tv,
             control_effort,
+            rms_tau,
+            max_effort_ratio,
+            effort_exceeded_at,
             final_time: t.last().copied().unwrap_or(0.0),
         }
     }
@@ -120,7 +166,8 @@ pub struct Summary<'a> {
     pub controller: String,
     /// The controller's configuration and options, as printed.
     pub options: BTreeMap<String, String>,
-    pub bounds: &'a BoundEstimate,
+    /// The DESIGN §3 bounds (finite-time law only).
+    pub bounds: Option<&'a BoundEstimate>,
     /// Model mismatch: the controller's URDF and scale factors.
     pub mismatch: serde_json::Value,
     pub disturbances: serde_json::Value,
@@ -132,7 +179,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     let sc: &Scenario = &setup.scenario;
     let n = setup.plant_model.dof();
     let m = setup.plant_model.task_dim();
-    let metrics = Metrics::of(log, sc.plant.dt);
+    let metrics = Metrics::of_run(setup, log);
     write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
     let summary = Summary {
         scenario: &sc.name,
@@ -149,7 +196,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         seed: sc.seed,
         controller: log.controller.clone(),
         options: log.description.iter().cloned().collect(),
-        bounds: &setup.bounds,
+        bounds: setup.bounds.as_ref(),
         mismatch: serde_json::to_value(&sc.model).expect("plain data"),
         disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
         metrics: metrics.clone(),
@@ -246,5 +293,15 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
         m.max_abs_dtau_after_0_5s,
         100.0 * m.dtau_ratio
     );
+    s += &format!("  RMS ‖τ‖                              {:.3} N·m\n", m.rms_tau);
+    if let Some(r) = m.max_effort_ratio {
+        s += &format!(
+            "  max |τ_i| / effort limit             {:.3}{}\n",
+            r,
+            m.effort_exceeded_at.map_or(String::new(), |t| format!(
+                " — BEYOND the URDF effort limit from t = {t:.3} s"
+            ))
+        );
+    }
     s
 }

@@ -11,12 +11,12 @@
 
 use super::sensor::Sensor;
 use crate::control::bounds::{self, BoundEstimate, JointRegion};
-use crate::control::{Controller, FiniteTimeController};
+use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
 use crate::model::{Model, ik};
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
-use crate::scenario::{PlantKind, Scenario};
+use crate::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::trajectory::Trajectory;
 use nalgebra::DVector;
 
@@ -28,7 +28,9 @@ pub struct Setup {
     /// The controller's model (scaled, possibly another URDF).
     pub controller_model: Model,
     pub initial: JointState,
-    pub bounds: BoundEstimate,
+    /// The DESIGN §3 bounds of the finite-time law; `None` for the baselines,
+    /// which use none.
+    pub bounds: Option<BoundEstimate>,
     /// Joint values along the path (IK of the path samples), for the report.
     pub path_joints: Vec<DVector<f64>>,
 }
@@ -127,89 +129,40 @@ impl Setup {
             q: q0.clone(),
             qd: qd0,
         };
-        // The joint region of the bound estimate (DESIGN §3).
-        let b = &sc.bounds;
-        let region = match (&b.region_lower, &b.region_upper) {
-            (Some(lo), Some(up)) => {
-                if lo.len() != n || up.len() != n || lo.iter().zip(up).any(|(l, u)| l > u) {
-                    return Err(Error::new(
-                        "bounds.region_lower/region_upper",
-                        format!("need {n} values each, lower ≤ upper"),
-                        "fix the region box",
-                    ));
-                }
-                JointRegion {
-                    lower: lo.clone(),
-                    upper: up.clone(),
-                }
-            }
-            _ => {
-                let mut pts = path_joints.clone();
-                pts.push(q0);
-                JointRegion::around(&pts, b.margin)
-            }
+        let bounds = if sc.controller.kind == ControllerKind::FiniteTime {
+            Some(finite_time_bounds(&sc, &controller_model, &path_joints, &q0)?)
+        } else {
+            None
         };
-        let config = sc.finite_time_config()?;
-        let mut est = bounds::estimate(
-            &controller_model,
-            &region,
-            b.samples,
-            b.safety,
-            config.m_hat.kind(),
-        );
-        apply_overrides(&mut est, &sc);
-        if est.rho >= 1.0 || est.rho.is_nan() {
-            return Err(Error::new(
-                "bounds.rho",
-                format!(
-                    "ρ = {:.4} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
-                    est.rho, est.lambda, est.lambda_cap, b.safety
-                ),
-                "the region comes too close to a singularity or the mismatch (bounds.safety) is too large: keep the path away from det J = 0, lower bounds.safety, or choose m_hat = \"damped_task_inertia\"",
-            ));
-        }
-        let gains = config.gains;
-        if gains.alpha < 1.0 {
-            let e0 = sc.trajectory.at(0.0).p.norm().max(0.05);
-            let check = gains.check_chain(0.05_f64.min(e0), 8.0);
-            if !check.converged {
-                return Err(Error::new(
-                    "controller.alpha",
-                    format!(
-                        "with k1 = {}, k2 = {}, k3 = {} the nominal chain e⃛ = w does not converge for α = {}{} (checked numerically, DESIGN §4)",
-                        gains.k1,
-                        gains.k2,
-                        gains.k3,
-                        gains.alpha,
-                        if check.growing {
-                            ": it oscillates with growing amplitude"
-                        } else {
-                            ""
-                        }
-                    ),
-                    "raise α towards 1 (0.9 works with a triple pole)",
-                ));
-            }
-        }
         Ok(Setup {
             scenario: sc,
             plant_model,
             controller_model,
             initial,
-            bounds: est,
+            bounds,
             path_joints,
         })
     }
 
-    /// The controller of the scenario.
+    /// The controller of the scenario, by `controller.kind`.
     pub fn controller(&self) -> Result<Box<dyn Controller>> {
+        if let Some(gains) = self.scenario.controller.baseline_gains()? {
+            return Ok(Box::new(BaselineController::new(
+                self.controller_model.clone(),
+                gains,
+            )));
+        }
         let config = self.scenario.finite_time_config()?;
+        let bounds = self
+            .bounds
+            .clone()
+            .expect("Setup::new estimates the bounds of a finite-time controller");
         let dist = Disturbances::new(&self.scenario.disturbances, &self.plant_model);
-        let alpha1 = Box::new(dist.rate_bound(self.bounds.c3));
+        let alpha1 = Box::new(dist.rate_bound(bounds.c3));
         Ok(Box::new(FiniteTimeController::new(
             self.controller_model.clone(),
             config,
-            self.bounds.clone(),
+            bounds,
             alpha1,
         )))
     }
@@ -224,6 +177,83 @@ impl Setup {
         plant.set_state(&self.initial);
         Ok(plant)
     }
+}
+
+/// The bound estimate of the finite-time law over the joint region (DESIGN
+/// §3), and the checks that refuse a run it cannot guarantee: ρ < 1 (eq. 10)
+/// and the nominal chain's convergence for α < 1 (DESIGN §4).
+fn finite_time_bounds(
+    sc: &Scenario,
+    controller_model: &Model,
+    path_joints: &[DVector<f64>],
+    q0: &DVector<f64>,
+) -> Result<BoundEstimate> {
+    let n = controller_model.dof();
+    // The joint region of the bound estimate (DESIGN §3).
+    let b = &sc.bounds;
+    let region = match (&b.region_lower, &b.region_upper) {
+        (Some(lo), Some(up)) => {
+            if lo.len() != n || up.len() != n || lo.iter().zip(up).any(|(l, u)| l > u) {
+                return Err(Error::new(
+                    "bounds.region_lower/region_upper",
+                    format!("need {n} values each, lower ≤ upper"),
+                    "fix the region box",
+                ));
+            }
+            JointRegion {
+                lower: lo.clone(),
+                upper: up.clone(),
+            }
+        }
+        _ => {
+            let mut pts = path_joints.to_vec();
+            pts.push(q0.clone());
+            JointRegion::around(&pts, b.margin)
+        }
+    };
+    let config = sc.finite_time_config()?;
+    let mut est = bounds::estimate(
+        controller_model,
+        &region,
+        b.samples,
+        b.safety,
+        config.m_hat.kind(),
+    );
+    apply_overrides(&mut est, sc);
+    if est.rho >= 1.0 || est.rho.is_nan() {
+        return Err(Error::new(
+            "bounds.rho",
+            format!(
+                "ρ = {:.4} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
+                est.rho, est.lambda, est.lambda_cap, b.safety
+            ),
+            "the region comes too close to a singularity or the mismatch (bounds.safety) is too large: keep the path away from det J = 0, lower bounds.safety, or choose m_hat = \"damped_task_inertia\"",
+        ));
+    }
+    let gains = config.gains;
+    if gains.alpha < 1.0 {
+        let e0 = sc.trajectory.at(0.0).p.norm().max(0.05);
+        let check = gains.check_chain(0.05_f64.min(e0), 8.0);
+        if !check.converged {
+            return Err(Error::new(
+                "controller.alpha",
+                format!(
+                    "with k1 = {}, k2 = {}, k3 = {} the nominal chain e⃛ = w does not converge for α = {}{} (checked numerically, DESIGN §4)",
+                    gains.k1,
+                    gains.k2,
+                    gains.k3,
+                    gains.alpha,
+                    if check.growing {
+                        ": it oscillates with growing amplitude"
+                    } else {
+                        ""
+                    }
+                ),
+                "raise α towards 1 (0.9 works with a triple pole)",
+            ));
+        }
+    }
+    Ok(est)
 }
 
 fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
@@ -371,7 +401,10 @@ pub fn run(
             gamma: out.gamma,
         });
         if !finite {
-            failure = Some(format!("the state or torque became non-finite at t = {t:.4} s"));
+            failure = Some(match controller.fault() {
+                Some(why) => format!("the controller failed at t = {t:.4} s: {why}"),
+                None => format!("the state or torque became non-finite at t = {t:.4} s"),
+            });
             break;
         }
         if e_norm >= DIVERGED_ERROR || e_norm.is_nan() {

@@ -1,0 +1,153 @@
+//! The baselines of DESIGN §5, same [`Controller`] trait as the finite-time law,
+//! all asymptotic, all fed the same measurement and the same model:
+//!
+//! ```text
+//!   computed torque   v = M̂ J⁻¹ (p̈_d − K_d ė − K_p e − J̇ q̇) + ĥ         (inverse J)
+//!   transpose PD      v = Jᵀ (−K_p e − K_d ė) + ĥ                        (no inverse)
+//!   sliding mode      s = ė + Λ e                                       (inverse J)
+//!                     v = M̂ J⁻¹ (p̈_d − Λ ė − J̇ q̇ − K sat(s/φ)) + ĥ
+//! ```
+//!
+//! M̂ = M_model(q), ĥ = h_model(q, q̇) = H + G of the controller's model; e, ė
+//! from [`TaskError::measure`] (eq. 2). With a perfect model, computed torque
+//! gives ë + K_d ė + K_p e = 0 and sliding mode ṡ = −K sat(s/φ) (element-wise
+//! sat(x) = clamp(x, −1, 1)); the transpose PD is a task-space spring–damper.
+//!
+//! Singularities: the inverse-J laws solve J x = a by LU. When J is exactly
+//! singular (LU has a zero pivot) they return NaN torques and report the
+//! fault ([`Controller::fault`]), which the loop turns into the run's failure;
+//! near a singularity J⁻¹ is huge and so are their torques — nothing is clipped
+//! or damped, so the comparison shows what the law itself does.
+
+use super::finite_time::TaskError;
+use super::{ControlOutput, Controller, Measurement};
+use crate::model::Model;
+use crate::trajectory::TaskReference;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Gains of a baseline, as the scenario gives them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum BaselineGains {
+    /// K_p (1/s²), K_d (1/s): ë + K_d ė + K_p e = 0 with a perfect model.
+    ComputedTorque { kp: f64, kd: f64 },
+    /// K_p (N/m), K_d (N·s/m): a task-space spring and damper at the tool.
+    TransposePd { kp: f64, kd: f64 },
+    /// Λ (1/s), K (m/s²), boundary layer φ (m/s).
+    SlidingMode { lambda: f64, k: f64, phi: f64 },
+}
+
+/// One of the baselines with its model.
+pub struct BaselineController {
+    model: Model,
+    gains: BaselineGains,
+    /// Why the law could not produce a torque, once it could not.
+    fault: Option<String>,
+}
+
+/// τ = M̂ J⁻¹ (a − J̇ q̇) + ĥ: the joint torque that gives task acceleration `a`
+/// on the model ("resolved acceleration"), or why it cannot be had (J singular).
+pub fn resolved_acceleration_torque(
+    model: &Model,
+    m: &Measurement,
+    j: &DMatrix<f64>,
+    a: &DVector<f64>,
+) -> Result<DVector<f64>, String> {
+    let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
+    let rhs = a - model.task_jdot_qdot(q, qd);
+    let qdd = j.clone().lu().solve(&rhs).ok_or_else(|| {
+        format!(
+            "J is singular at q = {:?} (det J = {:.3e}): J⁻¹ does not exist",
+            q,
+            j.determinant()
+        )
+    })?;
+    Ok(model.mass_matrix(q) * qdd + model.bias(q, qd))
+}
+
+impl BaselineController {
+    pub fn new(model: Model, gains: BaselineGains) -> Self {
+        BaselineController {
+            model,
+            gains,
+            fault: None,
+        }
+    }
+
+    pub fn gains(&self) -> BaselineGains {
+        self.gains
+    }
+}
+
+impl Controller for BaselineController {
+    fn name(&self) -> String {
+        match self.gains {
+            BaselineGains::ComputedTorque { .. } => "task-space computed torque (inverse J)",
+            BaselineGains::TransposePd { .. } => "Jacobian-transpose PD + ĥ",
+            BaselineGains::SlidingMode { .. } => "boundary-layer sliding mode (inverse J)",
+        }
+        .into()
+    }
+
+    fn update(&mut self, _t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+        let (err, p, j) = TaskError::measure(&self.model, m, r);
+        let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
+        let n = self.model.dof();
+        let mut s = DVector::zeros(err.e.len());
+        let torque = match self.gains {
+            BaselineGains::ComputedTorque { kp, kd } => {
+                let a = &r.a - &err.ed * kd - &err.e * kp;
+                resolved_acceleration_torque(&self.model, m, &j, &a)
+            }
+            BaselineGains::TransposePd { kp, kd } => {
+                Ok(j.transpose() * (-&err.e * kp - &err.ed * kd) + self.model.bias(q, qd))
+            }
+            BaselineGains::SlidingMode { lambda, k, phi } => {
+                s = &err.ed + &err.e * lambda;
+                let sat = s.map(|x| (x / phi).clamp(-1.0, 1.0));
+                let a = &r.a - &err.ed * lambda - sat * k;
+                resolved_acceleration_torque(&self.model, m, &j, &a)
+            }
+        };
+        let tau = match torque {
+            Ok(tau) => tau,
+            Err(why) => {
+                self.fault.get_or_insert(why);
+                DVector::from_element(n, f64::NAN)
+            }
+        };
+        ControlOutput {
+            tau,
+            s,
+            gamma: 0.0,
+            e: err.e,
+            p,
+        }
+    }
+
+    fn describe(&self) -> Vec<(String, String)> {
+        let mut d = vec![("controller".to_string(), self.name())];
+        match self.gains {
+            BaselineGains::ComputedTorque { kp, kd } => {
+                d.push(("kp (1/s²), kd (1/s)".into(), format!("{kp}, {kd}")));
+                d.push(("M̂, ĥ".into(), "M_model(q), h_model(q, q̇); J⁻¹ by LU".into()));
+            }
+            BaselineGains::TransposePd { kp, kd } => {
+                d.push(("kp (N/m), kd (N·s/m)".into(), format!("{kp}, {kd}")));
+                d.push(("ĥ".into(), "h_model(q, q̇); no inverse of J".into()));
+            }
+            BaselineGains::SlidingMode { lambda, k, phi } => {
+                d.push((
+                    "lambda (1/s), k (m/s²), phi (m/s)".into(),
+                    format!("{lambda}, {k}, {phi}"),
+                ));
+                d.push(("M̂, ĥ".into(), "M_model(q), h_model(q, q̇); J⁻¹ by LU".into()));
+            }
+        }
+        d
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.fault.clone()
+    }
+}
