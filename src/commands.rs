@@ -266,3 +266,143 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String
     let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;
     Ok(format!("{table}  outputs in {}/\n", dir.display()))
 }
+
+/// Options of `compare --controllers` and `compare --plants`.
+#[derive(Debug, Clone)]
+pub struct CompareOptions {
+    pub scenario: PathBuf,
+    /// Preset names ([`crate::compare::PRESET_NAMES`]); `--plants` defaults to `scenario`.
+    pub controllers: Option<Vec<String>>,
+    /// Each controller on the analytic and on the engine plant.
+    pub plants: bool,
+    /// Grid-search the baselines' gains first (see [`crate::compare::tune`]).
+    pub tune: bool,
+    pub out: Option<PathBuf>,
+    pub duration: Option<f64>,
+    pub no_plots: bool,
+}
+
+/// `compare --controllers` / `compare --plants`: run the presets on one
+/// scenario, write each run and the comparison, return the printed report.
+pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
+    use crate::compare;
+    use crate::report::comparison;
+    use crate::scenario::{ControllerKind, Scenario};
+    let start = std::time::Instant::now();
+    let mut sc = Scenario::load(&o.scenario)?;
+    if let Some(d) = o.duration {
+        sc.duration = positive("--duration", d, "seconds")?;
+    }
+    sc.validate().map_err(|e| e.in_file(&o.scenario))?;
+    let names = match (&o.controllers, o.plants) {
+        (Some(list), _) => list.clone(),
+        (None, true) => vec!["scenario".to_string()],
+        (None, false) => {
+            return Err(Error::new(
+                "--controllers",
+                "no controller named",
+                "e.g. --controllers default,computed_torque",
+            ));
+        }
+    };
+    let mut presets = compare::presets(&names, &sc)?;
+    let mut notes = String::new();
+    let mut runs = 0;
+    if o.tune {
+        // The torque budget: the first finite-time preset's peak on this scenario.
+        let reference = presets
+            .iter()
+            .find(|p| p.spec.kind == ControllerKind::FiniteTime)
+            .ok_or_else(|| {
+                Error::new(
+                    "--tune",
+                    "no finite-time preset to set the torque budget",
+                    "add one to --controllers, e.g. --controllers default,computed_torque --tune",
+                )
+            })?;
+        let run = compare::run_spec(&sc, &reference.spec, sc.plant.kind).map_err(|e| {
+            if e.file.is_none() {
+                e.in_file(&o.scenario)
+            } else {
+                e
+            }
+        })?;
+        runs += 1;
+        if let Some(f) = run.failure() {
+            return Err(Error::new(
+                "--tune",
+                format!("the reference \"{}\" failed: {f}", reference.name),
+                "tune on a scenario the finite-time law runs",
+            ));
+        }
+        let budget = compare::BUDGET_FACTOR * run.metrics.max_abs_tau;
+        notes += &format!(
+            "## Gain search\n\nEach baseline's grid is run on this scenario; the winner is the least max ‖e‖ after 2 s among runs that did not fail (no NaN, no divergence, no torque beyond the URDF effort limits) and whose peak |τ| ≤ {} × the peak of `{}` ({:.3} N·m) = {budget:.3} N·m.\n\n",
+            compare::BUDGET_FACTOR,
+            reference.name,
+            run.metrics.max_abs_tau
+        );
+        for p in presets.iter_mut() {
+            if p.spec.kind == ControllerKind::FiniteTime {
+                continue;
+            }
+            let search = compare::tune(&sc, p.spec.kind, budget);
+            runs += search.candidates.len();
+            notes += &comparison::search_table(&search);
+            notes += "\n";
+            if let Some(g) = search.winner_gains() {
+                p.spec = crate::scenario::ControllerSpec::baseline(g);
+                p.about = format!("{}, gains from this search", p.spec.kind.name());
+            } else {
+                p.about += " (search found no admissible gains: preset gains kept)";
+            }
+        }
+    }
+    let entries = compare::run_all(&sc, &presets, o.plants);
+    runs += entries.len();
+    let dir = o.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(if o.plants {
+            format!("compare-plants-{}", sc.name)
+        } else {
+            format!("compare-{}", sc.name)
+        })
+    });
+    let command = format!(
+        "tsm-testbed compare {}--controllers {} --scenario {}{}{}",
+        if o.plants { "--plants " } else { "" },
+        names.join(","),
+        o.scenario.display(),
+        o.duration.map_or(String::new(), |d| format!(" --duration {d}")),
+        if o.tune { " --tune" } else { "" }
+    );
+    let heading = format!(
+        "# {} on scenario \"{}\"\n\n{}\n\n`{command}` — plant: {}, {} s at dt = {} s × {} substeps; disturbances: {}.",
+        if o.plants {
+            "Plants compared"
+        } else {
+            "Controllers compared"
+        },
+        sc.name,
+        sc.description,
+        if o.plants {
+            "analytic and engine".to_string()
+        } else {
+            compare::plant_name(sc.plant.kind).to_string()
+        },
+        sc.duration,
+        sc.plant.dt,
+        sc.plant.substeps,
+        if sc.disturbances.is_empty() {
+            "none".to_string()
+        } else {
+            serde_json::to_string(&sc.disturbances).expect("plain data")
+        }
+    );
+    let table = comparison::write(&dir, &heading, &entries, &notes, !o.no_plots && sc.output.plots)?;
+    Ok(format!(
+        "{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
+        comparison::preset_lines(&entries),
+        start.elapsed().as_secs_f64(),
+        dir.display()
+    ))
+}

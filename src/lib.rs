@@ -6,6 +6,7 @@
 //! controller → the loop → report.
 
 pub mod commands;
+pub mod compare;
 pub mod control;
 pub mod disturbance;
 pub mod error;

@@ -15,7 +15,8 @@ it does not know exactly: a URDF robot simulated by the Rapier physics engine.\n
 Run the default scenario: tsm-testbed --urdf robots/scara.urdf\n\
 Another scenario:       tsm-testbed --scenario scenarios/paper.toml --plant analytic\n\
 Inspect a robot:        tsm-testbed model --urdf robots/scara.urdf --q 0.3,0.7\n\
-Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf"
+Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf\n\
+Compare controllers:    tsm-testbed compare --controllers default,computed_torque,transpose_pd,sliding_mode --scenario scenarios/comparison.toml"
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -84,41 +85,65 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Compare the engine plant with the analytic plant.
-    #[command(group(ArgGroup::new("mode").required(true).args(["open_loop", "free_motion"])))]
+    /// Compare the plants (open loop, free motion), or controllers on one
+    /// scenario (--controllers), or one controller on both plants (--plants).
+    #[command(group(ArgGroup::new("mode").required(true).multiple(true)
+        .args(["open_loop", "free_motion", "controllers", "plants"])))]
     Compare {
         /// Open loop: both plants from the same state under the same torque sequence;
         /// prints max |Δq| per substep count and writes OUT/open_loop.csv.
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["free_motion", "controllers", "plants"])]
         open_loop: bool,
         /// Free motion (zero torque): the energy drift of each plant.
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         free_motion: bool,
-        /// The robot's URDF file.
+        /// Closed loop: run these controller presets on the same scenario, side by side
+        /// (scenario, default, paper, alpha1, computed_torque, transpose_pd, sliding_mode);
+        /// writes OUT/<preset>/ for each and OUT/comparison.md, comparison.csv, plots.
+        #[arg(long, value_delimiter = ',')]
+        controllers: Option<Vec<String>>,
+        /// Closed loop: each controller (default: the scenario's own) on the analytic and
+        /// on the engine plant, side by side.
+        #[arg(long)]
+        plants: bool,
+        /// With --controllers: first grid-search each baseline's gains for the least error
+        /// floor at peak |τ| ≤ 1.5 × the first finite-time preset's, print the search, and
+        /// compare at the winners.
+        #[arg(long, requires = "controllers", conflicts_with = "plants")]
+        tune: bool,
+        /// Scenario of --controllers / --plants.
+        #[arg(long, default_value = "scenarios/default.toml")]
+        scenario: PathBuf,
+        /// Do not write SVG plots (--controllers / --plants).
+        #[arg(long)]
+        no_plots: bool,
+        /// The robot's URDF file (open loop, free motion).
         #[arg(long, default_value = "robots/scara.urdf")]
         urdf: PathBuf,
         /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
-        /// default: a built-in multi-sine.
-        #[arg(long)]
+        /// default: a built-in multi-sine (open loop).
+        #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         torque_csv: Option<PathBuf>,
-        /// Step of both plants (s).
+        /// Step of both plants (s) (open loop, free motion).
         #[arg(long, default_value_t = 1e-3)]
         dt: f64,
-        /// Engine substeps per step; a list prints one row each (the CSV is for the last).
+        /// Engine substeps per step; a list prints one row each (the CSV is for the last)
+        /// (open loop, free motion).
         #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16")]
         substeps: Vec<usize>,
-        /// Simulated time (s); default 2 s open loop, 10 s free motion.
+        /// Simulated time (s); default 2 s open loop, 10 s free motion, the scenario's closed loop.
         #[arg(long)]
         duration: Option<f64>,
-        /// Initial joint positions (default: half of each joint's upper limit).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        /// Initial joint positions (default: half of each joint's upper limit) (open loop, free motion).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with_all = ["controllers", "plants"])]
         q0: Option<Vec<f64>>,
         /// Initial joint velocities (default 0 open loop; ±1.5 free motion).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with_all = ["controllers", "plants"])]
         qd0: Option<Vec<f64>>,
-        /// Output directory.
-        #[arg(long, default_value = "out/compare")]
-        out: PathBuf,
+        /// Output directory (default out/compare open loop and free motion;
+        /// out/compare-<scenario name> or out/compare-plants-<scenario name> closed loop).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -153,8 +178,25 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Compare {
+            controllers,
+            plants,
+            tune,
+            scenario,
+            no_plots,
+            duration,
+            out,
+            ..
+        } if controllers.is_some() || plants => commands::compare_controllers(&commands::CompareOptions {
+            scenario,
+            controllers,
+            plants,
+            tune,
+            out,
+            duration,
+            no_plots,
+        }),
+        Command::Compare {
             open_loop,
-            free_motion: _,
             urdf,
             torque_csv,
             dt,
@@ -163,6 +205,7 @@ fn main() -> ExitCode {
             q0,
             qd0,
             out,
+            ..
         } => {
             let o = commands::OpenLoopOptions {
                 urdf,
@@ -170,7 +213,7 @@ fn main() -> ExitCode {
                 dt,
                 substeps,
                 duration: duration.unwrap_or(if open_loop { 2.0 } else { 10.0 }),
-                out,
+                out: out.unwrap_or_else(|| PathBuf::from("out/compare")),
                 q0,
                 qd0,
             };

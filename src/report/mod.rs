@@ -1,6 +1,7 @@
 //! Reports: what a run or a command shows a person (terminal tables, plots)
 //! and writes for tools (CSV, JSON), always through [`output`] so files are whole.
 
+pub mod comparison;
 pub mod convergence;
 pub mod model_report;
 pub mod output;

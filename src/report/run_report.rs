@@ -249,6 +249,15 @@ fn fmt_time(t: &Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
+/// `v` with `digits` decimals, or in e-notation when it is huge (a run that blew up).
+fn readable(v: f64, digits: usize) -> String {
+    if v.abs() >= 1e5 {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
 /// The short terminal table of a run.
 pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
     let mut s = String::new();
@@ -285,15 +294,18 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
         m.rms_error_after_2s
     );
     s += &format!(
-        "  max |τ|                              {:.3} N·m\n",
-        m.max_abs_tau
+        "  max |τ|                              {} N·m\n",
+        readable(m.max_abs_tau, 3)
     );
     s += &format!(
-        "  max |Δτ| per step after {DTAU_FROM} s         {:.4} N·m ({:.2} % of max |τ|)\n",
-        m.max_abs_dtau_after_0_5s,
+        "  max |Δτ| per step after {DTAU_FROM} s         {} N·m ({:.2} % of max |τ|)\n",
+        readable(m.max_abs_dtau_after_0_5s, 4),
         100.0 * m.dtau_ratio
     );
-    s += &format!("  RMS ‖τ‖                              {:.3} N·m\n", m.rms_tau);
+    s += &format!(
+        "  RMS ‖τ‖                              {} N·m\n",
+        readable(m.rms_tau, 3)
+    );
     if let Some(r) = m.max_effort_ratio {
         s += &format!(
             "  max |τ_i| / effort limit             {:.3}{}\n",

@@ -1,0 +1,348 @@
+//! Comparisons on one scenario (DESIGN §5): named controller presets run on
+//! the same plant, path, mismatch and disturbances, and the gain search that
+//! tunes the baselines at equal actuator budget.
+//!
+//! ```text
+//!   scenario ──┬── preset a ──▶ run ──▶ Metrics ─┐
+//!              ├── preset b ──▶ run ──▶ Metrics ─┼──▶ report::comparison (table, plots)
+//!              └── …                             ┘
+//!   tune: for each baseline kind, grid of gains ──▶ runs ──▶ least error floor
+//!         subject to peak |τ| ≤ 1.5 × the finite-time law's peak and no failure
+//! ```
+
+use crate::control::BaselineGains;
+use crate::error::{Error, Result};
+use crate::report::run_report::Metrics;
+use crate::scenario::{ControllerKind, ControllerSpec, PlantKind, Scenario};
+use crate::sim::closed_loop::{self, RunLog, Setup};
+
+/// A named controller configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Preset {
+    pub name: String,
+    /// One line: what it is.
+    pub about: String,
+    pub spec: ControllerSpec,
+}
+
+/// The finite-time law's default configuration (= scenarios/default.toml).
+const DEFAULT_FT: &str = r#"
+kind = "finite_time"
+poles = 8
+alpha = 0.9
+eta = 0.05
+f_hat = "model_based"
+m_hat = "damped_task_inertia"
+eps_d = 0.01
+compensate_kinematics = true
+boundary_layer = 0.005
+"#;
+
+/// The paper-pure configuration (= scenarios/paper.toml).
+const PAPER_FT: &str = r#"
+kind = "finite_time"
+poles = 8
+alpha = 0.9
+eta = 0.05
+f_hat = "model_based"
+m_hat = "scaled_identity"
+compensate_kinematics = false
+"#;
+
+/// The baselines' gains: the winners of `compare --tune` on
+/// scenarios/comparison.toml (the default scenario with viscous friction
+/// 2 N·m·s/rad in the plant); the search and its result are in docs/comparison.md.
+pub const TUNED_COMPUTED_TORQUE: BaselineGains = BaselineGains::ComputedTorque { kp: 25.0, kd: 10.0 };
+pub const TUNED_TRANSPOSE_PD: BaselineGains = BaselineGains::TransposePd { kp: 200.0, kd: 15.0 };
+pub const TUNED_SLIDING_MODE: BaselineGains = BaselineGains::SlidingMode {
+    lambda: 5.0,
+    k: 2.0,
+    phi: 0.05,
+};
+
+/// The preset names `--controllers` accepts.
+pub const PRESET_NAMES: [&str; 7] = [
+    "scenario",
+    "default",
+    "paper",
+    "alpha1",
+    "computed_torque",
+    "transpose_pd",
+    "sliding_mode",
+];
+
+/// The preset called `name`; `scenario` is the scenario's own `[controller]`.
+pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
+    let ft = |text: &str| ControllerSpec::parse(text).expect("built-in preset is valid");
+    let (about, spec) = match name {
+        "scenario" => (
+            format!("the scenario's own [controller] ({})", sc.controller.kind.name()),
+            sc.controller.clone(),
+        ),
+        "default" => (
+            "finite-time law, default configuration (damped task inertia, kinematic compensation, δ = 0.005)"
+                .to_string(),
+            ft(DEFAULT_FT),
+        ),
+        "paper" => (
+            "finite-time law, paper-pure (M̂ = μ I, no [R] option)".to_string(),
+            ft(PAPER_FT),
+        ),
+        "alpha1" => {
+            let mut spec = ft(DEFAULT_FT);
+            spec.alpha = 1.0;
+            (
+                "finite-time law's exponential limit α = 1, default configuration otherwise".to_string(),
+                spec,
+            )
+        }
+        "computed_torque" => (
+            "task-space computed torque (inverse J), tuned gains".to_string(),
+            ControllerSpec::baseline(TUNED_COMPUTED_TORQUE),
+        ),
+        "transpose_pd" => (
+            "Jacobian-transpose PD + ĥ, tuned gains".to_string(),
+            ControllerSpec::baseline(TUNED_TRANSPOSE_PD),
+        ),
+        "sliding_mode" => (
+            "boundary-layer sliding mode (inverse J), tuned gains".to_string(),
+            ControllerSpec::baseline(TUNED_SLIDING_MODE),
+        ),
+        other => {
+            return Err(Error::new(
+                "--controllers",
+                format!("unknown controller preset \"{other}\""),
+                format!("use a comma-separated list of {}", PRESET_NAMES.join(", ")),
+            ));
+        }
+    };
+    Ok(Preset {
+        name: name.to_string(),
+        about,
+        spec,
+    })
+}
+
+/// The presets of a `--controllers` list, each named once.
+pub fn presets(names: &[String], sc: &Scenario) -> Result<Vec<Preset>> {
+    if names.is_empty() {
+        return Err(Error::new(
+            "--controllers",
+            "no controller named",
+            format!(
+                "e.g. --controllers default,computed_torque (presets: {})",
+                PRESET_NAMES.join(", ")
+            ),
+        ));
+    }
+    let mut out: Vec<Preset> = Vec::new();
+    for name in names {
+        let name = name.trim();
+        if out.iter().any(|p| p.name == name) {
+            return Err(Error::new(
+                "--controllers",
+                format!("\"{name}\" is named twice"),
+                "name each preset once",
+            ));
+        }
+        out.push(preset(name, sc)?);
+    }
+    Ok(out)
+}
+
+/// One run of a comparison: a preset on a plant, or why it did not run.
+pub struct Entry {
+    /// Row label and output subdirectory: the preset name, with `_<plant>`
+    /// when plants are compared.
+    pub label: String,
+    pub preset: Preset,
+    pub plant: PlantKind,
+    pub outcome: std::result::Result<Run, Error>,
+}
+
+/// A finished run (which may have failed in the loop: see `log.failure`).
+pub struct Run {
+    pub setup: Setup,
+    pub log: RunLog,
+    pub metrics: Metrics,
+}
+
+impl Run {
+    /// Why this run counts as failed: the loop's failure (non-finite state or
+    /// torque, divergence), or a torque beyond a URDF effort limit.
+    pub fn failure(&self) -> Option<String> {
+        if let Some(f) = &self.log.failure {
+            return Some(f.clone());
+        }
+        self.metrics.effort_exceeded_at.map(|t| {
+            format!(
+                "torque beyond the URDF effort limit from t = {t:.3} s (max |τ_i|/limit = {:.3})",
+                self.metrics.max_effort_ratio.unwrap_or(f64::NAN)
+            )
+        })
+    }
+}
+
+/// Run `spec` on `sc` with the plant `plant`.
+pub fn run_spec(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Result<Run> {
+    let mut sc = sc.clone();
+    sc.controller = spec.clone();
+    sc.plant.kind = plant;
+    sc.validate()?;
+    let (setup, log) = closed_loop::simulate(&sc)?;
+    let metrics = Metrics::of_run(&setup, &log);
+    Ok(Run { setup, log, metrics })
+}
+
+/// Run every preset on the scenario's plant, or (`plants`) on both plants.
+/// A preset that its setup refuses is kept as an entry with the error.
+pub fn run_all(sc: &Scenario, presets: &[Preset], plants: bool) -> Vec<Entry> {
+    let kinds: Vec<PlantKind> = if plants {
+        vec![PlantKind::Analytic, PlantKind::Engine]
+    } else {
+        vec![sc.plant.kind]
+    };
+    let mut out = Vec::new();
+    for p in presets {
+        for &kind in &kinds {
+            let label = if plants {
+                format!("{}_{}", p.name, plant_name(kind))
+            } else {
+                p.name.clone()
+            };
+            out.push(Entry {
+                label,
+                preset: p.clone(),
+                plant: kind,
+                outcome: run_spec(sc, &p.spec, kind),
+            });
+        }
+    }
+    out
+}
+
+pub fn plant_name(kind: PlantKind) -> &'static str {
+    match kind {
+        PlantKind::Engine => "engine",
+        PlantKind::Analytic => "analytic",
+    }
+}
+
+/// Peak torque budget of the gain search: this factor times the finite-time
+/// law's max |τ| on the same scenario.
+pub const BUDGET_FACTOR: f64 = 1.5;
+
+/// The gain grid of a baseline kind (stated in the search's output).
+pub fn grid(kind: ControllerKind) -> Vec<BaselineGains> {
+    match kind {
+        ControllerKind::FiniteTime => Vec::new(),
+        // Critically damped error dynamics: kp = ω², kd = 2ω.
+        ControllerKind::ComputedTorque => [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 14.0, 20.0, 30.0]
+            .iter()
+            .map(|&w: &f64| BaselineGains::ComputedTorque {
+                kp: w * w,
+                kd: 2.0 * w,
+            })
+            .collect(),
+        ControllerKind::TransposePd => {
+            let mut g = Vec::new();
+            for kp in [50.0, 100.0, 200.0, 300.0, 400.0, 800.0, 1600.0] {
+                for kd in [5.0, 15.0, 45.0] {
+                    g.push(BaselineGains::TransposePd { kp, kd });
+                }
+            }
+            g
+        }
+        ControllerKind::SlidingMode => {
+            let mut g = Vec::new();
+            for lambda in [2.0, 5.0, 10.0] {
+                for k in [1.0, 2.0, 4.0, 8.0] {
+                    for phi in [0.002, 0.02] {
+                        g.push(BaselineGains::SlidingMode { lambda, k, phi });
+                    }
+                }
+            }
+            g
+        }
+    }
+}
+
+/// One point of a gain search.
+pub struct Candidate {
+    pub gains: BaselineGains,
+    pub metrics: Option<Metrics>,
+    /// Why it is not admissible: refused, failed, or over the budget.
+    pub rejected: Option<String>,
+}
+
+/// The search over one baseline kind's grid.
+pub struct Search {
+    pub kind: ControllerKind,
+    /// Peak torque budget (N·m).
+    pub budget: f64,
+    pub candidates: Vec<Candidate>,
+    /// Index of the admissible candidate with the least error floor.
+    pub winner: Option<usize>,
+}
+
+impl Search {
+    pub fn winner_gains(&self) -> Option<BaselineGains> {
+        self.winner.map(|i| self.candidates[i].gains)
+    }
+}
+
+/// Grid-search `kind`'s gains on `sc` (its own plant): keep the least error
+/// floor (max ‖e‖ after 2 s) among runs that did not fail and whose peak
+/// |τ| ≤ `budget`.
+pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64) -> Search {
+    let mut candidates = Vec::new();
+    for gains in grid(kind) {
+        let spec = ControllerSpec::baseline(gains);
+        let (metrics, rejected) = match run_spec(sc, &spec, sc.plant.kind) {
+            Err(e) => (None, Some(format!("refused: {}", e.problem))),
+            Ok(run) => {
+                let rejected = match run.failure() {
+                    Some(f) => Some(format!("failed: {f}")),
+                    None if run.metrics.max_abs_tau > budget => Some(format!(
+                        "peak |τ| {:.3} > budget {budget:.3} N·m",
+                        run.metrics.max_abs_tau
+                    )),
+                    None => None,
+                };
+                (Some(run.metrics), rejected)
+            }
+        };
+        candidates.push(Candidate {
+            gains,
+            metrics,
+            rejected,
+        });
+    }
+    let winner = candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.rejected.is_none())
+        .min_by(|(_, a), (_, b)| {
+            let fa = a.metrics.as_ref().map_or(f64::INFINITY, |m| m.max_error_after_2s);
+            let fb = b.metrics.as_ref().map_or(f64::INFINITY, |m| m.max_error_after_2s);
+            fa.total_cmp(&fb)
+        })
+        .map(|(i, _)| i);
+    Search {
+        kind,
+        budget,
+        candidates,
+        winner,
+    }
+}
+
+/// The gains of a baseline spec as a short string: "kp = 25, kd = 10".
+pub fn gains_text(g: &BaselineGains) -> String {
+    match *g {
+        BaselineGains::ComputedTorque { kp, kd } => format!("kp = {kp} 1/s², kd = {kd} 1/s"),
+        BaselineGains::TransposePd { kp, kd } => format!("kp = {kp} N/m, kd = {kd} N·s/m"),
+        BaselineGains::SlidingMode { lambda, k, phi } => {
+            format!("Λ = {lambda} 1/s, K = {k} m/s², φ = {phi} m/s")
+        }
+    }
+}

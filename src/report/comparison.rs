@@ -1,0 +1,276 @@
+//! The report of a comparison (`compare --controllers`, `compare --plants`):
+//! each run's own outputs in `DIR/<label>/` (log.csv, summary.json, plots),
+//! one table of the same metrics for all (`comparison.csv`, `comparison.md`),
+//! and plots overlaying log ‖e‖ and the torques of every run.
+
+use super::output::write_file;
+use super::plot::{Figure, Series, grid};
+use super::run_report::{self, EPSILONS, Metrics, eps_key};
+use crate::compare::{Entry, Search, gains_text};
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// What a row's last column says: "no", or why the run failed or was refused.
+pub fn failed_text(e: &Entry) -> String {
+    match &e.outcome {
+        Err(err) => format!("refused at setup: {}: {}", err.field, err.problem),
+        Ok(run) => run.failure().unwrap_or_else(|| "no".into()),
+    }
+}
+
+fn sci(v: f64) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+fn fixed(v: f64, digits: usize) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else if v.abs() >= 1e5 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+fn time(t: Option<f64>) -> String {
+    t.map_or("never".into(), |t| format!("{t:.3}"))
+}
+
+/// The header of comparison.md's table.
+const MD_HEADER: [&str; 15] = [
+    "controller",
+    "plant",
+    "max ‖e‖ after 2 s (m)",
+    "RMS ‖e‖ after 2 s (m)",
+    "T(1e-3) (s)",
+    "T(1e-4) (s)",
+    "T(1e-5) (s)",
+    "max \\|τ\\| (N·m)",
+    "RMS ‖τ‖ (N·m)",
+    "max \\|Δτ\\|/step (N·m)",
+    "TV(τ) (N·m)",
+    "∫‖τ‖² dt (N²·m²·s)",
+    "max \\|τ_i\\|/effort",
+    "failed?",
+    "",
+];
+
+fn md_row(e: &Entry) -> Vec<String> {
+    let plant = crate::compare::plant_name(e.plant).to_string();
+    match &e.outcome {
+        Err(_) => {
+            let mut r = vec![e.label.clone(), plant];
+            r.extend(std::iter::repeat_n("–".to_string(), 11));
+            r.push(failed_text(e));
+            r
+        }
+        Ok(run) => {
+            let m = &run.metrics;
+            let t = |eps: f64| time(m.convergence_time[&eps_key(eps)]);
+            vec![
+                e.label.clone(),
+                plant,
+                sci(m.max_error_after_2s),
+                sci(m.rms_error_after_2s),
+                t(EPSILONS[0]),
+                t(EPSILONS[1]),
+                t(EPSILONS[2]),
+                fixed(m.max_abs_tau, 3),
+                fixed(m.rms_tau, 3),
+                fixed(m.max_abs_dtau_after_0_5s, 4),
+                fixed(m.torque_total_variation, 2),
+                fixed(m.control_effort, 3),
+                m.max_effort_ratio.map_or("–".into(), |r| fixed(r, 3)),
+                failed_text(e),
+            ]
+        }
+    }
+}
+
+/// The comparison as a Markdown table (also what the terminal shows).
+pub fn markdown_table(entries: &[Entry]) -> String {
+    let header = &MD_HEADER[..14];
+    let mut s = format!("| {} |\n", header.join(" | "));
+    s += &format!("|{}\n", "---|".repeat(header.len()));
+    for e in entries {
+        s += &format!("| {} |\n", md_row(e).join(" | ").replace('\n', " "));
+    }
+    s
+}
+
+/// The presets of the comparison, one line each (their gains and options are
+/// in each run's summary.json).
+pub fn preset_lines(entries: &[Entry]) -> String {
+    let mut s = String::new();
+    let mut seen: Vec<&str> = Vec::new();
+    for e in entries {
+        if seen.contains(&e.preset.name.as_str()) {
+            continue;
+        }
+        seen.push(&e.preset.name);
+        let gains = e
+            .preset
+            .spec
+            .baseline_gains()
+            .ok()
+            .flatten()
+            .map_or(String::new(), |g| format!(" — {}", gains_text(&g)));
+        s += &format!("* `{}`: {}{gains}\n", e.preset.name, e.preset.about);
+    }
+    s
+}
+
+/// comparison.csv: one row per run, the metrics of comparison.md as numbers
+/// (shortest round-trip form; empty = none, e.g. a T(ε) never reached).
+fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
+    let header = [
+        "controller",
+        "plant",
+        "failed",
+        "max_error_after_2s",
+        "rms_error_after_2s",
+        "t_1e-3",
+        "t_1e-4",
+        "t_1e-5",
+        "max_abs_tau",
+        "rms_tau",
+        "max_abs_dtau_after_0_5s",
+        "torque_total_variation",
+        "control_effort",
+        "max_effort_ratio",
+        "final_time",
+    ];
+    let num = |v: f64| {
+        if v.is_finite() {
+            v.to_string()
+        } else {
+            String::new()
+        }
+    };
+    let opt = |v: Option<f64>| v.map_or(String::new(), num);
+    let io = |e: csv::Error| Error::new("comparison.csv", e.to_string(), "").in_file(path);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).map_err(io)?;
+    for e in entries {
+        let mut row = vec![
+            e.label.clone(),
+            crate::compare::plant_name(e.plant).to_string(),
+            failed_text(e),
+        ];
+        match &e.outcome {
+            Err(_) => row.extend(std::iter::repeat_n(String::new(), header.len() - 3)),
+            Ok(run) => {
+                let m: &Metrics = &run.metrics;
+                row.extend([num(m.max_error_after_2s), num(m.rms_error_after_2s)]);
+                row.extend(EPSILONS.map(|eps| opt(m.convergence_time[&eps_key(eps)])));
+                row.extend([
+                    num(m.max_abs_tau),
+                    num(m.rms_tau),
+                    num(m.max_abs_dtau_after_0_5s),
+                    num(m.torque_total_variation),
+                    num(m.control_effort),
+                    opt(m.max_effort_ratio),
+                    num(m.final_time),
+                ]);
+            }
+        }
+        w.write_record(&row).map_err(io)?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::new("comparison.csv", e.to_string(), "").in_file(path))?;
+    write_file(path, &bytes)
+}
+
+/// Overlays of every run: log ‖e‖(t) and each joint's torque.
+pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
+    let mut error = Figure::new(format!("{title}: task error"), "t (s)", "‖e‖ (m)").with_log_y();
+    let runs: Vec<(&Entry, &crate::compare::Run)> = entries
+        .iter()
+        .filter_map(|e| e.outcome.as_ref().ok().map(|r| (e, r)))
+        .collect();
+    let n = runs.first().map_or(0, |(_, r)| r.setup.plant_model.dof());
+    let mut torques: Vec<Figure> = (0..n)
+        .map(|i| {
+            let joint = &runs[0].1.setup.plant_model.chain.links[i].joint.name;
+            Figure::new(format!("{title}: τ{} ({joint})", i + 1), "t (s)", "τ (N·m | N)")
+        })
+        .collect();
+    for (e, r) in &runs {
+        let t: Vec<f64> = r.log.rows.iter().map(|row| row.t).collect();
+        error.push(Series::new(
+            e.label.clone(),
+            t.clone(),
+            r.log.rows.iter().map(|row| row.e.norm()).collect(),
+        ));
+        for (i, fig) in torques.iter_mut().enumerate() {
+            fig.push(Series::new(
+                e.label.clone(),
+                t.clone(),
+                r.log.rows.iter().map(|row| row.tau[i]).collect(),
+            ));
+        }
+    }
+    let mut out = vec![error];
+    out.extend(torques);
+    out
+}
+
+/// Write every run's outputs into `dir/<label>/`, and comparison.csv,
+/// comparison.md, error.svg, torques_<i>.svg and
+/// dashboard.svg into `dir`. `heading` opens comparison.md; `notes` (e.g. the
+/// gain search) follow the table. Returns the Markdown table.
+pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: bool) -> Result<String> {
+    for e in entries {
+        if let Ok(run) = &e.outcome {
+            run_report::write_run(&dir.join(&e.label), &run.setup, &run.log, plots)?;
+        }
+    }
+    write_csv(&dir.join("comparison.csv"), entries)?;
+    let table = markdown_table(entries);
+    let md = format!("{heading}\n\n{}\n{table}\n{notes}", preset_lines(entries));
+    write_file(&dir.join("comparison.md"), md.as_bytes())?;
+    if plots {
+        let title = entries
+            .iter()
+            .find_map(|e| e.outcome.as_ref().ok())
+            .map_or("comparison".to_string(), |r| r.setup.scenario.name.clone());
+        let figs = figures(&title, entries);
+        write_file(&dir.join("error.svg"), figs[0].to_svg().as_bytes())?;
+        for (i, f) in figs.iter().enumerate().skip(1) {
+            write_file(&dir.join(format!("torques_{i}.svg")), f.to_svg().as_bytes())?;
+        }
+        write_file(&dir.join("dashboard.svg"), grid(&figs, 2).as_bytes())?;
+    }
+    Ok(table)
+}
+
+/// A gain search as Markdown: every candidate, its floor, peak and verdict.
+pub fn search_table(s: &Search) -> String {
+    let mut out = format!(
+        "Gain search for `{}` ({} runs; budget: peak |τ| ≤ {:.3} N·m):\n\n| gains | max ‖e‖ after 2 s (m) | max \\|τ\\| (N·m) | verdict |\n|---|---|---|---|\n",
+        s.kind.name(),
+        s.candidates.len(),
+        s.budget
+    );
+    for (i, c) in s.candidates.iter().enumerate() {
+        let (floor, peak) = c.metrics.as_ref().map_or(("–".into(), "–".into()), |m| {
+            (sci(m.max_error_after_2s), fixed(m.max_abs_tau, 3))
+        });
+        let verdict = if s.winner == Some(i) {
+            "**winner**".to_string()
+        } else {
+            c.rejected.clone().unwrap_or_else(|| "admissible".into())
+        };
+        out += &format!("| {} | {floor} | {peak} | {verdict} |\n", gains_text(&c.gains));
+    }
+    match s.winner_gains() {
+        Some(g) => out += &format!("\nWinner: {}\n", gains_text(&g)),
+        None => out += "\nNo admissible gains: every candidate failed or exceeded the budget.\n",
+    }
+    out
+}
