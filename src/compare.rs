@@ -49,15 +49,17 @@ m_hat = "scaled_identity"
 compensate_kinematics = false
 "#;
 
-/// The baselines' gains: the winners of `compare --tune` on
-/// scenarios/comparison.toml (the default scenario with viscous friction
-/// 2 N·m·s/rad in the plant); the search and its result are in docs/comparison.md.
-pub const TUNED_COMPUTED_TORQUE: BaselineGains = BaselineGains::ComputedTorque { kp: 25.0, kd: 10.0 };
+/// The baselines' gains: the winners of
+/// `compare --controllers default,paper,alpha1,computed_torque,transpose_pd,sliding_mode
+/// --scenario scenarios/comparison.toml --tune` (the default scenario with
+/// viscous friction 2 N·m·s/rad in the plant; least max ‖e‖ after 2 s at peak
+/// |τ| ≤ 1.5 × the `default` law's peak); the search is in docs/comparison.md.
+pub const TUNED_COMPUTED_TORQUE: BaselineGains = BaselineGains::ComputedTorque { kp: 36.0, kd: 12.0 };
 pub const TUNED_TRANSPOSE_PD: BaselineGains = BaselineGains::TransposePd { kp: 200.0, kd: 15.0 };
 pub const TUNED_SLIDING_MODE: BaselineGains = BaselineGains::SlidingMode {
     lambda: 5.0,
     k: 2.0,
-    phi: 0.05,
+    phi: 0.002,
 };
 
 /// The preset names `--controllers` accepts.

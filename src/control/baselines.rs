@@ -13,9 +13,9 @@
 //! gives ë + K_d ė + K_p e = 0 and sliding mode ṡ = −K sat(s/φ) (element-wise
 //! sat(x) = clamp(x, −1, 1)); the transpose PD is a task-space spring–damper.
 //!
-//! Singularities: the inverse-J laws solve J x = a by LU. When J is exactly
-//! singular (LU has a zero pivot) they return NaN torques and report the
-//! fault ([`Controller::fault`]), which the loop turns into the run's failure;
+//! Singularities: the inverse-J laws solve J x = a by LU. When J is singular
+//! to working precision (|det J| ≤ 10⁻¹² ‖J‖_Fᵐ, or a zero pivot) they return
+//! NaN torques and report the fault ([`Controller::fault`]), which the loop turns into the run's failure;
 //! near a singularity J⁻¹ is huge and so are their torques — nothing is clipped
 //! or damped, so the comparison shows what the law itself does.
 
@@ -45,6 +45,9 @@ pub struct BaselineController {
     fault: Option<String>,
 }
 
+/// Relative determinant |det J| / ‖J‖_Fᵐ at or below which J counts as singular.
+pub const SINGULAR_DET: f64 = 1e-12;
+
 /// τ = M̂ J⁻¹ (a − J̇ q̇) + ĥ: the joint torque that gives task acceleration `a`
 /// on the model ("resolved acceleration"), or why it cannot be had (J singular).
 pub fn resolved_acceleration_torque(
@@ -55,13 +58,15 @@ pub fn resolved_acceleration_torque(
 ) -> Result<DVector<f64>, String> {
     let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
     let rhs = a - model.task_jdot_qdot(q, qd);
-    let qdd = j.clone().lu().solve(&rhs).ok_or_else(|| {
-        format!(
-            "J is singular at q = {:?} (det J = {:.3e}): J⁻¹ does not exist",
-            q,
-            j.determinant()
-        )
-    })?;
+    let lu = j.clone().lu();
+    // Singular to working precision: |det J| ≤ ε_J ‖J‖_Fᵐ — below that the LU
+    // pivots are rounding noise and "J⁻¹" would be noise of size 1/ε_J.
+    let det = lu.determinant();
+    let singular = |det: f64| format!("J is singular at q = {q:?} (det J = {det:.3e}): J⁻¹ does not exist");
+    if det.abs() <= SINGULAR_DET * j.norm().powi(j.nrows() as i32) {
+        return Err(singular(det));
+    }
+    let qdd = lu.solve(&rhs).ok_or_else(|| singular(det))?;
     Ok(model.mass_matrix(q) * qdd + model.bias(q, qd))
 }
 

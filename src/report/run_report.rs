@@ -317,3 +317,57 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::closed_loop::LogRow;
+    use nalgebra::DVector;
+
+    fn log(taus: &[[f64; 2]]) -> RunLog {
+        let v = |x: &[f64]| DVector::from_row_slice(x);
+        RunLog {
+            rows: taus
+                .iter()
+                .enumerate()
+                .map(|(k, tau)| LogRow {
+                    t: k as f64 * 0.5,
+                    q: v(&[0.0, 0.0]),
+                    qd: v(&[0.0, 0.0]),
+                    qdd: v(&[0.0, 0.0]),
+                    p: v(&[0.0, 0.0]),
+                    pd: v(&[0.0, 0.0]),
+                    e: v(&[0.0, 0.0]),
+                    s: v(&[0.0, 0.0]),
+                    tau: v(tau),
+                    gamma: 0.0,
+                })
+                .collect(),
+            failure: None,
+            plant: PlantKind::Analytic,
+            controller: "test".into(),
+            description: Vec::new(),
+        }
+    }
+
+    /// RMS torque and the effort check, by hand: limits 60 and 30 N·m.
+    #[test]
+    fn rms_torque_and_effort_limits() {
+        let limits = [Some(60.0), Some(30.0)];
+        let l = log(&[[3.0, 4.0], [0.0, 0.0], [30.0, 31.0]]);
+        let m = Metrics::with_effort_limits(&l, 0.5, &limits);
+        assert!((m.rms_tau - ((25.0 + 0.0 + 900.0 + 961.0) / 3.0f64).sqrt()).abs() < 1e-12);
+        assert!((m.control_effort - 0.5 * (25.0 + 1861.0)).abs() < 1e-12);
+        assert_eq!(m.max_effort_ratio, Some(31.0 / 30.0));
+        assert_eq!(m.effort_exceeded_at, Some(1.0));
+        let ok = Metrics::with_effort_limits(&log(&[[59.0, -29.0]]), 0.5, &limits);
+        assert_eq!(
+            (ok.max_effort_ratio, ok.effort_exceeded_at),
+            (Some(59.0 / 60.0), None)
+        );
+        // A NaN torque is beyond any limit; no limits known: no ratio.
+        let nan = Metrics::with_effort_limits(&log(&[[f64::NAN, 0.0]]), 0.5, &limits);
+        assert_eq!(nan.effort_exceeded_at, Some(0.0));
+        assert_eq!(Metrics::of(&l, 0.5).max_effort_ratio, None);
+    }
+}

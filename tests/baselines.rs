@@ -1,0 +1,492 @@
+//! The baselines (DESIGN §5) against computations made independently in the
+//! test (the SCARA closed form of DESIGN §1), and the comparison's claims
+//! measured: the error-floor ordering at the tuned gains on the comparison
+//! scenario, and what each law does on the singular paths.
+
+use nalgebra::{DVector, Matrix2, Vector2};
+use std::path::Path;
+use tsm_testbed::commands::{CompareOptions, compare_controllers};
+use tsm_testbed::compare::{self, BUDGET_FACTOR, Run};
+use tsm_testbed::control::{BaselineController, BaselineGains, Controller, Measurement};
+use tsm_testbed::model::Model;
+use tsm_testbed::scenario::{ControllerSpec, PlantKind, Scenario};
+use tsm_testbed::trajectory::TaskReference;
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap()
+}
+
+/// The SCARA of robots/scara.urdf in closed form (DESIGN §1), written out here
+/// so that nothing below depends on the model code under test.
+mod closed_form {
+    use super::*;
+    const M1: f64 = 3.0;
+    const LC1: f64 = 0.2;
+    const I1: f64 = 0.05;
+    const M2: f64 = 2.0;
+    const LC2: f64 = 0.15;
+    const I2: f64 = 0.02;
+    const L1: f64 = 0.4;
+    const L2: f64 = 0.3;
+
+    pub fn mass(q: &[f64]) -> Matrix2<f64> {
+        let c2 = q[1].cos();
+        let m11 = I1 + I2 + M1 * LC1 * LC1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2);
+        let m12 = I2 + M2 * (LC2 * LC2 + L1 * LC2 * c2);
+        let m22 = I2 + M2 * LC2 * LC2;
+        Matrix2::new(m11, m12, m12, m22)
+    }
+
+    /// H = [−h (2 q̇1 q̇2 + q̇2²), h q̇1²], h = m2 l1 lc2 sin q2 (G = 0).
+    pub fn coriolis(q: &[f64], qd: &[f64]) -> Vector2<f64> {
+        let h = M2 * L1 * LC2 * q[1].sin();
+        Vector2::new(-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0])
+    }
+
+    pub fn position(q: &[f64]) -> Vector2<f64> {
+        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+        Vector2::new(L1 * c1 + L2 * c12, L1 * s1 + L2 * s12)
+    }
+
+    pub fn jacobian(q: &[f64]) -> Matrix2<f64> {
+        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+        Matrix2::new(-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12)
+    }
+
+    /// J̇ q̇ = −(l1 q̇1² c1 + l2 (q̇1 + q̇2)² c12, l1 q̇1² s1 + l2 (q̇1 + q̇2)² s12).
+    pub fn jdot_qdot(q: &[f64], qd: &[f64]) -> Vector2<f64> {
+        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+        let w12 = qd[0] + qd[1];
+        -Vector2::new(
+            L1 * qd[0] * qd[0] * c1 + L2 * w12 * w12 * c12,
+            L1 * qd[0] * qd[0] * s1 + L2 * w12 * w12 * s12,
+        )
+    }
+
+    /// Task error, its rate, and the plant's task acceleration error under τ:
+    /// q̈ = M⁻¹ (τ − H), ë = J q̈ + J̇ q̇ − p̈_d.
+    pub fn errors(
+        q: &[f64],
+        qd: &[f64],
+        tau: &DVector<f64>,
+        r: &TaskReference,
+    ) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let v = |d: &DVector<f64>| Vector2::new(d[0], d[1]);
+        let qdv = Vector2::new(qd[0], qd[1]);
+        let qdd = mass(q).try_inverse().unwrap() * (v(tau) - coriolis(q, qd));
+        let j = jacobian(q);
+        (
+            position(q) - v(&r.p),
+            j * qdv - v(&r.v),
+            j * qdd + jdot_qdot(q, qd) - v(&r.a),
+        )
+    }
+}
+
+/// A spread of states and references away from the singularity, seeded.
+fn cases() -> Vec<(Measurement, TaskReference)> {
+    let mut rng = tsm_testbed::rng::Rng::new(7);
+    (0..25)
+        .map(|_| {
+            let q = [rng.range(-1.5, 1.5), rng.range(0.4, 2.4)];
+            let qd = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)];
+            let p = closed_form::position(&q);
+            let off = Vector2::new(rng.range(-0.03, 0.03), rng.range(-0.03, 0.03));
+            let m = Measurement {
+                q: DVector::from_row_slice(&q),
+                qd: DVector::from_row_slice(&qd),
+                qdd: DVector::from_row_slice(&[rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)]),
+            };
+            let r = TaskReference {
+                p: DVector::from_row_slice((p - off).as_slice()),
+                v: DVector::from_row_slice(&[rng.range(-0.3, 0.3), rng.range(-0.3, 0.3)]),
+                a: DVector::from_row_slice(&[rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)]),
+                j: DVector::zeros(2),
+            };
+            (m, r)
+        })
+        .collect()
+}
+
+/// Computed torque with a perfect model makes the closed-form plant obey
+/// ë + K_d ė + K_p e = 0 exactly, at every state (the law's defining property).
+#[test]
+fn computed_torque_with_a_perfect_model_gives_linear_error_dynamics() {
+    let (kp, kd) = (400.0, 40.0);
+    let mut c = BaselineController::new(scara(), BaselineGains::ComputedTorque { kp, kd });
+    for (m, r) in cases() {
+        let out = c.update(0.0, &m, &r);
+        let (e, ed, edd) = closed_form::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let residual = edd + ed * kd + e * kp;
+        let scale = (e * kp).norm() + (ed * kd).norm() + 1.0;
+        assert!(
+            residual.norm() < 1e-10 * scale,
+            "residual {residual} at q = {}",
+            m.q
+        );
+        assert!((DVector::from_row_slice(e.as_slice()) - &out.e).norm() < 1e-14);
+    }
+}
+
+/// Boundary-layer sliding mode with a perfect model: ṡ = −K sat(s/φ) with
+/// s = ė + Λ e, element-wise, inside and outside the layer.
+#[test]
+fn sliding_mode_with_a_perfect_model_gives_the_reaching_law() {
+    let (lambda, k, phi) = (5.0, 2.0, 0.4);
+    let mut c = BaselineController::new(scara(), BaselineGains::SlidingMode { lambda, k, phi });
+    let (mut inside, mut outside) = (0, 0);
+    for (m, r) in cases() {
+        let out = c.update(0.0, &m, &r);
+        let (e, ed, edd) = closed_form::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let s = ed + e * lambda;
+        assert!((DVector::from_row_slice(s.as_slice()) - &out.s).norm() < 1e-13);
+        let s_dot = edd + ed * lambda;
+        for i in 0..2 {
+            let sat = (s[i] / phi).clamp(-1.0, 1.0);
+            if sat.abs() < 1.0 {
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+            assert!(
+                (s_dot[i] + k * sat).abs() < 1e-10 * (1.0 + s_dot.norm()),
+                "ṡ = {s_dot}, s = {s}"
+            );
+        }
+    }
+    assert!(
+        inside > 3 && outside > 3,
+        "cases cover both sides of the layer: {inside}, {outside}"
+    );
+}
+
+/// The transpose PD is τ = Jᵀ(−K_p e − K_d ė) + H (G = 0 on this SCARA),
+/// with J and H from the closed form.
+#[test]
+fn transpose_pd_is_a_task_space_spring_damper_plus_bias() {
+    let (kp, kd) = (300.0, 20.0);
+    let mut c = BaselineController::new(scara(), BaselineGains::TransposePd { kp, kd });
+    for (m, r) in cases() {
+        let out = c.update(0.0, &m, &r);
+        let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
+        let e = closed_form::position(q) - Vector2::new(r.p[0], r.p[1]);
+        let ed = closed_form::jacobian(q) * Vector2::new(qd[0], qd[1]) - Vector2::new(r.v[0], r.v[1]);
+        let tau = closed_form::jacobian(q).transpose() * (-e * kp - ed * kd) + closed_form::coriolis(q, qd);
+        assert!((Vector2::new(out.tau[0], out.tau[1]) - tau).norm() < 1e-11 * (1.0 + tau.norm()));
+    }
+}
+
+/// Exactly at full stretch (q2 = 0, det J = 0) the inverse-J laws return NaN
+/// and say why; the transpose PD returns a finite torque.
+#[test]
+fn inverse_j_laws_refuse_an_exactly_singular_jacobian() {
+    let m = Measurement {
+        q: DVector::from_row_slice(&[0.3, 0.0]),
+        qd: DVector::from_row_slice(&[0.1, 0.0]),
+        qdd: DVector::zeros(2),
+    };
+    // det J = l1 l2 sin q2 = 0 — up to rounding (≈ 7e-18 here), which the laws
+    // must treat as singular rather than invert.
+    assert!(scara().task_jacobian(&[0.3, 0.0]).determinant().abs() < 1e-16);
+    let r = TaskReference::at_rest(DVector::from_row_slice(&[0.6, 0.2]));
+    for gains in [
+        BaselineGains::ComputedTorque { kp: 36.0, kd: 12.0 },
+        BaselineGains::SlidingMode {
+            lambda: 5.0,
+            k: 2.0,
+            phi: 0.002,
+        },
+    ] {
+        let mut c = BaselineController::new(scara(), gains);
+        assert!(c.fault().is_none());
+        let out = c.update(0.0, &m, &r);
+        assert!(out.tau.iter().all(|v| v.is_nan()), "{gains:?}: {}", out.tau);
+        let why = c.fault().expect("fault reported");
+        assert!(why.contains("J is singular"), "{why}");
+    }
+    let mut pd = BaselineController::new(scara(), BaselineGains::TransposePd { kp: 200.0, kd: 15.0 });
+    assert!(pd.update(0.0, &m, &r).tau.iter().all(|v| v.is_finite()));
+}
+
+/// In closed loop on the analytic plant with a perfect model and no
+/// disturbance, computed torque's task error follows the critically damped
+/// solution of ë + 2ω ė + ω² e = 0, e(t) = (e0 + (ė0 + ω e0) t) e^(−ωt), from
+/// e0 = the 3.6 cm offset and ė0 = −ṗ_d(0) (the arm starts at rest). The only
+/// difference is the 1 ms zero-order hold, a delay of h/2 — deviations of
+/// order ω h/2 = 0.5 % of the transient (measured 0.3 % of e0): within 1 % of e0.
+#[test]
+fn computed_torque_closed_loop_follows_the_linear_solution() {
+    let mut sc = load("default");
+    sc.plant.kind = PlantKind::Analytic;
+    sc.model.scale = Default::default();
+    sc.disturbances.clear();
+    sc.duration = 1.0;
+    let w = 10.0;
+    let spec = ControllerSpec::baseline(BaselineGains::ComputedTorque {
+        kp: w * w,
+        kd: 2.0 * w,
+    });
+    let run = compare::run_spec(&sc, &spec, PlantKind::Analytic).unwrap();
+    assert!(run.log.failure.is_none());
+    let e0 = &run.log.rows[0].e;
+    let ed0 = -sc.trajectory.at(0.0).v;
+    let mut worst: f64 = 0.0;
+    for row in &run.log.rows {
+        let t = row.t;
+        let exact = (e0 + (&ed0 + e0 * w) * t) * (-w * t).exp();
+        worst = worst.max((&row.e - exact).norm());
+    }
+    assert!(
+        worst < 0.01 * e0.norm(),
+        "max deviation {worst:e} m from the linear solution"
+    );
+}
+
+fn peak(run: &Run) -> f64 {
+    run.metrics.max_abs_tau
+}
+
+/// The comparison scenario (default + viscous friction 2 N·m·s/rad in the
+/// plant): at the tuned gains every asymptotic baseline respects the torque
+/// budget of the search (peak ≤ 1.5 × the finite-time law's), and the
+/// finite-time law's error floor is below each baseline's — by ≥ 50× against
+/// computed torque, the claim (measured: ≈ 10⁴×, docs/comparison.md).
+#[test]
+fn finite_time_floor_is_below_every_tuned_baseline_on_the_comparison_scenario() {
+    let sc = load("comparison");
+    let ft = compare::run_spec(&sc, &compare::preset("default", &sc).unwrap().spec, sc.plant.kind).unwrap();
+    assert!(ft.failure().is_none(), "{:?}", ft.failure());
+    let ft_floor = ft.metrics.max_error_after_2s;
+    for name in ["alpha1", "computed_torque", "transpose_pd", "sliding_mode"] {
+        let p = compare::preset(name, &sc).unwrap();
+        let run = compare::run_spec(&sc, &p.spec, sc.plant.kind).unwrap();
+        assert!(run.failure().is_none(), "{name}: {:?}", run.failure());
+        let floor = run.metrics.max_error_after_2s;
+        assert!(
+            ft_floor < floor,
+            "{name}: floor {floor:e} vs finite-time {ft_floor:e}"
+        );
+        if name != "alpha1" {
+            assert!(
+                peak(&run) <= BUDGET_FACTOR * peak(&ft),
+                "{name}: tuned gains exceed the budget: {} > 1.5 × {}",
+                peak(&run),
+                peak(&ft)
+            );
+        }
+        if name == "computed_torque" {
+            assert!(
+                floor >= 50.0 * ft_floor,
+                "computed torque floor {floor:e} vs {ft_floor:e}"
+            );
+        }
+    }
+}
+
+fn run_preset(sc: &Scenario, name: &str) -> Run {
+    compare::run_spec(sc, &compare::preset(name, sc).unwrap().spec, sc.plant.kind).unwrap()
+}
+
+fn all_torques_finite(run: &Run) -> bool {
+    run.log.rows.iter().all(|r| r.tau.iter().all(|v| v.is_finite()))
+}
+
+/// Near and through the stretched singularity (the desired path reaches
+/// 0.698 m and exactly 0.7 m, rest to rest): the finite-time law, paper-pure
+/// (the scenarios' own) and default, keeps finite torques inside the effort
+/// limits for the whole run — outside its guarantee (eq. 10 holds only on
+/// q2 ≥ 0.8 rad there) and with no inverse of J.
+#[test]
+fn finite_time_torques_stay_finite_near_and_through_the_singularity() {
+    for scenario in ["singular_near", "singular_through"] {
+        let sc = load(scenario);
+        for name in ["scenario", "default"] {
+            let run = run_preset(&sc, name);
+            assert!(run.failure().is_none(), "{scenario}/{name}: {:?}", run.failure());
+            assert!(all_torques_finite(&run), "{scenario}/{name}");
+            assert_eq!(run.metrics.final_time, sc.duration);
+        }
+    }
+}
+
+/// What the inverse-J baselines do on the singular paths, as measured:
+/// * parked exactly at full stretch (the state is singular at t = 0), both
+///   inverse-J laws fail at once, J⁻¹ not existing; the finite-time law (a
+///   Jacobian-transpose law) stays finite but stalls: the radial error lies in
+///   the null space of Jᵀ, it commands zero torque, the error grows to the
+///   full 0.25 m stroke;
+/// * on the path through the stretch (rest to rest, smooth in joint space),
+///   sliding mode with a high switching gain (K = 8 m/s², in the search's
+///   grid) blows up as the arm nears q2 = 0; computed torque at the tuned
+///   gains does NOT — the lagging arm never reaches the stretch.
+#[test]
+fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
+    let sc = load("singular_parked");
+    for name in ["computed_torque", "sliding_mode"] {
+        let run = run_preset(&sc, name);
+        let f = run.log.failure.clone().expect("fails at the singular start");
+        assert!(
+            f.contains("t = 0.0000 s") && f.contains("J is singular"),
+            "{name}: {f}"
+        );
+    }
+    let ft = run_preset(&sc, "scenario");
+    assert!(ft.failure().is_none() && all_torques_finite(&ft));
+    assert!(
+        ft.metrics.max_abs_tau < 1e-9,
+        "stalled: {}",
+        ft.metrics.max_abs_tau
+    );
+    assert!(
+        ft.metrics.max_error_after_2s > 0.2,
+        "{}",
+        ft.metrics.max_error_after_2s
+    );
+
+    let sc = load("singular_through");
+    let smc = ControllerSpec::baseline(BaselineGains::SlidingMode {
+        lambda: 10.0,
+        k: 8.0,
+        phi: 0.002,
+    });
+    let run = compare::run_spec(&sc, &smc, sc.plant.kind).unwrap();
+    let f = run.failure().expect("high-gain sliding mode blows up");
+    let t_fail = run.log.rows.last().unwrap().t;
+    assert!(
+        (1.5..2.5).contains(&t_fail),
+        "fails near the stretch at t = 2 s, not at {t_fail}: {f}"
+    );
+    let ct = run_preset(&sc, "computed_torque");
+    assert!(
+        ct.failure().is_none() && all_torques_finite(&ct),
+        "{:?}",
+        ct.failure()
+    );
+}
+
+/// Scenario errors name the field and the fix.
+#[test]
+fn controller_fields_must_belong_to_their_kind() {
+    let base = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let head = &base[..base.find("[controller]").unwrap()];
+    let with = |ctrl: &str| format!("{head}[controller]\n{ctrl}\n");
+    let err = |ctrl: &str| Scenario::parse(&with(ctrl)).unwrap_err();
+    let e = err("kind = \"computed_torque\"\nkp = 36\nkd = 12\nalpha = 0.9");
+    assert_eq!(e.field, "controller.alpha", "{e}");
+    assert!(e.fix.contains("kp, kd"), "{e}");
+    let e = err("kind = \"finite_time\"\npoles = 8\nkp = 36");
+    assert_eq!(e.field, "controller.kp", "{e}");
+    let e = err("kind = \"computed_torque\"\nkp = 36");
+    assert_eq!(e.field, "controller.kd", "{e}");
+    assert!(e.problem.contains("needs kd"), "{e}");
+    let e = err("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = -0.1");
+    assert_eq!(e.field, "controller.phi", "{e}");
+    let e = err("kind = \"transpose_pd\"\nkp = 200\nkd = 15\nlambda = 3");
+    assert_eq!(e.field, "controller.lambda", "{e}");
+    assert!(Scenario::parse(&with("kind = \"pid\"")).is_err());
+    let ok = Scenario::parse(&with("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = 0.002")).unwrap();
+    assert_eq!(
+        ok.controller.baseline_gains().unwrap(),
+        Some(BaselineGains::SlidingMode {
+            lambda: 5.0,
+            k: 2.0,
+            phi: 0.002
+        })
+    );
+    // A programmatic spec is checked too.
+    let mut spec = ControllerSpec::baseline(BaselineGains::TransposePd { kp: 1.0, kd: 1.0 });
+    spec.poles = Some(8.0);
+    assert_eq!(spec.validate().unwrap_err().field, "controller.poles");
+}
+
+/// The finite-time presets are the checked-in scenarios' controllers; unknown
+/// preset names are refused with the list.
+#[test]
+fn presets_match_the_scenario_files() {
+    let sc = load("default");
+    assert_eq!(
+        compare::preset("default", &sc).unwrap().spec,
+        load("default").controller
+    );
+    assert_eq!(
+        compare::preset("paper", &sc).unwrap().spec,
+        load("paper").controller
+    );
+    let a1 = compare::preset("alpha1", &sc).unwrap().spec;
+    assert_eq!(a1.alpha, 1.0);
+    let e = compare::presets(&["default".into(), "pid".into()], &sc).unwrap_err();
+    assert_eq!(e.field, "--controllers");
+    assert!(e.fix.contains("computed_torque"), "{e}");
+}
+
+/// `compare --plants` writes each run, the table and the overlays; the
+/// baselines run on both plants from the same scenario.
+#[test]
+fn compare_plants_writes_the_comparison() {
+    let out = std::env::temp_dir().join(format!("tsm-compare-{}", std::process::id()));
+    let text = compare_controllers(&CompareOptions {
+        scenario: "scenarios/default.toml".into(),
+        controllers: Some(vec!["scenario".into(), "computed_torque".into()]),
+        plants: true,
+        tune: false,
+        out: Some(out.clone()),
+        duration: Some(2.2),
+        no_plots: false,
+    })
+    .unwrap();
+    let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 5, "{csv}");
+    assert!(lines[0].starts_with("controller,plant,failed,max_error_after_2s"));
+    for (line, label) in lines[1..].iter().zip([
+        "scenario_analytic",
+        "scenario_engine",
+        "computed_torque_analytic",
+        "computed_torque_engine",
+    ]) {
+        assert!(line.starts_with(&format!("{label},")), "{line}");
+        assert!(out.join(label).join("summary.json").exists());
+        assert!(out.join(label).join("log.csv").exists());
+    }
+    for f in [
+        "comparison.md",
+        "error.svg",
+        "torques_1.svg",
+        "torques_2.svg",
+        "dashboard.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert!(text.contains("| scenario_engine | engine |"), "{text}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Why the singular scenarios state their region: over the whole swept box
+/// of the through path λ ≈ 0, so ρ ≈ 1 − 10⁻⁵ — the setup accepts it (it
+/// refuses only ρ ≥ 1, and no sample lands exactly on q2 = 0) but γ ∝ 1/(1 − ρ)
+/// makes the paper-pure loop diverge within milliseconds.
+#[test]
+fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
+    let mut sc = load("singular_through");
+    sc.bounds.region_lower = None;
+    sc.bounds.region_upper = None;
+    sc.duration = 2.5; // the swept box holds the stretch at t = 2 s
+    let (setup, log) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
+    let rho = setup.bounds.as_ref().unwrap().rho;
+    assert!(rho > 0.9999 && rho < 1.0, "ρ = {rho}");
+    let t_fail = log.rows.last().unwrap().t;
+    assert!(
+        log.failure.is_some() && t_fail < 0.1,
+        "{:?} at {t_fail}",
+        log.failure
+    );
+    // The baselines need no bounds: the same scenario sets up for them.
+    let mut ct = sc.clone();
+    ct.controller = ControllerSpec::baseline(compare::TUNED_COMPUTED_TORQUE);
+    let setup = tsm_testbed::sim::closed_loop::Setup::new(&ct).unwrap();
+    assert!(setup.bounds.is_none());
+}
