@@ -62,7 +62,12 @@ pub fn resolved_acceleration_torque(
     // Singular to working precision: |det J| ≤ ε_J ‖J‖_Fᵐ — below that the LU
     // pivots are rounding noise and "J⁻¹" would be noise of size 1/ε_J.
     let det = lu.determinant();
-    let singular = |det: f64| format!("J is singular at q = {q:?} (det J = {det:.3e}): J⁻¹ does not exist");
+    let singular = |det: f64| {
+        format!(
+            "J is singular at q = {q:?} (|det J| = {:.3e}): J⁻¹ does not exist",
+            det.abs()
+        )
+    };
     if det.abs() <= SINGULAR_DET * j.norm().powi(j.nrows() as i32) {
         return Err(singular(det));
     }

@@ -105,7 +105,14 @@ impl Metrics {
             .collect();
         let max_error_after_2s = steady.iter().copied().fold(f64::NAN, f64::max);
         let rms_error_after_2s = (steady.iter().map(|e| e * e).sum::<f64>() / steady.len() as f64).sqrt();
-        let max_abs_tau = log.rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max);
+        // NaN-propagating: a run whose torque went non-finite has no max |τ|.
+        let max_abs_tau = log.rows.iter().flat_map(|r| r.tau.iter()).fold(0.0, |m: f64, v| {
+            if m.is_nan() || v.is_nan() {
+                f64::NAN
+            } else {
+                m.max(v.abs())
+            }
+        });
         let mut max_dtau: f64 = 0.0;
         let mut tv = 0.0;
         for w in log.rows.windows(2) {
