@@ -153,10 +153,13 @@ impl Setup {
             )));
         }
         let config = self.scenario.finite_time_config()?;
-        let bounds = self
-            .bounds
-            .clone()
-            .expect("Setup::new estimates the bounds of a finite-time controller");
+        let bounds = self.bounds.clone().ok_or_else(|| {
+            Error::new(
+                "controller.kind",
+                "this setup was built for a baseline, so it has no bound estimate for the finite-time law",
+                "build the Setup from the scenario with kind = \"finite_time\"",
+            )
+        })?;
         let dist = Disturbances::new(&self.scenario.disturbances, &self.plant_model);
         let alpha1 = Box::new(dist.rate_bound(bounds.c3));
         Ok(Box::new(FiniteTimeController::new(
