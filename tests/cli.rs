@@ -141,7 +141,12 @@ fn bad_scenarios_get_clear_errors() {
         (
             "unknown_controller.toml",
             variant("kind = \"finite_time\"", "kind = \"magic\""),
-            vec!["controller.kind", "magic"],
+            vec![
+                "[controller]",
+                "kind = \"magic\"",
+                "unknown variant `magic`",
+                "finite_time",
+            ],
         ),
         (
             "no_plant.toml",

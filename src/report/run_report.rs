@@ -36,6 +36,13 @@ pub struct Metrics {
     pub torque_total_variation: f64,
     /// ∫ ‖τ‖² dt (N²·m²·s).
     pub control_effort: f64,
+    /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
+    pub rms_tau: f64,
+    /// max over joints and time of |τ_i| / effort_i, the URDF effort limits
+    /// (joints without one are skipped); None when no limit is known.
+    pub max_effort_ratio: Option<f64>,
+    /// The first time some |τ_i| exceeded its joint's effort limit (s).
+    pub effort_exceeded_at: Option<f64>,
     /// The run's final time (s) — less than the duration if it failed.
     pub final_time: f64,
 }
@@ -55,7 +62,26 @@ pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
 }
 
 impl Metrics {
+    /// The metrics of `log` without effort limits (`max_effort_ratio` = None).
     pub fn of(log: &RunLog, dt: f64) -> Metrics {
+        Metrics::with_effort_limits(log, dt, &[])
+    }
+
+    /// The metrics of a run of `setup`, checked against the plant's URDF
+    /// effort limits.
+    pub fn of_run(setup: &Setup, log: &RunLog) -> Metrics {
+        let limits: Vec<Option<f64>> = setup
+            .plant_model
+            .chain
+            .links
+            .iter()
+            .map(|l| l.joint.effort)
+            .collect();
+        Metrics::with_effort_limits(log, setup.scenario.plant.dt, &limits)
+    }
+
+    /// The metrics of `log`; `effort[i]` is joint i's effort limit (N·m | N), if any.
+    pub fn with_effort_limits(log: &RunLog, dt: f64, effort: &[Option<f64>]) -> Metrics {
         let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
         let en: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
         let convergence_time = EPSILONS
@@ -79,7 +105,14 @@ impl Metrics {
             .collect();
         let max_error_after_2s = steady.iter().copied().fold(f64::NAN, f64::max);
         let rms_error_after_2s = (steady.iter().map(|e| e * e).sum::<f64>() / steady.len() as f64).sqrt();
-        let max_abs_tau = log.rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max);
+        // NaN-propagating: a run whose torque went non-finite has no max |τ|.
+        let max_abs_tau = log.rows.iter().flat_map(|r| r.tau.iter()).fold(0.0, |m: f64, v| {
+            if m.is_nan() || v.is_nan() {
+                f64::NAN
+            } else {
+                m.max(v.abs())
+            }
+        });
         let mut max_dtau: f64 = 0.0;
         let mut tv = 0.0;
         for w in log.rows.windows(2) {
@@ -89,7 +122,24 @@ impl Metrics {
                 max_dtau = max_dtau.max(d.amax());
             }
         }
-        let control_effort = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
+        let control_effort: f64 = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
+        let rms_tau =
+            (log.rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() / log.rows.len() as f64).sqrt();
+        let mut max_effort_ratio: Option<f64> = None;
+        let mut effort_exceeded_at = None;
+        for r in &log.rows {
+            for (tau, limit) in r.tau.iter().zip(effort) {
+                if let Some(limit) = limit {
+                    let ratio = tau.abs() / limit;
+                    // NaN torques count as beyond the limit.
+                    let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
+                    max_effort_ratio = Some(max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
+                    if ratio > 1.0 {
+                        effort_exceeded_at.get_or_insert(r.t);
+                    }
+                }
+            }
+        }
         Metrics {
             convergence_time,
             max_error_after_2s,
@@ -99,6 +149,9 @@ impl Metrics {
             dtau_ratio: max_dtau / max_abs_tau,
             torque_total_variation: tv,
             control_effort,
+            rms_tau,
+            max_effort_ratio,
+            effort_exceeded_at,
             final_time: t.last().copied().unwrap_or(0.0),
         }
     }
@@ -120,7 +173,8 @@ pub struct Summary<'a> {
     pub controller: String,
     /// The controller's configuration and options, as printed.
     pub options: BTreeMap<String, String>,
-    pub bounds: &'a BoundEstimate,
+    /// The DESIGN §3 bounds (finite-time law only).
+    pub bounds: Option<&'a BoundEstimate>,
     /// Model mismatch: the controller's URDF and scale factors.
     pub mismatch: serde_json::Value,
     pub disturbances: serde_json::Value,
@@ -132,7 +186,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     let sc: &Scenario = &setup.scenario;
     let n = setup.plant_model.dof();
     let m = setup.plant_model.task_dim();
-    let metrics = Metrics::of(log, sc.plant.dt);
+    let metrics = Metrics::of_run(setup, log);
     write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
     let summary = Summary {
         scenario: &sc.name,
@@ -149,7 +203,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         seed: sc.seed,
         controller: log.controller.clone(),
         options: log.description.iter().cloned().collect(),
-        bounds: &setup.bounds,
+        bounds: setup.bounds.as_ref(),
         mismatch: serde_json::to_value(&sc.model).expect("plain data"),
         disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
         metrics: metrics.clone(),
@@ -202,6 +256,15 @@ fn fmt_time(t: &Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
+/// `v` with `digits` decimals, or in e-notation when it is huge (a run that blew up).
+fn readable(v: f64, digits: usize) -> String {
+    if v.abs() >= 1e5 {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
 /// The short terminal table of a run.
 pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
     let mut s = String::new();
@@ -238,13 +301,80 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
         m.rms_error_after_2s
     );
     s += &format!(
-        "  max |τ|                              {:.3} N·m\n",
-        m.max_abs_tau
+        "  max |τ|                              {} N·m\n",
+        readable(m.max_abs_tau, 3)
     );
     s += &format!(
-        "  max |Δτ| per step after {DTAU_FROM} s         {:.4} N·m ({:.2} % of max |τ|)\n",
-        m.max_abs_dtau_after_0_5s,
+        "  max |Δτ| per step after {DTAU_FROM} s         {} N·m ({:.2} % of max |τ|)\n",
+        readable(m.max_abs_dtau_after_0_5s, 4),
         100.0 * m.dtau_ratio
     );
+    s += &format!(
+        "  RMS ‖τ‖                              {} N·m\n",
+        readable(m.rms_tau, 3)
+    );
+    if let Some(r) = m.max_effort_ratio {
+        s += &format!(
+            "  max |τ_i| / effort limit             {:.3}{}\n",
+            r,
+            m.effort_exceeded_at.map_or(String::new(), |t| format!(
+                " — BEYOND the URDF effort limit from t = {t:.3} s"
+            ))
+        );
+    }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::closed_loop::LogRow;
+    use nalgebra::DVector;
+
+    fn log(taus: &[[f64; 2]]) -> RunLog {
+        let v = |x: &[f64]| DVector::from_row_slice(x);
+        RunLog {
+            rows: taus
+                .iter()
+                .enumerate()
+                .map(|(k, tau)| LogRow {
+                    t: k as f64 * 0.5,
+                    q: v(&[0.0, 0.0]),
+                    qd: v(&[0.0, 0.0]),
+                    qdd: v(&[0.0, 0.0]),
+                    p: v(&[0.0, 0.0]),
+                    pd: v(&[0.0, 0.0]),
+                    e: v(&[0.0, 0.0]),
+                    s: v(&[0.0, 0.0]),
+                    tau: v(tau),
+                    gamma: 0.0,
+                })
+                .collect(),
+            failure: None,
+            plant: PlantKind::Analytic,
+            controller: "test".into(),
+            description: Vec::new(),
+        }
+    }
+
+    /// RMS torque and the effort check, by hand: limits 60 and 30 N·m.
+    #[test]
+    fn rms_torque_and_effort_limits() {
+        let limits = [Some(60.0), Some(30.0)];
+        let l = log(&[[3.0, 4.0], [0.0, 0.0], [30.0, 31.0]]);
+        let m = Metrics::with_effort_limits(&l, 0.5, &limits);
+        assert!((m.rms_tau - ((25.0 + 0.0 + 900.0 + 961.0) / 3.0f64).sqrt()).abs() < 1e-12);
+        assert!((m.control_effort - 0.5 * (25.0 + 1861.0)).abs() < 1e-12);
+        assert_eq!(m.max_effort_ratio, Some(31.0 / 30.0));
+        assert_eq!(m.effort_exceeded_at, Some(1.0));
+        let ok = Metrics::with_effort_limits(&log(&[[59.0, -29.0]]), 0.5, &limits);
+        assert_eq!(
+            (ok.max_effort_ratio, ok.effort_exceeded_at),
+            (Some(59.0 / 60.0), None)
+        );
+        // A NaN torque is beyond any limit; no limits known: no ratio.
+        let nan = Metrics::with_effort_limits(&log(&[[f64::NAN, 0.0]]), 0.5, &limits);
+        assert_eq!(nan.effort_exceeded_at, Some(0.0));
+        assert_eq!(Metrics::of(&l, 0.5).max_effort_ratio, None);
+    }
 }
