@@ -46,6 +46,8 @@ pub struct Series {
     pub y: Vec<f64>,
     /// Draw dashed instead of solid.
     pub dashed: bool,
+    /// Draw a marker at each point and no line (a scatter plot).
+    pub markers: bool,
 }
 
 impl Series {
@@ -56,12 +58,19 @@ impl Series {
             x,
             y,
             dashed: false,
+            markers: false,
         }
     }
 
     /// The same series drawn dashed.
     pub fn with_dash(mut self) -> Series {
         self.dashed = true;
+        self
+    }
+
+    /// The same series drawn as markers only (one dot per point, no line).
+    pub fn with_markers(mut self) -> Series {
+        self.markers = true;
         self
     }
 }
@@ -222,7 +231,20 @@ impl Figure {
         // Data, mapped to pixels and decimated.
         let pixel: Vec<Vec<Vec<(f64, f64)>>> = data
             .iter()
-            .map(|segs| {
+            .zip(&self.series)
+            .map(|(segs, s)| {
+                if s.markers {
+                    // Markers: every point its own one-point run (drawn as a
+                    // dot), points that would print at the same spot once.
+                    let mut seen = std::collections::BTreeSet::new();
+                    return segs
+                        .iter()
+                        .flatten()
+                        .map(|&(x, y)| (plot.px(x), plot.py(y)))
+                        .filter(|&(x, y)| seen.insert((N(x).to_string(), N(y).to_string())))
+                        .map(|p| vec![p])
+                        .collect();
+                }
                 segs.iter()
                     .map(|seg| {
                         let p: Vec<(f64, f64)> = seg.iter().map(|&(x, y)| (plot.px(x), plot.py(y))).collect();
@@ -444,16 +466,26 @@ impl Figure {
         );
         for (i, ((text, fs), s)) in entries.iter().zip(&self.series).enumerate() {
             let cy = by + 4.0 + line_h * (i as f64 + 0.5);
-            let _ = writeln!(
-                out,
-                r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"{}/>"#,
-                N(bx + 8.0),
-                N(cy),
-                N(bx + 8.0 + sample),
-                N(cy),
-                colour(i),
-                dash_attr(s.dashed)
-            );
+            if s.markers {
+                let _ = writeln!(
+                    out,
+                    r#"<circle cx="{}" cy="{}" r="3" fill="{}"/>"#,
+                    N(bx + 8.0 + sample / 2.0),
+                    N(cy),
+                    colour(i)
+                );
+            } else {
+                let _ = writeln!(
+                    out,
+                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"{}/>"#,
+                    N(bx + 8.0),
+                    N(cy),
+                    N(bx + 8.0 + sample),
+                    N(cy),
+                    colour(i),
+                    dash_attr(s.dashed)
+                );
+            }
             let _ = writeln!(
                 out,
                 r#"<text x="{}" y="{}" font-size="{}">{}</text>"#,
@@ -1379,6 +1411,34 @@ mod tests {
         let svg = two.to_svg();
         assert!(svg.contains(">only<") && svg.contains(">second<"));
         assert!(svg.contains(PALETTE[0]) && svg.contains(PALETTE[1]));
+    }
+
+    #[test]
+    fn markers_draw_dots_and_no_line() {
+        let x = vec![0.0, 1.0, 2.0, 2.0, 3.0, f64::NAN];
+        let y = vec![1.0, 3.0, 2.0, 2.0, 0.5, 1.0];
+        let f = Figure::new("scatter", "x", "y")
+            .with_series(Series::new("cases", x, y).with_markers())
+            .with_series(Series::new("fit", vec![0.0, 3.0], vec![1.0, 1.0]));
+        let svg = f.to_svg();
+        check_well_formed(&svg);
+        // Four distinct drawable points (one duplicate, one NaN), one legend marker,
+        // and only the line series as a path.
+        assert_eq!(svg.matches(r##"r="2" fill="#0072B2""##).count(), 4, "{svg}");
+        assert_eq!(svg.matches(r##"r="3" fill="#0072B2""##).count(), 1);
+        assert_eq!(svg.lines().filter(|l| l.starts_with("<path")).count(), 1);
+        // Points in one pixel column are all kept (no line decimation).
+        let n = 50;
+        let col = Figure::new("", "", "").with_series(
+            Series::new(
+                "c",
+                vec![1.0; n].into_iter().chain([2.0]).collect(),
+                (0..=n).map(|i| i as f64).collect(),
+            )
+            .with_markers(),
+        );
+        assert_eq!(col.to_svg().matches("<circle").count(), n + 1);
+        assert_eq!(f.to_svg(), svg, "deterministic");
     }
 
     /// Writes a sample dashboard to the temp dir for a visual check (run with
