@@ -120,6 +120,9 @@ enum Command {
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
     },
+    /// Run many cases of a scenario with inputs drawn from distributions, or
+    /// bisect one input for a failure boundary (docs/sweep.md).
+    Sweep(tsm_testbed::sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -180,6 +183,7 @@ fn main() -> ExitCode {
                 commands::compare_free_motion(&o)
             }
         }
+        Command::Sweep(a) => tsm_testbed::sweep::command(&a),
     };
     match result {
         Ok(text) => {

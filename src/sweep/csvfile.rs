@@ -1,0 +1,255 @@
+//! The sweep's CSV: one row per case, appended and flushed as each case
+//! finishes (so an interrupted sweep loses only the cases still running),
+//! re-read to resume, and rewritten in index order once complete.
+//!
+//! Each record is one line (reasons are flattened to one line), so a torn
+//! write can only be a last line without its newline; resuming drops it.
+
+use crate::error::{Error, Result};
+use crate::report::output::AtomicFile;
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Checks a row read back (its index and cells) against the spec: Err(why not).
+pub type RowCheck<'a> = dyn Fn(u64, &[String]) -> std::result::Result<(), String> + 'a;
+
+/// An open sweep CSV.
+pub struct SweepCsv {
+    path: PathBuf,
+    header: Vec<String>,
+    /// The rows present, by case index, as written (without the newline).
+    rows: BTreeMap<u64, String>,
+    file: File,
+}
+
+/// One CSV line for `cells` (quoted where needed), without the newline.
+pub fn line(cells: &[String]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    w.write_record(cells).expect("writing to memory");
+    let mut s = String::from_utf8(w.into_inner().expect("writing to memory")).expect("cells are UTF-8");
+    s.pop();
+    s
+}
+
+/// Parse one CSV line into its cells.
+pub fn parse_line(text: &str) -> std::result::Result<Vec<String>, String> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut rec = csv::StringRecord::new();
+    match r.read_record(&mut rec) {
+        Ok(true) => Ok(rec.iter().map(String::from).collect()),
+        Ok(false) => Ok(Vec::new()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+impl SweepCsv {
+    /// Start a new CSV holding only the header (replacing any file at `path`).
+    pub fn create(path: &Path, header: &[String]) -> Result<SweepCsv> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
+        }
+        let mut file = File::create(path).map_err(|e| Error::io(path, "sweep CSV", e))?;
+        writeln!(file, "{}", line(header)).map_err(|e| Error::io(path, "sweep CSV", e))?;
+        Ok(SweepCsv {
+            path: path.to_path_buf(),
+            header: header.to_vec(),
+            rows: BTreeMap::new(),
+            file,
+        })
+    }
+
+    /// Open an existing CSV to complete it. Its header must be `header`;
+    /// a torn last line (no newline) is cut off — the returned note says so;
+    /// lines repeating the header (concatenated shards) are skipped; every
+    /// row must parse, have a unique index, and pass `check(index, cells)`.
+    pub fn resume(
+        path: &Path,
+        header: &[String],
+        check: &RowCheck,
+    ) -> Result<(SweepCsv, Option<String>)> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "sweep CSV", e))?;
+        let mut text = String::from_utf8(bytes).map_err(|_| {
+            Error::new(
+                "sweep CSV",
+                "is not UTF-8 text",
+                "give the CSV this sweep wrote, or remove it and start again",
+            )
+            .in_file(path)
+        })?;
+        let mut note = None;
+        if !text.is_empty() && !text.ends_with('\n') {
+            // Torn last line: keep everything up to the last newline.
+            let keep = text.rfind('\n').map_or(0, |k| k + 1);
+            let torn = text.len() - keep;
+            let f = OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(|e| Error::io(path, "sweep CSV", e))?;
+            f.set_len(keep as u64)
+                .map_err(|e| Error::io(path, "sweep CSV (cutting a torn last line)", e))?;
+            text.truncate(keep);
+            note = Some(format!(
+                "cut a torn last line ({torn} bytes) from {}",
+                path.display()
+            ));
+        }
+        if text.is_empty() {
+            // Nothing whole was written, not even the header.
+            let csv = SweepCsv::create(path, header)?;
+            return Ok((csv, note));
+        }
+        let mut lines = text.lines().enumerate();
+        let (_, first) = lines.next().expect("non-empty");
+        let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
+        if found != header {
+            return Err(Error::new(
+                "header",
+                format!(
+                    "the CSV's columns do not match the spec's:\n    CSV:  {}\n    spec: {}",
+                    found.join(","),
+                    header.join(",")
+                ),
+                "the spec's inputs changed since the CSV was written: write to another --out, or start over with --force",
+            )
+            .in_file(path));
+        }
+        let mut rows = BTreeMap::new();
+        for (k, l) in lines {
+            let at = format!("line {}", k + 1);
+            if l == first {
+                continue;
+            }
+            let cells = parse_line(l).map_err(|p| {
+                Error::new(
+                    at.clone(),
+                    p,
+                    "the CSV is damaged: remove the line to re-run that case",
+                )
+                .in_file(path)
+            })?;
+            if cells.len() != header.len() {
+                return Err(Error::new(
+                    at,
+                    format!("{} cells, the header has {}", cells.len(), header.len()),
+                    "the CSV is damaged: remove the line to re-run that case",
+                )
+                .in_file(path));
+            }
+            let index: u64 = cells[0].parse().map_err(|_| {
+                Error::new(
+                    at.clone(),
+                    format!("\"{}\" is not a case index", cells[0]),
+                    "the CSV is damaged: remove the line to re-run that case",
+                )
+                .in_file(path)
+            })?;
+            check(index, &cells).map_err(|p| {
+                Error::new(
+                    at.clone(),
+                    p,
+                    "the CSV is not from this spec (or this shard): write to another --out, or start over with --force",
+                )
+                .in_file(path)
+            })?;
+            if rows.insert(index, l.to_string()).is_some() {
+                return Err(Error::new(
+                    at,
+                    format!("case {index} appears twice"),
+                    "remove one of the two rows (shards' CSVs must not overlap)",
+                )
+                .in_file(path));
+            }
+        }
+        let file = OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::io(path, "sweep CSV", e))?;
+        Ok((
+            SweepCsv {
+                path: path.to_path_buf(),
+                header: header.to_vec(),
+                rows,
+                file,
+            },
+            note,
+        ))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn contains(&self, index: u64) -> bool {
+        self.rows.contains_key(&index)
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Append a case's row and hand it to the OS at once (one write per row,
+    /// so a killed process leaves whole rows and at most one torn line).
+    pub fn append(&mut self, index: u64, cells: &[String]) -> Result<()> {
+        debug_assert_eq!(cells.len(), self.header.len());
+        let l = line(cells);
+        let mut bytes = l.clone().into_bytes();
+        bytes.push(b'\n');
+        self.file
+            .write_all(&bytes)
+            .and_then(|_| self.file.flush())
+            .map_err(|e| Error::io(&self.path, "sweep CSV row", e))?;
+        self.rows.insert(index, l);
+        Ok(())
+    }
+
+    /// Rewrite the file with its rows in index order, atomically (a crash
+    /// leaves the unsorted file, never a partial one).
+    pub fn rewrite_sorted(&self) -> Result<()> {
+        let mut f = AtomicFile::create(&self.path)?;
+        let w = f.writer();
+        let mut write = |s: &str| {
+            w.write_all(s.as_bytes())
+                .and_then(|_| w.write_all(b"\n"))
+                .map_err(|e| Error::io(&self.path, "sweep CSV", e))
+        };
+        write(&line(&self.header))?;
+        for l in self.rows.values() {
+            write(l)?;
+        }
+        f.commit()
+    }
+
+    /// The rows' cells, in index order.
+    pub fn records(&self) -> Vec<Vec<String>> {
+        self.rows
+            .values()
+            .map(|l| parse_line(l).expect("rows were written or checked by this type"))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_round_trip_with_quoting() {
+        let cells: Vec<String> = ["1", "0.25", "", "failed", "a, \"b\" c"]
+            .map(String::from)
+            .to_vec();
+        let l = line(&cells);
+        assert_eq!(l, "1,0.25,,failed,\"a, \"\"b\"\" c\"");
+        assert_eq!(parse_line(&l).unwrap(), cells);
+    }
+}

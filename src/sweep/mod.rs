@@ -1,0 +1,376 @@
+//! `tsm-testbed sweep SPEC.toml`: many runs of one scenario with inputs drawn
+//! from distributions (a Monte-Carlo robustness study), and `--bisect`, the
+//! search for the value of one input at which a criterion first fails.
+//!
+//! ```text
+//!   SPEC ──▶ base scenario TOML + [set] ──▶ case i: Rng::derived(seed, i) ──▶ inputs set at their paths
+//!                                                   │                          ──▶ Scenario ──▶ closed loop
+//!                                                   ▼
+//!      CSV row i (appended, flushed) ◀── metrics ◀──┘      (cases in parallel, rayon)
+//!      all rows done ──▶ CSV rewritten in index order ──▶ percentiles, histograms, scatter plots
+//! ```
+//!
+//! Determinism: case i's inputs and scenario seed depend only on (seed, i),
+//! never on the thread or shard that runs it, and a run is deterministic, so
+//! a finished CSV — rewritten in index order — is byte-identical for any
+//! number of threads, shards or interruptions. See docs/sweep.md.
+
+pub mod bisect;
+pub mod case;
+pub mod csvfile;
+pub mod spec;
+pub mod summary;
+pub mod tpath;
+
+use crate::error::{Error, Result};
+use crate::report::progress::Progress;
+use csvfile::SweepCsv;
+use rayon::prelude::*;
+pub use spec::SweepSpec;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The flags of `tsm-testbed sweep`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct SweepArgs {
+    /// The sweep spec (TOML); see docs/sweep.md.
+    pub spec: PathBuf,
+    /// Complete an existing CSV: check its header against the spec, cut a torn
+    /// last line, skip the cases already in it.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Replace an existing CSV.
+    #[arg(long)]
+    pub force: bool,
+    /// Run only the cases with index % N == I (written "I/N"); CSVs of all shards concatenate.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Stop after this many cases (the rest later with --resume).
+    #[arg(long)]
+    pub max_cases: Option<u64>,
+    /// The CSV (default: the spec's output, or out/sweep/<name>.csv).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Search the spec's [bisect] boundary instead of running its cases.
+    #[arg(long)]
+    pub bisect: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `--shard I/N`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    pub fn parse(text: &str) -> Result<Shard> {
+        let bad = || {
+            Error::new(
+                "--shard",
+                format!("\"{text}\" is not I/N with 0 ≤ I < N"),
+                "e.g. --shard 0/2 on one machine and --shard 1/2 on another",
+            )
+        };
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count): (u64, u64) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    pub fn owns(&self, index: u64) -> bool {
+        index % self.count == self.index
+    }
+}
+
+/// How to run a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    pub resume: bool,
+    pub force: bool,
+    pub shard: Shard,
+    /// A pool of this many threads; None = the current rayon pool (all cores by default).
+    pub threads: Option<usize>,
+    pub max_cases: Option<u64>,
+    /// The CSV; None = the spec's (with `.shardIofN` before `.csv` when sharded).
+    pub out: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        SweepOptions {
+            resume: false,
+            force: false,
+            shard: Shard::ALL,
+            threads: None,
+            max_cases: None,
+            out: None,
+            quiet: true,
+        }
+    }
+}
+
+/// What a sweep did.
+#[derive(Debug, Clone)]
+pub struct SweepReport {
+    pub csv: PathBuf,
+    /// Cases run now.
+    pub ran: u64,
+    /// Cases of this shard in the CSV now, and in all.
+    pub done: u64,
+    pub total: u64,
+    /// The summary files, when the sweep is complete.
+    pub summary: Option<summary::SummaryFiles>,
+    /// The printed report.
+    pub text: String,
+}
+
+impl SweepReport {
+    pub fn complete(&self) -> bool {
+        self.done == self.total
+    }
+}
+
+/// The CSV path for `o`.
+fn csv_path(spec: &SweepSpec, o: &SweepOptions) -> PathBuf {
+    if let Some(p) = &o.out {
+        return p.clone();
+    }
+    if o.shard == Shard::ALL {
+        return spec.output.clone();
+    }
+    let stem = spec
+        .output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| spec.name.clone());
+    spec.output
+        .with_file_name(format!("{stem}.shard{}of{}.csv", o.shard.index, o.shard.count))
+}
+
+/// Run (or complete) the cases of a spec; see the module docs.
+pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
+    let Some(cases) = spec.cases else {
+        return Err(Error::new(
+            "cases",
+            "this spec has no cases, only a [bisect] search",
+            "run it with --bisect, or add cases = N and [[inputs]]",
+        )
+        .in_file(&spec.file));
+    };
+    if let Some(0) = o.threads {
+        return Err(Error::new("--threads", "must be ≥ 1", "e.g. --threads 2"));
+    }
+    let path = csv_path(spec, o);
+    let header = spec.header();
+    let mut notes = Vec::new();
+    let csv = if path.exists() && o.resume {
+        let shard = o.shard;
+        let check = |index: u64, cells: &[String]| -> std::result::Result<(), String> {
+            if index >= cases {
+                return Err(format!("case {index} is beyond the spec's {cases} cases"));
+            }
+            if !shard.owns(index) {
+                return Err(format!(
+                    "case {index} is not in shard {}/{}",
+                    shard.index, shard.count
+                ));
+            }
+            let case = spec.case(index);
+            let mut want = vec![case.index.to_string(), case.scenario_seed.to_string()];
+            want.extend(case.values.iter().map(spec::cell));
+            if cells[..want.len()] != want[..] {
+                return Err(format!(
+                    "case {index}'s seed and inputs ({}) are not what the spec draws for it ({}): the seed or the distributions changed",
+                    cells[1..want.len()].join(","),
+                    want[1..].join(",")
+                ));
+            }
+            Ok(())
+        };
+        let (csv, note) = SweepCsv::resume(&path, &header, &check)?;
+        notes.extend(note);
+        csv
+    } else if path.exists() && !o.force {
+        return Err(Error::new(
+            "sweep CSV",
+            "exists already",
+            "pass --resume to complete it, --force to start over, or --out for another file",
+        )
+        .in_file(&path));
+    } else {
+        if o.resume {
+            notes.push(format!("nothing to resume at {}: starting the sweep", path.display()));
+        }
+        SweepCsv::create(&path, &header)?
+    };
+
+    let owned: Vec<u64> = (0..cases).filter(|&i| o.shard.owns(i)).collect();
+    let total = owned.len() as u64;
+    let mut pending: Vec<u64> = owned.into_iter().filter(|&i| !csv.contains(i)).collect();
+    if let Some(m) = o.max_cases {
+        pending.truncate(m.min(pending.len() as u64) as usize);
+    }
+    let threads = o.threads.unwrap_or_else(rayon::current_num_threads);
+    let mut bar = Progress::new(
+        &format!(
+            "sweep {}: {} case{} on {threads} thread{}",
+            spec.name,
+            pending.len(),
+            if pending.len() == 1 { "" } else { "s" },
+            if threads == 1 { "" } else { "s" }
+        ),
+        o.quiet,
+    );
+    bar.update(0.0);
+    struct Sink {
+        csv: SweepCsv,
+        bar: Progress,
+        ran: u64,
+        error: Option<Error>,
+    }
+    let sink = Mutex::new(Sink {
+        csv,
+        bar,
+        ran: 0,
+        error: None,
+    });
+    let stop = AtomicBool::new(false);
+    let n_pending = pending.len() as f64;
+    let work = || {
+        pending.par_iter().with_max_len(1).for_each(|&i| {
+            if stop.load(Ordering::Relaxed) {
+                return;
+            }
+            let cells = case::run_case(spec, i);
+            let mut s = sink.lock().unwrap_or_else(|p| p.into_inner());
+            if let Err(e) = s.csv.append(i, &cells) {
+                s.error.get_or_insert(e);
+                stop.store(true, Ordering::Relaxed);
+                return;
+            }
+            s.ran += 1;
+            let f = s.ran as f64 / n_pending;
+            s.bar.update(f);
+        })
+    };
+    match o.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Error::new("--threads", e.to_string(), "use fewer threads"))?
+            .install(work),
+        None => work(),
+    }
+    let Sink {
+        csv,
+        mut bar,
+        ran,
+        error,
+    } = sink.into_inner().unwrap_or_else(|p| p.into_inner());
+    bar.finish();
+    if let Some(e) = error {
+        return Err(e);
+    }
+    let done = csv.len() as u64;
+    let mut text = String::new();
+    for n in &notes {
+        text += &format!("note: {n}\n");
+    }
+    let shard_note = if o.shard == Shard::ALL {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", o.shard.index, o.shard.count)
+    };
+    if done < total {
+        text += &format!(
+            "sweep {}{shard_note}: ran {ran} case{}; {done} of {total} are in {} — complete it with --resume\n",
+            spec.name,
+            if ran == 1 { "" } else { "s" },
+            path.display()
+        );
+        return Ok(SweepReport {
+            csv: path,
+            ran,
+            done,
+            total,
+            summary: None,
+            text,
+        });
+    }
+    // Complete: the rows in index order, then the summary from them.
+    csv.rewrite_sorted()?;
+    let rows = csv.records();
+    let (table, files) = summary::write(spec, &path, &rows)?;
+    text += &format!(
+        "sweep {}{shard_note}: ran {ran} case{} now; {} complete (rows in index order)\n\n{table}\n",
+        spec.name,
+        if ran == 1 { "" } else { "s" },
+        path.display()
+    );
+    text += &format!(
+        "wrote {}, {}{}\n",
+        files.markdown.display(),
+        files.histograms.display(),
+        files
+            .scatter
+            .as_ref()
+            .map(|p| format!(", {}", p.display()))
+            .unwrap_or_default()
+    );
+    Ok(SweepReport {
+        csv: path,
+        ran,
+        done,
+        total,
+        summary: Some(files),
+        text,
+    })
+}
+
+/// `tsm-testbed sweep`: the command, from its flags.
+pub fn command(a: &SweepArgs) -> Result<String> {
+    let spec = SweepSpec::load(&a.spec)?;
+    if a.bisect || spec.cases.is_none() {
+        let Some(b) = &spec.bisect else {
+            return Err(Error::new(
+                "bisect",
+                "--bisect needs a [bisect] table in the spec",
+                "add [bisect] with path, interval, criterion and tolerance (docs/sweep.md)",
+            )
+            .in_file(&a.spec));
+        };
+        let r = bisect::search(&spec, b, a.quiet)?;
+        return Ok(bisect::report(&spec, b, &r));
+    }
+    let o = SweepOptions {
+        resume: a.resume,
+        force: a.force,
+        shard: a
+            .shard
+            .as_deref()
+            .map(Shard::parse)
+            .transpose()?
+            .unwrap_or(Shard::ALL),
+        threads: a.threads,
+        max_cases: a.max_cases,
+        out: a.out.clone(),
+        quiet: a.quiet,
+    };
+    Ok(run(&spec, &o)?.text)
+}

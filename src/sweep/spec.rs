@@ -1,0 +1,626 @@
+//! The sweep SPEC file (TOML, unknown keys rejected): the base scenario, fixed
+//! overrides, the swept inputs with their distributions, the number of cases
+//! and the seed, and an optional `[bisect]` search. The format is documented
+//! in docs/sweep.md.
+//!
+//! Every value a spec gives to the scenario is checked against the scenario's
+//! own schema when the spec is loaded, so a misspelt path or a value of the
+//! wrong type is refused before any case runs.
+
+use super::bisect::Criterion;
+use super::tpath::{TomlPath, type_name};
+use crate::error::{Error, Result};
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use toml::{Table, Value};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpecFile {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    description: String,
+    scenario: PathBuf,
+    #[serde(default)]
+    cases: Option<u64>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    output: Option<PathBuf>,
+    #[serde(default)]
+    set: Table,
+    #[serde(default)]
+    inputs: Vec<InputFile>,
+    #[serde(default)]
+    bisect: Option<BisectFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InputFile {
+    #[serde(default)]
+    path: Option<String>,
+    #[serde(default)]
+    paths: Option<Vec<String>>,
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    uniform: Option<[f64; 2]>,
+    #[serde(default)]
+    normal: Option<NormalFile>,
+    #[serde(default)]
+    choices: Option<Vec<Value>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NormalFile {
+    mean: f64,
+    sd: f64,
+    #[serde(default)]
+    clamp: Option<[f64; 2]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BisectFile {
+    #[serde(default)]
+    path: Option<String>,
+    #[serde(default)]
+    paths: Option<Vec<String>>,
+    #[serde(default)]
+    name: Option<String>,
+    interval: [f64; 2],
+    criterion: String,
+    tolerance: f64,
+}
+
+/// How one input is drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Distribution {
+    /// Uniform in [lo, hi).
+    Uniform { lo: f64, hi: f64 },
+    /// mean + sd·z, z standard normal, then clamped to [lo, hi] if given.
+    Normal {
+        mean: f64,
+        sd: f64,
+        clamp: Option<(f64, f64)>,
+    },
+    /// One of the values, each with probability 1/k.
+    Choices(Vec<Value>),
+}
+
+impl Distribution {
+    /// One draw from `rng`.
+    pub fn sample(&self, rng: &mut Rng) -> Value {
+        match self {
+            Distribution::Uniform { lo, hi } => Value::Float(rng.range(*lo, *hi)),
+            Distribution::Normal { mean, sd, clamp } => {
+                let v = mean + sd * rng.normal();
+                Value::Float(match clamp {
+                    Some((lo, hi)) => v.clamp(*lo, *hi),
+                    None => v,
+                })
+            }
+            Distribution::Choices(c) => {
+                let k = ((rng.uniform() * c.len() as f64) as usize).min(c.len() - 1);
+                c[k].clone()
+            }
+        }
+    }
+
+    /// Values that stand for the distribution when the spec is checked.
+    fn representatives(&self) -> Vec<Value> {
+        match self {
+            Distribution::Uniform { lo, hi } => vec![Value::Float(*lo), Value::Float(*hi)],
+            Distribution::Normal { mean, clamp, .. } => vec![Value::Float(match clamp {
+                Some((lo, hi)) => mean.clamp(*lo, *hi),
+                None => *mean,
+            })],
+            Distribution::Choices(c) => c.clone(),
+        }
+    }
+}
+
+/// One swept input: a column of the CSV, the value written at every path.
+#[derive(Debug, Clone)]
+pub struct Input {
+    /// The CSV column (default: the path, or the paths joined by `+`).
+    pub name: String,
+    /// Where the value goes (the same value at each: e.g. mass and inertia scale together).
+    pub paths: Vec<TomlPath>,
+    pub distribution: Distribution,
+}
+
+/// The `[bisect]` search for a failure boundary.
+#[derive(Debug, Clone)]
+pub struct BisectSpec {
+    pub name: String,
+    pub paths: Vec<TomlPath>,
+    /// The criterion holds at `start` and fails at `end` (either may be the larger).
+    pub start: f64,
+    pub end: f64,
+    pub criterion: Criterion,
+    pub tolerance: f64,
+}
+
+/// A loaded and checked spec.
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    /// The spec file (for messages).
+    pub file: PathBuf,
+    pub name: String,
+    pub description: String,
+    /// The base scenario file.
+    pub scenario_file: PathBuf,
+    /// The base scenario's TOML with `[set]` applied.
+    pub base: Table,
+    /// Number of cases (absent: a bisection-only spec).
+    pub cases: Option<u64>,
+    /// The sweep seed: case i draws from `Rng::derived(seed, i)`.
+    pub seed: u64,
+    /// The CSV (default `out/sweep/<name>.csv`).
+    pub output: PathBuf,
+    pub inputs: Vec<Input>,
+    pub bisect: Option<BisectSpec>,
+}
+
+/// The columns before the inputs, and the reserved names.
+pub const INDEX_COLUMNS: [&str; 2] = ["index", "scenario_seed"];
+/// The columns after the metrics.
+pub const STATUS_COLUMNS: [&str; 2] = ["status", "reason"];
+
+/// One case: its index, its scenario seed and its input values (in spec order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub index: u64,
+    pub scenario_seed: u64,
+    pub values: Vec<Value>,
+}
+
+/// A CSV cell for an input value: numbers in Rust's shortest round-trip form,
+/// strings as they are, anything else as inline TOML.
+pub fn cell(v: &Value) -> String {
+    match v {
+        Value::Float(x) => x.to_string(),
+        Value::Integer(i) => i.to_string(),
+        Value::String(s) => s.clone(),
+        Value::Boolean(b) => b.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// Read a scenario from its TOML tree and check it.
+pub fn scenario_from(table: &Table) -> Result<Scenario> {
+    let sc: Scenario = Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| {
+            Error::new(
+                "scenario",
+                e.message().to_string(),
+                "fix the key or value (the scenario's fields are listed in src/scenario.rs)",
+            )
+        })?;
+    sc.validate()?;
+    Ok(sc)
+}
+
+/// Read the scenario's structure only (types and keys; values unchecked).
+fn schema_check(table: &Table) -> std::result::Result<(), String> {
+    Value::Table(table.clone())
+        .try_into::<Scenario>()
+        .map(|_| ())
+        .map_err(|e| e.message().to_string())
+}
+
+impl SweepSpec {
+    /// Read and check a spec file.
+    pub fn load(path: &Path) -> Result<SweepSpec> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::new(
+                "sweep spec",
+                format!("cannot read it: {e}"),
+                "pass an existing TOML file, e.g. sweeps/default_mass.toml",
+            )
+            .in_file(path)
+        })?;
+        SweepSpec::parse(&text, path).map_err(|e| e.in_file(path))
+    }
+
+    /// Parse and check spec TOML; `file` names it (default name, messages).
+    pub fn parse(text: &str, file: &Path) -> Result<SweepSpec> {
+        let f: SpecFile = toml::from_str(text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|r| {
+                    format!(
+                        "line {}",
+                        text[..r.start.min(text.len())].matches('\n').count() + 1
+                    )
+                })
+                .unwrap_or_else(|| "sweep spec".into());
+            Error::new(
+                at,
+                e.message().to_string(),
+                "fix the key or value; the spec format is in docs/sweep.md",
+            )
+        })?;
+        let name = match f.name {
+            Some(n) => n,
+            None => file
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "sweep".into()),
+        };
+        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+            return Err(Error::new(
+                "name",
+                format!("\"{name}\" cannot name an output file"),
+                "use letters, digits, '_' and '-'",
+            ));
+        }
+        if let Some(n) = f.cases
+            && !(1..=1_000_000_000).contains(&n)
+        {
+            return Err(Error::new(
+                "cases",
+                format!("{n} is outside 1 … 10⁹"),
+                "e.g. cases = 200",
+            ));
+        }
+        if f.cases.is_none() && f.bisect.is_none() {
+            return Err(Error::new(
+                "cases",
+                "the spec has neither cases (a sweep) nor [bisect] (a boundary search)",
+                "add e.g. cases = 200 and [[inputs]], or a [bisect] table",
+            ));
+        }
+        if f.cases.is_none() && !f.inputs.is_empty() {
+            return Err(Error::new(
+                "cases",
+                "[[inputs]] are given but no number of cases",
+                "add e.g. cases = 200",
+            ));
+        }
+
+        // The base scenario: read with its own checks (line numbers), then as a tree.
+        let scenario_text = std::fs::read_to_string(&f.scenario).map_err(|e| {
+            Error::new(
+                "scenario",
+                format!("cannot read the base scenario {}: {e}", f.scenario.display()),
+                "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
+            )
+        })?;
+        Scenario::parse(&scenario_text).map_err(|e| e.in_file(&f.scenario))?;
+        let mut base: Table = scenario_text.parse().map_err(|e: toml::de::Error| {
+            Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(&f.scenario)
+        })?;
+        let scen = f.scenario.display().to_string();
+        merge_set(&mut base, &f.set, "").map_err(|(key, problem)| {
+            Error::new(
+                format!("set.{key}"),
+                problem,
+                format!("give a value that the base scenario {scen} accepts at that path"),
+            )
+        })?;
+        schema_check(&base).map_err(|m| {
+            Error::new(
+                "set",
+                format!("the base scenario {scen} with [set] applied is not a valid scenario: {m}"),
+                "check the keys and types in [set] against the scenario's fields",
+            )
+        })?;
+
+        let mut inputs = Vec::with_capacity(f.inputs.len());
+        let mut names: Vec<String> = INDEX_COLUMNS
+            .iter()
+            .chain(STATUS_COLUMNS.iter())
+            .map(|s| s.to_string())
+            .chain(super::case::metric_columns())
+            .collect();
+        for (k, inp) in f.inputs.into_iter().enumerate() {
+            let field = format!("inputs[{k}]");
+            let paths = parse_paths(&field, inp.path, inp.paths)?;
+            let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
+            let name = column_name(&field, inp.name, &paths, &names)?;
+            for v in distribution.representatives() {
+                check_fits(&base, &paths, &v, &field, &scen)?;
+            }
+            names.push(name.clone());
+            inputs.push(Input {
+                name,
+                paths,
+                distribution,
+            });
+        }
+
+        let bisect = match f.bisect {
+            None => None,
+            Some(b) => {
+                let paths = parse_paths("bisect", b.path, b.paths)?;
+                let name = column_name("bisect", b.name, &paths, &[])?;
+                let [start, end] = b.interval;
+                if !(start.is_finite() && end.is_finite() && start != end) {
+                    return Err(Error::new(
+                        "bisect.interval",
+                        format!("[{start}, {end}] is not an interval of two different finite numbers"),
+                        "give [start, end] with the criterion holding at start and failing at end, e.g. [1.0, 4.0] (or [1.0, 0.1] to search downwards)",
+                    ));
+                }
+                if !(b.tolerance.is_finite() && b.tolerance > 0.0) {
+                    return Err(Error::new(
+                        "bisect.tolerance",
+                        format!("{} is not > 0", b.tolerance),
+                        "give the width at which to stop, e.g. tolerance = 0.01",
+                    ));
+                }
+                let criterion = Criterion::parse(&b.criterion).map_err(|p| {
+                    Error::new(
+                        "bisect.criterion",
+                        p,
+                        format!(
+                            "write METRIC OP NUMBER or status == ok; metrics: {}",
+                            super::case::metric_columns().join(", ")
+                        ),
+                    )
+                })?;
+                for v in [start, end] {
+                    check_fits(&base, &paths, &Value::Float(v), "bisect", &scen)?;
+                }
+                Some(BisectSpec {
+                    name,
+                    paths,
+                    start,
+                    end,
+                    criterion,
+                    tolerance: b.tolerance,
+                })
+            }
+        };
+        let output = f
+            .output
+            .unwrap_or_else(|| Path::new("out").join("sweep").join(format!("{name}.csv")));
+        Ok(SweepSpec {
+            file: file.to_path_buf(),
+            name,
+            description: f.description,
+            scenario_file: f.scenario,
+            base,
+            cases: f.cases,
+            seed: f.seed,
+            output,
+            inputs,
+            bisect,
+        })
+    }
+
+    /// The inputs of case `index`: its stream is `Rng::derived(seed, index)`,
+    /// whose first draw is the case's scenario seed and whose next draws are
+    /// the inputs in spec order — the same whichever thread or shard runs it.
+    pub fn case(&self, index: u64) -> Case {
+        let mut rng = Rng::derived(self.seed, index);
+        let scenario_seed = rng.next_u64();
+        let values = self
+            .inputs
+            .iter()
+            .map(|i| i.distribution.sample(&mut rng))
+            .collect();
+        Case {
+            index,
+            scenario_seed,
+            values,
+        }
+    }
+
+    /// The scenario of a case (checked; an error is the case's failure).
+    pub fn scenario(&self, case: &Case) -> Result<Scenario> {
+        let mut t = self.base.clone();
+        for (inp, v) in self.inputs.iter().zip(&case.values) {
+            set_all(&mut t, &inp.paths, v).map_err(|p| Error::new(inp.name.clone(), p, ""))?;
+        }
+        let mut sc = scenario_from(&t)?;
+        sc.seed = case.scenario_seed;
+        Ok(sc)
+    }
+
+    /// The base scenario with `value` at the paths of `[bisect]` (the base's own seed).
+    pub fn bisect_scenario(&self, b: &BisectSpec, value: f64) -> Result<Scenario> {
+        let mut t = self.base.clone();
+        set_all(&mut t, &b.paths, &Value::Float(value)).map_err(|p| Error::new(b.name.clone(), p, ""))?;
+        scenario_from(&t)
+    }
+
+    /// The CSV header: index, scenario_seed, the inputs, the metrics, status, reason.
+    pub fn header(&self) -> Vec<String> {
+        INDEX_COLUMNS
+            .iter()
+            .map(|s| s.to_string())
+            .chain(self.inputs.iter().map(|i| i.name.clone()))
+            .chain(super::case::metric_columns())
+            .chain(STATUS_COLUMNS.iter().map(|s| s.to_string()))
+            .collect()
+    }
+}
+
+fn set_all(t: &mut Table, paths: &[TomlPath], v: &Value) -> std::result::Result<(), String> {
+    for p in paths {
+        p.set(t, v.clone())?;
+    }
+    Ok(())
+}
+
+/// `path` or `paths`, exactly one, each a valid path other than `seed`.
+fn parse_paths(field: &str, path: Option<String>, paths: Option<Vec<String>>) -> Result<Vec<TomlPath>> {
+    let texts = match (path, paths) {
+        (Some(p), None) => vec![p],
+        (None, Some(ps)) if !ps.is_empty() => ps,
+        _ => {
+            return Err(Error::new(
+                field,
+                "needs exactly one of path (a string) and paths (a non-empty list)",
+                "e.g. path = \"model.scale.mass\", or paths = [\"model.scale.mass\", \"model.scale.inertia\"]",
+            ));
+        }
+    };
+    texts
+        .iter()
+        .map(|t| {
+            let p = TomlPath::parse(t).map_err(|problem| {
+                Error::new(
+                    format!("{field}.path \"{t}\""),
+                    problem,
+                    "write a dotted path into the scenario, e.g. \"initial.task_offset[0]\"",
+                )
+            })?;
+            if p.first_key() == "seed" {
+                return Err(Error::new(
+                    format!("{field}.path \"{t}\""),
+                    "the scenario seed is not an input: the sweep sets it for each case from (seed, index)",
+                    "vary the sweep's own seed instead",
+                ));
+            }
+            Ok(p)
+        })
+        .collect()
+}
+
+fn distribution(
+    field: &str,
+    uniform: Option<[f64; 2]>,
+    normal: Option<NormalFile>,
+    choices: Option<Vec<Value>>,
+) -> Result<Distribution> {
+    let given =
+        usize::from(uniform.is_some()) + usize::from(normal.is_some()) + usize::from(choices.is_some());
+    if given != 1 {
+        return Err(Error::new(
+            field,
+            format!("gives {given} distributions"),
+            "give exactly one of uniform = [lo, hi], normal = { mean = …, sd = …, clamp = [lo, hi] }, choices = [ … ]",
+        ));
+    }
+    if let Some([lo, hi]) = uniform {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(Error::new(
+                format!("{field}.uniform"),
+                format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
+                format!(
+                    "write the smaller bound first: uniform = [{}, {}]",
+                    lo.min(hi),
+                    lo.max(hi)
+                ),
+            ));
+        }
+        return Ok(Distribution::Uniform { lo, hi });
+    }
+    if let Some(n) = normal {
+        if !(n.mean.is_finite() && n.sd.is_finite() && n.sd >= 0.0) {
+            return Err(Error::new(
+                format!("{field}.normal"),
+                format!("mean {} and sd {} must be finite, sd ≥ 0", n.mean, n.sd),
+                "e.g. normal = { mean = 1.0, sd = 0.1 }",
+            ));
+        }
+        let clamp = match n.clamp {
+            Some([lo, hi]) if !(lo.is_finite() && hi.is_finite() && lo <= hi) => {
+                return Err(Error::new(
+                    format!("{field}.normal.clamp"),
+                    format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
+                    "write the smaller bound first",
+                ));
+            }
+            Some([lo, hi]) => Some((lo, hi)),
+            None => None,
+        };
+        return Ok(Distribution::Normal {
+            mean: n.mean,
+            sd: n.sd,
+            clamp,
+        });
+    }
+    let c = choices.expect("one is given");
+    if c.is_empty() {
+        return Err(Error::new(
+            format!("{field}.choices"),
+            "is empty",
+            "list at least one value",
+        ));
+    }
+    if let Some(bad) = c.iter().find(|v| matches!(v, Value::Float(x) if !x.is_finite())) {
+        return Err(Error::new(
+            format!("{field}.choices"),
+            format!("{bad} is not finite"),
+            "list finite numbers",
+        ));
+    }
+    Ok(Distribution::Choices(c))
+}
+
+/// The CSV column of an input: given or derived, CSV-safe and unique.
+fn column_name(field: &str, name: Option<String>, paths: &[TomlPath], taken: &[String]) -> Result<String> {
+    let name = name.unwrap_or_else(|| paths.iter().map(|p| p.as_str()).collect::<Vec<_>>().join("+"));
+    if name.is_empty() || name.contains([',', '"', '\n', '\r']) {
+        return Err(Error::new(
+            format!("{field}.name"),
+            format!("\"{name}\" cannot be a CSV column name"),
+            "use a non-empty name without commas, quotes or line breaks",
+        ));
+    }
+    if taken.contains(&name) {
+        return Err(Error::new(
+            format!("{field}.name"),
+            format!("the column \"{name}\" is already taken"),
+            "give this input its own name = \"…\"",
+        ));
+    }
+    Ok(name)
+}
+
+/// The value, set at the paths of the base, must give a scenario of the right shape.
+fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &str) -> Result<()> {
+    for p in paths {
+        let mut t = base.clone();
+        let at = format!("{field}.path \"{p}\"");
+        p.set(&mut t, v.clone()).map_err(|problem| {
+            Error::new(
+                at.clone(),
+                format!("{problem} (base scenario {scen})"),
+                "check the path against the scenario's fields, or add the missing array element in [set]",
+            )
+        })?;
+        schema_check(&t).map_err(|m| {
+            Error::new(
+                at.clone(),
+                format!(
+                    "setting it to {} ({}) does not give a valid scenario from {scen}: {m}",
+                    cell(v),
+                    type_name(v)
+                ),
+                "check the path's spelling against the scenario's fields and the value's type",
+            )
+        })?;
+    }
+    Ok(())
+}
+
+/// Apply `[set]`: nested tables merge into the base's tables; a key that is a
+/// dotted path (quoted in the spec) is set at that path; anything else replaces.
+fn merge_set(base: &mut Table, set: &Table, prefix: &str) -> std::result::Result<(), (String, String)> {
+    for (key, value) in set {
+        let full = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        if let (Value::Table(sub), Some(Value::Table(bt))) = (value, base.get_mut(key)) {
+            merge_set(bt, sub, &full)?;
+            continue;
+        }
+        let path = TomlPath::parse(key).map_err(|p| (full.clone(), p))?;
+        path.set(base, value.clone()).map_err(|p| (full.clone(), p))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,377 @@
+//! `tsm-testbed sweep`: interrupted and resumed sweeps give the same CSV as
+//! uninterrupted ones, shards concatenate, results do not depend on the
+//! number of threads, bad specs are refused with named fixes, and bisection
+//! brackets its boundary. Every case here is a 0.3 s analytic-plant run of a
+//! scenario written inline, so the whole file runs in seconds.
+
+use std::path::{Path, PathBuf};
+use tsm_testbed::sweep::case::run_scenario;
+use tsm_testbed::sweep::{self, Shard, SweepOptions, SweepSpec, bisect};
+
+const SCENARIO: &str = r#"
+name = "tiny"
+duration = 0.3
+seed = 5
+[plant]
+urdf = "robots/scara.urdf"
+kind = "analytic"
+substeps = 1
+[model.scale]
+mass = 1.3
+inertia = 1.3
+[trajectory]
+kind = "circle"
+center = [0.35, 0.25]
+radius = 0.1
+period = 4.0
+[initial]
+task_offset = [0.03, -0.02]
+q_seed = [0.0, 1.5]
+[controller]
+poles = 8
+m_hat = "damped_task_inertia"
+eps_d = 0.01
+compensate_kinematics = true
+boundary_layer = 0.005
+[bounds]
+samples = 50
+"#;
+
+/// A fresh temp directory holding the tiny scenario.
+fn workdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tsm-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("tiny.toml"), SCENARIO).unwrap();
+    d
+}
+
+/// A spec over the tiny scenario in `dir`, with `body` after the header lines.
+fn spec(dir: &Path, body: &str) -> Result<SweepSpec, tsm_testbed::Error> {
+    let text = format!(
+        "scenario = \"{}\"\noutput = \"{}\"\n{body}",
+        dir.join("tiny.toml").display(),
+        dir.join("out.csv").display()
+    );
+    let path = dir.join("spec.toml");
+    std::fs::write(&path, &text).unwrap();
+    SweepSpec::load(&path)
+}
+
+const INPUTS: &str = r#"
+cases = 8
+seed = 42
+[[inputs]]
+name = "mass_inertia_scale"
+paths = ["model.scale.mass", "model.scale.inertia"]
+uniform = [0.7, 1.3]
+[[inputs]]
+path = "initial.task_offset[0]"
+normal = { mean = 0.02, sd = 0.01, clamp = [0.0, 0.04] }
+[[inputs]]
+path = "controller.f_hat"
+choices = ["model_based", "model_free"]
+"#;
+
+fn opts(threads: usize) -> SweepOptions {
+    SweepOptions {
+        threads: Some(threads),
+        ..SweepOptions::default()
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap()
+}
+
+#[test]
+fn interrupted_resumed_and_sharded_sweeps_equal_one_uninterrupted_run() {
+    let dir = workdir("resume");
+    let s = spec(&dir, INPUTS).unwrap();
+    let whole = sweep::run(&s, &opts(2)).unwrap();
+    assert!(whole.complete() && whole.ran == 8);
+    let reference = read(&whole.csv);
+    assert_eq!(reference.lines().count(), 9, "{reference}");
+    // Index order after completion; every case ran.
+    let idx: Vec<&str> = reference
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(idx, ["0", "1", "2", "3", "4", "5", "6", "7"]);
+    assert!(
+        reference.lines().skip(1).all(|l| l.contains(",ok,")),
+        "{reference}"
+    );
+    for f in ["out_summary.md", "out_histograms.svg", "out_scatter.svg"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+
+    // Killed after 3 cases, with a row torn in the middle of its write.
+    let part = SweepOptions {
+        force: true,
+        max_cases: Some(3),
+        ..opts(1)
+    };
+    let r = sweep::run(&s, &part).unwrap();
+    assert!(!r.complete() && r.done == 3);
+    let row7 = reference.lines().nth(8).unwrap();
+    let mut torn = read(&r.csv);
+    torn.push_str(&row7[..row7.len() / 2]);
+    std::fs::write(&r.csv, &torn).unwrap();
+    let resumed = sweep::run(
+        &s,
+        &SweepOptions {
+            resume: true,
+            ..opts(2)
+        },
+    )
+    .unwrap();
+    assert!(resumed.complete());
+    assert_eq!(
+        resumed.ran, 5,
+        "the torn case is run again, the whole ones are not"
+    );
+    assert!(resumed.text.contains("torn last line"), "{}", resumed.text);
+    assert_eq!(read(&resumed.csv), reference);
+    // Resuming a complete sweep runs nothing and changes nothing.
+    let again = sweep::run(
+        &s,
+        &SweepOptions {
+            resume: true,
+            ..opts(2)
+        },
+    )
+    .unwrap();
+    assert_eq!((again.ran, read(&again.csv)), (0, reference.clone()));
+
+    // Two shards, concatenated as they come (header twice), then completed.
+    let mut cat = String::new();
+    for i in 0..2 {
+        let o = SweepOptions {
+            shard: Shard { index: i, count: 2 },
+            out: Some(dir.join(format!("shard{i}.csv"))),
+            ..opts(1)
+        };
+        let r = sweep::run(&s, &o).unwrap();
+        assert!(r.complete() && r.total == 4);
+        cat += &read(&r.csv);
+    }
+    let merged = dir.join("merged.csv");
+    std::fs::write(&merged, cat).unwrap();
+    let m = sweep::run(
+        &s,
+        &SweepOptions {
+            resume: true,
+            out: Some(merged.clone()),
+            ..opts(1)
+        },
+    )
+    .unwrap();
+    assert_eq!(m.ran, 0);
+    assert_eq!(read(&merged), reference);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_same_sweep_gives_identical_csvs_with_one_and_two_threads() {
+    let dir = workdir("threads");
+    let s = spec(&dir, INPUTS).unwrap();
+    let mut csvs = Vec::new();
+    for threads in [1, 2, 1, 2] {
+        // The caller's own pool: the sweep runs in whatever pool it is called from.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let o = SweepOptions {
+            force: true,
+            threads: None,
+            ..SweepOptions::default()
+        };
+        let r = pool.install(|| sweep::run(&s, &o)).unwrap();
+        csvs.push(read(&r.csv));
+    }
+    assert!(csvs.iter().all(|c| *c == csvs[0]), "{csvs:#?}");
+    // The inputs do vary, and so do the results.
+    let rows: Vec<&str> = csvs[0].lines().skip(1).collect();
+    assert!(rows.iter().any(|r| r.contains("model_free")) && rows.iter().any(|r| r.contains("model_based")));
+    assert_ne!(
+        rows[0].split(',').nth(10),
+        rows[1].split(',').nth(10),
+        "max |τ| differs"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn resume_refuses_a_csv_of_another_spec() {
+    let dir = workdir("mismatch");
+    let s = spec(&dir, INPUTS).unwrap();
+    sweep::run(
+        &s,
+        &SweepOptions {
+            max_cases: Some(2),
+            ..opts(1)
+        },
+    )
+    .unwrap();
+    let resume = SweepOptions {
+        resume: true,
+        ..opts(1)
+    };
+    // Without --resume an existing CSV is left alone.
+    let e = sweep::run(&s, &opts(1)).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+    // Another seed: the same columns, other inputs.
+    let other = spec(&dir, &INPUTS.replace("seed = 42", "seed = 43")).unwrap();
+    let e = sweep::run(&other, &resume).unwrap_err().to_string();
+    assert!(
+        e.contains("not what the spec draws") && e.contains("out.csv"),
+        "{e}"
+    );
+    // Another input: other columns.
+    let fewer = spec(
+        &dir,
+        INPUTS.split("[[inputs]]\npath = \"controller").next().unwrap(),
+    )
+    .unwrap();
+    let e = sweep::run(&fewer, &resume).unwrap_err().to_string();
+    assert!(e.contains("header") && e.contains("do not match"), "{e}");
+    // A shard that does not own the rows.
+    let e = sweep::run(
+        &s,
+        &SweepOptions {
+            shard: Shard { index: 1, count: 2 },
+            out: Some(dir.join("out.csv")),
+            ..resume
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("not in shard 1/2"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_specs_are_refused_with_the_field_and_the_fix() {
+    let dir = workdir("bad");
+    let cases = "cases = 4\n";
+    let input = |body: &str| format!("{cases}[[inputs]]\n{body}\n");
+    let bad: Vec<(String, &[&str])> = vec![
+        (format!("{cases}casez = 3\n"), &["unknown field `casez`", "line"]),
+        (input("path = \"duration\"\nunifrom = [1, 2]"), &["unknown field `unifrom`"]),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [1.3, 0.7]"),
+            &["inputs[0].uniform", "lo ≤ hi", "uniform = [0.7, 1.3]"],
+        ),
+        (
+            input("path = \"model.scale.mas\"\nuniform = [0.7, 1.3]"),
+            &["inputs[0].path \"model.scale.mas\"", "unknown field `mas`", "tiny.toml"],
+        ),
+        (
+            input("path = \"initial.task_offset[2]\"\nuniform = [0, 1]"),
+            &["\"initial.task_offset[2]\"", "out of range"],
+        ),
+        (
+            input("path = \"disturbances[0].amplitude\"\nuniform = [0, 1]"),
+            &["arrays are not created", "[set]"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nchoices = [\"heavy\"]"),
+            &["inputs[0].path \"model.scale.mass\"", "a string"],
+        ),
+        (
+            input("path = \"controller.m_hat\"\nuniform = [0, 1]"),
+            &["controller.m_hat", "holds a string", "a float"],
+        ),
+        (
+            input("path = \"bounds.samples\"\nuniform = [50, 60]"),
+            &["bounds.samples", "invalid type"],
+        ),
+        (input("path = \"model..mass\"\nuniform = [0, 1]"), &["inputs[0].path", "unexpected '.'"]),
+        (input("path = \"seed\"\nuniform = [0, 1]"), &["scenario seed is not an input"]),
+        (
+            input("path = \"duration\"\nuniform = [1, 2]\nchoices = [1]"),
+            &["gives 2 distributions"],
+        ),
+        (
+            input("path = \"duration\"\nnormal = { mean = 1, sd = -1 }"),
+            &["inputs[0].normal", "sd ≥ 0"],
+        ),
+        (
+            input("name = \"status\"\npath = \"duration\"\nuniform = [1, 2]"),
+            &["\"status\" is already taken"],
+        ),
+        ("cases = 0\n".into(), &["cases", "outside"]),
+        ("seed = 1\n".into(), &["neither cases", "[bisect]"]),
+        (format!("{cases}[set]\nduration = \"long\"\n"), &["set.duration", "holds a float"]),
+        (
+            "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"max_err <= 1\"\ntolerance = 0.1\n".into(),
+            &["bisect.criterion", "\"max_err\" is not a metric", "max_error_after_2s"],
+        ),
+        (
+            "[bisect]\npath = \"duration\"\ninterval = [1, 1]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
+            &["bisect.interval"],
+        ),
+    ];
+    for (body, wanted) in &bad {
+        let e = spec(&dir, body).expect_err(body).to_string();
+        assert!(e.contains("spec.toml"), "no file named for {body:?}: {e}");
+        assert!(e.contains("fix:"), "no fix for {body:?}: {e}");
+        for w in *wanted {
+            assert!(e.contains(w), "{body:?}: {e:?} lacks {w:?}");
+        }
+    }
+    // What may be created: an absent table and an absent optional key.
+    spec(
+        &dir,
+        &input("path = \"model.scale.com\"\nuniform = [0.9, 1.1]\n[[inputs]]\npath = \"bounds.rho\"\nuniform = [0.3, 0.5]"),
+    )
+    .unwrap();
+    // Flags.
+    assert!(Shard::parse("2/2").unwrap_err().to_string().contains("--shard"));
+    assert_eq!(Shard::parse("1/3").unwrap(), Shard { index: 1, count: 3 });
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bisection_brackets_the_boundary_within_the_tolerance() {
+    let dir = workdir("bisect");
+    // max |τ| grows as the start moves down (−y) from the path: search
+    // downwards for where it passes a level set between its values at the ends.
+    let body = |level: f64| {
+        format!(
+            "[bisect]\npath = \"initial.task_offset[1]\"\ninterval = [0.0, -0.05]\ncriterion = \"max_abs_tau <= {level}\"\ntolerance = 0.002\n"
+        )
+    };
+    let probe = spec(&dir, &body(1.0)).unwrap();
+    let b = probe.bisect.clone().unwrap();
+    let tau = |x: f64| {
+        run_scenario(probe.bisect_scenario(&b, x))
+            .metric("max_abs_tau")
+            .unwrap()
+    };
+    let (t0, t1) = (tau(0.0), tau(-0.05));
+    assert!(t1 > t0, "{t0} {t1}");
+    let level = 0.5 * (t0 + t1);
+    let s = spec(&dir, &body(level)).unwrap();
+    let b = s.bisect.clone().unwrap();
+    let r = bisect::search(&s, &b, true).unwrap();
+    assert!(
+        r.fails_at < r.holds_at && r.holds_at - r.fails_at <= 0.002,
+        "{r:?}"
+    );
+    assert!(tau(r.holds_at) <= level && tau(r.fails_at) > level);
+    // Two ends, then ⌈log2(0.05 / 0.002)⌉ = 5 halvings.
+    assert_eq!(r.probes.len(), 7);
+    let text = bisect::report(&s, &b, &r);
+    assert!(text.contains("boundary ≈") && text.contains("7 runs"), "{text}");
+    // No boundary inside: a clear error, not a guess.
+    let s = spec(&dir, &body(1e6)).unwrap();
+    let e = bisect::search(&s, s.bisect.as_ref().unwrap(), true)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("still holds at the end"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
