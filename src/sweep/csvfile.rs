@@ -69,11 +69,7 @@ impl SweepCsv {
     /// a torn last line (no newline) is cut off — the returned note says so;
     /// lines repeating the header (concatenated shards) are skipped; every
     /// row must parse, have a unique index, and pass `check(index, cells)`.
-    pub fn resume(
-        path: &Path,
-        header: &[String],
-        check: &RowCheck,
-    ) -> Result<(SweepCsv, Option<String>)> {
+    pub fn resume(path: &Path, header: &[String], check: &RowCheck) -> Result<(SweepCsv, Option<String>)> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, "sweep CSV", e))?;
         let mut text = String::from_utf8(bytes).map_err(|_| {
             Error::new(

@@ -56,7 +56,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Search the spec's [bisect] boundary instead of running its cases.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out"])]
     pub bisect: bool,
     /// No progress bar.
     #[arg(long, short)]
@@ -215,7 +215,10 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         .in_file(&path));
     } else {
         if o.resume {
-            notes.push(format!("nothing to resume at {}: starting the sweep", path.display()));
+            notes.push(format!(
+                "nothing to resume at {}: starting the sweep",
+                path.display()
+            ));
         }
         SweepCsv::create(&path, &header)?
     };

@@ -263,11 +263,11 @@ impl SweepSpec {
             ));
         }
         if let Some(n) = f.cases
-            && !(1..=1_000_000_000).contains(&n)
+            && !(1..=10_000_000).contains(&n)
         {
             return Err(Error::new(
                 "cases",
-                format!("{n} is outside 1 … 10⁹"),
+                format!("{n} is outside 1 … 10⁷"),
                 "e.g. cases = 200",
             ));
         }

@@ -327,7 +327,8 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
     write_file(&files.histograms, grid(&hists, 3).as_bytes())?;
     if let Some(p) = &files.scatter {
         let figs = scatter(spec, &cols, rows);
-        write_file(p, grid(&figs, spec.inputs.len().min(4)).as_bytes())?;
+        // One row per metric, one column per input.
+        write_file(p, grid(&figs, spec.inputs.len()).as_bytes())?;
     }
     Ok((text, files))
 }
