@@ -165,6 +165,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run many cases of a scenario with inputs drawn from distributions, or
+    /// bisect one input for a failure boundary (docs/sweep.md).
+    Sweep(tsm_testbed::sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -250,6 +253,7 @@ fn main() -> ExitCode {
                 commands::compare_free_motion(&o)
             }
         }
+        Command::Sweep(a) => tsm_testbed::sweep::command(&a),
     };
     match result {
         Ok(text) => {
