@@ -129,6 +129,27 @@ impl FiniteTimeGains {
     }
 }
 
+impl FiniteTimeGains {
+    /// [`FiniteTimeGains::check_chain`], remembered per (gains, e0, horizon)
+    /// for the life of the process: a sweep sets up hundreds of runs with the
+    /// same gains, and the check (80 000 RK4 steps) would otherwise be a sixth
+    /// of each case's time. The check is a pure function of its inputs, so
+    /// the memo cannot change a result.
+    pub fn check_chain_memo(&self, e0: f64, horizon: f64) -> ChainCheck {
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        static MEMO: OnceLock<Mutex<HashMap<[u64; 6], ChainCheck>>> = OnceLock::new();
+        let key = [self.k1, self.k2, self.k3, self.alpha, e0, horizon].map(f64::to_bits);
+        let memo = MEMO.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(c) = memo.lock().expect("memo lock").get(&key) {
+            return *c;
+        }
+        let c = self.check_chain(e0, horizon);
+        memo.lock().expect("memo lock").insert(key, c);
+        c
+    }
+}
+
 /// Outcome of [`FiniteTimeGains::check_chain`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainCheck {

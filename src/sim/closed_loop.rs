@@ -236,7 +236,7 @@ fn finite_time_bounds(
     let gains = config.gains;
     if gains.alpha < 1.0 {
         let e0 = sc.trajectory.at(0.0).p.norm().max(0.05);
-        let check = gains.check_chain(0.05_f64.min(e0), 8.0);
+        let check = gains.check_chain_memo(0.05_f64.min(e0), 8.0);
         if !check.converged {
             return Err(Error::new(
                 "controller.alpha",
