@@ -235,8 +235,9 @@ fn finite_time_bounds(
     }
     let gains = config.gains;
     if gains.alpha < 1.0 {
-        let e0 = sc.trajectory.at(0.0).p.norm().max(0.05);
-        let check = gains.check_chain_memo(0.05_f64.min(e0), 8.0);
+        // The chain is homogeneous: whether it converges does not depend on the
+        // size of the initial error, so one start (5 cm) decides.
+        let check = gains.check_chain_memo(0.05, 8.0);
         if !check.converged {
             return Err(Error::new(
                 "controller.alpha",
