@@ -5,8 +5,8 @@
 //! the point Jacobians.
 
 use super::{JointState, LinkForce, Plant};
-use crate::model::Model;
 use crate::model::kinematics::{body_poses, point_jacobian};
+use crate::model::{BodyId, Inertia, Model};
 use nalgebra::DVector;
 
 /// Eq. (1) of a [`Model`] integrated by RK4.
@@ -118,5 +118,23 @@ impl Plant for AnalyticPlant {
 
     fn measured_qdd(&self) -> DVector<f64> {
         self.qdd_measured.clone()
+    }
+
+    /// The model's link inertia is replaced: M, H and G follow at once.
+    fn set_body_inertia(&mut self, body: BodyId, inertia: &Inertia) {
+        let n = self.model.dof();
+        assert!(
+            (1..=n).contains(&body),
+            "set_body_inertia: body {body} is not in 1…{n}"
+        );
+        assert!(
+            inertia.mass > 0.0 && inertia.inertia.symmetric_eigenvalues().min() >= 0.0,
+            "set_body_inertia: unphysical inertia {inertia:?}"
+        );
+        self.model.chain.links[body - 1].inertia = inertia.clone();
+    }
+
+    fn body_inertia(&self, body: BodyId) -> Inertia {
+        self.model.chain.links[body - 1].inertia.clone()
     }
 }

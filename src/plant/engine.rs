@@ -403,6 +403,28 @@ impl Plant for EnginePlant {
     fn measured_qdd(&self) -> DVector<f64> {
         self.qdd_measured.clone()
     }
+
+    /// The body's additional mass properties are replaced and Rapier's local and
+    /// world mass properties recomputed at once (the body has no collider, so
+    /// they are exactly the given ones); the multibody reads them when it
+    /// assembles its mass matrix at the next step. The plant's model follows.
+    fn set_body_inertia(&mut self, body: BodyId, inertia: &Inertia) {
+        let n = self.dof();
+        assert!(
+            (1..=n).contains(&body),
+            "set_body_inertia: body {body} is not in 1…{n}"
+        );
+        let mp = mass_properties(inertia)
+            .unwrap_or_else(|| panic!("set_body_inertia: unphysical inertia {inertia:?}"));
+        let rb = self.world.bodies.get_mut(self.bodies[body]).expect("body exists");
+        rb.set_additional_mass_properties(mp, false);
+        rb.recompute_mass_properties_from_colliders(&self.world.colliders);
+        self.model.chain.links[body - 1].inertia = inertia.clone();
+    }
+
+    fn body_inertia(&self, body: BodyId) -> Inertia {
+        self.model.chain.links[body - 1].inertia.clone()
+    }
 }
 
 /// Reject a model the engine cannot represent (a hand-built model can bypass

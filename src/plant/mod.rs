@@ -10,7 +10,7 @@ pub use engine::EnginePlant;
 
 use nalgebra::{DVector, Vector3};
 
-use crate::model::BodyId;
+use crate::model::{BodyId, Inertia};
 
 /// Joint state of a plant (n-vectors).
 #[derive(Debug, Clone, PartialEq)]
@@ -48,4 +48,13 @@ pub trait Plant {
     fn dt(&self) -> f64;
     /// q̈ measured as the change of q̇ over the last step divided by dt (zeros before the first step).
     fn measured_qdd(&self) -> DVector<f64>;
+    /// Replace the mass properties of moving body `body` (1…n) — mass, centre of
+    /// mass and tensor about it, in the body's frame — from the next step on: a
+    /// payload picked up, dropped or changing during the run. q and q̇ are kept
+    /// (the added mass moves with the body), and the plant's own model follows.
+    /// Panics (a programming error) on body 0, a body > n, or an inertia that is
+    /// not physical (mass ≤ 0, tensor not positive definite).
+    fn set_body_inertia(&mut self, body: BodyId, inertia: &Inertia);
+    /// The current mass properties of body `body` (1…n), body frame.
+    fn body_inertia(&self, body: BodyId) -> Inertia;
 }
