@@ -252,9 +252,15 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String
         sc.output.plots = false;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
-    let mut bar = crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
-    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f))
-        .map_err(|e| if e.file.is_none() { e.in_file(scenario_path) } else { e })?;
+    let mut bar =
+        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
+    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f)).map_err(|e| {
+        if e.file.is_none() {
+            e.in_file(scenario_path)
+        } else {
+            e
+        }
+    })?;
     bar.finish();
     let dir = sc.output_dir();
     let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;

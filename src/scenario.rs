@@ -8,6 +8,7 @@ use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
 use crate::model::chain::ParameterScales;
+use crate::sim::sensor::SensorSpec;
 use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -35,6 +36,9 @@ pub struct Scenario {
     pub bounds: BoundsSpec,
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
+    /// The sensor model (default: ideal).
+    #[serde(default)]
+    pub sensor: SensorSpec,
     #[serde(default)]
     pub output: OutputSpec,
 }
@@ -390,6 +394,7 @@ impl Scenario {
         for (i, d) in self.disturbances.iter().enumerate() {
             d.validate(i)?;
         }
+        self.sensor.validate(self.plant.dt)?;
         if self.output.log_every == 0 {
             return Err(Error::new(
                 "output.log_every",

@@ -2,6 +2,7 @@
 //! and writes for tools (CSV, JSON), always through [`output`] so files are whole.
 
 pub mod convergence;
+pub mod mismatch;
 pub mod model_report;
 pub mod output;
 pub mod plot;

@@ -1,11 +1,13 @@
 //! The report of a closed-loop run: metrics (summary.json), the log
 //! (log.csv), plots, and the terminal table.
 
+use super::mismatch::Mismatch;
 use super::output::{CsvOut, numbered, write_file};
 use crate::control::bounds::BoundEstimate;
 use crate::error::Result;
 use crate::scenario::{PlantKind, Scenario};
 use crate::sim::closed_loop::{RunLog, Setup};
+use crate::sim::status::{Failure, RunStatus};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -109,8 +111,12 @@ impl Metrics {
 pub struct Summary<'a> {
     pub scenario: &'a str,
     pub description: &'a str,
-    /// "ok", or why the run failed (then the metrics are not a floor).
+    /// "ok", or "failed: …" with every way the run failed (then the metrics
+    /// describe the run, they are not an error floor; see `sim::status`).
     pub status: String,
+    pub failures: Vec<Failure>,
+    /// max ‖e‖ over [2 s, end] (m) if the status is ok, else null.
+    pub error_floor: Option<f64>,
     pub plant: PlantKind,
     pub plant_urdf: String,
     pub dt: f64,
@@ -121,10 +127,32 @@ pub struct Summary<'a> {
     /// The controller's configuration and options, as printed.
     pub options: BTreeMap<String, String>,
     pub bounds: &'a BoundEstimate,
-    /// Model mismatch: the controller's URDF and scale factors.
-    pub mismatch: serde_json::Value,
+    /// Everything the controller's model lacks or gets wrong.
+    pub mismatch: Mismatch,
     pub disturbances: serde_json::Value,
+    /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
+    pub disturbance_bounds: DisturbanceBounds,
     pub metrics: Metrics,
+}
+
+/// max over the run of α0, α1 (the stated bounds) and of the true ‖D‖.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct DisturbanceBounds {
+    pub alpha0_max: f64,
+    pub alpha1_max: f64,
+    pub d_norm_max: f64,
+}
+
+impl DisturbanceBounds {
+    pub fn of(log: &RunLog) -> DisturbanceBounds {
+        let max =
+            |f: &dyn Fn(&crate::sim::closed_loop::LogRow) -> f64| log.rows.iter().map(f).fold(0.0, f64::max);
+        DisturbanceBounds {
+            alpha0_max: max(&|r| r.alpha0),
+            alpha1_max: max(&|r| r.alpha1),
+            d_norm_max: max(&|r| r.d_norm),
+        }
+    }
 }
 
 /// Write log.csv and summary.json (and plots) into `dir`; return the terminal table.
@@ -133,14 +161,15 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     let n = setup.plant_model.dof();
     let m = setup.plant_model.task_dim();
     let metrics = Metrics::of(log, sc.plant.dt);
+    let status = RunStatus::of(setup, log);
+    let mismatch = Mismatch::of(setup);
     write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
     let summary = Summary {
         scenario: &sc.name,
         description: &sc.description,
-        status: log
-            .failure
-            .clone()
-            .map_or("ok".into(), |f| format!("failed: {f}")),
+        status: status.text(),
+        failures: status.failures.clone(),
+        error_floor: status.is_ok().then_some(metrics.max_error_after_2s),
         plant: log.plant,
         plant_urdf: sc.plant.urdf.display().to_string(),
         dt: sc.plant.dt,
@@ -150,8 +179,9 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         controller: log.controller.clone(),
         options: log.description.iter().cloned().collect(),
         bounds: &setup.bounds,
-        mismatch: serde_json::to_value(&sc.model).expect("plain data"),
+        mismatch: mismatch.clone(),
         disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
+        disturbance_bounds: DisturbanceBounds::of(log),
         metrics: metrics.clone(),
     };
     write_file(
@@ -163,7 +193,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     if plots {
         super::run_plots::write_plots(dir, setup, log)?;
     }
-    Ok((metrics.clone(), table(sc, log, &metrics)))
+    Ok((metrics.clone(), table(sc, log, &metrics, &status, &mismatch)))
 }
 
 fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) -> Result<()> {
@@ -181,6 +211,12 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
         header.extend(numbered(p, k));
     }
     header.push("gamma".into());
+    // The sensor's output beside the true values, and the disturbance bounds
+    // (appended, so the columns above keep their places).
+    for (p, k) in [("q_meas", n), ("qd_meas", n), ("qdd_meas", n)] {
+        header.extend(numbered(p, k));
+    }
+    header.extend(["alpha0".to_string(), "alpha1".into(), "d_norm".into()]);
     let mut csv = CsvOut::create(path, &header)?;
     let mut row = Vec::with_capacity(header.len());
     for (k, r) in log.rows.iter().enumerate() {
@@ -193,6 +229,10 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
             row.extend(v.iter());
         }
         row.push(r.gamma);
+        for v in [&r.q_meas, &r.qd_meas, &r.qdd_meas] {
+            row.extend(v.iter());
+        }
+        row.extend([r.alpha0, r.alpha1, r.d_norm]);
         csv.row(&row)?;
     }
     csv.commit()
@@ -203,7 +243,7 @@ fn fmt_time(t: &Option<f64>) -> String {
 }
 
 /// The short terminal table of a run.
-pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
+pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics, status: &RunStatus, mismatch: &Mismatch) -> String {
     let mut s = String::new();
     s += &format!(
         "scenario \"{}\" on the {:?} plant ({}), {} s at dt = {} s × {} substeps\n",
@@ -217,9 +257,13 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics) -> String {
     for (k, v) in &log.description {
         s += &format!("  {k:<36} {v}\n");
     }
-    if let Some(f) = &log.failure {
+    s += &format!("  {:<36} {}\n", "mismatch", mismatch.summary);
+    if status.is_ok() {
+        s += &format!("  {:<36} ok\n", "status");
+    } else {
         s += &format!(
-            "  FAILED: {f}\n  (the numbers below describe the run up to the failure; they are not an error floor)\n"
+            "  status                               {}\n  (the numbers below describe the run; they are not an error floor)\n",
+            status.text()
         );
     }
     for eps in EPSILONS {

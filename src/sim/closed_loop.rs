@@ -31,6 +31,8 @@ pub struct Setup {
     pub bounds: BoundEstimate,
     /// Joint values along the path (IK of the path samples), for the report.
     pub path_joints: Vec<DVector<f64>>,
+    /// The scenario's disturbances, resolved on the plant's model.
+    pub disturbances: Disturbances,
 }
 
 /// Sample the path densely enough for IK continuation and the bound region.
@@ -40,6 +42,7 @@ impl Setup {
     pub fn new(scenario: &Scenario) -> Result<Setup> {
         let sc = scenario.clone();
         let plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
+        let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let ctrl_urdf = sc.model.urdf.clone().unwrap_or_else(|| sc.plant.urdf.clone());
         let base = Model::from_urdf(&ctrl_urdf, sc.plant.tool.as_deref())?;
         let mut controller_model = base.clone();
@@ -198,14 +201,14 @@ impl Setup {
             initial,
             bounds: est,
             path_joints,
+            disturbances,
         })
     }
 
     /// The controller of the scenario.
     pub fn controller(&self) -> Result<Box<dyn Controller>> {
         let config = self.scenario.finite_time_config()?;
-        let dist = Disturbances::new(&self.scenario.disturbances, &self.plant_model);
-        let alpha1 = Box::new(dist.rate_bound(self.bounds.c3));
+        let alpha1 = self.disturbances.rate_bound();
         Ok(Box::new(FiniteTimeController::new(
             self.controller_model.clone(),
             config,
@@ -299,13 +302,25 @@ pub fn path_in_joint_space(
     Ok(out)
 }
 
-/// One logged control instant.
+/// One logged control instant. q, q̇, q̈ are the plant's true values (q̈ its
+/// finite difference of q̇ over the last step); the `_meas` fields are what the
+/// sensor gave the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRow {
     pub t: f64,
     pub q: DVector<f64>,
     pub qd: DVector<f64>,
     pub qdd: DVector<f64>,
+    pub q_meas: DVector<f64>,
+    pub qd_meas: DVector<f64>,
+    pub qdd_meas: DVector<f64>,
+    /// The stated disturbance bounds at the measurement: α0 ≥ ‖D‖ (reported),
+    /// α1 ≥ ‖Ḋ‖ (what the controller used), joint space (N·m, N·m/s).
+    pub alpha0: f64,
+    pub alpha1: f64,
+    /// The true ‖D‖ of the disturbance forces and friction at the true state (N·m).
+    pub d_norm: f64,
+    /// True task position f(q) and error f(q) − p_d (plant kinematics, true q).
     pub p: DVector<f64>,
     pub pd: DVector<f64>,
     pub e: DVector<f64>,
@@ -340,8 +355,8 @@ pub fn run(
     let sc = &setup.scenario;
     let h = sc.plant.dt;
     let steps = (sc.duration / h).round() as usize;
-    let mut sensor = Sensor;
-    let dist = Disturbances::new(&sc.disturbances, &setup.plant_model);
+    let mut sensor = Sensor::new(&sc.sensor, &setup.plant_model, sc.seed);
+    let dist = &setup.disturbances;
     let mut rows = Vec::with_capacity(steps + 1);
     let mut failure = None;
     let report_every = (steps / 100).max(1);
@@ -357,15 +372,30 @@ pub fn run(
             .chain(state.qd.iter())
             .chain(out.tau.iter())
             .all(|v| v.is_finite());
-        let e_norm = out.e.norm();
+        // The true task position and error, from the plant's own kinematics and
+        // state (the controller's `out.e` is its view through the sensor and its model).
+        let p_true = setup.plant_model.task_position(state.q.as_slice());
+        let e_true = &p_true - &reference.p;
+        let e_norm = e_true.norm();
+        let (alpha0, alpha1) = dist.bounds(t, &meas);
+        let (tau_d, forces) = dist.at(t, &state);
+        let d_norm = (&tau_d
+            + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
+        .norm();
         rows.push(LogRow {
             t,
             q: state.q.clone(),
             qd: state.qd.clone(),
-            qdd: meas.qdd.clone(),
-            p: out.p.clone(),
+            qdd: plant.measured_qdd(),
+            q_meas: meas.q.clone(),
+            qd_meas: meas.qd.clone(),
+            qdd_meas: meas.qdd.clone(),
+            alpha0,
+            alpha1,
+            d_norm,
+            p: p_true,
             pd: reference.p.clone(),
-            e: out.e.clone(),
+            e: e_true,
             s: out.s.clone(),
             tau: out.tau.clone(),
             gamma: out.gamma,
@@ -383,7 +413,7 @@ pub fn run(
         if k == steps {
             break;
         }
-        let (tau_d, forces) = dist.at(t, &state);
+        dist.apply_payloads(t, plant);
         plant.step(&(&out.tau + tau_d), &forces);
         if k % report_every == 0 {
             progress(k as f64 / steps as f64);

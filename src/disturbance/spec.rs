@@ -1,0 +1,370 @@
+//! The `[[disturbances]]` entries of a scenario, and their checks.
+//!
+//! Every entry has a `kind` and the keys of that kind (unknown keys are
+//! errors). Forces act at a point of a link: `link` names a URDF link
+//! (default: the tool link) and `point` a point in that link's frame (m,
+//! default its origin, which for the tool link is the tool point); force
+//! vectors and directions are in the world frame. Every entry also takes
+//! `bound_scale` (default 1): the bounds α0, α1 the controller is told are
+//! the true ones × this factor — below 1 the bound is deliberately
+//! understated, above 1 overstated (DESIGN §1, §3).
+//!
+//! ```toml
+//! [[disturbances]]
+//! kind = "sinusoid_force"
+//! amplitude = 5.0          # N
+//! frequency = 1.0          # Hz
+//! direction = [1, 0, 0]    # world frame
+//! link = "link2"           # optional, default: the tool link
+//! point = [0.3, 0, 0]      # optional, m in the link's frame
+//! ```
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_components() -> usize {
+    8
+}
+
+fn all_axes() -> [f64; 3] {
+    [1.0, 1.0, 1.0]
+}
+
+/// One entry of a scenario's `[[disturbances]]` list (all contact-free).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceSpec {
+    /// Viscous joint friction τ_f = −b q̇ on every joint (`coefficient` b in
+    /// N·m·s/rad | N·s/m), unknown to the controller; globally unbounded.
+    ViscousFriction {
+        coefficient: f64,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// Smoothed Coulomb friction τ_f = −F_c tanh(q̇ / v_s) on every joint
+    /// (`force` F_c in N·m | N, `smoothing_velocity` v_s in rad/s | m/s).
+    CoulombFriction {
+        force: f64,
+        smoothing_velocity: f64,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// A constant force F (N, world frame).
+    ConstantForce {
+        force: [f64; 3],
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// F(t) = amplitude · sin(2π frequency t + phase) · direction/‖direction‖.
+    SinusoidForce {
+        amplitude: f64,
+        frequency: f64,
+        #[serde(default)]
+        phase: f64,
+        direction: [f64; 3],
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// F(t) = (initial + rate · t) · direction/‖direction‖: grows without bound.
+    RampForce {
+        #[serde(default)]
+        initial: f64,
+        rate: f64,
+        direction: [f64; 3],
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// Drag F = −coefficient · v_p (N·s/m), v_p the world velocity of the
+    /// point: state-dependent and unbounded.
+    Drag {
+        coefficient: f64,
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// Smooth seeded random force: a sum of `components` sinusoids of
+    /// amplitude `amplitude`/`components` each, frequencies uniform in
+    /// (0, `max_frequency`] Hz, random phases and random unit directions
+    /// within the world `axes` (weights, default [1, 1, 1]), drawn from the
+    /// scenario seed: ‖F‖ ≤ amplitude, ‖Ḟ‖ ≤ 2π · max_frequency · amplitude.
+    RandomForce {
+        amplitude: f64,
+        max_frequency: f64,
+        #[serde(default = "default_components")]
+        components: usize,
+        #[serde(default = "all_axes")]
+        axes: [f64; 3],
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// A smooth hit: F(t) = peak · ½(1 − cos(2π (t − start)/duration)) ·
+    /// direction/‖direction‖ for start ≤ t ≤ start + duration, else 0 (C¹).
+    PulseForce {
+        peak: f64,
+        start: f64,
+        duration: f64,
+        direction: [f64; 3],
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+    /// A point-mass payload at a point of a link (default: the tool point)
+    /// whose mass ramps from `mass_from` to `mass_to` (kg) over
+    /// [start, start + duration] by the quintic smoothstep (C²), in the
+    /// plant only: the link's mass, centre of mass and inertia change.
+    PayloadRamp {
+        mass_from: f64,
+        mass_to: f64,
+        start: f64,
+        duration: f64,
+        #[serde(default)]
+        link: Option<String>,
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+        #[serde(default = "one")]
+        bound_scale: f64,
+    },
+}
+
+impl DisturbanceSpec {
+    /// The scenario name of the kind.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            DisturbanceSpec::ViscousFriction { .. } => "viscous_friction",
+            DisturbanceSpec::CoulombFriction { .. } => "coulomb_friction",
+            DisturbanceSpec::ConstantForce { .. } => "constant_force",
+            DisturbanceSpec::SinusoidForce { .. } => "sinusoid_force",
+            DisturbanceSpec::RampForce { .. } => "ramp_force",
+            DisturbanceSpec::Drag { .. } => "drag",
+            DisturbanceSpec::RandomForce { .. } => "random_force",
+            DisturbanceSpec::PulseForce { .. } => "pulse_force",
+            DisturbanceSpec::PayloadRamp { .. } => "payload_ramp",
+        }
+    }
+
+    /// `bound_scale` of the entry.
+    pub fn bound_scale(&self) -> f64 {
+        match *self {
+            DisturbanceSpec::ViscousFriction { bound_scale, .. }
+            | DisturbanceSpec::CoulombFriction { bound_scale, .. }
+            | DisturbanceSpec::ConstantForce { bound_scale, .. }
+            | DisturbanceSpec::SinusoidForce { bound_scale, .. }
+            | DisturbanceSpec::RampForce { bound_scale, .. }
+            | DisturbanceSpec::Drag { bound_scale, .. }
+            | DisturbanceSpec::RandomForce { bound_scale, .. }
+            | DisturbanceSpec::PulseForce { bound_scale, .. }
+            | DisturbanceSpec::PayloadRamp { bound_scale, .. } => bound_scale,
+        }
+    }
+
+    /// The link and point of a force or payload (None for joint friction).
+    pub fn site(&self) -> Option<(Option<&str>, Option<[f64; 3]>)> {
+        match self {
+            DisturbanceSpec::ViscousFriction { .. } | DisturbanceSpec::CoulombFriction { .. } => None,
+            DisturbanceSpec::ConstantForce { link, point, .. }
+            | DisturbanceSpec::SinusoidForce { link, point, .. }
+            | DisturbanceSpec::RampForce { link, point, .. }
+            | DisturbanceSpec::Drag { link, point, .. }
+            | DisturbanceSpec::RandomForce { link, point, .. }
+            | DisturbanceSpec::PulseForce { link, point, .. }
+            | DisturbanceSpec::PayloadRamp { link, point, .. } => Some((link.as_deref(), *point)),
+        }
+    }
+
+    /// Is this a joint-friction term (unknown to the controller's model)?
+    pub fn is_friction(&self) -> bool {
+        self.site().is_none()
+    }
+
+    /// Check every value that TOML's types alone do not (link names are
+    /// checked against the robot when the run is set up).
+    pub fn validate(&self, index: usize) -> Result<()> {
+        let field = |name: &str| format!("disturbances[{index}].{name}");
+        let check = Checker { field: &field };
+        check.nonneg("bound_scale", self.bound_scale(), "1 = the true bound")?;
+        if let Some((_, Some(p))) = self.site() {
+            check.finite3("point", &p)?;
+        }
+        match self {
+            DisturbanceSpec::ViscousFriction { coefficient, .. } => {
+                check.nonneg("coefficient", *coefficient, "N·m·s/rad, e.g. coefficient = 2")
+            }
+            DisturbanceSpec::CoulombFriction {
+                force,
+                smoothing_velocity,
+                ..
+            } => {
+                check.nonneg("force", *force, "N·m, e.g. force = 0.5")?;
+                check.positive("smoothing_velocity", *smoothing_velocity, "rad/s, e.g. 0.01")
+            }
+            DisturbanceSpec::ConstantForce { force, .. } => check.finite3("force", force),
+            DisturbanceSpec::SinusoidForce {
+                amplitude,
+                frequency,
+                phase,
+                direction,
+                ..
+            } => {
+                check.nonneg("amplitude", *amplitude, "N, e.g. amplitude = 5")?;
+                check.nonneg("frequency", *frequency, "Hz, e.g. frequency = 1")?;
+                check.finite("phase", *phase, "rad")?;
+                check.direction(direction)
+            }
+            DisturbanceSpec::RampForce {
+                initial,
+                rate,
+                direction,
+                ..
+            } => {
+                check.finite("initial", *initial, "N")?;
+                check.finite("rate", *rate, "N/s")?;
+                check.direction(direction)
+            }
+            DisturbanceSpec::Drag { coefficient, .. } => {
+                check.nonneg("coefficient", *coefficient, "N·s/m, e.g. coefficient = 5")
+            }
+            DisturbanceSpec::RandomForce {
+                amplitude,
+                max_frequency,
+                components,
+                axes,
+                ..
+            } => {
+                check.nonneg("amplitude", *amplitude, "N, e.g. amplitude = 3")?;
+                check.positive("max_frequency", *max_frequency, "Hz, e.g. max_frequency = 2")?;
+                if !(1..=1000).contains(components) {
+                    return Err(Error::new(
+                        field("components"),
+                        format!("{components} sinusoids is outside 1…1000"),
+                        "use e.g. components = 8",
+                    ));
+                }
+                if !(axes.iter().all(|a| a.is_finite() && *a >= 0.0) && axes.iter().any(|a| *a > 0.0)) {
+                    return Err(Error::new(
+                        field("axes"),
+                        format!("{axes:?} must be weights ≥ 0, not all 0"),
+                        "e.g. axes = [1, 1, 0] for forces in the world x-y plane",
+                    ));
+                }
+                Ok(())
+            }
+            DisturbanceSpec::PulseForce {
+                peak,
+                start,
+                duration,
+                direction,
+                ..
+            } => {
+                check.nonneg("peak", *peak, "N, e.g. peak = 10")?;
+                check.nonneg("start", *start, "s")?;
+                check.positive("duration", *duration, "s, e.g. duration = 0.2")?;
+                check.direction(direction)
+            }
+            DisturbanceSpec::PayloadRamp {
+                mass_from,
+                mass_to,
+                start,
+                duration,
+                ..
+            } => {
+                check.nonneg("mass_from", *mass_from, "kg")?;
+                check.nonneg("mass_to", *mass_to, "kg, e.g. mass_to = 0.5")?;
+                check.nonneg("start", *start, "s")?;
+                check.positive("duration", *duration, "s, e.g. duration = 0.5")
+            }
+        }
+    }
+}
+
+/// Field checks with `disturbances[i].<name>` errors.
+struct Checker<'a> {
+    field: &'a dyn Fn(&str) -> String,
+}
+
+impl Checker<'_> {
+    fn finite(&self, name: &str, v: f64, unit: &str) -> Result<()> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(Error::new(
+                (self.field)(name),
+                format!("{v} is not a finite number"),
+                format!("give a finite value ({unit})"),
+            ))
+        }
+    }
+
+    fn nonneg(&self, name: &str, v: f64, hint: &str) -> Result<()> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(Error::new(
+                (self.field)(name),
+                format!("{v} is not a finite number ≥ 0"),
+                format!("give a value ≥ 0 ({hint})"),
+            ))
+        }
+    }
+
+    fn positive(&self, name: &str, v: f64, hint: &str) -> Result<()> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::new(
+                (self.field)(name),
+                format!("{v} is not a finite number > 0"),
+                format!("give a value > 0 ({hint})"),
+            ))
+        }
+    }
+
+    fn finite3(&self, name: &str, v: &[f64; 3]) -> Result<()> {
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            Err(Error::new(
+                (self.field)(name),
+                format!("{v:?} has a non-finite entry"),
+                "give three finite numbers (x, y, z)",
+            ))
+        }
+    }
+
+    fn direction(&self, d: &[f64; 3]) -> Result<()> {
+        self.finite3("direction", d)?;
+        if d.iter().all(|x| *x == 0.0) {
+            return Err(Error::new(
+                (self.field)("direction"),
+                "is the zero vector",
+                "give a non-zero direction (world frame), e.g. direction = [1, 0, 0]",
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,216 @@
+//! What the controller does not know about the plant, stated plainly for
+//! summary.json ("mismatch") and in one line for the terminal table: the two
+//! URDFs and how their links differ, the scale factors, the plant's numerics,
+//! joint friction and damping the model lacks, payload changes, the sensor.
+
+use crate::disturbance::DisturbanceSpec;
+use crate::model::chain::ParameterScales;
+use crate::scenario::PlantKind;
+use crate::sim::closed_loop::Setup;
+use serde::Serialize;
+
+/// One moving body as the plant has it and as the controller believes it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct LinkMismatch {
+    pub link: String,
+    /// Mass (kg): plant, controller.
+    pub plant_mass: f64,
+    pub model_mass: f64,
+    /// Centre of mass in the body frame (m): plant, controller.
+    pub plant_com: [f64; 3],
+    pub model_com: [f64; 3],
+    /// Trace of the rotational inertia about the centre of mass (kg·m²): plant, controller.
+    pub plant_inertia_trace: f64,
+    pub model_inertia_trace: f64,
+}
+
+/// The "mismatch" section of summary.json.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Mismatch {
+    /// One line saying all of it (also printed in the terminal table).
+    pub summary: String,
+    pub plant_urdf: String,
+    /// The controller's URDF (the plant's unless `model.urdf` is given).
+    pub controller_urdf: String,
+    /// The controller's scale factors `[model.scale]` (applied to its URDF).
+    pub scale: ParameterScales,
+    /// Every moving body, plant against controller (after scaling).
+    pub links: Vec<LinkMismatch>,
+    /// The plant's integrator: kind, and substeps per control period.
+    pub plant: String,
+    /// URDF `<dynamics damping>` of the plant's joints (N·m·s/rad | N·s/m),
+    /// which the controller's model does not contain.
+    pub plant_joint_damping: Vec<f64>,
+    /// Joint friction in the plant only (`[[disturbances]]`).
+    pub friction: Vec<String>,
+    /// Payloads that change during the run, in the plant only.
+    pub payload_changes: Vec<String>,
+    /// The sensor between plant and controller.
+    pub sensor: String,
+}
+
+fn fmt3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl Mismatch {
+    pub fn of(setup: &Setup) -> Mismatch {
+        let sc = &setup.scenario;
+        let plant_urdf = sc.plant.urdf.display().to_string();
+        let controller_urdf = sc
+            .model
+            .urdf
+            .as_ref()
+            .map_or_else(|| plant_urdf.clone(), |u| u.display().to_string());
+        let links: Vec<LinkMismatch> = setup
+            .plant_model
+            .chain
+            .links
+            .iter()
+            .zip(&setup.controller_model.chain.links)
+            .map(|(p, c)| LinkMismatch {
+                link: p.name.clone(),
+                plant_mass: p.inertia.mass,
+                model_mass: c.inertia.mass,
+                plant_com: fmt3(&p.inertia.com),
+                model_com: fmt3(&c.inertia.com),
+                plant_inertia_trace: p.inertia.inertia.trace(),
+                model_inertia_trace: c.inertia.inertia.trace(),
+            })
+            .collect();
+        let plant = match sc.plant.kind {
+            PlantKind::Engine => format!(
+                "engine (Rapier multibody, semi-implicit Euler), {} substeps of {} s per control period",
+                sc.plant.substeps,
+                sc.plant.dt / sc.plant.substeps as f64
+            ),
+            PlantKind::Analytic => format!(
+                "analytic (eq. 1 by RK4), {} substeps of {} s per control period",
+                sc.plant.substeps,
+                sc.plant.dt / sc.plant.substeps as f64
+            ),
+        };
+        let plant_joint_damping: Vec<f64> = setup
+            .plant_model
+            .chain
+            .links
+            .iter()
+            .map(|l| l.joint.damping)
+            .collect();
+        let mut friction = Vec::new();
+        let mut payload_changes = Vec::new();
+        for d in &sc.disturbances {
+            match d {
+                DisturbanceSpec::ViscousFriction { coefficient, .. } => {
+                    friction.push(format!("viscous {coefficient} N·m·s/rad per joint"))
+                }
+                DisturbanceSpec::CoulombFriction {
+                    force,
+                    smoothing_velocity,
+                    ..
+                } => friction.push(format!(
+                    "Coulomb {force} N·m per joint, smoothed by tanh(q̇/{smoothing_velocity})"
+                )),
+                DisturbanceSpec::PayloadRamp {
+                    mass_from,
+                    mass_to,
+                    start,
+                    duration,
+                    link,
+                    ..
+                } => payload_changes.push(format!(
+                    "{mass_from} → {mass_to} kg at {} over [{start}, {}] s",
+                    link.as_deref().unwrap_or("the tool point"),
+                    start + duration
+                )),
+                _ => {}
+            }
+        }
+        let sensor = describe_sensor(setup);
+        let mut parts = Vec::new();
+        if controller_urdf != plant_urdf {
+            let dm: f64 = links.iter().map(|l| l.plant_mass - l.model_mass).sum();
+            parts.push(format!(
+                "controller URDF {controller_urdf}, plant {plant_urdf} (plant {dm:+.3} kg)"
+            ));
+        }
+        let s = &sc.model.scale;
+        if !s.is_identity() {
+            let mut f = Vec::new();
+            for (name, v) in [
+                ("masses", s.mass),
+                ("inertias", s.inertia),
+                ("COM offsets", s.com),
+                ("lengths", s.length),
+            ] {
+                if v != 1.0 {
+                    f.push(format!("{name} ×{v}"));
+                }
+            }
+            parts.push(format!("controller {}", f.join(", ")));
+        }
+        if plant_joint_damping.iter().any(|&d| d != 0.0) {
+            parts.push(format!("plant URDF joint damping {plant_joint_damping:?}"));
+        }
+        if !friction.is_empty() {
+            parts.push(format!("friction: {}", friction.join(", ")));
+        }
+        if !payload_changes.is_empty() {
+            parts.push(format!("payload: {}", payload_changes.join(", ")));
+        }
+        if !sc.sensor.is_ideal() {
+            parts.push(format!("sensor: {sensor}"));
+        }
+        let model_part = if parts.is_empty() {
+            "none in the model".to_string()
+        } else {
+            parts.join("; ")
+        };
+        let summary = format!(
+            "{model_part}; plant {:?} × {} substeps",
+            sc.plant.kind, sc.plant.substeps
+        );
+        Mismatch {
+            summary,
+            plant_urdf,
+            controller_urdf,
+            scale: *s,
+            links,
+            plant,
+            plant_joint_damping,
+            friction,
+            payload_changes,
+            sensor,
+        }
+    }
+}
+
+fn describe_sensor(setup: &Setup) -> String {
+    use crate::sim::sensor::QddFilter;
+    let sp = &setup.scenario.sensor;
+    if sp.is_ideal() {
+        return "ideal (q, q̇ of the plant; q̈ its finite difference)".into();
+    }
+    let mut p = Vec::new();
+    if sp.q_noise > 0.0 {
+        p.push(format!("σ_q = {:e}", sp.q_noise));
+    }
+    if sp.qd_noise > 0.0 {
+        p.push(format!("σ_q̇ = {:e}", sp.qd_noise));
+    }
+    if let Some(c) = sp.counts_per_revolution {
+        p.push(format!("encoder {c} counts/rev"));
+    }
+    if let Some(c) = sp.counts_per_metre {
+        p.push(format!("encoder {c} counts/m"));
+    }
+    match sp.qdd_filter {
+        QddFilter::None => {}
+        QddFilter::LowPass => p.push(format!("q̈ low-pass {} Hz", sp.qdd_cutoff.expect("validated"))),
+        QddFilter::Regression => p.push(format!(
+            "q̈ regression over {} samples",
+            sp.qdd_window.expect("validated")
+        )),
+    }
+    p.join(", ")
+}
