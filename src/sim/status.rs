@@ -35,15 +35,18 @@ pub const CONVERGED: f64 = EPSILONS[0];
 pub enum Failure {
     /// The loop stopped (its own message).
     Loop { message: String },
-    /// ‖s‖ stayed above its band from `t` (s) for `T_PERSIST`: at `t`,
-    /// ‖s‖ = `s_norm` (m/s²) against the band `band` (m/s²).
+    /// ‖s‖ left its band at `t` (s) and stayed out for `T_PERSIST` (see
+    /// [`sliding_lost`]); when that was established, ‖s‖ = `s_norm` (m/s²)
+    /// against the band `band` (m/s²).
     SlidingLost { t: f64, s_norm: f64, band: f64 },
-    /// |τ_k| of `joint` reached `tau` (N·m | N) at `t`, above its `limit`.
+    /// |τ_k| of `joint` reached `tau` (N·m | N) at `t`, above its `limit`,
+    /// with the switching gain `gamma` (m/s³) at that instant.
     Effort {
         t: f64,
         joint: String,
         tau: f64,
         limit: f64,
+        gamma: f64,
     },
     /// ‖e‖ never stayed below [`CONVERGED`]; `final_error` (m) at the end,
     /// `gamma_max` (m/s³) the largest switching gain, `band_max` (m/s²) the
@@ -61,12 +64,18 @@ impl fmt::Display for Failure {
             Failure::Loop { message } => write!(f, "{message}"),
             Failure::SlidingLost { t, s_norm, band } => write!(
                 f,
-                "sliding lost at t = {t:.3} s: ‖s‖ = {s_norm:.3e} m/s² left its band {band:.3e} m/s² for more than {:.0} ms: the disturbance exceeded its stated bound α1?",
+                "sliding lost at t = {t:.3} s: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1?",
                 T_PERSIST * 1e3
             ),
-            Failure::Effort { t, joint, tau, limit } => write!(
+            Failure::Effort {
+                t,
+                joint,
+                tau,
+                limit,
+                gamma,
+            } => write!(
                 f,
-                "torque beyond the actuator: |τ| = {tau:.2} on joint \"{joint}\" at t = {t:.3} s exceeds its effort limit {limit}: the switching gain the stated disturbance bounds demand is too large for the robot"
+                "torque beyond the actuator at t = {t:.3} s: |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
             ),
             Failure::NoConvergence {
                 final_error,
@@ -177,8 +186,11 @@ impl Band {
 ///   B_k = 2 γ_k (h + τ_d) + δ + 4 c3 σ_q̈        (m/s²)
 /// ```
 ///
-/// and **sliding is lost at t_j** when ‖s_i‖ > B_i for every control instant
-/// t_i of [t_j, t_j + T_PERSIST] (all of them, not on average), t_j ≥ T_REACH.
+/// and **sliding is lost** when ‖s_i‖ > B_i for every control instant t_i of
+/// an interval [t_a, t_b] with t_b ≥ T_REACH + T_PERSIST and t_b − t_a ≥
+/// T_PERSIST counting only instants from T_REACH on (all of them, not on
+/// average): the first such excursion is reported at its start t_a, which
+/// may precede T_REACH when s never came back into its band after the start.
 /// A disturbance within its bound cannot do that; one that exceeds the
 /// switching authority pushes s out and keeps it out. The converse does not
 /// hold: an understated bound that the conservative W of eq. (9) still
@@ -187,23 +199,26 @@ pub fn sliding_lost(setup: &Setup, log: &RunLog) -> Option<Failure> {
     let band = Band::of(setup);
     let h = setup.scenario.plant.dt;
     let need = (T_PERSIST / h).ceil() as usize + 1;
-    let mut run = 0usize;
+    // `start`: first row of the current excursion; `watched`: its rows from T_REACH on.
+    let mut start = None;
+    let mut watched = 0usize;
     for (k, r) in log.rows.iter().enumerate() {
-        if r.t < T_REACH - 1e-12 {
-            continue;
-        }
         if r.s.norm() > band.at(r.gamma) {
-            run += 1;
-            if run == need {
-                let first = &log.rows[k + 1 - need];
-                return Some(Failure::SlidingLost {
-                    t: first.t,
-                    s_norm: first.s.norm(),
-                    band: band.at(first.gamma),
-                });
+            let first = *start.get_or_insert(k);
+            if r.t >= T_REACH - 1e-12 {
+                watched += 1;
+                if watched == need {
+                    let f = &log.rows[first];
+                    return Some(Failure::SlidingLost {
+                        t: f.t,
+                        s_norm: r.s.norm(),
+                        band: band.at(r.gamma),
+                    });
+                }
             }
         } else {
-            run = 0;
+            start = None;
+            watched = 0;
         }
     }
     None
@@ -223,6 +238,7 @@ pub fn effort_exceeded(setup: &Setup, log: &RunLog) -> Option<Failure> {
                     joint: l.joint.name.clone(),
                     tau: r.tau[k].abs(),
                     limit,
+                    gamma: r.gamma,
                 });
             }
         }
