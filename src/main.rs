@@ -84,6 +84,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run every scenario of a directory and print (and write OUT/robustness.md)
+    /// the markdown table: floor, T(1e-3/1e-4/1e-5), max |Δτ| per step, status.
+    Robustness {
+        /// Directory of scenario files (*.toml).
+        #[arg(long, default_value = "scenarios/robustness")]
+        dir: PathBuf,
+        /// Output directory: one report per scenario, and robustness.md.
+        #[arg(long, default_value = "out/robustness")]
+        out: PathBuf,
+        /// No progress lines.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Compare the engine plant with the analytic plant.
     #[command(group(ArgGroup::new("mode").required(true).args(["open_loop", "free_motion"])))]
     Compare {
@@ -152,6 +165,14 @@ fn main() -> ExitCode {
             qdd.as_deref(),
             json,
         ),
+        Command::Robustness { dir, out, quiet } => {
+            tsm_testbed::report::robustness::run_dir(&dir, &out, &mut |r| {
+                if !quiet {
+                    eprintln!("  {:<24} {}", r.scenario, r.status.label());
+                }
+            })
+            .map(|(_, table)| format!("{table}\nwrote {}\n", out.join("robustness.md").display()))
+        }
         Command::Compare {
             open_loop,
             free_motion: _,

@@ -7,6 +7,7 @@ pub mod model_report;
 pub mod output;
 pub mod plot;
 pub mod progress;
+pub mod robustness;
 pub mod run_plots;
 pub mod run_report;
 

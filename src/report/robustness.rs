@@ -1,0 +1,123 @@
+//! `tsm-testbed robustness`: run every scenario of a directory (each on its
+//! own plant, as its file says) and tabulate what matters for robustness
+//! (DESIGN §5): the error floor, the convergence times, the largest torque
+//! step, and the run's status — a failed run shows its failure instead of a
+//! floor. The table is markdown, ready for the README.
+
+use super::run_report::{EPSILONS, Metrics, eps_key, write_run};
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use crate::sim::closed_loop;
+use crate::sim::status::RunStatus;
+use std::path::{Path, PathBuf};
+
+/// One scenario's line of the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// File stem (e.g. `tool_sinusoid`).
+    pub scenario: String,
+    pub description: String,
+    pub metrics: Metrics,
+    pub status: RunStatus,
+}
+
+impl Row {
+    /// max ‖e‖ over [2 s, end] (m) if the run is ok.
+    pub fn floor(&self) -> Option<f64> {
+        self.status.is_ok().then_some(self.metrics.max_error_after_2s)
+    }
+
+    /// T(ε) (s) for ε of [`EPSILONS`].
+    pub fn convergence(&self, eps: f64) -> Option<f64> {
+        self.metrics.convergence_time[&eps_key(eps)]
+    }
+}
+
+/// The `*.toml` files of `dir`, sorted by name.
+pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        Error::new(
+            "--dir",
+            format!("cannot read {}: {e}", dir.display()),
+            "give a directory of scenario files, e.g. --dir scenarios/robustness",
+        )
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(Error::new(
+            "--dir",
+            format!("{} holds no .toml scenario", dir.display()),
+            "point --dir at a directory of scenario files, e.g. scenarios/robustness",
+        ));
+    }
+    Ok(files)
+}
+
+/// Run one scenario file; write its report (log.csv, summary.json, no plots)
+/// into `out/<stem>/`.
+pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let sc = Scenario::load(path)?;
+    let (setup, log) = closed_loop::simulate(&sc).map_err(|e| e.in_file(path))?;
+    let (metrics, _) = write_run(&out.join(&stem), &setup, &log, false)?;
+    Ok(Row {
+        scenario: stem,
+        description: sc.description.clone(),
+        metrics,
+        status: RunStatus::of(&setup, &log),
+    })
+}
+
+/// Run every scenario of `dir`, writing each report under `out` and the
+/// table to `out/robustness.md`; `progress` gets each finished row.
+pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result<(Vec<Row>, String)> {
+    let mut rows = Vec::new();
+    for f in scenario_files(dir)? {
+        let row = run_one(&f, out)?;
+        progress(&row);
+        rows.push(row);
+    }
+    let table = markdown(&rows);
+    super::output::write_file(&out.join("robustness.md"), table.as_bytes())?;
+    Ok((rows, table))
+}
+
+fn time(t: Option<f64>) -> String {
+    t.map_or("never".into(), |t| format!("{t:.3} s"))
+}
+
+/// The markdown table: scenario, floor, T(1e-3/1e-4/1e-5), max |Δτ| %, status.
+pub fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| scenario | floor: max ‖e‖, t ≥ 2 s | T(1e-3) | T(1e-4) | T(1e-5) | max \\|Δτ\\| per step | status |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let floor = r.floor().map_or("—".into(), |f| format!("{f:.2e} m"));
+        let status = match r.status.failures.first() {
+            None => "ok".to_string(),
+            Some(f) => {
+                // The first clause of the failure, e.g. "sliding lost at t = 0.100 s".
+                let text = f.to_string();
+                text.split(':').next().unwrap_or(&text).to_string()
+            }
+        };
+        let ts: Vec<String> = EPSILONS.iter().map(|&e| time(r.convergence(e))).collect();
+        s += &format!(
+            "| {} | {floor} | {} | {} | {} | {:.2} % | {status} |\n",
+            r.scenario,
+            ts[0],
+            ts[1],
+            ts[2],
+            100.0 * r.metrics.dtau_ratio
+        );
+    }
+    s
+}
