@@ -198,7 +198,8 @@ impl Band {
 pub fn sliding_lost(setup: &Setup, log: &RunLog) -> Option<Failure> {
     let band = Band::of(setup);
     let h = setup.scenario.plant.dt;
-    let need = (T_PERSIST / h).ceil() as usize + 1;
+    // Instants spanning T_PERSIST (the 1e-9 keeps 0.02/0.001 from rounding up to 21).
+    let need = (T_PERSIST / h - 1e-9).ceil() as usize + 1;
     // `start`: first row of the current excursion; `watched`: its rows from T_REACH on.
     let mut start = None;
     let mut watched = 0usize;

@@ -1,0 +1,249 @@
+//! The run status (src/sim/status.rs) on hand-made logs, so that each rule of
+//! its definition is checked exactly: the band B = 2γ(h + τ_d) + δ + 4 c3 σ_q̈,
+//! the persistence T_PERSIST, the reaching window T_REACH, the effort limit,
+//! and the summary.json / table wording of a failed run.
+
+use nalgebra::DVector;
+use tsm_testbed::report::mismatch::Mismatch;
+use tsm_testbed::report::run_report;
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop::{LogRow, RunLog, Setup};
+use tsm_testbed::sim::status::{Band, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
+
+fn setup(extra: &str) -> Setup {
+    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    Setup::new(&Scenario::parse(&format!("{text}\n{extra}\n")).unwrap()).unwrap()
+}
+
+/// A converged log (‖e‖ = 1e-6 m) of `steps` rows at h = 1 ms with γ = 10 m/s³
+/// and ‖s‖ = `s(t)` along s1.
+fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
+    let z = || DVector::zeros(2);
+    let rows = (0..steps)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            LogRow {
+                t,
+                q: DVector::from_column_slice(&[0.3, 1.0]),
+                qd: z(),
+                qdd: z(),
+                q_meas: DVector::from_column_slice(&[0.3, 1.0]),
+                qd_meas: z(),
+                qdd_meas: z(),
+                alpha0: 0.0,
+                alpha1: 0.0,
+                d_norm: 0.0,
+                p: z(),
+                pd: z(),
+                e: DVector::from_column_slice(&[1e-6, 0.0]),
+                s: DVector::from_column_slice(&[s(t), 0.0]),
+                tau: DVector::from_column_slice(&[1.0, -1.0]),
+                gamma: 10.0,
+            }
+        })
+        .collect();
+    RunLog {
+        rows,
+        failure: None,
+        plant: PlantKind::Engine,
+        controller: "test".into(),
+        description: vec![],
+    }
+}
+
+/// The band of the default scenario: h = 1 ms, δ = 0.005, ideal sensor:
+/// B = 2 · 10 · 1e-3 + 0.005 = 0.025 m/s² at γ = 10 m/s³. With a 50 Hz low
+/// pass on noisy q̇ it gains the filter's delay and the noise term.
+#[test]
+fn band_is_as_defined() {
+    let b = Band::of(&setup(""));
+    assert!((b.at(10.0) - 0.025).abs() < 1e-15, "{b:?}");
+    let noisy = setup("[sensor]\nqd_noise = 1e-3\nqdd_filter = \"low_pass\"\nqdd_cutoff = 50");
+    let b = Band::of(&noisy);
+    let tau_d = 1.0 / (2.0 * std::f64::consts::PI * 50.0);
+    let beta = 1e-3 / (1e-3 + tau_d);
+    let sigma = beta * 1e-3 / 1e-3 * (2.0 / (2.0 - beta)).sqrt();
+    let want = 2.0 * 10.0 * (1e-3 + tau_d) + 0.005 + 4.0 * noisy.bounds.c3 * sigma;
+    assert!((b.at(10.0) - want).abs() < 1e-12, "{} vs {want}", b.at(10.0));
+}
+
+/// Out of the band for T_PERSIST (21 instants at 1 kHz) is lost; one instant
+/// less is not; an excursion that ends before T_REACH is the reaching phase;
+/// the loss is reported where the excursion began.
+#[test]
+fn persistence_and_reach_are_as_defined() {
+    let su = setup("");
+    let out = 0.05; // m/s², twice the band
+    let n = (T_PERSIST / 1e-3).round() as usize; // 20 periods
+    let from = 1.0;
+    let short = log(2000, |t| {
+        if t >= from && t < from + (n as f64 - 0.5) * 1e-3 {
+            out
+        } else {
+            0.0
+        }
+    });
+    assert_eq!(
+        sliding_lost(&su, &short),
+        None,
+        "{n} instants out is not yet lost"
+    );
+    let long = log(2000, |t| {
+        if t >= from && t < from + (n as f64 + 0.5) * 1e-3 {
+            out
+        } else {
+            0.0
+        }
+    });
+    match sliding_lost(&su, &long) {
+        Some(Failure::SlidingLost { t, .. }) => assert!((t - from).abs() < 1e-9, "at {t}"),
+        other => panic!("{other:?}"),
+    }
+    // Inside the reaching window only: ignored, however large.
+    let reach = log(2000, |t| if t < T_REACH - 0.01 { 100.0 } else { 0.0 });
+    assert_eq!(sliding_lost(&su, &reach), None);
+    // Out since the start and still out past T_REACH + T_PERSIST: lost at the start.
+    let never = log(2000, |_| out);
+    match sliding_lost(&su, &never) {
+        Some(Failure::SlidingLost { t, .. }) => assert_eq!(t, 0.0),
+        other => panic!("{other:?}"),
+    }
+    // Just inside the band, all the time: fine.
+    let inside = log(2000, |_| 0.0249);
+    assert!(RunStatus::of(&su, &inside).is_ok());
+}
+
+/// A commanded torque beyond the URDF effort limit (elbow: 30 N·m) fails the run.
+#[test]
+fn effort_beyond_the_urdf_limit_fails() {
+    let su = setup("");
+    let mut l = log(1000, |_| 0.0);
+    l.rows[700].tau[1] = -31.0;
+    match RunStatus::of(&su, &l).failures.as_slice() {
+        [Failure::Effort { t, joint, limit, .. }] => {
+            assert!((t - 0.7).abs() < 1e-12);
+            assert_eq!(joint, "elbow");
+            assert_eq!(*limit, 30.0);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// A run that never settles below 1e-3 m while s holds is "no convergence";
+/// a loop failure is reported with its own message.
+#[test]
+fn no_convergence_and_loop_failures_are_reported() {
+    let su = setup("");
+    let mut l = log(1000, |_| 0.0);
+    for r in &mut l.rows {
+        r.e[0] = 2e-3;
+    }
+    assert_eq!(RunStatus::of(&su, &l).label(), "no convergence");
+    let mut l = log(1000, |_| 0.0);
+    l.failure = Some("the state or torque became non-finite at t = 0.5 s".into());
+    let st = RunStatus::of(&su, &l);
+    assert_eq!(st.label(), "failed");
+    assert!(
+        st.text()
+            .starts_with("failed: the state or torque became non-finite")
+    );
+}
+
+/// A failed run's summary.json gives the status and failures, no floor, and
+/// the mismatch section; the terminal table prints the status and one
+/// mismatch line.
+#[test]
+fn summary_and_table_of_a_failed_run() {
+    let su = setup(
+        "[model]\nurdf = \"robots/scara.urdf\"\n[sensor]\nq_noise = 1e-5\n[[disturbances]]\nkind = \"viscous_friction\"\ncoefficient = 2.0",
+    );
+    let l = log(3000, |_| 0.05);
+    let dir = std::env::temp_dir().join(format!("tsm-status-test-{}", std::process::id()));
+    let (_, table) = run_report::write_run(&dir, &su, &l, false).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        json["status"]
+            .as_str()
+            .unwrap()
+            .starts_with("failed: sliding lost at t = ")
+    );
+    assert_eq!(json["failures"][0]["kind"], "sliding_lost");
+    assert!(json["error_floor"].is_null());
+    let mm = &json["mismatch"];
+    assert_eq!(mm["controller_urdf"], "robots/scara.urdf");
+    assert_eq!(mm["scale"]["mass"], 1.3);
+    assert_eq!(mm["friction"][0], "viscous 2 N·m·s/rad per joint");
+    assert!(mm["sensor"].as_str().unwrap().contains("σ_q = 1e-5"));
+    assert_eq!(mm["links"].as_array().unwrap().len(), 2);
+    let summary = Mismatch::of(&su).summary;
+    assert_eq!(mm["summary"], summary.as_str());
+    assert!(
+        summary.contains("masses ×1.3") && summary.contains("viscous") && summary.contains("substeps"),
+        "{summary}"
+    );
+    let mismatch_lines: Vec<&str> = table
+        .lines()
+        .filter(|l| l.trim_start().starts_with("mismatch"))
+        .collect();
+    assert_eq!(mismatch_lines.len(), 1, "{table}");
+    assert!(
+        table.contains("status                               failed: sliding lost"),
+        "{table}"
+    );
+    assert!(table.contains("not an error floor"));
+    // log.csv: the true and the measured columns side by side.
+    let header = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    for col in [
+        "q1",
+        "qd2",
+        "qdd1",
+        "q_meas1",
+        "qd_meas2",
+        "qdd_meas2",
+        "alpha0",
+        "alpha1",
+        "d_norm",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "{col} missing from {header}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The robustness command on a small directory: one row per scenario, in
+/// name order, a failed run showing its failure instead of a floor.
+#[test]
+fn robustness_table_of_a_directory() {
+    let base = std::env::temp_dir().join(format!("tsm-robustness-test-{}", std::process::id()));
+    let dir = base.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["model_plus30", "understated_bound"] {
+        let text = std::fs::read_to_string(format!("scenarios/robustness/{name}.toml"))
+            .unwrap()
+            .replace("duration = 4.0", "duration = 1.0");
+        std::fs::write(dir.join(format!("{name}.toml")), text).unwrap();
+    }
+    let mut seen = Vec::new();
+    let (rows, table) = tsm_testbed::report::robustness::run_dir(&dir, &base.join("out"), &mut |r| {
+        seen.push(r.scenario.clone())
+    })
+    .unwrap();
+    assert_eq!(seen, ["model_plus30", "understated_bound"]);
+    assert_eq!(rows.len(), 2);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 4, "{table}");
+    assert!(
+        lines[2].starts_with("| model_plus30 |") && lines[2].ends_with("| ok |"),
+        "{}",
+        lines[2]
+    );
+    assert!(lines[3].starts_with("| understated_bound | — |"), "{}", lines[3]);
+    assert!(lines[3].contains("sliding lost at t = "), "{}", lines[3]);
+    assert_eq!(
+        std::fs::read_to_string(base.join("out/robustness.md")).unwrap(),
+        table
+    );
+    assert!(base.join("out/understated_bound/summary.json").exists());
+    std::fs::remove_dir_all(&base).unwrap();
+}
