@@ -182,9 +182,10 @@ fn random_force_meets_targets() {
 
 // --- The near-singular stretched arm: targets --------------------------------
 
-/// Near q2 = 0 (down to 0.153 rad, det J at 15 % of its maximum) the
-/// Jacobian-free law stays finite and meets the targets, with the joint
-/// region stated in the scenario so that ρ = 0.70 < 1.
+/// Near q2 = 0 (down to 0.153 rad, det J at 15 % of its maximum) the law,
+/// which inverts no Jacobian, stays finite and meets the targets, with the
+/// joint region stated in the scenario (ρ = 0.66); a region through q2 = 0
+/// is refused before the run.
 #[test]
 fn near_singular_meets_targets() {
     let r = run("near_singular");
@@ -195,6 +196,13 @@ fn near_singular_meets_targets() {
         "q2 down to {q2_min} rad: not near the singularity"
     );
     assert!(r.setup.bounds.rho < 0.75, "ρ = {}", r.setup.bounds.rho);
+    // Through the singularity is refused: a region reaching q2 = 0 has λ = 0, ρ = 1.
+    let mut through = r.setup.scenario.clone();
+    through.bounds.region_lower = Some(vec![-0.25, 0.0]);
+    let e = closed_loop::Setup::new(&through)
+        .err()
+        .expect("ρ = 1 must be refused");
+    assert_eq!(e.field, "bounds.rho", "{e}");
 }
 
 // --- Sensor noise: the noise's floor ------------------------------------------
@@ -247,7 +255,7 @@ fn understated_bound_reports_sliding_lost() {
     assert!(r.m.max_error_after_2s > 1e-3, "{}", r.m.max_error_after_2s);
 }
 
-/// The bound overstated 10×: γ ≈ 5000 m/s³ at 1 kHz, the band of s is too
+/// The bound overstated 10×: γ ≈ 5300 m/s³ at 1 kHz, the band of s is too
 /// wide for the gains, ‖e‖ never settles below 1e-3 m — "no convergence",
 /// with torque steps of the order of the torque itself (chattering).
 #[test]
