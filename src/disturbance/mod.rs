@@ -219,7 +219,6 @@ pub fn smoothstep(tau: f64) -> f64 {
 /// The disturbances of a run on one plant model, evaluated each step.
 #[derive(Debug, Clone)]
 pub struct Disturbances {
-    specs: Vec<DisturbanceSpec>,
     /// (term, bound_scale), one per spec.
     terms: Vec<(Term, f64)>,
     /// The plant's model: kinematics of the force points (drag needs the
@@ -355,7 +354,6 @@ impl Disturbances {
             terms.push((term, s.bound_scale()));
         }
         Ok(Disturbances {
-            specs: specs.to_vec(),
             terms,
             model: plant_model.clone(),
         })
@@ -363,10 +361,6 @@ impl Disturbances {
 
     pub fn is_empty(&self) -> bool {
         self.terms.is_empty()
-    }
-
-    pub fn specs(&self) -> &[DisturbanceSpec] {
-        &self.specs
     }
 
     /// Joint torques (added to the actuation) and link forces at t and the
@@ -456,12 +450,7 @@ impl Disturbances {
         Box::new(move |t, m| me.bounds(t, m).1)
     }
 
-    /// Does any term change the plant's inertia?
-    pub fn has_payload(&self) -> bool {
-        self.terms.iter().any(|(t, _)| matches!(t, Term::Payload { .. }))
-    }
-
-    /// The payload mass of term `i` at t (kg): m_from + (m_to − m_from) S((t − start)/duration).
+    /// A payload ramp's mass at t (kg): m_from + (m_to − m_from) S((t − start)/duration).
     fn payload_mass(from: f64, to: f64, start: f64, duration: f64, t: f64) -> f64 {
         from + (to - from) * smoothstep((t - start) / duration)
     }

@@ -153,21 +153,6 @@ pub enum DisturbanceSpec {
 }
 
 impl DisturbanceSpec {
-    /// The scenario name of the kind.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            DisturbanceSpec::ViscousFriction { .. } => "viscous_friction",
-            DisturbanceSpec::CoulombFriction { .. } => "coulomb_friction",
-            DisturbanceSpec::ConstantForce { .. } => "constant_force",
-            DisturbanceSpec::SinusoidForce { .. } => "sinusoid_force",
-            DisturbanceSpec::RampForce { .. } => "ramp_force",
-            DisturbanceSpec::Drag { .. } => "drag",
-            DisturbanceSpec::RandomForce { .. } => "random_force",
-            DisturbanceSpec::PulseForce { .. } => "pulse_force",
-            DisturbanceSpec::PayloadRamp { .. } => "payload_ramp",
-        }
-    }
-
     /// `bound_scale` of the entry.
     pub fn bound_scale(&self) -> f64 {
         match *self {
@@ -195,11 +180,6 @@ impl DisturbanceSpec {
             | DisturbanceSpec::PulseForce { link, point, .. }
             | DisturbanceSpec::PayloadRamp { link, point, .. } => Some((link.as_deref(), *point)),
         }
-    }
-
-    /// Is this a joint-friction term (unknown to the controller's model)?
-    pub fn is_friction(&self) -> bool {
-        self.site().is_none()
     }
 
     /// Check every value that TOML's types alone do not (link names are
