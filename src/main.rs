@@ -109,6 +109,19 @@ enum Command {
     /// scenario (--controllers), or one controller on both plants (--plants).
     #[command(group(ArgGroup::new("mode").required(true).multiple(true)
         .args(["open_loop", "free_motion", "controllers", "plants"])))]
+    /// Run every scenario of a directory and print (and write OUT/robustness.md)
+    /// the markdown table: floor, T(1e-3/1e-4/1e-5), max |Δτ| per step, status.
+    Robustness {
+        /// Directory of scenario files (*.toml).
+        #[arg(long, default_value = "scenarios/robustness")]
+        dir: PathBuf,
+        /// Output directory: one report per scenario, and robustness.md.
+        #[arg(long, default_value = "out/robustness")]
+        out: PathBuf,
+        /// No progress lines.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     Compare {
         /// Open loop: both plants from the same state under the same torque sequence;
         /// prints max |Δq| per substep count and writes OUT/open_loop.csv.
@@ -225,6 +238,14 @@ fn main() -> ExitCode {
             duration,
             no_plots,
         }),
+        Command::Robustness { dir, out, quiet } => {
+            tsm_testbed::report::robustness::run_dir(&dir, &out, &mut |r| {
+                if !quiet {
+                    eprintln!("  {:<24} {}", r.scenario, r.status.label());
+                }
+            })
+            .map(|(_, table)| format!("{table}\nwrote {}\n", out.join("robustness.md").display()))
+        }
         Command::Compare {
             open_loop,
             urdf,

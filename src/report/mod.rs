@@ -3,10 +3,12 @@
 
 pub mod comparison;
 pub mod convergence;
+pub mod mismatch;
 pub mod model_report;
 pub mod output;
 pub mod plot;
 pub mod progress;
+pub mod robustness;
 pub mod run_plots;
 pub mod run_report;
 
