@@ -375,3 +375,23 @@ fn bisection_brackets_the_boundary_within_the_tolerance() {
     assert!(e.contains("still holds at the end"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every shipped spec, and every shipped scenario, loads: a renamed field or
+/// disturbance kind cannot leave an example behind.
+#[test]
+fn every_shipped_spec_and_scenario_loads() {
+    for entry in std::fs::read_dir("sweeps").unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            SweepSpec::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        }
+    }
+    for dir in ["scenarios", "scenarios/robustness"] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                tsm_testbed::scenario::Scenario::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            }
+        }
+    }
+}
