@@ -105,10 +105,6 @@ enum Command {
         #[arg(long, default_value = "out/finite_time")]
         out: PathBuf,
     },
-    /// Compare the plants (open loop, free motion), or controllers on one
-    /// scenario (--controllers), or one controller on both plants (--plants).
-    #[command(group(ArgGroup::new("mode").required(true).multiple(true)
-        .args(["open_loop", "free_motion", "controllers", "plants"])))]
     /// Run every scenario of a directory and print (and write OUT/robustness.md)
     /// the markdown table: floor, T(1e-3/1e-4/1e-5), max |Δτ| per step, status.
     Robustness {
@@ -122,6 +118,10 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Compare the plants (open loop, free motion), or controllers on one
+    /// scenario (--controllers), or one controller on both plants (--plants).
+    #[command(group(ArgGroup::new("mode").required(true).multiple(true)
+        .args(["open_loop", "free_motion", "controllers", "plants"])))]
     Compare {
         /// Open loop: both plants from the same state under the same torque sequence;
         /// prints max |Δq| per substep count and writes OUT/open_loop.csv.

@@ -306,11 +306,29 @@ fn default_run_writes_every_output() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Every subcommand's --help works (clap checks each command's structure
+/// only when it is used, so a broken one would panic for its users alone).
+#[test]
+fn every_subcommand_has_working_help() {
+    for sub in ["run", "model", "finite-time", "compare", "robustness", "sweep"] {
+        let o = run(&[sub, "--help"]);
+        assert!(o.status.success(), "{sub} --help: {}", stderr(&o));
+    }
+}
+
 #[test]
 fn help_teaches_the_main_commands() {
     let o = run(&["--help"]);
     let h = String::from_utf8_lossy(&o.stdout);
-    for part in ["--urdf", "--scenario", "model", "compare", "finite-time"] {
+    for part in [
+        "--urdf",
+        "--scenario",
+        "model",
+        "compare",
+        "finite-time",
+        "robustness",
+        "sweep",
+    ] {
         assert!(h.contains(part), "--help should mention {part}");
     }
 }
