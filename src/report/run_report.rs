@@ -168,6 +168,8 @@ pub struct Summary<'a> {
     /// describe the run, they are not an error floor; see `sim::status`).
     pub status: String,
     pub failures: Vec<Failure>,
+    /// Conditions that do not fail the run but make its guarantee thin (ρ near 1).
+    pub warnings: Vec<String>,
     /// max ‖e‖ over [2 s, end] (m) if the status is ok, else null.
     pub error_floor: Option<f64>,
     pub plant: PlantKind,
@@ -223,6 +225,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         description: &sc.description,
         status: status.text(),
         failures: status.failures.clone(),
+        warnings: rho_warning(log).into_iter().collect(),
         error_floor: status.is_ok().then_some(metrics.max_error_after_2s),
         plant: log.plant,
         plant_urdf: sc.plant.urdf.display().to_string(),
@@ -306,6 +309,22 @@ fn readable(v: f64, digits: usize) -> String {
 }
 
 /// The short terminal table of a run.
+/// ρ above which a run is warned about: γ ∝ 1/(1 − ρ) is then at least 20×
+/// its ρ = 0 value, and the discrete-time band of ‖s‖ (of order γh) with it.
+pub const RHO_WARNING: f64 = 0.95;
+
+/// A warning when the run's ρ (eq. 10) is close to 1, from the controller's
+/// printed configuration.
+pub fn rho_warning(log: &RunLog) -> Option<String> {
+    let rho: f64 = log.description.iter().find(|(k, _)| k == "ρ")?.1.parse().ok()?;
+    (rho > RHO_WARNING).then(|| {
+        format!(
+            "ρ = {rho} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\"",
+            1.0 / (1.0 - rho)
+        )
+    })
+}
+
 pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics, status: &RunStatus, mismatch: &Mismatch) -> String {
     let mut s = String::new();
     s += &format!(
@@ -319,6 +338,9 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics, status: &RunStatus, misma
     );
     for (k, v) in &log.description {
         s += &format!("  {k:<36} {v}\n");
+    }
+    if let Some(w) = rho_warning(log) {
+        s += &format!("  WARNING: {w}\n");
     }
     s += &format!("  {:<36} {}\n", "mismatch", mismatch.summary);
     if status.is_ok() {
@@ -405,6 +427,18 @@ mod tests {
             controller: "test".into(),
             description: Vec::new(),
         }
+    }
+
+    #[test]
+    fn rho_close_to_one_is_warned() {
+        let mut l = log(&[[0.0, 0.0]]);
+        l.description = vec![("ρ".into(), "0.9500".into())];
+        assert_eq!(rho_warning(&l), None);
+        l.description = vec![("ρ".into(), "0.9900".into())];
+        let w = rho_warning(&l).expect("warned");
+        assert!(w.contains("0.99") && w.contains("100×"), "{w}");
+        l.description.clear();
+        assert_eq!(rho_warning(&l), None, "baselines have no ρ");
     }
 
     /// RMS torque and the effort check, by hand: limits 60 and 30 N·m.
