@@ -3,7 +3,10 @@
 //! measured: the error-floor ordering at the tuned gains on the comparison
 //! scenario, and what each law does on the singular paths.
 
-use nalgebra::{DVector, Matrix2, Vector2};
+mod common;
+
+use common::scara;
+use nalgebra::{DVector, Vector2};
 use std::path::Path;
 use tsm_testbed::commands::{CompareOptions, compare_controllers};
 use tsm_testbed::compare::{self, BUDGET_FACTOR, Run};
@@ -20,73 +23,6 @@ fn load(name: &str) -> Scenario {
     Scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap()
 }
 
-/// The SCARA of robots/scara.urdf in closed form (DESIGN §1), written out here
-/// so that nothing below depends on the model code under test.
-mod closed_form {
-    use super::*;
-    const M1: f64 = 3.0;
-    const LC1: f64 = 0.2;
-    const I1: f64 = 0.05;
-    const M2: f64 = 2.0;
-    const LC2: f64 = 0.15;
-    const I2: f64 = 0.02;
-    const L1: f64 = 0.4;
-    const L2: f64 = 0.3;
-
-    pub fn mass(q: &[f64]) -> Matrix2<f64> {
-        let c2 = q[1].cos();
-        let m11 = I1 + I2 + M1 * LC1 * LC1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2);
-        let m12 = I2 + M2 * (LC2 * LC2 + L1 * LC2 * c2);
-        let m22 = I2 + M2 * LC2 * LC2;
-        Matrix2::new(m11, m12, m12, m22)
-    }
-
-    /// H = [−h (2 q̇1 q̇2 + q̇2²), h q̇1²], h = m2 l1 lc2 sin q2 (G = 0).
-    pub fn coriolis(q: &[f64], qd: &[f64]) -> Vector2<f64> {
-        let h = M2 * L1 * LC2 * q[1].sin();
-        Vector2::new(-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0])
-    }
-
-    pub fn position(q: &[f64]) -> Vector2<f64> {
-        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
-        Vector2::new(L1 * c1 + L2 * c12, L1 * s1 + L2 * s12)
-    }
-
-    pub fn jacobian(q: &[f64]) -> Matrix2<f64> {
-        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
-        Matrix2::new(-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12)
-    }
-
-    /// J̇ q̇ = −(l1 q̇1² c1 + l2 (q̇1 + q̇2)² c12, l1 q̇1² s1 + l2 (q̇1 + q̇2)² s12).
-    pub fn jdot_qdot(q: &[f64], qd: &[f64]) -> Vector2<f64> {
-        let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
-        let w12 = qd[0] + qd[1];
-        -Vector2::new(
-            L1 * qd[0] * qd[0] * c1 + L2 * w12 * w12 * c12,
-            L1 * qd[0] * qd[0] * s1 + L2 * w12 * w12 * s12,
-        )
-    }
-
-    /// Task error, its rate, and the plant's task acceleration error under τ:
-    /// q̈ = M⁻¹ (τ − H), ë = J q̈ + J̇ q̇ − p̈_d.
-    pub fn errors(
-        q: &[f64],
-        qd: &[f64],
-        tau: &DVector<f64>,
-        r: &TaskReference,
-    ) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
-        let v = |d: &DVector<f64>| Vector2::new(d[0], d[1]);
-        let qdv = Vector2::new(qd[0], qd[1]);
-        let qdd = mass(q).try_inverse().unwrap() * (v(tau) - coriolis(q, qd));
-        let j = jacobian(q);
-        (
-            position(q) - v(&r.p),
-            j * qdv - v(&r.v),
-            j * qdd + jdot_qdot(q, qd) - v(&r.a),
-        )
-    }
-}
-
 /// A spread of states and references away from the singularity, seeded.
 fn cases() -> Vec<(Measurement, TaskReference)> {
     let mut rng = tsm_testbed::rng::Rng::new(7);
@@ -94,7 +30,7 @@ fn cases() -> Vec<(Measurement, TaskReference)> {
         .map(|_| {
             let q = [rng.range(-1.5, 1.5), rng.range(0.4, 2.4)];
             let qd = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)];
-            let p = closed_form::position(&q);
+            let p = scara::position(&q);
             let off = Vector2::new(rng.range(-0.03, 0.03), rng.range(-0.03, 0.03));
             let m = Measurement {
                 q: DVector::from_row_slice(&q),
@@ -120,7 +56,7 @@ fn computed_torque_with_a_perfect_model_gives_linear_error_dynamics() {
     let mut c = BaselineController::new(scara(), BaselineGains::ComputedTorque { kp, kd });
     for (m, r) in cases() {
         let out = c.update(0.0, &m, &r);
-        let (e, ed, edd) = closed_form::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let (e, ed, edd) = scara::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
         let residual = edd + ed * kd + e * kp;
         let scale = (e * kp).norm() + (ed * kd).norm() + 1.0;
         assert!(
@@ -141,7 +77,7 @@ fn sliding_mode_with_a_perfect_model_gives_the_reaching_law() {
     let (mut inside, mut outside) = (0, 0);
     for (m, r) in cases() {
         let out = c.update(0.0, &m, &r);
-        let (e, ed, edd) = closed_form::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let (e, ed, edd) = scara::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
         let s = ed + e * lambda;
         assert!((DVector::from_row_slice(s.as_slice()) - &out.s).norm() < 1e-13);
         let s_dot = edd + ed * lambda;
@@ -173,9 +109,9 @@ fn transpose_pd_is_a_task_space_spring_damper_plus_bias() {
     for (m, r) in cases() {
         let out = c.update(0.0, &m, &r);
         let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
-        let e = closed_form::position(q) - Vector2::new(r.p[0], r.p[1]);
-        let ed = closed_form::jacobian(q) * Vector2::new(qd[0], qd[1]) - Vector2::new(r.v[0], r.v[1]);
-        let tau = closed_form::jacobian(q).transpose() * (-e * kp - ed * kd) + closed_form::coriolis(q, qd);
+        let e = scara::position(q) - Vector2::new(r.p[0], r.p[1]);
+        let ed = scara::jacobian(q) * Vector2::new(qd[0], qd[1]) - Vector2::new(r.v[0], r.v[1]);
+        let tau = scara::jacobian(q).transpose() * (-e * kp - ed * kd) + scara::coriolis(q, qd);
         assert!((Vector2::new(out.tau[0], out.tau[1]) - tau).norm() < 1e-11 * (1.0 + tau.norm()));
     }
 }

@@ -1,6 +1,9 @@
 //! Unit-level checks of the finite-time law (DESIGN §2–§4) against
 //! computations made independently in the test.
 
+mod common;
+
+use common::scara;
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 use tsm_testbed::control::bounds::{self, BoundEstimate, JointRegion, MHatKind};
@@ -86,26 +89,15 @@ fn law_reproduces_a_hand_computed_case() {
     let out0 = c.update(0.0, &m0, &r);
     assert_eq!(out0.s.norm(), 0.0, "s(0) = 0");
 
-    // Task errors at t = 0 and h, by hand from the closed-form SCARA kinematics.
-    let (l1, l2) = (0.4, 0.3);
+    // Task errors at t = 0 and h, from the closed-form SCARA kinematics (tests/common).
     let task = |m: &Measurement| {
-        let (q1, q2) = (m.q[0], m.q[1]);
-        let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
-        let p = DVector::from_row_slice(&[l1 * c1 + l2 * c12, l1 * s1 + l2 * s12]);
-        let j = DMatrix::from_row_slice(
-            2,
-            2,
-            &[-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12],
-        );
-        let w12 = m.qd[0] + m.qd[1];
-        // J̇ q̇ = −(l1 q̇1² c1 + l2 w12² c12, l1 q̇1² s1 + l2 w12² s12)
-        let jdqd = DVector::from_row_slice(&[
-            -(l1 * m.qd[0].powi(2) * c1 + l2 * w12 * w12 * c12),
-            -(l1 * m.qd[0].powi(2) * s1 + l2 * w12 * w12 * s12),
-        ]);
+        let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
+        let d = |x: nalgebra::Vector2<f64>| DVector::from_column_slice(x.as_slice());
+        let j2 = scara::jacobian(q);
+        let j = DMatrix::from_iterator(2, 2, j2.iter().copied());
         let pd = &j * &m.qd;
-        let pdd = &j * &m.qdd + jdqd;
-        (p - &r.p, pd - &r.v, pdd - &r.a, j)
+        let pdd = &j * &m.qdd + d(scara::jdot_qdot(q, qd));
+        (d(scara::position(q)) - &r.p, pd - &r.v, pdd - &r.a, j)
     };
     let (a1, a2, a3) = (0.75, 0.9 / 1.1, 0.9);
     let w_of = |e: &DVector<f64>, ed: &DVector<f64>, edd: &DVector<f64>| {

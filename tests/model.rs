@@ -3,6 +3,9 @@
 //! differences, structural identities (Ṁ − 2N skew, CRBA vs RNEA) and physics
 //! (static weight on the prismatic joint, energy conservation).
 
+mod common;
+
+use common::scara;
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 use tsm_testbed::model::Model;
@@ -16,16 +19,6 @@ fn rrp() -> Model {
     Model::from_urdf(Path::new("robots/rrp.urdf"), None).unwrap()
 }
 
-/// DESIGN §1 parameters, as written in robots/scara.urdf.
-const M1: f64 = 3.0;
-const LC1: f64 = 0.2;
-const I1: f64 = 0.05;
-const M2: f64 = 2.0;
-const LC2: f64 = 0.15;
-const I2: f64 = 0.02;
-const L1: f64 = 0.4;
-const L2: f64 = 0.3;
-
 struct ClosedForm {
     m: DMatrix<f64>,
     h: DVector<f64>,
@@ -33,24 +26,15 @@ struct ClosedForm {
     p: DVector<f64>,
 }
 
-/// The 2R SCARA closed form of DESIGN §1 (G = 0 for vertical axes).
+/// The 2R SCARA closed form of DESIGN §1 (tests/common), as dynamic matrices.
 fn closed_form(q: &[f64], qd: &[f64]) -> ClosedForm {
-    let (c2, s2) = (q[1].cos(), q[1].sin());
-    let m11 = I1 + I2 + M1 * LC1 * LC1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2);
-    let m12 = I2 + M2 * (LC2 * LC2 + L1 * LC2 * c2);
-    let m22 = I2 + M2 * LC2 * LC2;
-    let h = M2 * L1 * LC2 * s2;
-    let (s1, c1) = (q[0].sin(), q[0].cos());
-    let (s12, c12) = ((q[0] + q[1]).sin(), (q[0] + q[1]).cos());
+    let d = |m: nalgebra::Matrix2<f64>| DMatrix::from_iterator(2, 2, m.iter().copied());
+    let v = |x: nalgebra::Vector2<f64>| DVector::from_column_slice(x.as_slice());
     ClosedForm {
-        m: DMatrix::from_row_slice(2, 2, &[m11, m12, m12, m22]),
-        h: DVector::from_column_slice(&[-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0]]),
-        j: DMatrix::from_row_slice(
-            2,
-            2,
-            &[-L1 * s1 - L2 * s12, -L2 * s12, L1 * c1 + L2 * c12, L2 * c12],
-        ),
-        p: DVector::from_column_slice(&[L1 * c1 + L2 * c12, L1 * s1 + L2 * s12]),
+        m: d(scara::mass(q)),
+        h: v(scara::coriolis(q, qd)),
+        j: d(scara::jacobian(q)),
+        p: v(scara::position(q)),
     }
 }
 
@@ -92,7 +76,7 @@ fn general_model_equals_scara_closed_form_at_random_states() {
         assert!(rel_close(&model.task_jacobian(&q), &cf.j, 1e-10));
         assert!((model.task_position(&q) - &cf.p).norm() <= 1e-12);
         // det J = l1 l2 sin q2.
-        assert!((model.task_jacobian(&q).determinant() - L1 * L2 * q[1].sin()).abs() < 1e-12);
+        assert!((model.task_jacobian(&q).determinant() - scara::L1 * scara::L2 * q[1].sin()).abs() < 1e-12);
     }
 }
 
