@@ -16,7 +16,12 @@ Run the default scenario: tsm-testbed --urdf robots/scara.urdf\n\
 Another scenario:       tsm-testbed --scenario scenarios/paper.toml --plant analytic\n\
 Inspect a robot:        tsm-testbed model --urdf robots/scara.urdf --q 0.3,0.7\n\
 Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf\n\
-Compare controllers:    tsm-testbed compare --controllers default,computed_torque,transpose_pd,sliding_mode --scenario scenarios/comparison.toml"
+Compare controllers:    tsm-testbed compare --controllers default,computed_torque,transpose_pd,sliding_mode --scenario scenarios/comparison.toml\n\
+Finite time vs α = 1:   tsm-testbed finite-time --dt 0.00025\n\
+Robustness suite:       tsm-testbed robustness\n\
+Monte Carlo sweep:      tsm-testbed sweep sweeps/default_mass.toml\n\
+Failure boundary:       tsm-testbed sweep --bisect sweeps/boundary_mass.toml\n\n\
+Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md"
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
