@@ -1440,12 +1440,4 @@ mod tests {
         assert_eq!(col.to_svg().matches("<circle").count(), n + 1);
         assert_eq!(f.to_svg(), svg, "deterministic");
     }
-
-    /// Writes a sample dashboard to the temp dir for a visual check (run with
-    /// `--ignored`, then e.g. `rsvg-convert` it to PNG).
-    #[test]
-    #[ignore]
-    fn write_samples() {
-        std::fs::write(std::env::temp_dir().join("plot_sample_grid.svg"), sample_grid()).unwrap();
-    }
 }
