@@ -205,25 +205,11 @@ impl Figure {
             out.push('\n');
             for &t in &plot.xa.ticks {
                 let x = plot.px(t);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    N(x),
-                    N(plot.y0),
-                    N(x),
-                    N(bottom)
-                );
+                svg_line(out, x, plot.y0, x, bottom);
             }
             for &t in &plot.ya.ticks {
                 let y = plot.py(t);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    N(plot.x0),
-                    N(y),
-                    N(right),
-                    N(y)
-                );
+                svg_line(out, plot.x0, y, right, y);
             }
             out.push_str("</g>\n");
         }
@@ -303,36 +289,15 @@ impl Figure {
             out.push('\n');
             for &t in &plot.xa.ticks {
                 let x = plot.px(t);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    N(x),
-                    N(bottom),
-                    N(x),
-                    N(bottom + TICK_LEN)
-                );
+                svg_line(out, x, bottom, x, bottom + TICK_LEN);
             }
             for &t in &plot.ya.ticks {
                 let y = plot.py(t);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    N(plot.x0 - TICK_LEN),
-                    N(y),
-                    N(plot.x0),
-                    N(y)
-                );
+                svg_line(out, plot.x0 - TICK_LEN, y, plot.x0, y);
             }
             for &t in &plot.ya.minor {
                 let y = plot.py(t);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    N(plot.x0 - TICK_LEN * 0.6),
-                    N(y),
-                    N(plot.x0),
-                    N(y)
-                );
+                svg_line(out, plot.x0 - TICK_LEN * 0.6, y, plot.x0, y);
             }
             out.push_str("</g>\n");
 
@@ -617,6 +582,18 @@ pub fn grid(figures: &[Figure], columns: usize) -> String {
 
 // ---------------------------------------------------------------------------
 // Internals.
+
+/// One `<line>` element (styled by its enclosing group).
+fn svg_line(out: &mut String, x1: f64, y1: f64, x2: f64, y2: f64) {
+    let _ = writeln!(
+        out,
+        r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
+        N(x1),
+        N(y1),
+        N(x2),
+        N(y2)
+    );
+}
 
 fn svg_open(out: &mut String, w: f64, h: f64) {
     let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
