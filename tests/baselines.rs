@@ -426,3 +426,15 @@ fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
     let setup = tsm_testbed::sim::closed_loop::Setup::new(&ct).unwrap();
     assert!(setup.bounds.is_none());
 }
+
+/// The `default` and `paper` presets are the controllers of
+/// scenarios/default.toml and scenarios/paper.toml (written twice: the presets
+/// must not drift from the scenarios the README reports).
+#[test]
+fn finite_time_presets_equal_their_scenario_files() {
+    let base = load("comparison");
+    for name in ["default", "paper"] {
+        let preset = compare::preset(name, &base).unwrap();
+        assert_eq!(preset.spec, load(name).controller, "preset {name}");
+    }
+}
