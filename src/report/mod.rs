@@ -3,6 +3,7 @@
 
 pub mod comparison;
 pub mod convergence;
+pub mod html;
 pub mod mismatch;
 pub mod model_report;
 pub mod output;

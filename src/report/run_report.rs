@@ -250,6 +250,8 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     if plots {
         super::run_plots::write_plots(dir, setup, log)?;
     }
+    // The page a person opens, built from the files just written.
+    super::html::write_run_html(dir, &setup.plant_model)?;
     Ok((metrics.clone(), table(sc, log, &metrics, &status, &mismatch)))
 }
 

@@ -1,0 +1,153 @@
+//! report.html in a real browser: headless Chromium loads the page a run
+//! wrote and the test reads the DOM it drew. Three things must hold: the page
+//! marks `<body data-ready="1">` once drawn (and reports no script error), the
+//! replay is `#arm` with an `<input id="scrub" type="range">`, and moving the
+//! scrub (the page's `#t=SECONDS` fragment sets it and fires its `input`
+//! event) changes the drawn pose. Chromium's console must show no error.
+//!
+//! Where no Chromium is installed the test says so loudly on stderr and
+//! returns without checking (`.ci/run` installs it, so CI always checks).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The first Chromium-like browser on PATH.
+fn browser() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    for dir in std::env::split_paths(&path) {
+        for name in [
+            "chromium",
+            "chromium-browser",
+            "google-chrome",
+            "google-chrome-stable",
+        ] {
+            let p = dir.join(name);
+            if p.is_file() {
+                return Some(p);
+            }
+        }
+    }
+    None
+}
+
+/// Run the browser headless on `url` with `extra` flags; (stdout, stderr).
+fn headless(browser: &Path, profile: &Path, extra: &[&str], url: &str) -> (String, String) {
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--virtual-time-budget=3000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(extra)
+        .arg(url)
+        .output()
+        .expect("the browser starts");
+    (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The `points` attribute of the element with id `id` in a dumped DOM.
+fn points_of(dom: &str, id: &str) -> String {
+    let at = dom
+        .find(&format!("id=\"{id}\""))
+        .unwrap_or_else(|| panic!("no element #{id} in the DOM"));
+    let tag_end = at + dom[at..].find('>').expect("tag ends");
+    let tag = &dom[at..tag_end];
+    let p = tag.find("points=\"").expect("a points attribute") + 8;
+    tag[p..p + tag[p..].find('"').expect("attribute ends")].to_string()
+}
+
+/// Console messages the page logged at error level (Chromium writes them to
+/// stderr as `…:CONSOLE(line)] "message"` with the level in the prefix).
+fn console_errors(stderr: &str) -> Vec<&str> {
+    stderr
+        .lines()
+        .filter(|l| l.contains("CONSOLE") && (l.contains("ERROR") || l.contains("Uncaught")))
+        .collect()
+}
+
+#[test]
+fn report_html_draws_and_the_scrub_moves_the_arm() {
+    let Some(browser) = browser() else {
+        eprintln!(
+            "\n*** SKIPPED report_html_draws_and_the_scrub_moves_the_arm: no Chromium on PATH \
+             (install Debian's `chromium` package; .ci/run does) — report.html was NOT checked in a browser ***\n"
+        );
+        return;
+    };
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("report_browser");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let out = tmp.join("run");
+    let run = Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "--scenario",
+            "scenarios/default.toml",
+            "--duration",
+            "2",
+            "-q",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("the testbed runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let page = out.join("report.html");
+    let size = std::fs::metadata(&page).expect("report.html written").len();
+    assert!(size < 5 << 20, "report.html is {size} bytes, over 5 MB");
+    let url = format!("file://{}", page.canonicalize().expect("path").display());
+    let profile = tmp.join("profile");
+
+    let (early, err_early) = headless(&browser, &profile, &["--dump-dom"], &format!("{url}#t=0.2"));
+    let (late, err_late) = headless(&browser, &profile, &["--dump-dom"], &format!("{url}#t=1.6"));
+    for (dom, err) in [(&early, &err_early), (&late, &err_late)] {
+        let body_at = dom.find("<body").expect("a body");
+        let body = &dom[body_at..body_at + dom[body_at..].find('>').expect("tag end")];
+        assert!(
+            body.contains("data-ready=\"1\""),
+            "the page never marked itself ready: {body}\n{err}"
+        );
+        assert!(
+            !body.contains("data-errors"),
+            "the page reported a script error: {body}"
+        );
+        assert!(dom.contains("id=\"arm\""), "no #arm element");
+        let scrub = dom.find("id=\"scrub\"").expect("a #scrub control");
+        let tag_start = dom[..scrub].rfind('<').expect("tag start");
+        let tag = &dom[tag_start..tag_start + dom[tag_start..].find('>').expect("tag end")];
+        assert!(
+            tag.starts_with("<input") && tag.contains("type=\"range\""),
+            "#scrub is not a range input: {tag}"
+        );
+        let errors = console_errors(err);
+        assert!(errors.is_empty(), "console errors: {errors:?}");
+    }
+    let (pose_early, pose_late) = (points_of(&early, "arm-links"), points_of(&late, "arm-links"));
+    assert!(!pose_early.is_empty(), "the arm was not drawn");
+    assert_ne!(
+        pose_early, pose_late,
+        "moving the scrub from 0.2 s to 1.6 s did not change the drawn pose"
+    );
+
+    // The screenshot the README shows (docs/report.png is a copy of this file).
+    let shot = tmp.join("report.png");
+    let (_, err_shot) = headless(
+        &browser,
+        &profile,
+        &[
+            "--window-size=1300,1500",
+            &format!("--screenshot={}", shot.display()),
+        ],
+        &format!("{url}#t=1.6"),
+    );
+    assert!(shot.is_file(), "no screenshot written:\n{err_shot}");
+    eprintln!("report screenshot: {}", shot.display());
+}
