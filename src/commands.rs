@@ -296,7 +296,7 @@ pub fn finite_time(
     let mut fig = Figure::new(
         format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),
         "t (s)",
-        "‖e‖ (m)",
+        "E(t) = max over τ ≥ t of ‖e(τ)‖ (m)",
     )
     .with_log_y();
     let mut s = String::new();
@@ -328,11 +328,19 @@ pub fn finite_time(
         }
         let floor = e.iter().rev().take(e.len() / 4).copied().fold(0.0, f64::max);
         s += &format!("  floor (max ‖e‖ over the last quarter): {floor:.2e} m\n");
-        fig.push(Series::new(format!("α = {alpha}"), t, e));
+        // The envelope E(t), the quantity the decade argument rests on, with
+        // the decade times in its legend entry.
+        let times: Vec<String> = decades.iter().map(|d| format!("{:.3}", d.duration)).collect();
+        fig.push(Series::new(
+            format!("E(t), α = {alpha}: decades {} s", times.join(", ")),
+            t,
+            crate::report::convergence::envelope(&e),
+        ));
     }
     let path = out.join("finite_time.svg");
     write_file(&path, fig.to_svg().as_bytes())?;
     write_file(&out.join("decades.md"), md.as_bytes())?;
+    crate::report::html::write_files_page(out, "finite time", &["decades.md"], &["finite_time.svg"])?;
     s += &format!(
         "wrote {} and {}\n",
         path.display(),

@@ -246,6 +246,7 @@ pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: b
         }
         write_file(&dir.join("dashboard.svg"), grid(&figs, 2).as_bytes())?;
     }
+    super::html::write_files_page(dir, "comparison", &["comparison.md"], &["dashboard.svg"])?;
     Ok(table)
 }
 

@@ -778,3 +778,163 @@ const SCRIPT: &str = r##"
   document.body.setAttribute("data-ready", "1");
 })();
 "##;
+
+/// Write `dir/report.html` for a command that writes tables and plots
+/// (`compare`, `robustness`, `sweep`, `finite-time`): the markdown files
+/// `markdown` and the SVG files `svgs` of `dir`, as written, inline in one
+/// page (files that are absent are skipped: e.g. plots turned off).
+pub fn write_files_page(dir: &Path, title: &str, markdown: &[&str], svgs: &[&str]) -> Result<()> {
+    let mut body = String::new();
+    for name in markdown {
+        let path = dir.join(name);
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            body += &markdown_to_html(&text);
+        }
+    }
+    for name in svgs {
+        let path = dir.join(name);
+        if let Ok(svg) = std::fs::read_to_string(&path) {
+            let _ = writeln!(
+                body,
+                "<figure>{}<figcaption>{}</figcaption></figure>",
+                inline_svg(svg),
+                esc(name)
+            );
+        }
+    }
+    let html = format!(
+        r##"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>{title} — tsm-testbed report</title>
+<style>
+body {{ font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 1.2em; color: #111; }}
+h1 {{ font-size: 1.3em; }} h2 {{ font-size: 1.1em; }}
+table {{ border-collapse: collapse; margin: .6em 0; }}
+th, td {{ border: 1px solid #ccc; padding: .2em .5em; text-align: left; }}
+td {{ font-family: DejaVu Sans Mono, monospace; font-size: 13px; }}
+figure {{ display: inline-block; margin: .5em; }} figcaption {{ color: #555; font-size: 12px; }}
+</style></head>
+<body data-ready="1">
+<h1>{title}</h1>
+{body}
+</body></html>
+"##,
+        title = esc(title),
+        body = body
+    );
+    write_file(&dir.join("report.html"), html.as_bytes())
+}
+
+/// The cells of one markdown table row (`| a | b \| c |` → ["a", "b | c"]).
+fn table_cells(line: &str) -> Vec<String> {
+    let inner = line.trim().trim_start_matches('|');
+    let inner = inner.strip_suffix('|').unwrap_or(inner);
+    let mut cells = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                chars.next();
+                cells.last_mut().expect("one cell").push('|');
+            }
+            '|' => cells.push(String::new()),
+            _ => cells.last_mut().expect("one cell").push(c),
+        }
+    }
+    cells.into_iter().map(|c| c.trim().to_string()).collect()
+}
+
+/// The markdown this project writes (headings, tables, paragraphs, code
+/// blocks) as HTML; anything else is kept as escaped text.
+fn markdown_to_html(md: &str) -> String {
+    let mut out = String::new();
+    let mut lines = md.lines().peekable();
+    while let Some(line) = lines.next() {
+        let trimmed = line.trim();
+        if trimmed.is_empty() {
+            continue;
+        }
+        if let Some(h) = trimmed.strip_prefix("## ") {
+            let _ = writeln!(out, "<h2>{}</h2>", esc(h));
+        } else if let Some(h) = trimmed.strip_prefix("# ") {
+            let _ = writeln!(out, "<h2>{}</h2>", esc(h));
+        } else if trimmed.starts_with("```") {
+            out += "<pre>";
+            for l in lines.by_ref() {
+                if l.trim().starts_with("```") {
+                    break;
+                }
+                out += &esc(l);
+                out.push('\n');
+            }
+            out += "</pre>\n";
+        } else if trimmed.starts_with('|') {
+            out += "<table>\n";
+            let header = table_cells(trimmed);
+            out += "<tr>";
+            for c in &header {
+                let _ = write!(out, "<th>{}</th>", esc(c));
+            }
+            out += "</tr>\n";
+            while let Some(next) = lines.peek() {
+                let next = next.trim();
+                if !next.starts_with('|') {
+                    break;
+                }
+                let cells = table_cells(next);
+                lines.next();
+                if cells
+                    .iter()
+                    .all(|c| c.chars().all(|ch| matches!(ch, '-' | ':' | ' ')))
+                {
+                    continue; // the |---| separator
+                }
+                out += "<tr>";
+                for c in &cells {
+                    let _ = write!(out, "<td>{}</td>", esc(c));
+                }
+                out += "</tr>\n";
+            }
+            out += "</table>\n";
+        } else {
+            let _ = writeln!(out, "<p>{}</p>", esc(trimmed));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_cells_keep_escaped_pipes_inside_a_cell() {
+        assert_eq!(table_cells("| a | b \\| c | d |"), vec!["a", "b | c", "d"]);
+    }
+
+    #[test]
+    fn markdown_tables_become_html_tables_without_the_separator_row() {
+        let html = markdown_to_html("# T\n\n| x | y |\n|---|---:|\n| 1 | <2> |\ntext\n");
+        assert_eq!(
+            html,
+            "<h2>T</h2>\n<table>\n<tr><th>x</th><th>y</th></tr>\n<tr><td>1</td><td>&lt;2&gt;</td></tr>\n</table>\n<p>text</p>\n"
+        );
+    }
+
+    #[test]
+    fn decimation_keeps_each_buckets_extremes_and_stays_bounded() {
+        let mut d = Decimated::new(1.0);
+        let n = 100_000;
+        for k in 0..n {
+            let t = k as f64 / n as f64;
+            // A spike of height 5 at one sample must survive.
+            let y = if k == 31_415 { 5.0 } else { (t * 40.0).sin() };
+            d.push(t, y);
+        }
+        let (x, y) = d.points();
+        assert!(x.len() <= 4 * PLOT_BUCKETS);
+        assert!(x.windows(2).all(|w| w[0] <= w[1]), "time order");
+        assert_eq!(y.iter().copied().fold(f64::MIN, f64::max), 5.0);
+        assert!((y.iter().copied().fold(f64::MAX, f64::min) + 1.0).abs() < 1e-6);
+    }
+}

@@ -86,6 +86,7 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
     }
     let table = markdown(&rows);
     super::output::write_file(&out.join("robustness.md"), table.as_bytes())?;
+    super::html::write_files_page(out, "robustness", &["robustness.md"], &[])?;
     Ok((rows, table))
 }
 

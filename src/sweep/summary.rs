@@ -330,6 +330,17 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         // One row per metric, one column per input.
         write_file(p, grid(&figs, spec.inputs.len()).as_bytes())?;
     }
+    {
+        let dir = csv
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let md = name(&files.markdown);
+        let mut svgs = vec![name(&files.histograms)];
+        svgs.extend(files.scatter.as_deref().map(name));
+        let svgs: Vec<&str> = svgs.iter().map(String::as_str).collect();
+        crate::report::html::write_files_page(dir, &format!("sweep {}", spec.name), &[&md], &svgs)?;
+    }
     Ok((text, files))
 }
 
