@@ -103,8 +103,10 @@ fn main() {
                     plant.as_mut(),
                     ctrl.as_mut(),
                     kind,
+                    &mut closed_loop::Discard,
                     &mut |_| {},
-                ));
+                ))
+                .expect("runs");
             });
             let steps = (sc.duration / sc.plant.dt).round();
             report(&name, (med / steps, lo / steps, hi / steps));

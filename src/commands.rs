@@ -9,6 +9,29 @@ use crate::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
 use nalgebra::DVector;
 use std::path::{Path, PathBuf};
 
+/// What a command prints, and whether it ran a run whose status is failed
+/// (the binary then exits with [`EXIT_FAILED_RUN`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub text: String,
+    pub failed: bool,
+}
+
+impl Outcome {
+    /// A command that judges no run (model, open loop, …), or one whose
+    /// tables carry each run's status (compare, robustness, sweep).
+    pub fn report(text: String) -> Outcome {
+        Outcome { text, failed: false }
+    }
+}
+
+/// Exit code: the command did what was asked and every run it judged is ok.
+pub const EXIT_OK: u8 = 0;
+/// Exit code: bad input or usage (a named error on stderr).
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code: the run finished, its outputs are written, and its status is failed.
+pub const EXIT_FAILED_RUN: u8 = 3;
+
 /// Check a user-given joint vector: length n, finite. `flag` names it in errors.
 pub fn joint_vector(flag: &str, values: Option<&[f64]>, n: usize) -> Result<Vec<f64>> {
     let Some(v) = values else { return Ok(vec![0.0; n]) };
@@ -225,10 +248,11 @@ pub struct RunOverrides {
     pub no_plots: bool,
 }
 
-/// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the report.
-pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String> {
+/// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the
+/// report as the run goes; `failed` when the run's status is failed.
+pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<Outcome> {
     use crate::scenario::Scenario;
-    use crate::sim::closed_loop;
+    use crate::sim::closed_loop::Setup;
     let mut sc = Scenario::load(scenario_path)?;
     if let Some(u) = &o.urdf {
         sc.plant.urdf = u.clone();
@@ -252,47 +276,76 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String
         sc.output.plots = false;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
-    let mut bar =
-        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
-    let (setup, log) = closed_loop::simulate_with(&sc, &mut |f| bar.update(f)).map_err(|e| {
+    let in_scenario = |e: Error| {
         if e.file.is_none() {
             e.in_file(scenario_path)
         } else {
             e
         }
-    })?;
-    bar.finish();
+    };
+    let setup = Setup::new(&sc).map_err(in_scenario)?;
     let dir = sc.output_dir();
-    let (_, table) = crate::report::run_report::write_run(&dir, &setup, &log, sc.output.plots)?;
-    if let Some(f) = &log.failure {
-        // The outputs are written (whole, with status "failed" in summary.json);
-        // the command still fails so scripts notice.
-        print!("{table}");
-        return Err(Error::new(
-            "run",
-            format!("{f} (outputs up to the failure are in {}/)", dir.display()),
-            "lower the gains or the disturbance, raise plant.substeps, or check the bounds in summary.json",
-        )
-        .in_file(scenario_path));
+    let mut bar =
+        crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
+    let (run, table, _) =
+        crate::report::run_report::run_into(&dir, &setup, sc.output.plots, &mut |f| bar.update(f))?;
+    bar.finish();
+    let mut text = format!("{table}  outputs in {}/\n", dir.display());
+    if !run.status.is_ok() {
+        text += &format!(
+            "  the run failed (exit code {EXIT_FAILED_RUN}); its outputs are whole, with status \"failed\" in summary.json\n"
+        );
     }
-    Ok(format!("{table}  outputs in {}/\n", dir.display()))
+    Ok(Outcome {
+        text,
+        failed: !run.status.is_ok(),
+    })
+}
+
+/// The online data of one α run of `finite-time`: the decades of the error
+/// envelope, ‖e‖ for the overlay, and max ‖e‖ over the last quarter.
+struct FiniteTimeTrace {
+    decades: crate::report::convergence::DecadeClocks,
+    error: crate::report::run_plots::Trace,
+    /// First row of the last quarter of a full run, and the row count so far.
+    quarter_from: usize,
+    seen: usize,
+    floor: f64,
+}
+
+impl crate::sim::closed_loop::RowSink for FiniteTimeTrace {
+    fn row(&mut self, r: &crate::sim::closed_loop::LogRow) -> Result<()> {
+        let e = r.e.norm();
+        self.decades.push(r.t, e);
+        self.error.push(r.t, e);
+        if self.seen >= self.quarter_from {
+            self.floor = self.floor.max(e);
+        }
+        self.seen += 1;
+        Ok(())
+    }
 }
 
 /// `tsm-testbed finite-time`: the scenario once per α on one plant; prints
 /// the time the error envelope spends in each decade and writes an overlay
-/// of log ‖e‖ (DESIGN §5: finite time shown, not claimed).
+/// of log ‖e‖ (DESIGN §5: finite time shown, not claimed). A failed run
+/// shows its failure and no floor; `failed` if any run failed.
 pub fn finite_time(
     scenario_path: &Path,
     alphas: &[f64],
     plant: crate::scenario::PlantKind,
     dt: Option<f64>,
     out: &Path,
-) -> Result<String> {
-    use crate::report::convergence::decade_times;
+) -> Result<Outcome> {
     use crate::report::output::write_file;
-    use crate::report::plot::{Figure, Series};
+    use crate::report::plot::Figure;
     use crate::scenario::Scenario;
+    use crate::sim::closed_loop;
     let base = Scenario::load(scenario_path)?;
+    if let Some(dt) = dt {
+        positive("--dt", dt, "seconds")?;
+    }
+    check_writable(out)?;
     let mut fig = Figure::new(
         format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),
         "t (s)",
@@ -300,6 +353,7 @@ pub fn finite_time(
     )
     .with_log_y();
     let mut s = String::new();
+    let mut failed = false;
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
     for &alpha in alphas {
         let mut sc = base.clone();
@@ -309,26 +363,39 @@ pub fn finite_time(
             sc.plant.dt = dt;
         }
         sc.validate().map_err(|e| e.in_file(scenario_path))?;
-        let (_, log) = crate::sim::closed_loop::simulate(&sc).map_err(|e| e.in_file(scenario_path))?;
-        let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
-        let e: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
-        let decades = decade_times(&t, &e, 1e-2);
+        let rows = closed_loop::instants(&sc);
+        let mut trace = FiniteTimeTrace {
+            decades: crate::report::convergence::DecadeClocks::new(1e-2),
+            error: crate::report::run_plots::Trace::new(rows),
+            quarter_from: rows - rows / 4,
+            seen: 0,
+            floor: 0.0,
+        };
+        let (_, run) =
+            closed_loop::simulate_with(&sc, &mut trace, &mut |_| {}).map_err(|e| e.in_file(scenario_path))?;
+        let ok = run.status.is_ok();
+        failed |= !ok;
         s += &format!(
             "α = {alpha}{}\n",
-            log.failure
-                .as_ref()
-                .map_or(String::new(), |f| format!(" (FAILED: {f})"))
+            if ok {
+                String::new()
+            } else {
+                format!(" (FAILED: {})", run.status.reason())
+            }
         );
-        for d in &decades {
+        for d in &trace.decades.decades() {
             s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
             md += &format!(
                 "| {alpha} | {:.0e} → {:.0e} | {:.3} |\n",
                 d.from, d.to, d.duration
             );
         }
-        let floor = e.iter().rev().take(e.len() / 4).copied().fold(0.0, f64::max);
-        s += &format!("  floor (max ‖e‖ over the last quarter): {floor:.2e} m\n");
-        fig.push(Series::new(format!("α = {alpha}"), t, e));
+        if ok {
+            s += &format!("  floor (max ‖e‖ over the last quarter): {:.2e} m\n", trace.floor);
+        } else {
+            s += "  floor: none (a failed run has no error floor)\n";
+        }
+        fig.push(trace.error.series(format!("α = {alpha}")));
     }
     let path = out.join("finite_time.svg");
     write_file(&path, fig.to_svg().as_bytes())?;
@@ -338,7 +405,15 @@ pub fn finite_time(
         path.display(),
         out.join("decades.md").display()
     );
-    Ok(s)
+    Ok(Outcome { text: s, failed })
+}
+
+/// Create `dir` if needed and check a file can be written in it, before any
+/// run spends time on outputs it could not keep.
+pub fn check_writable(dir: &Path) -> Result<()> {
+    let probe = dir.join(".write-check.partial");
+    crate::report::output::write_file(&probe, b"")?;
+    std::fs::remove_file(&probe).map_err(|e| Error::io(&probe, "output directory", e))
 }
 
 /// Options of `compare --controllers` and `compare --plants`.
@@ -380,6 +455,14 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         }
     };
     let mut presets = compare::presets(&names, &sc)?;
+    let dir = o.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(if o.plants {
+            format!("compare-plants-{}", sc.name)
+        } else {
+            format!("compare-{}", sc.name)
+        })
+    });
+    check_writable(&dir)?;
     let mut notes = String::new();
     let mut runs = 0;
     if o.tune {
@@ -402,10 +485,14 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             }
         })?;
         runs += 1;
-        if let Some(f) = run.failure() {
+        if !run.status.is_ok() {
             return Err(Error::new(
                 "--tune",
-                format!("the reference \"{}\" failed: {f}", reference.name),
+                format!(
+                    "the reference \"{}\" failed: {}",
+                    reference.name,
+                    run.status.reason()
+                ),
                 "tune on a scenario the finite-time law runs",
             ));
         }
@@ -432,15 +519,9 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             }
         }
     }
-    let entries = compare::run_all(&sc, &presets, o.plants);
+    let plots = !o.no_plots && sc.output.plots;
+    let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots)?;
     runs += entries.len();
-    let dir = o.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out").join(if o.plants {
-            format!("compare-plants-{}", sc.name)
-        } else {
-            format!("compare-{}", sc.name)
-        })
-    });
     let command = format!(
         "tsm-testbed compare {}--controllers {} --scenario {}{}{}",
         if o.plants { "--plants " } else { "" },
@@ -472,7 +553,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             serde_json::to_string(&sc.disturbances).expect("plain data")
         }
     );
-    let table = comparison::write(&dir, &heading, &entries, &notes, !o.no_plots && sc.output.plots)?;
+    let table = comparison::write(&dir, &heading, &entries, &notes, plots)?;
     Ok(format!(
         "{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
         comparison::preset_lines(&entries),

@@ -12,9 +12,13 @@
 
 use crate::control::BaselineGains;
 use crate::error::{Error, Result};
-use crate::report::run_report::Metrics;
+use crate::report::run_plots::RunTraces;
+use crate::report::run_report::RunReport;
 use crate::scenario::{ControllerKind, ControllerSpec, PlantKind, Scenario};
-use crate::sim::closed_loop::{self, RunLog, Setup};
+use crate::sim::closed_loop::{self, Setup};
+use crate::sim::metrics::Metrics;
+use crate::sim::status::RunStatus;
+use std::path::Path;
 
 /// A named controller configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,43 +166,84 @@ pub struct Entry {
     pub outcome: std::result::Result<Run, Error>,
 }
 
-/// A finished run (which may have failed in the loop: see `log.failure`).
+/// A finished run: its metrics and its one status (which may be failed).
 pub struct Run {
     pub setup: Setup,
-    pub log: RunLog,
     pub metrics: Metrics,
+    pub status: RunStatus,
+    /// The plotted series, when the run wrote its report with plots.
+    pub traces: Option<RunTraces>,
 }
 
-impl Run {
-    /// Why this run counts as failed: the loop's failure (non-finite state or
-    /// torque, divergence), or a torque beyond a URDF effort limit.
-    pub fn failure(&self) -> Option<String> {
-        if let Some(f) = &self.log.failure {
-            return Some(f.clone());
-        }
-        self.metrics.effort_exceeded_at.map(|t| {
-            format!(
-                "torque beyond the URDF effort limit from t = {t:.3} s (max |τ_i|/limit = {:.3})",
-                self.metrics.max_effort_ratio.unwrap_or(f64::NAN)
-            )
-        })
-    }
-}
-
-/// Run `spec` on `sc` with the plant `plant`.
-pub fn run_spec(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Result<Run> {
+/// The scenario `sc` with the controller `spec` on the plant `plant`, checked.
+fn scenario_for(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Result<Scenario> {
     let mut sc = sc.clone();
     sc.controller = spec.clone();
     sc.plant.kind = plant;
     sc.validate()?;
-    let (setup, log) = closed_loop::simulate(&sc)?;
-    let metrics = Metrics::of_run(&setup, &log);
-    Ok(Run { setup, log, metrics })
+    Ok(sc)
 }
 
-/// Run every preset on the scenario's plant, or (`plants`) on both plants.
-/// A preset that its setup refuses is kept as an entry with the error.
-pub fn run_all(sc: &Scenario, presets: &[Preset], plants: bool) -> Vec<Entry> {
+/// Run `spec` on `sc` with the plant `plant`, writing nothing.
+pub fn run_spec(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Result<Run> {
+    let (setup, run) = closed_loop::simulate(&scenario_for(sc, spec, plant)?)?;
+    Ok(Run {
+        setup,
+        metrics: run.metrics,
+        status: run.status,
+        traces: None,
+    })
+}
+
+/// Run `spec` on `sc` with the plant `plant`, writing its report (log.csv,
+/// summary.json, plots if `plots`) into `dir` as it runs. The outer error is
+/// an output that cannot be written; the inner one a run its setup refuses.
+pub fn run_spec_into(
+    sc: &Scenario,
+    spec: &ControllerSpec,
+    plant: PlantKind,
+    dir: &Path,
+    plots: bool,
+) -> Result<Result<Run>> {
+    let built = scenario_for(sc, spec, plant).and_then(|sc| {
+        let setup = Setup::new(&sc)?;
+        let plant = setup.plant(plant)?;
+        let controller = setup.controller()?;
+        Ok((setup, plant, controller))
+    });
+    let (setup, mut plant_box, mut controller) = match built {
+        Ok(b) => b,
+        Err(e) => return Ok(Err(e)),
+    };
+    let mut report = RunReport::start(dir, &setup, plots)?;
+    let run = closed_loop::run(
+        &setup,
+        plant_box.as_mut(),
+        controller.as_mut(),
+        plant,
+        &mut report,
+        &mut |_| {},
+    )?;
+    let (_, traces) = report.finish(&setup, &run)?;
+    Ok(Ok(Run {
+        setup,
+        metrics: run.metrics,
+        status: run.status,
+        traces,
+    }))
+}
+
+/// Run every preset on the scenario's plant, or (`plants`) on both plants,
+/// each writing its report into `dir/<label>/` as it runs. A preset that its
+/// setup refuses is kept as an entry with the error; an output that cannot
+/// be written stops the comparison.
+pub fn run_all(
+    sc: &Scenario,
+    presets: &[Preset],
+    plants: bool,
+    dir: &Path,
+    plots: bool,
+) -> Result<Vec<Entry>> {
     let kinds: Vec<PlantKind> = if plants {
         vec![PlantKind::Analytic, PlantKind::Engine]
     } else {
@@ -212,15 +257,16 @@ pub fn run_all(sc: &Scenario, presets: &[Preset], plants: bool) -> Vec<Entry> {
             } else {
                 p.name.clone()
             };
+            let outcome = run_spec_into(sc, &p.spec, kind, &dir.join(&label), plots)?;
             out.push(Entry {
                 label,
                 preset: p.clone(),
                 plant: kind,
-                outcome: run_spec(sc, &p.spec, kind),
+                outcome,
             });
         }
     }
-    out
+    Ok(out)
 }
 
 pub fn plant_name(kind: PlantKind) -> &'static str {
@@ -303,13 +349,13 @@ pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64) -> Search {
         let (metrics, rejected) = match run_spec(sc, &spec, sc.plant.kind) {
             Err(e) => (None, Some(format!("refused: {}", e.problem))),
             Ok(run) => {
-                let rejected = match run.failure() {
-                    Some(f) => Some(format!("failed: {f}")),
-                    None if run.metrics.max_abs_tau > budget => Some(format!(
+                let rejected = match run.status.is_ok() {
+                    false => Some(run.status.text()),
+                    true if run.metrics.max_abs_tau > budget => Some(format!(
                         "peak |τ| {:.3} > budget {budget:.3} N·m",
                         run.metrics.max_abs_tau
                     )),
-                    None => None,
+                    true => None,
                 };
                 (Some(run.metrics), rejected)
             }

@@ -3,7 +3,7 @@
 use clap::{ArgGroup, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tsm_testbed::commands;
+use tsm_testbed::commands::{self, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_OK, Outcome};
 
 #[derive(Parser)]
 #[command(
@@ -21,7 +21,10 @@ Finite time vs α = 1:   tsm-testbed finite-time --dt 0.00025\n\
 Robustness suite:       tsm-testbed robustness\n\
 Monte Carlo sweep:      tsm-testbed sweep sweeps/default_mass.toml\n\
 Failure boundary:       tsm-testbed sweep --bisect sweeps/boundary_mass.toml\n\n\
-Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md"
+Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md",
+    after_help = "Exit codes: 0 the command finished and every run it judged is ok; 2 bad input or usage (the error names \
+the file, the field and the fix); 3 a run (`run`, `finite-time`) finished, its outputs are written, and its status is failed \
+(summary.json says how). compare, robustness and sweep report each run's status in their tables and exit 0 when they finish."
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -45,13 +48,13 @@ struct RunArgs {
     #[arg(long, value_enum)]
     plant: Option<tsm_testbed::scenario::PlantKind>,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     duration: Option<f64>,
     /// Plant substeps per control period.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     substeps: Option<usize>,
     /// Seed of every random quantity.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Output directory (default out/<scenario name>/).
     #[arg(long)]
@@ -78,13 +81,13 @@ enum Command {
         #[arg(long)]
         tool: Option<String>,
         /// Joint positions (rad | m), comma-separated, one per joint.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         q: Option<Vec<f64>>,
         /// Joint velocities (rad/s | m/s); default 0.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qd: Option<Vec<f64>>,
         /// Joint accelerations (rad/s² | m/s²); default 0.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qdd: Option<Vec<f64>>,
         /// One JSON object with exactly the keys p, J, M, h, tau, F (matrices as arrays of rows).
         #[arg(long)]
@@ -97,14 +100,19 @@ enum Command {
         #[arg(long, default_value = "scenarios/default.toml")]
         scenario: PathBuf,
         /// Values of α to run (α = 1 is the exponential baseline).
-        #[arg(long, value_delimiter = ',', default_value = "0.9,1")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0.9,1",
+            allow_hyphen_values = true
+        )]
         alphas: Vec<f64>,
         /// Plant (default analytic: no engine numerics in the way of the decades).
         #[arg(long, value_enum, default_value = "analytic")]
         plant: tsm_testbed::scenario::PlantKind,
         /// Controller period (s); default the scenario's. 0.00025 lowers the
         /// discrete-time floor so more decades are visible.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         dt: Option<f64>,
         /// Output directory.
         #[arg(long, default_value = "out/finite_time")]
@@ -163,20 +171,25 @@ enum Command {
         #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         torque_csv: Option<PathBuf>,
         /// Step of both plants (s) (open loop, free motion).
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
         dt: f64,
         /// Engine substeps per step; a list prints one row each (the CSV is for the last)
         /// (open loop, free motion).
-        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1,2,4,8,16",
+            allow_hyphen_values = true
+        )]
         substeps: Vec<usize>,
         /// Simulated time (s); default 2 s open loop, 10 s free motion, the scenario's closed loop.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
         /// Initial joint positions (default: half of each joint's upper limit) (open loop, free motion).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with_all = ["controllers", "plants"])]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
         q0: Option<Vec<f64>>,
         /// Initial joint velocities (default 0 open loop; ±1.5 free motion).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with_all = ["controllers", "plants"])]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
         qd0: Option<Vec<f64>>,
         /// Output directory (default out/compare open loop and free motion;
         /// out/compare-<scenario name> or out/compare-plants-<scenario name> closed loop).
@@ -217,7 +230,8 @@ fn main() -> ExitCode {
             qd.as_deref(),
             qdd.as_deref(),
             json,
-        ),
+        )
+        .map(Outcome::report),
         Command::FiniteTime {
             scenario,
             alphas,
@@ -242,14 +256,20 @@ fn main() -> ExitCode {
             out,
             duration,
             no_plots,
-        }),
+        })
+        .map(Outcome::report),
         Command::Robustness { dir, out, quiet } => {
             tsm_testbed::report::robustness::run_dir(&dir, &out, &mut |r| {
                 if !quiet {
                     eprintln!("  {:<24} {}", r.scenario, r.status.label());
                 }
             })
-            .map(|(_, table)| format!("{table}\nwrote {}\n", out.join("robustness.md").display()))
+            .map(|(_, table)| {
+                Outcome::report(format!(
+                    "{table}\nwrote {}\n",
+                    out.join("robustness.md").display()
+                ))
+            })
         }
         Command::Compare {
             open_loop,
@@ -278,20 +298,21 @@ fn main() -> ExitCode {
             } else {
                 commands::compare_free_motion(&o)
             }
+            .map(Outcome::report)
         }
-        Command::Sweep(a) => tsm_testbed::sweep::command(&a),
+        Command::Sweep(a) => tsm_testbed::sweep::command(&a).map(Outcome::report),
     };
     match result {
-        Ok(text) => {
+        Ok(Outcome { text, failed }) => {
             print!("{text}");
             if !text.ends_with('\n') {
                 println!();
             }
-            ExitCode::SUCCESS
+            ExitCode::from(if failed { EXIT_FAILED_RUN } else { EXIT_OK })
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(EXIT_BAD_INPUT)
         }
     }
 }

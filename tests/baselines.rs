@@ -166,12 +166,13 @@ fn computed_torque_closed_loop_follows_the_linear_solution() {
         kp: w * w,
         kd: 2.0 * w,
     });
-    let run = compare::run_spec(&sc, &spec, PlantKind::Analytic).unwrap();
-    assert!(run.log.failure.is_none());
-    let e0 = &run.log.rows[0].e;
+    sc.controller = spec;
+    let (_, run, log) = tsm_testbed::sim::closed_loop::record(&sc).unwrap();
+    assert!(run.status.is_ok(), "{}", run.status.text());
+    let e0 = &log.rows[0].e;
     let ed0 = -sc.trajectory.at(0.0).v;
     let mut worst: f64 = 0.0;
-    for row in &run.log.rows {
+    for row in &log.rows {
         let t = row.t;
         let exact = (e0 + (&ed0 + e0 * w) * t) * (-w * t).exp();
         worst = worst.max((&row.e - exact).norm());
@@ -195,12 +196,12 @@ fn peak(run: &Run) -> f64 {
 fn finite_time_floor_is_below_every_tuned_baseline_on_the_comparison_scenario() {
     let sc = load("comparison");
     let ft = compare::run_spec(&sc, &compare::preset("default", &sc).unwrap().spec, sc.plant.kind).unwrap();
-    assert!(ft.failure().is_none(), "{:?}", ft.failure());
+    assert!(ft.status.is_ok(), "{}", ft.status.text());
     let ft_floor = ft.metrics.max_error_after_2s;
     for name in ["alpha1", "computed_torque", "transpose_pd", "sliding_mode"] {
         let p = compare::preset(name, &sc).unwrap();
         let run = compare::run_spec(&sc, &p.spec, sc.plant.kind).unwrap();
-        assert!(run.failure().is_none(), "{name}: {:?}", run.failure());
+        assert!(run.status.is_ok(), "{name}: {}", run.status.text());
         let floor = run.metrics.max_error_after_2s;
         assert!(
             ft_floor < floor,
@@ -227,8 +228,9 @@ fn run_preset(sc: &Scenario, name: &str) -> Run {
     compare::run_spec(sc, &compare::preset(name, sc).unwrap().spec, sc.plant.kind).unwrap()
 }
 
+/// max |τ| propagates NaN and keeps ∞: finite iff every torque was.
 fn all_torques_finite(run: &Run) -> bool {
-    run.log.rows.iter().all(|r| r.tau.iter().all(|v| v.is_finite()))
+    run.metrics.max_abs_tau.is_finite()
 }
 
 /// Near and through the stretched singularity (the desired path reaches
@@ -242,7 +244,11 @@ fn finite_time_torques_stay_finite_near_and_through_the_singularity() {
         let sc = load(scenario);
         for name in ["scenario", "default"] {
             let run = run_preset(&sc, name);
-            assert!(run.failure().is_none(), "{scenario}/{name}: {:?}", run.failure());
+            assert!(
+                run.status.divergence().is_none(),
+                "{scenario}/{name}: {}",
+                run.status.text()
+            );
             assert!(all_torques_finite(&run), "{scenario}/{name}");
             assert_eq!(run.metrics.final_time, sc.duration);
         }
@@ -264,14 +270,18 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
     let sc = load("singular_parked");
     for name in ["computed_torque", "sliding_mode"] {
         let run = run_preset(&sc, name);
-        let f = run.log.failure.clone().expect("fails at the singular start");
+        let f = run
+            .status
+            .divergence()
+            .expect("fails at the singular start")
+            .to_string();
         assert!(
             f.contains("t = 0.0000 s") && f.contains("J is singular"),
             "{name}: {f}"
         );
     }
     let ft = run_preset(&sc, "scenario");
-    assert!(ft.failure().is_none() && all_torques_finite(&ft));
+    assert!(ft.status.divergence().is_none() && all_torques_finite(&ft));
     assert!(
         ft.metrics.max_abs_tau < 1e-9,
         "stalled: {}",
@@ -290,17 +300,17 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
         phi: 0.002,
     });
     let run = compare::run_spec(&sc, &smc, sc.plant.kind).unwrap();
-    let f = run.failure().expect("high-gain sliding mode blows up");
-    let t_fail = run.log.rows.last().unwrap().t;
+    let f = run.status.divergence().expect("high-gain sliding mode blows up");
+    let t_fail = run.metrics.final_time;
     assert!(
         (1.5..2.5).contains(&t_fail),
         "fails near the stretch at t = 2 s, not at {t_fail}: {f}"
     );
     let ct = run_preset(&sc, "computed_torque");
     assert!(
-        ct.failure().is_none() && all_torques_finite(&ct),
-        "{:?}",
-        ct.failure()
+        ct.status.is_ok() && all_torques_finite(&ct),
+        "{}",
+        ct.status.text()
     );
 }
 
@@ -377,7 +387,7 @@ fn compare_plants_writes_the_comparison() {
     let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 5, "{csv}");
-    assert!(lines[0].starts_with("controller,plant,failed,max_error_after_2s"));
+    assert!(lines[0].starts_with("controller,plant,status,reason,max_error_after_2s"));
     for (line, label) in lines[1..].iter().zip([
         "scenario_analytic",
         "scenario_engine",
@@ -385,6 +395,11 @@ fn compare_plants_writes_the_comparison() {
         "computed_torque_engine",
     ]) {
         assert!(line.starts_with(&format!("{label},")), "{line}");
+        // The status column is each run's own summary.json status.
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(label).join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(line.split(',').nth(2), summary["status"].as_str(), "{line}");
         assert!(out.join(label).join("summary.json").exists());
         assert!(out.join(label).join("log.csv").exists());
     }
@@ -411,14 +426,14 @@ fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
     sc.bounds.region_lower = None;
     sc.bounds.region_upper = None;
     sc.duration = 2.5; // the swept box holds the stretch at t = 2 s
-    let (setup, log) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
+    let (setup, run) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
     let rho = setup.bounds.as_ref().unwrap().rho;
     assert!(rho > 0.9999 && rho < 1.0, "ρ = {rho}");
-    let t_fail = log.rows.last().unwrap().t;
+    let t_fail = run.metrics.final_time;
     assert!(
-        log.failure.is_some() && t_fail < 0.1,
-        "{:?} at {t_fail}",
-        log.failure
+        run.status.divergence().is_some() && t_fail < 0.1,
+        "{} at {t_fail}",
+        run.status.text()
     );
     // The baselines need no bounds: the same scenario sets up for them.
     let mut ct = sc.clone();

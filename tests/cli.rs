@@ -34,6 +34,21 @@ fn assert_user_error(o: &Output, parts: &[&str]) {
     }
 }
 
+/// A run that finished with a failed status: exit code 3, the table (with
+/// the status naming `parts`) on stdout, no panic.
+fn assert_failed_run(o: &Output, parts: &[&str]) {
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "stdout: {out}\nstderr: {}", stderr(o));
+    assert!(!stderr(o).contains("panicked"));
+    let status = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("status "))
+        .unwrap_or_else(|| panic!("no status line in {out}"));
+    for p in parts {
+        assert!(status.contains(p), "status {status:?} should mention {p:?}");
+    }
+}
+
 #[test]
 fn model_json_has_exactly_the_keys_and_matches_the_closed_form() {
     let o = run(&[
@@ -202,7 +217,8 @@ fn rho_at_least_one_is_refused() {
 }
 
 /// A diverging loop is stopped with its time and cause; the outputs written
-/// are whole and say "failed", and the command fails.
+/// are whole and say "failed", and the command exits 3 (a failed run, not
+/// bad input), the table on stdout.
 #[test]
 fn diverging_run_is_reported_as_failed() {
     let dir = tmp("div");
@@ -219,14 +235,11 @@ fn diverging_run_is_reported_as_failed() {
         "1",
         "--no-plots",
     ]);
-    assert_user_error(&o, &["non-finite", "t = "]);
+    assert_failed_run(&o, &["diverged at t = ", "non-finite"]);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert!(
-        summary["status"].as_str().unwrap().starts_with("failed"),
-        "{}",
-        summary["status"]
-    );
+    assert_eq!(summary["status"], "failed");
+    assert_eq!(summary["failures"][0]["kind"], "diverged");
     assert!(
         std::fs::read_dir(&out).unwrap().all(|e| !e
             .unwrap()

@@ -4,13 +4,18 @@
 
 use std::path::Path;
 use tsm_testbed::report::convergence::{Decade, decade_times};
-use tsm_testbed::report::run_report::{Metrics, eps_key};
 use tsm_testbed::scenario::{PlantKind, Scenario};
-use tsm_testbed::sim::closed_loop::{self, RunLog};
+use tsm_testbed::sim::closed_loop::{self, Run, RunLog};
+use tsm_testbed::sim::metrics::Metrics;
 
-fn run(mut sc: Scenario, kind: PlantKind) -> RunLog {
+fn run(mut sc: Scenario, kind: PlantKind) -> Run {
     sc.plant.kind = kind;
     closed_loop::simulate(&sc).expect("scenario sets up").1
+}
+
+fn record(mut sc: Scenario, kind: PlantKind) -> RunLog {
+    sc.plant.kind = kind;
+    closed_loop::record(&sc).expect("scenario sets up").2
 }
 
 fn load(name: &str) -> Scenario {
@@ -19,10 +24,10 @@ fn load(name: &str) -> Scenario {
 
 /// DESIGN/issue targets: ‖e‖ < 1e-4 m from t = 1.5 s on, max ‖e‖ ≤ 2e-5 m over
 /// [2 s, end], max |Δτ| per step after 0.5 s ≤ 2 % of max |τ|.
-fn assert_targets(name: &str, log: &RunLog) -> Metrics {
-    assert!(log.failure.is_none(), "{name}: {:?}", log.failure);
-    let m = Metrics::of(log, 1e-3);
-    let t4 = m.convergence_time[&eps_key(1e-4)].expect("converges below 1e-4");
+fn assert_targets(name: &str, run: &Run) -> Metrics {
+    assert!(run.status.is_ok(), "{name}: {}", run.status.text());
+    let m = run.metrics.clone();
+    let t4 = m.convergence_time.below_1e_4.expect("converges below 1e-4");
     assert!(t4 <= 1.5, "{name}: ‖e‖ < 1e-4 only from {t4} s");
     assert!(
         m.max_error_after_2s <= 2e-5,
@@ -58,9 +63,9 @@ fn rrp_scenario_meets_targets_on_the_engine_plant() {
 /// default's, but it must still be far below the 3.6 cm start.
 #[test]
 fn paper_scenario_runs_and_tracks() {
-    let log = run(load("paper"), PlantKind::Engine);
-    assert!(log.failure.is_none(), "{:?}", log.failure);
-    let m = Metrics::of(&log, 1e-3);
+    let r = run(load("paper"), PlantKind::Engine);
+    assert!(r.status.divergence().is_none(), "{}", r.status.text());
+    let m = &r.metrics;
     assert!(m.max_error_after_2s < 1e-4, "{m:?}");
 }
 
@@ -91,7 +96,7 @@ fn finite_time_decades_shrink_for_alpha_below_one_and_not_for_alpha_one() {
         let mut sc = load("default");
         sc.controller.alpha = alpha;
         sc.plant.dt = 2.5e-4;
-        let d = decades_from(&run(sc, PlantKind::Analytic), 1e-3);
+        let d = decades_from(&record(sc, PlantKind::Analytic), 1e-3);
         durations.push(d.iter().map(|d| d.duration).collect::<Vec<_>>());
     }
     let (fast, lin) = (&durations[0], &durations[1]);

@@ -194,8 +194,8 @@ fn scenario_with(disturbance: &str, seconds: f64) -> Scenario {
 fn stated_bounds_hold_along_a_run() {
     for k in KINDS {
         let sc = scenario_with(k, 1.5);
-        let (setup, log) = closed_loop::simulate(&sc).unwrap();
-        assert!(log.failure.is_none(), "{k}: {:?}", log.failure);
+        let (setup, run, log) = closed_loop::record(&sc).unwrap();
+        assert!(run.status.divergence().is_none(), "{k}: {}", run.status.text());
         let d = &setup.disturbances;
         let h = sc.plant.dt;
         let dv: Vec<DVector<f64>> = log
@@ -408,8 +408,16 @@ fn payload_ramp_in_a_run_reaches_the_urdf_payload() {
     ] {
         let mut plant = setup.plant(kind).unwrap();
         let mut ctrl = setup.controller().unwrap();
-        let log = closed_loop::run(&setup, plant.as_mut(), ctrl.as_mut(), kind, &mut |_| {});
-        assert!(log.failure.is_none());
+        let run = closed_loop::run(
+            &setup,
+            plant.as_mut(),
+            ctrl.as_mut(),
+            kind,
+            &mut closed_loop::Discard,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(run.status.divergence().is_none(), "{}", run.status.text());
         let urdf = robot("scara_payload");
         let want = &urdf.chain.links[1].inertia;
         let got = plant.body_inertia(2);

@@ -20,9 +20,9 @@
 //! docs/robustness.md, produced by `tsm-testbed robustness`.
 
 use std::path::Path;
-use tsm_testbed::report::run_report::{Metrics, eps_key};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
+use tsm_testbed::sim::metrics::Metrics;
 use tsm_testbed::sim::status::{Failure, RunStatus};
 
 /// The DESIGN/issue targets.
@@ -44,9 +44,10 @@ fn run(name: &str) -> Run {
         PlantKind::Engine,
         "{name}: the matrix runs on the engine plant"
     );
-    let (setup, log) = closed_loop::simulate(&sc).unwrap();
-    let m = Metrics::of(&log, sc.plant.dt);
-    let status = RunStatus::of(&setup, &log);
+    let (setup, run, log) = closed_loop::record(&sc).unwrap();
+    // The verdict computed online equals the one computed again from the rows.
+    assert_eq!(RunStatus::of(&setup, &log), run.status, "{name}");
+    let (m, status) = (run.metrics, run.status);
     Run {
         setup,
         log,
@@ -57,7 +58,8 @@ fn run(name: &str) -> Run {
 
 impl Run {
     fn t(&self, eps: f64) -> Option<f64> {
-        self.m.convergence_time[&eps_key(eps)]
+        let all = self.m.convergence_time.all();
+        all.iter().find(|(e, _)| *e == eps).expect("an ε of EPSILONS").1
     }
 
     /// Status ok and the three bounds.

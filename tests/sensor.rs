@@ -230,7 +230,7 @@ fn scenario(extra: &str, seconds: f64) -> Scenario {
 /// With the default (ideal) sensor the controller sees the plant exactly.
 #[test]
 fn ideal_sensor_passes_the_plant_through() {
-    let (_, log) = closed_loop::simulate(&scenario("", 0.3)).unwrap();
+    let (_, _, log) = closed_loop::record(&scenario("", 0.3)).unwrap();
     for r in &log.rows {
         assert_eq!(r.q_meas, r.q);
         assert_eq!(r.qd_meas, r.qd);
@@ -246,12 +246,12 @@ const NOISY: &str = "[sensor]\nq_noise = 1e-5\nqd_noise = 1e-3\ncounts_per_revol
 #[test]
 fn noisy_runs_are_reproducible_from_the_seed() {
     let mut sc = scenario(NOISY, 0.5);
-    let a = closed_loop::simulate(&sc).unwrap().1;
-    let b = closed_loop::simulate(&sc).unwrap().1;
-    assert!(a.failure.is_none());
+    let (_, run, a) = closed_loop::record(&sc).unwrap();
+    let b = closed_loop::record(&sc).unwrap().2;
+    assert!(run.status.divergence().is_none(), "{}", run.status.text());
     assert_eq!(a.rows, b.rows);
     sc.seed += 1;
-    let c = closed_loop::simulate(&sc).unwrap().1;
+    let c = closed_loop::record(&sc).unwrap().2;
     assert_eq!(a.rows.len(), c.rows.len());
     let last = a.rows.len() - 1;
     // (q_meas may coincide: its noise, σ = 1e-5 rad, is below the encoder's count of 4.8e-5 rad.)

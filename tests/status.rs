@@ -6,9 +6,9 @@
 use nalgebra::DVector;
 use tsm_testbed::report::mismatch::Mismatch;
 use tsm_testbed::report::run_report;
-use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::scenario::Scenario;
 use tsm_testbed::sim::closed_loop::{LogRow, RunLog, Setup};
-use tsm_testbed::sim::status::{Band, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
+use tsm_testbed::sim::status::{Band, Divergence, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
 
 fn setup(extra: &str) -> Setup {
     let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
@@ -42,13 +42,7 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
             }
         })
         .collect();
-    RunLog {
-        rows,
-        failure: None,
-        plant: PlantKind::Engine,
-        controller: "test".into(),
-        description: vec![],
-    }
+    RunLog { rows, stop: None }
 }
 
 /// The band of the default scenario: h = 1 ms, δ = 0.005, ideal sensor:
@@ -84,7 +78,7 @@ fn persistence_and_reach_are_as_defined() {
         }
     });
     assert_eq!(
-        sliding_lost(&su, &short),
+        sliding_lost(&su, &short.rows),
         None,
         "{n} instants out is not yet lost"
     );
@@ -95,16 +89,16 @@ fn persistence_and_reach_are_as_defined() {
             0.0
         }
     });
-    match sliding_lost(&su, &long) {
+    match sliding_lost(&su, &long.rows) {
         Some(Failure::SlidingLost { t, .. }) => assert!((t - from).abs() < 1e-9, "at {t}"),
         other => panic!("{other:?}"),
     }
     // Inside the reaching window only: ignored, however large.
     let reach = log(2000, |t| if t < T_REACH - 0.01 { 100.0 } else { 0.0 });
-    assert_eq!(sliding_lost(&su, &reach), None);
+    assert_eq!(sliding_lost(&su, &reach.rows), None);
     // Out since the start and still out past T_REACH + T_PERSIST: lost at the start.
     let never = log(2000, |_| out);
-    match sliding_lost(&su, &never) {
+    match sliding_lost(&su, &never.rows) {
         Some(Failure::SlidingLost { t, .. }) => assert_eq!(t, 0.0),
         other => panic!("{other:?}"),
     }
@@ -140,12 +134,17 @@ fn no_convergence_and_loop_failures_are_reported() {
     }
     assert_eq!(RunStatus::of(&su, &l).label(), "no convergence");
     let mut l = log(1000, |_| 0.0);
-    l.failure = Some("the state or torque became non-finite at t = 0.5 s".into());
+    l.stop = Some(Failure::Diverged {
+        t: 0.5,
+        cause: Divergence::NonFiniteState,
+    });
     let st = RunStatus::of(&su, &l);
-    assert_eq!(st.label(), "failed");
+    assert_eq!(st.label(), "diverged");
     assert!(
         st.text()
-            .starts_with("failed: the state or torque became non-finite")
+            .starts_with("failed: diverged at t = 0.5000 s (non-finite plant state)"),
+        "{}",
+        st.text()
     );
 }
 
@@ -159,14 +158,15 @@ fn summary_and_table_of_a_failed_run() {
     );
     let l = log(3000, |_| 0.05);
     let dir = std::env::temp_dir().join(format!("tsm-status-test-{}", std::process::id()));
-    let (_, table) = run_report::write_run(&dir, &su, &l, false).unwrap();
+    let (_, table) = run_report::write_recorded(&dir, &su, &l, false).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["status"], "failed");
     assert!(
-        json["status"]
+        json["reason"]
             .as_str()
             .unwrap()
-            .starts_with("failed: sliding lost at t = ")
+            .starts_with("sliding lost at t = ")
     );
     assert_eq!(json["failures"][0]["kind"], "sliding_lost");
     assert!(json["error_floor"].is_null());

@@ -1,8 +1,9 @@
 //! `tsm-testbed sweep`: interrupted and resumed sweeps give the same CSV as
 //! uninterrupted ones, shards concatenate, results do not depend on the
 //! number of threads, bad specs are refused with named fixes, and bisection
-//! brackets its boundary. Every case here is a 0.3 s analytic-plant run of a
-//! scenario written inline, so the whole file runs in seconds.
+//! brackets its boundary. Every case here is a 2.1 s analytic-plant run of a
+//! scenario written inline (long enough to converge: a shorter run is
+//! "no convergence", a failed status), so the whole file runs in seconds.
 
 use std::path::{Path, PathBuf};
 use tsm_testbed::sweep::case::run_scenario;
@@ -10,7 +11,7 @@ use tsm_testbed::sweep::{self, Shard, SweepOptions, SweepSpec, bisect};
 
 const SCENARIO: &str = r#"
 name = "tiny"
-duration = 0.3
+duration = 2.1
 seed = 5
 [plant]
 urdf = "robots/scara.urdf"

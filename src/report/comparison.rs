@@ -4,18 +4,33 @@
 //! and plots overlaying log ‖e‖ and the torques of every run.
 
 use super::output::write_file;
-use super::plot::{Figure, Series, grid};
-use super::run_report::{self, EPSILONS, Metrics, eps_key};
+use super::plot::{Figure, grid};
 use crate::compare::{Entry, Search, gains_text};
 use crate::error::{Error, Result};
+use crate::sim::metrics::Metrics;
 use std::path::Path;
+
+/// A row's status: "ok", "failed" (its [`crate::sim::status::RunStatus`]) or
+/// "refused" (its setup refused it).
+pub fn status_word(e: &Entry) -> &'static str {
+    match &e.outcome {
+        Err(_) => "refused",
+        Ok(run) => run.status.word(),
+    }
+}
 
 /// What a row's last column says: "no", or why the run failed or was refused.
 pub fn failed_text(e: &Entry) -> String {
     match &e.outcome {
         Err(err) => format!("refused at setup: {}: {}", err.field, err.problem),
-        Ok(run) => run.failure().unwrap_or_else(|| "no".into()),
+        Ok(run) if run.status.is_ok() => "no".into(),
+        Ok(run) => run.status.reason(),
     }
+}
+
+/// Text as one cell of a Markdown table: `|` escaped, on one line.
+pub fn md_cell(text: &str) -> String {
+    text.replace('|', "\\|").replace(['\n', '\r'], " ")
 }
 
 fn sci(v: f64) -> String {
@@ -70,15 +85,15 @@ fn md_row(e: &Entry) -> Vec<String> {
         }
         Ok(run) => {
             let m = &run.metrics;
-            let t = |eps: f64| time(m.convergence_time[&eps_key(eps)]);
+            let [t3, t4, t5] = m.convergence_time.all().map(|(_, t)| time(t));
             vec![
                 e.label.clone(),
                 plant,
                 sci(m.max_error_after_2s),
                 sci(m.rms_error_after_2s),
-                t(EPSILONS[0]),
-                t(EPSILONS[1]),
-                t(EPSILONS[2]),
+                t3,
+                t4,
+                t5,
                 fixed(m.max_abs_tau, 3),
                 fixed(m.rms_tau, 3),
                 fixed(m.max_abs_dtau_after_0_5s, 4),
@@ -97,7 +112,8 @@ pub fn markdown_table(entries: &[Entry]) -> String {
     let mut s = format!("| {} |\n", header.join(" | "));
     s += &format!("|{}\n", "---|".repeat(header.len()));
     for e in entries {
-        s += &format!("| {} |\n", md_row(e).join(" | ").replace('\n', " "));
+        let cells: Vec<String> = md_row(e).iter().map(|c| md_cell(c)).collect();
+        s += &format!("| {} |\n", cells.join(" | "));
     }
     s
 }
@@ -130,7 +146,8 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
     let header = [
         "controller",
         "plant",
-        "failed",
+        "status",
+        "reason",
         "max_error_after_2s",
         "rms_error_after_2s",
         "t_1e-3",
@@ -159,14 +176,19 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
         let mut row = vec![
             e.label.clone(),
             crate::compare::plant_name(e.plant).to_string(),
-            failed_text(e),
+            status_word(e).to_string(),
+            if status_word(e) == "ok" {
+                String::new()
+            } else {
+                failed_text(e)
+            },
         ];
         match &e.outcome {
-            Err(_) => row.extend(std::iter::repeat_n(String::new(), header.len() - 3)),
+            Err(_) => row.extend(std::iter::repeat_n(String::new(), header.len() - 4)),
             Ok(run) => {
                 let m: &Metrics = &run.metrics;
                 row.extend([num(m.max_error_after_2s), num(m.rms_error_after_2s)]);
-                row.extend(EPSILONS.map(|eps| opt(m.convergence_time[&eps_key(eps)])));
+                row.extend(m.convergence_time.all().map(|(_, t)| opt(t)));
                 row.extend([
                     num(m.max_abs_tau),
                     num(m.rms_tau),
@@ -201,18 +223,10 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
         })
         .collect();
     for (e, r) in &runs {
-        let t: Vec<f64> = r.log.rows.iter().map(|row| row.t).collect();
-        error.push(Series::new(
-            e.label.clone(),
-            t.clone(),
-            r.log.rows.iter().map(|row| row.e.norm()).collect(),
-        ));
-        for (i, fig) in torques.iter_mut().enumerate() {
-            fig.push(Series::new(
-                e.label.clone(),
-                t.clone(),
-                r.log.rows.iter().map(|row| row.tau[i]).collect(),
-            ));
+        let Some(tr) = &r.traces else { continue };
+        error.push(tr.error.series(e.label.clone()));
+        for (fig, t) in torques.iter_mut().zip(&tr.torques) {
+            fig.push(t.series(e.label.clone()));
         }
     }
     let mut out = vec![error];
@@ -220,16 +234,13 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
     out
 }
 
-/// Write every run's outputs into `dir/<label>/`, and comparison.csv,
-/// comparison.md, error.svg, torques_<i>.svg and
-/// dashboard.svg into `dir`. `heading` opens comparison.md; `notes` (e.g. the
+/// Write comparison.csv, comparison.md, error.svg, torques_<i>.svg and
+/// dashboard.svg into `dir` (each run wrote its own outputs into
+/// `dir/<label>/` as it ran: [`crate::compare::run_all`]); without plots,
+/// the plots of an earlier comparison in `dir` are removed. `heading` opens comparison.md; `notes` (e.g. the
 /// gain search) follow the table. Returns the Markdown table.
 pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: bool) -> Result<String> {
-    for e in entries {
-        if let Ok(run) = &e.outcome {
-            run_report::write_run(&dir.join(&e.label), &run.setup, &run.log, plots)?;
-        }
-    }
+    remove_stale_plots(dir, plots)?;
     write_csv(&dir.join("comparison.csv"), entries)?;
     let table = markdown_table(entries);
     let md = format!("{heading}\n\n{}\n{table}\n{notes}", preset_lines(entries));
@@ -249,6 +260,25 @@ pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: b
     Ok(table)
 }
 
+/// Without plots, remove the overlay plots an earlier comparison left in
+/// `dir` (with plots they are rewritten, each replaced atomically).
+fn remove_stale_plots(dir: &Path, plots: bool) -> Result<()> {
+    let Ok(list) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for f in list.filter_map(|f| f.ok()) {
+        let name = f.file_name().to_string_lossy().into_owned();
+        let overlay = name == "error.svg"
+            || name == "dashboard.svg"
+            || (name.starts_with("torques_") && name.ends_with(".svg"));
+        if overlay && !plots {
+            std::fs::remove_file(f.path())
+                .map_err(|e| Error::io(f.path(), "stale plot of an earlier comparison", e))?;
+        }
+    }
+    Ok(())
+}
+
 /// A gain search as Markdown: every candidate, its floor, peak and verdict.
 pub fn search_table(s: &Search) -> String {
     let mut out = format!(
@@ -264,7 +294,7 @@ pub fn search_table(s: &Search) -> String {
         let verdict = if s.winner == Some(i) {
             "**winner**".to_string()
         } else {
-            c.rejected.clone().unwrap_or_else(|| "admissible".into())
+            md_cell(c.rejected.as_deref().unwrap_or("admissible"))
         };
         out += &format!("| {} | {floor} | {peak} | {verdict} |\n", gains_text(&c.gains));
     }

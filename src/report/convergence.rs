@@ -3,6 +3,12 @@
 //! Finite-time convergence: the time per decade falls from decade to decade
 //! (homogeneity of negative degree); exponential convergence: it stays
 //! roughly constant (ln 10 / decay rate).
+//!
+//! The envelope falls below a level exactly when ‖e‖ stays below it from
+//! then on, i.e. at the convergence time T(level) of `sim::metrics`, so the
+//! decades are computed online by [`DecadeClocks`] (one clock per level).
+
+use crate::sim::metrics::ConvergenceClock;
 
 /// E(t_k) = max_{j ≥ k} ‖e(t_j)‖.
 pub fn envelope(norms: &[f64]) -> Vec<f64> {
@@ -29,30 +35,60 @@ pub struct Decade {
     pub duration: f64,
 }
 
+/// Levels below `top` watched for decades: down to 10⁻¹⁸ × `top`, far under
+/// any floor a double-precision run reaches.
+const DECADE_LEVELS: usize = 19;
+
+/// The envelope's crossing times of the levels `top`, `top`/10, …, kept online.
+#[derive(Debug, Clone)]
+pub struct DecadeClocks {
+    clocks: Vec<ConvergenceClock>,
+}
+
+impl DecadeClocks {
+    pub fn new(top: f64) -> DecadeClocks {
+        let mut clocks = Vec::with_capacity(DECADE_LEVELS);
+        let mut level = top;
+        for _ in 0..DECADE_LEVELS {
+            clocks.push(ConvergenceClock::new(level));
+            level /= 10.0;
+        }
+        DecadeClocks { clocks }
+    }
+
+    /// ‖e(t)‖ (m) at the next instant.
+    pub fn push(&mut self, t: f64, norm: f64) {
+        for c in &mut self.clocks {
+            c.push(t, norm);
+        }
+    }
+
+    /// The decades crossed completely, from `top` downwards, stopping at the
+    /// first level never reached (the floor).
+    pub fn decades(&self) -> Vec<Decade> {
+        let mut out = Vec::new();
+        for w in self.clocks.windows(2) {
+            match (w[0].time(), w[1].time()) {
+                (Some(a), Some(b)) => out.push(Decade {
+                    from: w[0].level,
+                    to: w[1].level,
+                    duration: b - a,
+                }),
+                _ => break,
+            }
+        }
+        out
+    }
+}
+
 /// The decades the envelope crosses completely, from `top` (m) downwards,
 /// stopping at the first level it never reaches (the floor).
 pub fn decade_times(t: &[f64], norms: &[f64], top: f64) -> Vec<Decade> {
-    let env = envelope(norms);
-    let mut out = Vec::new();
-    let mut level = top;
-    let Some(mut t_prev) = crossing(t, &env, level) else {
-        return out;
-    };
-    loop {
-        let next = level / 10.0;
-        match crossing(t, &env, next) {
-            Some(tn) => {
-                out.push(Decade {
-                    from: level,
-                    to: next,
-                    duration: tn - t_prev,
-                });
-                t_prev = tn;
-                level = next;
-            }
-            None => return out,
-        }
+    let mut c = DecadeClocks::new(top);
+    for (&t, &e) in t.iter().zip(norms) {
+        c.push(t, e);
     }
+    c.decades()
 }
 
 #[cfg(test)]
@@ -89,6 +125,29 @@ mod tests {
                 "{d:?}"
             );
         }
+    }
+
+    /// The online clocks cross where the envelope, computed from the whole
+    /// series, first drops below each level.
+    #[test]
+    fn clocks_cross_where_the_envelope_does() {
+        let t: Vec<f64> = (0..5000).map(|k| k as f64 * 1e-3).collect();
+        // Decaying with a ripple, so ‖e‖ re-crosses each level several times.
+        let e: Vec<f64> = t
+            .iter()
+            .map(|t| 0.05 * (-3.0 * t).exp() * (1.0 + 0.9 * (40.0 * t).sin()))
+            .collect();
+        let env = envelope(&e);
+        let d = decade_times(&t, &e, 1e-2);
+        assert!(d.len() >= 3, "{d:?}");
+        let mut level = 1e-2;
+        let mut prev = crossing(&t, &env, level).unwrap();
+        for x in &d {
+            let next = crossing(&t, &env, level / 10.0).unwrap();
+            assert_eq!((x.from, x.duration), (level, next - prev));
+            (level, prev) = (level / 10.0, next);
+        }
+        assert_eq!(crossing(&t, &env, level / 10.0), None, "stops at the floor");
     }
 
     #[test]

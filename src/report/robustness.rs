@@ -4,10 +4,11 @@
 //! step, and the run's status — a failed run shows its failure instead of a
 //! floor. The table is markdown, ready for the README.
 
-use super::run_report::{EPSILONS, Metrics, eps_key, write_run};
+use super::run_report::run_into;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
-use crate::sim::closed_loop;
+use crate::sim::closed_loop::Setup;
+use crate::sim::metrics::Metrics;
 use crate::sim::status::RunStatus;
 use std::path::{Path, PathBuf};
 
@@ -25,11 +26,6 @@ impl Row {
     /// max ‖e‖ over [2 s, end] (m) if the run is ok.
     pub fn floor(&self) -> Option<f64> {
         self.status.is_ok().then_some(self.metrics.max_error_after_2s)
-    }
-
-    /// T(ε) (s) for ε of [`EPSILONS`].
-    pub fn convergence(&self, eps: f64) -> Option<f64> {
-        self.metrics.convergence_time[&eps_key(eps)]
     }
 }
 
@@ -65,13 +61,13 @@ pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let sc = Scenario::load(path)?;
-    let (setup, log) = closed_loop::simulate(&sc).map_err(|e| e.in_file(path))?;
-    let (metrics, _) = write_run(&out.join(&stem), &setup, &log, false)?;
+    let setup = Setup::new(&sc).map_err(|e| e.in_file(path))?;
+    let (run, _, _) = run_into(&out.join(&stem), &setup, false, &mut |_| {})?;
     Ok(Row {
         scenario: stem,
         description: sc.description.clone(),
-        metrics,
-        status: RunStatus::of(&setup, &log),
+        metrics: run.metrics,
+        status: run.status,
     })
 }
 
@@ -93,7 +89,7 @@ fn time(t: Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
-/// The markdown table: scenario, floor, T(1e-3/1e-4/1e-5), max |Δτ| %, status.
+/// The markdown table: scenario, floor, T(ε) for each ε of `sim::metrics::EPSILONS`, max |Δτ| %, status.
 pub fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
         "| scenario | floor: max ‖e‖, t ≥ 2 s | T(1e-3) | T(1e-4) | T(1e-5) | max \\|Δτ\\| per step | status |\n\
@@ -101,15 +97,20 @@ pub fn markdown(rows: &[Row]) -> String {
     );
     for r in rows {
         let floor = r.floor().map_or("—".into(), |f| format!("{f:.2e} m"));
-        let status = match r.status.failures.first() {
-            None => "ok".to_string(),
-            Some(f) => {
-                // The first clause of the failure, e.g. "sliding lost at t = 0.100 s".
-                let text = f.to_string();
-                text.split(':').next().unwrap_or(&text).to_string()
-            }
+        let status = if r.status.is_ok() {
+            "ok".to_string()
+        } else {
+            // What happened and when, e.g. "sliding lost at t = 0.100 s".
+            let heads: Vec<String> = r.status.failures.iter().map(|f| f.headline()).collect();
+            super::comparison::md_cell(&heads.join("; "))
         };
-        let ts: Vec<String> = EPSILONS.iter().map(|&e| time(r.convergence(e))).collect();
+        let ts: Vec<String> = r
+            .metrics
+            .convergence_time
+            .all()
+            .iter()
+            .map(|&(_, t)| time(t))
+            .collect();
         s += &format!(
             "| {} | {floor} | {} | {} | {} | {:.2} % | {status} |\n",
             r.scenario,

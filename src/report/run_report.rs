@@ -3,171 +3,27 @@
 
 use super::mismatch::Mismatch;
 use super::output::{CsvOut, numbered, write_file};
+use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
 use crate::control::bounds::BoundEstimate;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scenario::{PlantKind, Scenario};
-use crate::sim::closed_loop::{RunLog, Setup};
-use crate::sim::status::{Failure, RunStatus};
+use crate::sim::closed_loop::{self, LogRow, RowSink, Run, RunLog, Setup};
+use crate::sim::metrics::{DTAU_FROM, DisturbanceBounds, Metrics, STEADY_FROM, eps_label};
+use crate::sim::status::RunStatus;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
-
-/// Error levels of the convergence times T(ε) (m).
-pub const EPSILONS: [f64; 3] = [1e-3, 1e-4, 1e-5];
-/// Start of the steady-state window for the error floor (s).
-pub const STEADY_FROM: f64 = 2.0;
-/// Start of the window for torque steps (s): after the initial transient.
-pub const DTAU_FROM: f64 = 0.5;
-
-/// The metrics of one run.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Metrics {
-    /// T(ε): the first time after which ‖e‖ stays below ε (s); None if never.
-    pub convergence_time: BTreeMap<String, Option<f64>>,
-    /// max ‖e‖ over [2 s, end] (m).
-    pub max_error_after_2s: f64,
-    /// RMS ‖e‖ over [2 s, end] (m).
-    pub rms_error_after_2s: f64,
-    /// max over joints and time of |τ| (N·m | N).
-    pub max_abs_tau: f64,
-    /// max over joints and steps after 0.5 s of |τ_{k+1} − τ_k| (N·m | N).
-    pub max_abs_dtau_after_0_5s: f64,
-    /// max |Δτ| / max |τ|.
-    pub dtau_ratio: f64,
-    /// Σ_k ‖τ_{k+1} − τ_k‖₁ (N·m | N): total variation of the torque.
-    pub torque_total_variation: f64,
-    /// ∫ ‖τ‖² dt (N²·m²·s).
-    pub control_effort: f64,
-    /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
-    pub rms_tau: f64,
-    /// max over joints and time of |τ_i| / effort_i, the URDF effort limits
-    /// (joints without one are skipped); None when no limit is known.
-    pub max_effort_ratio: Option<f64>,
-    /// The first time some |τ_i| exceeded its joint's effort limit (s).
-    pub effort_exceeded_at: Option<f64>,
-    /// The run's final time (s) — less than the duration if it failed.
-    pub final_time: f64,
-}
-
-/// ε as a JSON key: "1e-3".
-pub fn eps_key(eps: f64) -> String {
-    format!("{eps:e}")
-}
-
-/// First time after which `norms` (sampled at `t`) stays below `eps`.
-pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
-    match norms.iter().rposition(|&v| v >= eps || v.is_nan()) {
-        None => Some(t[0]),
-        Some(k) if k + 1 < t.len() => Some(t[k + 1]),
-        Some(_) => None,
-    }
-}
-
-impl Metrics {
-    /// The metrics of `log` without effort limits (`max_effort_ratio` = None).
-    pub fn of(log: &RunLog, dt: f64) -> Metrics {
-        Metrics::with_effort_limits(log, dt, &[])
-    }
-
-    /// The metrics of a run of `setup`, checked against the plant's URDF
-    /// effort limits.
-    pub fn of_run(setup: &Setup, log: &RunLog) -> Metrics {
-        let limits: Vec<Option<f64>> = setup
-            .plant_model
-            .chain
-            .links
-            .iter()
-            .map(|l| l.joint.effort)
-            .collect();
-        Metrics::with_effort_limits(log, setup.scenario.plant.dt, &limits)
-    }
-
-    /// The metrics of `log`; `effort[i]` is joint i's effort limit (N·m | N), if any.
-    pub fn with_effort_limits(log: &RunLog, dt: f64, effort: &[Option<f64>]) -> Metrics {
-        let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
-        let en: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
-        let convergence_time = EPSILONS
-            .iter()
-            .map(|&eps| {
-                (
-                    eps_key(eps),
-                    if log.failure.is_some() {
-                        None
-                    } else {
-                        convergence_time(&t, &en, eps)
-                    },
-                )
-            })
-            .collect();
-        let steady: Vec<f64> = t
-            .iter()
-            .zip(&en)
-            .filter(|(t, _)| **t >= STEADY_FROM - 1e-12)
-            .map(|(_, e)| *e)
-            .collect();
-        let max_error_after_2s = steady.iter().copied().fold(f64::NAN, f64::max);
-        let rms_error_after_2s = (steady.iter().map(|e| e * e).sum::<f64>() / steady.len() as f64).sqrt();
-        // NaN-propagating: a run whose torque went non-finite has no max |τ|.
-        let max_abs_tau = log.rows.iter().flat_map(|r| r.tau.iter()).fold(0.0, |m: f64, v| {
-            if m.is_nan() || v.is_nan() {
-                f64::NAN
-            } else {
-                m.max(v.abs())
-            }
-        });
-        let mut max_dtau: f64 = 0.0;
-        let mut tv = 0.0;
-        for w in log.rows.windows(2) {
-            let d = &w[1].tau - &w[0].tau;
-            tv += d.lp_norm(1);
-            if w[1].t >= DTAU_FROM {
-                max_dtau = max_dtau.max(d.amax());
-            }
-        }
-        let control_effort: f64 = log.rows.iter().map(|r| r.tau.norm_squared() * dt).sum();
-        let rms_tau =
-            (log.rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() / log.rows.len() as f64).sqrt();
-        let mut max_effort_ratio: Option<f64> = None;
-        let mut effort_exceeded_at = None;
-        for r in &log.rows {
-            for (tau, limit) in r.tau.iter().zip(effort) {
-                if let Some(limit) = limit {
-                    let ratio = tau.abs() / limit;
-                    // NaN torques count as beyond the limit.
-                    let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
-                    max_effort_ratio = Some(max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
-                    if ratio > 1.0 {
-                        effort_exceeded_at.get_or_insert(r.t);
-                    }
-                }
-            }
-        }
-        Metrics {
-            convergence_time,
-            max_error_after_2s,
-            rms_error_after_2s,
-            max_abs_tau,
-            max_abs_dtau_after_0_5s: max_dtau,
-            dtau_ratio: max_dtau / max_abs_tau,
-            torque_total_variation: tv,
-            control_effort,
-            rms_tau,
-            max_effort_ratio,
-            effort_exceeded_at,
-            final_time: t.last().copied().unwrap_or(0.0),
-        }
-    }
-}
+use std::path::{Path, PathBuf};
 
 /// summary.json.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary<'a> {
     pub scenario: &'a str,
     pub description: &'a str,
-    /// "ok", or "failed: …" with every way the run failed (then the metrics
-    /// describe the run, they are not an error floor; see `sim::status`).
-    pub status: String,
-    pub failures: Vec<Failure>,
+    /// `status`: "ok" or "failed"; `reason`: every way the run failed (then
+    /// the metrics describe the run, they are not an error floor; see
+    /// `sim::status`); `failures`: the same, typed.
+    #[serde(flatten)]
+    pub status: &'a RunStatus,
     /// Conditions that do not fail the run but make its guarantee thin (ρ near 1).
     pub warnings: Vec<String>,
     /// max ‖e‖ over [2 s, end] (m) if the status is ok, else null.
@@ -188,111 +44,216 @@ pub struct Summary<'a> {
     pub disturbances: serde_json::Value,
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
-    pub metrics: Metrics,
+    pub metrics: &'a Metrics,
 }
 
-/// max over the run of α0, α1 (the stated bounds) and of the true ‖D‖.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct DisturbanceBounds {
-    pub alpha0_max: f64,
-    pub alpha1_max: f64,
-    pub d_norm_max: f64,
+/// How many values a log column group has.
+#[derive(Debug, Clone, Copy)]
+enum Width {
+    One,
+    Joints,
+    Task,
 }
 
-impl DisturbanceBounds {
-    pub fn of(log: &RunLog) -> DisturbanceBounds {
-        let max =
-            |f: &dyn Fn(&crate::sim::closed_loop::LogRow) -> f64| log.rows.iter().map(f).fold(0.0, f64::max);
-        DisturbanceBounds {
-            alpha0_max: max(&|r| r.alpha0),
-            alpha1_max: max(&|r| r.alpha1),
-            d_norm_max: max(&|r| r.d_norm),
+/// The columns of log.csv, in order: name (numbered 1…k unless `One`), width,
+/// and the values of a row. A new column is one line here, appended so the
+/// columns before it keep their places.
+type ColumnValues = fn(&LogRow, &mut Vec<f64>);
+const LOG_COLUMNS: &[(&str, Width, ColumnValues)] = &[
+    ("t", Width::One, |r, o| o.push(r.t)),
+    ("q", Width::Joints, |r, o| o.extend(r.q.iter())),
+    ("qd", Width::Joints, |r, o| o.extend(r.qd.iter())),
+    ("qdd", Width::Joints, |r, o| o.extend(r.qdd.iter())),
+    ("p", Width::Task, |r, o| o.extend(r.p.iter())),
+    ("pd", Width::Task, |r, o| o.extend(r.pd.iter())),
+    ("e", Width::Task, |r, o| o.extend(r.e.iter())),
+    ("s", Width::Task, |r, o| o.extend(r.s.iter())),
+    ("tau", Width::Joints, |r, o| o.extend(r.tau.iter())),
+    ("gamma", Width::One, |r, o| o.push(r.gamma)),
+    // The sensor's output beside the true values, and the disturbance bounds.
+    ("q_meas", Width::Joints, |r, o| o.extend(r.q_meas.iter())),
+    ("qd_meas", Width::Joints, |r, o| o.extend(r.qd_meas.iter())),
+    ("qdd_meas", Width::Joints, |r, o| o.extend(r.qdd_meas.iter())),
+    ("alpha0", Width::One, |r, o| o.push(r.alpha0)),
+    ("alpha1", Width::One, |r, o| o.push(r.alpha1)),
+    ("d_norm", Width::One, |r, o| o.push(r.d_norm)),
+];
+
+/// The header of log.csv for `n` joints and an `m`-dimensional task.
+pub fn log_header(n: usize, m: usize) -> Vec<String> {
+    let mut header = Vec::new();
+    for (name, width, _) in LOG_COLUMNS {
+        match width {
+            Width::One => header.push(name.to_string()),
+            Width::Joints => header.extend(numbered(name, n)),
+            Width::Task => header.extend(numbered(name, m)),
         }
+    }
+    header
+}
+
+/// log.csv, streamed: every `every`-th row and the last one are written as
+/// the run goes, to the hidden partial file that [`LogWriter::commit`]
+/// renames into place.
+pub struct LogWriter {
+    csv: CsvOut,
+    every: usize,
+    seen: usize,
+    values: Vec<f64>,
+    /// The last row seen was not written (it is, at the end).
+    pending: bool,
+}
+
+impl LogWriter {
+    pub fn create(path: &Path, n: usize, m: usize, every: usize) -> Result<LogWriter> {
+        let header = log_header(n, m);
+        Ok(LogWriter {
+            csv: CsvOut::create(path, &header)?,
+            every: every.max(1),
+            seen: 0,
+            values: Vec::with_capacity(header.len()),
+            pending: false,
+        })
+    }
+
+    pub fn commit(mut self) -> Result<()> {
+        if self.pending {
+            self.csv.row(&self.values)?;
+        }
+        self.csv.commit()
     }
 }
 
-/// Write log.csv and summary.json (and plots) into `dir`; return the terminal table.
-pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result<(Metrics, String)> {
-    let sc: &Scenario = &setup.scenario;
-    let n = setup.plant_model.dof();
-    let m = setup.plant_model.task_dim();
-    let metrics = Metrics::of_run(setup, log);
-    let status = RunStatus::of(setup, log);
-    let mismatch = Mismatch::of(setup);
-    write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
-    let summary = Summary {
-        scenario: &sc.name,
-        description: &sc.description,
-        status: status.text(),
-        failures: status.failures.clone(),
-        warnings: rho_warning(log).into_iter().collect(),
-        error_floor: status.is_ok().then_some(metrics.max_error_after_2s),
-        plant: log.plant,
-        plant_urdf: sc.plant.urdf.display().to_string(),
-        dt: sc.plant.dt,
-        substeps: sc.plant.substeps,
-        duration: sc.duration,
-        seed: sc.seed,
-        controller: log.controller.clone(),
-        options: log.description.iter().cloned().collect(),
-        bounds: setup.bounds.as_ref(),
-        mismatch: mismatch.clone(),
-        disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
-        disturbance_bounds: DisturbanceBounds::of(log),
-        metrics: metrics.clone(),
-    };
-    write_file(
-        &dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .expect("plain data")
-            .as_bytes(),
-    )?;
-    if plots {
-        super::run_plots::write_plots(dir, setup, log)?;
+impl RowSink for LogWriter {
+    fn row(&mut self, r: &LogRow) -> Result<()> {
+        self.values.clear();
+        for (_, _, values) in LOG_COLUMNS {
+            values(r, &mut self.values);
+        }
+        let write = self.seen.is_multiple_of(self.every);
+        self.seen += 1;
+        self.pending = !write;
+        if write {
+            self.csv.row(&self.values)?;
+        }
+        Ok(())
     }
-    Ok((metrics.clone(), table(sc, log, &metrics, &status, &mismatch)))
 }
 
-fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) -> Result<()> {
-    let mut header = vec!["t".to_string()];
-    for (p, k) in [
-        ("q", n),
-        ("qd", n),
-        ("qdd", n),
-        ("p", m),
-        ("pd", m),
-        ("e", m),
-        ("s", m),
-        ("tau", n),
-    ] {
-        header.extend(numbered(p, k));
-    }
-    header.push("gamma".into());
-    // The sensor's output beside the true values, and the disturbance bounds
-    // (appended, so the columns above keep their places).
-    for (p, k) in [("q_meas", n), ("qd_meas", n), ("qdd_meas", n)] {
-        header.extend(numbered(p, k));
-    }
-    header.extend(["alpha0".to_string(), "alpha1".into(), "d_norm".into()]);
-    let mut csv = CsvOut::create(path, &header)?;
-    let mut row = Vec::with_capacity(header.len());
-    for (k, r) in log.rows.iter().enumerate() {
-        if k % every != 0 && k + 1 != log.rows.len() {
-            continue;
+/// The report of one run, written while it runs: log.csv streamed, plot
+/// traces kept bounded; [`RunReport::finish`] adds summary.json and the plots.
+/// Created before the run, so an unwritable directory is refused before any
+/// time is spent.
+pub struct RunReport {
+    dir: PathBuf,
+    log: LogWriter,
+    traces: Option<RunTraces>,
+}
+
+impl RunReport {
+    /// Start the report of `setup`'s run in `dir`: create it (or check it is
+    /// writable), open log.csv, and remove the plots of an earlier run when
+    /// this one writes none, so the directory describes this run only.
+    pub fn start(dir: &Path, setup: &Setup, plots: bool) -> Result<RunReport> {
+        if dir.is_file() {
+            return Err(Error::new(
+                "output directory",
+                format!("{} is a file", dir.display()),
+                "give a directory path with --out (or output.dir)",
+            ));
         }
-        row.clear();
-        row.push(r.t);
-        for v in [&r.q, &r.qd, &r.qdd, &r.p, &r.pd, &r.e, &r.s, &r.tau] {
-            row.extend(v.iter());
+        let n = setup.plant_model.dof();
+        let m = setup.plant_model.task_dim();
+        let log = LogWriter::create(&dir.join("log.csv"), n, m, setup.scenario.output.log_every)?;
+        if !plots {
+            for f in PLOT_FILES {
+                let p = dir.join(f);
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, "stale plot of an earlier run", e))?;
+                }
+            }
         }
-        row.push(r.gamma);
-        for v in [&r.q_meas, &r.qd_meas, &r.qdd_meas] {
-            row.extend(v.iter());
-        }
-        row.extend([r.alpha0, r.alpha1, r.d_norm]);
-        csv.row(&row)?;
+        let rows = closed_loop::instants(&setup.scenario);
+        Ok(RunReport {
+            dir: dir.to_path_buf(),
+            log,
+            traces: plots.then(|| RunTraces::new(rows, n)),
+        })
     }
-    csv.commit()
+
+    /// Commit log.csv, write summary.json and the plots; return the terminal
+    /// table and the plot traces (if plots were asked for).
+    pub fn finish(self, setup: &Setup, run: &Run) -> Result<(String, Option<RunTraces>)> {
+        let sc: &Scenario = &setup.scenario;
+        self.log.commit()?;
+        let mismatch = Mismatch::of(setup);
+        let summary = Summary {
+            scenario: &sc.name,
+            description: &sc.description,
+            status: &run.status,
+            warnings: rho_warning(setup).into_iter().collect(),
+            error_floor: run.status.is_ok().then_some(run.metrics.max_error_after_2s),
+            plant: run.plant,
+            plant_urdf: sc.plant.urdf.display().to_string(),
+            dt: sc.plant.dt,
+            substeps: sc.plant.substeps,
+            duration: sc.duration,
+            seed: sc.seed,
+            controller: run.controller.clone(),
+            options: run.description.iter().cloned().collect(),
+            bounds: setup.bounds.as_ref(),
+            mismatch: mismatch.clone(),
+            disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
+            disturbance_bounds: run.disturbance_bounds,
+            metrics: &run.metrics,
+        };
+        write_file(
+            &self.dir.join("summary.json"),
+            serde_json::to_string_pretty(&summary)
+                .expect("plain data")
+                .as_bytes(),
+        )?;
+        if let Some(t) = &self.traces {
+            write_plots(&self.dir, setup, t)?;
+        }
+        Ok((table(setup, run, &mismatch), self.traces))
+    }
+}
+
+impl RowSink for RunReport {
+    fn row(&mut self, r: &LogRow) -> Result<()> {
+        self.log.row(r)?;
+        if let Some(t) = &mut self.traces {
+            t.row(r)?;
+        }
+        Ok(())
+    }
+}
+
+/// Write the report of a recorded run (hand-made logs in tests, replays)
+/// with the same writers a live run uses; return the run and the table.
+pub fn write_recorded(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result<(Run, String)> {
+    let mut report = RunReport::start(dir, setup, plots)?;
+    for r in &log.rows {
+        report.row(r)?;
+    }
+    let run = Run::replay(setup, log)?;
+    let (table, _) = report.finish(setup, &run)?;
+    Ok((run, table))
+}
+
+/// Run `setup` on its plant, writing its report into `dir` as it goes;
+/// return the run and the terminal table.
+pub fn run_into(
+    dir: &Path,
+    setup: &Setup,
+    plots: bool,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Run, String, Option<RunTraces>)> {
+    let mut report = RunReport::start(dir, setup, plots)?;
+    let run = closed_loop::run_setup(setup, &mut report, progress)?;
+    let (table, traces) = report.finish(setup, &run)?;
+    Ok((run, table, traces))
 }
 
 fn fmt_time(t: &Option<f64>) -> String {
@@ -308,84 +269,94 @@ fn readable(v: f64, digits: usize) -> String {
     }
 }
 
-/// The short terminal table of a run.
 /// ρ above which a run is warned about: γ ∝ 1/(1 − ρ) is then at least 20×
 /// its ρ = 0 value, and the discrete-time band of ‖s‖ (of order γh) with it.
 pub const RHO_WARNING: f64 = 0.95;
 
-/// A warning when the run's ρ (eq. 10) is close to 1, from the controller's
-/// printed configuration.
-pub fn rho_warning(log: &RunLog) -> Option<String> {
-    let rho: f64 = log.description.iter().find(|(k, _)| k == "ρ")?.1.parse().ok()?;
+/// A warning when ρ (eq. 10) is close to 1; a ρ as the bound estimate has it.
+pub fn rho_warning_for(rho: f64) -> Option<String> {
     (rho > RHO_WARNING).then(|| {
         format!(
-            "ρ = {rho} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\"",
+            "ρ = {} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\"",
+            round4(rho),
             1.0 / (1.0 - rho)
         )
     })
 }
 
-pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics, status: &RunStatus, mismatch: &Mismatch) -> String {
-    let mut s = String::new();
-    s += &format!(
+/// The run's ρ warning (finite-time law only; baselines have no ρ).
+pub fn rho_warning(setup: &Setup) -> Option<String> {
+    rho_warning_for(setup.bounds.as_ref()?.rho)
+}
+
+/// `v` rounded to 4 decimals, for messages (0.45, not 0.44999999999999996).
+fn round4(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+/// Width of the label column of the terminal table (characters, not bytes:
+/// labels such as ‖e‖ and Δτ have multi-byte characters).
+const LABEL: usize = 36;
+
+/// One line of the terminal table: the label padded to [`LABEL`] characters.
+fn line(label: &str, value: &str) -> String {
+    format!("  {label:<LABEL$} {value}\n")
+}
+
+/// The short terminal table of a run.
+pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
+    let sc = &setup.scenario;
+    let m = &run.metrics;
+    let mut s = format!(
         "scenario \"{}\" on the {:?} plant ({}), {} s at dt = {} s × {} substeps\n",
         sc.name,
-        log.plant,
+        run.plant,
         sc.plant.urdf.display(),
         sc.duration,
         sc.plant.dt,
         sc.plant.substeps
     );
-    for (k, v) in &log.description {
-        s += &format!("  {k:<36} {v}\n");
+    for (k, v) in &run.description {
+        s += &line(k, v);
     }
-    if let Some(w) = rho_warning(log) {
+    if let Some(w) = rho_warning(setup) {
         s += &format!("  WARNING: {w}\n");
     }
-    s += &format!("  {:<36} {}\n", "mismatch", mismatch.summary);
-    if status.is_ok() {
-        s += &format!("  {:<36} ok\n", "status");
-    } else {
-        s += &format!(
-            "  status                               {}\n  (the numbers below describe the run; they are not an error floor)\n",
-            status.text()
-        );
+    s += &line("mismatch", &mismatch.summary);
+    s += &line("status", &run.status.text());
+    if !run.status.is_ok() {
+        s += "  (the numbers below describe the run; they are not an error floor)\n";
     }
-    for eps in EPSILONS {
-        s += &format!(
-            "  T(‖e‖ < {:<5})                       {}\n",
-            eps_key(eps),
-            fmt_time(&m.convergence_time[&eps_key(eps)])
-        );
+    for (eps, t) in m.convergence_time.all() {
+        s += &line(&format!("T(‖e‖ < {})", eps_label(eps)), &fmt_time(&t));
     }
-    s += &format!(
-        "  max ‖e‖ after {STEADY_FROM} s                     {:.3e} m\n",
-        m.max_error_after_2s
+    s += &line(
+        &format!("max ‖e‖ after {STEADY_FROM} s"),
+        &format!("{:.3e} m", m.max_error_after_2s),
     );
-    s += &format!(
-        "  RMS ‖e‖ after {STEADY_FROM} s                     {:.3e} m\n",
-        m.rms_error_after_2s
+    s += &line(
+        &format!("RMS ‖e‖ after {STEADY_FROM} s"),
+        &format!("{:.3e} m", m.rms_error_after_2s),
     );
-    s += &format!(
-        "  max |τ|                              {} N·m\n",
-        readable(m.max_abs_tau, 3)
+    s += &line("max |τ|", &format!("{} N·m", readable(m.max_abs_tau, 3)));
+    s += &line(
+        &format!("max |Δτ| per step after {DTAU_FROM} s"),
+        &format!(
+            "{} N·m ({:.2} % of max |τ|)",
+            readable(m.max_abs_dtau_after_0_5s, 4),
+            100.0 * m.dtau_ratio
+        ),
     );
-    s += &format!(
-        "  max |Δτ| per step after {DTAU_FROM} s         {} N·m ({:.2} % of max |τ|)\n",
-        readable(m.max_abs_dtau_after_0_5s, 4),
-        100.0 * m.dtau_ratio
-    );
-    s += &format!(
-        "  RMS ‖τ‖                              {} N·m\n",
-        readable(m.rms_tau, 3)
-    );
+    s += &line("RMS ‖τ‖", &format!("{} N·m", readable(m.rms_tau, 3)));
     if let Some(r) = m.max_effort_ratio {
-        s += &format!(
-            "  max |τ_i| / effort limit             {:.3}{}\n",
-            r,
-            m.effort_exceeded_at.map_or(String::new(), |t| format!(
-                " — BEYOND the URDF effort limit from t = {t:.3} s"
-            ))
+        s += &line(
+            "max |τ_i| / effort limit",
+            &format!(
+                "{r:.3}{}",
+                m.effort_exceeded_at.map_or(String::new(), |t| format!(
+                    " — BEYOND the URDF effort limit from t = {t:.3} s"
+                ))
+            ),
         );
     }
     s
@@ -394,71 +365,22 @@ pub fn table(sc: &Scenario, log: &RunLog, m: &Metrics, status: &RunStatus, misma
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::closed_loop::LogRow;
-    use nalgebra::DVector;
 
-    fn log(taus: &[[f64; 2]]) -> RunLog {
-        let v = |x: &[f64]| DVector::from_row_slice(x);
-        RunLog {
-            rows: taus
-                .iter()
-                .enumerate()
-                .map(|(k, tau)| LogRow {
-                    t: k as f64 * 0.5,
-                    q: v(&[0.0, 0.0]),
-                    qd: v(&[0.0, 0.0]),
-                    qdd: v(&[0.0, 0.0]),
-                    q_meas: v(&[0.0, 0.0]),
-                    qd_meas: v(&[0.0, 0.0]),
-                    qdd_meas: v(&[0.0, 0.0]),
-                    alpha0: 0.0,
-                    alpha1: 0.0,
-                    d_norm: 0.0,
-                    p: v(&[0.0, 0.0]),
-                    pd: v(&[0.0, 0.0]),
-                    e: v(&[0.0, 0.0]),
-                    s: v(&[0.0, 0.0]),
-                    tau: v(tau),
-                    gamma: 0.0,
-                })
-                .collect(),
-            failure: None,
-            plant: PlantKind::Analytic,
-            controller: "test".into(),
-            description: Vec::new(),
+    #[test]
+    fn rho_close_to_one_is_warned_with_a_rounded_rho() {
+        assert_eq!(rho_warning_for(0.95), None);
+        let w = rho_warning_for(0.99).expect("warned");
+        assert!(w.contains("ρ = 0.99 ") && w.contains("100×"), "{w}");
+        let w = rho_warning_for(0.96 + 1e-13).expect("warned");
+        assert!(w.contains("ρ = 0.96 "), "{w}");
+    }
+
+    /// Every value of the table starts in the same column (counted in characters).
+    #[test]
+    fn table_lines_align() {
+        for label in ["T(‖e‖ < 1e-3)", "max |Δτ| per step after 0.5 s", "status"] {
+            let l = line(label, "X");
+            assert_eq!(l.chars().position(|c| c == 'X'), Some(2 + LABEL + 1), "{l}");
         }
-    }
-
-    #[test]
-    fn rho_close_to_one_is_warned() {
-        let mut l = log(&[[0.0, 0.0]]);
-        l.description = vec![("ρ".into(), "0.9500".into())];
-        assert_eq!(rho_warning(&l), None);
-        l.description = vec![("ρ".into(), "0.9900".into())];
-        let w = rho_warning(&l).expect("warned");
-        assert!(w.contains("0.99") && w.contains("100×"), "{w}");
-        l.description.clear();
-        assert_eq!(rho_warning(&l), None, "baselines have no ρ");
-    }
-
-    /// RMS torque and the effort check, by hand: limits 60 and 30 N·m.
-    #[test]
-    fn rms_torque_and_effort_limits() {
-        let limits = [Some(60.0), Some(30.0)];
-        let l = log(&[[3.0, 4.0], [0.0, 0.0], [30.0, 31.0]]);
-        let m = Metrics::with_effort_limits(&l, 0.5, &limits);
-        assert!((m.rms_tau - ((25.0 + 0.0 + 900.0 + 961.0) / 3.0f64).sqrt()).abs() < 1e-12);
-        assert!((m.control_effort - 0.5 * (25.0 + 1861.0)).abs() < 1e-12);
-        assert_eq!(m.max_effort_ratio, Some(31.0 / 30.0));
-        assert_eq!(m.effort_exceeded_at, Some(1.0));
-        let ok = Metrics::with_effort_limits(&log(&[[59.0, -29.0]]), 0.5, &limits);
-        assert_eq!(
-            (ok.max_effort_ratio, ok.effort_exceeded_at),
-            (Some(59.0 / 60.0), None)
-        );
-        // A NaN torque is beyond any limit; no limits known: no ratio.
-        let nan = Metrics::with_effort_limits(&log(&[[f64::NAN, 0.0]]), 0.5, &limits);
-        assert_eq!(nan.effort_exceeded_at, Some(0.0));
-        assert_eq!(Metrics::of(&l, 0.5).max_effort_ratio, None);
     }
 }

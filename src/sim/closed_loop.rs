@@ -9,7 +9,9 @@
 //!   └────────────┘ ◀──────── disturbances D(t, q, q̇) (plant only)
 //! ```
 
+use super::metrics::{DisturbanceBounds, Metrics};
 use super::sensor::Sensor;
+use super::status::{Divergence, Failure, Monitor, RunStatus};
 use crate::control::bounds::{self, BoundEstimate, JointRegion};
 use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
@@ -363,44 +365,126 @@ pub struct LogRow {
     pub gamma: f64,
 }
 
-/// The outcome of a closed-loop run.
-#[derive(Debug, Clone)]
-pub struct RunLog {
+/// Where the loop sends each control instant as it goes (the streamed
+/// log.csv, plot traces, a recorder in tests): nothing is kept by the loop
+/// itself, so memory does not grow with the duration.
+pub trait RowSink {
+    fn row(&mut self, r: &LogRow) -> Result<()>;
+}
+
+/// A sink that keeps nothing (sweeps, gain searches).
+pub struct Discard;
+
+impl RowSink for Discard {
+    fn row(&mut self, _: &LogRow) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A sink that keeps every row in memory: for tests and short diagnostic
+/// runs only (its memory grows with the duration).
+#[derive(Debug, Clone, Default)]
+pub struct Recorder {
     pub rows: Vec<LogRow>,
-    /// Why the run stopped early, if it did (non-finite state, divergence).
-    pub failure: Option<String>,
+}
+
+impl RowSink for Recorder {
+    fn row(&mut self, r: &LogRow) -> Result<()> {
+        self.rows.push(r.clone());
+        Ok(())
+    }
+}
+
+/// Two sinks fed the same rows.
+impl<A: RowSink, B: RowSink> RowSink for (A, B) {
+    fn row(&mut self, r: &LogRow) -> Result<()> {
+        self.0.row(r)?;
+        self.1.row(r)
+    }
+}
+
+/// The outcome of a closed-loop run: what was run, its metrics and its one
+/// verdict, computed online while it ran.
+#[derive(Debug, Clone)]
+pub struct Run {
     pub plant: PlantKind,
     pub controller: String,
+    /// The controller's configuration, as printed.
     pub description: Vec<(String, String)>,
+    pub metrics: Metrics,
+    pub status: RunStatus,
+    /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
+    pub disturbance_bounds: DisturbanceBounds,
+    /// Control instants run (rows of a full log).
+    pub rows: usize,
+}
+
+/// A recorded run (tests, hand-made logs): its rows and why the loop
+/// stopped early, if it did.
+#[derive(Debug, Clone, Default)]
+pub struct RunLog {
+    pub rows: Vec<LogRow>,
+    pub stop: Option<Failure>,
+}
+
+impl Run {
+    /// The run a recorded log describes (hand-made logs in tests, replays),
+    /// judged by the same [`Monitor`] the loop runs online.
+    pub fn replay(setup: &Setup, log: &RunLog) -> Result<Run> {
+        let mut monitor = Monitor::new(setup);
+        for r in &log.rows {
+            monitor.push(r);
+        }
+        let (metrics, status) = monitor.finish(log.stop.clone());
+        let controller = setup.controller()?;
+        Ok(Run {
+            plant: setup.scenario.plant.kind,
+            controller: controller.name(),
+            description: controller.describe(),
+            metrics,
+            status,
+            disturbance_bounds: monitor.disturbance_bounds(),
+            rows: log.rows.len(),
+        })
+    }
 }
 
 /// ‖e‖ beyond which a run is declared diverged (m): no arm here is 10 m long.
 pub const DIVERGED_ERROR: f64 = 10.0;
 
-/// Run the scenario's loop on `plant` with `controller`; `progress` is called
-/// with the fraction done now and then.
+/// Control instants of a run of `sc` (t = 0, h, …, duration).
+pub fn instants(sc: &Scenario) -> usize {
+    (sc.duration / sc.plant.dt).round() as usize + 1
+}
+
+/// Run the scenario's loop on `plant` with `controller`, sending every
+/// control instant to `sink`; `progress` is called with the fraction done
+/// now and then. Errors are the sink's (e.g. the disk filled up).
 pub fn run(
     setup: &Setup,
     plant: &mut dyn Plant,
     controller: &mut dyn Controller,
     kind: PlantKind,
+    sink: &mut dyn RowSink,
     progress: &mut dyn FnMut(f64),
-) -> RunLog {
+) -> Result<Run> {
     let sc = &setup.scenario;
     let h = sc.plant.dt;
-    let steps = (sc.duration / h).round() as usize;
+    let steps = instants(sc) - 1;
     let mut sensor = Sensor::new(&sc.sensor, &setup.plant_model, sc.seed);
     let dist = &setup.disturbances;
-    let mut rows = Vec::with_capacity(steps + 1);
-    let mut failure = None;
+    let mut monitor = Monitor::new(setup);
+    let mut stop = None;
+    let mut rows = 0;
     let report_every = (steps / 100).max(1);
     for k in 0..=steps {
         let t = k as f64 * h;
         let state = plant.state();
         if !state.q.iter().chain(state.qd.iter()).all(|v| v.is_finite()) {
-            failure = Some(format!(
-                "the plant state became non-finite at t = {t:.4} s: the loop diverged"
-            ));
+            stop = Some(Failure::Diverged {
+                t,
+                cause: Divergence::NonFiniteState,
+            });
             break;
         }
         let meas = sensor.measure(plant, &state);
@@ -416,7 +500,7 @@ pub fn run(
         let d_norm = (&tau_d
             + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
         .norm();
-        rows.push(LogRow {
+        let row = LogRow {
             t,
             q: state.q.clone(),
             qd: state.qd.clone(),
@@ -433,18 +517,24 @@ pub fn run(
             s: out.s.clone(),
             tau: out.tau.clone(),
             gamma: out.gamma,
-        });
+        };
+        monitor.push(&row);
+        sink.row(&row)?;
+        rows += 1;
         if !out.tau.iter().all(|v| v.is_finite()) {
-            failure = Some(match controller.fault() {
-                Some(why) => format!("the controller failed at t = {t:.4} s: {why}"),
-                None => format!("the controller's torque became non-finite at t = {t:.4} s"),
+            stop = Some(Failure::Diverged {
+                t,
+                cause: Divergence::NonFiniteTorque {
+                    fault: controller.fault(),
+                },
             });
             break;
         }
         if e_norm >= DIVERGED_ERROR || e_norm.is_nan() {
-            failure = Some(format!(
-                "the task error reached {e_norm:.3e} m at t = {t:.4} s: the loop diverged"
-            ));
+            stop = Some(Failure::Diverged {
+                t,
+                cause: Divergence::ErrorBeyond { error: e_norm },
+            });
             break;
         }
         if k == steps {
@@ -457,27 +547,47 @@ pub fn run(
         }
     }
     progress(1.0);
-    RunLog {
-        rows,
-        failure,
+    let (metrics, status) = monitor.finish(stop);
+    Ok(Run {
         plant: kind,
         controller: controller.name(),
         description: controller.describe(),
-    }
+        metrics,
+        status,
+        disturbance_bounds: monitor.disturbance_bounds(),
+        rows,
+    })
 }
 
-/// Set up and run a scenario on its own plant kind, silently: the one entry
-/// point for tests, comparisons and sweeps.
-pub fn simulate(sc: &Scenario) -> Result<(Setup, RunLog)> {
-    simulate_with(sc, &mut |_| {})
+/// Set up and run a scenario on its own plant kind, silently, keeping no
+/// rows: the entry point for comparisons, sweeps and tests of the verdict.
+pub fn simulate(sc: &Scenario) -> Result<(Setup, Run)> {
+    simulate_with(sc, &mut Discard, &mut |_| {})
 }
 
-/// [`simulate`] with a progress callback (fraction done).
-pub fn simulate_with(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<(Setup, RunLog)> {
+/// [`simulate`] sending each row to `sink`, with a progress callback (fraction done).
+pub fn simulate_with(
+    sc: &Scenario,
+    sink: &mut dyn RowSink,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Setup, Run)> {
     let setup = Setup::new(sc)?;
-    let kind = sc.plant.kind;
+    let run = run_setup(&setup, sink, progress)?;
+    Ok((setup, run))
+}
+
+/// Run a built setup on its scenario's plant kind.
+pub fn run_setup(setup: &Setup, sink: &mut dyn RowSink, progress: &mut dyn FnMut(f64)) -> Result<Run> {
+    let kind = setup.scenario.plant.kind;
     let mut plant = setup.plant(kind)?;
     let mut controller = setup.controller()?;
-    let log = run(&setup, plant.as_mut(), controller.as_mut(), kind, progress);
-    Ok((setup, log))
+    run(setup, plant.as_mut(), controller.as_mut(), kind, sink, progress)
+}
+
+/// [`simulate`], keeping every row (tests; memory grows with the duration).
+pub fn record(sc: &Scenario) -> Result<(Setup, Run, RunLog)> {
+    let mut rec = Recorder::default();
+    let (setup, run) = simulate_with(sc, &mut rec, &mut |_| {})?;
+    let stop = run.status.divergence().cloned();
+    Ok((setup, run, RunLog { rows: rec.rows, stop }))
 }

@@ -1,8 +1,9 @@
 //! Simulation loops: [`closed_loop`] (a scenario: plant, sensor, controller),
 //! [`open_loop`] (both plants under one torque sequence), the [`sensor`], and
-//! the [`status`] of a finished run.
+//! what a finished run measured: its [`metrics`] and its one [`status`].
 
 pub mod closed_loop;
+pub mod metrics;
 pub mod open_loop;
 pub mod sensor;
 pub mod status;

@@ -13,9 +13,9 @@
 //!
 //! ρ ≥ 1 (eq. 10) never gets this far: `Setup::new` refuses it.
 
-use super::closed_loop::{RunLog, Setup};
-use crate::report::run_report::{EPSILONS, convergence_time};
-use serde::Serialize;
+use super::closed_loop::{LogRow, RunLog, Setup};
+use super::metrics::{EPSILONS, Metrics, MetricsMeter, STEADY_FROM};
+use serde::{Serialize, Serializer};
 use std::fmt;
 
 /// Sliding is only watched from this time on (s): the first step kicks s
@@ -29,12 +29,31 @@ pub const T_PERSIST: f64 = 0.02;
 /// The error level below which a run must settle to count as converged (m).
 pub const CONVERGED: f64 = EPSILONS[0];
 
-/// One way a run failed.
+/// Why the loop itself stopped before the end (DESIGN §7: the loop detects
+/// non-finite state and stops with the time and the cause).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "cause", rename_all = "snake_case")]
+pub enum Divergence {
+    /// q or q̇ of the plant became NaN or infinite.
+    NonFiniteState,
+    /// The controller's torque became non-finite; `fault` is the controller's
+    /// own explanation, when it has one.
+    NonFiniteTorque { fault: Option<String> },
+    /// ‖e‖ reached `error` (m), at or beyond [`super::closed_loop::DIVERGED_ERROR`].
+    ErrorBeyond { error: f64 },
+}
+
+/// One way a run failed. New ways (a joint stop hit, a contact) are new
+/// variants here, with their [`Failure::headline`] and [`Failure::label`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Failure {
-    /// The loop stopped (its own message).
-    Loop { message: String },
+    /// The loop stopped at `t` (s) because it diverged.
+    Diverged {
+        t: f64,
+        #[serde(flatten)]
+        cause: Divergence,
+    },
     /// ‖s‖ left its band at `t` (s) and stayed out for `T_PERSIST` (see
     /// [`sliding_lost`]); when that was established, ‖s‖ = `s_norm` (m/s²)
     /// against the band `band` (m/s²).
@@ -48,101 +67,269 @@ pub enum Failure {
         limit: f64,
         gamma: f64,
     },
-    /// ‖e‖ never stayed below [`CONVERGED`]; `final_error` (m) at the end,
-    /// `gamma_max` (m/s³) the largest switching gain, `band_max` (m/s²) the
-    /// widest band of s.
+    /// ‖e‖ never stayed below [`CONVERGED`]; `final_error` (m) at the end
+    /// `t_end` (s), `gamma_max` (m/s³) the largest switching gain, `band_max`
+    /// (m/s²) the widest band of s.
     NoConvergence {
+        t_end: f64,
         final_error: f64,
         gamma_max: f64,
         band_max: f64,
     },
 }
 
+impl Failure {
+    /// A one-word label for tables: diverged, sliding lost, effort limit, no convergence.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Failure::Diverged { .. } => "diverged",
+            Failure::SlidingLost { .. } => "sliding lost",
+            Failure::Effort { .. } => "effort limit",
+            Failure::NoConvergence { .. } => "no convergence",
+        }
+    }
+
+    /// What happened and when, in a few words (the robustness table's status).
+    pub fn headline(&self) -> String {
+        match self {
+            Failure::Diverged { t, cause } => match cause {
+                Divergence::NonFiniteState => {
+                    format!("diverged at t = {t:.4} s (non-finite plant state)")
+                }
+                Divergence::NonFiniteTorque { .. } => {
+                    format!("diverged at t = {t:.4} s (non-finite torque)")
+                }
+                Divergence::ErrorBeyond { error } => {
+                    format!("diverged at t = {t:.4} s (‖e‖ = {error:.3e} m)")
+                }
+            },
+            Failure::SlidingLost { t, .. } => format!("sliding lost at t = {t:.3} s"),
+            Failure::Effort { t, .. } => format!("torque beyond the actuator at t = {t:.3} s"),
+            Failure::NoConvergence { .. } => "no convergence".into(),
+        }
+    }
+}
+
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let head = self.headline();
         match self {
-            Failure::Loop { message } => write!(f, "{message}"),
-            Failure::SlidingLost { t, s_norm, band } => write!(
+            Failure::Diverged { cause, .. } => match cause {
+                Divergence::NonFiniteState => {
+                    write!(f, "{head}: the plant state became non-finite, the loop diverged")
+                }
+                Divergence::NonFiniteTorque { fault: Some(why) } => {
+                    write!(f, "{head}: the controller failed: {why}")
+                }
+                Divergence::NonFiniteTorque { fault: None } => {
+                    write!(f, "{head}: the controller's torque became non-finite")
+                }
+                Divergence::ErrorBeyond { .. } => write!(
+                    f,
+                    "{head}: the task error reached {} m, the loop diverged",
+                    super::closed_loop::DIVERGED_ERROR
+                ),
+            },
+            Failure::SlidingLost { s_norm, band, .. } => write!(
                 f,
-                "sliding lost at t = {t:.3} s: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1?",
+                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1?",
                 T_PERSIST * 1e3
             ),
             Failure::Effort {
-                t,
                 joint,
                 tau,
                 limit,
                 gamma,
+                ..
             } => write!(
                 f,
-                "torque beyond the actuator at t = {t:.3} s: |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
+                "{head}: |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
+            ),
+            Failure::NoConvergence {
+                t_end, final_error, ..
+            } if *t_end < STEADY_FROM => write!(
+                f,
+                "{head}: the run ended at t = {t_end} s with ‖e‖ = {final_error:.3e} m, before the error settled below {CONVERGED:e} m: the run is too short to judge; lengthen duration (error floors are measured from {STEADY_FROM} s on)"
             ),
             Failure::NoConvergence {
                 final_error,
                 gamma_max,
                 band_max,
+                ..
             } => write!(
                 f,
-                "no convergence: ‖e‖ never stayed below {CONVERGED:e} m (‖e‖ = {final_error:.3e} m at the end) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²) — a disturbance bound too large for the gains at this period?"
+                "{head}: ‖e‖ never stayed below {CONVERGED:e} m (‖e‖ = {final_error:.3e} m at the end) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
             ),
         }
     }
 }
 
-/// The verdict on one run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The verdict on one run, computed once (by [`Monitor::finish`]) and read
+/// by every report, table, CSV and the exit code: ok when `failures` is
+/// empty. In JSON: `{"status": "ok" | "failed", "reason": "…", "failures": […]}`.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RunStatus {
+    /// Every way the run failed, in order: divergence, sliding, effort, convergence.
     pub failures: Vec<Failure>,
 }
 
+impl Serialize for RunStatus {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("RunStatus", 3)?;
+        st.serialize_field("status", self.word())?;
+        st.serialize_field("reason", &self.reason())?;
+        st.serialize_field("failures", &self.failures)?;
+        st.end()
+    }
+}
+
 impl RunStatus {
-    /// Examine a finished run.
+    pub const OK: RunStatus = RunStatus { failures: Vec::new() };
+
+    /// Examine a recorded run (the same [`Monitor`] the loop runs online).
     pub fn of(setup: &Setup, log: &RunLog) -> RunStatus {
-        let mut failures = Vec::new();
-        if let Some(m) = &log.failure {
-            failures.push(Failure::Loop { message: m.clone() });
+        let mut m = Monitor::new(setup);
+        for r in &log.rows {
+            m.push(r);
         }
-        failures.extend(sliding_lost(setup, log));
-        failures.extend(effort_exceeded(setup, log));
-        // Non-convergence is a failure of the finite-time law (it promises
-        // convergence); an asymptotic baseline's floor is just its result.
-        if let (true, Some(band)) = (failures.is_empty(), Band::of(setup)) {
-            let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
-            let e: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
-            if !t.is_empty() && convergence_time(&t, &e, CONVERGED).is_none() {
-                failures.push(Failure::NoConvergence {
-                    final_error: *e.last().expect("rows"),
-                    gamma_max: log.rows.iter().map(|r| r.gamma).fold(0.0, f64::max),
-                    band_max: log.rows.iter().map(|r| band.at(r.gamma)).fold(0.0, f64::max),
-                });
-            }
-        }
-        RunStatus { failures }
+        m.finish(log.stop.clone()).1
     }
 
     pub fn is_ok(&self) -> bool {
         self.failures.is_empty()
     }
 
-    /// "ok", or "failed: …" with every failure, for summary.json and tables.
+    /// The loop's own failure (divergence), if it stopped early.
+    pub fn divergence(&self) -> Option<&Failure> {
+        self.failures
+            .iter()
+            .find(|f| matches!(f, Failure::Diverged { .. }))
+    }
+
+    /// "ok" or "failed".
+    pub fn word(&self) -> &'static str {
+        if self.is_ok() { "ok" } else { "failed" }
+    }
+
+    /// Every failure, "; "-separated ("" when ok).
+    pub fn reason(&self) -> String {
+        let parts: Vec<String> = self.failures.iter().map(|f| f.to_string()).collect();
+        parts.join("; ")
+    }
+
+    /// "ok", or "failed: …" with every failure, for the terminal.
     pub fn text(&self) -> String {
         if self.is_ok() {
             "ok".into()
         } else {
-            let parts: Vec<String> = self.failures.iter().map(|f| f.to_string()).collect();
-            format!("failed: {}", parts.join("; "))
+            format!("failed: {}", self.reason())
         }
     }
 
-    /// A one-word label for tables: ok, failed, sliding lost, effort, no convergence.
+    /// A one-word label for tables: ok, or the first failure's label.
     pub fn label(&self) -> &'static str {
-        match self.failures.first() {
-            None => "ok",
-            Some(Failure::Loop { .. }) => "failed",
-            Some(Failure::SlidingLost { .. }) => "sliding lost",
-            Some(Failure::Effort { .. }) => "effort limit",
-            Some(Failure::NoConvergence { .. }) => "no convergence",
+        self.failures.first().map_or("ok", Failure::label)
+    }
+}
+
+/// The online judge of a run: fed every control instant by the loop, it
+/// holds the [`MetricsMeter`] and the sliding-loss detector, and gives the
+/// run's metrics and its one [`RunStatus`] at the end.
+pub struct Monitor {
+    metrics: MetricsMeter,
+    band: Option<Band>,
+    /// Instants out of the band that make a loss (T_PERSIST at this period).
+    need: usize,
+    /// Start of the current excursion of ‖s‖ out of its band (s), and its instants from T_REACH on.
+    excursion: Option<f64>,
+    watched: usize,
+    sliding: Option<Failure>,
+    joint_names: Vec<String>,
+    gamma_max: f64,
+    band_max: f64,
+    final_error: f64,
+}
+
+impl Monitor {
+    pub fn new(setup: &Setup) -> Monitor {
+        let h = setup.scenario.plant.dt;
+        let links = &setup.plant_model.chain.links;
+        Monitor {
+            metrics: MetricsMeter::new(h, links.iter().map(|l| l.joint.effort).collect()),
+            band: Band::of(setup),
+            // Instants spanning T_PERSIST (the 1e-9 keeps 0.02/0.001 from rounding up to 21).
+            need: (T_PERSIST / h - 1e-9).ceil() as usize + 1,
+            excursion: None,
+            watched: 0,
+            sliding: None,
+            joint_names: links.iter().map(|l| l.joint.name.clone()).collect(),
+            gamma_max: 0.0,
+            band_max: 0.0,
+            final_error: f64::NAN,
         }
+    }
+
+    /// Fold in one control instant.
+    pub fn push(&mut self, r: &LogRow) {
+        self.metrics.push(r);
+        self.final_error = r.e.norm();
+        self.gamma_max = self.gamma_max.max(r.gamma);
+        let Some(band) = self.band else { return };
+        self.band_max = self.band_max.max(band.at(r.gamma));
+        if self.sliding.is_some() {
+            return;
+        }
+        // The detector of [`sliding_lost`].
+        if r.s.norm() > band.at(r.gamma) {
+            let first = *self.excursion.get_or_insert(r.t);
+            if r.t >= T_REACH - 1e-12 {
+                self.watched += 1;
+                if self.watched == self.need {
+                    self.sliding = Some(Failure::SlidingLost {
+                        t: first,
+                        s_norm: r.s.norm(),
+                        band: band.at(r.gamma),
+                    });
+                }
+            }
+        } else {
+            self.excursion = None;
+            self.watched = 0;
+        }
+    }
+
+    /// The metrics and the status; `stop` is the loop's divergence, if it stopped early.
+    pub fn finish(&self, stop: Option<Failure>) -> (Metrics, RunStatus) {
+        let metrics = self.metrics.finish(stop.is_some());
+        let mut failures: Vec<Failure> = stop.into_iter().collect();
+        failures.extend(self.sliding.clone());
+        if let Some(x) = self.metrics.effort_excess() {
+            failures.push(Failure::Effort {
+                t: x.t,
+                joint: self.joint_names[x.joint].clone(),
+                tau: x.tau,
+                limit: x.limit,
+                gamma: x.gamma,
+            });
+        }
+        // Non-convergence is a failure of the finite-time law (it promises
+        // convergence); an asymptotic baseline's floor is just its result.
+        let converged = self.metrics.clocks()[0].time().is_some();
+        if failures.is_empty() && self.band.is_some() && self.final_error.is_finite() && !converged {
+            failures.push(Failure::NoConvergence {
+                t_end: metrics.final_time,
+                final_error: self.final_error,
+                gamma_max: self.gamma_max,
+                band_max: self.band_max,
+            });
+        }
+        (metrics, RunStatus { failures })
+    }
+
+    /// The largest stated disturbance bounds and true ‖D‖ so far.
+    pub fn disturbance_bounds(&self) -> super::metrics::DisturbanceBounds {
+        self.metrics.disturbance_bounds()
     }
 }
 
@@ -198,54 +385,10 @@ impl Band {
 /// switching authority pushes s out and keeps it out. The converse does not
 /// hold: an understated bound that the conservative W of eq. (9) still
 /// covers goes unnoticed, as it should — sliding then did not fail.
-pub fn sliding_lost(setup: &Setup, log: &RunLog) -> Option<Failure> {
-    let band = Band::of(setup)?;
-    let h = setup.scenario.plant.dt;
-    // Instants spanning T_PERSIST (the 1e-9 keeps 0.02/0.001 from rounding up to 21).
-    let need = (T_PERSIST / h - 1e-9).ceil() as usize + 1;
-    // `start`: first row of the current excursion; `watched`: its rows from T_REACH on.
-    let mut start = None;
-    let mut watched = 0usize;
-    for (k, r) in log.rows.iter().enumerate() {
-        if r.s.norm() > band.at(r.gamma) {
-            let first = *start.get_or_insert(k);
-            if r.t >= T_REACH - 1e-12 {
-                watched += 1;
-                if watched == need {
-                    let f = &log.rows[first];
-                    return Some(Failure::SlidingLost {
-                        t: f.t,
-                        s_norm: r.s.norm(),
-                        band: band.at(r.gamma),
-                    });
-                }
-            }
-        } else {
-            start = None;
-            watched = 0;
-        }
+pub fn sliding_lost(setup: &Setup, rows: &[LogRow]) -> Option<Failure> {
+    let mut m = Monitor::new(setup);
+    for r in rows {
+        m.push(r);
     }
-    None
-}
-
-/// The first control instant at which a commanded joint torque exceeds the
-/// joint's URDF effort limit (joints without a limit are not checked).
-pub fn effort_exceeded(setup: &Setup, log: &RunLog) -> Option<Failure> {
-    let links = &setup.plant_model.chain.links;
-    for r in &log.rows {
-        for (k, l) in links.iter().enumerate() {
-            if let Some(limit) = l.joint.effort
-                && r.tau[k].abs() > limit
-            {
-                return Some(Failure::Effort {
-                    t: r.t,
-                    joint: l.joint.name.clone(),
-                    tau: r.tau[k].abs(),
-                    limit,
-                    gamma: r.gamma,
-                });
-            }
-        }
-    }
-    None
+    m.sliding
 }

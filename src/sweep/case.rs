@@ -1,77 +1,11 @@
 //! One case of a sweep: build its scenario, run the closed loop silently
 //! (no files), and keep only its summary metrics.
 
+use super::outcome::Outcome;
 use super::spec::{Case, SweepSpec, cell};
 use crate::error::Error;
-use crate::report::run_report::{EPSILONS, Metrics, eps_key};
 use crate::scenario::Scenario;
 use crate::sim::closed_loop;
-
-/// The metric columns of the CSV, in order.
-pub fn metric_columns() -> Vec<String> {
-    EPSILONS
-        .iter()
-        .map(|&e| format!("convergence_time_{}", eps_key(e)))
-        .chain(
-            [
-                "max_error_after_2s",
-                "rms_error_after_2s",
-                "max_abs_tau",
-                "dtau_ratio",
-            ]
-            .map(String::from),
-        )
-        .collect()
-}
-
-/// Which metric columns are convergence times (an empty cell there means
-/// "never", i.e. +∞; elsewhere it means "undefined").
-pub fn is_time_column(name: &str) -> bool {
-    name.starts_with("convergence_time_")
-}
-
-/// The result of one run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    /// One value per [`metric_columns`] entry; None = never (times) or undefined.
-    pub metrics: Vec<Option<f64>>,
-    /// None = ok; otherwise why the case failed (set-up refused, or the run stopped).
-    pub failure: Option<String>,
-}
-
-impl Outcome {
-    pub fn ok(&self) -> bool {
-        self.failure.is_none()
-    }
-
-    fn failed(reason: String) -> Outcome {
-        Outcome {
-            metrics: vec![None; metric_columns().len()],
-            failure: Some(reason),
-        }
-    }
-
-    fn of(m: &Metrics, failure: Option<String>) -> Outcome {
-        let finite = |v: f64| v.is_finite().then_some(v);
-        let mut metrics: Vec<Option<f64>> = EPSILONS
-            .iter()
-            .map(|&e| m.convergence_time.get(&eps_key(e)).copied().flatten())
-            .collect();
-        metrics.extend([
-            finite(m.max_error_after_2s),
-            finite(m.rms_error_after_2s),
-            finite(m.max_abs_tau),
-            finite(m.dtau_ratio),
-        ]);
-        Outcome { metrics, failure }
-    }
-
-    /// The value of a metric column by name.
-    pub fn metric(&self, name: &str) -> Option<f64> {
-        let k = metric_columns().iter().position(|c| c == name)?;
-        self.metrics[k]
-    }
-}
 
 /// An error as one line of text (for the CSV's reason column).
 pub fn one_line(e: &Error) -> String {
@@ -99,7 +33,7 @@ pub fn run_scenario(sc: Result<Scenario, Error>) -> Outcome {
             Outcome::failed(format!("internal error (panic): {msg}").replace(['\n', '\r'], " "))
         }
         Ok(Err(e)) => Outcome::failed(one_line(&e)),
-        Ok(Ok((_, log))) => Outcome::of(&Metrics::of(&log, sc.plant.dt), log.failure.clone()),
+        Ok(Ok((_, run))) => Outcome::of(&run),
     }
 }
 

@@ -17,7 +17,9 @@
 
 pub mod bisect;
 pub mod case;
+pub mod criterion;
 pub mod csvfile;
+pub mod outcome;
 pub mod spec;
 pub mod summary;
 pub mod tpath;

@@ -7,7 +7,8 @@
 //! own schema when the spec is loaded, so a misspelt path or a value of the
 //! wrong type is refused before any case runs.
 
-use super::bisect::Criterion;
+use super::criterion::Criterion;
+use super::outcome::metric_columns;
 use super::tpath::{TomlPath, type_name};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
@@ -319,7 +320,7 @@ impl SweepSpec {
             .iter()
             .chain(STATUS_COLUMNS.iter())
             .map(|s| s.to_string())
-            .chain(super::case::metric_columns())
+            .chain(metric_columns())
             .collect();
         for (k, inp) in f.inputs.into_iter().enumerate() {
             let field = format!("inputs[{k}]");
@@ -363,7 +364,7 @@ impl SweepSpec {
                         p,
                         format!(
                             "write METRIC OP NUMBER or status == ok; metrics: {}",
-                            super::case::metric_columns().join(", ")
+                            metric_columns().join(", ")
                         ),
                     )
                 })?;
@@ -439,7 +440,7 @@ impl SweepSpec {
             .iter()
             .map(|s| s.to_string())
             .chain(self.inputs.iter().map(|i| i.name.clone()))
-            .chain(super::case::metric_columns())
+            .chain(metric_columns())
             .chain(STATUS_COLUMNS.iter().map(|s| s.to_string()))
             .collect()
     }

@@ -3,7 +3,7 @@
 //! (`<csv stem>_histograms.svg`) and each metric against each input
 //! (`<csv stem>_scatter.svg`), all computed from the finished CSV's rows.
 
-use super::case::{is_time_column, metric_columns};
+use super::outcome::{is_time_column, metric_columns};
 use super::spec::{Distribution, INDEX_COLUMNS, SweepSpec, cell};
 use crate::error::Result;
 use crate::report::output::write_file;

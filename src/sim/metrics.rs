@@ -1,0 +1,377 @@
+//! The metrics of a closed-loop run (DESIGN §5), computed **online**: each
+//! logged control instant is folded into a [`MetricsMeter`] as the loop runs,
+//! so a run of any duration holds a fixed, small state (no rows are kept).
+//! [`Metrics::of_rows`] folds a recorded log the same way (tests, hand-made logs).
+
+use super::closed_loop::LogRow;
+use serde::Serialize;
+
+/// Error levels of the convergence times T(ε) (m).
+pub const EPSILONS: [f64; 3] = [1e-3, 1e-4, 1e-5];
+/// Start of the steady-state window for the error floor (s).
+pub const STEADY_FROM: f64 = 2.0;
+/// Start of the window for torque steps (s): after the initial transient.
+pub const DTAU_FROM: f64 = 0.5;
+
+/// T(ε) for each ε of [`EPSILONS`]: the first time after which ‖e‖ stays
+/// below ε (s); `None` if it never does, or if the loop stopped early.
+/// In JSON: `{"1e-3": …, "1e-4": …, "1e-5": …}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ConvergenceTimes {
+    #[serde(rename = "1e-3")]
+    pub below_1e_3: Option<f64>,
+    #[serde(rename = "1e-4")]
+    pub below_1e_4: Option<f64>,
+    #[serde(rename = "1e-5")]
+    pub below_1e_5: Option<f64>,
+}
+
+impl ConvergenceTimes {
+    /// (ε, T(ε)) in the order of [`EPSILONS`].
+    pub fn all(&self) -> [(f64, Option<f64>); 3] {
+        [
+            (EPSILONS[0], self.below_1e_3),
+            (EPSILONS[1], self.below_1e_4),
+            (EPSILONS[2], self.below_1e_5),
+        ]
+    }
+
+    fn from_array(t: [Option<f64>; 3]) -> ConvergenceTimes {
+        ConvergenceTimes {
+            below_1e_3: t[0],
+            below_1e_4: t[1],
+            below_1e_5: t[2],
+        }
+    }
+}
+
+/// ε as text for labels: "1e-3".
+pub fn eps_label(eps: f64) -> String {
+    format!("{eps:e}")
+}
+
+/// The online form of T(ε): fed ‖e‖ instant by instant, it remembers the
+/// first instant after the last one at which ‖e‖ ≥ ε (or was NaN).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConvergenceClock {
+    pub level: f64,
+    since: Option<f64>,
+}
+
+impl ConvergenceClock {
+    pub fn new(level: f64) -> ConvergenceClock {
+        ConvergenceClock { level, since: None }
+    }
+
+    pub fn push(&mut self, t: f64, norm: f64) {
+        if norm >= self.level || norm.is_nan() {
+            self.since = None;
+        } else if self.since.is_none() {
+            self.since = Some(t);
+        }
+    }
+
+    /// T(level) so far: None while ‖e‖ was at or above the level at the last instant.
+    pub fn time(&self) -> Option<f64> {
+        self.since
+    }
+}
+
+/// First time after which `norms` (sampled at `t`) stays below `eps`.
+pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
+    let mut c = ConvergenceClock::new(eps);
+    for (&t, &v) in t.iter().zip(norms) {
+        c.push(t, v);
+    }
+    c.time()
+}
+
+/// The first instant at which some |τ_i| exceeded its joint's effort limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffortExcess {
+    pub t: f64,
+    /// Index of the joint.
+    pub joint: usize,
+    /// |τ_i| then (N·m | N); NaN counts as beyond any limit.
+    pub tau: f64,
+    pub limit: f64,
+    /// The switching gain then (m/s³).
+    pub gamma: f64,
+}
+
+/// The metrics of one run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    pub convergence_time: ConvergenceTimes,
+    /// max ‖e‖ over [2 s, end] (m); NaN when the run ended before 2 s.
+    pub max_error_after_2s: f64,
+    /// RMS ‖e‖ over [2 s, end] (m).
+    pub rms_error_after_2s: f64,
+    /// max over joints and time of |τ| (N·m | N).
+    pub max_abs_tau: f64,
+    /// max over joints and steps after 0.5 s of |τ_{k+1} − τ_k| (N·m | N).
+    pub max_abs_dtau_after_0_5s: f64,
+    /// max |Δτ| / max |τ|.
+    pub dtau_ratio: f64,
+    /// Σ_k ‖τ_{k+1} − τ_k‖₁ (N·m | N): total variation of the torque.
+    pub torque_total_variation: f64,
+    /// ∫ ‖τ‖² dt (N²·m²·s).
+    pub control_effort: f64,
+    /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
+    pub rms_tau: f64,
+    /// max over joints and time of |τ_i| / effort_i, the URDF effort limits
+    /// (joints without one are skipped); None when no limit is known.
+    pub max_effort_ratio: Option<f64>,
+    /// The first time some |τ_i| exceeded its joint's effort limit (s).
+    pub effort_exceeded_at: Option<f64>,
+    /// The run's final time (s) — less than the duration if it failed.
+    pub final_time: f64,
+}
+
+/// max over the run of α0, α1 (the stated bounds) and of the true ‖D‖.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct DisturbanceBounds {
+    pub alpha0_max: f64,
+    pub alpha1_max: f64,
+    pub d_norm_max: f64,
+}
+
+/// The running state of [`Metrics`]: O(joints) numbers, whatever the duration.
+#[derive(Debug, Clone)]
+pub struct MetricsMeter {
+    dt: f64,
+    /// Effort limit of each joint (N·m | N), if the URDF gives one.
+    effort: Vec<Option<f64>>,
+    clocks: [ConvergenceClock; 3],
+    steady_max: f64,
+    steady_sq: f64,
+    steady_n: usize,
+    max_abs_tau: f64,
+    prev_tau: Vec<f64>,
+    max_dtau: f64,
+    tv: f64,
+    control_effort: f64,
+    tau_sq: f64,
+    rows: usize,
+    max_effort_ratio: Option<f64>,
+    excess: Option<EffortExcess>,
+    final_time: f64,
+    disturbance: DisturbanceBounds,
+}
+
+impl MetricsMeter {
+    /// `dt` the control period (s); `effort[i]` joint i's effort limit, if any.
+    pub fn new(dt: f64, effort: Vec<Option<f64>>) -> MetricsMeter {
+        MetricsMeter {
+            dt,
+            effort,
+            clocks: EPSILONS.map(ConvergenceClock::new),
+            steady_max: f64::NAN,
+            steady_sq: 0.0,
+            steady_n: 0,
+            max_abs_tau: 0.0,
+            prev_tau: Vec::new(),
+            max_dtau: 0.0,
+            tv: 0.0,
+            control_effort: 0.0,
+            tau_sq: 0.0,
+            rows: 0,
+            max_effort_ratio: None,
+            excess: None,
+            final_time: 0.0,
+            disturbance: DisturbanceBounds {
+                alpha0_max: 0.0,
+                alpha1_max: 0.0,
+                d_norm_max: 0.0,
+            },
+        }
+    }
+
+    /// Fold in one control instant.
+    pub fn push(&mut self, r: &LogRow) {
+        let e = r.e.norm();
+        for c in &mut self.clocks {
+            c.push(r.t, e);
+        }
+        if r.t >= STEADY_FROM - 1e-12 {
+            // f64::max skips NaN, as the floor always has.
+            self.steady_max = self.steady_max.max(e);
+            self.steady_sq += e * e;
+            self.steady_n += 1;
+        }
+        // NaN-propagating: a run whose torque went non-finite has no max |τ|.
+        for v in r.tau.iter() {
+            self.max_abs_tau = if self.max_abs_tau.is_nan() || v.is_nan() {
+                f64::NAN
+            } else {
+                self.max_abs_tau.max(v.abs())
+            };
+        }
+        if self.rows > 0 {
+            let (mut l1, mut amax) = (0.0, 0.0f64);
+            for (a, b) in r.tau.iter().zip(&self.prev_tau) {
+                let d = (a - b).abs();
+                l1 += d;
+                amax = amax.max(d);
+            }
+            self.tv += l1;
+            if r.t >= DTAU_FROM {
+                self.max_dtau = self.max_dtau.max(amax);
+            }
+        }
+        self.prev_tau.clear();
+        self.prev_tau.extend(r.tau.iter());
+        let sq = r.tau.norm_squared();
+        self.control_effort += sq * self.dt;
+        self.tau_sq += sq;
+        for (i, (tau, limit)) in r.tau.iter().zip(&self.effort).enumerate() {
+            if let Some(limit) = *limit {
+                let ratio = tau.abs() / limit;
+                // NaN torques count as beyond the limit.
+                let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
+                self.max_effort_ratio = Some(self.max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
+                if ratio > 1.0 && self.excess.is_none() {
+                    self.excess = Some(EffortExcess {
+                        t: r.t,
+                        joint: i,
+                        tau: tau.abs(),
+                        limit,
+                        gamma: r.gamma,
+                    });
+                }
+            }
+        }
+        let d = &mut self.disturbance;
+        d.alpha0_max = d.alpha0_max.max(r.alpha0);
+        d.alpha1_max = d.alpha1_max.max(r.alpha1);
+        d.d_norm_max = d.d_norm_max.max(r.d_norm);
+        self.rows += 1;
+        self.final_time = r.t;
+    }
+
+    /// T(ε) of the instants so far, for each ε of [`EPSILONS`].
+    pub fn clocks(&self) -> &[ConvergenceClock; 3] {
+        &self.clocks
+    }
+
+    /// The first torque beyond an effort limit, if any.
+    pub fn effort_excess(&self) -> Option<&EffortExcess> {
+        self.excess.as_ref()
+    }
+
+    pub fn disturbance_bounds(&self) -> DisturbanceBounds {
+        self.disturbance
+    }
+
+    /// The metrics; `stopped` = the loop ended early (then no T(ε): the error
+    /// did not stay anywhere, the run ended).
+    pub fn finish(&self, stopped: bool) -> Metrics {
+        let times = self.clocks.map(|c| if stopped { None } else { c.time() });
+        Metrics {
+            convergence_time: ConvergenceTimes::from_array(times),
+            max_error_after_2s: self.steady_max,
+            rms_error_after_2s: (self.steady_sq / self.steady_n as f64).sqrt(),
+            max_abs_tau: self.max_abs_tau,
+            max_abs_dtau_after_0_5s: self.max_dtau,
+            dtau_ratio: self.max_dtau / self.max_abs_tau,
+            torque_total_variation: self.tv,
+            control_effort: self.control_effort,
+            rms_tau: (self.tau_sq / self.rows as f64).sqrt(),
+            max_effort_ratio: self.max_effort_ratio,
+            effort_exceeded_at: self.excess.as_ref().map(|x| x.t),
+            final_time: self.final_time,
+        }
+    }
+}
+
+impl Metrics {
+    /// The metrics of recorded rows (`effort[i]` joint i's limit, if any).
+    pub fn of_rows(rows: &[LogRow], dt: f64, effort: &[Option<f64>], stopped: bool) -> Metrics {
+        let mut m = MetricsMeter::new(dt, effort.to_vec());
+        for r in rows {
+            m.push(r);
+        }
+        m.finish(stopped)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    fn rows(taus: &[[f64; 2]]) -> Vec<LogRow> {
+        let v = |x: &[f64]| DVector::from_row_slice(x);
+        taus.iter()
+            .enumerate()
+            .map(|(k, tau)| LogRow {
+                t: k as f64 * 0.5,
+                q: v(&[0.0, 0.0]),
+                qd: v(&[0.0, 0.0]),
+                qdd: v(&[0.0, 0.0]),
+                q_meas: v(&[0.0, 0.0]),
+                qd_meas: v(&[0.0, 0.0]),
+                qdd_meas: v(&[0.0, 0.0]),
+                alpha0: 0.0,
+                alpha1: 0.0,
+                d_norm: 0.0,
+                p: v(&[0.0, 0.0]),
+                pd: v(&[0.0, 0.0]),
+                e: v(&[0.0, 0.0]),
+                s: v(&[0.0, 0.0]),
+                tau: v(tau),
+                gamma: 0.0,
+            })
+            .collect()
+    }
+
+    /// RMS torque, total variation, torque steps and the effort check, by
+    /// hand: limits 60 and 30 N·m, rows 0.5 s apart.
+    #[test]
+    fn torque_metrics_and_effort_limits_by_hand() {
+        let limits = [Some(60.0), Some(30.0)];
+        let r = rows(&[[3.0, 4.0], [0.0, 0.0], [30.0, 31.0]]);
+        let m = Metrics::of_rows(&r, 0.5, &limits, false);
+        assert!((m.rms_tau - ((25.0 + 0.0 + 900.0 + 961.0) / 3.0f64).sqrt()).abs() < 1e-12);
+        assert!((m.control_effort - 0.5 * (25.0 + 1861.0)).abs() < 1e-12);
+        assert_eq!(m.torque_total_variation, 7.0 + 61.0);
+        // Steps at t = 0.5 (|Δτ| = 4) and t = 1.0 (31) are both from 0.5 s on.
+        assert_eq!(m.max_abs_dtau_after_0_5s, 31.0);
+        assert_eq!(m.max_effort_ratio, Some(31.0 / 30.0));
+        assert_eq!(m.effort_exceeded_at, Some(1.0));
+        let ok = Metrics::of_rows(&rows(&[[59.0, -29.0]]), 0.5, &limits, false);
+        assert_eq!(
+            (ok.max_effort_ratio, ok.effort_exceeded_at),
+            (Some(59.0 / 60.0), None)
+        );
+        // A NaN torque is beyond any limit; no limits known: no ratio.
+        let nan = Metrics::of_rows(&rows(&[[f64::NAN, 0.0]]), 0.5, &limits, false);
+        assert_eq!(nan.effort_exceeded_at, Some(0.0));
+        assert!(nan.max_abs_tau.is_nan());
+        assert_eq!(Metrics::of_rows(&r, 0.5, &[], false).max_effort_ratio, None);
+    }
+
+    /// The online clock against the definition read off the whole series:
+    /// T(ε) = t after the last sample ≥ ε.
+    #[test]
+    fn convergence_clock_matches_the_definition() {
+        let t: Vec<f64> = (0..8).map(|k| k as f64).collect();
+        let e = [5.0, 0.5, 2.0, 0.5, 0.4, f64::NAN, 0.3, 0.2];
+        for (eps, want) in [
+            (1.0, Some(6.0)),
+            (0.25, Some(7.0)),
+            (0.1, None),
+            (10.0, Some(6.0)),
+        ] {
+            // Definition: the sample after the last violation (NaN violates).
+            let last_bad = e.iter().rposition(|&v| v >= eps || v.is_nan());
+            let def = match last_bad {
+                None => Some(t[0]),
+                Some(k) => t.get(k + 1).copied(),
+            };
+            assert_eq!(convergence_time(&t, &e, eps), def, "ε = {eps}");
+            assert_eq!(def, want, "ε = {eps}");
+        }
+        assert_eq!(convergence_time(&t, &[0.0; 8], 1.0), Some(0.0));
+    }
+}
