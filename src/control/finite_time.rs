@@ -239,7 +239,14 @@ impl Controller for FiniteTimeController {
             ),
             ("eta (m/s³)".into(), format!("{}", c.eta)),
             ("period h (s)".into(), format!("{}", c.period)),
-            ("F̂".into(), format!("{:?}", c.f_hat)),
+            (
+                "F̂".into(),
+                // As the scenario writes it (controller.f_hat).
+                match c.f_hat {
+                    FHatMode::ModelBased => "model_based: F_model(q, q̇, q̈)".into(),
+                    FHatMode::ModelFree => "model_free: 0".into(),
+                },
+            ),
             (
                 "M̂".into(),
                 match c.m_hat {

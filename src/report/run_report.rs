@@ -294,13 +294,19 @@ fn round4(v: f64) -> f64 {
     (v * 1e4).round() / 1e4
 }
 
-/// Width of the label column of the terminal table (characters, not bytes:
-/// labels such as ‖e‖ and Δτ have multi-byte characters).
+/// Width of the label column of the terminal table, in terminal columns.
 const LABEL: usize = 36;
 
-/// One line of the terminal table: the label padded to [`LABEL`] characters.
+/// Terminal columns of `text`: its characters, less the combining marks
+/// (U+0300–U+036F) that sit on the one before (the hat of F̂ and M̂).
+fn columns(text: &str) -> usize {
+    text.chars().filter(|c| !('\u{300}'..='\u{36f}').contains(c)).count()
+}
+
+/// One line of the terminal table: the label padded to [`LABEL`] columns.
 fn line(label: &str, value: &str) -> String {
-    format!("  {label:<LABEL$} {value}\n")
+    let pad = LABEL.saturating_sub(columns(label));
+    format!("  {label}{:pad$} {value}\n", "")
 }
 
 /// The short terminal table of a run.
@@ -375,12 +381,14 @@ mod tests {
         assert!(w.contains("ρ = 0.96 "), "{w}");
     }
 
-    /// Every value of the table starts in the same column (counted in characters).
+    /// Every value of the table starts in the same terminal column.
     #[test]
     fn table_lines_align() {
-        for label in ["T(‖e‖ < 1e-3)", "max |Δτ| per step after 0.5 s", "status"] {
+        for label in ["T(‖e‖ < 1e-3)", "max |Δτ| per step after 0.5 s", "status", "F̂", "M̂"] {
             let l = line(label, "X");
-            assert_eq!(l.chars().position(|c| c == 'X'), Some(2 + LABEL + 1), "{l}");
+            let at = l.find('X').unwrap();
+            assert_eq!(columns(&l[..at]), 2 + LABEL + 1, "{l}");
         }
+        assert_eq!(columns("F̂"), 1);
     }
 }
