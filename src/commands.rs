@@ -38,7 +38,11 @@ pub fn joint_vector(flag: &str, values: Option<&[f64]>, n: usize) -> Result<Vec<
     if v.len() != n {
         return Err(Error::new(
             flag,
-            format!("{} values given, the robot has {n} joints", v.len()),
+            format!(
+                "{} given, the robot has {}",
+                crate::error::count(v.len(), "value"),
+                crate::error::count(n, "joint")
+            ),
             format!(
                 "give {n} comma-separated numbers, e.g. {flag} {}",
                 vec!["0.1"; n].join(",")

@@ -497,9 +497,14 @@ impl Scenario {
                     format!("line {l}{table} (`{line}`)")
                 })
                 .unwrap_or_else(|| "scenario".into());
+            // In a tagged table serde points at the table: name the key instead.
+            let (span, message) = match culprit_key(text, e.message()) {
+                Some(key) => (key, e.message().to_string()),
+                None => (span, e.message().to_string()),
+            };
             Error::new(
                 span,
-                e.message().to_string(),
+                message,
                 "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
             )
         })?;
@@ -705,6 +710,44 @@ impl Scenario {
             .clone()
             .unwrap_or_else(|| Path::new("out").join(&self.name))
     }
+}
+
+/// The key of a type error inside an internally tagged table (a
+/// `[[disturbances]]` entry, `[trajectory]`), where serde reports only the
+/// table: find the entry that fails alone with `message`, then the key
+/// (not `kind`) whose removal takes that error away.
+fn culprit_key(text: &str, message: &str) -> Option<String> {
+    fn fails<T: serde::de::DeserializeOwned>(t: &toml::Table, message: &str) -> bool {
+        toml::Value::Table(t.clone())
+            .try_into::<T>()
+            .err()
+            .is_some_and(|e| e.message() == message)
+    }
+    fn key_of<T: serde::de::DeserializeOwned>(t: &toml::Table, message: &str) -> Option<String> {
+        if !fails::<T>(t, message) {
+            return None;
+        }
+        t.keys()
+            .filter(|k| k.as_str() != "kind")
+            .find(|k| {
+                let mut less = t.clone();
+                less.remove(k.as_str());
+                !fails::<T>(&less, message)
+            })
+            .cloned()
+    }
+    let raw: toml::Table = toml::from_str(text).ok()?;
+    if let Some(toml::Value::Array(a)) = raw.get("disturbances") {
+        for (i, v) in a.iter().enumerate() {
+            if let Some(k) = v.as_table().and_then(|t| key_of::<DisturbanceSpec>(t, message)) {
+                return Some(format!("disturbances[{i}].{k}"));
+            }
+        }
+    }
+    if let Some(toml::Value::Table(t)) = raw.get("trajectory") {
+        return key_of::<Trajectory>(t, message).map(|k| format!("trajectory.{k}"));
+    }
+    None
 }
 
 fn line_of(text: &str, offset: usize) -> usize {

@@ -55,9 +55,57 @@ fn missing_file_names_the_file() {
 #[test]
 fn malformed_xml() {
     assert_mentions(
-        &err("<robot name='x'><link name='a'>"),
+        &err("<robot name='x'><link name='a'></robot>"),
         &["not valid URDF", "fix:"],
     );
+}
+
+/// Issue 8: a truncated URDF said only "No elements found", with no line.
+#[test]
+fn truncated_urdf_names_its_last_line() {
+    let full = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let cut = &full[..full.len() / 2];
+    let last = cut.lines().count();
+    assert_mentions(
+        &err(cut),
+        &[&format!("line {last} (the last)"), "truncated", "</robot>"],
+    );
+    assert_mentions(&err("  \n"), &["the file is empty"]);
+}
+
+/// Issue 8: a revolute (or prismatic) joint without <limit> got limits
+/// [0, 0] and failed later as an IK residual. The URDF spec requires
+/// <limit> there: it is refused, naming the joint and the fix.
+#[test]
+fn joint_without_limit_is_refused_with_the_fix() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"<limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+        "",
+        1,
+    );
+    assert_mentions(
+        &err(&text),
+        &[
+            "joint \"j1\" <limit>",
+            "revolute",
+            "URDF spec requires",
+            "<limit lower=",
+            "continuous",
+        ],
+    );
+    let prismatic = arm("prismatic", GOOD_INERTIAL, "").replacen(
+        r#"<limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+        r#"<limit lower="0.2" upper="0.2" effort="10" velocity="1"/>"#,
+        1,
+    );
+    assert_mentions(&err(&prismatic), &["joint \"j1\" <limit>", "prismatic"]);
+    // A continuous joint needs no <limit>.
+    let cont = arm("continuous", GOOD_INERTIAL, "").replacen(
+        r#"<limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+        "",
+        1,
+    );
+    assert_eq!(parse_chain(&cont).unwrap().dof(), 2);
 }
 
 #[test]

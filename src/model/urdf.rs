@@ -29,11 +29,29 @@ pub fn load_chain(path: &Path) -> Result<Chain> {
 /// Parse and validate URDF text.
 pub fn parse_chain(text: &str) -> Result<Chain> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| {
-        Error::new(
-            "<robot>",
-            format!("not valid URDF XML: {e}"),
-            "fix the XML so it follows http://wiki.ros.org/urdf/XML (every <joint> needs type, <parent link>, <child link>)",
-        )
+        let lines = text.lines().count();
+        if text.trim().is_empty() {
+            Error::new(
+                "<robot>",
+                "the file is empty",
+                "give a URDF robot description, e.g. robots/scara.urdf",
+            )
+        } else if !text.contains("</robot>") {
+            // The XML parser only says "No elements found" for a cut-off file.
+            Error::new(
+                format!("line {lines} (the last)"),
+                format!(
+                    "the file ends before <robot> is closed: it looks truncated (the XML parser says: {e})"
+                ),
+                "restore the rest of the file, up to its closing </robot>",
+            )
+        } else {
+            Error::new(
+                "<robot>",
+                format!("not valid URDF XML: {e}"),
+                "fix the XML so it follows http://wiki.ros.org/urdf/XML (every <joint> needs type, <parent link>, <child link>)",
+            )
+        }
     })?;
     build_chain(&robot)
 }
@@ -285,6 +303,23 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
         } else {
             (jt.limit.lower, jt.limit.upper)
         };
+        // The URDF spec requires <limit lower upper effort velocity> on revolute
+        // and prismatic joints; urdf-rs reads a missing one as all zeros, i.e.
+        // a joint that cannot move (lower = upper), which no arm has either.
+        if jt.joint_type != urdf_rs::JointType::Continuous && lower == upper {
+            return Err(Error::new(
+                format!("joint \"{}\" <limit>", jt.name),
+                format!(
+                    "a {} joint needs <limit> with lower < upper (the URDF spec requires it; a missing <limit> reads as lower = upper = {lower})",
+                    if jt.joint_type == urdf_rs::JointType::Prismatic {
+                        "prismatic"
+                    } else {
+                        "revolute"
+                    }
+                ),
+                "add e.g. <limit lower=\"-2.5\" upper=\"2.5\" effort=\"30\" velocity=\"3\"/> (rad or m, N·m or N), or make an unlimited rotation type=\"continuous\"",
+            ));
+        }
         if lower.is_nan() || upper.is_nan() || lower > upper {
             return Err(Error::new(
                 format!("joint \"{}\" <limit>", jt.name),

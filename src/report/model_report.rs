@@ -50,9 +50,9 @@ impl ModelReport {
         let mut s = String::new();
         let names: Vec<&str> = model.chain.links.iter().map(|l| l.joint.name.as_str()).collect();
         s += &format!(
-            "robot \"{}\": n = {} joints ({}), tool point = origin of link \"{}\", task axes {}\n",
+            "robot \"{}\": n = {} ({}), tool point = origin of link \"{}\", task axes {}\n",
             model.chain.name,
-            model.dof(),
+            crate::error::count(model.dof(), "joint"),
             names.join(", "),
             model.tool.link,
             model

@@ -300,7 +300,9 @@ const LABEL: usize = 36;
 /// Terminal columns of `text`: its characters, less the combining marks
 /// (U+0300–U+036F) that sit on the one before (the hat of F̂ and M̂).
 fn columns(text: &str) -> usize {
-    text.chars().filter(|c| !('\u{300}'..='\u{36f}').contains(c)).count()
+    text.chars()
+        .filter(|c| !('\u{300}'..='\u{36f}').contains(c))
+        .count()
 }
 
 /// One line of the terminal table: the label padded to [`LABEL`] columns.
@@ -384,7 +386,13 @@ mod tests {
     /// Every value of the table starts in the same terminal column.
     #[test]
     fn table_lines_align() {
-        for label in ["T(‖e‖ < 1e-3)", "max |Δτ| per step after 0.5 s", "status", "F̂", "M̂"] {
+        for label in [
+            "T(‖e‖ < 1e-3)",
+            "max |Δτ| per step after 0.5 s",
+            "status",
+            "F̂",
+            "M̂",
+        ] {
             let l = line(label, "X");
             let at = l.find('X').unwrap();
             assert_eq!(columns(&l[..at]), 2 + LABEL + 1, "{l}");

@@ -57,8 +57,8 @@ impl Setup {
             return Err(Error::new(
                 "model.urdf",
                 format!(
-                    "the controller's robot has {} joints, the plant's {n}",
-                    controller_model.dof()
+                    "the controller's robot has {}, the plant's {n}",
+                    crate::error::count(controller_model.dof(), "joint")
                 ),
                 "use a controller URDF of the same robot",
             ));
@@ -81,7 +81,11 @@ impl Setup {
             match v {
                 Some(v) if v.len() != n => Err(Error::new(
                     name,
-                    format!("{} values for {n} joints", v.len()),
+                    format!(
+                        "{} for {}",
+                        crate::error::count(v.len(), "value"),
+                        crate::error::count(n, "joint")
+                    ),
                     format!("give {n} values"),
                 )),
                 other => Ok(other.clone()),
@@ -119,8 +123,8 @@ impl Setup {
                     Error::new(
                         "initial.task_offset",
                         format!(
-                            "the start point {:?} m is out of reach (IK residual {res:.3e} m)",
-                            target.as_slice()
+                            "the start point {} m is out of reach (IK residual {res:.3e} m)",
+                            point(target.as_slice())
                         ),
                         "use a smaller offset, or give initial.q",
                     )
@@ -229,6 +233,9 @@ fn finite_time_bounds(
     );
     apply_overrides(&mut est, sc);
     if est.rho >= 1.0 || est.rho.is_nan() {
+        // A model that double precision cannot invert is the URDF's fault,
+        // not the bounds': say so before blaming the region.
+        check_conditioning(controller_model, q0.as_slice(), sc)?;
         return Err(Error::new(
             "bounds.rho",
             format!(
@@ -239,6 +246,22 @@ fn finite_time_bounds(
         ));
     }
     let gains = config.gains;
+    // The error dynamics' fastest pole is at least k3/3 (1/s) (k3 is the sum
+    // of the three poles): a pole faster than the control rate 1/h cannot be
+    // realised by a law sampled at h, whatever α (DESIGN §8).
+    let h = sc.plant.dt;
+    if gains.k3 / 3.0 * h >= 1.0 {
+        return Err(Error::new(
+            "controller.poles / k1, k2, k3",
+            format!(
+                "the error dynamics' poles (k3 = {}, so at least one pole of {} 1/s) are faster than the control rate 1/h = {} 1/s: the sampled law cannot follow them",
+                gains.k3,
+                gains.k3 / 3.0,
+                1.0 / h
+            ),
+            format!("choose poles well below 1/h, e.g. poles = 8 at h = {h} s, or shorten plant.dt"),
+        ));
+    }
     if gains.alpha < 1.0 {
         // The chain is homogeneous: whether it converges does not depend on the
         // size of the initial error, so one start (5 cm) decides.
@@ -263,6 +286,41 @@ fn finite_time_bounds(
         }
     }
     Ok(est)
+}
+
+/// Condition number of M(q) beyond which double precision leaves too few
+/// digits for the bound estimate's eigenvalues of J M⁻¹ Jᵀ (of 16).
+const MAX_MASS_CONDITION: f64 = 1e12;
+
+/// Refuse a controller model whose mass matrix at `q` is numerically
+/// singular (e.g. a link mass of 1e300 kg beside one of 2 kg), naming the
+/// heaviest link of its URDF.
+fn check_conditioning(model: &Model, q: &[f64], sc: &Scenario) -> Result<()> {
+    let ev = model.mass_matrix(q).symmetric_eigen().eigenvalues;
+    let (lo, hi) = ev
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let cond = hi / lo;
+    if lo > 0.0 && cond.is_finite() && cond <= MAX_MASS_CONDITION {
+        return Ok(());
+    }
+    let heaviest = model
+        .chain
+        .links
+        .iter()
+        .max_by(|a, b| a.inertia.mass.total_cmp(&b.inertia.mass))
+        .expect("a robot has links");
+    let urdf = sc.model.urdf.as_ref().unwrap_or(&sc.plant.urdf);
+    Err(Error::new(
+        format!("link \"{}\" <inertial><mass>", heaviest.name),
+        format!(
+            "the mass matrix M(q0) of {} is numerically singular (eigenvalues {lo:.3e} to {hi:.3e}; its heaviest link weighs {:e} kg in the URDF): the bound estimate cannot invert it",
+            urdf.display(),
+            heaviest.inertia.mass / sc.model.scale.mass
+        ),
+        "check the URDF's masses and inertias (kg, kg·m²): their ratios must stay well below 1e12",
+    )
+    .in_file(urdf))
 }
 
 fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
@@ -308,6 +366,13 @@ fn check_limits(model: &Model, q: &[f64], what: &str) -> Result<()> {
     Ok(())
 }
 
+/// A point for messages, each coordinate rounded to the micrometre:
+/// "(0.45, 0.25)", not "[0.44999999999999996, 0.25]".
+fn point(p: &[f64]) -> String {
+    let c: Vec<String> = p.iter().map(|v| format!("{}", (v * 1e6).round() / 1e6)).collect();
+    format!("({})", c.join(", "))
+}
+
 /// IK of the path at `PATH_SAMPLES` times over [0, duration], each from the
 /// previous solution; an unreachable point is an error naming its time.
 pub fn path_in_joint_space(
@@ -325,9 +390,9 @@ pub fn path_in_joint_space(
             Error::new(
                 "trajectory",
                 format!(
-                    "the path leaves the workspace of robot \"{}\": at t = {t:.3} s the point {:?} m is out of reach (closest IK residual {res:.3e} m)",
+                    "the path leaves the workspace of robot \"{}\": at t = {t:.3} s the point {} m is out of reach (closest IK residual {res:.3e} m)",
                     model.chain.name,
-                    target.as_slice()
+                    point(target.as_slice())
                 ),
                 "move or shrink the path so every point is reachable within the joint limits",
             )

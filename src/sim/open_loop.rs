@@ -80,7 +80,11 @@ impl TorqueProgram {
         if header != expected {
             return Err(Error::new(
                 "header",
-                format!("found columns {:?}, the robot has {n} joints", header),
+                format!(
+                    "found columns {:?}, the robot has {}",
+                    header,
+                    crate::error::count(n, "joint")
+                ),
                 fix_header,
             )
             .in_file(path));

@@ -150,7 +150,7 @@ impl SweepCsv {
                 Error::new(
                     at.clone(),
                     p,
-                    "the CSV is not from this spec (or this shard): write to another --out, or start over with --force",
+                    "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force",
                 )
                 .in_file(path)
             })?;

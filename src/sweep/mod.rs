@@ -181,6 +181,16 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     let path = csv_path(spec, o);
     let header = spec.header();
     let mut notes = Vec::new();
+    if path.is_dir() {
+        return Err(Error::new(
+            "--out",
+            format!("{} is a directory", path.display()),
+            format!(
+                "give the path of the CSV file to write, e.g. --out {}",
+                path.join("sweep.csv").display()
+            ),
+        ));
+    }
     let csv = if path.exists() && o.resume {
         let shard = o.shard;
         let check = |index: u64, cells: &[String]| -> std::result::Result<(), String> {
@@ -201,6 +211,21 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
                     "case {index}'s seed and inputs ({}) are not what the spec draws for it ({}): the seed or the distributions changed",
                     cells[1..want.len()].join(","),
                     want[1..].join(",")
+                ));
+            }
+            // The metrics and the status must read back as this sweep wrote them.
+            let metrics = outcome::metric_columns();
+            for (name, cell) in metrics.iter().zip(&cells[want.len()..]) {
+                if !(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite)) {
+                    return Err(format!(
+                        "case {index}: {name} = \"{cell}\" is not a finite number (the sweep writes numbers, or nothing for none): the CSV is corrupt"
+                    ));
+                }
+            }
+            let status = &cells[want.len() + metrics.len()];
+            if status != "ok" && status != "failed" {
+                return Err(format!(
+                    "case {index}: status = \"{status}\" is neither ok nor failed: the CSV is corrupt"
                 ));
             }
             Ok(())
