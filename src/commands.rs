@@ -402,8 +402,15 @@ pub fn finite_time(
         // The envelope E(t), the quantity the decade argument rests on (the
         // trace keeps each column's maximum, so its envelope is exact there),
         // with the decade times in its legend entry.
-        let times: Vec<String> = trace.decades.decades().iter().map(|d| format!("{:.3}", d.duration)).collect();
-        let mut envelope = trace.error.series(format!("E(t), α = {alpha}: decades {} s", times.join(", ")));
+        let times: Vec<String> = trace
+            .decades
+            .decades()
+            .iter()
+            .map(|d| format!("{:.3}", d.duration))
+            .collect();
+        let mut envelope = trace
+            .error
+            .series(format!("E(t), α = {alpha}: decades {} s", times.join(", ")));
         envelope.y = crate::report::convergence::envelope(&envelope.y);
         fig.push(envelope);
     }

@@ -29,7 +29,7 @@ use std::path::Path;
 pub const REPLAY_FRAMES: usize = 1500;
 /// Largest number of time buckets of each plotted series (before the plot's
 /// own per-pixel decimation).
-pub const PLOT_BUCKETS: usize = 2000;
+pub const PLOT_BUCKETS: usize = 1000;
 /// Convergence levels drawn on the error plot (m).
 const LEVELS: [f64; 3] = [1e-3, 1e-4, 1e-5];
 
@@ -468,11 +468,41 @@ fn figures(summary: &Value, log: &RunColumns, model: &Model) -> Vec<Figure> {
         .collect()
 }
 
-/// The replay's data as JSON.
-fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> Value {
+/// `[x, …]` as JSON text (non-finite values as null, which the page skips).
+fn json_numbers(out: &mut String, v: &[f64]) {
+    out.push('[');
+    for (k, x) in v.iter().enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        if x.is_finite() {
+            let _ = write!(out, "{x}");
+        } else {
+            out.push_str("null");
+        }
+    }
+    out.push(']');
+}
+
+/// `[[x, …], …]` as JSON text.
+fn json_rows(out: &mut String, rows: &[Vec<f64>]) {
+    out.push('[');
+    for (k, r) in rows.iter().enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        json_numbers(out, r);
+    }
+    out.push(']');
+}
+
+/// The replay's data as JSON text (written directly: the frames are the
+/// largest part of the page, and a JSON value tree of them would be several
+/// times their size in memory).
+fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> String {
     let f = &log.frames;
     let links = &model.chain.links;
-    // The view box of each projection over every frame (m), with a margin.
+    // The view box of each projection over every frame (m).
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for pts in &f.arm {
@@ -485,7 +515,7 @@ fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> Value {
             }
         }
     }
-    json!({
+    let meta = json!({
         "n": log.n,
         "m": log.m,
         "task_axes": model.task_axes,
@@ -497,15 +527,26 @@ fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> Value {
         "lo": finite_vec(&lo),
         "hi": finite_vec(&hi),
         "obstacles": summary.get("obstacles").cloned().unwrap_or(Value::Null),
-        "t": finite_vec(&f.t),
-        "arm": f.arm.iter().map(|v| finite_vec(v)).collect::<Vec<_>>(),
-        "q": f.q.iter().map(|v| finite_vec(v)).collect::<Vec<_>>(),
-        "p": f.p.iter().map(|v| finite_vec(v)).collect::<Vec<_>>(),
-        "pd": f.pd.iter().map(|v| finite_vec(v)).collect::<Vec<_>>(),
-        "e": finite_vec(&f.e),
-        "s": finite_vec(&f.s),
-        "tau": f.tau.iter().map(|v| finite_vec(v)).collect::<Vec<_>>(),
-    })
+    });
+    // The meta object without its closing brace, then the frame arrays.
+    let mut out = meta.to_string();
+    out.pop();
+    for (key, rows) in [
+        ("arm", &f.arm),
+        ("q", &f.q),
+        ("p", &f.p),
+        ("pd", &f.pd),
+        ("tau", &f.tau),
+    ] {
+        let _ = write!(out, ",\"{key}\":");
+        json_rows(&mut out, rows);
+    }
+    for (key, v) in [("t", &f.t), ("e", &f.e), ("s", &f.s)] {
+        let _ = write!(out, ",\"{key}\":");
+        json_numbers(&mut out, v);
+    }
+    out.push('}');
+    out
 }
 
 fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
@@ -570,7 +611,7 @@ fn render(summary: &Value, log: &RunColumns, model: &Model) -> String {
     let ok = status_text(summary) == "ok";
     let figs = figures(summary, log, model);
     let plots = inline_svg(grid(&figs, 2));
-    let data = replay_json(log, model, summary).to_string().replace("</", "<\\/");
+    let data = replay_json(log, model, summary).replace("</", "<\\/");
     let mut rows = String::new();
     for (k, v) in header_rows(summary, log) {
         let _ = writeln!(rows, "<tr><th>{}</th><td>{}</td></tr>", esc(&k), esc(&v));
