@@ -38,7 +38,7 @@ fn main() {
     let mut pts = s0.path_joints.clone();
     pts.push(s0.initial.q.clone());
     let region = bounds::JointRegion::around(&pts, sc.bounds.margin);
-    let kind = sc.finite_time_config().expect("config").m_hat.kind();
+    let kind = sc.finite_time_config().expect("config").m_hat;
     let estimate = time(5, || {
         bounds::estimate(
             &s0.controller_model,

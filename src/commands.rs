@@ -303,7 +303,17 @@ pub fn finite_time(
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
     for &alpha in alphas {
         let mut sc = base.clone();
-        sc.controller.alpha = alpha;
+        sc.controller
+            .finite_time_mut()
+            .ok_or_else(|| {
+                crate::error::Error::new(
+                    "controller.kind",
+                    "finite-time compares α of the finite-time law",
+                    "pass a scenario with kind = \"finite_time\"",
+                )
+                .in_file(scenario_path)
+            })?
+            .alpha = alpha;
         sc.plant.kind = plant;
         if let Some(dt) = dt {
             sc.plant.dt = dt;
@@ -386,7 +396,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         // The torque budget: the first finite-time preset's peak on this scenario.
         let reference = presets
             .iter()
-            .find(|p| p.spec.kind == ControllerKind::FiniteTime)
+            .find(|p| p.spec.kind() == ControllerKind::FiniteTime)
             .ok_or_else(|| {
                 Error::new(
                     "--tune",
@@ -417,16 +427,16 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             run.metrics.max_abs_tau
         );
         for p in presets.iter_mut() {
-            if p.spec.kind == ControllerKind::FiniteTime {
+            if p.spec.kind() == ControllerKind::FiniteTime {
                 continue;
             }
-            let search = compare::tune(&sc, p.spec.kind, budget);
+            let search = compare::tune(&sc, p.spec.kind(), budget);
             runs += search.candidates.len();
             notes += &comparison::search_table(&search);
             notes += "\n";
             if let Some(g) = search.winner_gains() {
                 p.spec = crate::scenario::ControllerSpec::baseline(g);
-                p.about = format!("{}, gains from this search", p.spec.kind.name());
+                p.about = format!("{}, gains from this search", p.spec.kind().name());
             } else {
                 p.about += " (search found no admissible gains: preset gains kept)";
             }

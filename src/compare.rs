@@ -13,7 +13,7 @@
 use crate::control::BaselineGains;
 use crate::error::{Error, Result};
 use crate::report::run_report::Metrics;
-use crate::scenario::{ControllerKind, ControllerSpec, PlantKind, Scenario};
+use crate::scenario::{ControllerKind, ControllerSpec, FiniteTimeSpec, LawPreset, PlantKind, Scenario};
 use crate::sim::closed_loop::{self, RunLog, Setup};
 
 /// A named controller configuration.
@@ -25,29 +25,11 @@ pub struct Preset {
     pub spec: ControllerSpec,
 }
 
-/// The finite-time law's default configuration (= scenarios/default.toml).
-const DEFAULT_FT: &str = r#"
-kind = "finite_time"
-poles = 8
-alpha = 0.9
-eta = 0.05
-f_hat = "model_based"
-m_hat = "damped_task_inertia"
-eps_d = 0.01
-compensate_kinematics = true
-boundary_layer = 0.005
-"#;
-
-/// The paper-pure configuration (= scenarios/paper.toml).
-const PAPER_FT: &str = r#"
-kind = "finite_time"
-poles = 8
-alpha = 0.9
-eta = 0.05
-f_hat = "model_based"
-m_hat = "scaled_identity"
-compensate_kinematics = false
-"#;
+/// The finite-time law's built-in configuration with the default scenario's
+/// poles: `preset` recommended (= scenarios/default.toml) or paper (= scenarios/paper.toml).
+fn finite_time(preset: LawPreset) -> ControllerSpec {
+    ControllerSpec::FiniteTime(FiniteTimeSpec::preset(preset, 8.0))
+}
 
 /// The baselines' gains: the winners of
 /// `compare --controllers default,paper,alpha1,computed_torque,transpose_pd,sliding_mode
@@ -75,24 +57,24 @@ pub const PRESET_NAMES: [&str; 7] = [
 
 /// The preset called `name`; `scenario` is the scenario's own `[controller]`.
 pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
-    let ft = |text: &str| ControllerSpec::parse(text).expect("built-in preset is valid");
     let (about, spec) = match name {
         "scenario" => (
-            format!("the scenario's own [controller] ({})", sc.controller.kind.name()),
+            format!("the scenario's own [controller] ({})", sc.controller.kind().name()),
             sc.controller.clone(),
         ),
         "default" => (
-            "finite-time law, default configuration (damped task inertia, kinematic compensation, δ = 0.005)"
+            "finite-time law, recommended configuration (damped task inertia, kinematic compensation, implicit switching, mid-period timing)"
                 .to_string(),
-            ft(DEFAULT_FT),
+            finite_time(LawPreset::Recommended),
         ),
         "paper" => (
             "finite-time law, paper-pure (M̂ = μ I, no [R] option)".to_string(),
-            ft(PAPER_FT),
+            finite_time(LawPreset::Paper),
         ),
         "alpha1" => {
-            let mut spec = ft(DEFAULT_FT);
+            let mut spec = FiniteTimeSpec::preset(LawPreset::Recommended, 8.0);
             spec.alpha = 1.0;
+            let spec = ControllerSpec::FiniteTime(spec);
             (
                 "finite-time law's exponential limit α = 1, default configuration otherwise".to_string(),
                 spec,

@@ -4,7 +4,8 @@
 //! errors; every value is checked before anything runs.
 
 use crate::control::baselines::BaselineGains;
-use crate::control::finite_time::{FHatMode, FiniteTimeConfig, MHatChoice};
+use crate::control::bounds::MHat;
+use crate::control::finite_time::{FHat, FiniteTimeConfig, Switching, Timing, TorqueHold};
 use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
@@ -106,18 +107,13 @@ pub struct InitialSpec {
     pub qd: Option<Vec<f64>>,
 }
 
-/// Which controller a scenario runs (DESIGN §4, §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Which controller a scenario runs (DESIGN §4, §5): the `kind` of its
+/// [`ControllerSpec`], without the gains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerKind {
-    /// The paper's finite-time law (α = 1: its exponential limit).
-    #[default]
     FiniteTime,
-    /// Task-space computed torque, inverse J, PD (`kp` 1/s², `kd` 1/s).
     ComputedTorque,
-    /// Jacobian-transpose PD with ĥ compensation (`kp` N/m, `kd` N·s/m).
     TransposePd,
-    /// Boundary-layer sliding mode, inverse J (`lambda` 1/s, `k` m/s², `phi` m/s).
     SlidingMode,
 }
 
@@ -131,228 +127,275 @@ impl ControllerKind {
             ControllerKind::SlidingMode => "sliding_mode",
         }
     }
+}
 
-    /// The `[controller]` keys this kind accepts besides `kind`; the first
-    /// `required` of them must be given.
-    pub fn keys(self) -> (&'static [&'static str], usize) {
+/// The `[controller]` table. `kind` selects the variant and each variant
+/// takes only its own keys (an unknown or foreign key is a parse error that
+/// names it and lists the kind's keys).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// The paper's finite-time law (α = 1: its exponential limit).
+    FiniteTime(FiniteTimeSpec),
+    /// Task-space computed torque, inverse J, PD: `kp` (1/s²), `kd` (1/s).
+    ComputedTorque { kp: f64, kd: f64 },
+    /// Jacobian-transpose PD with ĥ compensation: `kp` (N/m), `kd` (N·s/m).
+    TransposePd { kp: f64, kd: f64 },
+    /// Boundary-layer sliding mode, inverse J: `lambda` (1/s), `k` (m/s²), `phi` (m/s).
+    SlidingMode { lambda: f64, k: f64, phi: f64 },
+}
+
+/// The named configurations of the finite-time law. Every option field of
+/// [`FiniteTimeSpec`] left out takes the preset's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LawPreset {
+    /// The recommended discrete-time implementation (DESIGN §8): damped task
+    /// inertia (ε_d = 0.01), F̂ model-based, kinematic compensation, implicit
+    /// switching with the one-step Δ̂ averaged over 4 periods, the law
+    /// evaluated at mid-period, the ramp's end held.
+    #[default]
+    Recommended,
+    /// The paper's law sampled, none of the [R] options: M̂ = μ I, F̂
+    /// model-based, no compensation, −γ s/‖s‖, evaluated at the sample, the ramp's mean held.
+    Paper,
+}
+
+/// N of the recommended `implicit_averaged` switching: the one-step drift
+/// estimate averaged over 4 periods cuts the white-noise σ it passes on by
+/// √(β/(2 − β)) ≈ 0.38 (β = 1/N) while lagging only ≈ 4h (4 ms at 1 kHz, short
+/// against the chain's 1/p = 125 ms and a 5 Hz vibration). One constant for
+/// every scenario: the measurements behind it are in README ("Discrete time").
+pub const RECOMMENDED_DRIFT_PERIODS: f64 = 4.0;
+
+impl LawPreset {
+    pub fn name(self) -> &'static str {
         match self {
-            ControllerKind::FiniteTime => (
-                &[
-                    "poles",
-                    "k1",
-                    "k2",
-                    "k3",
-                    "alpha",
-                    "eta",
-                    "f_hat",
-                    "m_hat",
-                    "eps_d",
-                    "compensate_kinematics",
-                    "boundary_layer",
-                ],
-                0,
-            ),
-            ControllerKind::ComputedTorque | ControllerKind::TransposePd => (&["kp", "kd"], 2),
-            ControllerKind::SlidingMode => (&["lambda", "k", "phi"], 3),
+            LawPreset::Recommended => "recommended",
+            LawPreset::Paper => "paper",
         }
     }
 }
 
-/// The controller and its options. `kind` decides which of the other fields
-/// belong (see [`ControllerKind::keys`]); a field of another kind is an error.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `kind = "finite_time"`: gains (`poles` or k1, k2, k3), α, η, and the
+/// options, each defaulting to the `preset`'s.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControllerSpec {
-    /// `finite_time` (the paper's law, default), `computed_torque`, `transpose_pd`, `sliding_mode`.
+pub struct FiniteTimeSpec {
+    /// `recommended` (default) or `paper`.
     #[serde(default)]
-    pub kind: ControllerKind,
+    pub preset: LawPreset,
     /// Triple pole p (1/s) of s³ + k3 s² + k2 s + k1 (k3 = 3p, k2 = 3p², k1 = p³), unless k1..k3 given.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poles: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k1: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k2: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k3: Option<f64>,
     /// α ∈ (0, 1]; default 0.9.
     #[serde(default = "default_alpha")]
     pub alpha: f64,
-    /// η > 0 (m/s³).
+    /// η > 0 (m/s³); default 0.05.
     #[serde(default = "default_eta")]
     pub eta: f64,
-    /// `model_based` (default) or `model_free`.
-    #[serde(default)]
-    pub f_hat: FHatSpec,
-    /// `scaled_identity` (default, the paper's) or `damped_task_inertia` [R].
-    #[serde(default)]
-    pub m_hat: MHatSpec,
-    /// ε_d of the damped task inertia (1/kg).
-    #[serde(default = "default_eps_d")]
-    pub eps_d: f64,
+    /// `model_based` or `model_free`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_hat: Option<FHat>,
+    /// `scaled_identity` (the paper's) or `{ damped_task_inertia = { eps_d = … } }` [R].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m_hat: Option<MHat>,
     /// [R] subtract 2 J̇ q̈ + J̈ q̇ inside u.
-    #[serde(default)]
-    pub compensate_kinematics: bool,
-    /// [R] boundary layer δ (m/s²); absent = the pure unit vector.
-    #[serde(default)]
-    pub boundary_layer: Option<f64>,
-    /// Baselines: K_p — computed torque 1/s², transpose PD N/m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub kp: Option<f64>,
-    /// Baselines: K_d — computed torque 1/s, transpose PD N·s/m.
+    pub compensate_kinematics: Option<bool>,
+    /// `unit` (the paper's), `implicit`, `implicit_one_step`,
+    /// `{ implicit_averaged = N }`, `gamma_h_layer`, or `{ boundary_layer = δ }` (m/s²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub kd: Option<f64>,
-    /// Sliding mode: Λ of s = ė + Λ e (1/s).
+    pub switching: Option<Switching>,
+    /// `sample` or `mid_period`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lambda: Option<f64>,
-    /// Sliding mode: switching gain K (m/s²).
+    pub timing: Option<Timing>,
+    /// `ramp_mean` or `ramp_end`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub k: Option<f64>,
-    /// Sliding mode: boundary layer φ of sat(s/φ) (m/s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub phi: Option<f64>,
+    pub torque_hold: Option<TorqueHold>,
 }
 
-impl ControllerSpec {
-    /// A `[controller]` table given alone (TOML text with or without the
-    /// `[controller]` header), checked like a scenario's.
-    pub fn parse(text: &str) -> Result<ControllerSpec> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| {
-            Error::new(
-                "controller",
-                e.message().to_string(),
-                "write a TOML [controller] table",
-            )
-        })?;
-        let table = match table.get("controller") {
-            Some(toml::Value::Table(t)) if table.len() == 1 => t.clone(),
-            _ => table,
-        };
-        check_controller_keys(&table)?;
-        let spec: ControllerSpec = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| {
-                Error::new("controller", e.message().to_string(), "fix the key or value")
-            })?;
-        spec.validate()?;
-        Ok(spec)
+impl FiniteTimeSpec {
+    /// The law with triple pole `poles` and every other field at `preset`'s value.
+    pub fn preset(preset: LawPreset, poles: f64) -> FiniteTimeSpec {
+        FiniteTimeSpec {
+            preset,
+            poles: Some(poles),
+            alpha: default_alpha(),
+            eta: default_eta(),
+            ..FiniteTimeSpec::default()
+        }
     }
 
-    /// The baseline gains, if this is a baseline (checked: present, finite, > 0).
-    pub fn baseline_gains(&self) -> Result<Option<BaselineGains>> {
-        let need = |name: &str, v: Option<f64>, unit: &str| -> Result<f64> {
-            match v {
-                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-                Some(v) => Err(Error::new(
-                    format!("controller.{name}"),
-                    format!("{v} is not a positive number ({unit})"),
-                    format!("give controller.{name} > 0 in {unit}"),
-                )),
-                None => Err(Error::new(
-                    format!("controller.{name}"),
-                    format!("kind = \"{}\" needs {name} ({unit})", self.kind.name()),
-                    format!(
-                        "add {name} = … to [controller]; {} needs {}",
-                        self.kind.name(),
-                        self.kind.keys().0.join(", ")
-                    ),
-                )),
+    /// The gains (from `poles` or k1..k3) and α.
+    pub fn gains(&self) -> Result<FiniteTimeGains> {
+        match (self.poles, self.k1, self.k2, self.k3) {
+            (Some(p), None, None, None) => {
+                if !(p.is_finite() && p > 0.0) {
+                    return Err(Error::new(
+                        "controller.poles",
+                        format!("p = {p} is not > 0"),
+                        "give the triple pole's magnitude, e.g. poles = 8",
+                    ));
+                }
+                Ok(FiniteTimeGains::triple_pole(p, self.alpha))
             }
+            (None, Some(k1), Some(k2), Some(k3)) => Ok(FiniteTimeGains {
+                k1,
+                k2,
+                k3,
+                alpha: self.alpha,
+            }),
+            _ => Err(Error::new(
+                "controller.poles / k1, k2, k3",
+                "give either poles or all three of k1, k2, k3",
+                "e.g. poles = 8 (k3 = 24, k2 = 192, k1 = 512)",
+            )),
+        }
+    }
+
+    /// The controller configuration at period `period` (s), every option
+    /// not given taken from the preset.
+    pub fn config(&self, period: f64) -> Result<FiniteTimeConfig> {
+        let (m_hat, compensate, switching, timing, hold) = match self.preset {
+            LawPreset::Recommended => (
+                MHat::DampedTaskInertia { eps_d: 0.01 },
+                true,
+                Switching::ImplicitAveraged(RECOMMENDED_DRIFT_PERIODS),
+                Timing::MidPeriod,
+                TorqueHold::RampEnd,
+            ),
+            LawPreset::Paper => (
+                MHat::ScaledIdentity,
+                false,
+                Switching::Unit,
+                Timing::Sample,
+                TorqueHold::RampMean,
+            ),
         };
-        Ok(match self.kind {
-            ControllerKind::FiniteTime => None,
-            ControllerKind::ComputedTorque => Some(BaselineGains::ComputedTorque {
-                kp: need("kp", self.kp, "1/s²")?,
-                kd: need("kd", self.kd, "1/s")?,
-            }),
-            ControllerKind::TransposePd => Some(BaselineGains::TransposePd {
-                kp: need("kp", self.kp, "N/m")?,
-                kd: need("kd", self.kd, "N·s/m")?,
-            }),
-            ControllerKind::SlidingMode => Some(BaselineGains::SlidingMode {
-                lambda: need("lambda", self.lambda, "1/s")?,
-                k: need("k", self.k, "m/s²")?,
-                phi: need("phi", self.phi, "m/s")?,
-            }),
+        Ok(FiniteTimeConfig {
+            gains: self.gains()?,
+            eta: self.eta,
+            period,
+            f_hat: self.f_hat.unwrap_or(FHat::ModelBased),
+            m_hat: self.m_hat.unwrap_or(m_hat),
+            compensate_kinematics: self.compensate_kinematics.unwrap_or(compensate),
+            switching: self.switching.unwrap_or(switching),
+            timing: self.timing.unwrap_or(timing),
+            torque_hold: self.torque_hold.unwrap_or(hold),
         })
     }
 
-    /// A baseline with the given gains (every finite-time field at its default).
-    pub fn baseline(gains: BaselineGains) -> ControllerSpec {
-        let mut spec: ControllerSpec = toml::from_str("").expect("every field has a default");
-        match gains {
-            BaselineGains::ComputedTorque { kp, kd } => {
-                spec.kind = ControllerKind::ComputedTorque;
-                (spec.kp, spec.kd) = (Some(kp), Some(kd));
-            }
-            BaselineGains::TransposePd { kp, kd } => {
-                spec.kind = ControllerKind::TransposePd;
-                (spec.kp, spec.kd) = (Some(kp), Some(kd));
-            }
-            BaselineGains::SlidingMode { lambda, k, phi } => {
-                spec.kind = ControllerKind::SlidingMode;
-                (spec.lambda, spec.k, spec.phi) = (Some(lambda), Some(k), Some(phi));
-            }
-        }
-        spec
-    }
-
-    /// Check the fields of the chosen kind, and that the optional fields of
-    /// the other kinds are absent (the defaulted finite-time fields can only be
-    /// caught in the file, by [`check_controller_keys`]).
+    /// Check what TOML's types alone do not.
     pub fn validate(&self) -> Result<()> {
-        let (own, _) = self.kind.keys();
-        let given = [
-            ("poles", self.poles.is_some()),
-            ("k1", self.k1.is_some()),
-            ("k2", self.k2.is_some()),
-            ("k3", self.k3.is_some()),
-            ("boundary_layer", self.boundary_layer.is_some()),
-            ("kp", self.kp.is_some()),
-            ("kd", self.kd.is_some()),
-            ("lambda", self.lambda.is_some()),
-            ("k", self.k.is_some()),
-            ("phi", self.phi.is_some()),
-        ];
-        if let Some((name, _)) = given.iter().find(|(name, set)| *set && !own.contains(name)) {
-            return Err(foreign_key(self.kind, name));
+        self.gains()?.validate()?;
+        positive("controller.eta", self.eta, "m/s³")?;
+        if let Some(Switching::BoundaryLayer(d)) = self.switching {
+            positive("controller.switching.boundary_layer", d, "m/s²")?;
         }
-        self.baseline_gains()?;
+        if let Some(Switching::ImplicitAveraged(n)) = self.switching
+            && !(n.is_finite() && n >= 1.0)
+        {
+            return Err(Error::new(
+                "controller.switching.implicit_averaged",
+                format!("{n} periods is not a number ≥ 1"),
+                "give the averaging length in periods, e.g. switching = { implicit_averaged = 4 } (1 = the raw one-step estimate)",
+            ));
+        }
+        if let Some(MHat::DampedTaskInertia { eps_d }) = self.m_hat
+            && !(eps_d.is_finite() && eps_d >= 0.0)
+        {
+            return Err(Error::new(
+                "controller.m_hat.damped_task_inertia.eps_d",
+                format!("{eps_d} is not ≥ 0"),
+                "use eps_d ≥ 0 (0 = the undamped task inertia, refused where J can be singular)",
+            ));
+        }
         Ok(())
     }
 }
 
-fn foreign_key(kind: ControllerKind, key: &str) -> Error {
-    Error::new(
-        format!("controller.{key}"),
-        format!("{key} does not belong to kind = \"{}\"", kind.name()),
-        format!(
-            "remove {key}, or choose the kind it belongs to; {} takes {}",
-            kind.name(),
-            kind.keys().0.join(", ")
-        ),
-    )
+fn positive(field: &str, v: f64, unit: &str) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::new(
+            field,
+            format!("{v} is not a positive number ({unit})"),
+            format!("give {field} > 0 in {unit}"),
+        ))
+    }
 }
 
-/// Every key of a raw `[controller]` table must belong to its kind.
-pub fn check_controller_keys(table: &toml::Table) -> Result<()> {
-    let kind: ControllerKind = match table.get("kind") {
-        None => ControllerKind::FiniteTime,
-        Some(v) => v.clone().try_into().map_err(|_| {
-            Error::new(
-                "controller.kind",
-                format!("unknown controller {v}"),
-                "use kind = \"finite_time\", \"computed_torque\", \"transpose_pd\" or \"sliding_mode\"",
-            )
-        })?,
-    };
-    let (own, _) = kind.keys();
-    for key in table.keys() {
-        if key != "kind" && !own.contains(&key.as_str()) {
-            return Err(foreign_key(kind, key));
+impl ControllerSpec {
+    /// The kind, without the gains.
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            ControllerSpec::FiniteTime(_) => ControllerKind::FiniteTime,
+            ControllerSpec::ComputedTorque { .. } => ControllerKind::ComputedTorque,
+            ControllerSpec::TransposePd { .. } => ControllerKind::TransposePd,
+            ControllerSpec::SlidingMode { .. } => ControllerKind::SlidingMode,
         }
     }
-    Ok(())
+
+    /// The finite-time law's table, if this is the finite-time law.
+    pub fn finite_time(&self) -> Option<&FiniteTimeSpec> {
+        match self {
+            ControllerSpec::FiniteTime(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// [`ControllerSpec::finite_time`], mutable (α studies change α in place).
+    pub fn finite_time_mut(&mut self) -> Option<&mut FiniteTimeSpec> {
+        match self {
+            ControllerSpec::FiniteTime(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// The baseline gains, if this is a baseline.
+    pub fn baseline_gains(&self) -> Option<BaselineGains> {
+        match *self {
+            ControllerSpec::FiniteTime(_) => None,
+            ControllerSpec::ComputedTorque { kp, kd } => Some(BaselineGains::ComputedTorque { kp, kd }),
+            ControllerSpec::TransposePd { kp, kd } => Some(BaselineGains::TransposePd { kp, kd }),
+            ControllerSpec::SlidingMode { lambda, k, phi } => {
+                Some(BaselineGains::SlidingMode { lambda, k, phi })
+            }
+        }
+    }
+
+    /// A baseline with the given gains.
+    pub fn baseline(gains: BaselineGains) -> ControllerSpec {
+        match gains {
+            BaselineGains::ComputedTorque { kp, kd } => ControllerSpec::ComputedTorque { kp, kd },
+            BaselineGains::TransposePd { kp, kd } => ControllerSpec::TransposePd { kp, kd },
+            BaselineGains::SlidingMode { lambda, k, phi } => ControllerSpec::SlidingMode { lambda, k, phi },
+        }
+    }
+
+    /// Check the values of the chosen kind.
+    pub fn validate(&self) -> Result<()> {
+        let checks: &[(&str, f64, &str)] = match *self {
+            ControllerSpec::FiniteTime(ref f) => return f.validate(),
+            ControllerSpec::ComputedTorque { kp, kd } => &[("kp", kp, "1/s²"), ("kd", kd, "1/s")],
+            ControllerSpec::TransposePd { kp, kd } => &[("kp", kp, "N/m"), ("kd", kd, "N·s/m")],
+            ControllerSpec::SlidingMode { lambda, k, phi } => {
+                &[("lambda", lambda, "1/s"), ("k", k, "m/s²"), ("phi", phi, "m/s")]
+            }
+        };
+        for &(name, v, unit) in checks {
+            positive(&format!("controller.{name}"), v, unit)?;
+        }
+        Ok(())
+    }
 }
 
 fn default_alpha() -> f64 {
@@ -360,25 +403,6 @@ fn default_alpha() -> f64 {
 }
 fn default_eta() -> f64 {
     0.05
-}
-fn default_eps_d() -> f64 {
-    0.0
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FHatSpec {
-    #[default]
-    ModelBased,
-    ModelFree,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MHatSpec {
-    #[default]
-    ScaledIdentity,
-    DampedTaskInertia,
 }
 
 /// How the DESIGN §3 bounds are estimated, and overrides.
@@ -480,35 +504,7 @@ impl Scenario {
 
     /// Parse and check scenario TOML.
     pub fn parse(text: &str) -> Result<Scenario> {
-        let s: Scenario = toml::from_str(text).map_err(|e| {
-            // Name the place: line number, the table it is in, and the line itself.
-            let span = e
-                .span()
-                .map(|r| {
-                    let l = line_of(text, r.start);
-                    let line = text.lines().nth(l - 1).unwrap_or("").trim();
-                    let table = text
-                        .lines()
-                        .take(l)
-                        .filter(|x| x.trim_start().starts_with('['))
-                        .last()
-                        .map(|x| format!(" in {}", x.trim()))
-                        .unwrap_or_default();
-                    format!("line {l}{table} (`{line}`)")
-                })
-                .unwrap_or_else(|| "scenario".into());
-            Error::new(
-                span,
-                e.message().to_string(),
-                "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
-            )
-        })?;
-        // Keys of another controller kind (TOML types alone cannot tell).
-        if let Ok(raw) = toml::from_str::<toml::Table>(text)
-            && let Some(toml::Value::Table(c)) = raw.get("controller")
-        {
-            check_controller_keys(c)?;
-        }
+        let s: Scenario = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
         s.validate()?;
         Ok(s)
     }
@@ -544,22 +540,7 @@ impl Scenario {
         }
         self.model.scale.validate("model.scale")?;
         self.trajectory.validate()?;
-        let c = &self.controller;
-        c.validate()?;
-        if c.kind == ControllerKind::FiniteTime {
-            self.gains()?.validate()?;
-            pos("controller.eta", c.eta, "m/s³")?;
-            if let Some(d) = c.boundary_layer {
-                pos("controller.boundary_layer", d, "m/s²")?;
-            }
-            if !(c.eps_d.is_finite() && c.eps_d >= 0.0) {
-                return Err(Error::new(
-                    "controller.eps_d",
-                    format!("{} is not ≥ 0", c.eps_d),
-                    "use eps_d ≥ 0 (0 = the undamped task inertia)",
-                ));
-            }
-        }
+        self.controller.validate()?;
         let b = &self.bounds;
         if !(b.safety.is_finite() && b.safety >= 1.0) {
             return Err(Error::new(
@@ -650,52 +631,28 @@ impl Scenario {
         Ok(())
     }
 
+    /// The finite-time law's table, or the error that this scenario runs a baseline.
+    pub fn finite_time(&self) -> Result<&FiniteTimeSpec> {
+        self.controller.finite_time().ok_or_else(|| {
+            Error::new(
+                "controller.kind",
+                format!(
+                    "this needs the finite-time law, the scenario runs kind = \"{}\"",
+                    self.controller.kind().name()
+                ),
+                "use a scenario with kind = \"finite_time\"",
+            )
+        })
+    }
+
     /// The gains (from `poles` or k1..k3) and α.
     pub fn gains(&self) -> Result<FiniteTimeGains> {
-        let c = &self.controller;
-        match (c.poles, c.k1, c.k2, c.k3) {
-            (Some(p), None, None, None) => {
-                if !(p.is_finite() && p > 0.0) {
-                    return Err(Error::new(
-                        "controller.poles",
-                        format!("p = {p} is not > 0"),
-                        "give the triple pole's magnitude, e.g. poles = 8",
-                    ));
-                }
-                Ok(FiniteTimeGains::triple_pole(p, c.alpha))
-            }
-            (None, Some(k1), Some(k2), Some(k3)) => Ok(FiniteTimeGains {
-                k1,
-                k2,
-                k3,
-                alpha: c.alpha,
-            }),
-            _ => Err(Error::new(
-                "controller.poles / k1, k2, k3",
-                "give either poles or all three of k1, k2, k3",
-                "e.g. poles = 8 (k3 = 24, k2 = 192, k1 = 512)",
-            )),
-        }
+        self.finite_time()?.gains()
     }
 
     /// The controller configuration (bounds come from estimation).
     pub fn finite_time_config(&self) -> Result<FiniteTimeConfig> {
-        let c = &self.controller;
-        Ok(FiniteTimeConfig {
-            gains: self.gains()?,
-            eta: c.eta,
-            period: self.plant.dt,
-            f_hat: match c.f_hat {
-                FHatSpec::ModelBased => FHatMode::ModelBased,
-                FHatSpec::ModelFree => FHatMode::ModelFree,
-            },
-            m_hat: match c.m_hat {
-                MHatSpec::ScaledIdentity => MHatChoice::ScaledIdentity,
-                MHatSpec::DampedTaskInertia => MHatChoice::DampedTaskInertia { eps_d: c.eps_d },
-            },
-            compensate_kinematics: c.compensate_kinematics,
-            boundary_layer: c.boundary_layer,
-        })
+        self.finite_time()?.config(self.plant.dt)
     }
 
     /// The output directory.
@@ -705,6 +662,62 @@ impl Scenario {
             .clone()
             .unwrap_or_else(|| Path::new("out").join(&self.name))
     }
+}
+
+/// A TOML or type error as a named error: an unknown or missing key is
+/// named `table.key`, with the line it is on and the fix; any other error is
+/// named by its line and table.
+fn parse_error(text: &str, e: &toml::de::Error) -> Error {
+    let msg = e.message().to_string();
+    let Some(r) = e.span() else {
+        return Error::new("scenario", msg, "fix the key or value");
+    };
+    let l = line_of(text, r.start);
+    let line = text.lines().nth(l - 1).unwrap_or("").trim();
+    let header = text
+        .lines()
+        .take(l)
+        .filter(|x| x.trim_start().starts_with('['))
+        .last()
+        .map(|x| x.trim().trim_matches(|c| c == '[' || c == ']').to_string());
+    let at = match &header {
+        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
+        None => format!("line {l} (`{line}`)"),
+    };
+    let key = |prefix: &str| {
+        msg.strip_prefix(prefix)
+            .and_then(|rest| rest.split('`').next())
+            .map(str::to_string)
+    };
+    let table = header.clone().unwrap_or_default();
+    let field = |k: &str| {
+        if table.is_empty() {
+            k.to_string()
+        } else {
+            format!("{table}.{k}")
+        }
+    };
+    if let Some(k) = key("unknown field `") {
+        return Error::new(
+            field(&k),
+            format!("{msg}, at {at}"),
+            format!(
+                "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+        );
+    }
+    if let Some(k) = key("missing field `") {
+        return Error::new(
+            field(&k),
+            format!("{msg}, in the table ending at {at}"),
+            format!("add {k} = … to [{table}]; every table's keys are in README.md (\"Scenario fields\")"),
+        );
+    }
+    Error::new(
+        at,
+        msg,
+        "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
+    )
 }
 
 fn line_of(text: &str, offset: usize) -> usize {

@@ -313,12 +313,13 @@ fn controller_fields_must_belong_to_their_kind() {
     let err = |ctrl: &str| Scenario::parse(&with(ctrl)).unwrap_err();
     let e = err("kind = \"computed_torque\"\nkp = 36\nkd = 12\nalpha = 0.9");
     assert_eq!(e.field, "controller.alpha", "{e}");
-    assert!(e.fix.contains("kp, kd"), "{e}");
+    assert!(e.problem.contains("`kp`") && e.problem.contains("`kd`"), "{e}");
     let e = err("kind = \"finite_time\"\npoles = 8\nkp = 36");
     assert_eq!(e.field, "controller.kp", "{e}");
     let e = err("kind = \"computed_torque\"\nkp = 36");
     assert_eq!(e.field, "controller.kd", "{e}");
-    assert!(e.problem.contains("needs kd"), "{e}");
+    assert!(e.problem.contains("missing field `kd`"), "{e}");
+    assert!(e.fix.contains("add kd"), "{e}");
     let e = err("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = -0.1");
     assert_eq!(e.field, "controller.phi", "{e}");
     let e = err("kind = \"transpose_pd\"\nkp = 200\nkd = 15\nlambda = 3");
@@ -326,7 +327,7 @@ fn controller_fields_must_belong_to_their_kind() {
     assert!(Scenario::parse(&with("kind = \"pid\"")).is_err());
     let ok = Scenario::parse(&with("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = 0.002")).unwrap();
     assert_eq!(
-        ok.controller.baseline_gains().unwrap(),
+        ok.controller.baseline_gains(),
         Some(BaselineGains::SlidingMode {
             lambda: 5.0,
             k: 2.0,
@@ -334,9 +335,8 @@ fn controller_fields_must_belong_to_their_kind() {
         })
     );
     // A programmatic spec is checked too.
-    let mut spec = ControllerSpec::baseline(BaselineGains::TransposePd { kp: 1.0, kd: 1.0 });
-    spec.poles = Some(8.0);
-    assert_eq!(spec.validate().unwrap_err().field, "controller.poles");
+    let spec = ControllerSpec::baseline(BaselineGains::TransposePd { kp: -1.0, kd: 1.0 });
+    assert_eq!(spec.validate().unwrap_err().field, "controller.kp");
 }
 
 /// The finite-time presets are the checked-in scenarios' controllers; unknown
@@ -353,7 +353,7 @@ fn presets_match_the_scenario_files() {
         load("paper").controller
     );
     let a1 = compare::preset("alpha1", &sc).unwrap().spec;
-    assert_eq!(a1.alpha, 1.0);
+    assert_eq!(a1.finite_time().expect("finite-time preset").alpha, 1.0);
     let e = compare::presets(&["default".into(), "pid".into()], &sc).unwrap_err();
     assert_eq!(e.field, "--controllers");
     assert!(e.fix.contains("computed_torque"), "{e}");

@@ -105,7 +105,7 @@ fn bad_scenarios_get_clear_errors() {
     let cases: Vec<(&str, String, Vec<&str>)> = vec![
         (
             "unknown_key.toml",
-            variant("alpha = 0.9", "alpha = 0.9\nalpah = 0.8"),
+            variant("poles = 8 ", "alpah = 0.8\npoles = 8 "),
             vec!["unknown field `alpah`", "unknown_key.toml"],
         ),
         (
@@ -120,12 +120,12 @@ fn bad_scenarios_get_clear_errors() {
         ),
         (
             "alpha.toml",
-            variant("alpha = 0.9", "alpha = 1.5"),
+            variant("poles = 8 ", "alpha = 1.5\npoles = 8 "),
             vec!["controller.alpha", "(0, 1]"],
         ),
         (
             "alpha_small.toml",
-            variant("alpha = 0.9", "alpha = 0.6"),
+            variant("poles = 8 ", "alpha = 0.6\npoles = 8 "),
             vec!["controller.alpha", "does not converge"],
         ),
         (
@@ -180,7 +180,7 @@ fn bad_scenarios_get_clear_errors() {
 #[test]
 fn rho_at_least_one_is_refused() {
     let dir = tmp("rho");
-    let text = variant("m_hat = \"damped_task_inertia\"", "m_hat = \"scaled_identity\"")
+    let text = variant("poles = 8 ", "m_hat = \"scaled_identity\"\npoles = 8 ")
         .replacen("center = [0.35, 0.25]", "center = [0.45, 0.3]", 1)
         .replacen(
             "margin = 0.1",
@@ -206,7 +206,7 @@ fn rho_at_least_one_is_refused() {
 #[test]
 fn diverging_run_is_reported_as_failed() {
     let dir = tmp("div");
-    let text = variant("poles = 8 ", "poles = 400 ").replacen("alpha = 0.9", "alpha = 0.95", 1);
+    let text = variant("poles = 8 ", "preset = \"paper\"\nalpha = 0.95\npoles = 400 ");
     let p = write_scenario(&dir, "div.toml", &text);
     let out = dir.join("o");
     let o = run(&[

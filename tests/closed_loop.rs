@@ -64,10 +64,17 @@ fn paper_scenario_runs_and_tracks() {
     assert!(m.max_error_after_2s < 1e-4, "{m:?}");
 }
 
+/// The decades below `top`, without those ending within 10× of the run's
+/// floor (max ‖e‖ over its last quarter): there the envelope is held up by
+/// the floor, not by the law's convergence, for α = 1 as for α < 1.
 fn decades_from(log: &RunLog, top: f64) -> Vec<Decade> {
     let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
     let e: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
+    let floor = e[3 * e.len() / 4..].iter().copied().fold(0.0, f64::max);
     decade_times(&t, &e, top)
+        .into_iter()
+        .filter(|d| d.to >= 10.0 * floor)
+        .collect()
 }
 
 /// Finite time, shown: on the analytic plant (no disturbance), the error
@@ -81,15 +88,17 @@ fn decades_from(log: &RunLog, top: f64) -> Vec<Decade> {
 /// and every decade takes the same ln 10 / (decay rate). We assert ratios
 /// ≤ 0.9 and a total fall ≥ 25 % for α = 0.9, and ratios within 15 % of 1
 /// for α = 1. The first decade below the 3.6 cm start (1e-2 → 1e-3) holds the
-/// reaching transient and is not compared. The controller runs at 4 kHz here:
-/// at 1 kHz the discrete-time floor (≈ 1e-6 m) leaves too few decades to see
-/// a trend; at 4 kHz it is ≈ 2e-7 m.
+/// reaching transient and is not compared. The controller runs at 4 kHz here,
+/// where the floor is ≈ 1e-9 m (README, "Finite time").
 #[test]
 fn finite_time_decades_shrink_for_alpha_below_one_and_not_for_alpha_one() {
     let mut durations = Vec::new();
     for alpha in [0.9, 1.0] {
         let mut sc = load("default");
-        sc.controller.alpha = alpha;
+        sc.controller
+            .finite_time_mut()
+            .expect("finite-time scenario")
+            .alpha = alpha;
         sc.plant.dt = 2.5e-4;
         let d = decades_from(&run(sc, PlantKind::Analytic), 1e-3);
         durations.push(d.iter().map(|d| d.duration).collect::<Vec<_>>());

@@ -6,8 +6,8 @@ mod common;
 use common::scara;
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
-use tsm_testbed::control::bounds::{self, BoundEstimate, JointRegion, MHatKind};
-use tsm_testbed::control::finite_time::{FHatMode, FiniteTimeConfig, MHatChoice};
+use tsm_testbed::control::bounds::{self, BoundEstimate, JointRegion, MHat};
+use tsm_testbed::control::finite_time::{FHat, FiniteTimeConfig, Switching, Timing, TorqueHold};
 use tsm_testbed::control::{Controller, FiniteTimeController, FiniteTimeGains, Measurement, sig};
 use tsm_testbed::model::Model;
 use tsm_testbed::trajectory::TaskReference;
@@ -38,15 +38,17 @@ fn plain_bounds(mu: f64, rho: f64) -> BoundEstimate {
     }
 }
 
-fn config(mhat: MHatChoice) -> FiniteTimeConfig {
+fn config(mhat: MHat) -> FiniteTimeConfig {
     FiniteTimeConfig {
         gains: FiniteTimeGains::triple_pole(8.0, 0.9),
         eta: 0.05,
         period: 1e-3,
-        f_hat: FHatMode::ModelFree,
+        f_hat: FHat::ModelFree,
         m_hat: mhat,
         compensate_kinematics: false,
-        boundary_layer: None,
+        switching: Switching::Unit,
+        timing: Timing::Sample,
+        torque_hold: TorqueHold::RampMean,
     }
 }
 
@@ -75,7 +77,7 @@ fn law_reproduces_a_hand_computed_case() {
     let (mu, rho) = (0.8, 0.5);
     let mut c = FiniteTimeController::new(
         model.clone(),
-        config(MHatChoice::ScaledIdentity),
+        config(MHat::ScaledIdentity),
         plain_bounds(mu, rho),
         Box::new(|_, _| 0.0),
     );
@@ -142,7 +144,7 @@ fn default_path_needs_no_inverse_of_j() {
     assert!(model.task_jacobian(&[0.3, 0.0]).determinant().abs() < 1e-15);
     let mut c = FiniteTimeController::new(
         model.clone(),
-        config(MHatChoice::ScaledIdentity),
+        config(MHat::ScaledIdentity),
         plain_bounds(0.8, 0.5),
         Box::new(|_, _| 0.0),
     );
@@ -153,13 +155,16 @@ fn default_path_needs_no_inverse_of_j() {
     }
     let undamped = FiniteTimeController::new(
         model,
-        config(MHatChoice::DampedTaskInertia { eps_d: 0.0 }),
+        config(MHat::DampedTaskInertia { eps_d: 0.0 }),
         plain_bounds(0.8, 0.5),
         Box::new(|_, _| 0.0),
     );
     let j = undamped_j();
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| undamped.m_hat(&[0.3, 0.0], &j)));
-    assert!(result.is_err() || result.unwrap().iter().any(|v| !v.is_finite() || v.abs() > 1e12));
+    let result = undamped.m_hat(&[0.3, 0.0], &j);
+    assert!(
+        result.is_err() || result.unwrap().iter().any(|v| !v.is_finite() || v.abs() > 1e12),
+        "(J M⁻¹ Jᵀ)⁻¹ at a singular J is not finite"
+    );
 }
 
 fn undamped_j() -> DMatrix<f64> {
@@ -176,7 +181,7 @@ fn bound_estimator_agrees_with_dense_sampling() {
         lower: vec![-0.5, 0.6],
         upper: vec![0.8, 2.2],
     };
-    let est = bounds::estimate(&model, &region, 400, 1.0, MHatKind::ScaledIdentity);
+    let est = bounds::estimate(&model, &region, 400, 1.0, MHat::ScaledIdentity).unwrap();
     let (mut lo, mut hi, mut c3, mut lmax) = (f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
     let (mut c4d, mut c4k, mut c5d, mut c5k) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for i in 0..=400 {
@@ -193,7 +198,7 @@ fn bound_estimator_agrees_with_dense_sampling() {
         hi = hi.max(tr / 2.0 + disc);
         c3 = c3.max(j.norm());
         lmax = lmax.max(minv.norm());
-        let pb = bounds::at_point(&model, &q);
+        let pb = bounds::at_point(&model, &q).expect("M > 0");
         c4d = c4d.max(pb.c4_dyn);
         c4k = c4k.max(pb.c4_kin);
         c5d = c5d.max(pb.c5_dyn);
@@ -225,7 +230,7 @@ fn bound_estimator_agrees_with_dense_sampling() {
 fn jacobian_derivative_norms_match_finite_differences() {
     let model = scara();
     let q = [0.4, 1.1];
-    let pb = bounds::at_point(&model, &q);
+    let pb = bounds::at_point(&model, &q).expect("M > 0");
     let h = 1e-5;
     let mut dj2 = 0.0;
     let mut ddj2 = 0.0;

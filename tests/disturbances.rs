@@ -498,10 +498,10 @@ fn bad_disturbances_are_clear_errors() {
         assert!(e.problem.contains(problem), "{entry}: {e}");
         assert!(!e.fix.is_empty(), "{entry}: {e}");
     }
-    // Unknown keys and kinds name themselves (TOML's message, with the line).
+    // Unknown keys and kinds name themselves (table.key, TOML's message, the line).
     let e = parse_err("kind = \"drag\"\ncoefficient = 5.0\ncoeficient = 1.0");
     assert!(
-        e.problem.contains("coeficient") && e.field.starts_with("line"),
+        e.field == "disturbances.coeficient" && e.problem.contains("line"),
         "{e}"
     );
     let e = parse_err("kind = \"wind\"\nspeed = 3.0");

@@ -7,10 +7,11 @@
 //! Where the bounds come from:
 //! * **targets** — floor ≤ 2e-5 m, T(1e-4) ≤ 1.5 s, |Δτ| ≤ 2 % of max |τ|:
 //!   the DESIGN/issue acceptance numbers, asserted wherever they hold. They
-//!   hold for model mismatch, payloads, friction, every force and the
-//!   near-singular path, with the period and boundary layer each scenario
-//!   states (its comments say why: the stated bound sets γ, and the
-//!   discrete-time band of s, of order γh, sets the floor).
+//!   hold for model mismatch, payloads, friction, every force, the
+//!   near-singular path and an overstated bound, every scenario with the
+//!   bare controller table (`kind` and `poles`) at 1 kHz: the implicit
+//!   switching term (DESIGN §8) is the one-step equivalent control inside
+//!   the ball ‖s̃‖ ≤ γh, so a large γ no longer widens the band of s.
 //! * **noise floor** — with sensor noise the floor is the noise's, not the
 //!   law's ([`noise_floor`]).
 //! * **regression bounds** — measured value × a stated margin, only where no
@@ -20,6 +21,7 @@
 //! docs/robustness.md, produced by `tsm-testbed robustness`.
 
 use std::path::Path;
+use tsm_testbed::control::Switching;
 use tsm_testbed::report::run_report::{Metrics, eps_key};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
@@ -225,15 +227,16 @@ fn sensor_noise_is_within_its_noise_floor() {
 // --- Everything at once -------------------------------------------------------
 
 /// Floor: the noise floor (the same sensor; the disturbances are rejected —
-/// the status is ok, so sliding held). T(1e-4): the target. |Δτ|: a
-/// regression bound, 11 % = the measured 7.3 % × 1.5. The torque steps here
-/// are the q̈ noise passed through the boundary layer's gain γ/δ (γ up to
-/// ≈ 4000 m/s³): of order h (γ/δ) 4 c3 σ_q̈ ‖Jᵀ M̂‖ ≈ 1 N·m, i.e. up to ≈ 15 %
-/// of max |τ| — an estimate, not a bound, hence the regression margin.
+/// the status is ok, so sliding held). T(1e-4): the target. |Δτ|: misses the
+/// 2 % target; a regression bound, 40 % = the measured 26.8 % × 1.5. Inside
+/// the ball the implicit term is −s̃/h, so each period's torque step is
+/// Jᵀ M̂ s̃: the noise of s (≈ c3 σ_q̈ ≈ 0.16 m/s² with this sensor) times
+/// the task inertia (up to 1/λ ≈ 8 kg) is ≈ 1 N·m, ≈ 15–25 % of max |τ| — an
+/// estimate, not a bound, hence the regression margin.
 #[test]
 fn everything_at_once_is_within_its_noise_floor() {
     let r = run("everything");
-    r.assert_within("everything", noise_floor(&r), T_1E4, 0.11);
+    r.assert_within("everything", noise_floor(&r), T_1E4, 0.40);
 }
 
 // --- Deliberate failures: the status says so ---------------------------------
@@ -259,19 +262,27 @@ fn understated_bound_reports_sliding_lost() {
     assert!(r.m.max_error_after_2s > 1e-3, "{}", r.m.max_error_after_2s);
 }
 
-/// The bound overstated 10×: γ ≈ 5300 m/s³ at 1 kHz, the band of s is too
-/// wide for the gains, ‖e‖ never settles below 1e-3 m — "no convergence",
-/// with torque steps of the order of the torque itself (chattering).
+/// The bound overstated 10×: γ ≈ 5300 m/s³ at 1 kHz. With the recommended
+/// implicit switching the targets hold anyway (inside the ball ‖s̃‖ ≤ γh the
+/// term is the equivalent control, whatever γ); the paper's explicit switch
+/// −γ s/‖s‖ on the same scenario chatters in a band of order γh too wide for
+/// the gains: ‖e‖ never settles below 1e-3 m — "no convergence", with torque
+/// steps of the order of the torque itself.
 #[test]
-fn overstated_bound_reports_no_convergence() {
-    let r = run("overstated_bound");
+fn overstated_bound_meets_targets_and_the_explicit_switch_does_not() {
+    run("overstated_bound").assert_targets("overstated_bound");
+    let mut sc = Scenario::load(Path::new("scenarios/robustness/overstated_bound.toml")).unwrap();
+    sc.controller.finite_time_mut().expect("finite-time").switching = Some(Switching::Unit);
+    let (setup, log) = closed_loop::simulate(&sc).unwrap();
+    let status = RunStatus::of(&setup, &log);
+    let m = Metrics::of(&log, sc.plant.dt);
     assert!(
-        matches!(r.status.failures.as_slice(), [Failure::NoConvergence { .. }]),
+        matches!(status.failures.as_slice(), [Failure::NoConvergence { .. }]),
         "{}",
-        r.status.text()
+        status.text()
     );
-    assert!(r.t(1e-3).is_none());
-    assert!(r.m.dtau_ratio > 0.2, "Δτ {}", r.m.dtau_ratio);
+    assert!(m.convergence_time[&eps_key(1e-3)].is_none());
+    assert!(m.dtau_ratio > 0.2, "Δτ {}", m.dtau_ratio);
 }
 
 /// Every scenario in the directory has its test above.

@@ -2,10 +2,11 @@
 //! sampled from the controller's model over a joint region, widened by a
 //! stated safety factor because the true plant differs from the model.
 
+use crate::error::{Error, Result};
 use crate::model::{Dual, Model};
 use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A box of joint values (rad | m) the run is expected to stay in.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -81,11 +82,12 @@ fn frob(ms: &[DMatrix<f64>]) -> f64 {
 }
 
 /// Evaluate the DESIGN §3 quantities of `model` at q, exactly (dual numbers
-/// for every derivative, nested for the second ones).
-pub fn at_point(model: &Model, q: &[f64]) -> PointBounds {
+/// for every derivative, nested for the second ones); `None` if the model's
+/// mass matrix is not positive definite there.
+pub fn at_point(model: &Model, q: &[f64]) -> Option<PointBounds> {
     let n = q.len();
     let m = model.mass_matrix(q);
-    let minv = m.clone().cholesky().expect("M > 0").inverse();
+    let minv = m.clone().cholesky()?.inverse();
     let j = model.task_jacobian(q);
     let jminv = &j * &minv;
     let a = &jminv * j.transpose();
@@ -129,7 +131,7 @@ pub fn at_point(model: &Model, q: &[f64]) -> PointBounds {
         .iter()
         .map(|v| DMatrix::from_column_slice(v.len(), 1, v.as_slice()))
         .collect();
-    PointBounds {
+    Some(PointBounds {
         eig_min: eig.min(),
         eig_max: eig.max(),
         c3: j.norm(),
@@ -139,15 +141,18 @@ pub fn at_point(model: &Model, q: &[f64]) -> PointBounds {
         c5_dyn: jm * (frob(&db) + frob(&dc)),
         c5_kin: frob(&ddj),
         c6: jm * frob(&dg_mat),
-    }
+    })
 }
 
-/// How M̂ is chosen (DESIGN §2, eq. 10); decides how ρ is estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum MHatKind {
+/// M̂ of eq. (8), chosen by eq. (10) (DESIGN §2); decides how ρ is estimated.
+/// In a scenario: `m_hat = "scaled_identity"` or
+/// `m_hat = { damped_task_inertia = { eps_d = 0.01 } }`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum MHat {
     /// M̂ = μ I, μ = 2/(λ + Λ) (the paper's Jacobian-transpose choice).
     ScaledIdentity,
-    /// M̂ = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹ (the [R] option).
+    /// [R] M̂(q) = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, ε_d ≥ 0 (1/kg).
     DampedTaskInertia { eps_d: f64 },
 }
 
@@ -188,13 +193,16 @@ impl BoundEstimate {
 }
 
 /// Sample `model` over `region` (`count` points, seeded) and build the bounds.
+/// A sample where any quantity is not finite (a singular J with the undamped
+/// task inertia, a mass matrix that is not positive definite) is an error
+/// naming the sample: `f64::max` would silently drop a NaN.
 pub fn estimate(
     model: &Model,
     region: &JointRegion,
     count: usize,
     safety: f64,
-    mhat: MHatKind,
-) -> BoundEstimate {
+    mhat: MHat,
+) -> Result<BoundEstimate> {
     let pts = region.samples(count, 0x5EED_B0B5);
     let mut agg = PointBounds {
         eig_min: f64::INFINITY,
@@ -209,7 +217,30 @@ pub fn estimate(
     };
     let mut damped_rho: f64 = 0.0;
     for q in &pts {
-        let b = at_point(model, q);
+        let b = at_point(model, q).ok_or_else(|| not_positive_definite(q))?;
+        let damped = match mhat {
+            MHat::DampedTaskInertia { eps_d } => damped_rho_at(model, q, eps_d, safety),
+            MHat::ScaledIdentity => 0.0,
+        };
+        let values = [
+            ("eigenvalue of J M⁻¹ Jᵀ", b.eig_min),
+            ("eigenvalue of J M⁻¹ Jᵀ", b.eig_max),
+            ("c3", b.c3),
+            ("Λmax", b.lambda_max),
+            ("c4", b.c4_dyn),
+            ("c4", b.c4_kin),
+            ("c5", b.c5_dyn),
+            ("c5", b.c5_kin),
+            ("c6", b.c6),
+            ("ρ of the damped task inertia", damped),
+        ];
+        if let Some((name, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::new(
+                "bounds",
+                format!("{name} is {v} at the bound sample q = {q:?}"),
+                "keep the joint region (bounds.region_lower/upper, or the path plus bounds.margin) away from det J = 0, or give m_hat = { damped_task_inertia = { eps_d = 0.01 } } with ε_d > 0",
+            ));
+        }
         agg.eig_min = agg.eig_min.min(b.eig_min);
         agg.eig_max = agg.eig_max.max(b.eig_max);
         agg.c3 = agg.c3.max(b.c3);
@@ -219,18 +250,16 @@ pub fn estimate(
         agg.c5_dyn = agg.c5_dyn.max(b.c5_dyn);
         agg.c5_kin = agg.c5_kin.max(b.c5_kin);
         agg.c6 = agg.c6.max(b.c6);
-        if let MHatKind::DampedTaskInertia { eps_d } = mhat {
-            damped_rho = damped_rho.max(damped_rho_at(model, q, eps_d, safety));
-        }
+        damped_rho = damped_rho.max(damped);
     }
     let lambda = agg.eig_min / safety;
     let lambda_cap = agg.eig_max * safety;
     let mu = 2.0 / (lambda + lambda_cap);
     let rho = match mhat {
-        MHatKind::ScaledIdentity => (lambda_cap - lambda) / (lambda_cap + lambda),
-        MHatKind::DampedTaskInertia { .. } => damped_rho,
+        MHat::ScaledIdentity => (lambda_cap - lambda) / (lambda_cap + lambda),
+        MHat::DampedTaskInertia { .. } => damped_rho,
     };
-    BoundEstimate {
+    Ok(BoundEstimate {
         safety,
         samples: pts.len(),
         region: region.clone(),
@@ -245,7 +274,15 @@ pub fn estimate(
         c5_dyn: agg.c5_dyn * safety,
         c5_kin: agg.c5_kin,
         c6: agg.c6 * safety,
-    }
+    })
+}
+
+fn not_positive_definite(q: &[f64]) -> Error {
+    Error::new(
+        "bounds",
+        format!("the controller model's mass matrix is not positive definite at the bound sample q = {q:?}"),
+        "check the URDF's inertias (every link needs mass > 0 and a positive definite inertia)",
+    )
 }
 
 /// ρ for the damped task inertia at q (an estimate, [R]): with
@@ -257,9 +294,12 @@ pub fn estimate(
 /// multiple it is an estimate, which is why `safety` should carry a margin.
 pub fn damped_rho_at(model: &Model, q: &[f64], eps_d: f64, safety: f64) -> f64 {
     let m = model.mass_matrix(q);
-    let minv = m.cholesky().expect("M > 0").inverse();
+    let Some(chol) = m.cholesky() else {
+        return f64::NAN;
+    };
     let j = model.task_jacobian(q);
-    let a = &j * minv * j.transpose();
+    let a = &j * chol.inverse() * j.transpose();
+    // A NaN (ev/(ev + 0) at a singular J) must survive the max: f64::max drops it.
     a.symmetric_eigen()
         .eigenvalues
         .iter()
@@ -267,5 +307,35 @@ pub fn damped_rho_at(model: &Model, q: &[f64], eps_d: f64, safety: f64) -> f64 {
             let r = ev / (ev + eps_d);
             (safety * r - 1.0).abs().max((r / safety - 1.0).abs())
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, |acc: f64, x| {
+            if x.is_nan() || acc.is_nan() {
+                f64::NAN
+            } else {
+                acc.max(x)
+            }
+        })
+}
+
+/// Refuse the damped task inertia with ε_d = 0 where J M⁻¹ Jᵀ is singular
+/// (relative least eigenvalue ≤ 1e-12) at any of `points` (the run's start
+/// and path): M̂ = (J M⁻¹ Jᵀ)⁻¹ does not exist there.
+pub fn check_task_inertia_invertible(model: &Model, points: &[DVector<f64>], eps_d: f64) -> Result<()> {
+    if eps_d > 0.0 {
+        return Ok(());
+    }
+    for q in points {
+        let q = q.as_slice();
+        let b = at_point(model, q).ok_or_else(|| not_positive_definite(q))?;
+        if b.eig_min.is_nan() || b.eig_min <= 1e-12 * b.eig_max {
+            return Err(Error::new(
+                "controller.m_hat.damped_task_inertia.eps_d",
+                format!(
+                    "ε_d = 0 at a singular J: J M⁻¹ Jᵀ has eigenvalues {:.3e}, {:.3e} at q = {q:?}, so (J M⁻¹ Jᵀ)⁻¹ does not exist",
+                    b.eig_min, b.eig_max
+                ),
+                "give eps_d > 0 (e.g. 0.01), or keep the start and the path away from det J = 0",
+            ));
+        }
+    }
+    Ok(())
 }

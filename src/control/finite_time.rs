@@ -11,39 +11,81 @@
 //! No inverse of J or of J M⁻¹ Jᵀ on the default path (M̂ = μ I, eq. 10); the
 //! damped task-space M̂ is an explicit option.
 
-use super::bounds::{BoundEstimate, MHatKind};
+use super::bounds::{BoundEstimate, MHat};
 use super::gains::FiniteTimeGains;
 use super::{ControlOutput, Controller, Measurement, sig};
 use crate::model::Model;
 use crate::trajectory::TaskReference;
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// F̂ of eq. (8).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum FHatMode {
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FHat {
     /// F̂ = F_model(q, q̇, q̈) = ∂ID/∂q·q̇ + ∂ID/∂q̇·q̈ (DESIGN §2).
     ModelBased,
     /// F̂ = 0.
     ModelFree,
 }
 
-/// M̂ of eq. (8) (eq. 10).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum MHatChoice {
-    /// M̂ = μ I with μ from the bound estimate (the paper's choice, default).
-    ScaledIdentity,
-    /// [R] M̂(q) = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹.
-    DampedTaskInertia { eps_d: f64 },
-}
-
-impl MHatChoice {
-    pub fn kind(&self) -> MHatKind {
-        match *self {
-            MHatChoice::ScaledIdentity => MHatKind::ScaledIdentity,
-            MHatChoice::DampedTaskInertia { eps_d } => MHatKind::DampedTaskInertia { eps_d },
+impl FHat {
+    /// The scenario's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FHat::ModelBased => "model_based",
+            FHat::ModelFree => "model_free",
         }
     }
+}
+
+/// How the switching term u_s of u = p⃛_d + w + u_s is discretized at the
+/// period h (DESIGN §4 "Discrete time", §8). Every choice has the paper's
+/// u_s = −γ s/‖s‖ as its continuous-time limit h → 0 (δ → 0 for the constant layer).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Switching {
+    /// Explicit: u_s = −γ s/‖s‖ (the paper's law sampled; ‖s‖ chatters in a band ~γh).
+    Unit,
+    /// [R] constant boundary layer δ (m/s²): u_s = −γ s/(‖s‖ + δ).
+    BoundaryLayer(f64),
+    /// [R] layer derived from the period: u_s = −γ s/(‖s‖ + γh).
+    GammaHLayer,
+    /// [R] implicit (backward-Euler) switching with Δ̂ = 0 (DESIGN §8):
+    /// u_s = −γ proj_unit-ball(s/(γh)): −s/h inside the ball ‖s‖ ≤ γh, the
+    /// paper's switch outside.
+    Implicit,
+    /// [R] implicit switching with the one-step estimate of the sliding drift,
+    /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I).
+    ImplicitOneStep,
+    /// [R] implicit switching with the one-step estimate averaged over about
+    /// N periods (first-order filter, β = 1/N): Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N,
+    /// so measurement noise in s is not passed on undiminished.
+    ImplicitAveraged(f64),
+}
+
+/// Where the law's error, reference and kinematics are evaluated (DESIGN §8, "Timing of q̈").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Timing {
+    /// At the sample t_k: q_k, q̇_k, p_d(t_k), with q̈ the finite difference
+    /// (q̇_k − q̇_k−1)/h, which is q̈ at t_k − h/2 (the paper's law sampled).
+    Sample,
+    /// [R] everything at t_k − h/2: q, q̇ and the reference averaged over the
+    /// last period, q̈ = the finite difference (exactly the period's mean).
+    MidPeriod,
+}
+
+/// What torque is held over [t_k, t_k + h) from the integrated torque rate (eq. 8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TorqueHold {
+    /// The mean of the ramp v_k + (t − t_k) v̇_k over the period: v_k + h v̇_k/2.
+    RampMean,
+    /// [R] The ramp's end v_k+1 = v_k + h v̇_k: with v accumulated by the left
+    /// Riemann sum, v_k+1 is v at the period's midpoint to O(h²), and one
+    /// period's v̇_k shows in the next q̈ measurement at once (no extra delay).
+    RampEnd,
 }
 
 /// Everything that configures the law; the bounds come separately.
@@ -54,19 +96,31 @@ pub struct FiniteTimeConfig {
     pub eta: f64,
     /// Controller period h (s).
     pub period: f64,
-    pub f_hat: FHatMode,
-    pub m_hat: MHatChoice,
+    pub f_hat: FHat,
+    pub m_hat: MHat,
     /// [R] subtract the known kinematic jerk 2 J̇ q̈ + J̈ q̇ inside u and drop its share of W.
     pub compensate_kinematics: bool,
-    /// [R] boundary layer δ (m/s²): s/(‖s‖ + δ) instead of s/‖s‖.
-    pub boundary_layer: Option<f64>,
+    pub switching: Switching,
+    pub timing: Timing,
+    pub torque_hold: TorqueHold,
+}
+
+impl FiniteTimeConfig {
+    /// The constant boundary layer δ (m/s²), if the switching has one.
+    pub fn boundary_layer(&self) -> Option<f64> {
+        match self.switching {
+            Switching::BoundaryLayer(d) => Some(d),
+            _ => None,
+        }
+    }
 }
 
 /// A bound α1(t) ≥ ‖Ḋ‖ on the rate of the disturbance (DESIGN §1); the
 /// controller receives only this bound, never the disturbance.
 pub type RateBound = Box<dyn Fn(f64, &Measurement) -> f64 + Send>;
 
-/// The finite-time controller with its state (v, ∫w, ë(0)).
+/// The finite-time controller with its state (v, ∫w, ë(0), the last period's
+/// measurement, reference and switching term).
 pub struct FiniteTimeController {
     model: Model,
     config: FiniteTimeConfig,
@@ -78,6 +132,14 @@ pub struct FiniteTimeController {
     w_integral: DVector<f64>,
     /// ë(0) (m/s²).
     edd0: Option<DVector<f64>>,
+    /// The previous sample's measurement and reference (mid-period timing).
+    last: Option<(Measurement, TaskReference)>,
+    /// s and u_s of the previous period (one-step estimate of Δ).
+    last_switch: Option<(DVector<f64>, DVector<f64>)>,
+    /// Δ̂ of the averaged one-step estimate (m/s³).
+    drift: Option<DVector<f64>>,
+    /// Why no torque could be computed, once that happened.
+    fault: Option<String>,
 }
 
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
@@ -112,6 +174,31 @@ impl TaskError {
     }
 }
 
+/// The mean of two measurements' q and q̇ with `now`'s q̈ (the finite
+/// difference over the period is already its mean), and the mean of two
+/// references: both at the period's midpoint t_k − h/2 to O(h²) (DESIGN §8).
+fn midpoint(
+    now: &Measurement,
+    r_now: &TaskReference,
+    before: &Measurement,
+    r_before: &TaskReference,
+) -> (Measurement, TaskReference) {
+    let mean = |a: &DVector<f64>, b: &DVector<f64>| (a + b) * 0.5;
+    (
+        Measurement {
+            q: mean(&now.q, &before.q),
+            qd: mean(&now.qd, &before.qd),
+            qdd: now.qdd.clone(),
+        },
+        TaskReference {
+            p: mean(&r_now.p, &r_before.p),
+            v: mean(&r_now.v, &r_before.v),
+            a: mean(&r_now.a, &r_before.a),
+            j: mean(&r_now.j, &r_before.j),
+        },
+    )
+}
+
 impl FiniteTimeController {
     pub fn new(model: Model, config: FiniteTimeConfig, bounds: BoundEstimate, alpha1: RateBound) -> Self {
         let n = model.dof();
@@ -124,6 +211,10 @@ impl FiniteTimeController {
             v: DVector::zeros(n),
             w_integral: DVector::zeros(m),
             edd0: None,
+            last: None,
+            last_switch: None,
+            drift: None,
+            fault: None,
         }
     }
 
@@ -154,15 +245,68 @@ impl FiniteTimeController {
             + b.c3 * b.lambda_max * alpha1
     }
 
-    /// M̂ at q (m × m).
-    pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> DMatrix<f64> {
+    /// M̂ at q (m × m), or why it does not exist (the damped task inertia
+    /// with ε_d = 0 at a singular J: J M⁻¹ Jᵀ is not invertible).
+    pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
         let m = self.model.task_dim();
         match self.config.m_hat {
-            MHatChoice::ScaledIdentity => DMatrix::identity(m, m) * self.bounds.mu,
-            MHatChoice::DampedTaskInertia { eps_d } => {
-                let minv = self.model.mass_matrix(q).cholesky().expect("M > 0").inverse();
+            MHat::ScaledIdentity => Ok(DMatrix::identity(m, m) * self.bounds.mu),
+            MHat::DampedTaskInertia { eps_d } => {
+                let minv = self
+                    .model
+                    .mass_matrix(q)
+                    .cholesky()
+                    .ok_or("the model's mass matrix is not positive definite")?
+                    .inverse();
                 let a = j * minv * j.transpose() + DMatrix::identity(m, m) * eps_d;
-                a.cholesky().expect("J M⁻¹ Jᵀ + ε I > 0").inverse()
+                Ok(a
+                    .cholesky()
+                    .ok_or_else(|| {
+                        format!(
+                            "J M⁻¹ Jᵀ + ε_d I is singular at q = {q:?} (ε_d = {eps_d}): the damped task inertia needs ε_d > 0 where J can be singular"
+                        )
+                    })?
+                    .inverse())
+            }
+        }
+    }
+
+    /// The switching term u_s (m/s³) for the sliding variable s at gain γ
+    /// (DESIGN §4 "Discrete time", §8).
+    fn switching_term(&mut self, s: &DVector<f64>, gamma: f64) -> DVector<f64> {
+        let h = self.config.period;
+        let s_norm = s.norm();
+        match self.config.switching {
+            Switching::Unit if s_norm > 0.0 => -s * (gamma / s_norm),
+            Switching::Unit => DVector::zeros(s.len()),
+            Switching::BoundaryLayer(delta) => -s * (gamma / (s_norm + delta)),
+            Switching::GammaHLayer => -s * (gamma / (s_norm + gamma * h)),
+            Switching::Implicit | Switching::ImplicitOneStep | Switching::ImplicitAveraged(_) => {
+                // Δ̂: 0, the last period's drift, or its running average.
+                let raw = self
+                    .last_switch
+                    .as_ref()
+                    .map(|(s_prev, us_prev)| (s - s_prev) / h - us_prev);
+                let drift = match (self.config.switching, raw) {
+                    (Switching::ImplicitOneStep, Some(raw)) => Some(raw),
+                    (Switching::ImplicitAveraged(n), Some(raw)) => Some(match self.drift.take() {
+                        Some(d) => &d + (raw - &d) / n,
+                        None => raw / n,
+                    }),
+                    _ => None,
+                };
+                self.drift.clone_from(&drift);
+                // s̃ = s + h Δ̂; u_s = −γ proj_unit-ball(s̃/(γh)).
+                let predicted = match drift {
+                    Some(d) => s + d * h,
+                    None => s.clone(),
+                };
+                let norm = predicted.norm();
+                if norm <= gamma * h {
+                    -predicted / h
+                } else {
+                    -predicted * (gamma / norm)
+                }
             }
         }
     }
@@ -177,9 +321,18 @@ impl Controller for FiniteTimeController {
         }
     }
 
-    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+    fn update(&mut self, t: f64, now: &Measurement, r_now: &TaskReference) -> ControlOutput {
         let h = self.config.period;
-        let (err, p, j) = TaskError::measure(&self.model, m, r);
+        // The instant the law is evaluated at (DESIGN §8): the sample, or the
+        // last period's midpoint, where the finite-difference q̈ belongs.
+        let (m, r) = match (self.config.timing, &self.last) {
+            (Timing::MidPeriod, Some((m0, r0))) => midpoint(now, r_now, m0, r0),
+            _ => (now.clone(), r_now.clone()),
+        };
+        if self.config.timing == Timing::MidPeriod {
+            self.last = Some((now.clone(), r_now.clone()));
+        }
+        let (err, p, j) = TaskError::measure(&self.model, &m, &r);
         let (q, qd, qdd) = (m.q.as_slice(), m.qd.as_slice(), m.qdd.as_slice());
         if self.edd0.is_none() {
             // t = 0: s(0) = 0 by construction; v(0) = the model's torque for the
@@ -190,28 +343,44 @@ impl Controller for FiniteTimeController {
         let w = self.nominal(&err);
         // s = ë − ë(0) − ∫ w (left Riemann sum of the previous periods).
         let s = &err.edd - self.edd0.as_ref().expect("set above") - &self.w_integral;
-        let s_norm = s.norm();
-        let unit = match self.config.boundary_layer {
-            Some(delta) => &s / (s_norm + delta),
-            None if s_norm > 0.0 => &s / s_norm,
-            None => DVector::zeros(s.len()),
-        };
         let f_hat = match self.config.f_hat {
-            FHatMode::ModelBased => self.model.f_model(q, qd, qdd),
-            FHatMode::ModelFree => DVector::zeros(self.model.dof()),
+            FHat::ModelBased => self.model.f_model(q, qd, qdd),
+            FHat::ModelFree => DVector::zeros(self.model.dof()),
         };
-        let feed = &r.j + &w;
-        let big_w = self.q_bound(m, &f_hat, (self.alpha1)(t, m));
+        // The applied feed p⃛_d + w − K, K = 2 J̇ q̈ + J̈ q̇ when compensated
+        // (DESIGN §4): γ must cover (R − I) times what is applied.
+        let mut feed = &r.j + &w;
+        if self.config.compensate_kinematics {
+            feed -= self.model.task_known_jerk(q, qd, qdd);
+        }
+        let big_w = self.q_bound(&m, &f_hat, (self.alpha1)(t, &m));
         let rho = self.bounds.rho;
         let gamma = (rho * feed.norm() + big_w + self.config.eta) / (1.0 - rho);
-        let mut u = feed - unit * gamma;
-        if self.config.compensate_kinematics {
-            u -= self.model.task_known_jerk(q, qd, qdd);
-        }
-        // Eq. (8): v̇ = Jᵀ M̂ u + F̂; the torque held over the period is the mean
-        // of the linear ramp v(t) + (τ − t) v̇ over [t, t + h].
-        let v_dot = j.transpose() * self.m_hat(q, &j) * u + f_hat;
-        let tau = &self.v + &v_dot * (0.5 * h);
+        let u_s = self.switching_term(&s, gamma);
+        let u = feed + &u_s;
+        self.last_switch = Some((s.clone(), u_s));
+        let m_hat = match self.m_hat(q, &j) {
+            Ok(m_hat) => m_hat,
+            Err(why) => {
+                // No torque exists: report NaN and the fault; the loop stops
+                // with a failed status and writes its outputs.
+                self.fault.get_or_insert(why);
+                return ControlOutput {
+                    tau: DVector::from_element(self.model.dof(), f64::NAN),
+                    s,
+                    gamma,
+                    e: err.e,
+                    p,
+                };
+            }
+        };
+        // Eq. (8): v̇ = Jᵀ M̂ u + F̂, v integrated by the left Riemann sum; the
+        // torque held over the period is the ramp's mean or its end.
+        let v_dot = j.transpose() * m_hat * u + f_hat;
+        let tau = match self.config.torque_hold {
+            TorqueHold::RampMean => &self.v + &v_dot * (0.5 * h),
+            TorqueHold::RampEnd => &self.v + &v_dot * h,
+        };
         self.v += v_dot * h;
         self.w_integral += w * h;
         ControlOutput {
@@ -221,6 +390,10 @@ impl Controller for FiniteTimeController {
             e: err.e,
             p,
         }
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.fault.clone()
     }
 
     fn describe(&self) -> Vec<(String, String)> {
@@ -239,12 +412,12 @@ impl Controller for FiniteTimeController {
             ),
             ("eta (m/s³)".into(), format!("{}", c.eta)),
             ("period h (s)".into(), format!("{}", c.period)),
-            ("F̂".into(), format!("{:?}", c.f_hat)),
+            ("F̂".into(), c.f_hat.name().into()),
             (
                 "M̂".into(),
                 match c.m_hat {
-                    MHatChoice::ScaledIdentity => format!("μ I, μ = {:.6}", b.mu),
-                    MHatChoice::DampedTaskInertia { eps_d } => {
+                    MHat::ScaledIdentity => format!("μ I, μ = {:.6}", b.mu),
+                    MHat::DampedTaskInertia { eps_d } => {
                         format!("(J M⁻¹ Jᵀ + ε_d I)⁻¹, ε_d = {eps_d} [R option]")
                     }
                 },
@@ -254,9 +427,31 @@ impl Controller for FiniteTimeController {
                 format!("{}", c.compensate_kinematics),
             ),
             (
-                "boundary layer δ".into(),
-                c.boundary_layer
-                    .map_or("off".into(), |d| format!("{d} [R option]")),
+                "switching term".into(),
+                match c.switching {
+                    Switching::Unit => "−γ s/‖s‖ (explicit)".into(),
+                    Switching::BoundaryLayer(d) => format!("−γ s/(‖s‖ + δ), δ = {d} [R option]"),
+                    Switching::GammaHLayer => "−γ s/(‖s‖ + γh) [R option]".into(),
+                    Switching::Implicit => "implicit: −γ proj(s/(γh)), Δ̂ = 0 [R option]".into(),
+                    Switching::ImplicitOneStep => "implicit: −γ proj(s̃/(γh)), one-step Δ̂ [R option]".into(),
+                    Switching::ImplicitAveraged(n) => {
+                        format!("implicit: −γ proj(s̃/(γh)), one-step Δ̂ averaged over {n} periods [R option]")
+                    }
+                },
+            ),
+            (
+                "timing".into(),
+                match c.timing {
+                    Timing::Sample => "at the sample t_k".into(),
+                    Timing::MidPeriod => "at t_k − h/2 (q, q̇, p_d averaged) [R option]".into(),
+                },
+            ),
+            (
+                "torque held".into(),
+                match c.torque_hold {
+                    TorqueHold::RampMean => "ramp mean v_k + h v̇_k/2".into(),
+                    TorqueHold::RampEnd => "ramp end v_k + h v̇_k [R option]".into(),
+                },
             ),
             (
                 "λ, Λ of J M⁻¹ Jᵀ".into(),

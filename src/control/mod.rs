@@ -14,8 +14,8 @@ pub mod finite_time;
 pub mod gains;
 
 pub use baselines::{BaselineController, BaselineGains};
-pub use bounds::{BoundEstimate, JointRegion};
-pub use finite_time::{FHatMode, FiniteTimeConfig, FiniteTimeController, MHatChoice};
+pub use bounds::{BoundEstimate, JointRegion, MHat};
+pub use finite_time::{FHat, FiniteTimeConfig, FiniteTimeController, Switching, Timing, TorqueHold};
 pub use gains::FiniteTimeGains;
 
 use crate::trajectory::TaskReference;

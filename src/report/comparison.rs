@@ -116,8 +116,6 @@ pub fn preset_lines(entries: &[Entry]) -> String {
             .preset
             .spec
             .baseline_gains()
-            .ok()
-            .flatten()
             .map_or(String::new(), |g| format!(" — {}", gains_text(&g)));
         s += &format!("* `{}`: {}{gains}\n", e.preset.name, e.preset.about);
     }

@@ -10,7 +10,7 @@
 //! ```
 
 use super::sensor::Sensor;
-use crate::control::bounds::{self, BoundEstimate, JointRegion};
+use crate::control::bounds::{self, BoundEstimate, JointRegion, MHat};
 use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
@@ -132,7 +132,7 @@ impl Setup {
             q: q0.clone(),
             qd: qd0,
         };
-        let bounds = if sc.controller.kind == ControllerKind::FiniteTime {
+        let bounds = if sc.controller.kind() == ControllerKind::FiniteTime {
             Some(finite_time_bounds(&sc, &controller_model, &path_joints, &q0)?)
         } else {
             None
@@ -150,7 +150,7 @@ impl Setup {
 
     /// The controller of the scenario, by `controller.kind`.
     pub fn controller(&self) -> Result<Box<dyn Controller>> {
-        if let Some(gains) = self.scenario.controller.baseline_gains()? {
+        if let Some(gains) = self.scenario.controller.baseline_gains() {
             return Ok(Box::new(BaselineController::new(
                 self.controller_model.clone(),
                 gains,
@@ -218,13 +218,14 @@ fn finite_time_bounds(
         }
     };
     let config = sc.finite_time_config()?;
-    let mut est = bounds::estimate(
-        controller_model,
-        &region,
-        b.samples,
-        b.safety,
-        config.m_hat.kind(),
-    );
+    if let MHat::DampedTaskInertia { eps_d } = config.m_hat {
+        // ε_d = 0 inverts J M⁻¹ Jᵀ itself: refuse it where the run's own
+        // joint values (start and path) make J singular.
+        let mut pts = path_joints.to_vec();
+        pts.push(q0.clone());
+        bounds::check_task_inertia_invertible(controller_model, &pts, eps_d)?;
+    }
+    let mut est = bounds::estimate(controller_model, &region, b.samples, b.safety, config.m_hat)?;
     apply_overrides(&mut est, sc);
     if est.rho >= 1.0 || est.rho.is_nan() {
         return Err(Error::new(

@@ -165,7 +165,11 @@ impl Band {
         let bounds = setup.bounds.as_ref()?;
         Some(Band {
             lag: h + sc.sensor.qdd_delay(h),
-            delta: sc.controller.boundary_layer.unwrap_or(0.0),
+            delta: sc
+                .finite_time_config()
+                .ok()
+                .and_then(|c| c.boundary_layer())
+                .unwrap_or(0.0),
             noise: 4.0 * bounds.c3 * sc.sensor.qdd_noise_std(h),
         })
     }
