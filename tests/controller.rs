@@ -263,3 +263,138 @@ fn jacobian_derivative_norms_match_finite_differences() {
         ddj2.sqrt()
     );
 }
+
+/// K = 2 J̇ q̈ + J̈ q̇ from the closed-form SCARA position alone: the third
+/// derivative of p(q + q̇ t + q̈ t²/2) at t = 0 by a central finite difference.
+fn known_jerk_by_finite_difference(m: &Measurement) -> DVector<f64> {
+    let at = |t: f64| {
+        let q: Vec<f64> = (0..2)
+            .map(|i| m.q[i] + m.qd[i] * t + 0.5 * m.qdd[i] * t * t)
+            .collect();
+        scara::position(&q)
+    };
+    let d = 1e-3;
+    let third = (at(2.0 * d) - at(d) * 2.0 + at(-d) * 2.0 - at(-2.0 * d)) / (2.0 * d * d * d);
+    DVector::from_column_slice(third.as_slice())
+}
+
+/// Issue 8 §2: with the kinematic compensation the applied feed is
+/// p⃛_d + w − K, and γ must bound (R − I) times that, not ‖p⃛_d + w‖; and the
+/// implicit switching term (DESIGN §8) inside the ball is −s/h, the torque
+/// held the ramp's end v + h v̇. Checked by hand on the second period.
+#[test]
+fn gamma_uses_the_applied_feed_and_the_implicit_term_is_the_projection() {
+    let model = scara();
+    let (mu, rho, h) = (0.8, 0.5, 1e-3);
+    let mut cfg = config(MHat::ScaledIdentity);
+    cfg.compensate_kinematics = true;
+    cfg.switching = Switching::Implicit;
+    cfg.torque_hold = TorqueHold::RampEnd;
+    let mut c = FiniteTimeController::new(model.clone(), cfg, plain_bounds(mu, rho), Box::new(|_, _| 0.0));
+    let r = TaskReference {
+        p: DVector::from_row_slice(&[0.45, 0.2]),
+        v: DVector::from_row_slice(&[0.01, -0.02]),
+        a: DVector::from_row_slice(&[0.1, 0.05]),
+        j: DVector::from_row_slice(&[0.3, -0.4]),
+    };
+    let m0 = meas([0.2, 1.4], [1.0, -2.0], [5.0, 3.0]);
+    let m1 = meas([0.201, 1.398], [1.005, -1.997], [5.2, 2.9]);
+    let out0 = c.update(0.0, &m0, &r);
+    let out1 = c.update(h, &m1, &r);
+    let task = |m: &Measurement| {
+        let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
+        let d = |x: nalgebra::Vector2<f64>| DVector::from_column_slice(x.as_slice());
+        let j = DMatrix::from_iterator(2, 2, scara::jacobian(q).iter().copied());
+        let pdd = &j * &m.qdd + d(scara::jdot_qdot(q, qd));
+        (d(scara::position(q)) - &r.p, &j * &m.qd - &r.v, pdd - &r.a, j)
+    };
+    let w_of = |e: &DVector<f64>, ed: &DVector<f64>, edd: &DVector<f64>| {
+        DVector::from_fn(2, |i, _| {
+            let sg = |x: f64, a: f64| x.abs().powf(a) * x.signum();
+            -512.0 * sg(e[i], 0.75) - 192.0 * sg(ed[i], 0.9 / 1.1) - 24.0 * sg(edd[i], 0.9)
+        })
+    };
+    let (e0, ed0, edd0, j0) = task(&m0);
+    let (e1, ed1, edd1, j1) = task(&m1);
+    let (w0, w1) = (w_of(&e0, &ed0, &edd0), w_of(&e1, &ed1, &edd1));
+    let feed1 = &r.j + &w1 - known_jerk_by_finite_difference(&m1);
+    let gamma = (rho * feed1.norm() + 0.05) / (1.0 - rho);
+    assert!(
+        (out1.gamma - gamma).abs() <= 1e-6 * gamma,
+        "γ {} vs {gamma}",
+        out1.gamma
+    );
+    let unapplied = (rho * (&r.j + &w1).norm() + 0.05) / (1.0 - rho);
+    assert!(
+        (unapplied - gamma).abs() > 1e-3 * gamma,
+        "the case must tell the two apart"
+    );
+    // Torque: v(0) = ID, v̇0 with s = 0, then v̇1 with the projection.
+    let v0 = model.inverse_dynamics(m0.q.as_slice(), m0.qd.as_slice(), m0.qdd.as_slice());
+    let vdot0 = j0.transpose() * (&r.j + &w0 - known_jerk_by_finite_difference(&m0)) * mu;
+    assert!((&out0.tau - (&v0 + &vdot0 * h)).norm() < 1e-6);
+    let s1 = &edd1 - &edd0 - &w0 * h;
+    let u_s = if s1.norm() <= gamma * h {
+        -&s1 / h
+    } else {
+        -&s1 * (gamma / s1.norm())
+    };
+    let vdot1 = j1.transpose() * (feed1 + u_s) * mu;
+    let expected = &v0 + &vdot0 * h + vdot1 * h;
+    assert!(
+        (&out1.tau - &expected).norm() < 1e-6,
+        "{} vs {expected}",
+        out1.tau
+    );
+}
+
+/// Issue 8 §2: the damped task inertia with ε_d = 0 at an exactly singular J
+/// is a fault with a NaN torque (the loop's failed status), not a panic.
+#[test]
+fn undamped_task_inertia_at_a_singular_j_is_a_fault_not_a_panic() {
+    let mut c = FiniteTimeController::new(
+        scara(),
+        config(MHat::DampedTaskInertia { eps_d: 0.0 }),
+        plain_bounds(0.8, 0.5),
+        Box::new(|_, _| 0.0),
+    );
+    let r = TaskReference::at_rest(DVector::from_row_slice(&[0.7, 0.0]));
+    let out = c.update(0.0, &meas([0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), &r);
+    assert!(out.tau.iter().all(|v| v.is_nan()), "{}", out.tau);
+    let why = c.fault().expect("a fault");
+    assert!(why.contains("singular") && why.contains("ε_d"), "{why}");
+}
+
+/// Issue 8 §2: a bound region through det J = 0 is not accepted on the
+/// strength of samples that miss q2 = 0 (det J changes sign in it): μ I gets
+/// λ = 0, ρ = 1; the undamped task inertia is refused naming ε_d. And a
+/// non-finite value at a sample is an error naming that sample.
+#[test]
+fn bound_estimate_sees_a_singular_region_and_names_a_nan_sample() {
+    let model = scara();
+    let through = JointRegion {
+        lower: vec![-0.2, -0.3],
+        upper: vec![0.2, 0.5],
+    };
+    let est = bounds::estimate(&model, &through, 400, 1.4, MHat::ScaledIdentity).unwrap();
+    assert_eq!(est.lambda, 0.0);
+    assert!(est.rho >= 1.0, "ρ = {}", est.rho);
+    let e = bounds::estimate(&model, &through, 400, 1.4, MHat::DampedTaskInertia { eps_d: 0.0 }).unwrap_err();
+    assert!(e.field.contains("eps_d") && e.problem.contains("det J"), "{e}");
+    assert!(
+        bounds::estimate(
+            &model,
+            &through,
+            400,
+            1.4,
+            MHat::DampedTaskInertia { eps_d: 0.01 }
+        )
+        .is_ok()
+    );
+    let nan = JointRegion {
+        lower: vec![0.0, f64::NAN],
+        upper: vec![0.2, 1.0],
+    };
+    let e = bounds::estimate(&model, &nan, 20, 1.4, MHat::ScaledIdentity).unwrap_err();
+    assert!(e.problem.contains("NaN") && e.problem.contains("q = ["), "{e}");
+}

@@ -313,3 +313,115 @@ fn every_scenario_has_a_test() {
         .collect();
     assert_eq!(names, tested);
 }
+
+// --- Soundness of ρ for the damped task inertia (issue 8 §2) ------------------
+
+/// The true ‖R − I‖₂ and least eigenvalue of sym(R), R = A_plant M̂,
+/// A_plant = J M_plant⁻¹ Jᵀ, M̂ = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, over a 31 × 31
+/// grid of the run's bound region — computed from the plant's own model,
+/// which the controller never sees.
+/// Also returns the largest factor by which the plant's task inertia differs
+/// from the model's in any direction: max over the grid of λmax and 1/λmin of
+/// A_model⁻¹ A_plant — what `bounds.safety` states.
+fn true_r_extremes(plant: &tsm_testbed::model::Model, r: &Run) -> (f64, f64, f64) {
+    let ctrl = &r.setup.controller_model;
+    let eps_d = match r.setup.scenario.finite_time_config().unwrap().m_hat {
+        tsm_testbed::control::MHat::DampedTaskInertia { eps_d } => eps_d,
+        other => panic!("not the damped task inertia: {other:?}"),
+    };
+    let region = &r.setup.bounds.as_ref().unwrap().region;
+    let (mut worst_norm, mut least_sym, mut factor) = (0.0f64, f64::INFINITY, 1.0f64);
+    for i in 0..=30 {
+        for k in 0..=30 {
+            let q: Vec<f64> = [i, k]
+                .iter()
+                .enumerate()
+                .map(|(d, &g)| region.lower[d] + (region.upper[d] - region.lower[d]) * g as f64 / 30.0)
+                .collect();
+            let task = |m: &tsm_testbed::model::Model| {
+                let j = m.task_jacobian(&q);
+                &j * m.mass_matrix(&q).try_inverse().unwrap() * j.transpose()
+            };
+            let a_model = task(ctrl);
+            let n = a_model.nrows();
+            let ratio = (a_model.clone().try_inverse().unwrap() * task(plant))
+                .eigenvalues()
+                .unwrap();
+            factor = factor.max(ratio.max()).max(1.0 / ratio.min());
+            let m_hat = (a_model + nalgebra::DMatrix::identity(n, n) * eps_d)
+                .try_inverse()
+                .unwrap();
+            let rr = task(plant) * m_hat;
+            let dev = &rr - nalgebra::DMatrix::identity(n, n);
+            worst_norm = worst_norm.max(dev.singular_values().max());
+            let sym = (&rr + rr.transpose()) * 0.5;
+            least_sym = least_sym.min(sym.symmetric_eigen().eigenvalues.min());
+        }
+    }
+    (worst_norm, least_sym, factor)
+}
+
+/// payload_unknown states a safety factor that covers its unknown 0.5 kg tip
+/// payload: the estimate's ρ bounds the true ‖R − I‖ and 1 − ρ the true
+/// least eigenvalue of sym(R) everywhere in the region (the proof's two
+/// conditions, DESIGN §4). With the old factor 1.4 both failed (0.420 > 0.390).
+#[test]
+fn payload_unknown_rho_covers_the_true_plant() {
+    let r = run("payload_unknown");
+    let rho = r.setup.bounds.as_ref().unwrap().rho;
+    let (norm, least, factor) = true_r_extremes(&r.setup.plant_model, &r);
+    let safety = r.setup.scenario.bounds.safety;
+    assert!(
+        factor <= safety,
+        "the task inertia differs by {factor:.4} > the stated safety {safety}"
+    );
+    assert!(norm <= rho, "‖R − I‖ = {norm:.4} > ρ = {rho:.4}");
+    assert!(
+        least >= 1.0 - rho,
+        "λmin(sym R) = {least:.4} < 1 − ρ = {:.4}",
+        1.0 - rho
+    );
+}
+
+/// everything: the same, for the plant at its start and with the 0.3 kg
+/// picked up mid-run (the plant's tool body at the end of the run).
+#[test]
+fn everything_rho_covers_the_true_plant_before_and_after_the_pickup() {
+    let r = run("everything");
+    let rho = r.setup.bounds.as_ref().unwrap().rho;
+    let mut after = r.setup.plant_model.clone();
+    let (body, inertia) = r.setup.disturbances.payload_inertias(r.setup.scenario.duration)[0].clone();
+    let link = after
+        .chain
+        .links
+        .iter()
+        .position(|l| (l.inertia.mass - (inertia.mass - 0.3)).abs() < 1e-12)
+        .unwrap_or_else(|| panic!("no link carries body {body:?}"));
+    after.chain.links[link].inertia = inertia;
+    for (what, plant) in [("start", &r.setup.plant_model), ("after the pickup", &after)] {
+        let (norm, least, factor) = true_r_extremes(plant, &r);
+        let safety = r.setup.scenario.bounds.safety;
+        assert!(
+            factor <= safety,
+            "{what}: the task inertia differs by {factor:.4} > the stated safety {safety}"
+        );
+        assert!(norm <= rho, "{what}: ‖R − I‖ = {norm:.4} > ρ = {rho:.4}");
+        assert!(
+            least >= 1.0 - rho,
+            "{what}: λmin(sym R) = {least:.4} < 1 − ρ = {:.4}",
+            1.0 - rho
+        );
+    }
+}
+
+/// Issue 8 §2: singular_parked (start exactly at q = (0, 0)) with the
+/// undamped task inertia is refused at setup, naming ε_d — no panic, no run.
+#[test]
+fn undamped_task_inertia_from_a_singular_start_is_refused() {
+    let mut sc = Scenario::load(Path::new("scenarios/singular_parked.toml")).unwrap();
+    let f = sc.controller.finite_time_mut().unwrap();
+    f.m_hat = Some(tsm_testbed::control::MHat::DampedTaskInertia { eps_d: 0.0 });
+    let e = closed_loop::Setup::new(&sc).err().expect("refused");
+    assert_eq!(e.field, "controller.m_hat.damped_task_inertia.eps_d", "{e}");
+    assert!(e.problem.contains("q = [0.0, 0.0]"), "{e}");
+}

@@ -216,8 +216,17 @@ pub fn estimate(
         c6: 0.0,
     };
     let mut damped_rho: f64 = 0.0;
+    // The sign of det J over the samples: if it changes, J is singular
+    // somewhere in the region even when no sample lands on that point.
+    let square = model.task_dim() == model.dof();
+    let mut det_signs = (false, false);
     for q in &pts {
         let b = at_point(model, q).ok_or_else(|| not_positive_definite(q))?;
+        if square {
+            let det = model.task_jacobian(q).determinant();
+            det_signs.0 |= det > 0.0;
+            det_signs.1 |= det < 0.0;
+        }
         let damped = match mhat {
             MHat::DampedTaskInertia { eps_d } => damped_rho_at(model, q, eps_d, safety),
             MHat::ScaledIdentity => 0.0,
@@ -251,6 +260,20 @@ pub fn estimate(
         agg.c5_kin = agg.c5_kin.max(b.c5_kin);
         agg.c6 = agg.c6.max(b.c6);
         damped_rho = damped_rho.max(damped);
+    }
+    if det_signs.0 && det_signs.1 {
+        // λ = 0 inside the region: μ I gets ρ = 1 (refused by the caller);
+        // the undamped task inertia does not exist there.
+        agg.eig_min = 0.0;
+        if let MHat::DampedTaskInertia { eps_d } = mhat
+            && eps_d <= 0.0
+        {
+            return Err(Error::new(
+                "controller.m_hat.damped_task_inertia.eps_d",
+                "ε_d = 0, but det J changes sign inside the bound region: J is singular there and (J M⁻¹ Jᵀ)⁻¹ does not exist",
+                "give eps_d > 0 (e.g. 0.01), or keep the region away from det J = 0",
+            ));
+        }
     }
     let lambda = agg.eig_min / safety;
     let lambda_cap = agg.eig_max * safety;
