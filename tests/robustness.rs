@@ -20,6 +20,8 @@
 //! Measured values (engine plant, rapier3d-f64 0.36.1) are in
 //! docs/robustness.md, produced by `tsm-testbed robustness`.
 
+mod common;
+
 use std::path::Path;
 use tsm_testbed::control::Switching;
 use tsm_testbed::report::run_report::{Metrics, eps_key};
@@ -85,26 +87,8 @@ impl Run {
     }
 }
 
-/// The floor a noisy sensor allows: the law's own (the 2e-5 m target) plus
-/// what the controller cannot see through the sensor, mapped to the task by
-/// ‖J‖ ≤ c3 (the bound estimate's):
-/// * q̇ noise σ_q̇: a velocity error below the noise is invisible, and the
-///   closed loop integrates it over its time constant 1/p (p = 8 1/s, the
-///   triple pole): c3 σ_q̇ / p;
-/// * q: half an encoder count Δ/2 and 3σ_q of noise per joint, √n joints:
-///   c3 √n (Δ/2 + 3σ_q).
-///
-/// With the scenarios' sensor (σ_q̇ = 1e-3 rad/s, 17 bits, σ_q = 1e-5 rad) and
-/// c3 = 0.63 m: 2e-5 + 7.9e-5 + 4.8e-5 = 1.5e-4 m.
 fn noise_floor(r: &Run) -> f64 {
-    let sp = &r.setup.scenario.sensor;
-    let c3 = r.setup.bounds.as_ref().expect("finite-time").c3;
-    let p = 8.0;
-    let n = r.setup.plant_model.dof() as f64;
-    let count = sp
-        .counts_per_revolution
-        .map_or(0.0, |c| std::f64::consts::TAU / c);
-    FLOOR + c3 * (sp.qd_noise / p + n.sqrt() * (0.5 * count + 3.0 * sp.q_noise))
+    common::noise_floor(&r.setup, FLOOR)
 }
 
 // --- Model mismatch: targets -------------------------------------------------

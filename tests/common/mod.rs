@@ -72,3 +72,25 @@ pub mod scara {
         )
     }
 }
+
+/// The error floor a noisy sensor allows (m): the law's own `law_floor` plus
+/// what the controller cannot see through the sensor, mapped to the task by
+/// ‖J‖ ≤ c3 (the run's bound estimate):
+/// * q̇ noise σ_q̇: a velocity error below the noise is invisible, and the
+///   closed loop integrates it over its time constant 1/p (p = 8 1/s, the
+///   triple pole of every shipped scenario): c3 σ_q̇ / p;
+/// * q: half an encoder count Δ/2 and 3σ_q of noise per joint, √n joints:
+///   c3 √n (Δ/2 + 3σ_q).
+///
+/// With σ_q̇ = 1e-3 rad/s, 17 bits, σ_q = 1e-5 rad and c3 = 0.63 m:
+/// 2e-5 + 7.9e-5 + 4.8e-5 = 1.5e-4 m.
+pub fn noise_floor(setup: &tsm_testbed::sim::closed_loop::Setup, law_floor: f64) -> f64 {
+    let sp = &setup.scenario.sensor;
+    let c3 = setup.bounds.as_ref().expect("finite-time").c3;
+    let p = 8.0;
+    let n = setup.plant_model.dof() as f64;
+    let count = sp
+        .counts_per_revolution
+        .map_or(0.0, |c| std::f64::consts::TAU / c);
+    law_floor + c3 * (sp.qd_noise / p + n.sqrt() * (0.5 * count + 3.0 * sp.q_noise))
+}
