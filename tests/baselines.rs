@@ -323,12 +323,13 @@ fn controller_fields_must_belong_to_their_kind() {
     let err = |ctrl: &str| Scenario::parse(&with(ctrl)).unwrap_err();
     let e = err("kind = \"computed_torque\"\nkp = 36\nkd = 12\nalpha = 0.9");
     assert_eq!(e.field, "controller.alpha", "{e}");
-    assert!(e.fix.contains("kp, kd"), "{e}");
+    assert!(e.problem.contains("`kp`") && e.problem.contains("`kd`"), "{e}");
     let e = err("kind = \"finite_time\"\npoles = 8\nkp = 36");
     assert_eq!(e.field, "controller.kp", "{e}");
     let e = err("kind = \"computed_torque\"\nkp = 36");
     assert_eq!(e.field, "controller.kd", "{e}");
-    assert!(e.problem.contains("needs kd"), "{e}");
+    assert!(e.problem.contains("missing field `kd`"), "{e}");
+    assert!(e.fix.contains("add kd"), "{e}");
     let e = err("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = -0.1");
     assert_eq!(e.field, "controller.phi", "{e}");
     let e = err("kind = \"transpose_pd\"\nkp = 200\nkd = 15\nlambda = 3");
@@ -336,7 +337,7 @@ fn controller_fields_must_belong_to_their_kind() {
     assert!(Scenario::parse(&with("kind = \"pid\"")).is_err());
     let ok = Scenario::parse(&with("kind = \"sliding_mode\"\nlambda = 5\nk = 2\nphi = 0.002")).unwrap();
     assert_eq!(
-        ok.controller.baseline_gains().unwrap(),
+        ok.controller.baseline_gains(),
         Some(BaselineGains::SlidingMode {
             lambda: 5.0,
             k: 2.0,
@@ -344,9 +345,8 @@ fn controller_fields_must_belong_to_their_kind() {
         })
     );
     // A programmatic spec is checked too.
-    let mut spec = ControllerSpec::baseline(BaselineGains::TransposePd { kp: 1.0, kd: 1.0 });
-    spec.poles = Some(8.0);
-    assert_eq!(spec.validate().unwrap_err().field, "controller.poles");
+    let spec = ControllerSpec::baseline(BaselineGains::TransposePd { kp: -1.0, kd: 1.0 });
+    assert_eq!(spec.validate().unwrap_err().field, "controller.kp");
 }
 
 /// The finite-time presets are the checked-in scenarios' controllers; unknown
@@ -363,7 +363,7 @@ fn presets_match_the_scenario_files() {
         load("paper").controller
     );
     let a1 = compare::preset("alpha1", &sc).unwrap().spec;
-    assert_eq!(a1.alpha, 1.0);
+    assert_eq!(a1.finite_time().expect("finite-time preset").alpha, 1.0);
     let e = compare::presets(&["default".into(), "pid".into()], &sc).unwrap_err();
     assert_eq!(e.field, "--controllers");
     assert!(e.fix.contains("computed_torque"), "{e}");
@@ -416,25 +416,22 @@ fn compare_plants_writes_the_comparison() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
-/// Why the singular scenarios state their region: over the whole swept box
-/// of the through path λ ≈ 0, so ρ ≈ 1 − 10⁻⁵ — the setup accepts it (it
-/// refuses only ρ ≥ 1, and no sample lands exactly on q2 = 0) but γ ∝ 1/(1 − ρ)
-/// makes the paper-pure loop diverge within milliseconds.
+/// Why the singular scenarios state their region: the whole swept box of the
+/// through path contains q2 = 0, where λ = 0. No sample needs to land on it:
+/// det J changes sign across the samples, so λ = 0 and ρ = 1, and the setup
+/// refuses the finite-time law (before, ρ ≈ 1 − 10⁻⁵ was accepted and the
+/// loop diverged within milliseconds).
 #[test]
-fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
+fn singular_path_without_explicit_bounds_is_refused_for_the_finite_time_law() {
     let mut sc = load("singular_through");
     sc.bounds.region_lower = None;
     sc.bounds.region_upper = None;
     sc.duration = 2.5; // the swept box holds the stretch at t = 2 s
-    let (setup, run) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
-    let rho = setup.bounds.as_ref().unwrap().rho;
-    assert!(rho > 0.9999 && rho < 1.0, "ρ = {rho}");
-    let t_fail = run.metrics.final_time;
-    assert!(
-        run.status.divergence().is_some() && t_fail < 0.1,
-        "{} at {t_fail}",
-        run.status.text()
-    );
+    let e = tsm_testbed::sim::closed_loop::Setup::new(&sc)
+        .err()
+        .expect("refused");
+    assert_eq!(e.field, "bounds.rho", "{e}");
+    assert!(e.problem.contains("λ = 0"), "{e}");
     // The baselines need no bounds: the same scenario sets up for them.
     let mut ct = sc.clone();
     ct.controller = ControllerSpec::baseline(compare::TUNED_COMPUTED_TORQUE);

@@ -7,10 +7,11 @@
 //! Where the bounds come from:
 //! * **targets** — floor ≤ 2e-5 m, T(1e-4) ≤ 1.5 s, |Δτ| ≤ 2 % of max |τ|:
 //!   the DESIGN/issue acceptance numbers, asserted wherever they hold. They
-//!   hold for model mismatch, payloads, friction, every force and the
-//!   near-singular path, with the period and boundary layer each scenario
-//!   states (its comments say why: the stated bound sets γ, and the
-//!   discrete-time band of s, of order γh, sets the floor).
+//!   hold for model mismatch, payloads, friction, every force, the
+//!   near-singular path and an overstated bound, every scenario with the
+//!   bare controller table (`kind` and `poles`) at 1 kHz: the implicit
+//!   switching term (DESIGN §8) is the one-step equivalent control inside
+//!   the ball ‖s̃‖ ≤ γh, so a large γ no longer widens the band of s.
 //! * **noise floor** — with sensor noise the floor is the noise's, not the
 //!   law's ([`noise_floor`]).
 //! * **regression bounds** — measured value × a stated margin, only where no
@@ -19,7 +20,10 @@
 //! Measured values (engine plant, rapier3d-f64 0.36.1) are in
 //! docs/robustness.md, produced by `tsm-testbed robustness`.
 
+mod common;
+
 use std::path::Path;
+use tsm_testbed::control::Switching;
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
 use tsm_testbed::sim::metrics::Metrics;
@@ -85,26 +89,8 @@ impl Run {
     }
 }
 
-/// The floor a noisy sensor allows: the law's own (the 2e-5 m target) plus
-/// what the controller cannot see through the sensor, mapped to the task by
-/// ‖J‖ ≤ c3 (the bound estimate's):
-/// * q̇ noise σ_q̇: a velocity error below the noise is invisible, and the
-///   closed loop integrates it over its time constant 1/p (p = 8 1/s, the
-///   triple pole): c3 σ_q̇ / p;
-/// * q: half an encoder count Δ/2 and 3σ_q of noise per joint, √n joints:
-///   c3 √n (Δ/2 + 3σ_q).
-///
-/// With the scenarios' sensor (σ_q̇ = 1e-3 rad/s, 17 bits, σ_q = 1e-5 rad) and
-/// c3 = 0.63 m: 2e-5 + 7.9e-5 + 4.8e-5 = 1.5e-4 m.
 fn noise_floor(r: &Run) -> f64 {
-    let sp = &r.setup.scenario.sensor;
-    let c3 = r.setup.bounds.as_ref().expect("finite-time").c3;
-    let p = 8.0;
-    let n = r.setup.plant_model.dof() as f64;
-    let count = sp
-        .counts_per_revolution
-        .map_or(0.0, |c| std::f64::consts::TAU / c);
-    FLOOR + c3 * (sp.qd_noise / p + n.sqrt() * (0.5 * count + 3.0 * sp.q_noise))
+    common::noise_floor(&r.setup, FLOOR)
 }
 
 // --- Model mismatch: targets -------------------------------------------------
@@ -227,15 +213,16 @@ fn sensor_noise_is_within_its_noise_floor() {
 // --- Everything at once -------------------------------------------------------
 
 /// Floor: the noise floor (the same sensor; the disturbances are rejected —
-/// the status is ok, so sliding held). T(1e-4): the target. |Δτ|: a
-/// regression bound, 11 % = the measured 7.3 % × 1.5. The torque steps here
-/// are the q̈ noise passed through the boundary layer's gain γ/δ (γ up to
-/// ≈ 4000 m/s³): of order h (γ/δ) 4 c3 σ_q̈ ‖Jᵀ M̂‖ ≈ 1 N·m, i.e. up to ≈ 15 %
-/// of max |τ| — an estimate, not a bound, hence the regression margin.
+/// the status is ok, so sliding held). T(1e-4): the target. |Δτ|: misses the
+/// 2 % target; a regression bound, 40 % = the measured 26.8 % × 1.5. Inside
+/// the ball the implicit term is −s̃/h, so each period's torque step is
+/// Jᵀ M̂ s̃: the noise of s (≈ c3 σ_q̈ ≈ 0.16 m/s² with this sensor) times
+/// the task inertia (up to 1/λ ≈ 8 kg) is ≈ 1 N·m, ≈ 15–25 % of max |τ| — an
+/// estimate, not a bound, hence the regression margin.
 #[test]
 fn everything_at_once_is_within_its_noise_floor() {
     let r = run("everything");
-    r.assert_within("everything", noise_floor(&r), T_1E4, 0.11);
+    r.assert_within("everything", noise_floor(&r), T_1E4, 0.40);
 }
 
 // --- Deliberate failures: the status says so ---------------------------------
@@ -261,19 +248,26 @@ fn understated_bound_reports_sliding_lost() {
     assert!(r.m.max_error_after_2s > 1e-3, "{}", r.m.max_error_after_2s);
 }
 
-/// The bound overstated 10×: γ ≈ 5300 m/s³ at 1 kHz, the band of s is too
-/// wide for the gains, ‖e‖ never settles below 1e-3 m — "no convergence",
-/// with torque steps of the order of the torque itself (chattering).
+/// The bound overstated 10×: γ ≈ 5300 m/s³ at 1 kHz. With the recommended
+/// implicit switching the targets hold anyway (inside the ball ‖s̃‖ ≤ γh the
+/// term is the equivalent control, whatever γ); the paper's explicit switch
+/// −γ s/‖s‖ on the same scenario chatters in a band of order γh too wide for
+/// the gains: ‖e‖ never settles below 1e-3 m — "no convergence", with torque
+/// steps of the order of the torque itself.
 #[test]
-fn overstated_bound_reports_no_convergence() {
-    let r = run("overstated_bound");
+fn overstated_bound_meets_targets_and_the_explicit_switch_does_not() {
+    run("overstated_bound").assert_targets("overstated_bound");
+    let mut sc = Scenario::load(Path::new("scenarios/robustness/overstated_bound.toml")).unwrap();
+    sc.controller.finite_time_mut().expect("finite-time").switching = Some(Switching::Unit);
+    let (_, run) = closed_loop::simulate(&sc).unwrap();
+    let (status, m) = (run.status, run.metrics);
     assert!(
-        matches!(r.status.failures.as_slice(), [Failure::NoConvergence { .. }]),
+        matches!(status.failures.as_slice(), [Failure::NoConvergence { .. }]),
         "{}",
-        r.status.text()
+        status.text()
     );
-    assert!(r.t(1e-3).is_none());
-    assert!(r.m.dtau_ratio > 0.2, "Δτ {}", r.m.dtau_ratio);
+    assert!(m.convergence_time.below_1e_3.is_none());
+    assert!(m.dtau_ratio > 0.2, "Δτ {}", m.dtau_ratio);
 }
 
 /// Every scenario in the directory has its test above.
@@ -303,4 +297,116 @@ fn every_scenario_has_a_test() {
         .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     assert_eq!(names, tested);
+}
+
+// --- Soundness of ρ for the damped task inertia (issue 8 §2) ------------------
+
+/// The true ‖R − I‖₂ and least eigenvalue of sym(R), R = A_plant M̂,
+/// A_plant = J M_plant⁻¹ Jᵀ, M̂ = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, over a 31 × 31
+/// grid of the run's bound region — computed from the plant's own model,
+/// which the controller never sees.
+/// Also returns the largest factor by which the plant's task inertia differs
+/// from the model's in any direction: max over the grid of λmax and 1/λmin of
+/// A_model⁻¹ A_plant — what `bounds.safety` states.
+fn true_r_extremes(plant: &tsm_testbed::model::Model, r: &Run) -> (f64, f64, f64) {
+    let ctrl = &r.setup.controller_model;
+    let eps_d = match r.setup.scenario.finite_time_config().unwrap().m_hat {
+        tsm_testbed::control::MHat::DampedTaskInertia { eps_d } => eps_d,
+        other => panic!("not the damped task inertia: {other:?}"),
+    };
+    let region = &r.setup.bounds.as_ref().unwrap().region;
+    let (mut worst_norm, mut least_sym, mut factor) = (0.0f64, f64::INFINITY, 1.0f64);
+    for i in 0..=30 {
+        for k in 0..=30 {
+            let q: Vec<f64> = [i, k]
+                .iter()
+                .enumerate()
+                .map(|(d, &g)| region.lower[d] + (region.upper[d] - region.lower[d]) * g as f64 / 30.0)
+                .collect();
+            let task = |m: &tsm_testbed::model::Model| {
+                let j = m.task_jacobian(&q);
+                &j * m.mass_matrix(&q).try_inverse().unwrap() * j.transpose()
+            };
+            let a_model = task(ctrl);
+            let n = a_model.nrows();
+            let ratio = (a_model.clone().try_inverse().unwrap() * task(plant))
+                .eigenvalues()
+                .unwrap();
+            factor = factor.max(ratio.max()).max(1.0 / ratio.min());
+            let m_hat = (a_model + nalgebra::DMatrix::identity(n, n) * eps_d)
+                .try_inverse()
+                .unwrap();
+            let rr = task(plant) * m_hat;
+            let dev = &rr - nalgebra::DMatrix::identity(n, n);
+            worst_norm = worst_norm.max(dev.singular_values().max());
+            let sym = (&rr + rr.transpose()) * 0.5;
+            least_sym = least_sym.min(sym.symmetric_eigen().eigenvalues.min());
+        }
+    }
+    (worst_norm, least_sym, factor)
+}
+
+/// payload_unknown states a safety factor that covers its unknown 0.5 kg tip
+/// payload: the estimate's ρ bounds the true ‖R − I‖ and 1 − ρ the true
+/// least eigenvalue of sym(R) everywhere in the region (the proof's two
+/// conditions, DESIGN §4). With the old factor 1.4 both failed (0.420 > 0.390).
+#[test]
+fn payload_unknown_rho_covers_the_true_plant() {
+    let r = run("payload_unknown");
+    let rho = r.setup.bounds.as_ref().unwrap().rho;
+    let (norm, least, factor) = true_r_extremes(&r.setup.plant_model, &r);
+    let safety = r.setup.scenario.bounds.safety;
+    assert!(
+        factor <= safety,
+        "the task inertia differs by {factor:.4} > the stated safety {safety}"
+    );
+    assert!(norm <= rho, "‖R − I‖ = {norm:.4} > ρ = {rho:.4}");
+    assert!(
+        least >= 1.0 - rho,
+        "λmin(sym R) = {least:.4} < 1 − ρ = {:.4}",
+        1.0 - rho
+    );
+}
+
+/// everything: the same, for the plant at its start and with the 0.3 kg
+/// picked up mid-run (the plant's tool body at the end of the run).
+#[test]
+fn everything_rho_covers_the_true_plant_before_and_after_the_pickup() {
+    let r = run("everything");
+    let rho = r.setup.bounds.as_ref().unwrap().rho;
+    let mut after = r.setup.plant_model.clone();
+    let (body, inertia) = r.setup.disturbances.payload_inertias(r.setup.scenario.duration)[0].clone();
+    let link = after
+        .chain
+        .links
+        .iter()
+        .position(|l| (l.inertia.mass - (inertia.mass - 0.3)).abs() < 1e-12)
+        .unwrap_or_else(|| panic!("no link carries body {body:?}"));
+    after.chain.links[link].inertia = inertia;
+    for (what, plant) in [("start", &r.setup.plant_model), ("after the pickup", &after)] {
+        let (norm, least, factor) = true_r_extremes(plant, &r);
+        let safety = r.setup.scenario.bounds.safety;
+        assert!(
+            factor <= safety,
+            "{what}: the task inertia differs by {factor:.4} > the stated safety {safety}"
+        );
+        assert!(norm <= rho, "{what}: ‖R − I‖ = {norm:.4} > ρ = {rho:.4}");
+        assert!(
+            least >= 1.0 - rho,
+            "{what}: λmin(sym R) = {least:.4} < 1 − ρ = {:.4}",
+            1.0 - rho
+        );
+    }
+}
+
+/// Issue 8 §2: singular_parked (start exactly at q = (0, 0)) with the
+/// undamped task inertia is refused at setup, naming ε_d — no panic, no run.
+#[test]
+fn undamped_task_inertia_from_a_singular_start_is_refused() {
+    let mut sc = Scenario::load(Path::new("scenarios/singular_parked.toml")).unwrap();
+    let f = sc.controller.finite_time_mut().unwrap();
+    f.m_hat = Some(tsm_testbed::control::MHat::DampedTaskInertia { eps_d: 0.0 });
+    let e = closed_loop::Setup::new(&sc).err().expect("refused");
+    assert_eq!(e.field, "controller.m_hat.damped_task_inertia.eps_d", "{e}");
+    assert!(e.problem.contains("q = [0.0, 0.0]"), "{e}");
 }

@@ -11,7 +11,17 @@ use tsm_testbed::sim::closed_loop::{LogRow, RunLog, Setup};
 use tsm_testbed::sim::status::{Band, Divergence, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
 
 fn setup(extra: &str) -> Setup {
-    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replacen(
+            "poles = 8 ",
+            "switching = { boundary_layer = 0.005 }\npoles = 8 ",
+            1,
+        );
+    assert!(
+        text.contains("boundary_layer"),
+        "default.toml has no `poles = 8 ` line"
+    );
     Setup::new(&Scenario::parse(&format!("{text}\n{extra}\n")).unwrap()).unwrap()
 }
 
