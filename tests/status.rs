@@ -45,6 +45,7 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
     RunLog {
         rows,
         failure: None,
+        stops: Vec::new(),
         plant: PlantKind::Engine,
         controller: "test".into(),
         description: vec![],

@@ -93,6 +93,14 @@ pub struct Joint {
     pub damping: f64,
 }
 
+impl Joint {
+    /// The joint's mechanical stops [lower, upper] (rad | m): the URDF
+    /// `<limit>` when both ends are finite; `None` for a `continuous` joint.
+    pub fn stop(&self) -> Option<[f64; 2]> {
+        (self.lower.is_finite() && self.upper.is_finite()).then_some([self.lower, self.upper])
+    }
+}
+
 /// A moving body of the chain: its joint, and its inertia with every fixed
 /// child merged in.
 #[derive(Debug, Clone, PartialEq)]

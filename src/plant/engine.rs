@@ -22,9 +22,7 @@
 //!   Rapier integrates it implicitly (d·h on the mass-matrix diagonal).
 //! * per-DoF armature and dry friction (`armature_mut()`, `frictions_mut()`):
 //!   default 0, set to 0 explicitly; no joint springs are set (default 0).
-//! * joint motors and limits: none enabled (`motor_axes`, `limit_axes` empty),
-//!   so the multibody produces no joint constraints at all; URDF limits are
-//!   deliberately not enforced (the analytic plant has none either).
+//! * joint motors: none (`motor_axes` empty). Joint limits: see "Joint stops".
 //! * sleeping: disabled on every body (`can_sleep(false)`).
 //! * rigid-body linear/angular damping: 0 (Rapier's multibody dynamics ignores
 //!   them anyway); gravity scale 1. The multibody always includes the links'
@@ -37,6 +35,24 @@
 //! * the root becomes a fixed (0-DoF) root only at the first
 //!   `forward_kinematics` (DESIGN §6), so that is called right after the
 //!   joints are inserted, before any DoF index is read or displacement applied.
+//!
+//! Joint stops: a joint whose URDF `<limit lower upper>` is finite
+//! ([`Joint::stop`](crate::model::chain::Joint::stop); `continuous` joints have
+//! none) gets the multibody joint limit on its free axis. How Rapier 0.36.1
+//! enforces it, and why that is the stop we want: the limit is a unilateral
+//! velocity constraint that exists only while the coordinate is *beyond* the
+//! limit (checked at the start of each substep), with zero restitution — the
+//! velocity into the stop is removed, the stop never bounces the arm back —
+//! and a position bias that removes the penetration: ERP/CFM from the joint's
+//! softness, Rapier's joint default (natural frequency 10⁶ Hz, damping ratio
+//! 1), which at h = 0.25 ms pulls back all but ≈ 1.3·10⁻³ of the penetration
+//! in one substep. So the stop is rigid and perfectly inelastic: an arm
+//! arriving at speed ω overshoots by at most ≈ ω·h (0.75 mrad at 3 rad/s) for
+//! one substep, and a torque held against it keeps q within ≈ q̈·h² of the
+//! limit (the test `held_torque_stays_at_the_stop` measures it). A softer,
+//! bouncing stop would need a spring model of the real end stop, which the
+//! URDF does not describe; the plant stays rigid and the loop reports every
+//! contact (`sim::stops`).
 //!
 //! Stepping: one plant step of `dt` = `substeps` calls of the Rapier pipeline,
 //! each of length h = dt / substeps with one internal solver iteration
@@ -64,8 +80,8 @@ use nalgebra::{
     DVector, Isometry3, Matrix3, Quaternion, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
 };
 use rapier3d_f64::prelude::{
-    GenericJointBuilder, JointAxesMask, MassProperties, MultibodyIndex, PhysicsWorld, Pose, RigidBodyBuilder,
-    RigidBodyHandle, Rotation, Vector,
+    GenericJointBuilder, JointAxesMask, JointAxis, MassProperties, MultibodyIndex, PhysicsWorld, Pose,
+    RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
 };
 
 /// Index of Rapier's free joint coordinate in `MultibodyJoint::coords()`:
@@ -100,12 +116,26 @@ pub struct EnginePlant {
     qd_before: DVector<f64>,
     /// q̈ measured over the last step (zeros before the first), n.
     qdd_measured: DVector<f64>,
+    /// Whether the URDF joint stops are enforced (module docs, "Joint stops").
+    stops: bool,
 }
 
 impl EnginePlant {
     /// Build the multibody of `model.chain` at rest at q = 0. Steps of `dt` (s,
     /// finite, > 0), each made of `substeps` (≥ 1) Rapier steps of dt/substeps.
     pub fn new(model: &Model, dt: f64, substeps: usize) -> Result<EnginePlant> {
+        Self::build(model, dt, substeps, true)
+    }
+
+    /// [`EnginePlant::new`] without the joint stops: the free multibody of
+    /// eq. (1), for the open-loop comparisons with the analytic plant
+    /// (`sim::open_loop`), which measure the engine's integrator on free
+    /// motion and would otherwise compare a stopped arm with a free one.
+    pub fn without_stops(model: &Model, dt: f64, substeps: usize) -> Result<EnginePlant> {
+        Self::build(model, dt, substeps, false)
+    }
+
+    fn build(model: &Model, dt: f64, substeps: usize, stops: bool) -> Result<EnginePlant> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(Error::new(
                 "engine plant dt",
@@ -172,11 +202,19 @@ impl EnginePlant {
                 JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
                 JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
             };
-            let joint = GenericJointBuilder::new(locked)
+            let mut joint = GenericJointBuilder::new(locked)
                 .local_frame1(iso_to_pose(&(j.origin * r_a)))
                 .local_frame2(iso_to_pose(&r_a))
-                .contacts_enabled(false)
-                .build();
+                .contacts_enabled(false);
+            if let (true, Some([lower, upper])) = (stops, j.stop()) {
+                // The URDF <limit> as the engine's joint stop (module docs: "Joint stops").
+                let axis = match j.kind {
+                    JointKind::Revolute => JointAxis::AngX,
+                    JointKind::Prismatic => JointAxis::LinX,
+                };
+                joint = joint.limits(axis, [lower, upper]);
+            }
+            let joint = joint.build();
             world
                 .multibody_joints
                 .insert(bodies[k], bodies[k + 1], joint, true)
@@ -221,6 +259,7 @@ impl EnginePlant {
             disp: vec![0.0; n],
             qd_before: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
+            stops,
         };
         plant.set_state(&JointState {
             q: DVector::zeros(n),
@@ -424,6 +463,10 @@ impl Plant for EnginePlant {
 
     fn body_inertia(&self, body: BodyId) -> Inertia {
         self.model.chain.links[body - 1].inertia.clone()
+    }
+
+    fn has_joint_stops(&self) -> bool {
+        self.stops
     }
 }
 
@@ -656,7 +699,21 @@ mod tests {
             assert!(mb.frictions().iter().all(|&f| f == 0.0));
             for k in 1..=m.dof() {
                 let data = &mb.link(p.links[k]).unwrap().joint().data;
-                assert!(data.motor_axes.is_empty() && data.limit_axes.is_empty());
+                assert!(data.motor_axes.is_empty());
+                // The URDF <limit> is the joint's stop, on its one free axis.
+                let j = &m.chain.links[k - 1].joint;
+                let axis = match j.kind {
+                    JointKind::Revolute => JointAxis::AngX,
+                    JointKind::Prismatic => JointAxis::LinX,
+                };
+                match j.stop() {
+                    Some([lo, up]) => {
+                        let l = data.limits(axis).expect("stop set");
+                        assert_eq!((l.min, l.max), (lo, up));
+                        assert_eq!(data.limit_axes, axis.into());
+                    }
+                    None => assert!(data.limit_axes.is_empty()),
+                }
                 assert!(!data.contacts_enabled);
             }
             for &h in &p.bodies {
@@ -772,16 +829,24 @@ mod tests {
             "gravity leaked into the revolutes"
         );
 
-        // 0.3 s of free fall against the RK4 analytic plant (damping included).
+        // 0.2 s of free fall from the quill's top (0.04 m, stops at −0.25 and
+        // 0.05 m) against the RK4 analytic plant (damping included): ≈ 0.2 m,
+        // clear of the lower stop.
+        let top = [q0[0], q0[1], 0.04];
         let mut ana = AnalyticPlant::new(m.clone(), dt, 4);
-        ana.set_state(&state(&q0, &[0.0; 3]));
-        p.set_state(&state(&q0, &[0.0; 3]));
-        for _ in 0..300 {
+        ana.set_state(&state(&top, &[0.0; 3]));
+        p.set_state(&state(&top, &[0.0; 3]));
+        for _ in 0..200 {
             p.step(&zero, &[]);
             ana.step(&zero, &[]);
         }
         let (e, r) = (p.state(), ana.state());
-        let fall = r.q[2] - q0[2];
+        let fall = r.q[2] - top[2];
+        assert!(
+            r.q[2] > -0.25 && fall < -0.15,
+            "a real fall, clear of the stop: {}",
+            r.q[2]
+        );
         // Semi-implicit Euler with h = 0.25 ms: position error ≈ v·h/2 ≈ 4e-4 m here.
         assert!(
             (e.q[2] - r.q[2]).abs() < 2e-3 * fall.abs(),
@@ -789,6 +854,14 @@ mod tests {
             e.q[2],
             r.q[2]
         );
+        // Falling on: the quill lands on its lower stop (−0.25 m) and gravity
+        // holds it there, within the stop tolerance, without bouncing.
+        for _ in 0..400 {
+            p.step(&zero, &[]);
+        }
+        let s = p.state();
+        assert!((s.q[2] + 0.25).abs() < 1e-6, "quill at {} m", s.q[2]);
+        assert!(s.qd[2].abs() < 1e-6, "quill speed {}", s.qd[2]);
     }
 
     /// (3) One step from rest under a torque: measured q̈ ≈ M⁻¹(τ − G)

@@ -57,4 +57,10 @@ pub trait Plant {
     fn set_body_inertia(&mut self, body: BodyId, inertia: &Inertia);
     /// The current mass properties of body `body` (1…n), body frame.
     fn body_inertia(&self, body: BodyId) -> Inertia;
+    /// Whether the plant enforces the joints' URDF stops (the engine does;
+    /// the analytic plant, the ideal reference, does not: the loop ends its
+    /// run at a crossing, `sim::stops`).
+    fn has_joint_stops(&self) -> bool {
+        false
+    }
 }

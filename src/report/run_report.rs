@@ -423,6 +423,7 @@ mod tests {
                 })
                 .collect(),
             failure: None,
+            stops: Vec::new(),
             plant: PlantKind::Analytic,
             controller: "test".into(),
             description: Vec::new(),

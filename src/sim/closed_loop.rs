@@ -10,6 +10,7 @@
 //! ```
 
 use super::sensor::Sensor;
+use super::stops::{StopContact, StopMonitor};
 use crate::control::bounds::{self, BoundEstimate, JointRegion};
 use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
@@ -369,6 +370,8 @@ pub struct RunLog {
     pub rows: Vec<LogRow>,
     /// Why the run stopped early, if it did (non-finite state, divergence).
     pub failure: Option<String>,
+    /// Every joint-stop contact of the run (`sim::stops`), by start time.
+    pub stops: Vec<StopContact>,
     pub plant: PlantKind,
     pub controller: String,
     pub description: Vec<(String, String)>,
@@ -393,6 +396,7 @@ pub fn run(
     let dist = &setup.disturbances;
     let mut rows = Vec::with_capacity(steps + 1);
     let mut failure = None;
+    let mut stops = StopMonitor::new(&setup.plant_model, h);
     let report_every = (steps / 100).max(1);
     for k in 0..=steps {
         let t = k as f64 * h;
@@ -434,6 +438,16 @@ pub fn run(
             tau: out.tau.clone(),
             gamma: out.gamma,
         });
+        // ── The plant's physical limits, checked on the true state ──
+        // Joint stops: every contact is recorded; a plant without stops
+        // (analytic) ends the run at the first crossing (`sim::stops`).
+        if let Some(joint) = stops.observe(t, state.q.as_slice())
+            && !plant.has_joint_stops()
+        {
+            stops.stop_run_at(&joint);
+            break;
+        }
+        // ── end of the physical-limit checks ──
         if !out.tau.iter().all(|v| v.is_finite()) {
             failure = Some(match controller.fault() {
                 Some(why) => format!("the controller failed at t = {t:.4} s: {why}"),
@@ -460,6 +474,7 @@ pub fn run(
     RunLog {
         rows,
         failure,
+        stops: stops.finish(),
         plant: kind,
         controller: controller.name(),
         description: controller.describe(),

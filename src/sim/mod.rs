@@ -6,3 +6,4 @@ pub mod closed_loop;
 pub mod open_loop;
 pub mod sensor;
 pub mod status;
+pub mod stops;

@@ -1,7 +1,9 @@
 //! Open-loop comparison of the engine plant and the analytic plant
 //! (`tsm-testbed compare --open-loop` / `--free-motion`): same robot, same
 //! initial state, same torque sequence; the only differences left are the
-//! engine's own numerics (DESIGN §6).
+//! engine's own numerics (DESIGN §6). The engine is built without its joint
+//! stops here ([`EnginePlant::without_stops`]): the analytic plant has none,
+//! and these comparisons measure the integrators on free motion.
 
 use crate::error::{Error, Result};
 use crate::model::{JointKind, Model};
@@ -194,7 +196,7 @@ pub struct OpenLoopResult {
 /// Run both plants from `spec.initial` under `program`.
 pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Result<OpenLoopResult> {
     let steps = (spec.duration / spec.dt).round() as usize;
-    let mut engine = EnginePlant::new(model, spec.dt, spec.substeps)?;
+    let mut engine = EnginePlant::without_stops(model, spec.dt, spec.substeps)?;
     let mut analytic = AnalyticPlant::new(model.clone(), spec.dt, ANALYTIC_SUBSTEPS);
     engine.set_state(&spec.initial);
     analytic.set_state(&spec.initial);
@@ -290,7 +292,7 @@ pub fn free_motion_drift(
         (
             "engine",
             substeps,
-            Box::new(EnginePlant::new(model, dt, substeps)?),
+            Box::new(EnginePlant::without_stops(model, dt, substeps)?),
         ),
         (
             "analytic",

@@ -7,6 +7,8 @@
 //!   [`sliding_lost`] for the exact detector);
 //! * **effort** — the commanded torque exceeded a joint's URDF effort limit:
 //!   the switching gain the stated bounds demand is more than the actuators give;
+//! * **joint stop** — a joint reached its URDF stop (every contact, with
+//!   its time and duration; `sim::stops`);
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
 //!   bound too large for the gains at this period.
@@ -14,6 +16,7 @@
 //! ρ ≥ 1 (eq. 10) never gets this far: `Setup::new` refuses it.
 
 use super::closed_loop::{RunLog, Setup};
+use super::stops::{StopContact, StopSide};
 use crate::report::run_report::{EPSILONS, convergence_time};
 use serde::Serialize;
 use std::fmt;
@@ -56,6 +59,8 @@ pub enum Failure {
         gamma_max: f64,
         band_max: f64,
     },
+    /// A joint reached one of its URDF stops (see [`joint_stops`]).
+    JointStop(StopContact),
 }
 
 impl fmt::Display for Failure {
@@ -77,6 +82,30 @@ impl fmt::Display for Failure {
                 f,
                 "torque beyond the actuator at t = {t:.3} s: |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
             ),
+            Failure::JointStop(c) => {
+                let side = match c.side {
+                    StopSide::Lower => "lower",
+                    StopSide::Upper => "upper",
+                };
+                write!(
+                    f,
+                    "joint {} reached its stop at t = {:.3} s ({side} limit {})",
+                    c.joint, c.t, c.limit
+                )?;
+                if c.run_stopped {
+                    write!(
+                        f,
+                        ": this plant has no stops, so the run ended there ({:.2e} beyond)",
+                        c.overshoot
+                    )
+                } else {
+                    write!(
+                        f,
+                        " and stayed there {:.3} s (at most {:.2e} beyond)",
+                        c.duration, c.overshoot
+                    )
+                }
+            }
             Failure::NoConvergence {
                 final_error,
                 gamma_max,
@@ -104,6 +133,7 @@ impl RunStatus {
         }
         failures.extend(sliding_lost(setup, log));
         failures.extend(effort_exceeded(setup, log));
+        failures.extend(joint_stops(log));
         // Non-convergence is a failure of the finite-time law (it promises
         // convergence); an asymptotic baseline's floor is just its result.
         if let (true, Some(band)) = (failures.is_empty(), Band::of(setup)) {
@@ -142,6 +172,7 @@ impl RunStatus {
             Some(Failure::SlidingLost { .. }) => "sliding lost",
             Some(Failure::Effort { .. }) => "effort limit",
             Some(Failure::NoConvergence { .. }) => "no convergence",
+            Some(Failure::JointStop(_)) => "joint stop",
         }
     }
 }
@@ -248,4 +279,12 @@ pub fn effort_exceeded(setup: &Setup, log: &RunLog) -> Option<Failure> {
         }
     }
     None
+}
+
+/// Every joint-stop contact of the run is a failure: the law's promise is
+/// about an arm moving freely, and an arm held by a stop is not tracking what
+/// was asked (the URDF range is the robot's, so a path that needs more is
+/// not the law's to fix). On the analytic plant the run ended at the first.
+pub fn joint_stops(log: &RunLog) -> Vec<Failure> {
+    log.stops.iter().cloned().map(Failure::JointStop).collect()
 }

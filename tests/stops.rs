@@ -1,0 +1,151 @@
+//! Joint stops: the engine plant enforces the URDF `<limit>` as a rigid,
+//! inelastic stop; the analytic plant has none and its run ends at a crossing;
+//! the status reports every contact.
+
+use nalgebra::DVector;
+use std::path::Path;
+use tsm_testbed::model::Model;
+use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop;
+use tsm_testbed::sim::status::{Failure, RunStatus};
+use tsm_testbed::sim::stops::StopSide;
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+
+fn start(q: [f64; 2], qd: [f64; 2]) -> JointState {
+    JointState {
+        q: DVector::from_column_slice(&q),
+        qd: DVector::from_column_slice(&qd),
+    }
+}
+
+/// A torque held against the elbow's upper stop (2.6 rad) for 1 s: the arm
+/// arrives at ≈ 1.6 rad/s, and from then on q2 stays within 1e-6 rad of the
+/// limit (the stop's stated tolerance `AT_STOP`; the bound below is the
+/// one-substep overshoot ω h of an inelastic stop, 1.6 rad/s × 0.25 ms). The
+/// same torque on the analytic plant (no stops) drives q2 far past it, so the
+/// stop is what holds the arm.
+#[test]
+fn held_torque_stays_at_the_stop() {
+    let m = scara();
+    let (dt, substeps) = (1e-3, 4);
+    let tau = DVector::from_column_slice(&[0.0, 5.0]);
+    let mut engine = EnginePlant::new(&m, dt, substeps).unwrap();
+    let mut ana = AnalyticPlant::new(m.clone(), dt, substeps);
+    engine.set_state(&start([0.0, 2.5], [0.0, 0.0]));
+    ana.set_state(&start([0.0, 2.5], [0.0, 0.0]));
+    let mut worst_beyond: f64 = 0.0;
+    let mut reached = None;
+    let mut arrival_speed: f64 = 0.0;
+    for k in 0..1000 {
+        let before = engine.state();
+        engine.step(&tau, &[]);
+        ana.step(&tau, &[]);
+        let q2 = engine.state().q[1];
+        worst_beyond = worst_beyond.max(q2 - 2.6);
+        if reached.is_none() && q2 >= 2.6 - 1e-6 {
+            reached = Some(k);
+            arrival_speed = before.qd[1];
+        }
+        if let Some(r) = reached
+            && k > r + 5
+        {
+            assert!((q2 - 2.6).abs() < 1e-6, "step {k}: q2 = {q2} left the stop");
+            assert!(
+                engine.state().qd[1].abs() < 1e-3,
+                "no bounce: {}",
+                engine.state().qd[1]
+            );
+        }
+    }
+    assert!(reached.is_some(), "the torque must bring the elbow to its stop");
+    let h = dt / substeps as f64;
+    assert!(
+        worst_beyond <= arrival_speed * h,
+        "overshoot {worst_beyond:e} rad beyond one substep's travel {:e}",
+        arrival_speed * h
+    );
+    assert!(
+        ana.state().q[1] > 3.0,
+        "the analytic arm passes through: {}",
+        ana.state().q[1]
+    );
+}
+
+/// A `continuous` joint has no stop, in the URDF loader and in the engine.
+#[test]
+fn continuous_joint_has_no_stop() {
+    let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        "name=\"elbow\" type=\"revolute\"",
+        "name=\"elbow\" type=\"continuous\"",
+        1,
+    );
+    let chain = tsm_testbed::model::urdf::parse_chain(&urdf).unwrap();
+    assert_eq!(chain.links[1].joint.stop(), None);
+    assert_eq!(chain.links[0].joint.stop(), Some([-2.8, 2.8]));
+    let mut m = scara();
+    m.chain = chain;
+    let mut engine = EnginePlant::new(&m, 1e-3, 4).unwrap();
+    engine.set_state(&start([0.0, 2.5], [0.0, 3.0]));
+    for _ in 0..200 {
+        engine.step(&DVector::zeros(2), &[]);
+    }
+    // Free coasting (no gravity in the plane, no damping): 0.2 s at ≈ 3 rad/s.
+    assert!(engine.state().q[1] > 2.5 + 0.5, "{}", engine.state().q[1]);
+}
+
+/// The repro: the hold scenario started toward the elbow stop at 3 rad/s.
+/// Engine: q2 never passes 2.62 rad, and the status says the elbow reached its
+/// stop (with a duration). Analytic: the run ends at the first control instant
+/// beyond the stop, failed with the same joint.
+#[test]
+fn hold_scenario_started_toward_the_stop_is_stopped_and_says_so() {
+    let sc = Scenario::load(Path::new("scenarios/stop_hold.toml")).unwrap();
+    let (setup, log) = closed_loop::simulate(&sc).unwrap();
+    let q2_max = log.rows.iter().map(|r| r.q[1]).fold(f64::MIN, f64::max);
+    assert!(q2_max < 2.62, "q2 reached {q2_max}");
+    assert!(
+        q2_max > 2.6 - 1e-6,
+        "the arm must actually reach the stop: {q2_max}"
+    );
+    let status = RunStatus::of(&setup, &log);
+    let stop = status
+        .failures
+        .iter()
+        .find_map(|f| match f {
+            Failure::JointStop(c) => Some(c.clone()),
+            _ => None,
+        })
+        .expect("the stop contact is a failure");
+    assert_eq!(
+        (stop.joint.as_str(), stop.side, stop.limit),
+        ("elbow", StopSide::Upper, 2.6)
+    );
+    assert!(stop.duration > 0.0 && !stop.run_stopped);
+    // The contact's duration is the time q2 spent within 1e-6 of the limit.
+    let at = log.rows.iter().filter(|r| r.q[1] >= 2.6 - 1e-6).count() as f64 * 1e-3;
+    assert!((stop.duration - at).abs() < 1e-9, "{} vs {at}", stop.duration);
+    assert!(
+        status.text().contains("joint elbow reached its stop at t = "),
+        "{}",
+        status.text()
+    );
+
+    let mut sc_a = sc.clone();
+    sc_a.plant.kind = PlantKind::Analytic;
+    let (setup_a, log_a) = closed_loop::simulate(&sc_a).unwrap();
+    let last = log_a.rows.last().unwrap();
+    let before = &log_a.rows[log_a.rows.len() - 2];
+    assert!(last.q[1] > 2.6 && before.q[1] < 2.6, "ended at the crossing");
+    assert!(last.t < sc.duration);
+    let status_a = RunStatus::of(&setup_a, &log_a);
+    match status_a.failures.as_slice() {
+        [Failure::JointStop(c)] => {
+            assert!(c.run_stopped && c.joint == "elbow" && c.t == last.t, "{c:?}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
