@@ -9,6 +9,7 @@ use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
 use crate::model::chain::ParameterScales;
+use crate::plant::actuator::ActuatorSpec;
 use crate::sim::sensor::SensorSpec;
 use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
@@ -62,6 +63,22 @@ pub struct PlantSpec {
     /// Tool link of the plant (default: the chain's last link).
     #[serde(default)]
     pub tool: Option<String>,
+    /// Saturate each joint's applied torque at its URDF `effort` (default
+    /// true); false = an ideal actuator (`plant::actuator`).
+    #[serde(default = "default_true")]
+    pub actuator_limits: bool,
+    /// Optional drive dynamics: torque rate limit, first-order lag, and the
+    /// anti-windup feedback of the applied torque (`plant::actuator`).
+    #[serde(default)]
+    pub actuator: ActuatorSpec,
+    /// Rotor inertia reflected through the gear, per joint (kg·m² | kg), added
+    /// to the plant's joint-space inertia; unknown to the controller's model.
+    #[serde(default)]
+    pub armature: Option<Vec<f64>>,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]

@@ -202,11 +202,14 @@ fn rho_at_least_one_is_refused() {
 }
 
 /// A diverging loop is stopped with its time and cause; the outputs written
-/// are whole and say "failed", and the command fails.
+/// are whole and say "failed", and the command fails. Ideal actuators: drives
+/// saturating at the URDF effort keep this arm's state finite.
 #[test]
 fn diverging_run_is_reported_as_failed() {
     let dir = tmp("div");
-    let text = variant("poles = 8 ", "poles = 400 ").replacen("alpha = 0.9", "alpha = 0.95", 1);
+    let text = variant("poles = 8 ", "poles = 400 ")
+        .replacen("alpha = 0.9", "alpha = 0.95", 1)
+        .replacen("[plant]\n", "[plant]\nactuator_limits = false\n", 1);
     let p = write_scenario(&dir, "div.toml", &text);
     let out = dir.join("o");
     let o = run(&[
@@ -294,7 +297,7 @@ fn default_run_writes_every_output() {
     assert_eq!(
         header,
         "t,q1,q2,qd1,qd2,qdd1,qdd2,p1,p2,pd1,pd2,e1,e2,s1,s2,tau1,tau2,gamma,\
-         q_meas1,q_meas2,qd_meas1,qd_meas2,qdd_meas1,qdd_meas2,alpha0,alpha1,d_norm"
+         q_meas1,q_meas2,qd_meas1,qd_meas2,qdd_meas1,qdd_meas2,alpha0,alpha1,d_norm,tau_cmd1,tau_cmd2"
     );
     assert_eq!(log.lines().count(), 1 + 2501);
     let summary: serde_json::Value =

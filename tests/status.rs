@@ -38,6 +38,7 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
                 e: DVector::from_column_slice(&[1e-6, 0.0]),
                 s: DVector::from_column_slice(&[s(t), 0.0]),
                 tau: DVector::from_column_slice(&[1.0, -1.0]),
+                tau_cmd: DVector::from_column_slice(&[1.0, -1.0]),
                 gamma: 10.0,
             }
         })
@@ -119,7 +120,7 @@ fn persistence_and_reach_are_as_defined() {
 fn effort_beyond_the_urdf_limit_fails() {
     let su = setup("");
     let mut l = log(1000, |_| 0.0);
-    l.rows[700].tau[1] = -31.0;
+    l.rows[700].tau_cmd[1] = -31.0;
     match RunStatus::of(&su, &l).failures.as_slice() {
         [Failure::Effort { t, joint, limit, .. }] => {
             assert!((t - 0.7).abs() < 1e-12);

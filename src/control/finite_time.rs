@@ -78,6 +78,8 @@ pub struct FiniteTimeController {
     w_integral: DVector<f64>,
     /// ë(0) (m/s²).
     edd0: Option<DVector<f64>>,
+    /// Back-calculation tracking time T_t (s), if anti-windup is on.
+    anti_windup: Option<f64>,
 }
 
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
@@ -124,7 +126,14 @@ impl FiniteTimeController {
             v: DVector::zeros(n),
             w_integral: DVector::zeros(m),
             edd0: None,
+            anti_windup: None,
         }
+    }
+
+    /// Turn on back-calculation anti-windup on v with tracking time `tracking_time` (s, > 0).
+    pub fn set_anti_windup(&mut self, tracking_time: f64) {
+        assert!(tracking_time > 0.0, "validated by the scenario");
+        self.anti_windup = Some(tracking_time);
     }
 
     pub fn bounds(&self) -> &BoundEstimate {
@@ -220,6 +229,17 @@ impl Controller for FiniteTimeController {
             gamma,
             e: err.e,
             p,
+        }
+    }
+
+    /// Back-calculation anti-windup (when set, [`FiniteTimeController::set_anti_windup`]):
+    /// v ← v + min(h/T_t, 1) (τ_applied − τ_cmd). Under saturation the law's
+    /// integral v otherwise keeps integrating a torque the drive cannot give
+    /// and has to unwind it afterwards.
+    fn applied_torque(&mut self, commanded: &DVector<f64>, applied: &DVector<f64>) {
+        if let Some(tt) = self.anti_windup {
+            let gain = (self.config.period / tt).min(1.0);
+            self.v += (applied - commanded) * gain;
         }
     }
 

@@ -63,6 +63,13 @@ pub trait Controller {
     fn fault(&self) -> Option<String> {
         None
     }
+    /// The torque the drives actually applied over the period just commanded
+    /// (`applied` = `commanded` for ideal, unsaturated drives; see
+    /// `plant::actuator`). Called after every `update`. Default: ignored; the
+    /// finite-time law can use it for back-calculation anti-windup on v.
+    fn applied_torque(&mut self, commanded: &DVector<f64>, applied: &DVector<f64>) {
+        let _ = (commanded, applied);
+    }
 }
 
 /// sig(x)^a = |x|^a sign(x), element-wise (DESIGN §4).

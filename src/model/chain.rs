@@ -89,8 +89,14 @@ pub struct Joint {
     pub upper: f64,
     /// Effort limit (N·m or N), if the URDF gives one (> 0).
     pub effort: Option<f64>,
+    /// Velocity limit (rad/s or m/s), if the URDF gives one (> 0): reported
+    /// when exceeded, never enforced.
+    pub velocity: Option<f64>,
     /// Viscous damping (N·m·s/rad or N·s/m), URDF `<dynamics damping>`, 0 when absent.
     pub damping: f64,
+    /// Dry (Coulomb) friction (N·m or N), URDF `<dynamics friction>`, 0 when
+    /// absent: the plants' per-joint friction, unknown to the controller.
+    pub friction: f64,
 }
 
 impl Joint {

@@ -300,7 +300,16 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 "write a damping ≥ 0 (N·m·s/rad or N·s/m), or remove the attribute",
             ));
         }
+        let friction = jt.dynamics.as_ref().map(|d| d.friction).unwrap_or(0.0);
+        if !friction.is_finite() || friction < 0.0 {
+            return Err(Error::new(
+                format!("joint \"{}\" <dynamics friction>", jt.name),
+                format!("friction = {friction} is not a finite non-negative number"),
+                "write a dry friction ≥ 0 (N·m for a revolute joint, N for a prismatic one), or remove the attribute",
+            ));
+        }
         let effort = jt.limit.effort;
+        let velocity = jt.limit.velocity;
         chain.links.push(Link {
             name: jt.child.link.clone(),
             joint: Joint {
@@ -311,7 +320,9 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 lower,
                 upper,
                 effort: (effort.is_finite() && effort > 0.0).then_some(effort),
+                velocity: (velocity.is_finite() && velocity > 0.0).then_some(velocity),
                 damping,
+                friction,
             },
             inertia: Inertia::zero(),
         });

@@ -2,6 +2,7 @@
 //! implementations, the analytic model integrated by RK4 ([`AnalyticPlant`])
 //! and the Rapier multibody engine ([`EnginePlant`]).
 
+pub mod actuator;
 pub mod analytic;
 pub mod engine;
 

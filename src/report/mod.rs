@@ -6,6 +6,7 @@ pub mod convergence;
 pub mod mismatch;
 pub mod model_report;
 pub mod output;
+pub mod plant_limits;
 pub mod plot;
 pub mod progress;
 pub mod robustness;

@@ -3,6 +3,7 @@
 
 use super::mismatch::Mismatch;
 use super::output::{CsvOut, numbered, write_file};
+use super::plant_limits::PlantLimits;
 use crate::control::bounds::BoundEstimate;
 use crate::error::Result;
 use crate::scenario::{PlantKind, Scenario};
@@ -40,10 +41,11 @@ pub struct Metrics {
     pub control_effort: f64,
     /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
     pub rms_tau: f64,
-    /// max over joints and time of |τ_i| / effort_i, the URDF effort limits
-    /// (joints without one are skipped); None when no limit is known.
+    /// max over joints and time of |τ_cmd,i| / effort_i — the controller's
+    /// command against the URDF effort limits (joints without one are
+    /// skipped); None when no limit is known.
     pub max_effort_ratio: Option<f64>,
-    /// The first time some |τ_i| exceeded its joint's effort limit (s).
+    /// The first time some commanded |τ_cmd,i| exceeded its joint's effort limit (s).
     pub effort_exceeded_at: Option<f64>,
     /// The run's final time (s) — less than the duration if it failed.
     pub final_time: f64,
@@ -129,8 +131,10 @@ impl Metrics {
             (log.rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() / log.rows.len() as f64).sqrt();
         let mut max_effort_ratio: Option<f64> = None;
         let mut effort_exceeded_at = None;
+        // The effort ratio is the controller's demand against the actuator:
+        // the command (the applied torque never exceeds a saturating drive).
         for r in &log.rows {
-            for (tau, limit) in r.tau.iter().zip(effort) {
+            for (tau, limit) in r.tau_cmd.iter().zip(effort) {
                 if let Some(limit) = limit {
                     let ratio = tau.abs() / limit;
                     // NaN torques count as beyond the limit.
@@ -188,6 +192,8 @@ pub struct Summary<'a> {
     pub disturbances: serde_json::Value,
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
+    /// Actuator saturation, velocity limits, joint stops (`report::plant_limits`).
+    pub plant_limits: PlantLimits,
     pub metrics: Metrics,
 }
 
@@ -219,13 +225,14 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     let metrics = Metrics::of_run(setup, log);
     let status = RunStatus::of(setup, log);
     let mismatch = Mismatch::of(setup);
+    let limits = PlantLimits::of(setup, log);
     write_log_csv(&dir.join("log.csv"), log, n, m, sc.output.log_every)?;
     let summary = Summary {
         scenario: &sc.name,
         description: &sc.description,
         status: status.text(),
         failures: status.failures.clone(),
-        warnings: rho_warning(log).into_iter().collect(),
+        warnings: rho_warning(log).into_iter().chain(limits.warnings()).collect(),
         error_floor: status.is_ok().then_some(metrics.max_error_after_2s),
         plant: log.plant,
         plant_urdf: sc.plant.urdf.display().to_string(),
@@ -239,6 +246,7 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         mismatch: mismatch.clone(),
         disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
         disturbance_bounds: DisturbanceBounds::of(log),
+        plant_limits: limits.clone(),
         metrics: metrics.clone(),
     };
     write_file(
@@ -250,7 +258,20 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     if plots {
         super::run_plots::write_plots(dir, setup, log)?;
     }
-    Ok((metrics.clone(), table(sc, log, &metrics, &status, &mismatch)))
+    let mut text = table(sc, log, &metrics, &status, &mismatch);
+    for (k, v) in limits.lines() {
+        text += &format!(
+            "  {k:<36} {v}
+"
+        );
+    }
+    for w in limits.warnings() {
+        text += &format!(
+            "  WARNING: {w}
+"
+        );
+    }
+    Ok((metrics.clone(), text))
 }
 
 fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) -> Result<()> {
@@ -274,6 +295,8 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
         header.extend(numbered(p, k));
     }
     header.extend(["alpha0".to_string(), "alpha1".into(), "d_norm".into()]);
+    // The controller's command before the drives (`tau` is the applied torque).
+    header.extend(numbered("tau_cmd", n));
     let mut csv = CsvOut::create(path, &header)?;
     let mut row = Vec::with_capacity(header.len());
     for (k, r) in log.rows.iter().enumerate() {
@@ -290,6 +313,7 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
             row.extend(v.iter());
         }
         row.extend([r.alpha0, r.alpha1, r.d_norm]);
+        row.extend(r.tau_cmd.iter());
         csv.row(&row)?;
     }
     csv.commit()
@@ -419,6 +443,7 @@ mod tests {
                     e: v(&[0.0, 0.0]),
                     s: v(&[0.0, 0.0]),
                     tau: v(tau),
+                    tau_cmd: v(tau),
                     gamma: 0.0,
                 })
                 .collect(),

@@ -16,6 +16,7 @@ use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
 use crate::model::{Model, ik};
+use crate::plant::actuator::Actuators;
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::trajectory::Trajectory;
@@ -62,6 +63,7 @@ impl Setup {
                 "use a controller URDF of the same robot",
             ));
         }
+        sc.plant.actuator.validate(n)?;
         let m = plant_model.task_dim();
         if sc.trajectory.dim() != m {
             return Err(Error::new(
@@ -166,12 +168,11 @@ impl Setup {
             )
         })?;
         let alpha1 = self.disturbances.rate_bound();
-        Ok(Box::new(FiniteTimeController::new(
-            self.controller_model.clone(),
-            config,
-            bounds,
-            alpha1,
-        )))
+        let mut law = FiniteTimeController::new(self.controller_model.clone(), config, bounds, alpha1);
+        if let Some(tt) = self.scenario.plant.actuator.anti_windup_time {
+            law.set_anti_windup(tt);
+        }
+        Ok(Box::new(law))
     }
 
     /// The plant of the scenario (or of `kind`), at the initial state.
@@ -360,7 +361,11 @@ pub struct LogRow {
     pub pd: DVector<f64>,
     pub e: DVector<f64>,
     pub s: DVector<f64>,
+    /// The torque applied to the joints over [t, t + h) (N·m | N): the
+    /// command after the drives (`plant::actuator`); the metrics use this one.
     pub tau: DVector<f64>,
+    /// The controller's command (N·m | N).
+    pub tau_cmd: DVector<f64>,
     pub gamma: f64,
 }
 
@@ -397,6 +402,12 @@ pub fn run(
     let mut rows = Vec::with_capacity(steps + 1);
     let mut failure = None;
     let mut stops = StopMonitor::new(&setup.plant_model, h);
+    let mut drives = Actuators::new(
+        &setup.plant_model,
+        sc.plant.actuator_limits,
+        &sc.plant.actuator,
+        h,
+    );
     let report_every = (steps / 100).max(1);
     for k in 0..=steps {
         let t = k as f64 * h;
@@ -410,6 +421,8 @@ pub fn run(
         let meas = sensor.measure(plant, &state);
         let reference = sc.trajectory.at(t);
         let out = controller.update(t, &meas, &reference);
+        let tau_applied = drives.apply(&out.tau);
+        controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and
         // state (the controller's `out.e` is its view through the sensor and its model).
         let p_true = setup.plant_model.task_position(state.q.as_slice());
@@ -435,7 +448,8 @@ pub fn run(
             pd: reference.p.clone(),
             e: e_true,
             s: out.s.clone(),
-            tau: out.tau.clone(),
+            tau: tau_applied.clone(),
+            tau_cmd: out.tau.clone(),
             gamma: out.gamma,
         });
         // ── The plant's physical limits, checked on the true state ──
@@ -465,7 +479,7 @@ pub fn run(
             break;
         }
         dist.apply_payloads(t, plant);
-        plant.step(&(&out.tau + tau_d), &forces);
+        plant.step(&(&tau_applied + tau_d), &forces);
         if k % report_every == 0 {
             progress(k as f64 / steps as f64);
         }

@@ -260,18 +260,20 @@ pub fn sliding_lost(setup: &Setup, log: &RunLog) -> Option<Failure> {
 }
 
 /// The first control instant at which a commanded joint torque exceeds the
-/// joint's URDF effort limit (joints without a limit are not checked).
+/// joint's URDF effort limit (joints without a limit are not checked). The
+/// command, not the applied torque: saturating drives (`plant::actuator`)
+/// clip the latter, and the failure is that the law demanded more.
 pub fn effort_exceeded(setup: &Setup, log: &RunLog) -> Option<Failure> {
     let links = &setup.plant_model.chain.links;
     for r in &log.rows {
         for (k, l) in links.iter().enumerate() {
             if let Some(limit) = l.joint.effort
-                && r.tau[k].abs() > limit
+                && r.tau_cmd[k].abs() > limit
             {
                 return Some(Failure::Effort {
                     t: r.t,
                     joint: l.joint.name.clone(),
-                    tau: r.tau[k].abs(),
+                    tau: r.tau_cmd[k].abs(),
                     limit,
                     gamma: r.gamma,
                 });
