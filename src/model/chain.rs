@@ -97,6 +97,10 @@ pub struct Joint {
     /// Dry (Coulomb) friction (N·m or N), URDF `<dynamics friction>`, 0 when
     /// absent: the plants' per-joint friction, unknown to the controller.
     pub friction: f64,
+    /// Armature: rotor inertia reflected through the gear (kg·m² | kg), added
+    /// to M's diagonal by the plants. Not in URDF (0 from the loader); a
+    /// scenario's `[plant] armature` sets it on the plant's model only.
+    pub armature: f64,
 }
 
 impl Joint {

@@ -323,6 +323,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 velocity: (velocity.is_finite() && velocity > 0.0).then_some(velocity),
                 damping,
                 friction,
+                armature: 0.0,
             },
             inertia: Inertia::zero(),
         });

@@ -1,13 +1,28 @@
-//! The analytic plant: eq. (1) of the model, M q̈ + h + d q̇ = τ + Σ Jₚᵀ F,
-//! integrated by classical RK4 with `substeps` fixed sub-steps per step.
-//! Joint damping d is the URDF's `<dynamics damping>` (the engine plant gets
-//! the same), and external link forces enter as generalized forces through
-//! the point Jacobians.
+//! The analytic plant: eq. (1) of the model with the joints' own dynamics,
+//! (M + A) q̈ + h + d q̇ = τ + Σ Jₚᵀ F − τ_f, integrated by classical RK4 with
+//! `substeps` fixed sub-steps per step. Joint damping d is the URDF's
+//! `<dynamics damping>`, A = diag(armature) the scenario's `[plant] armature`
+//! (the engine plant gets the same), and external link forces enter as
+//! generalized forces through the point Jacobians.
+//!
+//! Dry friction τ_f (URDF `<dynamics friction>`, F_i per joint) is not
+//! smooth, so RK4 does not integrate it. After each RK4 substep of length h
+//! it acts as the engine's does (`plant::engine`): a joint-space impulse λ
+//! with |λ_i| ≤ F_i h that drives q̇_i towards 0, Δq̇ = (M + A)⁻¹ λ, solved by
+//! projected Gauss–Seidel over the joints ([`FRICTION_SWEEPS`] sweeps; exact
+//! for one frictional joint), and q moves by Δq̇ h/2 (the impulse is a force
+//! spread over the substep). A joint slides with deceleration F_i/(M + A)_ii
+//! and sticks once the friction can hold it. This splitting is first order
+//! in h, like the engine, so the two plants still agree to first order in
+//! the substeps (`compare --open-loop`); without friction the plant is RK4.
 
 use super::{JointState, LinkForce, Plant};
 use crate::model::kinematics::{body_poses, point_jacobian};
 use crate::model::{BodyId, Inertia, Model};
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
+
+/// Projected Gauss–Seidel sweeps of the dry-friction impulse per substep.
+pub const FRICTION_SWEEPS: usize = 8;
 
 /// Eq. (1) of a [`Model`] integrated by RK4.
 #[derive(Debug, Clone)]
@@ -68,7 +83,51 @@ impl AnalyticPlant {
         );
         let total =
             tau + Self::generalized_force(&self.model, q.as_slice(), forces) - damping.component_mul(qd);
-        self.model.forward_dynamics(q.as_slice(), qd.as_slice(), &total)
+        let rhs = total - self.model.bias(q.as_slice(), qd.as_slice());
+        match self.joint_space_inertia(q).cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => DVector::from_element(q.len(), f64::NAN),
+        }
+    }
+
+    /// M(q) + diag(armature).
+    fn joint_space_inertia(&self, q: &DVector<f64>) -> DMatrix<f64> {
+        let mut m = self.model.mass_matrix(q.as_slice());
+        for (i, l) in self.model.chain.links.iter().enumerate() {
+            m[(i, i)] += l.joint.armature;
+        }
+        m
+    }
+
+    /// The dry-friction impulse over a substep of `h` s (module docs).
+    fn dry_friction(&mut self, h: f64) {
+        let links = &self.model.chain.links;
+        if links.iter().all(|l| l.joint.friction == 0.0) {
+            return;
+        }
+        let Some(minv) = self.joint_space_inertia(&self.q).try_inverse() else {
+            return; // a singular inertia already made q̈ NaN; the loop reports it
+        };
+        let mut lambda = DVector::<f64>::zeros(self.q.len());
+        let qd_before = self.qd.clone();
+        for _ in 0..FRICTION_SWEEPS {
+            for (i, l) in links.iter().enumerate() {
+                let bound = l.joint.friction * h;
+                if bound == 0.0 {
+                    continue;
+                }
+                let new = (lambda[i] - self.qd[i] / minv[(i, i)]).clamp(-bound, bound);
+                let delta = new - lambda[i];
+                if delta != 0.0 {
+                    self.qd += minv.column(i) * delta;
+                    lambda[i] = new;
+                }
+            }
+        }
+        // The impulse stands for a force spread over the substep: its velocity
+        // change Δq̇ moves q by Δq̇ h/2 within it (exact for a constant force),
+        // so a stuck joint does not creep by the RK4 step's q̈ h²/2.
+        self.q += (&self.qd - qd_before) * (0.5 * h);
     }
 }
 
@@ -108,6 +167,7 @@ impl Plant for AnalyticPlant {
             let k4v = self.acceleration(&q4, &v4, tau, forces);
             self.q += (k1q + &v2 * 2.0 + &v3 * 2.0 + &v4) * (h / 6.0);
             self.qd += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+            self.dry_friction(h);
         }
         self.qdd_measured = (&self.qd - qd_before) / self.dt;
     }

@@ -21,7 +21,12 @@
 //!   with the URDF `<dynamics damping>` (0 when absent) through `damping_mut()`.
 //!   Rapier integrates it implicitly (d·h on the mass-matrix diagonal).
 //! * per-DoF armature and dry friction (`armature_mut()`, `frictions_mut()`):
-//!   default 0, set to 0 explicitly; no joint springs are set (default 0).
+//!   Rapier's default 0 is replaced by the joint's `armature` (scenario
+//!   `[plant] armature`, added to the mass matrix's diagonal) and its URDF
+//!   `<dynamics friction>` (a velocity constraint per DoF whose impulse is
+//!   bounded by friction × h, i.e. Coulomb friction with stiction: a joint
+//!   whose other loads stay below the friction stops and stays stopped). The
+//!   controller's model knows neither. No joint springs are set (default 0).
 //! * joint motors: none (`motor_axes` empty). Joint limits: see "Joint stops".
 //! * sleeping: disabled on every body (`can_sleep(false)`).
 //! * rigid-body linear/angular damping: 0 (Rapier's multibody dynamics ignores
@@ -241,9 +246,10 @@ impl EnginePlant {
             .map(|k| mb.link(links[k]).expect("link exists").assembly_id())
             .collect();
         for (k, &d) in dofs.iter().enumerate() {
-            mb.damping_mut()[d] = chain.links[k].joint.damping;
-            mb.armature_mut()[d] = 0.0;
-            mb.frictions_mut()[d] = 0.0;
+            let j = &chain.links[k].joint;
+            mb.damping_mut()[d] = j.damping;
+            mb.armature_mut()[d] = j.armature;
+            mb.frictions_mut()[d] = j.friction;
         }
         mb.update_rigid_bodies(&mut world.bodies, true);
 
@@ -506,12 +512,16 @@ fn validate(model: &Model) -> Result<()> {
             && j.origin.translation.vector.iter().all(|a| a.is_finite())
             && j.origin.rotation.coords.iter().all(|a| a.is_finite())
             && j.damping.is_finite()
-            && j.damping >= 0.0;
+            && j.damping >= 0.0
+            && j.friction.is_finite()
+            && j.friction >= 0.0
+            && j.armature.is_finite()
+            && j.armature >= 0.0;
         if !finite {
             return Err(Error::new(
                 format!("joint \"{}\"", j.name),
-                "its origin, axis or damping is not finite (or the damping is negative)",
-                "write finite numbers in <origin>, <axis> and <dynamics damping ≥ 0>",
+                "its origin, axis, damping, friction or armature is not finite (or one of the last three is negative)",
+                "write finite numbers in <origin>, <axis> and <dynamics damping ≥ 0 friction ≥ 0>, and an armature ≥ 0",
             ));
         }
     }
@@ -695,8 +705,10 @@ mod tests {
             let damping: Vec<f64> = p.dofs.iter().map(|&d| mb.damping()[d]).collect();
             assert_eq!(damping, urdf, "{name}: Rapier's default 0.1 must be replaced");
             assert_eq!(mb.damping().len(), m.dof(), "{name}: fixed root has 0 DoFs");
-            assert!(mb.armature().iter().all(|&a| a == 0.0));
-            assert!(mb.frictions().iter().all(|&f| f == 0.0));
+            let urdf_friction: Vec<f64> = m.chain.links.iter().map(|l| l.joint.friction).collect();
+            let friction: Vec<f64> = p.dofs.iter().map(|&d| mb.frictions()[d]).collect();
+            assert_eq!(friction, urdf_friction);
+            assert!(mb.armature().iter().all(|&a| a == 0.0), "no armature in a URDF");
             for k in 1..=m.dof() {
                 let data = &mb.link(p.links[k]).unwrap().joint().data;
                 assert!(data.motor_axes.is_empty());

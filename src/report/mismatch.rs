@@ -41,6 +41,11 @@ pub struct Mismatch {
     /// URDF `<dynamics damping>` of the plant's joints (N·m·s/rad | N·s/m),
     /// which the controller's model does not contain.
     pub plant_joint_damping: Vec<f64>,
+    /// URDF `<dynamics friction>` of the plant's joints, dry friction (N·m | N),
+    /// which the controller's model does not contain.
+    pub plant_joint_friction: Vec<f64>,
+    /// `[plant] armature` (kg·m² | kg), which the controller's model does not contain.
+    pub plant_armature: Vec<f64>,
     /// Joint friction in the plant only (`[[disturbances]]`).
     pub friction: Vec<String>,
     /// Payloads that change during the run, in the plant only.
@@ -97,6 +102,9 @@ impl Mismatch {
             .iter()
             .map(|l| l.joint.damping)
             .collect();
+        let joints = &setup.plant_model.chain.links;
+        let plant_joint_friction: Vec<f64> = joints.iter().map(|l| l.joint.friction).collect();
+        let plant_armature: Vec<f64> = joints.iter().map(|l| l.joint.armature).collect();
         let mut friction = Vec::new();
         let mut payload_changes = Vec::new();
         for d in &sc.disturbances {
@@ -152,6 +160,12 @@ impl Mismatch {
         if plant_joint_damping.iter().any(|&d| d != 0.0) {
             parts.push(format!("plant URDF joint damping {plant_joint_damping:?}"));
         }
+        if plant_joint_friction.iter().any(|&f| f != 0.0) {
+            parts.push(format!("plant URDF dry joint friction {plant_joint_friction:?}"));
+        }
+        if plant_armature.iter().any(|&a| a != 0.0) {
+            parts.push(format!("plant armature {plant_armature:?}"));
+        }
         if !friction.is_empty() {
             parts.push(format!("friction: {}", friction.join(", ")));
         }
@@ -178,6 +192,8 @@ impl Mismatch {
             links,
             plant,
             plant_joint_damping,
+            plant_joint_friction,
+            plant_armature,
             friction,
             payload_changes,
             sensor,

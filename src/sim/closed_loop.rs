@@ -45,7 +45,8 @@ const PATH_SAMPLES: usize = 400;
 impl Setup {
     pub fn new(scenario: &Scenario) -> Result<Setup> {
         let sc = scenario.clone();
-        let plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
+        let mut plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
+        set_armature(&mut plant_model, &sc.plant.armature)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let ctrl_urdf = sc.model.urdf.clone().unwrap_or_else(|| sc.plant.urdf.clone());
         let base = Model::from_urdf(&ctrl_urdf, sc.plant.tool.as_deref())?;
@@ -290,6 +291,31 @@ fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
     if let Some(v) = b.c6 {
         est.c6 = v;
     }
+}
+
+/// The scenario's `[plant] armature` (kg·m² | kg per joint) on the plant's
+/// model; the controller's model is built apart and keeps 0.
+fn set_armature(plant_model: &mut Model, armature: &Option<Vec<f64>>) -> Result<()> {
+    let Some(a) = armature else { return Ok(()) };
+    let n = plant_model.dof();
+    if a.len() != n {
+        return Err(Error::new(
+            "plant.armature",
+            format!("{} values for a robot with {n} joints", a.len()),
+            format!("give one armature per joint ({n}), kg·m² for a revolute joint, kg for a prismatic one"),
+        ));
+    }
+    if let Some(bad) = a.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        return Err(Error::new(
+            "plant.armature",
+            format!("{bad} is not a finite number ≥ 0"),
+            "give the reflected rotor inertia, ≥ 0 (0 = none)",
+        ));
+    }
+    for (l, &v) in plant_model.chain.links.iter_mut().zip(a) {
+        l.joint.armature = v;
+    }
+    Ok(())
 }
 
 fn check_limits(model: &Model, q: &[f64], what: &str) -> Result<()> {
