@@ -3,9 +3,16 @@
      vertical prismatic quill on which gravity acts. It exercises what real URDFs
      contain: an inertial origin with non-zero rpy (link2's tensor is given in a
      rotated frame), a fixed joint between two moving links (link2 → quill_mount,
-     which carries the quill's drive), joint damping, and a massless tool frame. -->
+     which carries the quill's drive), joint damping, and a massless tool frame. 
+     Collision geometry (detection only, src/geometry.rs): a column r = 8 cm up to
+     5 cm below the shoulder, links 1 and 2 as boxes, the quill as a cylinder r = 1.5 cm. -->
 <robot name="rrp">
-  <link name="base_link"/>
+  <link name="base_link">
+    <collision>
+      <origin xyz="0 0 0.275" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.08" length="0.55"/></geometry>
+    </collision>
+  </link>
   <joint name="shoulder" type="revolute">
     <parent link="base_link"/>
     <child link="link1"/>
@@ -20,6 +27,10 @@
       <mass value="3"/>
       <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/>
     </inertial>
+    <collision>
+      <origin xyz="0.2 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.4 0.06 0.05"/></geometry>
+    </collision>
   </link>
   <joint name="elbow" type="revolute">
     <parent link="link1"/>
@@ -36,6 +47,10 @@
       <mass value="2"/>
       <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.02"/>
     </inertial>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.3 0.05 0.04"/></geometry>
+    </collision>
   </link>
   <joint name="quill_mount_joint" type="fixed">
     <parent link="link2"/>
@@ -63,6 +78,10 @@
       <mass value="1.0"/>
       <inertia ixx="0.0035" ixy="0" ixz="0" iyy="0.0035" iyz="0" izz="0.0002"/>
     </inertial>
+    <collision>
+      <origin xyz="0 0 -0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.015" length="0.2"/></geometry>
+    </collision>
   </link>
   <joint name="tool_mount" type="fixed">
     <parent link="quill_link"/>

@@ -4,7 +4,10 @@
      Link 2: m2 = 2 kg, COM 0.15 m along the link, I2 = 0.02 kg·m².
      The tool point is the origin of link "tool", 0.3 m along link 2 (a fixed joint).
      Payload: a 0.5 kg solid sphere (radius 3 cm) centred on the tool point.
-     No <dynamics damping>: the joints are frictionless unless a scenario adds friction. -->
+     No <dynamics damping>: the joints are frictionless unless a scenario adds friction. 
+     Collision geometry (detection only, src/geometry.rs): a column r = 8 cm up to
+     5 cm below the shoulder, and links as boxes 0.4 × 0.06 × 0.05 m and 0.3 × 0.05 × 0.04 m
+     along x. -->
 <robot name="scara_payload">
   <link name="base_link">
     <inertial>
@@ -12,6 +15,10 @@
       <mass value="10"/>
       <inertia ixx="0.3" ixy="0" ixz="0" iyy="0.3" iyz="0" izz="0.05"/>
     </inertial>
+    <collision>
+      <origin xyz="0 0 0.225" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.08" length="0.45"/></geometry>
+    </collision>
   </link>
   <joint name="shoulder" type="revolute">
     <parent link="base_link"/>
@@ -26,6 +33,10 @@
       <mass value="3"/>
       <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/>
     </inertial>
+    <collision>
+      <origin xyz="0.2 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.4 0.06 0.05"/></geometry>
+    </collision>
   </link>
   <joint name="elbow" type="revolute">
     <parent link="link1"/>
@@ -40,6 +51,10 @@
       <mass value="2"/>
       <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>
     </inertial>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.3 0.05 0.04"/></geometry>
+    </collision>
   </link>
   <joint name="tool_mount" type="fixed">
     <parent link="link2"/>

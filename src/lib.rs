@@ -10,6 +10,7 @@ pub mod compare;
 pub mod control;
 pub mod disturbance;
 pub mod error;
+pub mod geometry;
 pub mod model;
 pub mod plant;
 pub mod report;

@@ -8,6 +8,7 @@ use crate::control::finite_time::{FHatMode, FiniteTimeConfig, MHatChoice};
 use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
+use crate::geometry::ObstacleSpec;
 use crate::model::chain::ParameterScales;
 use crate::plant::actuator::ActuatorSpec;
 use crate::sim::sensor::SensorSpec;
@@ -38,6 +39,10 @@ pub struct Scenario {
     pub bounds: BoundsSpec,
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
+    /// Fixed shapes in the world, for clearance and contact detection only
+    /// (`geometry`): no contact forces.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
     /// The sensor model (default: ideal).
     #[serde(default)]
     pub sensor: SensorSpec,
@@ -631,6 +636,9 @@ impl Scenario {
         }
         for (i, d) in self.disturbances.iter().enumerate() {
             d.validate(i)?;
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            o.geometry(i)?;
         }
         self.sensor.validate(self.plant.dt)?;
         if self.output.log_every == 0 {

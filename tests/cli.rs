@@ -297,7 +297,7 @@ fn default_run_writes_every_output() {
     assert_eq!(
         header,
         "t,q1,q2,qd1,qd2,qdd1,qdd2,p1,p2,pd1,pd2,e1,e2,s1,s2,tau1,tau2,gamma,\
-         q_meas1,q_meas2,qd_meas1,qd_meas2,qdd_meas1,qdd_meas2,alpha0,alpha1,d_norm,tau_cmd1,tau_cmd2"
+         q_meas1,q_meas2,qd_meas1,qd_meas2,qdd_meas1,qdd_meas2,alpha0,alpha1,d_norm,tau_cmd1,tau_cmd2,clearance"
     );
     assert_eq!(log.lines().count(), 1 + 2501);
     let summary: serde_json::Value =

@@ -40,6 +40,7 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
                 tau: DVector::from_column_slice(&[1.0, -1.0]),
                 tau_cmd: DVector::from_column_slice(&[1.0, -1.0]),
                 gamma: 10.0,
+                clearance: f64::INFINITY,
             }
         })
         .collect();
@@ -47,6 +48,8 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
         rows,
         failure: None,
         stops: Vec::new(),
+        contacts: Vec::new(),
+        min_clearance: None,
         plant: PlantKind::Engine,
         controller: "test".into(),
         description: vec![],

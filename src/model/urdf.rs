@@ -9,6 +9,7 @@
 
 use super::chain::{Chain, Inertia, Joint, JointKind, Link, LinkFrame};
 use crate::error::{Error, Result};
+use crate::geometry::{Geometry, LinkCollision};
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
@@ -365,4 +366,87 @@ fn branch_error(robot: &urdf_rs::Robot, l: usize, joints: &[usize]) -> Error {
         ),
         "keep one serial chain of moving joints (side branches may only contain fixed joints)",
     )
+}
+
+/// The URDF's `<collision>` elements on the chain's bodies, and warnings
+/// (a mesh that cannot be read is skipped with a warning naming it). Mesh
+/// files are STL (binary or ASCII), read as their convex hull, relative to
+/// the URDF's directory (`package://` and `file://` prefixes stripped).
+pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>, Vec<String>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "URDF file", e))?;
+    let robot = urdf_rs::read_from_string(&text).map_err(|e| {
+        Error::new("<robot>", format!("not valid URDF XML: {e}"), "fix the XML").in_file(path)
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    let mut warnings = Vec::new();
+    for link in &robot.links {
+        let Some(frame) = chain.frames.iter().find(|f| f.name == link.name) else {
+            continue;
+        };
+        for c in &link.collision {
+            let what = format!("link \"{}\" <collision>", link.name);
+            let x = pose(&c.origin, &what).map_err(|e| e.in_file(path))?;
+            let positive = |v: f64, name: &str| -> Result<f64> {
+                if v.is_finite() && v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err(Error::new(
+                        format!("{what} <geometry> {name}"),
+                        format!("{v} is not a positive length"),
+                        "give lengths > 0 in m",
+                    )
+                    .in_file(path))
+                }
+            };
+            use urdf_rs::Geometry as G;
+            let geometry = match &c.geometry {
+                G::Box { size } => {
+                    let [a, b, cc] = size.0;
+                    Geometry::Box {
+                        size: [positive(a, "size")?, positive(b, "size")?, positive(cc, "size")?],
+                    }
+                }
+                G::Cylinder { radius, length } => Geometry::Cylinder {
+                    radius: positive(*radius, "radius")?,
+                    length: positive(*length, "length")?,
+                },
+                G::Sphere { radius } => Geometry::Sphere {
+                    radius: positive(*radius, "radius")?,
+                },
+                G::Capsule { .. } => {
+                    warnings.push(format!(
+                        "{}: {what}: a capsule is not supported and is left out of the collision checks",
+                        path.display()
+                    ));
+                    continue;
+                }
+                G::Mesh { filename, scale } => {
+                    let rel = filename
+                        .trim_start_matches("package://")
+                        .trim_start_matches("file://");
+                    let file = dir.join(rel);
+                    let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                    match crate::geometry::read_stl(&file, scale) {
+                        Ok(points) => Geometry::ConvexHull { points },
+                        Err(why) => {
+                            warnings.push(format!(
+                                "{}: {what}: mesh \"{filename}\" ({}) cannot be read ({why}); the link has no collision shape there",
+                                path.display(),
+                                file.display()
+                            ));
+                            continue;
+                        }
+                    }
+                }
+            };
+            out.push(LinkCollision {
+                link: link.name.clone(),
+                body: frame.body,
+                pose: frame.pose * x,
+                geometry,
+            });
+        }
+    }
+    Ok((out, warnings))
 }

@@ -4,6 +4,7 @@
 //! exceeded (a warning, not enforced), and the joint-stop contacts (which
 //! are also failures, `sim::status`).
 
+use crate::geometry::{Contact, MinClearance};
 use crate::sim::closed_loop::{RunLog, Setup};
 use crate::sim::stops::StopContact;
 use serde::Serialize;
@@ -47,6 +48,10 @@ pub struct PlantLimits {
     pub drives: Vec<JointDrive>,
     pub velocity_exceeded: Vec<VelocityExceeded>,
     pub joint_stops: Vec<StopContact>,
+    /// The smallest clearance between watched shapes (m) and its pair; None
+    /// when the robot has no collision geometry and there are no obstacles.
+    pub min_clearance: Option<MinClearance>,
+    pub contacts: Vec<Contact>,
 }
 
 impl PlantLimits {
@@ -106,6 +111,8 @@ impl PlantLimits {
             drives,
             velocity_exceeded,
             joint_stops: log.stops.clone(),
+            min_clearance: log.min_clearance.clone(),
+            contacts: log.contacts.clone(),
         }
     }
 
@@ -125,6 +132,12 @@ impl PlantLimits {
     /// Terminal lines: saturation per joint, when any.
     pub fn lines(&self) -> Vec<(String, String)> {
         let mut out = Vec::new();
+        if let Some(c) = &self.min_clearance {
+            out.push((
+                "min clearance".to_string(),
+                format!("{:.4} m ({}) at t = {:.3} s", c.distance, c.pair, c.t),
+            ));
+        }
         if self.drives.iter().any(|d| d.saturated_fraction > 0.0) {
             let parts: Vec<String> = self
                 .drives

@@ -232,7 +232,11 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
         description: &sc.description,
         status: status.text(),
         failures: status.failures.clone(),
-        warnings: rho_warning(log).into_iter().chain(limits.warnings()).collect(),
+        warnings: rho_warning(log)
+            .into_iter()
+            .chain(limits.warnings())
+            .chain(setup.geometry_warnings.iter().cloned())
+            .collect(),
         error_floor: status.is_ok().then_some(metrics.max_error_after_2s),
         plant: log.plant,
         plant_urdf: sc.plant.urdf.display().to_string(),
@@ -260,16 +264,10 @@ pub fn write_run(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> Result
     }
     let mut text = table(sc, log, &metrics, &status, &mismatch);
     for (k, v) in limits.lines() {
-        text += &format!(
-            "  {k:<36} {v}
-"
-        );
+        text += &format!("  {k:<36} {v}\n");
     }
-    for w in limits.warnings() {
-        text += &format!(
-            "  WARNING: {w}
-"
-        );
+    for w in limits.warnings().iter().chain(&setup.geometry_warnings) {
+        text += &format!("  WARNING: {w}\n");
     }
     Ok((metrics.clone(), text))
 }
@@ -297,6 +295,8 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
     header.extend(["alpha0".to_string(), "alpha1".into(), "d_norm".into()]);
     // The controller's command before the drives (`tau` is the applied torque).
     header.extend(numbered("tau_cmd", n));
+    // Smallest distance between watched shapes (m; inf when none are watched).
+    header.push("clearance".into());
     let mut csv = CsvOut::create(path, &header)?;
     let mut row = Vec::with_capacity(header.len());
     for (k, r) in log.rows.iter().enumerate() {
@@ -314,6 +314,7 @@ fn write_log_csv(path: &Path, log: &RunLog, n: usize, m: usize, every: usize) ->
         }
         row.extend([r.alpha0, r.alpha1, r.d_norm]);
         row.extend(r.tau_cmd.iter());
+        row.push(r.clearance);
         csv.row(&row)?;
     }
     csv.commit()
@@ -445,10 +446,13 @@ mod tests {
                     tau: v(tau),
                     tau_cmd: v(tau),
                     gamma: 0.0,
+                    clearance: f64::INFINITY,
                 })
                 .collect(),
             failure: None,
             stops: Vec::new(),
+            contacts: Vec::new(),
+            min_clearance: None,
             plant: PlantKind::Analytic,
             controller: "test".into(),
             description: Vec::new(),

@@ -15,6 +15,7 @@ use crate::control::bounds::{self, BoundEstimate, JointRegion};
 use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
+use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
 use crate::model::{Model, ik};
 use crate::plant::actuator::Actuators;
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
@@ -37,6 +38,10 @@ pub struct Setup {
     pub path_joints: Vec<DVector<f64>>,
     /// The scenario's disturbances, resolved on the plant's model.
     pub disturbances: Disturbances,
+    /// The plant's collision shapes and the obstacles (`geometry`).
+    pub scene: Scene,
+    /// Set-up warnings about the geometry (meshes that cannot be read).
+    pub geometry_warnings: Vec<String>,
 }
 
 /// Sample the path densely enough for IK continuation and the bound region.
@@ -131,6 +136,24 @@ impl Setup {
             (None, None) => unreachable!("validated"),
         };
         check_limits(&plant_model, q0.as_slice(), "initial state")?;
+        // Collision geometry: the desired path's IK poses and the initial
+        // pose must clear the obstacles and the arm itself (`geometry`).
+        let (collisions, geometry_warnings) =
+            crate::model::urdf::load_collisions(&sc.plant.urdf, &plant_model.chain)?;
+        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles)?;
+        let times: Vec<f64> = (0..path_joints.len())
+            .map(|i| sc.duration * i as f64 / (path_joints.len() - 1).max(1) as f64)
+            .collect();
+        scene.check_path(&plant_model, &times, &path_joints)?;
+        if let Some(c) = scene.clearance(&plant_model, q0.as_slice())
+            && c.distance <= 0.0
+        {
+            return Err(Error::new(
+                "initial",
+                format!("the initial pose collides: {}", c.pair),
+                "start the arm clear of the obstacles",
+            ));
+        }
         let qd0 = DVector::from_vec(joint_vec("initial.qd", &sc.initial.qd)?.unwrap_or_else(|| vec![0.0; n]));
         let initial = JointState {
             q: q0.clone(),
@@ -149,6 +172,8 @@ impl Setup {
             bounds,
             path_joints,
             disturbances,
+            scene,
+            geometry_warnings,
         })
     }
 
@@ -393,6 +418,9 @@ pub struct LogRow {
     /// The controller's command (N·m | N).
     pub tau_cmd: DVector<f64>,
     pub gamma: f64,
+    /// The smallest distance between watched shapes at the true q (m; +∞
+    /// when none are watched; 0 = contact).
+    pub clearance: f64,
 }
 
 /// The outcome of a closed-loop run.
@@ -403,6 +431,10 @@ pub struct RunLog {
     pub failure: Option<String>,
     /// Every joint-stop contact of the run (`sim::stops`), by start time.
     pub stops: Vec<StopContact>,
+    /// Every contact of a watched shape pair (`geometry`), by start time.
+    pub contacts: Vec<Contact>,
+    /// The smallest clearance of the run and its pair (None: no shapes watched).
+    pub min_clearance: Option<MinClearance>,
     pub plant: PlantKind,
     pub controller: String,
     pub description: Vec<(String, String)>,
@@ -428,6 +460,7 @@ pub fn run(
     let mut rows = Vec::with_capacity(steps + 1);
     let mut failure = None;
     let mut stops = StopMonitor::new(&setup.plant_model, h);
+    let mut clearance = ClearanceMonitor::new(setup.scene.clone(), h);
     let mut drives = Actuators::new(
         &setup.plant_model,
         sc.plant.actuator_limits,
@@ -456,6 +489,9 @@ pub fn run(
         let e_norm = e_true.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
         let (tau_d, forces) = dist.at(t, &state);
+        // Collision geometry (part of the physical-limit checks below):
+        // clearance and contact at the true q, detection only.
+        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
         let d_norm = (&tau_d
             + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
         .norm();
@@ -477,8 +513,10 @@ pub fn run(
             tau: tau_applied.clone(),
             tau_cmd: out.tau.clone(),
             gamma: out.gamma,
+            clearance: min_clearance,
         });
         // ── The plant's physical limits, checked on the true state ──
+        // (Clearance and contact were recorded above, with the row.)
         // Joint stops: every contact is recorded; a plant without stops
         // (analytic) ends the run at the first crossing (`sim::stops`).
         if let Some(joint) = stops.observe(t, state.q.as_slice())
@@ -511,10 +549,13 @@ pub fn run(
         }
     }
     progress(1.0);
+    let (contacts, min_clearance) = clearance.finish();
     RunLog {
         rows,
         failure,
         stops: stops.finish(),
+        contacts,
+        min_clearance,
         plant: kind,
         controller: controller.name(),
         description: controller.describe(),

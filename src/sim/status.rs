@@ -9,6 +9,7 @@
 //!   the switching gain the stated bounds demand is more than the actuators give;
 //! * **joint stop** — a joint reached its URDF stop (every contact, with
 //!   its time and duration; `sim::stops`);
+//! * **contact** — two watched shapes touched (`geometry`);
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
 //!   bound too large for the gains at this period.
@@ -17,6 +18,7 @@
 
 use super::closed_loop::{RunLog, Setup};
 use super::stops::{StopContact, StopSide};
+use crate::geometry::Contact;
 use crate::report::run_report::{EPSILONS, convergence_time};
 use serde::Serialize;
 use std::fmt;
@@ -61,6 +63,8 @@ pub enum Failure {
     },
     /// A joint reached one of its URDF stops (see [`joint_stops`]).
     JointStop(StopContact),
+    /// Two watched shapes touched (see [`contacts`]).
+    Contact(Contact),
 }
 
 impl fmt::Display for Failure {
@@ -106,6 +110,11 @@ impl fmt::Display for Failure {
                     )
                 }
             }
+            Failure::Contact(c) => write!(
+                f,
+                "contact at t = {:.3} s ({}) for {:.3} s",
+                c.t, c.pair, c.duration
+            ),
             Failure::NoConvergence {
                 final_error,
                 gamma_max,
@@ -134,6 +143,7 @@ impl RunStatus {
         failures.extend(sliding_lost(setup, log));
         failures.extend(effort_exceeded(setup, log));
         failures.extend(joint_stops(log));
+        failures.extend(contacts(log));
         // Non-convergence is a failure of the finite-time law (it promises
         // convergence); an asymptotic baseline's floor is just its result.
         if let (true, Some(band)) = (failures.is_empty(), Band::of(setup)) {
@@ -173,6 +183,7 @@ impl RunStatus {
             Some(Failure::Effort { .. }) => "effort limit",
             Some(Failure::NoConvergence { .. }) => "no convergence",
             Some(Failure::JointStop(_)) => "joint stop",
+            Some(Failure::Contact(_)) => "contact",
         }
     }
 }
@@ -289,4 +300,11 @@ pub fn effort_exceeded(setup: &Setup, log: &RunLog) -> Option<Failure> {
 /// not the law's to fix). On the analytic plant the run ended at the first.
 pub fn joint_stops(log: &RunLog) -> Vec<Failure> {
     log.stops.iter().cloned().map(Failure::JointStop).collect()
+}
+
+/// Every contact between watched shapes is a failure: the plant has no
+/// contact forces, so a run that touched an obstacle (or itself) simulated an
+/// arm passing through it.
+pub fn contacts(log: &RunLog) -> Vec<Failure> {
+    log.contacts.iter().cloned().map(Failure::Contact).collect()
 }

@@ -1,0 +1,548 @@
+//! Collision geometry (parry3d-f64, the geometry library under Rapier):
+//! the links' URDF `<collision>` shapes and a scenario's `[[obstacles]]`,
+//! used for **detection only** — no contact forces, so the plant's dynamics
+//! and the disturbance model stay contact-free, and "contact-free" becomes a
+//! checked fact: at set-up the desired path is refused if its poses collide
+//! ([`Scene::check_path`]), and during the run the loop records the minimum
+//! clearance of every pair and each contact ([`ClearanceMonitor`]).
+//!
+//! Pairs watched: every link shape against every obstacle, and link shapes
+//! of non-adjacent bodies (bodies k and j with |k − j| ≥ 2; the base is body
+//! 0): adjacent links touch at their joint by design. Shapes of URDF links
+//! fixed to the same body are one body. A pair is in contact when parry's
+//! distance is 0 (touching or overlapping).
+
+use crate::error::{Error, Result};
+use crate::model::kinematics::body_poses;
+use crate::model::{BodyId, Model};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use parry3d_f64::math::{Pose, Rotation, Vector};
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A collision shape, in its own frame (URDF conventions: a box centred on
+/// the origin, a cylinder along z centred on the origin).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Geometry {
+    /// Full edge lengths (m).
+    Box {
+        size: [f64; 3],
+    },
+    /// Radius and length along z (m).
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
+    /// The convex hull of a mesh's vertices (m, after the URDF scale).
+    ConvexHull {
+        points: Vec<[f64; 3]>,
+    },
+}
+
+impl Geometry {
+    /// The parry shape, and the rotation from the URDF frame to parry's
+    /// (parry's cylinder runs along y).
+    fn shape(&self) -> Option<(SharedShape, UnitQuaternion<f64>)> {
+        let id = UnitQuaternion::identity();
+        Some(match self {
+            Geometry::Box { size } => (
+                SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
+                id,
+            ),
+            Geometry::Sphere { radius } => (SharedShape::ball(*radius), id),
+            Geometry::Cylinder { radius, length } => (
+                SharedShape::cylinder(length / 2.0, *radius),
+                // Parry's y axis onto the URDF's z axis.
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+            ),
+            Geometry::ConvexHull { points } => {
+                let pts: Vec<Vector> = points.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
+                (SharedShape::convex_hull(&pts)?, id)
+            }
+        })
+    }
+}
+
+/// One URDF `<collision>` element, placed on its chain body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkCollision {
+    /// URDF link name.
+    pub link: String,
+    pub body: BodyId,
+    /// Pose of the shape's frame in the body frame.
+    pub pose: Isometry3<f64>,
+    pub geometry: Geometry,
+}
+
+/// `[[obstacles]]`: a fixed shape in the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// "box" (`size`), "sphere" (`radius`) or "cylinder" (`radius`, `length`, along its z).
+    pub shape: String,
+    /// Box edge lengths (m).
+    #[serde(default)]
+    pub size: Option<[f64; 3]>,
+    /// Sphere or cylinder radius (m).
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Cylinder length (m).
+    #[serde(default)]
+    pub length: Option<f64>,
+    /// Centre, world frame (m).
+    pub position: [f64; 3],
+    /// Orientation, URDF roll-pitch-yaw (rad); default none.
+    #[serde(default)]
+    pub rpy: Option<[f64; 3]>,
+}
+
+impl ObstacleSpec {
+    /// The checked geometry of obstacle `i` (0-based; reported 1-based).
+    pub fn geometry(&self, i: usize) -> Result<Geometry> {
+        let field = |f: &str| format!("obstacles[{}].{f}", i + 1);
+        let positive = |name: &str, v: Option<f64>| -> Result<f64> {
+            match v {
+                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Some(v) => Err(Error::new(
+                    field(name),
+                    format!("{v} is not a positive length"),
+                    "give a length > 0 in m",
+                )),
+                None => Err(Error::new(
+                    field(name),
+                    format!("a {} needs {name}", self.shape),
+                    format!("add {name} = … (m)"),
+                )),
+            }
+        };
+        let extra = |names: &[(&str, bool)]| -> Result<()> {
+            for (n, given) in names {
+                if *given {
+                    return Err(Error::new(
+                        field(n),
+                        format!("a {} has no {n}", self.shape),
+                        "remove it (box: size; sphere: radius; cylinder: radius, length)",
+                    ));
+                }
+            }
+            Ok(())
+        };
+        if !self
+            .position
+            .iter()
+            .chain(self.rpy.iter().flatten())
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::new(
+                field("position"),
+                "position or rpy is not finite",
+                "write finite numbers",
+            ));
+        }
+        match self.shape.as_str() {
+            "box" => {
+                extra(&[
+                    ("radius", self.radius.is_some()),
+                    ("length", self.length.is_some()),
+                ])?;
+                let size = self.size.ok_or_else(|| {
+                    Error::new(field("size"), "a box needs size", "add size = [x, y, z] (m)")
+                })?;
+                for s in size {
+                    positive("size", Some(s))?;
+                }
+                Ok(Geometry::Box { size })
+            }
+            "sphere" => {
+                extra(&[("size", self.size.is_some()), ("length", self.length.is_some())])?;
+                Ok(Geometry::Sphere {
+                    radius: positive("radius", self.radius)?,
+                })
+            }
+            "cylinder" => {
+                extra(&[("size", self.size.is_some())])?;
+                Ok(Geometry::Cylinder {
+                    radius: positive("radius", self.radius)?,
+                    length: positive("length", self.length)?,
+                })
+            }
+            other => Err(Error::new(
+                field("shape"),
+                format!("unknown shape \"{other}\""),
+                "use shape = \"box\", \"sphere\" or \"cylinder\"",
+            )),
+        }
+    }
+
+    fn pose(&self) -> Isometry3<f64> {
+        let [r, p, y] = self.rpy.unwrap_or([0.0; 3]);
+        Isometry3::from_parts(
+            Translation3::new(self.position[0], self.position[1], self.position[2]),
+            UnitQuaternion::from_euler_angles(r, p, y),
+        )
+    }
+}
+
+/// What a shape belongs to.
+#[derive(Debug, Clone, PartialEq)]
+enum Owner {
+    Link { name: String, body: BodyId },
+    Obstacle { name: String },
+}
+
+impl Owner {
+    fn name(&self) -> &str {
+        match self {
+            Owner::Link { name, .. } | Owner::Obstacle { name } => name,
+        }
+    }
+}
+
+#[derive(Clone)]
+struct Placed {
+    owner: Owner,
+    shape: SharedShape,
+    /// Body frame (links) or world frame (obstacles) to the shape's parry frame.
+    pose: Isometry3<f64>,
+}
+
+/// The link and obstacle shapes of a run and the pairs that are watched.
+#[derive(Clone)]
+pub struct Scene {
+    shapes: Vec<Placed>,
+    /// Indices into `shapes`, with the pair's name "a vs b".
+    pairs: Vec<(usize, usize, String)>,
+}
+
+/// The closest watched pair at one configuration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Clearance {
+    /// Distance (m); 0 = in contact.
+    pub distance: f64,
+    /// "link2 vs obstacle 1".
+    pub pair: String,
+}
+
+impl Scene {
+    /// The scene of `model`'s collision shapes and `obstacles`. A shape parry
+    /// cannot build (a degenerate mesh hull) is an error naming the link.
+    pub fn new(model: &Model, links: &[LinkCollision], obstacles: &[ObstacleSpec]) -> Result<Scene> {
+        let _ = model;
+        let mut shapes = Vec::new();
+        for c in links {
+            let (shape, r) = c.geometry.shape().ok_or_else(|| {
+                Error::new(
+                    format!("link \"{}\" <collision>", c.link),
+                    "the mesh's convex hull is degenerate (flat or fewer than 4 points)",
+                    "use a closed mesh, or a box/cylinder/sphere",
+                )
+            })?;
+            shapes.push(Placed {
+                owner: Owner::Link {
+                    name: c.link.clone(),
+                    body: c.body,
+                },
+                shape,
+                pose: c.pose * r,
+            });
+        }
+        for (i, o) in obstacles.iter().enumerate() {
+            let (shape, r) = o.geometry(i)?.shape().expect("primitive shapes always build");
+            shapes.push(Placed {
+                owner: Owner::Obstacle {
+                    name: format!("obstacle {}", i + 1),
+                },
+                shape,
+                pose: o.pose() * r,
+            });
+        }
+        let mut pairs = Vec::new();
+        for a in 0..shapes.len() {
+            for b in a + 1..shapes.len() {
+                let watched = match (&shapes[a].owner, &shapes[b].owner) {
+                    (Owner::Link { body: ba, .. }, Owner::Link { body: bb, .. }) => ba.abs_diff(*bb) >= 2,
+                    (Owner::Obstacle { .. }, Owner::Obstacle { .. }) => false,
+                    _ => true,
+                };
+                if watched {
+                    let name = format!("{} vs {}", shapes[a].owner.name(), shapes[b].owner.name());
+                    pairs.push((a, b, name));
+                }
+            }
+        }
+        Ok(Scene { shapes, pairs })
+    }
+
+    /// Number of watched pairs (0: nothing to check).
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// The distance of every watched pair at joint values `q` (m), in pair order.
+    pub fn distances(&self, model: &Model, q: &[f64]) -> Vec<f64> {
+        let poses = body_poses::<f64>(&model.chain, q);
+        let world: Vec<Pose> = self
+            .shapes
+            .iter()
+            .map(|s| {
+                let x = match s.owner {
+                    Owner::Link { body, .. } => {
+                        let r = UnitQuaternion::from_matrix(&poses.rot[body]);
+                        Isometry3::from_parts(Translation3::from(poses.pos[body]), r) * s.pose
+                    }
+                    Owner::Obstacle { .. } => s.pose,
+                };
+                to_pose(&x)
+            })
+            .collect();
+        self.pairs
+            .iter()
+            .map(|(a, b, _)| {
+                query::distance(
+                    &world[*a],
+                    &*self.shapes[*a].shape,
+                    &world[*b],
+                    &*self.shapes[*b].shape,
+                )
+                .map(|d| d.distance)
+                .unwrap_or(f64::NAN)
+            })
+            .collect()
+    }
+
+    /// The closest pair at `q`, if any pair is watched.
+    pub fn clearance(&self, model: &Model, q: &[f64]) -> Option<Clearance> {
+        let d = self.distances(model, q);
+        let (k, &distance) = d.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+        Some(Clearance {
+            distance,
+            pair: self.pairs[k].2.clone(),
+        })
+    }
+
+    /// Refuse a desired path whose poses collide: `path[i]` are the joint
+    /// values at `times[i]`; the error names the first time and pair.
+    pub fn check_path(&self, model: &Model, times: &[f64], path: &[nalgebra::DVector<f64>]) -> Result<()> {
+        for (t, q) in times.iter().zip(path) {
+            if let Some(c) = self.clearance(model, q.as_slice())
+                && c.distance <= 0.0
+            {
+                return Err(Error::new(
+                    "obstacles",
+                    format!(
+                        "the desired path collides at t = {t:.3} s: {} (the arm's pose along the path, by IK)",
+                        c.pair
+                    ),
+                    "move the obstacle or the path so the arm clears it",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn pair_name(&self, k: usize) -> &str {
+        &self.pairs[k].2
+    }
+}
+
+fn to_pose(x: &Isometry3<f64>) -> Pose {
+    let q = x.rotation;
+    let t = x.translation.vector;
+    Pose::from_parts(
+        Vector::new(t.x, t.y, t.z),
+        Rotation::from_xyzw(q.i, q.j, q.k, q.w),
+    )
+}
+
+/// One contact of a watched pair: from its first control instant at distance
+/// 0 for `duration` (control instants in contact × the period).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Contact {
+    pub pair: String,
+    pub t: f64,
+    pub duration: f64,
+}
+
+/// The minimum clearance over a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MinClearance {
+    /// m.
+    pub distance: f64,
+    pub pair: String,
+    /// When (s).
+    pub t: f64,
+}
+
+/// Watches the scene at every control instant (see the module docs).
+pub struct ClearanceMonitor {
+    scene: Scene,
+    period: f64,
+    /// Per pair: the minimum distance and its time.
+    min: Vec<(f64, f64)>,
+    /// Per pair: the contact in progress.
+    open: Vec<Option<Contact>>,
+    done: Vec<Contact>,
+}
+
+impl ClearanceMonitor {
+    pub fn new(scene: Scene, period: f64) -> ClearanceMonitor {
+        let n = scene.pair_count();
+        ClearanceMonitor {
+            scene,
+            period,
+            min: vec![(f64::INFINITY, 0.0); n],
+            open: vec![None; n],
+            done: Vec::new(),
+        }
+    }
+
+    /// Record the true q at `t`; returns the smallest clearance now (m;
+    /// +∞ when no pair is watched).
+    pub fn observe(&mut self, model: &Model, t: f64, q: &[f64]) -> f64 {
+        if self.scene.pair_count() == 0 {
+            return f64::INFINITY;
+        }
+        let d = self.scene.distances(model, q);
+        for (k, &dk) in d.iter().enumerate() {
+            if dk < self.min[k].0 {
+                self.min[k] = (dk, t);
+            }
+            if dk <= 0.0 {
+                match &mut self.open[k] {
+                    Some(c) => c.duration += self.period,
+                    slot => {
+                        *slot = Some(Contact {
+                            pair: self.scene.pair_name(k).to_string(),
+                            t,
+                            duration: self.period,
+                        })
+                    }
+                }
+            } else if let Some(c) = self.open[k].take() {
+                self.done.push(c);
+            }
+        }
+        d.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The run's contacts (by start time) and its minimum clearance (None: no pairs).
+    pub fn finish(mut self) -> (Vec<Contact>, Option<MinClearance>) {
+        self.done.extend(self.open.drain(..).flatten());
+        self.done.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let min = self
+            .min
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
+            .map(|(k, &(distance, t))| MinClearance {
+                distance,
+                pair: self.scene.pair_name(k).to_string(),
+                t,
+            });
+        (self.done, min)
+    }
+}
+
+/// Vertices of an STL mesh (binary or ASCII), scaled, or why not.
+pub fn read_stl(path: &Path, scale: [f64; 3]) -> std::result::Result<Vec<[f64; 3]>, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let mut pts = Vec::new();
+    let ascii =
+        bytes.starts_with(b"solid") && std::str::from_utf8(&bytes).is_ok_and(|s| s.contains("vertex"));
+    if ascii {
+        let text = std::str::from_utf8(&bytes).expect("checked");
+        for line in text.lines() {
+            let mut w = line.split_whitespace();
+            if w.next() == Some("vertex") {
+                let v: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
+                if v.len() != 3 {
+                    return Err(format!("bad vertex line \"{}\"", line.trim()));
+                }
+                pts.push([v[0] * scale[0], v[1] * scale[1], v[2] * scale[2]]);
+            }
+        }
+    } else {
+        if bytes.len() < 84 {
+            return Err("too short for a binary STL".into());
+        }
+        let n = u32::from_le_bytes(bytes[80..84].try_into().expect("4 bytes")) as usize;
+        if bytes.len() < 84 + 50 * n {
+            return Err(format!(
+                "binary STL announces {n} triangles but is {} bytes long",
+                bytes.len()
+            ));
+        }
+        for t in 0..n {
+            let base = 84 + 50 * t + 12;
+            for v in 0..3 {
+                let f = |c: usize| {
+                    let o = base + 12 * v + 4 * c;
+                    f32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes")) as f64
+                };
+                pts.push([f(0) * scale[0], f(1) * scale[1], f(2) * scale[2]]);
+            }
+        }
+    }
+    if pts.is_empty() {
+        return Err("no vertices".into());
+    }
+    Ok(pts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// parry's sphere–box distance against hand geometry: a unit-radius
+    /// sphere at (3, 0.5, 0) and the box [−1, 1]³ are 3 − 1 − 1 = 1 m apart
+    /// (the nearest box point is on its face x = 1); at (3, 3, 0) the nearest
+    /// box point is the edge (1, 1, z): √8 − 1.
+    #[test]
+    fn sphere_box_distance_is_hand_geometry() {
+        let b = SharedShape::cuboid(1.0, 1.0, 1.0);
+        let s = SharedShape::ball(1.0);
+        let at = |x: f64, y: f64| Pose::from_parts(Vector::new(x, y, 0.0), Rotation::IDENTITY);
+        let d = |x, y| {
+            query::distance(&Pose::IDENTITY, &*b, &at(x, y), &*s)
+                .unwrap()
+                .distance
+        };
+        assert!((d(3.0, 0.5) - 1.0).abs() < 1e-9);
+        assert!((d(3.0, 3.0) - (8f64.sqrt() - 1.0)).abs() < 1e-9);
+        assert_eq!(d(1.5, 0.0), 0.0, "overlap is distance 0");
+    }
+
+    #[test]
+    fn obstacle_specs_are_checked() {
+        let o = |s: &str| -> ObstacleSpec { toml::from_str(s).unwrap() };
+        let ok = o("shape = \"cylinder\"\nradius = 0.1\nlength = 0.2\nposition = [0, 0, 0]");
+        assert_eq!(
+            ok.geometry(0).unwrap(),
+            Geometry::Cylinder {
+                radius: 0.1,
+                length: 0.2
+            }
+        );
+        let e = o("shape = \"box\"\nposition = [0, 0, 0]")
+            .geometry(1)
+            .unwrap_err();
+        assert_eq!(e.field, "obstacles[2].size");
+        let e = o("shape = \"sphere\"\nradius = -1\nposition = [0, 0, 0]")
+            .geometry(0)
+            .unwrap_err();
+        assert!(e.to_string().contains("radius"), "{e}");
+        let e = o("shape = \"cone\"\nposition = [0, 0, 0]")
+            .geometry(0)
+            .unwrap_err();
+        assert!(e.to_string().contains("cone"), "{e}");
+        let e = o("shape = \"sphere\"\nradius = 1\nsize = [1, 1, 1]\nposition = [0, 0, 0]")
+            .geometry(0)
+            .unwrap_err();
+        assert!(e.field.ends_with("size"), "{e}");
+    }
+}

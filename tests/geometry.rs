@@ -1,0 +1,204 @@
+//! Collision geometry with parry3d: the SCARA's URDF shapes against hand
+//! geometry, contact crossing times against the analytic time, the set-up
+//! refusal of a colliding path, and contact in the closed loop.
+
+use nalgebra::Vector3;
+use std::path::Path;
+use tsm_testbed::geometry::{ClearanceMonitor, ObstacleSpec, Scene};
+use tsm_testbed::model::Model;
+use tsm_testbed::model::kinematics::body_poses;
+use tsm_testbed::model::urdf::load_collisions;
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop::{self, Setup};
+use tsm_testbed::sim::status::{Failure, RunStatus};
+
+fn scara() -> Model {
+    Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap()
+}
+
+fn sphere(radius: f64, p: [f64; 3]) -> ObstacleSpec {
+    ObstacleSpec {
+        shape: "sphere".into(),
+        size: None,
+        radius: Some(radius),
+        length: None,
+        position: p,
+        rpy: None,
+    }
+}
+
+fn scene(m: &Model, obstacles: &[ObstacleSpec]) -> Scene {
+    let (links, warnings) = load_collisions(Path::new("robots/scara.urdf"), &m.chain).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(links.len(), 3, "column, link1, link2");
+    Scene::new(m, &links, obstacles).unwrap()
+}
+
+/// robots/scara.urdf at q = 0: link 2's box spans x ∈ [0.4, 0.7], |y| ≤ 0.025,
+/// z ∈ 0.5 ± 0.02 (link 1's x ∈ [0, 0.4], |y| ≤ 0.03). A 5 cm sphere at
+/// (0.55, 0.2, 0.5) is 0.2 − 0.025 − 0.05 = 0.125 m from link 2's side face
+/// and √(0.15² + 0.17²) − 0.05 ≈ 0.177 m from link 1's corner edge, so the
+/// clearance is 0.125 m, link2 vs obstacle 1; one at (0.8, 0, 0.5) is
+/// 0.8 − 0.7 − 0.05 = 0.05 m from link 2's end face.
+#[test]
+fn clear_obstacle_matches_hand_geometry() {
+    let m = scara();
+    let s = scene(&m, &[sphere(0.05, [0.55, 0.2, 0.5])]);
+    let c = s.clearance(&m, &[0.0, 0.0]).unwrap();
+    assert!((c.distance - 0.125).abs() < 1e-9, "{c:?}");
+    assert_eq!(c.pair, "link2 vs obstacle 1");
+    let s = scene(&m, &[sphere(0.05, [0.8, 0.0, 0.5])]);
+    let c = s.clearance(&m, &[0.0, 0.0]).unwrap();
+    assert!((c.distance - 0.05).abs() < 1e-9, "{c:?}");
+    // The self-collision pair (column vs link 2, non-adjacent) is watched;
+    // link 1 and link 2 (adjacent) are not: with the elbow folded to 2.6 rad
+    // their boxes overlap and nothing is reported.
+    let alone = scene(&m, &[]);
+    assert_eq!(alone.pair_count(), 1);
+    assert!(alone.clearance(&m, &[0.0, 2.6]).unwrap().distance > 0.0);
+}
+
+/// The shoulder turns at ω = 1 rad/s (q1 = ω t, elbow straight) towards a
+/// 5 cm sphere at radius 0.55 m, angle θ0 = 0.5 rad: link 2's side face
+/// (|y| = 0.025 in the link frame) touches it when 0.55 sin(θ0 − q1) = 0.075,
+/// i.e. at t* = θ0 − asin(0.075/0.55). Sampled at h = 1 ms the monitor
+/// reports the contact at the first instant ≥ t*, within one period.
+#[test]
+fn crossing_is_detected_within_one_period() {
+    let m = scara();
+    let theta0: f64 = 0.5;
+    let s = scene(
+        &m,
+        &[sphere(0.05, [0.55 * theta0.cos(), 0.55 * theta0.sin(), 0.5])],
+    );
+    let h = 1e-3;
+    let mut mon = ClearanceMonitor::new(s, h);
+    for k in 0..1000 {
+        let t = k as f64 * h;
+        mon.observe(&m, t, &[t, 0.0]);
+    }
+    let (contacts, min) = mon.finish();
+    let t_star = theta0 - (0.075f64 / 0.55).asin();
+    let c = &contacts[0];
+    assert_eq!(c.pair, "link2 vs obstacle 1");
+    assert!(
+        c.t >= t_star && c.t < t_star + h,
+        "detected {} vs analytic {t_star}",
+        c.t
+    );
+    assert_eq!(min.unwrap().distance, 0.0);
+}
+
+/// A fixture on the default circle: the desired path's poses collide, so the
+/// scenario is refused at set-up with the time and the pair.
+#[test]
+fn colliding_path_is_refused_with_time_and_pair() {
+    let sc = Scenario::load(Path::new("scenarios/fixture_on_path.toml")).unwrap();
+    let e = Setup::new(&sc).err().expect("refused");
+    let text = e.to_string();
+    assert_eq!(e.field, "obstacles");
+    assert!(
+        text.contains("collides at t = ") && text.contains("link2 vs obstacle 1"),
+        "{text}"
+    );
+}
+
+/// The obstacle near the path: the run is ok, and the minimum clearance
+/// recorded in the loop is the minimum of the logged clearance column and is
+/// positive; it matches the scene's own distance at the logged q of that instant.
+#[test]
+fn near_obstacle_run_is_ok_with_its_clearance() {
+    let sc = Scenario::load(Path::new("scenarios/obstacle_near_path.toml")).unwrap();
+    let (setup, log) = closed_loop::simulate(&sc).unwrap();
+    assert!(
+        RunStatus::of(&setup, &log).is_ok(),
+        "{}",
+        RunStatus::of(&setup, &log).text()
+    );
+    let min = log.min_clearance.clone().unwrap();
+    let logged = log.rows.iter().map(|r| r.clearance).fold(f64::INFINITY, f64::min);
+    assert_eq!(min.distance, logged);
+    assert!(min.distance > 0.0 && min.pair.contains("obstacle 1"), "{min:?}");
+    let row = log.rows.iter().find(|r| r.t == min.t).unwrap();
+    let again = setup
+        .scene
+        .clearance(&setup.plant_model, row.q.as_slice())
+        .unwrap();
+    assert_eq!(again.distance, min.distance);
+}
+
+/// Contact in the closed loop, on the engine plant: the stop_hold scenario's
+/// elbow swings from 2.45 rad to its stop at 2.6 rad; a 5 mm sphere where link
+/// 2's tip is with the elbow at the stop is touched during the run (the hold
+/// pose clears it by ≈ 0.29·0.15 − 0.025 − 0.005 ≈ 13 mm), so the status fails
+/// with "contact at t = … (link2 vs obstacle 1)" and the log's clearance is 0 then.
+#[test]
+fn contact_in_the_loop_fails_the_run() {
+    let mut sc = Scenario::load(Path::new("scenarios/stop_hold.toml")).unwrap();
+    sc.duration = 0.5;
+    let m = scara();
+    let poses = body_poses::<f64>(&m.chain, &[0.3, 2.6]);
+    let tip = poses.point(2, &Vector3::new(0.29, 0.0, 0.0));
+    sc.obstacles = vec![sphere(0.005, [tip.x, tip.y, tip.z])];
+    assert_eq!(sc.plant.kind, PlantKind::Engine);
+    let (setup, log) = closed_loop::simulate(&sc).unwrap();
+    let status = RunStatus::of(&setup, &log);
+    let c = status
+        .failures
+        .iter()
+        .find_map(|f| match f {
+            Failure::Contact(c) => Some(c.clone()),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("{}", status.text()));
+    assert_eq!(c.pair, "link2 vs obstacle 1");
+    assert!(status.text().contains("contact at t = "), "{}", status.text());
+    let first_zero = log.rows.iter().find(|r| r.clearance == 0.0).unwrap();
+    assert_eq!(first_zero.t, c.t);
+    assert!(
+        log.rows[0].clearance > 0.01,
+        "the hold pose is clear: {}",
+        log.rows[0].clearance
+    );
+}
+
+/// A mesh collision is its convex hull when the file can be read (an ASCII
+/// STL cube of edge 0.1 m here: distance to a sphere by hand) and a warning
+/// naming the file when it cannot.
+#[test]
+fn meshes_are_convex_hulls_or_named_warnings() {
+    let dir = std::env::temp_dir().join(format!("tsm-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("meshes")).unwrap();
+    let mut stl = String::from("solid cube\n");
+    for x in [-0.05, 0.05] {
+        for y in [-0.05, 0.05] {
+            for z in [-0.05, 0.05] {
+                // One degenerate facet per corner is enough: only the vertices matter.
+                stl += &format!(
+                    "facet normal 0 0 1\nouter loop\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nendloop\nendfacet\n"
+                );
+            }
+        }
+    }
+    stl += "endsolid cube\n";
+    std::fs::write(dir.join("meshes/cube.stl"), stl).unwrap();
+    let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        "<box size=\"0.3 0.05 0.04\"/>",
+        "<mesh filename=\"package://meshes/cube.stl\"/></geometry></collision>\n    <collision><geometry><mesh filename=\"meshes/missing.stl\"/>",
+        1,
+    );
+    let path = dir.join("mesh.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let m = Model::from_urdf(&path, None).unwrap();
+    let (links, warnings) = load_collisions(&path, &m.chain).unwrap();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("meshes/missing.stl"), "{}", warnings[0]);
+    assert_eq!(links.len(), 3);
+    // The cube sits at link 2's (0.15, 0, 0) (the <collision> origin): at q = 0,
+    // world (0.55, 0, 0.5); a 5 cm sphere at (0.55, 0.2, 0.5) is 0.2 − 0.05 − 0.05 = 0.1 m away.
+    let s = Scene::new(&m, &links, &[sphere(0.05, [0.55, 0.2, 0.5])]).unwrap();
+    let d = s.distances(&m, &[0.0, 0.0]);
+    let link2 = s.clearance(&m, &[0.0, 0.0]).unwrap();
+    assert!((link2.distance - 0.1).abs() < 1e-9, "{link2:?} {d:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
