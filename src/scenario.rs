@@ -9,7 +9,9 @@ use crate::control::finite_time::{FHat, FiniteTimeConfig, Switching, Timing, Tor
 use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
+use crate::geometry::ObstacleSpec;
 use crate::model::chain::ParameterScales;
+use crate::plant::actuator::ActuatorSpec;
 use crate::sim::sensor::SensorSpec;
 use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
@@ -38,6 +40,10 @@ pub struct Scenario {
     pub bounds: BoundsSpec,
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
+    /// Fixed shapes in the world, for clearance and contact detection only
+    /// (`geometry`): no contact forces.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
     /// The sensor model (default: ideal).
     #[serde(default)]
     pub sensor: SensorSpec,
@@ -63,6 +69,22 @@ pub struct PlantSpec {
     /// Tool link of the plant (default: the chain's last link).
     #[serde(default)]
     pub tool: Option<String>,
+    /// Saturate each joint's applied torque at its URDF `effort` (default
+    /// true); false = an ideal actuator (`plant::actuator`).
+    #[serde(default = "default_true")]
+    pub actuator_limits: bool,
+    /// Optional drive dynamics: torque rate limit, first-order lag, and the
+    /// anti-windup feedback of the applied torque (`plant::actuator`).
+    #[serde(default)]
+    pub actuator: ActuatorSpec,
+    /// Rotor inertia reflected through the gear, per joint (kg·m² | kg), added
+    /// to the plant's joint-space inertia; unknown to the controller's model.
+    #[serde(default)]
+    pub armature: Option<Vec<f64>>,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
@@ -595,6 +617,9 @@ impl Scenario {
         }
         for (i, d) in self.disturbances.iter().enumerate() {
             d.validate(i)?;
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            o.geometry(i)?;
         }
         self.sensor.validate(self.plant.dt)?;
         if self.output.log_every == 0 {

@@ -299,13 +299,16 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
         k: 8.0,
         phi: 0.002,
     });
+    // With the URDF's saturating drives (the default) the inverse-J command
+    // runs past the shoulder's effort near the stretch: a failed run.
     let run = compare::run_spec(&sc, &smc, sc.plant.kind).unwrap();
-    let f = run.status.divergence().expect("high-gain sliding mode blows up");
-    let t_fail = run.metrics.final_time;
-    assert!(
-        (1.5..2.5).contains(&t_fail),
-        "fails near the stretch at t = 2 s, not at {t_fail}: {f}"
-    );
+    match run.status.failures.first() {
+        Some(tsm_testbed::sim::status::Failure::Effort { t, .. }) => assert!(
+            (1.5..2.5).contains(t),
+            "beyond the actuator near the stretch at t = 2 s, not at {t}"
+        ),
+        _ => panic!("expected torque beyond the actuator: {}", run.status.text()),
+    }
     let ct = run_preset(&sc, "computed_torque");
     assert!(
         ct.status.is_ok() && all_torques_finite(&ct),

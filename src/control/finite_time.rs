@@ -140,6 +140,8 @@ pub struct FiniteTimeController {
     drift: Option<DVector<f64>>,
     /// Why no torque could be computed, once that happened.
     fault: Option<String>,
+    /// Back-calculation tracking time T_t (s), if anti-windup is on.
+    anti_windup: Option<f64>,
 }
 
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
@@ -215,7 +217,14 @@ impl FiniteTimeController {
             last_switch: None,
             drift: None,
             fault: None,
+            anti_windup: None,
         }
+    }
+
+    /// Turn on back-calculation anti-windup on v with tracking time `tracking_time` (s, > 0).
+    pub fn set_anti_windup(&mut self, tracking_time: f64) {
+        assert!(tracking_time > 0.0, "validated by the scenario");
+        self.anti_windup = Some(tracking_time);
     }
 
     pub fn bounds(&self) -> &BoundEstimate {
@@ -394,6 +403,17 @@ impl Controller for FiniteTimeController {
 
     fn fault(&self) -> Option<String> {
         self.fault.clone()
+    }
+
+    /// Back-calculation anti-windup (when set, [`FiniteTimeController::set_anti_windup`]):
+    /// v ← v + min(h/T_t, 1) (τ_applied − τ_cmd). Under saturation the law's
+    /// integral v otherwise keeps integrating a torque the drive cannot give
+    /// and has to unwind it afterwards.
+    fn applied_torque(&mut self, commanded: &DVector<f64>, applied: &DVector<f64>) {
+        if let Some(tt) = self.anti_windup {
+            let gain = (self.config.period / tt).min(1.0);
+            self.v += (applied - commanded) * gain;
+        }
     }
 
     fn describe(&self) -> Vec<(String, String)> {

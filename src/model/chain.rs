@@ -89,8 +89,26 @@ pub struct Joint {
     pub upper: f64,
     /// Effort limit (N·m or N), if the URDF gives one (> 0).
     pub effort: Option<f64>,
+    /// Velocity limit (rad/s or m/s), if the URDF gives one (> 0): reported
+    /// when exceeded, never enforced.
+    pub velocity: Option<f64>,
     /// Viscous damping (N·m·s/rad or N·s/m), URDF `<dynamics damping>`, 0 when absent.
     pub damping: f64,
+    /// Dry (Coulomb) friction (N·m or N), URDF `<dynamics friction>`, 0 when
+    /// absent: the plants' per-joint friction, unknown to the controller.
+    pub friction: f64,
+    /// Armature: rotor inertia reflected through the gear (kg·m² | kg), added
+    /// to M's diagonal by the plants. Not in URDF (0 from the loader); a
+    /// scenario's `[plant] armature` sets it on the plant's model only.
+    pub armature: f64,
+}
+
+impl Joint {
+    /// The joint's mechanical stops [lower, upper] (rad | m): the URDF
+    /// `<limit>` when both ends are finite; `None` for a `continuous` joint.
+    pub fn stop(&self) -> Option<[f64; 2]> {
+        (self.lower.is_finite() && self.upper.is_finite()).then_some([self.lower, self.upper])
+    }
 }
 
 /// A moving body of the chain: its joint, and its inertia with every fixed

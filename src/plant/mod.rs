@@ -2,6 +2,7 @@
 //! implementations, the analytic model integrated by RK4 ([`AnalyticPlant`])
 //! and the Rapier multibody engine ([`EnginePlant`]).
 
+pub mod actuator;
 pub mod analytic;
 pub mod engine;
 
@@ -57,4 +58,10 @@ pub trait Plant {
     fn set_body_inertia(&mut self, body: BodyId, inertia: &Inertia);
     /// The current mass properties of body `body` (1…n), body frame.
     fn body_inertia(&self, body: BodyId) -> Inertia;
+    /// Whether the plant enforces the joints' URDF stops (the engine does;
+    /// the analytic plant, the ideal reference, does not: the loop ends its
+    /// run at a crossing, `sim::stops`).
+    fn has_joint_stops(&self) -> bool {
+        false
+    }
 }

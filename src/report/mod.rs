@@ -7,6 +7,7 @@ pub mod html;
 pub mod mismatch;
 pub mod model_report;
 pub mod output;
+pub mod plant_limits;
 pub mod plot;
 pub mod progress;
 pub mod robustness;

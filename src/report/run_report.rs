@@ -3,6 +3,7 @@
 
 use super::mismatch::Mismatch;
 use super::output::{CsvOut, numbered, write_file};
+use super::plant_limits::{PlantLimits, PlantLimitsMeter};
 use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
 use crate::control::bounds::BoundEstimate;
 use crate::error::{Error, Result};
@@ -44,6 +45,8 @@ pub struct Summary<'a> {
     pub disturbances: serde_json::Value,
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
+    /// Actuator saturation, velocity limits, joint stops (`report::plant_limits`).
+    pub plant_limits: PlantLimits,
     pub metrics: &'a Metrics,
 }
 
@@ -77,6 +80,10 @@ const LOG_COLUMNS: &[(&str, Width, ColumnValues)] = &[
     ("alpha0", Width::One, |r, o| o.push(r.alpha0)),
     ("alpha1", Width::One, |r, o| o.push(r.alpha1)),
     ("d_norm", Width::One, |r, o| o.push(r.d_norm)),
+    // The controller's command before the drives (`tau` is the applied torque).
+    ("tau_cmd", Width::Joints, |r, o| o.extend(r.tau_cmd.iter())),
+    // Smallest distance between watched shapes (m; inf when none are watched).
+    ("clearance", Width::One, |r, o| o.push(r.clearance)),
 ];
 
 /// The header of log.csv for `n` joints and an `m`-dimensional task.
@@ -148,6 +155,7 @@ pub struct RunReport {
     dir: PathBuf,
     log: LogWriter,
     traces: Option<RunTraces>,
+    limits: PlantLimitsMeter,
 }
 
 impl RunReport {
@@ -178,6 +186,7 @@ impl RunReport {
             dir: dir.to_path_buf(),
             log,
             traces: plots.then(|| RunTraces::new(rows, n)),
+            limits: PlantLimitsMeter::new(setup),
         })
     }
 
@@ -187,11 +196,16 @@ impl RunReport {
         let sc: &Scenario = &setup.scenario;
         self.log.commit()?;
         let mismatch = Mismatch::of(setup);
+        let limits = self.limits.finish(run);
         let summary = Summary {
             scenario: &sc.name,
             description: &sc.description,
             status: &run.status,
-            warnings: rho_warning(setup).into_iter().collect(),
+            warnings: rho_warning(setup)
+                .into_iter()
+                .chain(limits.warnings())
+                .chain(setup.geometry_warnings.iter().cloned())
+                .collect(),
             error_floor: run.status.is_ok().then_some(run.metrics.max_error_after_2s),
             plant: run.plant,
             plant_urdf: sc.plant.urdf.display().to_string(),
@@ -205,6 +219,7 @@ impl RunReport {
             mismatch: mismatch.clone(),
             disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
             disturbance_bounds: run.disturbance_bounds,
+            plant_limits: limits.clone(),
             metrics: &run.metrics,
         };
         write_file(
@@ -218,13 +233,21 @@ impl RunReport {
         }
         // The page a person opens, built from the files just written.
         super::html::write_run_html(&self.dir, &setup.plant_model)?;
-        Ok((table(setup, run, &mismatch), self.traces))
+        let mut text = table(setup, run, &mismatch);
+        for (k, v) in limits.lines() {
+            text += &line(&k, &v);
+        }
+        for w in limits.warnings().iter().chain(&setup.geometry_warnings) {
+            text += &format!("  WARNING: {w}\n");
+        }
+        Ok((text, self.traces))
     }
 }
 
 impl RowSink for RunReport {
     fn row(&mut self, r: &LogRow) -> Result<()> {
         self.log.row(r)?;
+        self.limits.push(r);
         if let Some(t) = &mut self.traces {
             t.row(r)?;
         }

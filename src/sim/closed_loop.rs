@@ -12,11 +12,14 @@
 use super::metrics::{DisturbanceBounds, Metrics};
 use super::sensor::Sensor;
 use super::status::{Divergence, Failure, Monitor, RunStatus};
+use super::stops::{StopContact, StopMonitor};
 use crate::control::bounds::{self, BoundEstimate, JointRegion, MHat};
 use crate::control::{BaselineController, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
+use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
 use crate::model::{Model, ik};
+use crate::plant::actuator::Actuators;
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::trajectory::Trajectory;
@@ -37,6 +40,10 @@ pub struct Setup {
     pub path_joints: Vec<DVector<f64>>,
     /// The scenario's disturbances, resolved on the plant's model.
     pub disturbances: Disturbances,
+    /// The plant's collision shapes and the obstacles (`geometry`).
+    pub scene: Scene,
+    /// Set-up warnings about the geometry (meshes that cannot be read).
+    pub geometry_warnings: Vec<String>,
 }
 
 /// Sample the path densely enough for IK continuation and the bound region.
@@ -45,7 +52,8 @@ const PATH_SAMPLES: usize = 400;
 impl Setup {
     pub fn new(scenario: &Scenario) -> Result<Setup> {
         let sc = scenario.clone();
-        let plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
+        let mut plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
+        set_armature(&mut plant_model, &sc.plant.armature)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let ctrl_urdf = sc.model.urdf.clone().unwrap_or_else(|| sc.plant.urdf.clone());
         let base = Model::from_urdf(&ctrl_urdf, sc.plant.tool.as_deref())?;
@@ -63,6 +71,7 @@ impl Setup {
                 "use a controller URDF of the same robot",
             ));
         }
+        sc.plant.actuator.validate(n)?;
         let m = plant_model.task_dim();
         if sc.trajectory.dim() != m {
             return Err(Error::new(
@@ -108,6 +117,7 @@ impl Setup {
         // The path in joint space, by IK continuation along it (the plant's
         // geometry: a path the real arm cannot reach is refused before the run).
         let path_joints = path_in_joint_space(&plant_model, &sc.trajectory, sc.duration, &seed)?;
+        check_path_clear_of_stops(&plant_model, &path_joints, sc.duration)?;
         let q0 = match (&sc.initial.q, &sc.initial.task_offset) {
             (Some(_), _) => DVector::from_vec(joint_vec("initial.q", &sc.initial.q)?.expect("given")),
             (None, Some(off)) => {
@@ -133,6 +143,24 @@ impl Setup {
             (None, None) => unreachable!("validated"),
         };
         check_limits(&plant_model, q0.as_slice(), "initial state")?;
+        // Collision geometry: the desired path's IK poses and the initial
+        // pose must clear the obstacles and the arm itself (`geometry`).
+        let (collisions, geometry_warnings) =
+            crate::model::urdf::load_collisions(&sc.plant.urdf, &plant_model.chain)?;
+        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles)?;
+        let times: Vec<f64> = (0..path_joints.len())
+            .map(|i| sc.duration * i as f64 / (path_joints.len() - 1).max(1) as f64)
+            .collect();
+        scene.check_path(&plant_model, &times, &path_joints)?;
+        if let Some(c) = scene.clearance(&plant_model, q0.as_slice())
+            && c.distance <= 0.0
+        {
+            return Err(Error::new(
+                "initial",
+                format!("the initial pose collides: {}", c.pair),
+                "start the arm clear of the obstacles",
+            ));
+        }
         let qd0 = DVector::from_vec(joint_vec("initial.qd", &sc.initial.qd)?.unwrap_or_else(|| vec![0.0; n]));
         let initial = JointState {
             q: q0.clone(),
@@ -151,6 +179,8 @@ impl Setup {
             bounds,
             path_joints,
             disturbances,
+            scene,
+            geometry_warnings,
         })
     }
 
@@ -171,12 +201,11 @@ impl Setup {
             )
         })?;
         let alpha1 = self.disturbances.rate_bound();
-        Ok(Box::new(FiniteTimeController::new(
-            self.controller_model.clone(),
-            config,
-            bounds,
-            alpha1,
-        )))
+        let mut law = FiniteTimeController::new(self.controller_model.clone(), config, bounds, alpha1);
+        if let Some(tt) = self.scenario.plant.actuator.anti_windup_time {
+            law.set_anti_windup(tt);
+        }
+        Ok(Box::new(law))
     }
 
     /// The plant of the scenario (or of `kind`), at the initial state.
@@ -351,6 +380,31 @@ fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
     }
 }
 
+/// The scenario's `[plant] armature` (kg·m² | kg per joint) on the plant's
+/// model; the controller's model is built apart and keeps 0.
+fn set_armature(plant_model: &mut Model, armature: &Option<Vec<f64>>) -> Result<()> {
+    let Some(a) = armature else { return Ok(()) };
+    let n = plant_model.dof();
+    if a.len() != n {
+        return Err(Error::new(
+            "plant.armature",
+            format!("{} values for a robot with {n} joints", a.len()),
+            format!("give one armature per joint ({n}), kg·m² for a revolute joint, kg for a prismatic one"),
+        ));
+    }
+    if let Some(bad) = a.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        return Err(Error::new(
+            "plant.armature",
+            format!("{bad} is not a finite number ≥ 0"),
+            "give the reflected rotor inertia, ≥ 0 (0 = none)",
+        ));
+    }
+    for (l, &v) in plant_model.chain.links.iter_mut().zip(a) {
+        l.joint.armature = v;
+    }
+    Ok(())
+}
+
 fn check_limits(model: &Model, q: &[f64], what: &str) -> Result<()> {
     for (i, l) in model.chain.links.iter().enumerate() {
         if q[i] < l.joint.lower - 1e-9 || q[i] > l.joint.upper + 1e-9 {
@@ -372,6 +426,37 @@ fn check_limits(model: &Model, q: &[f64], what: &str) -> Result<()> {
 fn point(p: &[f64]) -> String {
     let c: Vec<String> = p.iter().map(|v| format!("{}", (v * 1e6).round() / 1e6)).collect();
     format!("({})", c.join(", "))
+}
+
+/// A path that needs a joint at one of its stops cannot be tracked by the
+/// plant, which has real stops (`sim::stops`): the arm would sit against the
+/// stop, and every such contact fails the run. Refuse it at set-up, with the
+/// joint and the time, instead of failing the run later.
+fn check_path_clear_of_stops(model: &Model, path: &[DVector<f64>], duration: f64) -> Result<()> {
+    for (i, q) in path.iter().enumerate() {
+        for (k, l) in model.chain.links.iter().enumerate() {
+            let (lo, up) = (l.joint.lower, l.joint.upper);
+            let side = if q[k] <= lo + super::stops::AT_STOP {
+                Some(("lower", lo))
+            } else if q[k] >= up - super::stops::AT_STOP {
+                Some(("upper", up))
+            } else {
+                None
+            };
+            if let Some((side, limit)) = side {
+                let t = duration * i as f64 / (path.len() - 1).max(1) as f64;
+                return Err(Error::new(
+                    "trajectory",
+                    format!(
+                        "at t = {t:.3} s the path needs joint \"{}\" at its {side} stop ({limit}): the plant's stops would hold the arm there",
+                        l.joint.name
+                    ),
+                    "move or shrink the path so every point keeps each joint inside its URDF limits",
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// IK of the path at `PATH_SAMPLES` times over [0, duration], each from the
@@ -427,8 +512,15 @@ pub struct LogRow {
     pub pd: DVector<f64>,
     pub e: DVector<f64>,
     pub s: DVector<f64>,
+    /// The torque applied to the joints over [t, t + h) (N·m | N): the
+    /// command after the drives (`plant::actuator`); the metrics use this one.
     pub tau: DVector<f64>,
+    /// The controller's command (N·m | N).
+    pub tau_cmd: DVector<f64>,
     pub gamma: f64,
+    /// The smallest distance between watched shapes at the true q (m; +∞
+    /// when none are watched; 0 = contact).
+    pub clearance: f64,
 }
 
 /// Where the loop sends each control instant as it goes (the streamed
@@ -473,6 +565,12 @@ impl<A: RowSink, B: RowSink> RowSink for (A, B) {
 /// verdict, computed online while it ran.
 #[derive(Debug, Clone)]
 pub struct Run {
+    /// Every joint-stop contact of the run (`sim::stops`), by start time.
+    pub stops: Vec<StopContact>,
+    /// Every contact of a watched shape pair (`geometry`), by start time.
+    pub contacts: Vec<Contact>,
+    /// The smallest clearance of the run and its pair (None: no shapes watched).
+    pub min_clearance: Option<MinClearance>,
     pub plant: PlantKind,
     pub controller: String,
     /// The controller's configuration, as printed.
@@ -491,6 +589,11 @@ pub struct Run {
 pub struct RunLog {
     pub rows: Vec<LogRow>,
     pub stop: Option<Failure>,
+    /// The joint-stop contacts and shape contacts the run recorded, and its
+    /// smallest clearance.
+    pub stops: Vec<StopContact>,
+    pub contacts: Vec<Contact>,
+    pub min_clearance: Option<MinClearance>,
 }
 
 impl Run {
@@ -501,9 +604,12 @@ impl Run {
         for r in &log.rows {
             monitor.push(r);
         }
-        let (metrics, status) = monitor.finish(log.stop.clone());
+        let (metrics, status) = monitor.finish(log.stop.clone(), &log.stops, &log.contacts);
         let controller = setup.controller()?;
         Ok(Run {
+            stops: log.stops.clone(),
+            contacts: log.contacts.clone(),
+            min_clearance: log.min_clearance.clone(),
             plant: setup.scenario.plant.kind,
             controller: controller.name(),
             description: controller.describe(),
@@ -542,6 +648,14 @@ pub fn run(
     let mut monitor = Monitor::new(setup);
     let mut stop = None;
     let mut rows = 0;
+    let mut stops = StopMonitor::new(&setup.plant_model, h);
+    let mut clearance = ClearanceMonitor::new(setup.scene.clone(), h);
+    let mut drives = Actuators::new(
+        &setup.plant_model,
+        sc.plant.actuator_limits,
+        &sc.plant.actuator,
+        h,
+    );
     let report_every = (steps / 100).max(1);
     for k in 0..=steps {
         let t = k as f64 * h;
@@ -556,6 +670,8 @@ pub fn run(
         let meas = sensor.measure(plant, &state);
         let reference = sc.trajectory.at(t);
         let out = controller.update(t, &meas, &reference);
+        let tau_applied = drives.apply(&out.tau);
+        controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and
         // state (the controller's `out.e` is its view through the sensor and its model).
         let p_true = setup.plant_model.task_position(state.q.as_slice());
@@ -563,6 +679,9 @@ pub fn run(
         let e_norm = e_true.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
         let (tau_d, forces) = dist.at(t, &state);
+        // Collision geometry (part of the physical-limit checks below):
+        // clearance and contact at the true q, detection only.
+        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
         let d_norm = (&tau_d
             + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
         .norm();
@@ -581,12 +700,25 @@ pub fn run(
             pd: reference.p.clone(),
             e: e_true,
             s: out.s.clone(),
-            tau: out.tau.clone(),
+            tau: tau_applied.clone(),
+            tau_cmd: out.tau.clone(),
             gamma: out.gamma,
+            clearance: min_clearance,
         };
         monitor.push(&row);
         sink.row(&row)?;
         rows += 1;
+        // ── The plant's physical limits, checked on the true state ──
+        // (Clearance and contact were recorded above, with the row.)
+        // Joint stops: every contact is recorded; a plant without stops
+        // (analytic) ends the run at the first crossing (`sim::stops`).
+        if let Some(joint) = stops.observe(t, state.q.as_slice())
+            && !plant.has_joint_stops()
+        {
+            stops.stop_run_at(&joint);
+            break;
+        }
+        // ── end of the physical-limit checks ──
         if !out.tau.iter().all(|v| v.is_finite()) {
             stop = Some(Failure::Diverged {
                 t,
@@ -607,14 +739,19 @@ pub fn run(
             break;
         }
         dist.apply_payloads(t, plant);
-        plant.step(&(&out.tau + tau_d), &forces);
+        plant.step(&(&tau_applied + tau_d), &forces);
         if k % report_every == 0 {
             progress(k as f64 / steps as f64);
         }
     }
     progress(1.0);
-    let (metrics, status) = monitor.finish(stop);
+    let (contacts, min_clearance) = clearance.finish();
+    let stops = stops.finish();
+    let (metrics, status) = monitor.finish(stop, &stops, &contacts);
     Ok(Run {
+        stops,
+        contacts,
+        min_clearance,
         plant: kind,
         controller: controller.name(),
         description: controller.describe(),
@@ -655,5 +792,12 @@ pub fn record(sc: &Scenario) -> Result<(Setup, Run, RunLog)> {
     let mut rec = Recorder::default();
     let (setup, run) = simulate_with(sc, &mut rec, &mut |_| {})?;
     let stop = run.status.divergence().cloned();
-    Ok((setup, run, RunLog { rows: rec.rows, stop }))
+    let log = RunLog {
+        rows: rec.rows,
+        stop,
+        stops: run.stops.clone(),
+        contacts: run.contacts.clone(),
+        min_clearance: run.min_clearance.clone(),
+    };
+    Ok((setup, run, log))
 }

@@ -224,7 +224,9 @@ impl MetricsMeter {
         let sq = r.tau.norm_squared();
         self.control_effort += sq * self.dt;
         self.tau_sq += sq;
-        for (i, (tau, limit)) in r.tau.iter().zip(&self.effort).enumerate() {
+        // The effort ratio is the controller's demand against the actuator:
+        // the command (a saturating drive never applies more than its limit).
+        for (i, (tau, limit)) in r.tau_cmd.iter().zip(&self.effort).enumerate() {
             if let Some(limit) = *limit {
                 let ratio = tau.abs() / limit;
                 // NaN torques count as beyond the limit.
@@ -320,7 +322,9 @@ mod tests {
                 e: v(&[0.0, 0.0]),
                 s: v(&[0.0, 0.0]),
                 tau: v(tau),
+                tau_cmd: v(tau),
                 gamma: 0.0,
+                clearance: f64::INFINITY,
             })
             .collect()
     }

@@ -7,3 +7,4 @@ pub mod metrics;
 pub mod open_loop;
 pub mod sensor;
 pub mod status;
+pub mod stops;

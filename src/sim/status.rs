@@ -7,6 +7,9 @@
 //!   [`sliding_lost`] for the exact detector);
 //! * **effort** — the commanded torque exceeded a joint's URDF effort limit:
 //!   the switching gain the stated bounds demand is more than the actuators give;
+//! * **joint stop** — a joint reached its URDF stop (every contact, with
+//!   its time and duration; `sim::stops`);
+//! * **contact** — two watched shapes touched (`geometry`);
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
 //!   bound too large for the gains at this period.
@@ -15,6 +18,8 @@
 
 use super::closed_loop::{LogRow, RunLog, Setup};
 use super::metrics::{EPSILONS, Metrics, MetricsMeter, STEADY_FROM};
+use super::stops::{StopContact, StopSide};
+use crate::geometry::Contact;
 use serde::{Serialize, Serializer};
 use std::fmt;
 
@@ -76,6 +81,14 @@ pub enum Failure {
         gamma_max: f64,
         band_max: f64,
     },
+    /// A joint reached one of its URDF stops: the law's promise is about an
+    /// arm moving freely, and an arm held by a stop is not tracking what was
+    /// asked (the URDF range is the robot's, so a path that needs more is not
+    /// the law's to fix). On the analytic plant the run ended at the first.
+    JointStop(StopContact),
+    /// Two watched shapes touched: the plant has no contact forces, so a run
+    /// that touched an obstacle (or itself) simulated an arm passing through it.
+    Contact(Contact),
 }
 
 impl Failure {
@@ -86,6 +99,8 @@ impl Failure {
             Failure::SlidingLost { .. } => "sliding lost",
             Failure::Effort { .. } => "effort limit",
             Failure::NoConvergence { .. } => "no convergence",
+            Failure::JointStop(_) => "joint stop",
+            Failure::Contact(_) => "contact",
         }
     }
 
@@ -106,6 +121,8 @@ impl Failure {
             Failure::SlidingLost { t, .. } => format!("sliding lost at t = {t:.3} s"),
             Failure::Effort { t, .. } => format!("torque beyond the actuator at t = {t:.3} s"),
             Failure::NoConvergence { .. } => "no convergence".into(),
+            Failure::JointStop(c) => format!("joint {} reached its stop at t = {:.3} s", c.joint, c.t),
+            Failure::Contact(c) => format!("contact at t = {:.3} s ({})", c.t, c.pair),
         }
     }
 }
@@ -151,6 +168,35 @@ impl fmt::Display for Failure {
                 f,
                 "{head}: the run ended at t = {t_end} s with ‖e‖ = {final_error:.3e} m, before the error settled below {CONVERGED:e} m: the run is too short to judge; lengthen duration (error floors are measured from {STEADY_FROM} s on)"
             ),
+            Failure::JointStop(c) => {
+                let side = match c.side {
+                    StopSide::Lower => "lower",
+                    StopSide::Upper => "upper",
+                };
+                write!(
+                    f,
+                    "joint {} reached its stop at t = {:.3} s ({side} limit {})",
+                    c.joint, c.t, c.limit
+                )?;
+                if c.run_stopped {
+                    write!(
+                        f,
+                        ": this plant has no stops, so the run ended there ({:.2e} beyond)",
+                        c.overshoot
+                    )
+                } else {
+                    write!(
+                        f,
+                        " and stayed there {:.3} s (at most {:.2e} beyond)",
+                        c.duration, c.overshoot
+                    )
+                }
+            }
+            Failure::Contact(c) => write!(
+                f,
+                "contact at t = {:.3} s ({}) for {:.3} s",
+                c.t, c.pair, c.duration
+            ),
             Failure::NoConvergence {
                 final_error,
                 gamma_max,
@@ -193,7 +239,7 @@ impl RunStatus {
         for r in &log.rows {
             m.push(r);
         }
-        m.finish(log.stop.clone()).1
+        m.finish(log.stop.clone(), &log.stops, &log.contacts).1
     }
 
     pub fn is_ok(&self) -> bool {
@@ -299,9 +345,17 @@ impl Monitor {
         }
     }
 
-    /// The metrics and the status; `stop` is the loop's divergence, if it stopped early.
-    pub fn finish(&self, stop: Option<Failure>) -> (Metrics, RunStatus) {
-        let metrics = self.metrics.finish(stop.is_some());
+    /// The metrics and the status; `stop` is the loop's divergence, if it
+    /// stopped early; `stops` and `contacts` the plant's joint-stop contacts
+    /// and the contacts of watched shapes (`sim::stops`, `geometry`).
+    pub fn finish(
+        &self,
+        stop: Option<Failure>,
+        stops: &[StopContact],
+        contacts: &[Contact],
+    ) -> (Metrics, RunStatus) {
+        let stopped = stop.is_some() || stops.iter().any(|c| c.run_stopped);
+        let metrics = self.metrics.finish(stopped);
         let mut failures: Vec<Failure> = stop.into_iter().collect();
         failures.extend(self.sliding.clone());
         if let Some(x) = self.metrics.effort_excess() {
@@ -313,6 +367,8 @@ impl Monitor {
                 gamma: x.gamma,
             });
         }
+        failures.extend(stops.iter().cloned().map(Failure::JointStop));
+        failures.extend(contacts.iter().cloned().map(Failure::Contact));
         // Non-convergence is a failure of the finite-time law (it promises
         // convergence); an asymptotic baseline's floor is just its result.
         let converged = self.metrics.clocks()[0].time().is_some();
