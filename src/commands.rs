@@ -265,12 +265,15 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<Outcom
         sc.plant.kind = p;
     }
     if let Some(d) = o.duration {
-        sc.duration = d;
+        sc.duration = positive("--duration", d, "seconds")?;
     }
     if let Some(s) = o.seed {
         sc.seed = s;
     }
     if let Some(s) = o.substeps {
+        if s == 0 {
+            return Err(Error::new("--substeps", "must be ≥ 1", "e.g. --substeps 4"));
+        }
         sc.plant.substeps = s;
     }
     if let Some(out) = &o.out {

@@ -396,3 +396,34 @@ fn every_shipped_spec_and_scenario_loads() {
         }
     }
 }
+
+/// Issue 8: `--resume` kept metric cells `abc` or `NaN` of a partial CSV. A
+/// cell that does not read back as the sweep wrote it is a corrupt file:
+/// refused, naming the line.
+#[test]
+fn resume_refuses_unparsable_metric_cells_naming_the_line() {
+    let dir = workdir("corrupt");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 2")).unwrap();
+    let whole = sweep::run(&s, &opts(1)).unwrap();
+    let good = read(&whole.csv);
+    let header: Vec<&str> = good.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "max_abs_tau").unwrap();
+    for bad in ["abc", "NaN", "inf"] {
+        // Line 3 (case 1) corrupted, then the sweep resumed.
+        let mut lines: Vec<String> = good.lines().map(String::from).collect();
+        let mut cells: Vec<String> = lines[2].split(',').map(String::from).collect();
+        cells[col] = bad.into();
+        lines[2] = cells.join(",");
+        std::fs::write(&whole.csv, lines.join("\n") + "\n").unwrap();
+        let resumed = SweepOptions {
+            resume: true,
+            ..opts(1)
+        };
+        let e = sweep::run(&s, &resumed).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3") && e.contains(&format!("max_abs_tau = \"{bad}\"")) && e.contains("corrupt"),
+            "{e}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -74,7 +74,8 @@ impl Model {
                 return Err(Error::new(
                     "robot",
                     format!(
-                        "the robot has {n} joints, but the task space (tool x, y[, z]) has only 2 or 3 coordinates and the paper's law needs m = n"
+                        "the robot has {}, but the task space (tool x, y[, z]) has only 2 or 3 coordinates and the paper's law needs m = n",
+                        crate::error::count(n, "joint")
                     ),
                     "use a robot with 2 joints (planar task x, y) or 3 joints (task x, y, z)",
                 ));
