@@ -201,7 +201,7 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
     }
     let r = last.expect("at least one substep count");
     let path = o.out.join("open_loop.csv");
-    open_loop::write_csv(&r, model.dof(), &path)?;
+    crate::report::open_loop_csv::write_csv(&r, model.dof(), &path)?;
     s += &format!("\nwrote {} (substeps = {})\n", path.display(), r.substeps);
     Ok(s)
 }

@@ -120,12 +120,6 @@ impl Model {
         jd * DVector::from_column_slice(qd)
     }
 
-    /// J̇ (m × n) at (q, q̇).
-    pub fn task_jacobian_dot(&self, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
-        let qq: Vec<Dual<f64>> = q.iter().zip(qd).map(|(&a, &b)| Dual::var(a, b)).collect();
-        self.task_jacobian(&qq).map(|d| d.eps)
-    }
-
     /// The known kinematic part of the task jerk, 2 J̇ q̈ + J̈ q̇ (DESIGN §2):
     /// the third time derivative of f(q(t)) along q(t) = q + q̇ t + q̈ t²/2
     /// (so q⃛ = 0), computed exactly with three nested duals t = ε₁ + ε₂ + ε₃.

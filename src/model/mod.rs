@@ -112,3 +112,8 @@ impl Model {
         self.task_axes.len()
     }
 }
+
+/// Per-joint (or per-coordinate) names `prefix1 … prefixN`, as in CSV headers.
+pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("{prefix}{i}")).collect()
+}

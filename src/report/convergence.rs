@@ -10,20 +10,6 @@
 
 use crate::sim::metrics::ConvergenceClock;
 
-/// E(t_k) = max_{j ≥ k} ‖e(t_j)‖.
-pub fn envelope(norms: &[f64]) -> Vec<f64> {
-    let mut env = norms.to_vec();
-    for k in (0..env.len().saturating_sub(1)).rev() {
-        env[k] = env[k].max(env[k + 1]);
-    }
-    env
-}
-
-/// Time (s) at which the envelope first drops below `level`.
-pub fn crossing(t: &[f64], env: &[f64], level: f64) -> Option<f64> {
-    env.iter().position(|&e| e < level).map(|k| t[k])
-}
-
 /// One decade [10^(k−1), 10^k) of the envelope and the time spent in it.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Decade {
@@ -94,6 +80,21 @@ pub fn decade_times(t: &[f64], norms: &[f64], top: f64) -> Vec<Decade> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The whole-series definition the online clocks are checked against.
+    /// E(t_k) = max_{j ≥ k} ‖e(t_j)‖.
+    pub fn envelope(norms: &[f64]) -> Vec<f64> {
+        let mut env = norms.to_vec();
+        for k in (0..env.len().saturating_sub(1)).rev() {
+            env[k] = env[k].max(env[k + 1]);
+        }
+        env
+    }
+
+    /// Time (s) at which the envelope first drops below `level`.
+    pub fn crossing(t: &[f64], env: &[f64], level: f64) -> Option<f64> {
+        env.iter().position(|&e| e < level).map(|k| t[k])
+    }
 
     /// Exponential decay e^{−λt}: every decade takes ln(10)/λ.
     #[test]

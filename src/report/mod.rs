@@ -5,6 +5,7 @@ pub mod comparison;
 pub mod convergence;
 pub mod mismatch;
 pub mod model_report;
+pub mod open_loop_csv;
 pub mod output;
 pub mod plot;
 pub mod progress;

@@ -112,11 +112,6 @@ impl CsvOut {
     }
 }
 
-/// Column names `prefix1 … prefixN`.
-pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
-    (1..=n).map(|i| format!("{prefix}{i}")).collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -83,15 +83,6 @@ impl Trace {
         t.points
     }
 
-    /// Number of points held (closed buckets).
-    pub fn len(&self) -> usize {
-        self.points.len() + if self.filled > 0 { self.open.len() } else { 0 }
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty() && self.filled == 0
-    }
-
     /// A plot series of the kept points.
     pub fn series(&self, label: impl Into<String>) -> Series {
         let (x, y) = self.points().into_iter().unzip();
@@ -123,15 +114,6 @@ impl RunTraces {
             torques: vec![Trace::new(rows); joints],
             sliding: Trace::new(rows),
         }
-    }
-
-    /// Points held over all traces (bounded by 4 × [`TRACE_BUCKETS`] each).
-    pub fn points_held(&self) -> usize {
-        [&self.desired, &self.actual, &self.error, &self.sliding]
-            .into_iter()
-            .chain(&self.torques)
-            .map(Trace::len)
-            .sum()
     }
 }
 

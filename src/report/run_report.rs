@@ -2,10 +2,11 @@
 //! (log.csv), plots, and the terminal table.
 
 use super::mismatch::Mismatch;
-use super::output::{CsvOut, numbered, write_file};
+use super::output::{CsvOut, write_file};
 use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
 use crate::control::bounds::BoundEstimate;
 use crate::error::{Error, Result};
+use crate::model::numbered;
 use crate::scenario::{PlantKind, Scenario};
 use crate::sim::closed_loop::{self, LogRow, RowSink, Run, RunLog, Setup};
 use crate::sim::metrics::{DTAU_FROM, DisturbanceBounds, Metrics, STEADY_FROM, eps_label};

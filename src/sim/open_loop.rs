@@ -4,9 +4,9 @@
 //! engine's own numerics (DESIGN §6).
 
 use crate::error::{Error, Result};
+use crate::model::numbered;
 use crate::model::{JointKind, Model};
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
-use crate::report::output::{CsvOut, numbered};
 use nalgebra::DVector;
 use std::path::Path;
 
@@ -237,27 +237,6 @@ pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Resul
         res.growth.push((res.t[k], running_max[k]));
     }
     Ok(res)
-}
-
-/// Write `DIR/open_loop.csv`: t, engine_q*, engine_qd*, analytic_q*, analytic_qd*.
-pub fn write_csv(res: &OpenLoopResult, n: usize, path: &Path) -> Result<()> {
-    let mut header = vec!["t".to_string()];
-    for side in ["engine", "analytic"] {
-        header.extend(numbered(&format!("{side}_q"), n));
-        header.extend(numbered(&format!("{side}_qd"), n));
-    }
-    let mut csv = CsvOut::create(path, &header)?;
-    let mut row = Vec::with_capacity(header.len());
-    for k in 0..res.t.len() {
-        row.clear();
-        row.push(res.t[k]);
-        for s in [&res.engine[k], &res.analytic[k]] {
-            row.extend(s.q.iter());
-            row.extend(s.qd.iter());
-        }
-        csv.row(&row)?;
-    }
-    csv.commit()
 }
 
 /// Kinetic-energy drift of free motion (τ = 0) on one plant.

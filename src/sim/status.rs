@@ -185,8 +185,6 @@ impl Serialize for RunStatus {
 }
 
 impl RunStatus {
-    pub const OK: RunStatus = RunStatus { failures: Vec::new() };
-
     /// Examine a recorded run (the same [`Monitor`] the loop runs online).
     pub fn of(setup: &Setup, log: &RunLog) -> RunStatus {
         let mut m = Monitor::new(setup);
