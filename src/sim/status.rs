@@ -302,7 +302,9 @@ impl Monitor {
         let metrics = self.metrics.finish(stop.is_some());
         let mut failures: Vec<Failure> = stop.into_iter().collect();
         failures.extend(self.sliding.clone());
-        if let Some(x) = self.metrics.effort_excess() {
+        // A NaN torque is beyond every limit in the metrics, but as a failure
+        // it is the divergence already reported, not an actuator limit.
+        if let Some(x) = self.metrics.effort_excess().filter(|x| !x.tau.is_nan()) {
             failures.push(Failure::Effort {
                 t: x.t,
                 joint: self.joint_names[x.joint].clone(),
