@@ -498,8 +498,23 @@ impl Scenario {
                 })
                 .unwrap_or_else(|| "scenario".into());
             // In a tagged table serde points at the table: name the key instead.
-            let (span, message) = match culprit_key(text, e.message()) {
-                Some(key) => (key, e.message().to_string()),
+            let at_header = e.span().is_some_and(|r| {
+                let l = line_of(text, r.start);
+                text.lines()
+                    .nth(l - 1)
+                    .is_some_and(|x| x.trim_start().starts_with('['))
+            });
+            let culprit = if at_header {
+                culprit_key(text, e.message())
+            } else {
+                None
+            };
+            let (span, message) = match culprit {
+                Some((key, Some(l))) => {
+                    let line = text.lines().nth(l - 1).unwrap_or("").trim();
+                    (format!("line {l} (`{line}`)"), format!("{key}: {}", e.message()))
+                }
+                Some((key, None)) => (span, format!("{key}: {}", e.message())),
                 None => (span, e.message().to_string()),
             };
             Error::new(
@@ -716,7 +731,7 @@ impl Scenario {
 /// `[[disturbances]]` entry, `[trajectory]`), where serde reports only the
 /// table: find the entry that fails alone with `message`, then the key
 /// (not `kind`) whose removal takes that error away.
-fn culprit_key(text: &str, message: &str) -> Option<String> {
+fn culprit_key(text: &str, message: &str) -> Option<(String, Option<usize>)> {
     fn fails<T: serde::de::DeserializeOwned>(t: &toml::Table, message: &str) -> bool {
         toml::Value::Table(t.clone())
             .try_into::<T>()
@@ -740,12 +755,37 @@ fn culprit_key(text: &str, message: &str) -> Option<String> {
     if let Some(toml::Value::Array(a)) = raw.get("disturbances") {
         for (i, v) in a.iter().enumerate() {
             if let Some(k) = v.as_table().and_then(|t| key_of::<DisturbanceSpec>(t, message)) {
-                return Some(format!("disturbances[{i}].{k}"));
+                let line = key_line(text, "[[disturbances]]", i, &k);
+                return Some((format!("disturbances[{i}].{k}"), line));
             }
         }
     }
     if let Some(toml::Value::Table(t)) = raw.get("trajectory") {
-        return key_of::<Trajectory>(t, message).map(|k| format!("trajectory.{k}"));
+        return key_of::<Trajectory>(t, message).map(|k| {
+            let line = key_line(text, "[trajectory]", 0, &k);
+            (format!("trajectory.{k}"), line)
+        });
+    }
+    None
+}
+
+/// The line (1-based) of `key = …` in the `index`-th table headed `header`.
+fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> {
+    let mut seen = 0;
+    let mut inside = false;
+    for (k, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if t.starts_with('[') {
+            inside = t == header && {
+                seen += 1;
+                seen == index + 1
+            };
+        } else if inside
+            && t.strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        {
+            return Some(k + 1);
+        }
     }
     None
 }

@@ -436,3 +436,16 @@ fn comparison_rows_survive_a_pipe_in_the_reason() {
     assert!(table.iter().all(|l| seps(l) == seps(table[0])), "{md}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The exit codes are documented where a user looks first.
+#[test]
+fn help_documents_the_exit_codes() {
+    let o = run(&["--help"]);
+    let text = stdout(&o);
+    assert!(o.status.success());
+    for p in ["Exit codes", "0 the command finished", "2 bad input", "3 a run"] {
+        assert!(text.contains(p), "--help should say {p:?}: {text}");
+    }
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    assert!(readme.contains("| 3 | a run finished with status failed"));
+}
