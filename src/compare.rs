@@ -213,7 +213,14 @@ pub fn run_spec_into(
     });
     let (setup, mut plant_box, mut controller) = match built {
         Ok(b) => b,
-        Err(e) => return Ok(Err(e)),
+        Err(e) => {
+            // A refused run has no outputs: remove an earlier comparison's.
+            if dir.is_dir() {
+                std::fs::remove_dir_all(dir)
+                    .map_err(|e| Error::io(dir, "stale outputs of an earlier run", e))?;
+            }
+            return Ok(Err(e));
+        }
     };
     let mut report = RunReport::start(dir, &setup, plots)?;
     let run = closed_loop::run(

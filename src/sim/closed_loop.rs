@@ -405,7 +405,8 @@ pub fn path_in_joint_space(
 
 /// One logged control instant. q, q̇, q̈ are the plant's true values (q̈ its
 /// finite difference of q̇ over the last step); the `_meas` fields are what the
-/// sensor gave the controller.
+/// sensor gave the controller. A new field reaches log.csv by one line in
+/// `report::run_report`'s column table, and the verdict through `Monitor::push`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRow {
     pub t: f64,

@@ -43,8 +43,11 @@ pub enum Divergence {
     ErrorBeyond { error: f64 },
 }
 
-/// One way a run failed. New ways (a joint stop hit, a contact) are new
-/// variants here, with their [`Failure::headline`] and [`Failure::label`].
+/// One way a run failed. A new way (a joint stop hit, a contact) is a new
+/// variant here with its [`Failure::label`], [`Failure::headline`] and
+/// `Display`, detected in [`Monitor::push`] from the [`LogRow`] fields (or
+/// by the loop, like [`Failure::Diverged`]) and pushed in [`Monitor::finish`];
+/// every report reads it from there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Failure {
