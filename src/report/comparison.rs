@@ -177,10 +177,9 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
             e.label.clone(),
             crate::compare::plant_name(e.plant).to_string(),
             status_word(e).to_string(),
-            if status_word(e) == "ok" {
-                String::new()
-            } else {
-                failed_text(e)
+            match &e.outcome {
+                Ok(run) if run.status.is_ok() => String::new(),
+                _ => failed_text(e),
             },
         ];
         match &e.outcome {
