@@ -393,8 +393,11 @@ pub fn finite_time(
         for d in &trace.decades.decades() {
             s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
             md += &format!(
-                "| {alpha} | {:.0e} → {:.0e} | {:.3} |\n",
-                d.from, d.to, d.duration
+                "| {alpha}{} | {:.0e} → {:.0e} | {:.3} |\n",
+                if ok { "" } else { " (failed run)" },
+                d.from,
+                d.to,
+                d.duration
             );
         }
         if ok {
