@@ -92,6 +92,14 @@ impl Failure {
         }
     }
 
+    /// When it happened (s); +∞ for no convergence, a verdict on the whole run.
+    pub fn time(&self) -> f64 {
+        match self {
+            Failure::Diverged { t, .. } | Failure::SlidingLost { t, .. } | Failure::Effort { t, .. } => *t,
+            Failure::NoConvergence { .. } => f64::INFINITY,
+        }
+    }
+
     /// What happened and when, in a few words (the robustness table's status).
     pub fn headline(&self) -> String {
         match self {
@@ -172,7 +180,7 @@ impl fmt::Display for Failure {
 /// empty. In JSON: `{"status": "ok" | "failed", "reason": "…", "failures": […]}`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunStatus {
-    /// Every way the run failed, in order: divergence, sliding, effort, convergence.
+    /// Every way the run failed, in the order it happened.
     pub failures: Vec<Failure>,
 }
 
@@ -327,6 +335,8 @@ impl Monitor {
                 band_max: self.band_max,
             });
         }
+        // In the order they happened: the first is the cause, the rest its consequences.
+        failures.sort_by(|a, b| a.time().total_cmp(&b.time()));
         (metrics, RunStatus { failures })
     }
 
