@@ -9,8 +9,12 @@
 //!   the switching gain the stated bounds demand is more than the actuators give;
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
-//!   bound too large for the gains at this period.
+//!   bound too large for the gains at this period (or, for a run shorter than
+//!   2 s, a run too short to judge).
 //!
+//! The status is computed once, online, by the [`Monitor`] the loop feeds
+//! with every control instant; summary.json, the tables, comparison.csv, the
+//! sweep CSV and the exit code all read that one [`RunStatus`] (issue 8).
 //! ρ ≥ 1 (eq. 10) never gets this far: `Setup::new` refuses it.
 
 use super::closed_loop::{LogRow, RunLog, Setup};
