@@ -22,6 +22,14 @@ impl AtomicFile {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
+        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+            return Err(Error::new(
+                "output directory",
+                format!("{} is a file, not a directory", file.display()),
+                "give a directory path for the outputs (--out), or remove the file",
+            )
+            .in_file(dir));
+        }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
         let name = path
             .file_name()
