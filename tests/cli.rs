@@ -239,7 +239,21 @@ fn diverging_run_is_reported_as_failed() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "failed");
-    assert_eq!(summary["failures"][0]["kind"], "diverged");
+    let kinds: Vec<&str> = summary["failures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["kind"].as_str().unwrap())
+        .collect();
+    assert!(kinds.contains(&"diverged"), "{kinds:?}");
+    // In the order they happened.
+    let times: Vec<f64> = summary["failures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|f| f["t"].as_f64())
+        .collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
     assert!(
         std::fs::read_dir(&out).unwrap().all(|e| !e
             .unwrap()
