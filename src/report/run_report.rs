@@ -384,6 +384,50 @@ mod tests {
         assert!(w.contains("ρ = 0.96 "), "{w}");
     }
 
+    /// log.csv streamed with log_every = 4: rows 0, 4, 8 and the last one
+    /// (9), read back bit for bit; nothing visible until committed.
+    #[test]
+    fn streamed_log_keeps_every_kth_row_and_the_last() {
+        use nalgebra::DVector;
+        let dir = std::env::temp_dir().join(format!("tsm-log-{}", std::process::id()));
+        let path = dir.join("log.csv");
+        let mut w = LogWriter::create(&path, 2, 2, 4).unwrap();
+        let v = |x: f64| DVector::from_element(2, x);
+        for k in 0..10 {
+            let t = k as f64 * 0.1;
+            let r = LogRow {
+                t,
+                q: v(t),
+                qd: v(0.0),
+                qdd: v(0.0),
+                q_meas: v(0.0),
+                qd_meas: v(0.0),
+                qdd_meas: v(0.0),
+                alpha0: 0.0,
+                alpha1: 0.0,
+                d_norm: 0.0,
+                p: v(0.0),
+                pd: v(0.0),
+                e: v(0.0),
+                s: v(0.0),
+                tau: v(0.0),
+                gamma: 0.0,
+            };
+            w.row(&r).unwrap();
+        }
+        assert!(!path.exists(), "not visible before the commit");
+        w.commit().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0].split(',').count(), log_header(2, 2).len());
+        let ts: Vec<f64> = lines[1..]
+            .iter()
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(ts, [0.0, 0.4, 0.8, 0.9].map(|k: f64| (k * 10.0).round() * 0.1));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     /// Every value of the table starts in the same terminal column.
     #[test]
     fn table_lines_align() {
