@@ -253,7 +253,7 @@ fn understated_bound_reports_sliding_lost() {
     }
     let text = r.status.text();
     assert!(
-        text.contains("sliding lost at t = ") && text.contains("exceeded its stated bound α1?"),
+        text.contains("sliding lost at t = ") && text.contains("exceeded its stated bound α1"),
         "{text}"
     );
     assert_eq!(r.status.label(), "sliding lost");

@@ -147,7 +147,7 @@ impl fmt::Display for Failure {
             },
             Failure::SlidingLost { s_norm, band, .. } => write!(
                 f,
-                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1?",
+                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?",
                 T_PERSIST * 1e3
             ),
             Failure::Effort {
