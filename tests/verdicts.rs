@@ -134,11 +134,14 @@ fn singular_near_failure_shows_in_compare() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("comparison.csv")).unwrap();
-    let row = csv.lines().nth(1).unwrap();
-    assert!(
-        row.starts_with("scenario,engine,failed,sliding lost at t = 1.88"),
-        "{row}"
+    let mut rdr = csv::Reader::from_reader(csv.as_bytes());
+    let row = rdr.records().next().unwrap().unwrap();
+    assert_eq!(
+        (&row[0], &row[1], &row[2]),
+        ("scenario", "engine", "failed"),
+        "{csv}"
     );
+    assert!(row[3].starts_with("sliding lost at t = 1.88"), "{csv}");
     let own = json(&dir.join("scenario/summary.json"));
     assert_eq!(own["status"], "failed");
     assert!(own["error_floor"].is_null());
