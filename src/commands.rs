@@ -201,7 +201,7 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
     }
     let r = last.expect("at least one substep count");
     let path = o.out.join("open_loop.csv");
-    open_loop::write_csv(&r, model.dof(), &path)?;
+    crate::report::open_loop_csv::write_csv(&r, model.dof(), &path)?;
     s += &format!("\nwrote {} (substeps = {})\n", path.display(), r.substeps);
     Ok(s)
 }
@@ -265,12 +265,15 @@ pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<Outcom
         sc.plant.kind = p;
     }
     if let Some(d) = o.duration {
-        sc.duration = d;
+        sc.duration = positive("--duration", d, "seconds")?;
     }
     if let Some(s) = o.seed {
         sc.seed = s;
     }
     if let Some(s) = o.substeps {
+        if s == 0 {
+            return Err(Error::new("--substeps", "must be ≥ 1", "e.g. --substeps 4"));
+        }
         sc.plant.substeps = s;
     }
     if let Some(out) = &o.out {
@@ -400,8 +403,11 @@ pub fn finite_time(
         for d in &trace.decades.decades() {
             s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
             md += &format!(
-                "| {alpha} | {:.0e} → {:.0e} | {:.3} |\n",
-                d.from, d.to, d.duration
+                "| {alpha}{} | {:.0e} → {:.0e} | {:.3} |\n",
+                if ok { "" } else { " (failed run)" },
+                d.from,
+                d.to,
+                d.duration
             );
         }
         if ok {

@@ -693,7 +693,7 @@ impl Scenario {
 /// `[[disturbances]]` entry, `[trajectory]`), where serde reports only the
 /// table: find the entry that fails alone with `message`, then the key
 /// (not `kind`) whose removal takes that error away.
-fn culprit_key(text: &str, message: &str) -> Option<String> {
+fn culprit_key(text: &str, message: &str) -> Option<(String, Option<usize>)> {
     fn fails<T: serde::de::DeserializeOwned>(t: &toml::Table, message: &str) -> bool {
         toml::Value::Table(t.clone())
             .try_into::<T>()
@@ -717,19 +717,43 @@ fn culprit_key(text: &str, message: &str) -> Option<String> {
     if let Some(toml::Value::Array(a)) = raw.get("disturbances") {
         for (i, v) in a.iter().enumerate() {
             if let Some(k) = v.as_table().and_then(|t| key_of::<DisturbanceSpec>(t, message)) {
-                return Some(format!("disturbances[{i}].{k}"));
+                let line = key_line(text, "[[disturbances]]", i, &k);
+                return Some((format!("disturbances[{i}].{k}"), line));
             }
         }
     }
     if let Some(toml::Value::Table(t)) = raw.get("trajectory")
         && let Some(k) = key_of::<Trajectory>(t, message)
     {
-        return Some(format!("trajectory.{k}"));
+        let line = key_line(text, "[trajectory]", 0, &k);
+        return Some((format!("trajectory.{k}"), line));
     }
     if let Some(toml::Value::Table(t)) = raw.get("controller")
         && let Some(k) = key_of::<ControllerSpec>(t, message)
     {
-        return Some(format!("controller.{k}"));
+        let line = key_line(text, "[controller]", 0, &k);
+        return Some((format!("controller.{k}"), line));
+    }
+    None
+}
+
+/// The line (1-based) of `key = …` in the `index`-th table headed `header`.
+fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> {
+    let mut seen = 0;
+    let mut inside = false;
+    for (k, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if t.starts_with('[') {
+            inside = t == header && {
+                seen += 1;
+                seen == index + 1
+            };
+        } else if inside
+            && t.strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        {
+            return Some(k + 1);
+        }
     }
     None
 }
@@ -783,8 +807,14 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
             format!("add {k} = … to [{table}]; every table's keys are in README.md (\"Scenario fields\")"),
         );
     }
-    // In a tagged table serde points at the table: name the key instead.
-    if let Some(key) = culprit_key(text, &msg) {
+    // In a tagged table serde points at the table's header: name the key
+    // (and its own line) instead.
+    let at_header = line.starts_with('[');
+    if let Some((key, key_at)) = culprit_key(text, &msg).filter(|_| at_header) {
+        let at = match key_at {
+            Some(k) => format!("line {k} (`{}`)", text.lines().nth(k - 1).unwrap_or("").trim()),
+            None => at,
+        };
         return Error::new(
             key,
             format!("{msg}, at {at}"),

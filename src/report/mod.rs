@@ -6,6 +6,7 @@ pub mod convergence;
 pub mod html;
 pub mod mismatch;
 pub mod model_report;
+pub mod open_loop_csv;
 pub mod output;
 pub mod plant_limits;
 pub mod plot;

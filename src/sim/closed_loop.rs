@@ -289,7 +289,10 @@ fn finite_time_bounds(
                 gains.k3 / 3.0,
                 1.0 / h
             ),
-            format!("choose poles well below 1/h, e.g. poles = 8 at h = {h} s, or shorten plant.dt"),
+            format!(
+                "choose poles well below 1/h = {} 1/s (poles = 8 needs h ≤ 0.125 s, and works best at h ≤ 1e-3 s), or shorten plant.dt",
+                1.0 / h
+            ),
         ));
     }
     if gains.alpha < 1.0 {
@@ -491,7 +494,8 @@ pub fn path_in_joint_space(
 
 /// One logged control instant. q, q̇, q̈ are the plant's true values (q̈ its
 /// finite difference of q̇ over the last step); the `_meas` fields are what the
-/// sensor gave the controller.
+/// sensor gave the controller. A new field reaches log.csv by one line in
+/// `report::run_report`'s column table, and the verdict through `Monitor::push`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRow {
     pub t: f64,

@@ -12,8 +12,12 @@
 //! * **contact** — two watched shapes touched (`geometry`);
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
-//!   bound too large for the gains at this period.
+//!   bound too large for the gains at this period (or, for a run shorter than
+//!   2 s, a run too short to judge).
 //!
+//! The status is computed once, online, by the [`Monitor`] the loop feeds
+//! with every control instant; summary.json, the tables, comparison.csv, the
+//! sweep CSV and the exit code all read that one [`RunStatus`] (issue 8).
 //! ρ ≥ 1 (eq. 10) never gets this far: `Setup::new` refuses it.
 
 use super::closed_loop::{LogRow, RunLog, Setup};
@@ -48,8 +52,11 @@ pub enum Divergence {
     ErrorBeyond { error: f64 },
 }
 
-/// One way a run failed. New ways (a joint stop hit, a contact) are new
-/// variants here, with their [`Failure::headline`] and [`Failure::label`].
+/// One way a run failed. A new way (a joint stop hit, a contact) is a new
+/// variant here with its [`Failure::label`], [`Failure::headline`] and
+/// `Display`, detected in [`Monitor::push`] from the [`LogRow`] fields (or
+/// by the loop, like [`Failure::Diverged`]) and pushed in [`Monitor::finish`];
+/// every report reads it from there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Failure {
@@ -104,6 +111,16 @@ impl Failure {
         }
     }
 
+    /// When it happened (s); +∞ for no convergence, a verdict on the whole run.
+    pub fn time(&self) -> f64 {
+        match self {
+            Failure::Diverged { t, .. } | Failure::SlidingLost { t, .. } | Failure::Effort { t, .. } => *t,
+            Failure::JointStop(c) => c.t,
+            Failure::Contact(c) => c.t,
+            Failure::NoConvergence { .. } => f64::INFINITY,
+        }
+    }
+
     /// What happened and when, in a few words (the robustness table's status).
     pub fn headline(&self) -> String {
         match self {
@@ -149,7 +166,7 @@ impl fmt::Display for Failure {
             },
             Failure::SlidingLost { s_norm, band, .. } => write!(
                 f,
-                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1?",
+                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?",
                 T_PERSIST * 1e3
             ),
             Failure::Effort {
@@ -215,7 +232,7 @@ impl fmt::Display for Failure {
 /// empty. In JSON: `{"status": "ok" | "failed", "reason": "…", "failures": […]}`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunStatus {
-    /// Every way the run failed, in order: divergence, sliding, effort, convergence.
+    /// Every way the run failed, in the order it happened.
     pub failures: Vec<Failure>,
 }
 
@@ -231,8 +248,6 @@ impl Serialize for RunStatus {
 }
 
 impl RunStatus {
-    pub const OK: RunStatus = RunStatus { failures: Vec::new() };
-
     /// Examine a recorded run (the same [`Monitor`] the loop runs online).
     pub fn of(setup: &Setup, log: &RunLog) -> RunStatus {
         let mut m = Monitor::new(setup);
@@ -358,7 +373,9 @@ impl Monitor {
         let metrics = self.metrics.finish(stopped);
         let mut failures: Vec<Failure> = stop.into_iter().collect();
         failures.extend(self.sliding.clone());
-        if let Some(x) = self.metrics.effort_excess() {
+        // A NaN torque is beyond every limit in the metrics, but as a failure
+        // it is the divergence already reported, not an actuator limit.
+        if let Some(x) = self.metrics.effort_excess().filter(|x| !x.tau.is_nan()) {
             failures.push(Failure::Effort {
                 t: x.t,
                 joint: self.joint_names[x.joint].clone(),
@@ -380,6 +397,8 @@ impl Monitor {
                 band_max: self.band_max,
             });
         }
+        // In the order they happened: the first is the cause, the rest its consequences.
+        failures.sort_by(|a, b| a.time().total_cmp(&b.time()));
         (metrics, RunStatus { failures })
     }
 
