@@ -401,25 +401,22 @@ fn compare_plants_writes_the_comparison() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
-/// Why the singular scenarios state their region: over the whole swept box
-/// of the through path λ ≈ 0, so ρ ≈ 1 − 10⁻⁵ — the setup accepts it (it
-/// refuses only ρ ≥ 1, and no sample lands exactly on q2 = 0) but γ ∝ 1/(1 − ρ)
-/// makes the paper-pure loop diverge within milliseconds.
+/// Why the singular scenarios state their region: the whole swept box of the
+/// through path contains q2 = 0, where λ = 0. No sample needs to land on it:
+/// det J changes sign across the samples, so λ = 0 and ρ = 1, and the setup
+/// refuses the finite-time law (before, ρ ≈ 1 − 10⁻⁵ was accepted and the
+/// loop diverged within milliseconds).
 #[test]
-fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
+fn singular_path_without_explicit_bounds_is_refused_for_the_finite_time_law() {
     let mut sc = load("singular_through");
     sc.bounds.region_lower = None;
     sc.bounds.region_upper = None;
     sc.duration = 2.5; // the swept box holds the stretch at t = 2 s
-    let (setup, log) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
-    let rho = setup.bounds.as_ref().unwrap().rho;
-    assert!(rho > 0.9999 && rho < 1.0, "ρ = {rho}");
-    let t_fail = log.rows.last().unwrap().t;
-    assert!(
-        log.failure.is_some() && t_fail < 0.1,
-        "{:?} at {t_fail}",
-        log.failure
-    );
+    let e = tsm_testbed::sim::closed_loop::Setup::new(&sc)
+        .err()
+        .expect("refused");
+    assert_eq!(e.field, "bounds.rho", "{e}");
+    assert!(e.problem.contains("λ = 0"), "{e}");
     // The baselines need no bounds: the same scenario sets up for them.
     let mut ct = sc.clone();
     ct.controller = ControllerSpec::baseline(compare::TUNED_COMPUTED_TORQUE);

@@ -313,10 +313,7 @@ fn bad_sensor_tables_are_clear_errors() {
         assert!(!e.fix.is_empty());
     }
     let e = sensor_err("q_nosie = 1e-5");
-    assert!(
-        e.problem.contains("q_nosie") && e.field.starts_with("line"),
-        "{e}"
-    );
+    assert!(e.field == "sensor.q_nosie" && e.problem.contains("line"), "{e}");
     let e = sensor_err("qdd_filter = \"kalman\"");
     assert!(e.problem.contains("kalman"), "{e}");
 }

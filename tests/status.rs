@@ -10,8 +10,20 @@ use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{LogRow, RunLog, Setup};
 use tsm_testbed::sim::status::{Band, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
 
+/// The default scenario with a constant boundary layer δ = 0.005 m/s² (the
+/// band's δ term is then exercised; the recommended switching has none).
 fn setup(extra: &str) -> Setup {
-    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replacen(
+            "poles = 8 ",
+            "switching = { boundary_layer = 0.005 }\npoles = 8 ",
+            1,
+        );
+    assert!(
+        text.contains("boundary_layer"),
+        "default.toml has no `poles = 8 ` line"
+    );
     Setup::new(&Scenario::parse(&format!("{text}\n{extra}\n")).unwrap()).unwrap()
 }
 
@@ -51,7 +63,7 @@ fn log(steps: usize, s: impl Fn(f64) -> f64) -> RunLog {
     }
 }
 
-/// The band of the default scenario: h = 1 ms, δ = 0.005, ideal sensor:
+/// The band of the default scenario with δ = 0.005: h = 1 ms, ideal sensor:
 /// B = 2 · 10 · 1e-3 + 0.005 = 0.025 m/s² at γ = 10 m/s³. With a 50 Hz low
 /// pass on noisy q̇ it gains the filter's delay and the noise term.
 #[test]

@@ -28,11 +28,8 @@ period = 4.0
 task_offset = [0.03, -0.02]
 q_seed = [0.0, 1.5]
 [controller]
+kind = "finite_time"
 poles = 8
-m_hat = "damped_task_inertia"
-eps_d = 0.01
-compensate_kinematics = true
-boundary_layer = 0.005
 [bounds]
 samples = 50
 "#;
@@ -282,8 +279,8 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             &["inputs[0].path \"model.scale.mass\"", "a string"],
         ),
         (
-            input("path = \"controller.m_hat\"\nuniform = [0, 1]"),
-            &["controller.m_hat", "holds a string", "a float"],
+            input("path = \"controller.kind\"\nuniform = [0, 1]"),
+            &["controller.kind", "holds a string", "a float"],
         ),
         (
             input("path = \"bounds.samples\"\nuniform = [50, 60]"),

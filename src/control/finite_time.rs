@@ -1,15 +1,21 @@
-//! Galicki's finite-time task-space law (paper eq. 8; DESIGN §2–§4).
+//! Galicki's finite-time task-space law (paper eq. 8; DESIGN §2–§4) and its
+//! discrete-time implementation (DESIGN §8).
 //!
 //! ```text
 //!   e = f(q) − p_d,  ė = J q̇ − ṗ_d,  ë = J q̈ + J̇ q̇ − p̈_d                 (eq. 2)
 //!   w = −k1 sig(e)^a1 − k2 sig(ė)^a2 − k3 sig(ë)^a3                        [R] §4
 //!   s = ë − ë(0) − ∫₀ᵗ w dτ                 (s(0) = 0: no reaching phase)  [R] §4
-//!   γ = (ρ ‖p⃛_d + w‖ + W + η) / (1 − ρ),  W of eq. (9)                     [R] §4
-//!   u = p⃛_d + w − γ s/‖s‖        (s/(‖s‖ + δ) with the boundary layer)     [R] §4
+//!   K = 2 J̇ q̈ + J̈ q̇ if compensated, else 0                               [R] §4
+//!   γ = (ρ ‖p⃛_d + w − K‖ + W + η) / (1 − ρ),  W of eq. (9)                 [R] §4
+//!   u = p⃛_d + w − K + u_s,   u_s → −γ s/‖s‖ as h → 0                       [R] §4, §8
 //!   v̇ = Jᵀ M̂ u + F̂,   v = v(0) + ∫ v̇                                      (eq. 8)
 //! ```
-//! No inverse of J or of J M⁻¹ Jᵀ on the default path (M̂ = μ I, eq. 10); the
-//! damped task-space M̂ is an explicit option.
+//!
+//! At period h the switching term u_s is one of [`Switching`] (the paper's
+//! s/‖s‖, a layer, or the implicit projection −γ proj(s̃/(γh))), the law is
+//! evaluated at the sample or at mid-period ([`Timing`]), and the torque held
+//! over the period is the ramp's mean or end ([`TorqueHold`]). No inverse of J
+//! or of J M⁻¹ Jᵀ with M̂ = μ I (eq. 10); the damped task-space M̂ is an option.
 
 use super::bounds::{BoundEstimate, MHat};
 use super::gains::FiniteTimeGains;

@@ -234,7 +234,7 @@ fn finite_time_bounds(
                 "ρ = {:.4} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
                 est.rho, est.lambda, est.lambda_cap, b.safety
             ),
-            "the region comes too close to a singularity or the mismatch (bounds.safety) is too large: keep the path away from det J = 0, lower bounds.safety, or choose m_hat = \"damped_task_inertia\"",
+            "the region comes too close to a singularity or the mismatch (bounds.safety) is too large: keep the path away from det J = 0, lower bounds.safety, or choose m_hat = { damped_task_inertia = { eps_d = 0.01 } }",
         ));
     }
     let gains = config.gains;
