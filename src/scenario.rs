@@ -213,7 +213,7 @@ pub struct FiniteTimeSpec {
     /// `{ implicit_averaged = N }`, `gamma_h_layer`, or `{ boundary_layer = δ }` (m/s²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switching: Option<Switching>,
-    /// `sample` or `mid_period`.
+    /// `mid_period`, `sample` or `mid_period_position_difference`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
     /// `ramp_mean` or `ramp_end`.

@@ -80,6 +80,11 @@ pub enum Timing {
     /// [R] everything at t_k − h/2: q, q̇ and the reference averaged over the
     /// last period, q̈ = the finite difference (exactly the period's mean).
     MidPeriod,
+    /// [R] as `mid_period`, but q̇ at t_k − h/2 taken as (q_k − q_k−1)/h, the
+    /// mean rate of the measured q over the period: consistent with q for any
+    /// plant integrator, at the price of differentiating q (encoder steps and
+    /// q noise pass into ė as Δq/h).
+    MidPeriodPositionDifference,
 }
 
 /// What torque is held over [t_k, t_k + h) from the integrated torque rate (eq. 8).
@@ -333,9 +338,14 @@ impl Controller for FiniteTimeController {
         // last period's midpoint, where the finite-difference q̈ belongs.
         let (m, r) = match (self.config.timing, &self.last) {
             (Timing::MidPeriod, Some((m0, r0))) => midpoint(now, r_now, m0, r0),
+            (Timing::MidPeriodPositionDifference, Some((m0, r0))) => {
+                let (mut m, r) = midpoint(now, r_now, m0, r0);
+                m.qd = (&now.q - &m0.q) / h;
+                (m, r)
+            }
             _ => (now.clone(), r_now.clone()),
         };
-        if self.config.timing == Timing::MidPeriod {
+        if self.config.timing != Timing::Sample {
             self.last = Some((now.clone(), r_now.clone()));
         }
         let (err, p, j) = TaskError::measure(&self.model, &m, &r);
@@ -450,6 +460,9 @@ impl Controller for FiniteTimeController {
                 match c.timing {
                     Timing::Sample => "at the sample t_k".into(),
                     Timing::MidPeriod => "at t_k − h/2 (q, q̇, p_d averaged) [R option]".into(),
+                    Timing::MidPeriodPositionDifference => {
+                        "at t_k − h/2, q̇ = (q_k − q_k−1)/h [R option]".into()
+                    }
                 },
             ),
             (
