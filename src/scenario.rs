@@ -161,11 +161,13 @@ pub enum LawPreset {
     Paper,
 }
 
-/// N of the recommended `implicit_averaged` switching: the one-step drift
-/// estimate averaged over 4 periods cuts the white-noise σ it passes on by
-/// √(β/(2 − β)) ≈ 0.38 (β = 1/N) while lagging only ≈ 4h (4 ms at 1 kHz, short
-/// against the chain's 1/p = 125 ms and a 5 Hz vibration). One constant for
-/// every scenario: the measurements behind it are in README ("Discrete time").
+/// N of the recommended `implicit_averaged` switching (a lower bound: the
+/// controller lengthens it where ρ requires, `finite_time::drift_periods`):
+/// the one-step drift estimate averaged over 4 periods cuts the white-noise σ
+/// it passes on by √(β/(2 − β)) ≈ 0.38 (β = 1/N) while lagging only ≈ 4h
+/// (4 ms at 1 kHz, short against the chain's 1/p = 125 ms and a 5 Hz
+/// vibration). One constant for every scenario: the measurements behind it
+/// are in README ("Discrete time").
 pub const RECOMMENDED_DRIFT_PERIODS: f64 = 4.0;
 
 impl LawPreset {

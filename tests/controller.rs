@@ -398,3 +398,33 @@ fn bound_estimate_sees_a_singular_region_and_names_a_nan_sample() {
     let e = bounds::estimate(&model, &nan, 20, 1.4, MHat::ScaledIdentity).unwrap_err();
     assert!(e.problem.contains("NaN") && e.problem.contains("q = ["), "{e}");
 }
+
+/// The averaging length of `implicit_averaged` keeps the discrete loop of s
+/// stable for every eigenvalue r ≤ 1 + ρ of R that the bound allows; the raw
+/// one-step estimate (N = 1) is not, beyond r = 4/3. Checked by iterating the
+/// loop itself (s_k+1 = s_k + h(Δ + r u_s), u_s = −s/h − Δ̂, hΔ̂ += s/N, Δ = 0)
+/// rather than its characteristic polynomial.
+#[test]
+fn averaged_drift_estimate_keeps_the_sliding_loop_stable_under_the_bound() {
+    use tsm_testbed::control::finite_time::drift_periods;
+    let settles = |r: f64, n: f64| {
+        let (mut s, mut x) = (1.0f64, 0.0f64);
+        for _ in 0..2000 {
+            x += s / n;
+            s = (1.0 - r) * s - r * x;
+        }
+        s.abs() < 1e-6
+    };
+    for rho in [0.1, 0.39, 0.6, 0.74, 0.9, 0.97] {
+        let n = drift_periods(4.0, rho);
+        assert!(n >= 4.0);
+        for k in 0..=20 {
+            let r = (1.0 - rho) + 2.0 * rho * k as f64 / 20.0;
+            assert!(settles(r, n), "ρ = {rho}, r = {r}, N = {n}");
+        }
+    }
+    assert!(
+        settles(1.3, 1.0) && !settles(1.4, 1.0),
+        "raw estimate: stable only for r < 4/3"
+    );
+}

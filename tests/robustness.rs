@@ -212,7 +212,7 @@ fn sensor_noise_is_within_its_noise_floor() {
 
 /// Floor: the noise floor (the same sensor; the disturbances are rejected —
 /// the status is ok, so sliding held). T(1e-4): the target. |Δτ|: misses the
-/// 2 % target; a regression bound, 40 % = the measured 26.8 % × 1.5. Inside
+/// 2 % target; a regression bound, 28 % = the measured 18.75 % × 1.5. Inside
 /// the ball the implicit term is −s̃/h, so each period's torque step is
 /// Jᵀ M̂ s̃: the noise of s (≈ c3 σ_q̈ ≈ 0.16 m/s² with this sensor) times
 /// the task inertia (up to 1/λ ≈ 8 kg) is ≈ 1 N·m, ≈ 15–25 % of max |τ| — an
@@ -220,7 +220,7 @@ fn sensor_noise_is_within_its_noise_floor() {
 #[test]
 fn everything_at_once_is_within_its_noise_floor() {
     let r = run("everything");
-    r.assert_within("everything", noise_floor(&r), T_1E4, 0.40);
+    r.assert_within("everything", noise_floor(&r), T_1E4, 0.28);
 }
 
 // --- Deliberate failures: the status says so ---------------------------------

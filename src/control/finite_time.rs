@@ -62,12 +62,33 @@ pub enum Switching {
     /// paper's switch outside.
     Implicit,
     /// [R] implicit switching with the one-step estimate of the sliding drift,
-    /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I).
+    /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I). Used as given:
+    /// the loop of s is stable only for ‖R‖ < 4/3 (see [`drift_periods`]).
     ImplicitOneStep,
-    /// [R] implicit switching with the one-step estimate averaged over about
-    /// N periods (first-order filter, β = 1/N): Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N,
-    /// so measurement noise in s is not passed on undiminished.
+    /// [R] implicit switching with the one-step estimate averaged over at
+    /// least N periods (first-order filter, β = 1/N_eff):
+    /// Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N_eff, N_eff = [`drift_periods`]`(N, ρ)`,
+    /// so measurement noise in s is not passed on undiminished and the loop of
+    /// s stays stable for every R the bound ρ allows.
     ImplicitAveraged(f64),
+}
+
+/// The averaging length N_eff (periods) of `implicit_averaged` with at least
+/// `n` periods under the bound ρ (eq. 10).
+///
+/// Inside the ball the averaged estimate is an integral of s,
+/// h Δ̂_k = h Δ̂_k−1 + s_k/N, and with ṡ = Δ + R u_s (a scalar r for one
+/// direction of R, r ∈ [1 − ρ, 1 + ρ]) the loop of s in discrete time is
+///
+/// ```text
+///   z² − (2 − r (1 + 1/N)) z + (1 − r) = 0,
+/// ```
+///
+/// stable (Jury) iff r < 4/(2 + 1/N), i.e. N > r/(4 − 2r). For every r ≤ 1 + ρ
+/// that needs N > (1 + ρ)/(2(1 − ρ)); N_eff is `n` or twice that limit,
+/// whichever is longer (N = 1, the raw estimate, is stable only for r < 4/3).
+pub fn drift_periods(n: f64, rho: f64) -> f64 {
+    n.max((1.0 + rho) / (1.0 - rho))
 }
 
 /// Where the law's error, reference and kinematics are evaluated (DESIGN §8, "Timing of q̈").
@@ -301,8 +322,8 @@ impl FiniteTimeController {
                 let drift = match (self.config.switching, raw) {
                     (Switching::ImplicitOneStep, Some(raw)) => Some(raw),
                     (Switching::ImplicitAveraged(n), Some(raw)) => Some(match self.drift.take() {
-                        Some(d) => &d + (raw - &d) / n,
-                        None => raw / n,
+                        Some(d) => &d + (raw - &d) / drift_periods(n, self.bounds.rho),
+                        None => raw / drift_periods(n, self.bounds.rho),
                     }),
                     _ => None,
                 };
@@ -451,7 +472,10 @@ impl Controller for FiniteTimeController {
                     Switching::Implicit => "implicit: −γ proj(s/(γh)), Δ̂ = 0 [R option]".into(),
                     Switching::ImplicitOneStep => "implicit: −γ proj(s̃/(γh)), one-step Δ̂ [R option]".into(),
                     Switching::ImplicitAveraged(n) => {
-                        format!("implicit: −γ proj(s̃/(γh)), one-step Δ̂ averaged over {n} periods [R option]")
+                        format!(
+                            "implicit: −γ proj(s̃/(γh)), one-step Δ̂ averaged over {:.2} periods (at least {n}) [R option]",
+                            drift_periods(n, b.rho)
+                        )
                     }
                 },
             ),
