@@ -454,7 +454,20 @@ fn default_margin() -> f64 {
 
 impl Default for BoundsSpec {
     fn default() -> Self {
-        toml::from_str("").expect("all fields have defaults")
+        BoundsSpec {
+            safety: default_safety(),
+            samples: default_samples(),
+            margin: default_margin(),
+            region_lower: None,
+            region_upper: None,
+            rho: None,
+            mu: None,
+            lambda_max: None,
+            c3: None,
+            c4: None,
+            c5: None,
+            c6: None,
+        }
     }
 }
 
