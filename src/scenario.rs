@@ -687,14 +687,42 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     let Some(r) = e.span() else {
         return Error::new("scenario", msg, "fix the key or value");
     };
-    let l = line_of(text, r.start);
-    let line = text.lines().nth(l - 1).unwrap_or("").trim();
-    let header = text
+    let mut l = line_of(text, r.start);
+    // The table the error is in: its header line, without brackets or comment.
+    let header_at = text
         .lines()
         .take(l)
-        .filter(|x| x.trim_start().starts_with('['))
-        .last()
-        .map(|x| x.trim().trim_matches(|c| c == '[' || c == ']').to_string());
+        .enumerate()
+        .filter(|(_, x)| x.trim_start().starts_with('['))
+        .last();
+    let header = header_at.map(|(_, x)| {
+        let name = x.trim_start().trim_start_matches('[');
+        name[..name.find(']').unwrap_or(name.len())].trim().to_string()
+    });
+    // Inside a tagged table the span is the table's: find the line holding
+    // an unknown variant's value, so the error names its key.
+    let variant = msg
+        .strip_prefix("unknown variant `")
+        .and_then(|rest| rest.split('`').next())
+        .map(str::to_string);
+    let mut variant_key = None;
+    if let (Some(v), Some((start, _))) = (&variant, header_at) {
+        let quoted = format!("\"{v}\"");
+        for (i, x) in text.lines().enumerate().skip(start + 1) {
+            if x.trim_start().starts_with('[') {
+                break;
+            }
+            let code = x.split('#').next().unwrap_or("");
+            if code.contains(&quoted)
+                && let Some((k, _)) = code.split_once('=')
+            {
+                variant_key = Some(k.trim().to_string());
+                l = i + 1;
+                break;
+            }
+        }
+    }
+    let line = text.lines().nth(l - 1).unwrap_or("").trim();
     let at = match &header {
         Some(t) => format!("line {l} in [{t}] (`{line}`)"),
         None => format!("line {l} (`{line}`)"),
@@ -718,6 +746,15 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
             format!("{msg}, at {at}"),
             format!(
                 "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+        );
+    }
+    if let Some(k) = variant_key {
+        return Error::new(
+            field(&k),
+            format!("{msg}, at {at}"),
+            format!(
+                "use one of the values listed for {k}; every table's keys are in README.md (\"Scenario fields\")"
             ),
         );
     }

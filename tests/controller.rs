@@ -428,3 +428,58 @@ fn averaged_drift_estimate_keeps_the_sliding_loop_stable_under_the_bound() {
         "raw estimate: stable only for r < 4/3"
     );
 }
+
+/// The `[controller]` options are one tagged enum each: a wrong value names
+/// the field and lists what is accepted; a bad number inside an option names
+/// its full path.
+#[test]
+fn controller_option_errors_name_the_field() {
+    let base = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let with = |line: &str| base.replacen("poles = 8 ", &format!("{line}\npoles = 8 "), 1);
+    let err = |line: &str| tsm_testbed::scenario::Scenario::parse(&with(line)).unwrap_err();
+    let e = err("switching = \"magic\"");
+    assert_eq!(e.field, "controller.switching", "{e}");
+    assert!(
+        e.problem.contains("magic")
+            && e.problem.contains("implicit_averaged")
+            && e.problem.contains("[controller]"),
+        "{e}"
+    );
+    let e = err("m_hat = { damped_task_inertia = { eps_d = -1.0 } }");
+    assert_eq!(e.field, "controller.m_hat.damped_task_inertia.eps_d", "{e}");
+    let e = err("switching = { implicit_averaged = 0.5 }");
+    assert_eq!(e.field, "controller.switching.implicit_averaged", "{e}");
+    let e = err("switching = { boundary_layer = 0.0 }");
+    assert_eq!(e.field, "controller.switching.boundary_layer", "{e}");
+    let e = err("preset = \"fast\"");
+    assert!(
+        e.problem.contains("recommended") && e.problem.contains("paper"),
+        "{e}"
+    );
+    // The bare table is the recommended preset; `preset = "paper"` the paper's law.
+    let ok = |line: &str| tsm_testbed::scenario::Scenario::parse(&with(line)).unwrap();
+    let rec = ok("").finite_time_config().unwrap();
+    assert_eq!(rec.switching, Switching::ImplicitAveraged(4.0));
+    assert_eq!(
+        (rec.timing, rec.torque_hold),
+        (Timing::MidPeriod, TorqueHold::RampEnd)
+    );
+    assert_eq!(rec.m_hat, MHat::DampedTaskInertia { eps_d: 0.01 });
+    assert!(rec.compensate_kinematics);
+    let paper = ok("preset = \"paper\"").finite_time_config().unwrap();
+    assert_eq!(paper.switching, Switching::Unit);
+    assert_eq!(
+        (paper.timing, paper.torque_hold),
+        (Timing::Sample, TorqueHold::RampMean)
+    );
+    assert_eq!(paper.m_hat, MHat::ScaledIdentity);
+    assert!(!paper.compensate_kinematics);
+    // An option over a preset.
+    let mixed = ok("preset = \"paper\"\nswitching = \"implicit\"")
+        .finite_time_config()
+        .unwrap();
+    assert_eq!(
+        (mixed.switching, mixed.m_hat),
+        (Switching::Implicit, MHat::ScaledIdentity)
+    );
+}
