@@ -687,50 +687,28 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     let Some(r) = e.span() else {
         return Error::new("scenario", msg, "fix the key or value");
     };
-    let mut l = line_of(text, r.start);
-    // The table the error is in: its header line, without brackets or comment.
-    let header_at = text
-        .lines()
-        .take(l)
-        .enumerate()
-        .filter(|(_, x)| x.trim_start().starts_with('['))
-        .last();
-    let header = header_at.map(|(_, x)| {
-        let name = x.trim_start().trim_start_matches('[');
-        name[..name.find(']').unwrap_or(name.len())].trim().to_string()
-    });
-    // Inside a tagged table the span is the table's: find the line holding
-    // an unknown variant's value, so the error names its key.
-    let variant = msg
-        .strip_prefix("unknown variant `")
-        .and_then(|rest| rest.split('`').next())
-        .map(str::to_string);
-    let mut variant_key = None;
-    if let (Some(v), Some((start, _))) = (&variant, header_at) {
-        let quoted = format!("\"{v}\"");
-        for (i, x) in text.lines().enumerate().skip(start + 1) {
-            if x.trim_start().starts_with('[') {
-                break;
-            }
-            let code = x.split('#').next().unwrap_or("");
-            if code.contains(&quoted)
-                && let Some((k, _)) = code.split_once('=')
-            {
-                variant_key = Some(k.trim().to_string());
-                l = i + 1;
-                break;
-            }
-        }
-    }
-    let line = text.lines().nth(l - 1).unwrap_or("").trim();
-    let at = match &header {
-        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
-        None => format!("line {l} (`{line}`)"),
-    };
     let key = |prefix: &str| {
         msg.strip_prefix(prefix)
             .and_then(|rest| rest.split('`').next())
             .map(str::to_string)
+    };
+    let mut l = line_of(text, r.start);
+    let header_at = table_at(text, l);
+    let header = header_at.as_ref().map(|(_, name)| name.clone());
+    // Inside a tagged table the span is the table's: find the line holding
+    // an unknown variant's value, so the error names its key.
+    let variant_key = match (key("unknown variant `"), &header_at) {
+        (Some(v), Some((start, _))) => variant_line(text, *start, &v),
+        _ => None,
+    }
+    .map(|(k, at)| {
+        l = at;
+        k
+    });
+    let line = text.lines().nth(l - 1).unwrap_or("").trim();
+    let at = match &header {
+        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
+        None => format!("line {l} (`{line}`)"),
     };
     let table = header.clone().unwrap_or_default();
     let field = |k: &str| {
@@ -770,6 +748,37 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         msg,
         "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
     )
+}
+
+/// The table holding line `l` (1-based): the index of its header line and
+/// its name, without brackets or a trailing comment.
+fn table_at(text: &str, l: usize) -> Option<(usize, String)> {
+    let (i, x) = text
+        .lines()
+        .take(l)
+        .enumerate()
+        .filter(|(_, x)| x.trim_start().starts_with('['))
+        .last()?;
+    let name = x.trim_start().trim_start_matches('[');
+    Some((i, name[..name.find(']').unwrap_or(name.len())].trim().to_string()))
+}
+
+/// The key and line (1-based) in the table whose header is line index
+/// `header` that holds the quoted value `"value"`.
+fn variant_line(text: &str, header: usize, value: &str) -> Option<(String, usize)> {
+    let quoted = format!("\"{value}\"");
+    for (i, x) in text.lines().enumerate().skip(header + 1) {
+        if x.trim_start().starts_with('[') {
+            return None;
+        }
+        let code = x.split('#').next().unwrap_or("");
+        if code.contains(&quoted)
+            && let Some((k, _)) = code.split_once('=')
+        {
+            return Some((k.trim().to_string(), i + 1));
+        }
+    }
+    None
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
