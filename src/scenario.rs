@@ -183,11 +183,13 @@ pub enum LawPreset {
     Paper,
 }
 
-/// N of the recommended `implicit_averaged` switching: the one-step drift
-/// estimate averaged over 4 periods cuts the white-noise σ it passes on by
-/// √(β/(2 − β)) ≈ 0.38 (β = 1/N) while lagging only ≈ 4h (4 ms at 1 kHz, short
-/// against the chain's 1/p = 125 ms and a 5 Hz vibration). One constant for
-/// every scenario: the measurements behind it are in README ("Discrete time").
+/// N of the recommended `implicit_averaged` switching (a lower bound: the
+/// controller lengthens it where ρ requires, `finite_time::drift_periods`):
+/// the one-step drift estimate averaged over 4 periods cuts the white-noise σ
+/// it passes on by √(β/(2 − β)) ≈ 0.38 (β = 1/N) while lagging only ≈ 4h
+/// (4 ms at 1 kHz, short against the chain's 1/p = 125 ms and a 5 Hz
+/// vibration). One constant for every scenario: the measurements behind it
+/// are in README ("Discrete time").
 pub const RECOMMENDED_DRIFT_PERIODS: f64 = 4.0;
 
 impl LawPreset {
@@ -235,7 +237,7 @@ pub struct FiniteTimeSpec {
     /// `{ implicit_averaged = N }`, `gamma_h_layer`, or `{ boundary_layer = δ }` (m/s²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switching: Option<Switching>,
-    /// `sample` or `mid_period`.
+    /// `mid_period`, `sample` or `mid_period_position_difference`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
     /// `ramp_mean` or `ramp_end`.
@@ -474,7 +476,20 @@ fn default_margin() -> f64 {
 
 impl Default for BoundsSpec {
     fn default() -> Self {
-        toml::from_str("").expect("all fields have defaults")
+        BoundsSpec {
+            safety: default_safety(),
+            samples: default_samples(),
+            margin: default_margin(),
+            region_lower: None,
+            region_upper: None,
+            rho: None,
+            mu: None,
+            lambda_max: None,
+            c3: None,
+            c4: None,
+            c5: None,
+            c6: None,
+        }
     }
 }
 
@@ -766,22 +781,28 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     let Some(r) = e.span() else {
         return Error::new("scenario", msg, "fix the key or value");
     };
-    let l = line_of(text, r.start);
-    let line = text.lines().nth(l - 1).unwrap_or("").trim();
-    let header = text
-        .lines()
-        .take(l)
-        .filter(|x| x.trim_start().starts_with('['))
-        .last()
-        .map(|x| x.trim().trim_matches(|c| c == '[' || c == ']').to_string());
-    let at = match &header {
-        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
-        None => format!("line {l} (`{line}`)"),
-    };
     let key = |prefix: &str| {
         msg.strip_prefix(prefix)
             .and_then(|rest| rest.split('`').next())
             .map(str::to_string)
+    };
+    let mut l = line_of(text, r.start);
+    let header_at = table_at(text, l);
+    let header = header_at.as_ref().map(|(_, name)| name.clone());
+    // Inside a tagged table the span is the table's: find the line holding
+    // an unknown variant's value, so the error names its key.
+    let variant_key = match (key("unknown variant `"), &header_at) {
+        (Some(v), Some((start, _))) => variant_line(text, *start, &v),
+        _ => None,
+    }
+    .map(|(k, at)| {
+        l = at;
+        k
+    });
+    let line = text.lines().nth(l - 1).unwrap_or("").trim();
+    let at = match &header {
+        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
+        None => format!("line {l} (`{line}`)"),
     };
     let table = header.clone().unwrap_or_default();
     let field = |k: &str| {
@@ -797,6 +818,15 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
             format!("{msg}, at {at}"),
             format!(
                 "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+        );
+    }
+    if let Some(k) = variant_key {
+        return Error::new(
+            field(&k),
+            format!("{msg}, at {at}"),
+            format!(
+                "use one of the values listed for {k}; every table's keys are in README.md (\"Scenario fields\")"
             ),
         );
     }
@@ -826,6 +856,37 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         msg,
         "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
     )
+}
+
+/// The table holding line `l` (1-based): the index of its header line and
+/// its name, without brackets or a trailing comment.
+fn table_at(text: &str, l: usize) -> Option<(usize, String)> {
+    let (i, x) = text
+        .lines()
+        .take(l)
+        .enumerate()
+        .filter(|(_, x)| x.trim_start().starts_with('['))
+        .last()?;
+    let name = x.trim_start().trim_start_matches('[');
+    Some((i, name[..name.find(']').unwrap_or(name.len())].trim().to_string()))
+}
+
+/// The key and line (1-based) in the table whose header is line index
+/// `header` that holds the quoted value `"value"`.
+fn variant_line(text: &str, header: usize, value: &str) -> Option<(String, usize)> {
+    let quoted = format!("\"{value}\"");
+    for (i, x) in text.lines().enumerate().skip(header + 1) {
+        if x.trim_start().starts_with('[') {
+            return None;
+        }
+        let code = x.split('#').next().unwrap_or("");
+        if code.contains(&quoted)
+            && let Some((k, _)) = code.split_once('=')
+        {
+            return Some((k.trim().to_string(), i + 1));
+        }
+    }
+    None
 }
 
 fn line_of(text: &str, offset: usize) -> usize {

@@ -1,15 +1,21 @@
-//! Galicki's finite-time task-space law (paper eq. 8; DESIGN §2–§4).
+//! Galicki's finite-time task-space law (paper eq. 8; DESIGN §2–§4) and its
+//! discrete-time implementation (DESIGN §8).
 //!
 //! ```text
 //!   e = f(q) − p_d,  ė = J q̇ − ṗ_d,  ë = J q̈ + J̇ q̇ − p̈_d                 (eq. 2)
 //!   w = −k1 sig(e)^a1 − k2 sig(ė)^a2 − k3 sig(ë)^a3                        [R] §4
 //!   s = ë − ë(0) − ∫₀ᵗ w dτ                 (s(0) = 0: no reaching phase)  [R] §4
-//!   γ = (ρ ‖p⃛_d + w‖ + W + η) / (1 − ρ),  W of eq. (9)                     [R] §4
-//!   u = p⃛_d + w − γ s/‖s‖        (s/(‖s‖ + δ) with the boundary layer)     [R] §4
+//!   K = 2 J̇ q̈ + J̈ q̇ if compensated, else 0                               [R] §4
+//!   γ = (ρ ‖p⃛_d + w − K‖ + W + η) / (1 − ρ),  W of eq. (9)                 [R] §4
+//!   u = p⃛_d + w − K + u_s,   u_s → −γ s/‖s‖ as h → 0                       [R] §4, §8
 //!   v̇ = Jᵀ M̂ u + F̂,   v = v(0) + ∫ v̇                                      (eq. 8)
 //! ```
-//! No inverse of J or of J M⁻¹ Jᵀ on the default path (M̂ = μ I, eq. 10); the
-//! damped task-space M̂ is an explicit option.
+//!
+//! At period h the switching term u_s is one of [`Switching`] (the paper's
+//! s/‖s‖, a layer, or the implicit projection −γ proj(s̃/(γh))), the law is
+//! evaluated at the sample or at mid-period ([`Timing`]), and the torque held
+//! over the period is the ramp's mean or end ([`TorqueHold`]). No inverse of J
+//! or of J M⁻¹ Jᵀ with M̂ = μ I (eq. 10); the damped task-space M̂ is an option.
 
 use super::bounds::{BoundEstimate, MHat};
 use super::gains::FiniteTimeGains;
@@ -56,12 +62,33 @@ pub enum Switching {
     /// paper's switch outside.
     Implicit,
     /// [R] implicit switching with the one-step estimate of the sliding drift,
-    /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I).
+    /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I). Used as given:
+    /// the loop of s is stable only for ‖R‖ < 4/3 (see [`drift_periods`]).
     ImplicitOneStep,
-    /// [R] implicit switching with the one-step estimate averaged over about
-    /// N periods (first-order filter, β = 1/N): Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N,
-    /// so measurement noise in s is not passed on undiminished.
+    /// [R] implicit switching with the one-step estimate averaged over at
+    /// least N periods (first-order filter, β = 1/N_eff):
+    /// Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N_eff, N_eff = [`drift_periods`]`(N, ρ)`,
+    /// so measurement noise in s is not passed on undiminished and the loop of
+    /// s stays stable for every R the bound ρ allows.
     ImplicitAveraged(f64),
+}
+
+/// The averaging length N_eff (periods) of `implicit_averaged` with at least
+/// `n` periods under the bound ρ (eq. 10).
+///
+/// Inside the ball the averaged estimate is an integral of s,
+/// h Δ̂_k = h Δ̂_k−1 + s_k/N, and with ṡ = Δ + R u_s (a scalar r for one
+/// direction of R, r ∈ [1 − ρ, 1 + ρ]) the loop of s in discrete time is
+///
+/// ```text
+///   z² − (2 − r (1 + 1/N)) z + (1 − r) = 0,
+/// ```
+///
+/// stable (Jury) iff r < 4/(2 + 1/N), i.e. N > r/(4 − 2r). For every r ≤ 1 + ρ
+/// that needs N > (1 + ρ)/(2(1 − ρ)); N_eff is `n` or twice that limit,
+/// whichever is longer (N = 1, the raw estimate, is stable only for r < 4/3).
+pub fn drift_periods(n: f64, rho: f64) -> f64 {
+    n.max((1.0 + rho) / (1.0 - rho))
 }
 
 /// Where the law's error, reference and kinematics are evaluated (DESIGN §8, "Timing of q̈").
@@ -74,6 +101,11 @@ pub enum Timing {
     /// [R] everything at t_k − h/2: q, q̇ and the reference averaged over the
     /// last period, q̈ = the finite difference (exactly the period's mean).
     MidPeriod,
+    /// [R] as `mid_period`, but q̇ at t_k − h/2 taken as (q_k − q_k−1)/h, the
+    /// mean rate of the measured q over the period: consistent with q for any
+    /// plant integrator, at the price of differentiating q (encoder steps and
+    /// q noise pass into ė as Δq/h).
+    MidPeriodPositionDifference,
 }
 
 /// What torque is held over [t_k, t_k + h) from the integrated torque rate (eq. 8).
@@ -299,8 +331,8 @@ impl FiniteTimeController {
                 let drift = match (self.config.switching, raw) {
                     (Switching::ImplicitOneStep, Some(raw)) => Some(raw),
                     (Switching::ImplicitAveraged(n), Some(raw)) => Some(match self.drift.take() {
-                        Some(d) => &d + (raw - &d) / n,
-                        None => raw / n,
+                        Some(d) => &d + (raw - &d) / drift_periods(n, self.bounds.rho),
+                        None => raw / drift_periods(n, self.bounds.rho),
                     }),
                     _ => None,
                 };
@@ -336,9 +368,14 @@ impl Controller for FiniteTimeController {
         // last period's midpoint, where the finite-difference q̈ belongs.
         let (m, r) = match (self.config.timing, &self.last) {
             (Timing::MidPeriod, Some((m0, r0))) => midpoint(now, r_now, m0, r0),
+            (Timing::MidPeriodPositionDifference, Some((m0, r0))) => {
+                let (mut m, r) = midpoint(now, r_now, m0, r0);
+                m.qd = (&now.q - &m0.q) / h;
+                (m, r)
+            }
             _ => (now.clone(), r_now.clone()),
         };
-        if self.config.timing == Timing::MidPeriod {
+        if self.config.timing != Timing::Sample {
             self.last = Some((now.clone(), r_now.clone()));
         }
         let (err, p, j) = TaskError::measure(&self.model, &m, &r);
@@ -462,7 +499,10 @@ impl Controller for FiniteTimeController {
                     Switching::Implicit => "implicit: −γ proj(s/(γh)), Δ̂ = 0 [R option]".into(),
                     Switching::ImplicitOneStep => "implicit: −γ proj(s̃/(γh)), one-step Δ̂ [R option]".into(),
                     Switching::ImplicitAveraged(n) => {
-                        format!("implicit: −γ proj(s̃/(γh)), one-step Δ̂ averaged over {n} periods [R option]")
+                        format!(
+                            "implicit: −γ proj(s̃/(γh)), one-step Δ̂ averaged over {:.2} periods (at least {n}) [R option]",
+                            drift_periods(n, b.rho)
+                        )
                     }
                 },
             ),
@@ -471,6 +511,9 @@ impl Controller for FiniteTimeController {
                 match c.timing {
                     Timing::Sample => "at the sample t_k".into(),
                     Timing::MidPeriod => "at t_k − h/2 (q, q̇, p_d averaged) [R option]".into(),
+                    Timing::MidPeriodPositionDifference => {
+                        "at t_k − h/2, q̇ = (q_k − q_k−1)/h [R option]".into()
+                    }
                 },
             ),
             (
