@@ -283,6 +283,12 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
         ft.metrics.max_error_after_2s
     );
 
+    // High-gain sliding mode demands torque beyond the drives near the
+    // stretch. With ideal drives and no joint stops its state used to go
+    // non-finite at t ≈ 1.95 s; now the saturating drives keep it finite (no
+    // stop is reached), and with ideal drives the engine's stops hold the arm
+    // (measured: the elbow at its stop from t = 2.079 s to the end), so the
+    // run ends failed, not diverged, either way.
     let sc = load("singular_through");
     let smc = ControllerSpec::baseline(BaselineGains::SlidingMode {
         lambda: 10.0,
@@ -290,8 +296,8 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
         phi: 0.002,
     });
     let run = compare::run_spec(&sc, &smc, sc.plant.kind).unwrap();
-    let f = run.failure().expect("high-gain sliding mode blows up");
-    let t_fail = run.log.rows.last().unwrap().t;
+    let f = run.failure().expect("high-gain sliding mode exceeds the drives");
+    let t_fail = run.metrics.effort_exceeded_at.expect("beyond the effort");
     assert!(
         (1.5..2.5).contains(&t_fail),
         "fails near the stretch at t = 2 s, not at {t_fail}: {f}"
@@ -411,6 +417,7 @@ fn singular_path_without_explicit_bounds_diverges_for_the_finite_time_law() {
     sc.bounds.region_lower = None;
     sc.bounds.region_upper = None;
     sc.duration = 2.5; // the swept box holds the stretch at t = 2 s
+    sc.plant.actuator_limits = false; // ideal drives: the divergence is the point
     let (setup, log) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
     let rho = setup.bounds.as_ref().unwrap().rho;
     assert!(rho > 0.9999 && rho < 1.0, "ρ = {rho}");
