@@ -171,6 +171,15 @@ fn velocity_limit_is_warned_not_enforced() {
     }
     assert!(limits.warnings()[0].contains("not enforced"));
     assert!(max > 0.3 * 1.5, "not enforced: the elbow reaches {max} rad/s");
-    assert!(RunStatus::of(&setup, &log).is_ok());
+    let status = RunStatus::of(&setup, &log);
+    assert!(status.is_ok(), "a warning, not a failure");
+    assert_eq!(status.warnings, limits.velocity_exceeded);
+    assert!(
+        status
+            .text()
+            .starts_with("ok (warning: joint elbow exceeded its URDF velocity limit 0.3"),
+        "{}",
+        status.text()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

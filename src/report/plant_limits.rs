@@ -40,6 +40,16 @@ pub struct VelocityExceeded {
     pub max_speed: f64,
 }
 
+impl std::fmt::Display for VelocityExceeded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "joint {} exceeded its URDF velocity limit {} at t = {:.3} s (up to {:.3}; reported, not enforced)",
+            self.joint, self.limit, self.t, self.max_speed
+        )
+    }
+}
+
 /// summary.json `plant_limits`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlantLimits {
@@ -92,20 +102,7 @@ impl PlantLimits {
                 }
             })
             .collect();
-        let velocity_exceeded = links
-            .iter()
-            .enumerate()
-            .filter_map(|(k, l)| {
-                let limit = l.joint.velocity?;
-                let first = log.rows.iter().find(|r| r.qd[k].abs() > limit)?;
-                Some(VelocityExceeded {
-                    joint: l.joint.name.clone(),
-                    limit,
-                    t: first.t,
-                    max_speed: log.rows.iter().map(|r| r.qd[k].abs()).fold(0.0, f64::max),
-                })
-            })
-            .collect();
+        let velocity_exceeded = crate::sim::status::velocity_exceeded(setup, log);
         PlantLimits {
             actuator_limits: sc.plant.actuator_limits,
             drives,
@@ -118,15 +115,7 @@ impl PlantLimits {
 
     /// The warnings of summary.json and the terminal: velocity limits exceeded.
     pub fn warnings(&self) -> Vec<String> {
-        self.velocity_exceeded
-            .iter()
-            .map(|v| {
-                format!(
-                    "joint {} exceeded its URDF velocity limit {} at t = {:.3} s (up to {:.3}; reported, not enforced)",
-                    v.joint, v.limit, v.t, v.max_speed
-                )
-            })
-            .collect()
+        self.velocity_exceeded.iter().map(|v| v.to_string()).collect()
     }
 
     /// Terminal lines: saturation per joint, when any.

@@ -19,6 +19,7 @@
 use super::closed_loop::{RunLog, Setup};
 use super::stops::{StopContact, StopSide};
 use crate::geometry::Contact;
+use crate::report::plant_limits::VelocityExceeded;
 use crate::report::run_report::{EPSILONS, convergence_time};
 use serde::Serialize;
 use std::fmt;
@@ -131,6 +132,9 @@ impl fmt::Display for Failure {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunStatus {
     pub failures: Vec<Failure>,
+    /// What the run did that does not fail it: URDF velocity limits exceeded
+    /// (reported, not enforced; see [`velocity_exceeded`]).
+    pub warnings: Vec<VelocityExceeded>,
 }
 
 impl RunStatus {
@@ -157,21 +161,29 @@ impl RunStatus {
                 });
             }
         }
-        RunStatus { failures }
+        RunStatus {
+            failures,
+            warnings: velocity_exceeded(setup, log),
+        }
     }
 
     pub fn is_ok(&self) -> bool {
         self.failures.is_empty()
     }
 
-    /// "ok", or "failed: …" with every failure, for summary.json and tables.
+    /// "ok", or "failed: …" with every failure, for summary.json and tables;
+    /// then each warning, "(warning: …)".
     pub fn text(&self) -> String {
-        if self.is_ok() {
-            "ok".into()
+        let mut text = if self.is_ok() {
+            "ok".to_string()
         } else {
             let parts: Vec<String> = self.failures.iter().map(|f| f.to_string()).collect();
             format!("failed: {}", parts.join("; "))
+        };
+        for w in &self.warnings {
+            text += &format!(" (warning: {w})");
         }
+        text
     }
 
     /// A one-word label for tables: ok, failed, sliding lost, effort, no convergence.
@@ -307,4 +319,28 @@ pub fn joint_stops(log: &RunLog) -> Vec<Failure> {
 /// arm passing through it.
 pub fn contacts(log: &RunLog) -> Vec<Failure> {
     log.contacts.iter().cloned().map(Failure::Contact).collect()
+}
+
+/// Every joint whose URDF `velocity` limit |q̇| exceeded during the run: the
+/// first control instant beyond it and the largest speed. A warning, not a
+/// failure: the plants do not enforce velocity limits, and the law's promise
+/// does not depend on them.
+pub fn velocity_exceeded(setup: &Setup, log: &RunLog) -> Vec<VelocityExceeded> {
+    setup
+        .plant_model
+        .chain
+        .links
+        .iter()
+        .enumerate()
+        .filter_map(|(k, l)| {
+            let limit = l.joint.velocity?;
+            let first = log.rows.iter().find(|r| r.qd[k].abs() > limit)?;
+            Some(VelocityExceeded {
+                joint: l.joint.name.clone(),
+                limit,
+                t: first.t,
+                max_speed: log.rows.iter().map(|r| r.qd[k].abs()).fold(0.0, f64::max),
+            })
+        })
+        .collect()
 }
