@@ -173,8 +173,8 @@ impl Run {
     /// Why this run counts as failed: the loop's failure (non-finite state or
     /// torque, divergence), or a torque beyond a URDF effort limit.
     pub fn failure(&self) -> Option<String> {
-        if let Some(f) = &self.log.failure {
-            return Some(f.clone());
+        if let Some(f) = self.log.failure.clone().or_else(|| self.log.limit_failure()) {
+            return Some(f);
         }
         self.metrics.effort_exceeded_at.map(|t| {
             format!(

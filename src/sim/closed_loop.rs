@@ -440,6 +440,19 @@ pub struct RunLog {
     pub description: Vec<(String, String)>,
 }
 
+impl RunLog {
+    /// The first joint-stop contact or shape contact of the run, as the
+    /// status states it, for the tables that read `failure` (compare,
+    /// sweeps) until they read the run's status: a run that hit its stop or
+    /// an obstacle never counts as ok there either.
+    pub fn limit_failure(&self) -> Option<String> {
+        use super::status::Failure;
+        let stop = self.stops.first().cloned().map(Failure::JointStop);
+        let contact = self.contacts.first().cloned().map(Failure::Contact);
+        stop.or(contact).map(|f| f.to_string())
+    }
+}
+
 /// ‖e‖ beyond which a run is declared diverged (m): no arm here is 10 m long.
 pub const DIVERGED_ERROR: f64 = 10.0;
 

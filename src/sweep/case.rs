@@ -99,7 +99,10 @@ pub fn run_scenario(sc: Result<Scenario, Error>) -> Outcome {
             Outcome::failed(format!("internal error (panic): {msg}").replace(['\n', '\r'], " "))
         }
         Ok(Err(e)) => Outcome::failed(one_line(&e)),
-        Ok(Ok((_, log))) => Outcome::of(&Metrics::of(&log, sc.plant.dt), log.failure.clone()),
+        Ok(Ok((_, log))) => Outcome::of(
+            &Metrics::of(&log, sc.plant.dt),
+            log.failure.clone().or_else(|| log.limit_failure()),
+        ),
     }
 }
 
