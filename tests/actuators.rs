@@ -153,33 +153,35 @@ fn velocity_limit_is_warned_not_enforced() {
     let urdf = dir.join("scara_slow.urdf");
     let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
     std::fs::write(&urdf, text.replacen("velocity=\"8\"", "velocity=\"0.3\"", 1)).unwrap();
-    let mut sc = load("default");
-    sc.plant.urdf = urdf;
-    let (setup, log) = run(sc, PlantKind::Engine, 1.0);
-    let limits = PlantLimits::of(&setup, &log);
-    let first = log
-        .rows
-        .iter()
-        .find(|r| r.qd[1].abs() > 0.3)
-        .expect("the elbow is faster");
-    let max = log.rows.iter().map(|r| r.qd[1].abs()).fold(0.0, f64::max);
-    match limits.velocity_exceeded.as_slice() {
-        [v] => {
-            assert_eq!((v.joint.as_str(), v.t, v.max_speed), ("elbow", first.t, max));
+    for kind in [PlantKind::Engine, PlantKind::Analytic] {
+        let mut sc = load("default");
+        sc.plant.urdf = urdf.clone();
+        let (setup, log) = run(sc, kind, 1.0);
+        let limits = PlantLimits::of(&setup, &log);
+        let first = log
+            .rows
+            .iter()
+            .find(|r| r.qd[1].abs() > 0.3)
+            .expect("the elbow is faster");
+        let max = log.rows.iter().map(|r| r.qd[1].abs()).fold(0.0, f64::max);
+        match limits.velocity_exceeded.as_slice() {
+            [v] => {
+                assert_eq!((v.joint.as_str(), v.t, v.max_speed), ("elbow", first.t, max));
+            }
+            other => panic!("{other:?}"),
         }
-        other => panic!("{other:?}"),
+        assert!(limits.warnings()[0].contains("not enforced"));
+        assert!(max > 0.3 * 1.5, "not enforced: the elbow reaches {max} rad/s");
+        let status = RunStatus::of(&setup, &log);
+        assert!(status.is_ok(), "a warning, not a failure");
+        assert_eq!(status.warnings, limits.velocity_exceeded);
+        assert!(
+            status
+                .text()
+                .starts_with("ok (warning: joint elbow exceeded its URDF velocity limit 0.3"),
+            "{}",
+            status.text()
+        );
     }
-    assert!(limits.warnings()[0].contains("not enforced"));
-    assert!(max > 0.3 * 1.5, "not enforced: the elbow reaches {max} rad/s");
-    let status = RunStatus::of(&setup, &log);
-    assert!(status.is_ok(), "a warning, not a failure");
-    assert_eq!(status.warnings, limits.velocity_exceeded);
-    assert!(
-        status
-            .text()
-            .starts_with("ok (warning: joint elbow exceeded its URDF velocity limit 0.3"),
-        "{}",
-        status.text()
-    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -192,3 +192,36 @@ fn four_joint_robot_has_no_square_task() {
         &["4 joints", "m = n"],
     );
 }
+
+#[test]
+fn negative_dry_friction() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>
+  </joint>"#,
+        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>
+    <dynamics friction="-0.2"/>
+  </joint>"#,
+        1,
+    );
+    assert_mentions(&err(&text), &["joint \"j1\" <dynamics friction>", "-0.2", "fix:"]);
+}
+
+#[test]
+fn non_positive_collision_size() {
+    let dir = std::env::temp_dir().join(format!("tsm-badcoll-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.urdf");
+    let text = arm(
+        "revolute",
+        &format!(r#"{GOOD_INERTIAL}<collision><geometry><box size="0.1 0 0.1"/></geometry></collision>"#),
+        "",
+    );
+    std::fs::write(&path, &text).unwrap();
+    let chain = parse_chain(&text).unwrap();
+    let e = tsm_testbed::model::urdf::load_collisions(&path, &chain).unwrap_err();
+    assert_mentions(
+        &e.to_string(),
+        &["bad.urdf", "link \"l2\" <collision>", "size", "fix:"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
