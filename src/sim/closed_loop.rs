@@ -502,12 +502,19 @@ pub fn run(
         let e_norm = e_true.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
         let (tau_d, forces) = dist.at(t, &state);
-        // Collision geometry (part of the physical-limit checks below):
-        // clearance and contact at the true q, detection only.
-        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
         let d_norm = (&tau_d
             + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
         .norm();
+        // ── The plant's physical limits, checked on the true state ──
+        // Collision geometry: clearance and contacts, detection only (`geometry`).
+        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
+        // Joint stops: every contact is recorded; a plant without stops
+        // (analytic) ends the run at the first crossing, once this instant
+        // is logged (`sim::stops`).
+        let crossed = stops
+            .observe(t, state.q.as_slice())
+            .filter(|_| !plant.has_joint_stops());
+        // ── end of the physical-limit checks ──
         rows.push(LogRow {
             t,
             q: state.q.clone(),
@@ -528,17 +535,10 @@ pub fn run(
             gamma: out.gamma,
             clearance: min_clearance,
         });
-        // ── The plant's physical limits, checked on the true state ──
-        // (Clearance and contact were recorded above, with the row.)
-        // Joint stops: every contact is recorded; a plant without stops
-        // (analytic) ends the run at the first crossing (`sim::stops`).
-        if let Some(joint) = stops.observe(t, state.q.as_slice())
-            && !plant.has_joint_stops()
-        {
+        if let Some(joint) = crossed {
             stops.stop_run_at(&joint);
             break;
         }
-        // ── end of the physical-limit checks ──
         if !out.tau.iter().all(|v| v.is_finite()) {
             failure = Some(match controller.fault() {
                 Some(why) => format!("the controller failed at t = {t:.4} s: {why}"),
