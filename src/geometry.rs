@@ -6,6 +6,11 @@
 //! ([`Scene::check_path`]), and during the run the loop records the minimum
 //! clearance of every pair and each contact ([`ClearanceMonitor`]).
 //!
+//! The link shapes ride on the chain's bodies at the plant's true q, placed
+//! by the model's forward kinematics (the engine's link bodies sit there to
+//! 1e-12, `plant::engine` tests), not as Rapier colliders: the same check then
+//! serves both plants, and no collider can add contact forces to the engine.
+//!
 //! Pairs watched: every link shape against every obstacle, and link shapes
 //! of non-adjacent bodies (bodies k and j with |k − j| ≥ 2; the base is body
 //! 0): adjacent links touch at their joint by design. Shapes of URDF links

@@ -185,3 +185,14 @@ fn velocity_limit_is_warned_not_enforced() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Anti-windup belongs to the finite-time law; asking for it with a baseline
+/// is an error naming the field, not a silent no-op.
+#[test]
+fn anti_windup_with_a_baseline_is_an_error() {
+    let mut sc = load("saturation_anti_windup");
+    sc.controller =
+        tsm_testbed::scenario::ControllerSpec::baseline(tsm_testbed::compare::TUNED_COMPUTED_TORQUE);
+    let e = Setup::new(&sc).err().expect("refused");
+    assert_eq!(e.field, "plant.actuator.anti_windup_time");
+}

@@ -70,6 +70,16 @@ impl Setup {
             ));
         }
         sc.plant.actuator.validate(n)?;
+        if sc.plant.actuator.anti_windup_time.is_some() && sc.controller.kind != ControllerKind::FiniteTime {
+            return Err(Error::new(
+                "plant.actuator.anti_windup_time",
+                format!(
+                    "anti-windup acts on the finite-time law's integrated torque v, but the controller is {}",
+                    sc.controller.kind.name()
+                ),
+                "remove anti_windup_time (the baselines integrate nothing), or use kind = \"finite_time\"",
+            ));
+        }
         let m = plant_model.task_dim();
         if sc.trajectory.dim() != m {
             return Err(Error::new(
