@@ -23,9 +23,10 @@ fn start(q: [f64; 2], qd: [f64; 2]) -> JointState {
 }
 
 /// A torque held against the elbow's upper stop (2.6 rad) for 1 s: the arm
-/// arrives at ≈ 1.6 rad/s, and from then on q2 stays within 1e-6 rad of the
-/// limit (the stop's stated tolerance `AT_STOP`; the bound below is the
-/// one-substep overshoot ω h of an inelastic stop, 1.6 rad/s × 0.25 ms). The
+/// arrives at ≈ 4 rad/s, and from then on q2 stays within 1e-6 rad of the
+/// limit (the stop's stated tolerance `AT_STOP`; measured: 2.1e-12 rad), and
+/// never beyond the one-substep overshoot ω h of an inelastic stop (4 rad/s ×
+/// 0.25 ms = 1e-3 rad). The
 /// same torque on the analytic plant (no stops) drives q2 far past it, so the
 /// stop is what holds the arm.
 #[test]

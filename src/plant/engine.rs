@@ -53,8 +53,9 @@
 //! 1), which at h = 0.25 ms pulls back all but ≈ 1.3·10⁻³ of the penetration
 //! in one substep. So the stop is rigid and perfectly inelastic: an arm
 //! arriving at speed ω overshoots by at most ≈ ω·h (0.75 mrad at 3 rad/s) for
-//! one substep, and a torque held against it keeps q within ≈ q̈·h² of the
-//! limit (the test `held_torque_stays_at_the_stop` measures it). A softer,
+//! one substep, and a torque held against it keeps q at the limit (measured:
+//! within 2.1·10⁻¹² rad under 5 N·m on the SCARA's elbow,
+//! `tests/stops.rs::held_torque_stays_at_the_stop`). A softer,
 //! bouncing stop would need a spring model of the real end stop, which the
 //! URDF does not describe; the plant stays rigid and the loop reports every
 //! contact (`sim::stops`).

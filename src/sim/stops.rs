@@ -13,8 +13,9 @@ use serde::Serialize;
 /// A joint is "at its stop" when q is within this distance of the limit or
 /// beyond it (rad | m). The engine's stop pulls a penetration back to
 /// ≈ 1.3·10⁻³ of itself within a substep, so an arm held against it sits within
-/// ≈ 10⁻⁹ of the limit (measured by `tests/stops.rs`); 10⁻⁶ is far above that
-/// and far below any tracking motion near a stop.
+/// ≈ 10⁻¹² of the limit (measured: 2.1·10⁻¹² rad, the elbow pushed by 5 N·m,
+/// `tests/stops.rs`); 10⁻⁶ is far above that and far below any tracking
+/// motion near a stop.
 pub const AT_STOP: f64 = 1e-6;
 
 /// Which end of the joint's range.
