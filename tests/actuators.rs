@@ -154,24 +154,57 @@ fn velocity_limit_is_warned_not_enforced() {
     let urdf = dir.join("scara_slow.urdf");
     let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
     std::fs::write(&urdf, text.replacen("velocity=\"8\"", "velocity=\"0.3\"", 1)).unwrap();
-    let mut sc = load("default");
-    sc.plant.urdf = urdf;
-    let (setup, log) = run(sc, PlantKind::Engine, 1.0);
-    let limits = PlantLimits::of(&setup, &log);
-    let first = log
-        .rows
-        .iter()
-        .find(|r| r.qd[1].abs() > 0.3)
-        .expect("the elbow is faster");
-    let max = log.rows.iter().map(|r| r.qd[1].abs()).fold(0.0, f64::max);
-    match limits.velocity_exceeded.as_slice() {
-        [v] => {
-            assert_eq!((v.joint.as_str(), v.t, v.max_speed), ("elbow", first.t, max));
+    for kind in [PlantKind::Engine, PlantKind::Analytic] {
+        let mut sc = load("default");
+        sc.plant.urdf = urdf.clone();
+        let (setup, log) = run(sc, kind, 1.0);
+        let limits = PlantLimits::of(&setup, &log);
+        let first = log
+            .rows
+            .iter()
+            .find(|r| r.qd[1].abs() > 0.3)
+            .expect("the elbow is faster");
+        let max = log.rows.iter().map(|r| r.qd[1].abs()).fold(0.0, f64::max);
+        match limits.velocity_exceeded.as_slice() {
+            [v] => {
+                assert_eq!((v.joint.as_str(), v.t, v.max_speed), ("elbow", first.t, max));
+            }
+            other => panic!("{other:?}"),
         }
-        other => panic!("{other:?}"),
+        assert!(limits.warnings()[0].contains("not enforced"));
+        assert!(max > 0.3 * 1.5, "not enforced: the elbow reaches {max} rad/s");
+        let status = RunStatus::of(&setup, &log);
+        assert!(status.is_ok(), "a warning, not a failure");
+        // The warning reaches summary.json and the terminal table.
+        let dir = std::env::temp_dir().join(format!("tsm-velocity-{}-{kind:?}", std::process::id()));
+        let (_, table) = tsm_testbed::report::run_report::write_recorded(&dir, &setup, &log, false).unwrap();
+        assert!(
+            table.contains("WARNING: joint elbow exceeded its URDF velocity limit 0.3"),
+            "{table}"
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        assert!(
+            summary["warnings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|w| w.as_str().unwrap().contains("exceeded its URDF velocity limit")),
+            "{summary}"
+        );
+        assert_eq!(summary["status"], "ok");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
-    assert!(limits.warnings()[0].contains("not enforced"));
-    assert!(max > 0.3 * 1.5, "not enforced: the elbow reaches {max} rad/s");
-    assert!(RunStatus::of(&setup, &log).is_ok());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Anti-windup belongs to the finite-time law; asking for it with a baseline
+/// is an error naming the field, not a silent no-op.
+#[test]
+fn anti_windup_with_a_baseline_is_an_error() {
+    let mut sc = load("saturation_anti_windup");
+    sc.controller =
+        tsm_testbed::scenario::ControllerSpec::baseline(tsm_testbed::compare::TUNED_COMPUTED_TORQUE);
+    let e = Setup::new(&sc).err().expect("refused");
+    assert_eq!(e.field, "plant.actuator.anti_windup_time");
 }

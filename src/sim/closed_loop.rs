@@ -72,6 +72,17 @@ impl Setup {
             ));
         }
         sc.plant.actuator.validate(n)?;
+        if sc.plant.actuator.anti_windup_time.is_some() && sc.controller.kind() != ControllerKind::FiniteTime
+        {
+            return Err(Error::new(
+                "plant.actuator.anti_windup_time",
+                format!(
+                    "anti-windup acts on the finite-time law's integrated torque v, but the controller is {}",
+                    sc.controller.kind().name()
+                ),
+                "remove anti_windup_time (the baselines integrate nothing), or use kind = \"finite_time\"",
+            ));
+        }
         let m = plant_model.task_dim();
         if sc.trajectory.dim() != m {
             return Err(Error::new(
@@ -625,6 +636,19 @@ impl Run {
     }
 }
 
+impl RunLog {
+    /// The first joint-stop contact or shape contact of the run, as the
+    /// status states it, for the tables that read `failure` (compare,
+    /// sweeps) until they read the run's status: a run that hit its stop or
+    /// an obstacle never counts as ok there either.
+    pub fn limit_failure(&self) -> Option<String> {
+        use super::status::Failure;
+        let stop = self.stops.first().cloned().map(Failure::JointStop);
+        let contact = self.contacts.first().cloned().map(Failure::Contact);
+        stop.or(contact).map(|f| f.to_string())
+    }
+}
+
 /// ‖e‖ beyond which a run is declared diverged (m): no arm here is 10 m long.
 pub const DIVERGED_ERROR: f64 = 10.0;
 
@@ -683,12 +707,19 @@ pub fn run(
         let e_norm = e_true.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
         let (tau_d, forces) = dist.at(t, &state);
-        // Collision geometry (part of the physical-limit checks below):
-        // clearance and contact at the true q, detection only.
-        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
         let d_norm = (&tau_d
             + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
         .norm();
+        // ── The plant's physical limits, checked on the true state ──
+        // Collision geometry: clearance and contacts, detection only (`geometry`).
+        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
+        // Joint stops: every contact is recorded; a plant without stops
+        // (analytic) ends the run at the first crossing, once this instant
+        // is logged (`sim::stops`).
+        let crossed = stops
+            .observe(t, state.q.as_slice())
+            .filter(|_| !plant.has_joint_stops());
+        // ── end of the physical-limit checks ──
         let row = LogRow {
             t,
             q: state.q.clone(),
@@ -712,17 +743,10 @@ pub fn run(
         monitor.push(&row);
         sink.row(&row)?;
         rows += 1;
-        // ── The plant's physical limits, checked on the true state ──
-        // (Clearance and contact were recorded above, with the row.)
-        // Joint stops: every contact is recorded; a plant without stops
-        // (analytic) ends the run at the first crossing (`sim::stops`).
-        if let Some(joint) = stops.observe(t, state.q.as_slice())
-            && !plant.has_joint_stops()
-        {
+        if let Some(joint) = crossed {
             stops.stop_run_at(&joint);
             break;
         }
-        // ── end of the physical-limit checks ──
         if !out.tau.iter().all(|v| v.is_finite()) {
             stop = Some(Failure::Diverged {
                 t,

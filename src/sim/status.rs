@@ -282,7 +282,7 @@ impl RunStatus {
     /// "ok", or "failed: …" with every failure, for the terminal.
     pub fn text(&self) -> String {
         if self.is_ok() {
-            "ok".into()
+            "ok".to_string()
         } else {
             format!("failed: {}", self.reason())
         }
