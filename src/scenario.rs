@@ -416,6 +416,13 @@ pub struct BoundsSpec {
     pub c6: Option<f64>,
 }
 
+/// Largest `bounds.margin` (rad | m): more than any joint's travel.
+pub const MAX_MARGIN: f64 = 100.0;
+/// Most bound-estimate samples accepted.
+pub const MAX_BOUND_SAMPLES: usize = 100_000;
+/// Largest |value| of an explicit bound region (rad | m).
+pub const MAX_REGION: f64 = 1e3;
+
 fn default_safety() -> f64 {
     1.4
 }
@@ -575,8 +582,37 @@ impl Scenario {
                 "use samples ≥ 10",
             ));
         }
-        if !(b.margin.is_finite() && b.margin >= 0.0) {
-            return Err(Error::new("bounds.margin", "must be ≥ 0", "e.g. margin = 0.1"));
+        // Each sample costs nested dual-number dynamics; 9e18 of them would
+        // exhaust memory before the first step.
+        if b.samples > MAX_BOUND_SAMPLES {
+            return Err(Error::new(
+                "bounds.samples",
+                format!("{} samples are more than {MAX_BOUND_SAMPLES}", b.samples),
+                "use e.g. samples = 400 (the estimate's cost grows linearly with them)",
+            ));
+        }
+        // A margin beyond any joint's travel is no region (and 1e308 overflows
+        // the box's width to inf, so its samples are NaN).
+        if !(b.margin.is_finite() && (0.0..=MAX_MARGIN).contains(&b.margin)) {
+            return Err(Error::new(
+                "bounds.margin",
+                format!("{} is not in [0, {MAX_MARGIN}] (rad | m)", b.margin),
+                "e.g. margin = 0.1",
+            ));
+        }
+        for (name, v) in [
+            ("bounds.region_lower", &b.region_lower),
+            ("bounds.region_upper", &b.region_upper),
+        ] {
+            if let Some(v) = v
+                && v.iter().any(|x| !(x.is_finite() && x.abs() <= MAX_REGION))
+            {
+                return Err(Error::new(
+                    name,
+                    format!("{v:?} holds a value that is not a finite number within ±{MAX_REGION} (rad | m)"),
+                    "give the joint box in rad (revolute) and m (prismatic), e.g. region_lower = [-0.5, 0.8]",
+                ));
+            }
         }
         if let Some(r) = b.rho
             && !(r.is_finite() && (0.0..1.0).contains(&r))

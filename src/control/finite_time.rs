@@ -78,6 +78,8 @@ pub struct FiniteTimeController {
     w_integral: DVector<f64>,
     /// ë(0) (m/s²).
     edd0: Option<DVector<f64>>,
+    /// Why the law could not produce a torque, once it could not.
+    fault: Option<String>,
 }
 
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
@@ -124,6 +126,7 @@ impl FiniteTimeController {
             v: DVector::zeros(n),
             w_integral: DVector::zeros(m),
             edd0: None,
+            fault: None,
         }
     }
 
@@ -154,15 +157,34 @@ impl FiniteTimeController {
             + b.c3 * b.lambda_max * alpha1
     }
 
-    /// M̂ at q (m × m).
+    /// M̂ at q (m × m); NaN where it does not exist (see [`Self::try_m_hat`]).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> DMatrix<f64> {
         let m = self.model.task_dim();
+        self.try_m_hat(q, j)
+            .unwrap_or_else(|_| DMatrix::from_element(m, m, f64::NAN))
+    }
+
+    /// M̂ at q (m × m), or why it does not exist: the damped task inertia
+    /// needs M(q) and J M⁻¹ Jᵀ + ε_d I positive definite, which fails at a
+    /// singular J with ε_d = 0, or at a measured q where the model's M is not
+    /// finite (a diverging or absurdly noisy measurement).
+    pub fn try_m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
+        let m = self.model.task_dim();
         match self.config.m_hat {
-            MHatChoice::ScaledIdentity => DMatrix::identity(m, m) * self.bounds.mu,
+            MHatChoice::ScaledIdentity => Ok(DMatrix::identity(m, m) * self.bounds.mu),
             MHatChoice::DampedTaskInertia { eps_d } => {
-                let minv = self.model.mass_matrix(q).cholesky().expect("M > 0").inverse();
+                let minv = self
+                    .model
+                    .mass_matrix(q)
+                    .cholesky()
+                    .ok_or_else(|| format!("the model's M is not positive definite at q = {q:?}"))?
+                    .inverse();
                 let a = j * minv * j.transpose() + DMatrix::identity(m, m) * eps_d;
-                a.cholesky().expect("J M⁻¹ Jᵀ + ε I > 0").inverse()
+                Ok(a.cholesky()
+                    .ok_or_else(|| {
+                        format!("J M⁻¹ Jᵀ + ε_d I (ε_d = {eps_d}) is not positive definite at q = {q:?}: M̂ does not exist")
+                    })?
+                    .inverse())
             }
         }
     }
@@ -210,7 +232,12 @@ impl Controller for FiniteTimeController {
         }
         // Eq. (8): v̇ = Jᵀ M̂ u + F̂; the torque held over the period is the mean
         // of the linear ramp v(t) + (τ − t) v̇ over [t, t + h].
-        let v_dot = j.transpose() * self.m_hat(q, &j) * u + f_hat;
+        let m_hat = self.try_m_hat(q, &j).unwrap_or_else(|why| {
+            // The loop stops at the non-finite torque and reports why.
+            self.fault.get_or_insert(why);
+            DMatrix::from_element(j.nrows(), j.nrows(), f64::NAN)
+        });
+        let v_dot = j.transpose() * m_hat * u + f_hat;
         let tau = &self.v + &v_dot * (0.5 * h);
         self.v += v_dot * h;
         self.w_integral += w * h;
@@ -221,6 +248,10 @@ impl Controller for FiniteTimeController {
             e: err.e,
             p,
         }
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.fault.clone()
     }
 
     fn describe(&self) -> Vec<(String, String)> {

@@ -184,6 +184,9 @@ fn one() -> f64 {
     1.0
 }
 
+/// Largest factor (and inverse of the least) a [`ParameterScales`] field may take.
+pub const MAX_SCALE: f64 = 1e6;
+
 impl Default for ParameterScales {
     fn default() -> Self {
         ParameterScales {
@@ -200,7 +203,10 @@ impl ParameterScales {
         *self == ParameterScales::default()
     }
 
-    /// Each factor must be a positive finite number.
+    /// Each factor must be a positive number within [`MAX_SCALE`]⁻¹ … [`MAX_SCALE`]:
+    /// beyond that the scaled model's mass matrix under- or overflows (a scale
+    /// of 5e-324 makes M = 0, one of 1e308 makes it infinite) and is no
+    /// model of the robot at all.
     pub fn validate(&self, section: &str) -> crate::error::Result<()> {
         for (name, v) in [
             ("mass", self.mass),
@@ -208,10 +214,10 @@ impl ParameterScales {
             ("com", self.com),
             ("length", self.length),
         ] {
-            if !(v.is_finite() && v > 0.0) {
+            if !(v.is_finite() && (1.0 / MAX_SCALE..=MAX_SCALE).contains(&v)) {
                 return Err(crate::error::Error::new(
                     format!("{section}.{name}"),
-                    format!("scale factor {v} is not a positive number"),
+                    format!("scale factor {v} is not a positive number in [1e-6, 1e6]"),
                     "use a factor > 0 (1 = as in the URDF; 1.3 = 30 % more)",
                 ));
             }

@@ -38,6 +38,9 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
     build_chain(&robot)
 }
 
+/// Largest joint or inertial origin offset accepted (m).
+pub const MAX_OFFSET: f64 = 100.0;
+
 fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;
@@ -46,6 +49,16 @@ fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
             format!("{what} <origin>"),
             "xyz/rpy contain a non-finite number",
             "write finite numbers in xyz and rpy",
+        ));
+    }
+    // A finite but absurd offset (say 1e300 m) overflows the kinematics to
+    // inf/NaN and the mass matrix with it; no arm is this large.
+    let far = x.abs().max(y.abs()).max(z.abs());
+    if far > MAX_OFFSET {
+        return Err(Error::new(
+            format!("{what} <origin>"),
+            format!("xyz has a component of {far:.3e} m, more than {MAX_OFFSET} m from the parent frame"),
+            "give the offset in metres (a robot's frames are within a few metres of each other)",
         ));
     }
     // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
