@@ -61,9 +61,20 @@ pub const TUNED_SLIDING_MODE: BaselineGains = BaselineGains::SlidingMode {
     k: 2.0,
     phi: 0.002,
 };
+pub const TUNED_PID_COMPUTED_TORQUE: BaselineGains = BaselineGains::PidComputedTorque {
+    kp: 48.0,
+    kd: 12.0,
+    ki: 64.0,
+    i_max: 0.5,
+};
+pub const TUNED_SUPER_TWISTING: BaselineGains = BaselineGains::SuperTwisting {
+    lambda: 5.0,
+    k1: 1.5,
+    k2: 1.1,
+};
 
 /// The preset names `--controllers` accepts.
-pub const PRESET_NAMES: [&str; 7] = [
+pub const PRESET_NAMES: [&str; 9] = [
     "scenario",
     "default",
     "paper",
@@ -71,6 +82,8 @@ pub const PRESET_NAMES: [&str; 7] = [
     "computed_torque",
     "transpose_pd",
     "sliding_mode",
+    "pid_computed_torque",
+    "super_twisting",
 ];
 
 /// The preset called `name`; `scenario` is the scenario's own `[controller]`.
@@ -109,6 +122,14 @@ pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
         "sliding_mode" => (
             "boundary-layer sliding mode (inverse J), tuned gains".to_string(),
             ControllerSpec::baseline(TUNED_SLIDING_MODE),
+        ),
+        "pid_computed_torque" => (
+            "task-space PID computed torque with anti-windup (inverse J), tuned gains".to_string(),
+            ControllerSpec::baseline(TUNED_PID_COMPUTED_TORQUE),
+        ),
+        "super_twisting" => (
+            "super-twisting second-order sliding mode (inverse J), tuned gains".to_string(),
+            ControllerSpec::baseline(TUNED_SUPER_TWISTING),
         ),
         other => {
             return Err(Error::new(
@@ -266,6 +287,28 @@ pub fn grid(kind: ControllerKind) -> Vec<BaselineGains> {
             }
             g
         }
+        // Error polynomial (s + ω)³ (K_d = 3ω, K_p = 3ω², K_i = ω³), and three
+        // anti-windup limits of the integral's share of the acceleration.
+        ControllerKind::PidComputedTorque => {
+            let mut g = Vec::new();
+            for w in [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 14.0, 20.0] {
+                for i_max in [0.5, 2.0, 5.0] {
+                    g.push(BaselineGains::pid_triple_pole(w, i_max));
+                }
+            }
+            g
+        }
+        // Levant's gains k1 = 1.5 √L, k2 = 1.1 L over a range of the
+        // perturbation-rate bound L (m/s³).
+        ControllerKind::SuperTwisting => {
+            let mut g = Vec::new();
+            for lambda in [2.0, 3.0, 5.0, 10.0] {
+                for l in [0.3, 1.0, 3.0, 5.0, 10.0, 20.0, 30.0, 100.0] {
+                    g.push(BaselineGains::super_twisting_levant(lambda, l));
+                }
+            }
+            g
+        }
     }
 }
 
@@ -345,6 +388,12 @@ pub fn gains_text(g: &BaselineGains) -> String {
         BaselineGains::TransposePd { kp, kd } => format!("kp = {kp} N/m, kd = {kd} N·s/m"),
         BaselineGains::SlidingMode { lambda, k, phi } => {
             format!("Λ = {lambda} 1/s, K = {k} m/s², φ = {phi} m/s")
+        }
+        BaselineGains::PidComputedTorque { kp, kd, ki, i_max } => {
+            format!("kp = {kp} 1/s², kd = {kd} 1/s, ki = {ki} 1/s³, a_I = {i_max} m/s²")
+        }
+        BaselineGains::SuperTwisting { lambda, k1, k2 } => {
+            format!("Λ = {lambda} 1/s, k1 = {k1:.4} m^½/s^(3/2), k2 = {k2:.4} m/s³")
         }
     }
 }

@@ -136,7 +136,7 @@ enum Command {
         #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         free_motion: bool,
         /// Closed loop: run these controller presets on the same scenario, side by side
-        /// (scenario, default, paper, alpha1, computed_torque, transpose_pd, sliding_mode);
+        /// (scenario, default, paper, alpha1, computed_torque, transpose_pd, sliding_mode, pid_computed_torque, super_twisting);
         /// writes OUT/<preset>/ for each and OUT/comparison.md, comparison.csv, plots.
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,

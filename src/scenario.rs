@@ -119,6 +119,11 @@ pub enum ControllerKind {
     TransposePd,
     /// Boundary-layer sliding mode, inverse J (`lambda` 1/s, `k` m/s², `phi` m/s).
     SlidingMode,
+    /// Task-space PID computed torque with anti-windup, inverse J (`kp` 1/s²,
+    /// `kd` 1/s, `ki` 1/s³, `i_max` m/s²).
+    PidComputedTorque,
+    /// Super-twisting sliding mode, inverse J (`lambda` 1/s, `k1` m^½/s^(3/2), `k2` m/s³).
+    SuperTwisting,
 }
 
 impl ControllerKind {
@@ -129,6 +134,8 @@ impl ControllerKind {
             ControllerKind::ComputedTorque => "computed_torque",
             ControllerKind::TransposePd => "transpose_pd",
             ControllerKind::SlidingMode => "sliding_mode",
+            ControllerKind::PidComputedTorque => "pid_computed_torque",
+            ControllerKind::SuperTwisting => "super_twisting",
         }
     }
 
@@ -154,6 +161,8 @@ impl ControllerKind {
             ),
             ControllerKind::ComputedTorque | ControllerKind::TransposePd => (&["kp", "kd"], 2),
             ControllerKind::SlidingMode => (&["lambda", "k", "phi"], 3),
+            ControllerKind::PidComputedTorque => (&["kp", "kd", "ki", "i_max"], 4),
+            ControllerKind::SuperTwisting => (&["lambda", "k1", "k2"], 3),
         }
     }
 }
@@ -163,10 +172,12 @@ impl ControllerKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// `finite_time` (the paper's law, default), `computed_torque`, `transpose_pd`, `sliding_mode`.
+    /// `finite_time` (the paper's law, default), `computed_torque`, `transpose_pd`, `sliding_mode`,
+    /// `pid_computed_torque`, `super_twisting`.
     #[serde(default)]
     pub kind: ControllerKind,
     /// Triple pole p (1/s) of s³ + k3 s² + k2 s + k1 (k3 = 3p, k2 = 3p², k1 = p³), unless k1..k3 given.
+    /// (`super_twisting` reads `k1` (m^½/s^(3/2)) and `k2` (m/s³) as its own gains.)
     #[serde(default)]
     pub poles: Option<f64>,
     #[serde(default)]
@@ -211,6 +222,12 @@ pub struct ControllerSpec {
     /// Sliding mode: boundary layer φ of sat(s/φ) (m/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi: Option<f64>,
+    /// PID computed torque: K_i (1/s³).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ki: Option<f64>,
+    /// PID computed torque: anti-windup limit of |K_i ∫e| per axis (m/s²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_max: Option<f64>,
 }
 
 impl ControllerSpec {
@@ -274,6 +291,17 @@ impl ControllerSpec {
                 k: need("k", self.k, "m/s²")?,
                 phi: need("phi", self.phi, "m/s")?,
             }),
+            ControllerKind::PidComputedTorque => Some(BaselineGains::PidComputedTorque {
+                kp: need("kp", self.kp, "1/s²")?,
+                kd: need("kd", self.kd, "1/s")?,
+                ki: need("ki", self.ki, "1/s³")?,
+                i_max: need("i_max", self.i_max, "m/s²")?,
+            }),
+            ControllerKind::SuperTwisting => Some(BaselineGains::SuperTwisting {
+                lambda: need("lambda", self.lambda, "1/s")?,
+                k1: need("k1", self.k1, "m^½/s^(3/2)")?,
+                k2: need("k2", self.k2, "m/s³")?,
+            }),
         })
     }
 
@@ -292,6 +320,14 @@ impl ControllerSpec {
             BaselineGains::SlidingMode { lambda, k, phi } => {
                 spec.kind = ControllerKind::SlidingMode;
                 (spec.lambda, spec.k, spec.phi) = (Some(lambda), Some(k), Some(phi));
+            }
+            BaselineGains::PidComputedTorque { kp, kd, ki, i_max } => {
+                spec.kind = ControllerKind::PidComputedTorque;
+                (spec.kp, spec.kd, spec.ki, spec.i_max) = (Some(kp), Some(kd), Some(ki), Some(i_max));
+            }
+            BaselineGains::SuperTwisting { lambda, k1, k2 } => {
+                spec.kind = ControllerKind::SuperTwisting;
+                (spec.lambda, spec.k1, spec.k2) = (Some(lambda), Some(k1), Some(k2));
             }
         }
         spec
@@ -313,6 +349,8 @@ impl ControllerSpec {
             ("lambda", self.lambda.is_some()),
             ("k", self.k.is_some()),
             ("phi", self.phi.is_some()),
+            ("ki", self.ki.is_some()),
+            ("i_max", self.i_max.is_some()),
         ];
         if let Some((name, _)) = given.iter().find(|(name, set)| *set && !own.contains(name)) {
             return Err(foreign_key(self.kind, name));
@@ -342,7 +380,7 @@ pub fn check_controller_keys(table: &toml::Table) -> Result<()> {
             Error::new(
                 "controller.kind",
                 format!("unknown controller {v}"),
-                "use kind = \"finite_time\", \"computed_torque\", \"transpose_pd\" or \"sliding_mode\"",
+                "use kind = \"finite_time\", \"computed_torque\", \"transpose_pd\", \"sliding_mode\", \"pid_computed_torque\" or \"super_twisting\"",
             )
         })?,
     };

@@ -438,3 +438,257 @@ fn finite_time_presets_equal_their_scenario_files() {
         assert_eq!(preset.spec, load(name).controller, "preset {name}");
     }
 }
+
+/// PID computed torque with a perfect model: at the second call, after one
+/// period h at error e0, the plant obeys ë + K_d ė + K_p e + K_i z = 0 with
+/// z = h e0 (left Riemann sum; the anti-windup limit far away), at every state.
+#[test]
+fn pid_computed_torque_with_a_perfect_model_gives_the_integral_error_dynamics() {
+    let (kp, kd, ki, h) = (300.0, 30.0, 1000.0, 1e-3);
+    for ((m0, r0), (m, r)) in cases().into_iter().zip(cases().into_iter().skip(1)) {
+        let gains = BaselineGains::PidComputedTorque {
+            kp,
+            kd,
+            ki,
+            i_max: 1e6,
+        };
+        let mut c = BaselineController::new(scara(), gains);
+        let first = c.update(0.0, &m0, &r0);
+        let z = Vector2::new(first.e[0], first.e[1]) * h;
+        let out = c.update(h, &m, &r);
+        let (e, ed, edd) = scara::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let residual = edd + ed * kd + e * kp + z * ki;
+        let scale = (e * kp).norm() + (ed * kd).norm() + (z * ki).norm() + 1.0;
+        assert!(
+            residual.norm() < 1e-10 * scale,
+            "residual {residual} at q = {}",
+            m.q
+        );
+    }
+}
+
+/// The anti-windup clamp: held at a constant error, the integral's share of
+/// the commanded acceleration grows as K_i e t, then stops at ±a_I per axis,
+/// so the torque moves by exactly −M J⁻¹ a_I sign(e) (closed-form M and J)
+/// however long the error lasts.
+#[test]
+fn pid_anti_windup_stops_the_integral_at_its_limit() {
+    let (kp, kd, ki, i_max) = (36.0, 12.0, 64.0, 0.5);
+    let (m, r) = cases().remove(3);
+    let mut c = BaselineController::new(scara(), BaselineGains::PidComputedTorque { kp, kd, ki, i_max });
+    let tau0 = c.update(0.0, &m, &r).tau;
+    let q = m.q.as_slice();
+    let (mass, j) = (scara::mass(q), scara::jacobian(q));
+    let to_torque = |a: Vector2<f64>| mass * j.try_inverse().unwrap() * a;
+    let e = c.update(0.0, &m, &r).e; // the same measurement: the same error
+    let e = Vector2::new(e[0], e[1]);
+    // A short hold, inside the limit: Δτ = −M J⁻¹ K_i e t.
+    let t = 1e-3;
+    let mut c2 = BaselineController::new(scara(), BaselineGains::PidComputedTorque { kp, kd, ki, i_max });
+    c2.update(0.0, &m, &r);
+    let d_short = c2.update(t, &m, &r).tau - &tau0;
+    let exact_short = to_torque(-e * ki * t);
+    assert!((Vector2::new(d_short[0], d_short[1]) - exact_short).norm() < 1e-9 * exact_short.norm());
+    // After a long hold (and again later): clamped.
+    let exact_long = to_torque(-e.map(f64::signum) * i_max);
+    for t in [100.0, 1000.0] {
+        let d = c.update(t, &m, &r).tau - &tau0;
+        assert!(
+            (Vector2::new(d[0], d[1]) - exact_long).norm() < 1e-9 * exact_long.norm(),
+            "Δτ = {d} at t = {t}, clamp gives {exact_long}"
+        );
+    }
+}
+
+/// The default scenario on the analytic plant, perfect model, no
+/// disturbance, `duration` s, with `spec` as its controller.
+fn perfect_model_run(spec: ControllerSpec, duration: f64, extra: &str) -> Run {
+    let text = format!(
+        r#"
+name = "perfect"
+duration = {duration}
+[plant]
+urdf = "robots/scara.urdf"
+kind = "analytic"
+{extra}
+[initial]
+task_offset = [0.03, -0.02]
+q_seed = [0.0, 1.5]
+[controller]
+kind = "computed_torque"
+kp = 1
+kd = 1
+"#
+    );
+    let sc = Scenario::parse(&text).unwrap();
+    let run = compare::run_spec(&sc, &spec, PlantKind::Analytic).unwrap();
+    assert!(run.failure().is_none(), "{:?}", run.failure());
+    run
+}
+
+const CIRCLE: &str = r#"[trajectory]
+kind = "circle"
+center = [0.35, 0.25]
+radius = 0.1
+period = 4.0"#;
+
+/// In closed loop (analytic plant, perfect model, no disturbance) the PID
+/// with the error polynomial (s + ω)³ follows the closed form: with
+/// z(0) = 0, e(0) = e0, ė(0) = ė0 = −ṗ_d(0), e(t) = (e0 + (ė0 + ω e0) t −
+/// ω (ė0 + 2ω e0) t²/2) e^(−ωt). As for computed torque, the 1 ms hold is a
+/// delay of h/2 (ω h/2 = 0.5 %): within 1 % of e0.
+#[test]
+fn pid_closed_loop_follows_the_cubic_solution() {
+    let w = 10.0;
+    let spec = ControllerSpec::baseline(BaselineGains::pid_triple_pole(w, 1e6));
+    let run = perfect_model_run(spec, 1.0, CIRCLE);
+    let e0 = &run.log.rows[0].e;
+    let ed0 = -run.setup.scenario.trajectory.at(0.0).v;
+    let mut worst: f64 = 0.0;
+    for row in &run.log.rows {
+        let t = row.t;
+        let exact = (e0 + (&ed0 + e0 * w) * t - (&ed0 + e0 * (2.0 * w)) * (w * t * t / 2.0)) * (-w * t).exp();
+        worst = worst.max((&row.e - exact).norm());
+    }
+    assert!(
+        worst < 0.01 * e0.norm(),
+        "max deviation {worst:e} m from the cubic solution"
+    );
+}
+
+/// A constant 0.5 N force on the tool, holding a point: computed torque
+/// keeps the closed-form offset e_ss = J M⁻¹ Jᵀ F / K_p (task-space
+/// acceleration of the force over the stiffness; closed-form M, J at the
+/// final q), within 2 %; the PID's integral removes it — its final error is
+/// below 1e-3 of that offset.
+#[test]
+fn integral_action_removes_a_constant_force_offset() {
+    let hold = r#"[trajectory]
+kind = "hold"
+point = [0.45, 0.3]
+[[disturbances]]
+kind = "constant_force"
+force = [0.5, -0.3, 0.0]
+bound_scale = 1.0"#;
+    let w = 10.0;
+    let ct = perfect_model_run(
+        ControllerSpec::baseline(BaselineGains::ComputedTorque {
+            kp: w * w,
+            kd: 2.0 * w,
+        }),
+        2.5,
+        hold,
+    );
+    let last = ct.log.rows.last().unwrap();
+    let q = last.q.as_slice();
+    let (mass, j) = (scara::mass(q), scara::jacobian(q));
+    let f = Vector2::new(0.5, -0.3);
+    let e_ss = j * mass.try_inverse().unwrap() * j.transpose() * f / (w * w);
+    let e_ct = Vector2::new(last.e[0], last.e[1]);
+    assert!(
+        (e_ct - e_ss).norm() < 0.02 * e_ss.norm(),
+        "CT offset {e_ct} vs closed form {e_ss}"
+    );
+    let pid = perfect_model_run(
+        ControllerSpec::baseline(BaselineGains::pid_triple_pole(w, 5.0)),
+        2.5,
+        hold,
+    );
+    let e_pid = pid.log.rows.last().unwrap().e.norm();
+    assert!(
+        e_pid < 1e-3 * e_ss.norm(),
+        "PID final error {e_pid:e} vs offset {:e}",
+        e_ss.norm()
+    );
+}
+
+/// Super-twisting with a perfect model, first call (ν = 0): σ̇ = ë + Λ ė =
+/// −k1 sig(σ)^½ with σ = ė + Λ e, element-wise, at every state.
+#[test]
+fn super_twisting_with_a_perfect_model_gives_its_sliding_dynamics() {
+    let (lambda, k1, k2) = (5.0, 3.0, 4.0);
+    for (m, r) in cases() {
+        let mut c = BaselineController::new(scara(), BaselineGains::SuperTwisting { lambda, k1, k2 });
+        let out = c.update(0.0, &m, &r);
+        let (e, ed, edd) = scara::errors(m.q.as_slice(), m.qd.as_slice(), &out.tau, &r);
+        let sigma = ed + e * lambda;
+        let sigma_dot = edd + ed * lambda;
+        let expect = -sigma.map(|x| k1 * x.abs().sqrt() * x.signum());
+        assert!(
+            (sigma_dot - expect).norm() < 1e-9 * (expect.norm() + 1.0),
+            "σ̇ {sigma_dot} vs {expect}"
+        );
+        assert!((Vector2::new(out.s[0], out.s[1]) - sigma).norm() < 1e-12);
+    }
+}
+
+/// Under the same constant force, super-twisting (Levant's gains for
+/// L = 10 m/s³) rejects it without an offset, like a discontinuous sliding
+/// mode with the same switching level (K = k2, φ → 0: sign(s)), but with a
+/// continuous control: its torque moves per step after 1 s by less than a
+/// tenth of the discontinuous law's, whose switching costs ≈ 2K‖M J⁻¹‖ per
+/// step (measured: 0.022 against 30 N·m). Its sliding band in discrete time
+/// is O(h²) against the sign law's O(h), so its floor is below a tenth of
+/// the sign law's (measured 2.9e-6 against 2.1e-4 m) and below 1 % of the
+/// offset computed torque (ω = 10) keeps under that force.
+#[test]
+fn super_twisting_rejects_a_constant_force_with_a_continuous_control() {
+    let hold = r#"[trajectory]
+kind = "hold"
+point = [0.45, 0.3]
+[[disturbances]]
+kind = "constant_force"
+force = [0.5, -0.3, 0.0]
+bound_scale = 1.0"#;
+    let st_gains = BaselineGains::super_twisting_levant(5.0, 10.0);
+    let BaselineGains::SuperTwisting { k2, .. } = st_gains else {
+        unreachable!()
+    };
+    let st = perfect_model_run(ControllerSpec::baseline(st_gains), 2.5, hold);
+    let sign = perfect_model_run(
+        ControllerSpec::baseline(BaselineGains::SlidingMode {
+            lambda: 5.0,
+            k: k2,
+            phi: 1e-9,
+        }),
+        2.5,
+        hold,
+    );
+    let max_step = |run: &Run| {
+        run.log
+            .rows
+            .windows(2)
+            .filter(|w| w[0].t >= 1.0)
+            .map(|w| (&w[1].tau - &w[0].tau).amax())
+            .fold(0.0, f64::max)
+    };
+    let (st_step, sign_step) = (max_step(&st), max_step(&sign));
+    assert!(
+        st_step < 0.1 * sign_step,
+        "super-twisting steps {st_step:e} vs sign {sign_step:e} N·m"
+    );
+    let floor = |run: &Run| {
+        run.log
+            .rows
+            .iter()
+            .filter(|r| r.t >= 2.0)
+            .map(|r| r.e.norm())
+            .fold(0.0, f64::max)
+    };
+    let last = st.log.rows.last().unwrap();
+    let q = last.q.as_slice();
+    let (mass, j) = (scara::mass(q), scara::jacobian(q));
+    let offset_ct =
+        (j * mass.try_inverse().unwrap() * j.transpose() * Vector2::new(0.5, -0.3) / 100.0).norm();
+    assert!(
+        floor(&st) < 0.01 * offset_ct,
+        "super-twisting floor {:e} vs CT offset {offset_ct:e}",
+        floor(&st)
+    );
+    assert!(
+        floor(&st) < 0.1 * floor(&sign),
+        "super-twisting floor {:e} vs sign {:e}",
+        floor(&st),
+        floor(&sign)
+    );
+}

@@ -6,12 +6,30 @@
 //!   transpose PD      v = Jᵀ (−K_p e − K_d ė) + ĥ                        (no inverse)
 //!   sliding mode      s = ė + Λ e                                       (inverse J)
 //!                     v = M̂ J⁻¹ (p̈_d − Λ ė − J̇ q̇ − K sat(s/φ)) + ĥ
+//!   PID computed      z = ∫ e dt, clamped to |K_i z_i| ≤ a_I               (inverse J)
+//!     torque          v = M̂ J⁻¹ (p̈_d − K_d ė − K_p e − K_i z − J̇ q̇) + ĥ
+//!   super-twisting    σ = ė + Λ e,  ν̇ = −k2 sign(σ)                        (inverse J)
+//!                     v = M̂ J⁻¹ (p̈_d − Λ ė − k1 sig(σ)^½ + ν − J̇ q̇) + ĥ
 //! ```
 //!
 //! M̂ = M_model(q), ĥ = h_model(q, q̇) = H + G of the controller's model; e, ė
 //! from [`TaskError::measure`] (eq. 2). With a perfect model, computed torque
 //! gives ë + K_d ė + K_p e = 0 and sliding mode ṡ = −K sat(s/φ) (element-wise
 //! sat(x) = clamp(x, −1, 1)); the transpose PD is a task-space spring–damper.
+//!
+//! The two laws with memory are the fair competitors of issue 12: PID
+//! computed torque is the industrial default, whose integral removes the
+//! offset a constant unknown force leaves (with a perfect model
+//! ë + K_d ė + K_p e + K_i z = 0, ż = e); its anti-windup clamps the
+//! integral's share of the commanded acceleration to ±a_I per axis
+//! (`i_max`, m/s²) so the large initial error cannot wind it up. The
+//! super-twisting algorithm (Levant 1993; Moreno & Osorio, CDC 2008) is the
+//! usual continuous second-order sliding mode: with a perfect model
+//! σ̇ = −k1 sig(σ)^½ + ν + δ, ν̇ = −k2 sign(σ), which brings σ and σ̇ to 0 in
+//! finite time for any perturbation with |δ̇| ≤ L when k1 = 1.5 √L,
+//! k2 = 1.1 L; its control is continuous (the sign is integrated). Both
+//! integrate with the time between calls (left Riemann sum), so their state
+//! at a call depends on the measurements before it only.
 //!
 //! Singularities: the inverse-J laws solve J x = a by LU. When J is singular
 //! to working precision (|det J| ≤ 10⁻¹² ‖J‖_Fᵐ, or a zero pivot) they return
@@ -35,6 +53,33 @@ pub enum BaselineGains {
     TransposePd { kp: f64, kd: f64 },
     /// Λ (1/s), K (m/s²), boundary layer φ (m/s).
     SlidingMode { lambda: f64, k: f64, phi: f64 },
+    /// K_p (1/s²), K_d (1/s), K_i (1/s³), anti-windup limit a_I (m/s²) of |K_i z_i|.
+    PidComputedTorque { kp: f64, kd: f64, ki: f64, i_max: f64 },
+    /// Λ (1/s) of σ = ė + Λ e, k1 (m^½/s^(3/2)), k2 (m/s³).
+    SuperTwisting { lambda: f64, k1: f64, k2: f64 },
+}
+
+impl BaselineGains {
+    /// PID computed torque with the error polynomial (s + ω)³:
+    /// K_d = 3ω, K_p = 3ω², K_i = ω³.
+    pub fn pid_triple_pole(omega: f64, i_max: f64) -> BaselineGains {
+        BaselineGains::PidComputedTorque {
+            kp: 3.0 * omega * omega,
+            kd: 3.0 * omega,
+            ki: omega.powi(3),
+            i_max,
+        }
+    }
+
+    /// Super-twisting with Levant's gains for a perturbation rate bound L
+    /// (m/s³): k1 = 1.5 √L, k2 = 1.1 L.
+    pub fn super_twisting_levant(lambda: f64, l: f64) -> BaselineGains {
+        BaselineGains::SuperTwisting {
+            lambda,
+            k1: 1.5 * l.sqrt(),
+            k2: 1.1 * l,
+        }
+    }
 }
 
 /// One of the baselines with its model.
@@ -43,6 +88,11 @@ pub struct BaselineController {
     gains: BaselineGains,
     /// Why the law could not produce a torque, once it could not.
     fault: Option<String>,
+    /// The integrator: z = ∫ e dt (m·s) of the PID, ν (m/s²) of the
+    /// super-twisting; empty until the first call.
+    integral: DVector<f64>,
+    /// The previous call's time (s) and integrand (e, or sign(σ)).
+    last: Option<(f64, DVector<f64>)>,
 }
 
 /// Relative determinant |det J| / ‖J‖_Fᵐ at or below which J counts as singular.
@@ -81,6 +131,19 @@ impl BaselineController {
             model,
             gains,
             fault: None,
+            integral: DVector::zeros(0),
+            last: None,
+        }
+    }
+
+    /// Advance the integrator to time t (left Riemann sum of the previous
+    /// call's integrand × `weight` over the elapsed time).
+    fn integrate(&mut self, t: f64, m: usize, weight: f64) {
+        if self.integral.len() != m {
+            self.integral = DVector::zeros(m);
+        }
+        if let Some((t0, x)) = &self.last {
+            self.integral += x * ((t - t0) * weight);
         }
     }
 
@@ -95,11 +158,15 @@ impl Controller for BaselineController {
             BaselineGains::ComputedTorque { .. } => "task-space computed torque (inverse J)",
             BaselineGains::TransposePd { .. } => "Jacobian-transpose PD + ĥ",
             BaselineGains::SlidingMode { .. } => "boundary-layer sliding mode (inverse J)",
+            BaselineGains::PidComputedTorque { .. } => {
+                "task-space PID computed torque with anti-windup (inverse J)"
+            }
+            BaselineGains::SuperTwisting { .. } => "super-twisting second-order sliding mode (inverse J)",
         }
         .into()
     }
 
-    fn update(&mut self, _t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
         let (err, p, j) = TaskError::measure(&self.model, m, r);
         let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
         let n = self.model.dof();
@@ -116,6 +183,23 @@ impl Controller for BaselineController {
                 s = &err.ed + &err.e * lambda;
                 let sat = s.map(|x| (x / phi).clamp(-1.0, 1.0));
                 let a = &r.a - &err.ed * lambda - sat * k;
+                resolved_acceleration_torque(&self.model, m, &j, &a)
+            }
+            BaselineGains::PidComputedTorque { kp, kd, ki, i_max } => {
+                // z = ∫ e dt, then the anti-windup clamp |K_i z_i| ≤ a_I.
+                self.integrate(t, err.e.len(), 1.0);
+                let z_max = i_max / ki;
+                self.integral.apply(|z| *z = z.clamp(-z_max, z_max));
+                self.last = Some((t, err.e.clone()));
+                let a = &r.a - &err.ed * kd - &err.e * kp - &self.integral * ki;
+                resolved_acceleration_torque(&self.model, m, &j, &a)
+            }
+            BaselineGains::SuperTwisting { lambda, k1, k2 } => {
+                // ν = −k2 ∫ sign(σ) dt; v = −k1 sig(σ)^½ + ν (continuous in t).
+                s = &err.ed + &err.e * lambda;
+                self.integrate(t, s.len(), -k2);
+                self.last = Some((t, s.map(|x| if x == 0.0 { 0.0 } else { x.signum() })));
+                let a = &r.a - &err.ed * lambda - super::sig(&s, 0.5) * k1 + &self.integral;
                 resolved_acceleration_torque(&self.model, m, &j, &a)
             }
         };
@@ -150,6 +234,20 @@ impl Controller for BaselineController {
                 d.push((
                     "lambda (1/s), k (m/s²), phi (m/s)".into(),
                     format!("{lambda}, {k}, {phi}"),
+                ));
+                d.push(("M̂, ĥ".into(), "M_model(q), h_model(q, q̇); J⁻¹ by LU".into()));
+            }
+            BaselineGains::PidComputedTorque { kp, kd, ki, i_max } => {
+                d.push((
+                    "kp (1/s²), kd (1/s), ki (1/s³), i_max (m/s²)".into(),
+                    format!("{kp}, {kd}, {ki}, {i_max}"),
+                ));
+                d.push(("M̂, ĥ".into(), "M_model(q), h_model(q, q̇); J⁻¹ by LU".into()));
+            }
+            BaselineGains::SuperTwisting { lambda, k1, k2 } => {
+                d.push((
+                    "lambda (1/s), k1 (m^½/s^(3/2)), k2 (m/s³)".into(),
+                    format!("{lambda}, {k1}, {k2}"),
                 ));
                 d.push(("M̂, ĥ".into(), "M_model(q), h_model(q, q̇); J⁻¹ by LU".into()));
             }
