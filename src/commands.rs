@@ -225,14 +225,41 @@ pub struct RunOverrides {
     pub no_plots: bool,
 }
 
-/// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the report.
-pub fn run(scenario_path: &Path, o: &RunOverrides, quiet: bool) -> Result<String> {
+/// The scenario a run without `--scenario` starts from.
+pub const DEFAULT_SCENARIO: &str = "scenarios/default.toml";
+
+/// The scenario of a run before the other flags: `scenario` if given;
+/// without it [`DEFAULT_SCENARIO`], which with `--urdf` of another robot than
+/// its own becomes its conditions on that robot's default circle
+/// ([`crate::workspace`]). Also returns the line saying which path was chosen.
+pub fn run_scenario(
+    scenario: Option<&Path>,
+    urdf: Option<&Path>,
+) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
-    use crate::sim::closed_loop;
-    let mut sc = Scenario::load(scenario_path)?;
-    if let Some(u) = &o.urdf {
-        sc.plant.urdf = u.clone();
+    let path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
+    let mut sc = Scenario::load(path)?;
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    let choice = match (scenario, urdf) {
+        (None, Some(u)) if !same(u, &sc.plant.urdf) => crate::workspace::adapt_default(&mut sc, u)
+            .map_err(|e| if e.file.is_none() { e.in_file(u) } else { e })?,
+        _ => format!("scenario {}: its own path", path.display()),
+    };
+    if let Some(u) = urdf {
+        sc.plant.urdf = u.to_path_buf();
     }
+    Ok((sc, choice))
+}
+
+/// `tsm-testbed [run]`: load the scenario, apply the flags, run, write the report.
+pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<String> {
+    use crate::sim::closed_loop;
+    let (mut sc, choice) = run_scenario(scenario, o.urdf.as_deref())?;
+    let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
+    println!("{choice}");
     if let Some(p) = o.plant {
         sc.plant.kind = p;
     }

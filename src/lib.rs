@@ -18,5 +18,6 @@ pub mod scenario;
 pub mod sim;
 pub mod sweep;
 pub mod trajectory;
+pub mod workspace;
 
 pub use error::{Error, Result};

@@ -35,9 +35,10 @@ struct Cli {
 /// Run a scenario: closed loop on the plant, report in the output directory.
 #[derive(clap::Args, Clone)]
 struct RunArgs {
-    /// Scenario file (TOML).
-    #[arg(long, default_value = "scenarios/default.toml")]
-    scenario: PathBuf,
+    /// Scenario file (TOML); default scenarios/default.toml, or with --urdf of
+    /// another robot its default conditions on a circle in that robot's workspace.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
     /// The plant's URDF (overrides plant.urdf; the controller uses it too unless model.urdf is set).
     #[arg(long)]
     urdf: Option<PathBuf>,
@@ -201,7 +202,7 @@ fn main() -> ExitCode {
                 substeps: a.substeps,
                 no_plots: a.no_plots,
             };
-            commands::run(&a.scenario, &o, a.quiet)
+            commands::run(a.scenario.as_deref(), &o, a.quiet)
         }
         Command::Model {
             urdf,

@@ -1,0 +1,235 @@
+//! A robot's reachable workspace, and the default path in it (issue 12 item
+//! 3): what `tsm-testbed --urdf ANY.urdf` runs when the robot is not the one
+//! `scenarios/default.toml` was written for.
+//!
+//! ```text
+//!   Model ──joint samples inside the limits──▶ tool positions ──▶ reach band [ρ_lo, ρ_hi]
+//!        ──▶ circle at mid-reach (radius (ρ_hi − ρ_lo)/6), z held ──▶ IK along it, within the limits
+//! ```
+//!
+//! The reach ρ is the horizontal distance of the tool point from the first
+//! moving joint's origin. Its 5th and 95th percentiles over seeded joint
+//! samples (each joint inside its limits, shrunk by [`LIMIT_MARGIN`] of its
+//! range on both sides) give the band; the circle's centre sits at
+//! (ρ_lo + ρ_hi)/2 and its radius is a sixth of the band, so the circle stays
+//! a third of the band from either edge (robots/rrp.urdf: band 0.32…0.70 m,
+//! radius 6.3 cm about 0.51 m). For a 3-D task the third coordinate
+//! is held at the median tool height, and only samples near that height
+//! count for the band. The centre's direction is the median direction of the
+//! mid-reach samples, then directions turned from it by ±30°, ±60°, …; the
+//! first circle whose every point the IK reaches inside the joint limits is
+//! the path.
+
+use crate::error::{Error, Result};
+use crate::model::{Model, ik, kinematics};
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+use crate::trajectory::Trajectory;
+use nalgebra::DVector;
+use std::f64::consts::PI;
+use std::path::Path;
+
+/// Fraction of each joint's range kept clear at both ends.
+pub const LIMIT_MARGIN: f64 = 0.05;
+/// Joint-space samples of the workspace (seeded, so the path is reproducible).
+const SAMPLES: usize = 4000;
+/// IK points checked along a candidate circle.
+const CHECKS: usize = 120;
+
+/// A joint sample and the tool position there (task coordinates, m).
+type Sample = (Vec<f64>, DVector<f64>);
+
+/// The default path of a robot and how it was found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DefaultPath {
+    pub trajectory: Trajectory,
+    /// An IK seed at the path's start (elbow branch of the checked path).
+    pub q_seed: Vec<f64>,
+    /// One line for the terminal: which path, and why.
+    pub description: String,
+}
+
+/// The joint box the samples are drawn from: each joint's limits shrunk by
+/// [`LIMIT_MARGIN`] (a revolute joint without finite limits: ±π).
+fn joint_box(model: &Model) -> Vec<(f64, f64)> {
+    model
+        .chain
+        .links
+        .iter()
+        .map(|l| {
+            let (lo, hi) =
+                if l.joint.lower.is_finite() && l.joint.upper.is_finite() && l.joint.upper > l.joint.lower {
+                    (l.joint.lower, l.joint.upper)
+                } else {
+                    (-PI, PI)
+                };
+            let m = LIMIT_MARGIN * (hi - lo);
+            (lo + m, hi - m)
+        })
+        .collect()
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// A circle of period `period` (s) at mid-reach of `model`'s workspace,
+/// every point of which is reachable inside the joint limits.
+pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
+    let m = model.task_dim();
+    let bx = joint_box(model);
+    let n = bx.len();
+    let base = {
+        let poses = kinematics::body_poses(&model.chain, &vec![0.0; n]);
+        poses.pos[1]
+    };
+    // Seeded samples of the joint box and their tool positions.
+    let mut rng = Rng::new(0x5eed);
+    let samples: Vec<Sample> = (0..SAMPLES)
+        .map(|_| {
+            let q: Vec<f64> = bx.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+            let p = model.task_position(&q);
+            (q, p)
+        })
+        .collect();
+    // The held height (3-D task) and the samples near it.
+    let (z_hold, near): (Option<f64>, Vec<&Sample>) = if m == 3 {
+        let mut z: Vec<f64> = samples.iter().map(|(_, p)| p[2]).collect();
+        z.sort_by(f64::total_cmp);
+        let (z_mid, z_span) = (percentile(&z, 0.5), percentile(&z, 0.95) - percentile(&z, 0.05));
+        let slab = 0.1 * z_span.max(1e-3);
+        (
+            Some(z_mid),
+            samples
+                .iter()
+                .filter(|(_, p)| (p[2] - z_mid).abs() <= slab)
+                .collect(),
+        )
+    } else {
+        (None, samples.iter().collect())
+    };
+    let reach = |p: &DVector<f64>| ((p[0] - base.x).powi(2) + (p[1] - base.y).powi(2)).sqrt();
+    let mut rho: Vec<f64> = near.iter().map(|(_, p)| reach(p)).collect();
+    rho.sort_by(f64::total_cmp);
+    let unreachable = |why: String| {
+        Error::new(
+            "default path",
+            format!("robot \"{}\": {why}", model.chain.name),
+            "give a scenario whose path suits this robot: --scenario FILE (scenarios/rrp.toml is one for a 3-joint arm)",
+        )
+    };
+    if rho.len() < 20 {
+        return Err(unreachable(
+            "too few joint samples reach the held height to measure the workspace".into(),
+        ));
+    }
+    let (lo, hi) = (percentile(&rho, 0.05), percentile(&rho, 0.95));
+    let mid = 0.5 * (lo + hi);
+    let radius = (hi - lo) / 6.0;
+    if radius.is_nan() || radius <= 1e-3 {
+        return Err(unreachable(format!(
+            "its horizontal reach spans only {lo:.4}…{hi:.4} m: no circle fits"
+        )));
+    }
+    // The median direction of the samples at mid-reach.
+    let mut angles: Vec<f64> = near
+        .iter()
+        .filter(|(_, p)| (reach(p) - mid).abs() <= radius)
+        .map(|(_, p)| (p[1] - base.y).atan2(p[0] - base.x))
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    let heading = if angles.is_empty() {
+        0.0
+    } else {
+        percentile(&angles, 0.5)
+    };
+    let turns = [0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.0, -4.0, 5.0, -5.0, 6.0];
+    for r in [radius, 0.5 * radius] {
+        for k in turns {
+            let theta = heading + k * PI / 6.0;
+            let mut center = vec![base.x + mid * theta.cos(), base.y + mid * theta.sin()];
+            if let Some(z) = z_hold {
+                center.push(z);
+            }
+            let trajectory = Trajectory::Circle {
+                center: center.clone(),
+                radius: r,
+                period,
+                phase: 0.0,
+            };
+            if let Some(q_seed) = reachable(model, &trajectory, period, &near) {
+                let z_text = z_hold.map_or(String::new(), |z| format!(", z held at {z:.4} m"));
+                let description = format!(
+                    "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its horizontal reach {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
+                    model.chain.name,
+                    center
+                        .iter()
+                        .map(|c| format!("{c:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                );
+                return Ok(DefaultPath {
+                    trajectory,
+                    q_seed,
+                    description,
+                });
+            }
+        }
+    }
+    Err(unreachable(format!(
+        "no circle at mid-reach {mid:.4} m (radius {radius:.4} m or half of it) is reachable inside the joint limits in any of 12 directions"
+    )))
+}
+
+/// The IK seed at the start if every checked point of `trajectory` over one
+/// `period` is reached, by continuation from the nearest sample, inside the
+/// limits shrunk by [`LIMIT_MARGIN`].
+fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[&Sample]) -> Option<Vec<f64>> {
+    let start = trajectory.at(0.0).p;
+    let nearest = samples
+        .iter()
+        .min_by(|a, b| (&a.1 - &start).norm().total_cmp(&(&b.1 - &start).norm()))?;
+    let bx = joint_box(model);
+    let mut q = nearest.0.clone();
+    let mut first = None;
+    for i in 0..=CHECKS {
+        let t = period * i as f64 / CHECKS as f64;
+        let sol = ik::solve(model, &trajectory.at(t).p, &q, 1e-9).ok()?;
+        if sol.iter().zip(&bx).any(|(v, (lo, hi))| v < lo || v > hi) {
+            return None;
+        }
+        q = sol.iter().copied().collect();
+        first.get_or_insert_with(|| q.clone());
+    }
+    first
+}
+
+/// Turn `sc` (the default scenario) into its conditions on the robot of
+/// `urdf`: the same plant, mismatch, controller, bounds and duration, the
+/// circle of [`default_circle`] with the default's period, its initial offset
+/// with 0 in z for a 3-D task, the IK seed of the checked path, and the name
+/// `<default>_<robot>` (so `out/default/` stays the SCARA's). Returns the
+/// line that says which path was chosen.
+pub fn adapt_default(sc: &mut Scenario, urdf: &Path) -> Result<String> {
+    let model = Model::from_urdf(urdf, sc.plant.tool.as_deref())?;
+    let period = match sc.trajectory {
+        Trajectory::Circle { period, .. } => period,
+        _ => 4.0,
+    };
+    let path = default_circle(&model, period)?;
+    let m = model.task_dim();
+    sc.plant.urdf = urdf.to_path_buf();
+    sc.model.urdf = None;
+    sc.trajectory = path.trajectory;
+    sc.initial.q_seed = Some(path.q_seed);
+    if let Some(off) = &mut sc.initial.task_offset {
+        off.resize(m, 0.0);
+    }
+    sc.initial.q = None;
+    sc.initial.qd = None;
+    sc.bounds.region_lower = None;
+    sc.bounds.region_upper = None;
+    sc.name = format!("{}_{}", sc.name, model.chain.name);
+    sc.description = format!("{} — on robot \"{}\"", path.description, model.chain.name);
+    Ok(path.description)
+}

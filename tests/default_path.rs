@@ -1,0 +1,149 @@
+//! `tsm-testbed --urdf ANY.urdf` without `--scenario` (issue 12 item 3): the
+//! SCARA keeps the shipped default scenario exactly; any other robot gets the
+//! default conditions on a circle in its own workspace, checked here against
+//! the robots' geometry written out by hand, and it runs.
+
+use std::path::Path;
+use std::process::Command;
+use tsm_testbed::commands::{DEFAULT_SCENARIO, run_scenario};
+use tsm_testbed::model::Model;
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop;
+use tsm_testbed::trajectory::Trajectory;
+use tsm_testbed::workspace::LIMIT_MARGIN;
+
+fn circle(sc: &Scenario) -> (Vec<f64>, f64) {
+    match &sc.trajectory {
+        Trajectory::Circle { center, radius, .. } => (center.clone(), *radius),
+        other => panic!("not a circle: {other:?}"),
+    }
+}
+
+/// A short run of the scenario on `plant`: it must set up (IK of the whole
+/// path inside the limits, bounds) and run without failure.
+fn runs(mut sc: Scenario, plant: PlantKind) {
+    sc.duration = 0.3;
+    sc.plant.kind = plant;
+    sc.bounds.samples = 50;
+    let (_, log) = closed_loop::simulate(&sc).unwrap();
+    assert!(log.failure.is_none(), "{:?}", log.failure);
+}
+
+#[test]
+fn scara_without_scenario_runs_the_shipped_default_unchanged() {
+    let (sc, choice) = run_scenario(None, Some(Path::new("robots/scara.urdf"))).unwrap();
+    assert_eq!(sc, Scenario::load(Path::new(DEFAULT_SCENARIO)).unwrap());
+    assert!(choice.contains(DEFAULT_SCENARIO), "{choice}");
+    // An explicit scenario is never replaced, whatever the robot.
+    let (sc, _) = run_scenario(
+        Some(Path::new("scenarios/paper.toml")),
+        Some(Path::new("robots/scara.urdf")),
+    )
+    .unwrap();
+    assert_eq!(sc.name, "paper");
+}
+
+/// The RRP arm (l1 = 0.4 m, l2 = 0.3 m, elbow ±2.6 rad, quill −0.25…0.05 m
+/// with the tool 0.2 m below it, joint 1 at z = 0.6 m on the z axis): every
+/// point of the circle lies in the reach annulus of the elbow range kept
+/// clear of its limits, r(q2) = √(l1² + l2² + 2 l1 l2 cos q2) for
+/// |q2| ≤ 2.6 (1 − 2 × margin), and z is held inside the quill's stroke.
+#[test]
+fn rrp_gets_a_circle_at_mid_reach_inside_its_limits_with_z_held() {
+    let (sc, choice) = run_scenario(None, Some(Path::new("robots/rrp.urdf"))).unwrap();
+    assert!(
+        choice.contains("no --scenario") && choice.contains("z held"),
+        "{choice}"
+    );
+    assert_eq!(sc.name, "default_rrp");
+    let (c, r) = circle(&sc);
+    assert_eq!(c.len(), 3);
+    let (l1, l2) = (0.4f64, 0.3f64);
+    let q2_max = 2.6 * (1.0 - 2.0 * LIMIT_MARGIN);
+    let r_min = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * q2_max.cos()).sqrt();
+    let d = c[0].hypot(c[1]);
+    assert!(
+        d - r >= r_min && d + r <= l1 + l2,
+        "circle {d} ± {r} m outside [{r_min}, 0.7] m"
+    );
+    // At mid-reach: its centre within a radius of the annulus' middle.
+    assert!((d - 0.5 * (r_min + l1 + l2)).abs() <= r, "centre at {d} m");
+    let stroke = 0.3 * (1.0 - 2.0 * LIMIT_MARGIN);
+    let (z_lo, z_hi) = (
+        0.6 - 0.2 - 0.25 + 0.3 * LIMIT_MARGIN,
+        0.6 - 0.2 - 0.25 + 0.3 * LIMIT_MARGIN + stroke,
+    );
+    assert!(
+        (z_lo..=z_hi).contains(&c[2]),
+        "z = {} outside the stroke [{z_lo}, {z_hi}]",
+        c[2]
+    );
+    for k in 0..50 {
+        assert_eq!(sc.trajectory.at(k as f64 * 0.1).p[2], c[2]);
+    }
+    assert_eq!(sc.initial.task_offset.as_ref().unwrap().len(), 3);
+    runs(sc, PlantKind::Engine);
+}
+
+/// The vendor-style SCARA (world link, five fixed joints, rotated inertial
+/// frames, mesh visuals): it loads as a 3-joint arm with its tool at
+/// `tool0`, its mass matrix is symmetric positive definite at random states,
+/// and its default circle (l1 = 0.325 m, l2 = 0.225 m, elbow ±2.44 rad,
+/// joint 1 on the z axis) lies in its reach annulus and runs on both plants.
+#[test]
+fn vendor_urdf_gets_a_circle_in_its_workspace_and_runs() {
+    let model = Model::from_urdf(Path::new("robots/vendor.urdf"), None).unwrap();
+    assert_eq!(model.dof(), 3);
+    assert_eq!(model.tool.link, "tool0");
+    let mut rng = tsm_testbed::rng::Rng::new(3);
+    for _ in 0..20 {
+        let q = [rng.range(-2.5, 2.5), rng.range(-2.4, 2.4), rng.range(0.0, 0.18)];
+        let m = model.mass_matrix(&q);
+        assert!((&m - m.transpose()).amax() < 1e-12 * m.amax());
+        assert!(m.cholesky().is_some(), "M not positive definite at {q:?}");
+    }
+    let (sc, choice) = run_scenario(None, Some(Path::new("robots/vendor.urdf"))).unwrap();
+    assert!(choice.contains("vendor_scara"), "{choice}");
+    let (c, r) = circle(&sc);
+    let (l1, l2) = (0.325f64, 0.225f64);
+    let q2_max = 2.44 * (1.0 - 2.0 * LIMIT_MARGIN);
+    let r_min = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * q2_max.cos()).sqrt();
+    let d = c[0].hypot(c[1]);
+    assert!(
+        d - r >= r_min && d + r <= l1 + l2,
+        "circle {d} ± {r} m outside [{r_min}, {}] m",
+        l1 + l2
+    );
+    runs(sc.clone(), PlantKind::Engine);
+    runs(sc, PlantKind::Analytic);
+}
+
+/// The command itself prints which path it chose, and runs.
+#[test]
+fn urdf_without_scenario_prints_the_chosen_path() {
+    let out = std::env::temp_dir().join(format!("tsm-default-path-{}", std::process::id()));
+    let o = Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .args([
+            "--urdf",
+            "robots/rrp.urdf",
+            "--duration",
+            "0.2",
+            "--no-plots",
+            "-q",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("default conditions on a circle in robot \"rrp\""),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
