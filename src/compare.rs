@@ -67,10 +67,11 @@ pub const TUNED_PID_COMPUTED_TORQUE: BaselineGains = BaselineGains::PidComputedT
     ki: 64.0,
     i_max: 0.5,
 };
+/// Levant's gains for L = 10 m/s³: k1 = 1.5 √10, k2 = 1.1 × 10.
 pub const TUNED_SUPER_TWISTING: BaselineGains = BaselineGains::SuperTwisting {
-    lambda: 5.0,
-    k1: 1.5,
-    k2: 1.1,
+    lambda: 3.0,
+    k1: 4.743416490252569,
+    k2: 11.0,
 };
 
 /// The preset names `--controllers` accepts.

@@ -190,14 +190,23 @@ fn peak(run: &Run) -> f64 {
 /// plant): at the tuned gains every asymptotic baseline respects the torque
 /// budget of the search (peak ≤ 1.5 × the finite-time law's), and the
 /// finite-time law's error floor is below each baseline's — by ≥ 50× against
-/// computed torque, the claim (measured: ≈ 10⁴×, docs/comparison.md).
+/// computed torque, the claim (measured: ≈ 10⁴×, docs/comparison.md);
+/// against the tuned super-twisting by 20× (measured), a margin the budget
+/// decides: docs/comparison.md shows gains 0.6 % over it at 1.4×.
 #[test]
 fn finite_time_floor_is_below_every_tuned_baseline_on_the_comparison_scenario() {
     let sc = load("comparison");
     let ft = compare::run_spec(&sc, &compare::preset("default", &sc).unwrap().spec, sc.plant.kind).unwrap();
     assert!(ft.failure().is_none(), "{:?}", ft.failure());
     let ft_floor = ft.metrics.max_error_after_2s;
-    for name in ["alpha1", "computed_torque", "transpose_pd", "sliding_mode"] {
+    for name in [
+        "alpha1",
+        "computed_torque",
+        "transpose_pd",
+        "sliding_mode",
+        "pid_computed_torque",
+        "super_twisting",
+    ] {
         let p = compare::preset(name, &sc).unwrap();
         let run = compare::run_spec(&sc, &p.spec, sc.plant.kind).unwrap();
         assert!(run.failure().is_none(), "{name}: {:?}", run.failure());
@@ -331,6 +340,22 @@ fn controller_fields_must_belong_to_their_kind() {
             lambda: 5.0,
             k: 2.0,
             phi: 0.002
+        })
+    );
+    let e = err("kind = \"pid_computed_torque\"\nkp = 48\nkd = 12\nki = 64");
+    assert_eq!(e.field, "controller.i_max", "{e}");
+    assert!(e.fix.contains("kp, kd, ki, i_max"), "{e}");
+    let e = err("kind = \"super_twisting\"\nlambda = 3\nk1 = 4\nk2 = 11\nk3 = 1");
+    assert_eq!(e.field, "controller.k3", "{e}");
+    let e = err("kind = \"super_twisting\"\nlambda = 3\nk1 = 4\nk2 = 11\nki = 1");
+    assert_eq!(e.field, "controller.ki", "{e}");
+    let ok = Scenario::parse(&with("kind = \"super_twisting\"\nlambda = 3\nk1 = 4\nk2 = 11")).unwrap();
+    assert_eq!(
+        ok.controller.baseline_gains().unwrap(),
+        Some(BaselineGains::SuperTwisting {
+            lambda: 3.0,
+            k1: 4.0,
+            k2: 11.0
         })
     );
     // A programmatic spec is checked too.
