@@ -308,3 +308,30 @@ fn analytic_plant_conserves_energy() {
         );
     }
 }
+
+/// The model's generalized force of a force at the SCARA's tool is Jᵀ F with
+/// the closed-form J (DESIGN §1), at seeded states; the force's z component
+/// (along the joint axes) does no work and maps to nothing.
+#[test]
+fn generalized_force_of_a_tool_force_is_j_transpose_f() {
+    use nalgebra::Vector3;
+    use tsm_testbed::model::LinkForce;
+    let model = scara();
+    let mut rng = Rng::new(11);
+    for _ in 0..50 {
+        let q = [rng.range(-2.5, 2.5), rng.range(-2.5, 2.5)];
+        let f = Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+        let force = LinkForce {
+            body: model.tool.body,
+            point: model.tool.offset,
+            force: f,
+        };
+        let tau = model.generalized_force(&q, &[force]);
+        let exact = scara::jacobian(&q).transpose() * nalgebra::Vector2::new(f.x, f.y);
+        assert!(
+            (tau[0] - exact[0]).abs() + (tau[1] - exact[1]).abs() < 1e-12,
+            "{tau} vs {exact}"
+        );
+    }
+    assert_eq!(model.generalized_force(&[0.3, 0.7], &[]), DVector::zeros(2));
+}

@@ -46,9 +46,10 @@ pub use spec::DisturbanceSpec;
 use crate::control::Measurement;
 use crate::control::finite_time::RateBound;
 use crate::error::{Error, Result};
+use crate::model::LinkForce;
 use crate::model::kinematics::{body_poses, point_jacobian};
 use crate::model::{BodyId, Dual, Inertia, Model};
-use crate::plant::{AnalyticPlant, JointState, LinkForce, Plant};
+use crate::plant::{JointState, Plant};
 use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::f64::consts::{PI, TAU};
@@ -398,7 +399,7 @@ impl Disturbances {
     /// not included (they act through the plant's inertia).
     pub fn generalized(&self, t: f64, state: &JointState) -> DVector<f64> {
         let (tau, forces) = self.at(t, state);
-        tau + AnalyticPlant::generalized_force(&self.model, state.q.as_slice(), &forces)
+        tau + self.model.generalized_force(state.q.as_slice(), &forces)
     }
 
     /// The stated bounds (α0, α1) at t and the measurement (module table).

@@ -89,7 +89,34 @@ pub fn point_jacobian<T: Real>(
     jac
 }
 
+/// An external force on a link, held over a plant step (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkForce {
+    /// The body the force acts on.
+    pub body: BodyId,
+    /// Application point, in the body's frame (m).
+    pub point: Vector3<f64>,
+    /// Force, world frame (N).
+    pub force: Vector3<f64>,
+}
+
 impl Model {
+    /// Generalized force (n-vector, N·m | N) of external link forces at q:
+    /// Σ Jₚ(q)ᵀ F, with Jₚ the point Jacobian at each application point.
+    pub fn generalized_force(&self, q: &[f64], forces: &[LinkForce]) -> DVector<f64> {
+        let mut tau = DVector::zeros(self.dof());
+        if forces.is_empty() {
+            return tau;
+        }
+        let poses = body_poses::<f64>(&self.chain, q);
+        for f in forces {
+            let p = poses.point(f.body, &f.point);
+            let jp = point_jacobian(&self.chain, &poses, f.body, &p);
+            tau += jp.transpose() * f.force;
+        }
+        tau
+    }
+
     /// Tool point in world coordinates (3-vector, m).
     pub fn tool_world<T: Real>(&self, poses: &BodyPoses<T>) -> Vector3<T> {
         poses.point(self.tool.body, &self.tool.offset)

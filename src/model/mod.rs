@@ -15,6 +15,7 @@ pub mod scalar;
 pub mod urdf;
 
 pub use chain::{BodyId, Chain, Inertia, Joint, JointKind, Link, LinkFrame};
+pub use kinematics::LinkForce;
 pub use scalar::{Dual, Real};
 
 use crate::error::{Error, Result};

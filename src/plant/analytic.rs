@@ -5,7 +5,6 @@
 //! the point Jacobians.
 
 use super::{JointState, LinkForce, Plant};
-use crate::model::kinematics::{body_poses, point_jacobian};
 use crate::model::{BodyId, Inertia, Model};
 use nalgebra::DVector;
 
@@ -39,21 +38,6 @@ impl AnalyticPlant {
         &self.model
     }
 
-    /// Generalized force of external link forces at q: Σ Jₚ(q)ᵀ F.
-    pub fn generalized_force(model: &Model, q: &[f64], forces: &[LinkForce]) -> DVector<f64> {
-        let mut tau = DVector::zeros(model.dof());
-        if forces.is_empty() {
-            return tau;
-        }
-        let poses = body_poses::<f64>(&model.chain, q);
-        for f in forces {
-            let p = poses.point(f.body, &f.point);
-            let jp = point_jacobian(&model.chain, &poses, f.body, &p);
-            tau += jp.transpose() * f.force;
-        }
-        tau
-    }
-
     /// q̈ of eq. (1) with damping and external forces.
     fn acceleration(
         &self,
@@ -66,8 +50,7 @@ impl AnalyticPlant {
             self.model.dof(),
             self.model.chain.links.iter().map(|l| l.joint.damping),
         );
-        let total =
-            tau + Self::generalized_force(&self.model, q.as_slice(), forces) - damping.component_mul(qd);
+        let total = tau + self.model.generalized_force(q.as_slice(), forces) - damping.component_mul(qd);
         self.model.forward_dynamics(q.as_slice(), qd.as_slice(), &total)
     }
 }

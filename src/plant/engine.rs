@@ -944,7 +944,7 @@ mod tests {
                 point: m.tool.offset,
                 force: Vector3::new(3.0, -2.0, 5.0),
             }];
-            let tau_f = AnalyticPlant::generalized_force(&m, &q, &f);
+            let tau_f = m.generalized_force(&q, &f);
             let fd = m.forward_dynamics(&q, &[0.0; 3], &tau_f);
             let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
             p.set_state(&state(&q, &[0.0; 3]));

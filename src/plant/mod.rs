@@ -8,7 +8,7 @@ pub mod engine;
 pub use analytic::AnalyticPlant;
 pub use engine::EnginePlant;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 
 use crate::model::{BodyId, Inertia};
 
@@ -21,16 +21,9 @@ pub struct JointState {
     pub qd: DVector<f64>,
 }
 
-/// An external force on a link, set afresh every step (world frame).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LinkForce {
-    /// The body the force acts on.
-    pub body: BodyId,
-    /// Application point, in the body's frame (m).
-    pub point: Vector3<f64>,
-    /// Force, world frame (N).
-    pub force: Vector3<f64>,
-}
+/// External link forces are the model's concept (its `generalized_force`
+/// maps them to joint space); plants apply them afresh every step.
+pub use crate::model::LinkForce;
 
 /// A simulated robot: set its state, step it under joint torques and external
 /// link forces held constant over the step, read its state.

@@ -413,9 +413,7 @@ pub fn run(
         let e_norm = e_true.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
         let (tau_d, forces) = dist.at(t, &state);
-        let d_norm = (&tau_d
-            + AnalyticPlant::generalized_force(&setup.plant_model, state.q.as_slice(), &forces))
-        .norm();
+        let d_norm = (&tau_d + setup.plant_model.generalized_force(state.q.as_slice(), &forces)).norm();
         rows.push(LogRow {
             t,
             q: state.q.clone(),
