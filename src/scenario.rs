@@ -9,10 +9,12 @@ use crate::control::gains::FiniteTimeGains;
 use crate::disturbance::DisturbanceSpec;
 use crate::error::{Error, Result};
 use crate::model::chain::ParameterScales;
-use crate::sim::sensor::SensorSpec;
 use crate::trajectory::Trajectory;
+use sensor::SensorSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+pub mod sensor;
 
 /// A whole scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
