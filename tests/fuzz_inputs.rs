@@ -6,6 +6,8 @@
 //! run; a panic is caught and reported with the case's seed and mutation,
 //! and a case that takes longer than [`HANG_SECONDS`] is reported as a hang.
 //!
+//! A mutated URDF runs either its shipped scenario or the default conditions
+//! on the path `tsm-testbed --urdf FILE` alone would choose (src/workspace.rs).
 //! A case that parses and validates is run, with its duration clamped to
 //! [`RUN_SECONDS`] and its bound samples to [`MAX_SAMPLES`], so the many cases
 //! of `cargo test` take a few seconds: the mutations exercise the parsers,
@@ -22,6 +24,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tsm_testbed::Error;
+use tsm_testbed::commands::run_scenario;
 use tsm_testbed::model::{Model, urdf};
 use tsm_testbed::report::run_report::Metrics;
 use tsm_testbed::rng::Rng;
@@ -423,12 +426,21 @@ fn case(
             }
             let file = dir.join(format!("case{}.urdf", index % 64));
             std::fs::write(&file, &t).unwrap();
-            let scenario = if path.ends_with("rrp.urdf") {
-                "scenarios/rrp.toml"
+            // Half the cases run the shipped scenario of the robot, half the
+            // default conditions on the path `--urdf` alone would choose.
+            let mut sc = if rng.uniform() < 0.5 {
+                match run_scenario(None, Some(&file)) {
+                    Err(e) => return check_error(&e),
+                    Ok((sc, _)) => sc,
+                }
             } else {
-                "scenarios/default.toml"
+                let scenario = if path.ends_with("rrp.urdf") {
+                    "scenarios/rrp.toml"
+                } else {
+                    "scenarios/default.toml"
+                };
+                Scenario::load(Path::new(scenario)).unwrap()
             };
-            let mut sc = Scenario::load(Path::new(scenario)).unwrap();
             sc.plant.urdf = file;
             sc.plant.kind = if rng.uniform() < 0.5 {
                 tsm_testbed::scenario::PlantKind::Engine
@@ -621,6 +633,18 @@ fn regression_urdf_origin_of_1e300_m_is_refused() {
         e.field.contains("<origin>") && e.problem.contains("1.000e300"),
         "{e}"
     );
+}
+
+/// A prismatic `<limit upper="1e300">` let the quill (and the default path's
+/// held height) go to 1e300 m; the bound estimate's Cholesky panicked.
+#[test]
+fn regression_urdf_prismatic_stroke_of_1e300_m_is_refused() {
+    let text = std::fs::read_to_string("robots/rrp.urdf").unwrap();
+    let bad = text.replacen("upper=\"0.05\"", "upper=\"1e300\"", 1);
+    assert_ne!(bad, text);
+    let e = urdf::parse_chain(&bad).expect_err("must be refused");
+    assert!(e.field.contains("\"quill\" <limit>"), "{e}");
+    check_error(&e).unwrap();
 }
 
 /// `model.scale.mass = 5e-324` (a bisection interval's end) made M = 0 and

@@ -13,7 +13,10 @@ fn use_lines(paths: &[&str]) -> Vec<(String, String)> {
         } else {
             vec![p.to_path_buf()]
         };
-        for f in files.into_iter().filter(|f| f.extension().is_some_and(|e| e == "rs")) {
+        for f in files
+            .into_iter()
+            .filter(|f| f.extension().is_some_and(|e| e == "rs"))
+        {
             for l in std::fs::read_to_string(&f).unwrap().lines() {
                 let t = l.trim_start();
                 if t.starts_with("use ") || t.starts_with("pub use ") {

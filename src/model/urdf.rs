@@ -305,6 +305,15 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 "set lower ≤ upper (rad for revolute, m for prismatic)",
             ));
         }
+        // A stroke reaching 1e300 m puts the tool there: the model's
+        // kinematics and mass matrix overflow, like an origin that far.
+        if kind == JointKind::Prismatic && lower.abs().max(upper.abs()) > MAX_OFFSET {
+            return Err(Error::new(
+                format!("joint \"{}\" <limit>", jt.name),
+                format!("the prismatic stroke [{lower:.3e}, {upper:.3e}] m reaches more than {MAX_OFFSET} m"),
+                "give the stroke's limits in metres",
+            ));
+        }
         let damping = jt.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0);
         if !damping.is_finite() || damping < 0.0 {
             return Err(Error::new(
