@@ -13,6 +13,7 @@ use tsm_testbed::commands;
     long_about = "tsm-testbed puts Galicki's finite-time task-space controller (Automatica 67, 2016) against a plant \
 it does not know exactly: a URDF robot simulated by the Rapier physics engine.\n\n\
 Run the default scenario: tsm-testbed --urdf robots/scara.urdf\n\
+Any other robot:        tsm-testbed --urdf robots/rrp.urdf (default conditions on a circle in its workspace)\n\
 Another scenario:       tsm-testbed --scenario scenarios/paper.toml --plant analytic\n\
 Inspect a robot:        tsm-testbed model --urdf robots/scara.urdf --q 0.3,0.7\n\
 Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf\n\
