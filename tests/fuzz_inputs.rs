@@ -545,6 +545,7 @@ fn campaign(seed: u64, cases: std::ops::Range<u64>) {
                     }
                     done.store(i + 1, Ordering::SeqCst);
                 }
+                let _ = std::fs::remove_dir_all(&dir);
             })
             .unwrap()
     };
