@@ -25,7 +25,7 @@ use crate::model::{Model, ik, kinematics};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 use crate::trajectory::Trajectory;
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector3};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -73,44 +73,83 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
+/// The measured workspace: where the reach is measured from, the held
+/// height, the samples at that height, their reach band and the median
+/// direction of those at mid-reach.
+struct Reach {
+    /// The first moving joint's origin (world, m).
+    base: Vector3<f64>,
+    /// The held height of a 3-D task (m).
+    z_hold: Option<f64>,
+    /// The samples at the held height (all of them for a 2-D task).
+    near: Vec<Sample>,
+    /// 5th and 95th percentiles of the horizontal reach (m).
+    lo: f64,
+    hi: f64,
+    /// Median direction of the samples within a sixth of the band of mid-reach (rad).
+    heading: f64,
+}
+
+impl Reach {
+    fn of(model: &Model) -> std::result::Result<Reach, String> {
+        let bx = joint_box(model);
+        let base = kinematics::body_poses(&model.chain, &vec![0.0; bx.len()]).pos[1];
+        // Seeded samples of the joint box and their tool positions.
+        let mut rng = Rng::new(0x5eed);
+        let samples: Vec<Sample> = (0..SAMPLES)
+            .map(|_| {
+                let q: Vec<f64> = bx.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+                let p = model.task_position(&q);
+                (q, p)
+            })
+            .collect();
+        // The held height (3-D task) and the samples near it.
+        let (z_hold, near) = if model.task_dim() == 3 {
+            let mut z: Vec<f64> = samples.iter().map(|(_, p)| p[2]).collect();
+            z.sort_by(f64::total_cmp);
+            let (z_mid, z_span) = (percentile(&z, 0.5), percentile(&z, 0.95) - percentile(&z, 0.05));
+            let slab = 0.1 * z_span.max(1e-3);
+            let near = samples
+                .into_iter()
+                .filter(|(_, p)| (p[2] - z_mid).abs() <= slab)
+                .collect();
+            (Some(z_mid), near)
+        } else {
+            (None, samples)
+        };
+        let reach = |p: &DVector<f64>| (p[0] - base.x).hypot(p[1] - base.y);
+        let mut rho: Vec<f64> = near.iter().map(|(_, p)| reach(p)).collect();
+        rho.sort_by(f64::total_cmp);
+        if rho.len() < 20 {
+            return Err("too few joint samples reach the held height to measure the workspace".into());
+        }
+        let (lo, hi) = (percentile(&rho, 0.05), percentile(&rho, 0.95));
+        let (mid, radius) = (0.5 * (lo + hi), (hi - lo) / 6.0);
+        let mut angles: Vec<f64> = near
+            .iter()
+            .filter(|(_, p)| (reach(p) - mid).abs() <= radius)
+            .map(|(_, p)| (p[1] - base.y).atan2(p[0] - base.x))
+            .collect();
+        angles.sort_by(f64::total_cmp);
+        let heading = if angles.is_empty() {
+            0.0
+        } else {
+            percentile(&angles, 0.5)
+        };
+        Ok(Reach {
+            base,
+            z_hold,
+            near,
+            lo,
+            hi,
+            heading,
+        })
+    }
+}
+
 /// A circle of period `period` (s) at mid-reach of `model`'s workspace,
 /// every point of which is reachable inside the joint limits.
 pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
-    let m = model.task_dim();
-    let bx = joint_box(model);
-    let n = bx.len();
-    let base = {
-        let poses = kinematics::body_poses(&model.chain, &vec![0.0; n]);
-        poses.pos[1]
-    };
-    // Seeded samples of the joint box and their tool positions.
-    let mut rng = Rng::new(0x5eed);
-    let samples: Vec<Sample> = (0..SAMPLES)
-        .map(|_| {
-            let q: Vec<f64> = bx.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
-            let p = model.task_position(&q);
-            (q, p)
-        })
-        .collect();
-    // The held height (3-D task) and the samples near it.
-    let (z_hold, near): (Option<f64>, Vec<&Sample>) = if m == 3 {
-        let mut z: Vec<f64> = samples.iter().map(|(_, p)| p[2]).collect();
-        z.sort_by(f64::total_cmp);
-        let (z_mid, z_span) = (percentile(&z, 0.5), percentile(&z, 0.95) - percentile(&z, 0.05));
-        let slab = 0.1 * z_span.max(1e-3);
-        (
-            Some(z_mid),
-            samples
-                .iter()
-                .filter(|(_, p)| (p[2] - z_mid).abs() <= slab)
-                .collect(),
-        )
-    } else {
-        (None, samples.iter().collect())
-    };
-    let reach = |p: &DVector<f64>| ((p[0] - base.x).powi(2) + (p[1] - base.y).powi(2)).sqrt();
-    let mut rho: Vec<f64> = near.iter().map(|(_, p)| reach(p)).collect();
-    rho.sort_by(f64::total_cmp);
     let unreachable = |why: String| {
         Error::new(
             "default path",
@@ -118,62 +157,44 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
             "give a scenario whose path suits this robot: --scenario FILE (scenarios/rrp.toml is one for a 3-joint arm)",
         )
     };
-    if rho.len() < 20 {
-        return Err(unreachable(
-            "too few joint samples reach the held height to measure the workspace".into(),
-        ));
-    }
-    let (lo, hi) = (percentile(&rho, 0.05), percentile(&rho, 0.95));
-    let mid = 0.5 * (lo + hi);
-    let radius = (hi - lo) / 6.0;
+    let w = Reach::of(model).map_err(unreachable)?;
+    let (lo, hi) = (w.lo, w.hi);
+    let (mid, radius) = (0.5 * (lo + hi), (hi - lo) / 6.0);
     if radius.is_nan() || radius <= 1e-3 {
         return Err(unreachable(format!(
             "its horizontal reach spans only {lo:.4}…{hi:.4} m: no circle fits"
         )));
     }
-    // The median direction of the samples at mid-reach.
-    let mut angles: Vec<f64> = near
-        .iter()
-        .filter(|(_, p)| (reach(p) - mid).abs() <= radius)
-        .map(|(_, p)| (p[1] - base.y).atan2(p[0] - base.x))
-        .collect();
-    angles.sort_by(f64::total_cmp);
-    let heading = if angles.is_empty() {
-        0.0
-    } else {
-        percentile(&angles, 0.5)
-    };
+    // The median direction first, then turned by ±30°, ±60°, …
     let turns = [0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.0, -4.0, 5.0, -5.0, 6.0];
     for r in [radius, 0.5 * radius] {
         for k in turns {
-            let theta = heading + k * PI / 6.0;
-            let mut center = vec![base.x + mid * theta.cos(), base.y + mid * theta.sin()];
-            if let Some(z) = z_hold {
-                center.push(z);
-            }
+            let theta = w.heading + k * PI / 6.0;
+            let mut center = vec![w.base.x + mid * theta.cos(), w.base.y + mid * theta.sin()];
+            center.extend(w.z_hold);
             let trajectory = Trajectory::Circle {
                 center: center.clone(),
                 radius: r,
                 period,
                 phase: 0.0,
             };
-            if let Some(q_seed) = reachable(model, &trajectory, period, &near) {
-                let z_text = z_hold.map_or(String::new(), |z| format!(", z held at {z:.4} m"));
-                let description = format!(
-                    "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its horizontal reach {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
-                    model.chain.name,
-                    center
-                        .iter()
-                        .map(|c| format!("{c:.4}"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                );
-                return Ok(DefaultPath {
-                    trajectory,
-                    q_seed,
-                    description,
-                });
-            }
+            let Some(q_seed) = reachable(model, &trajectory, period, &w.near) else {
+                continue;
+            };
+            let z_text = w
+                .z_hold
+                .map_or(String::new(), |z| format!(", z held at {z:.4} m"));
+            let centre: Vec<String> = center.iter().map(|c| format!("{c:.4}")).collect();
+            let description = format!(
+                "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its horizontal reach {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
+                model.chain.name,
+                centre.join(", "),
+            );
+            return Ok(DefaultPath {
+                trajectory,
+                q_seed,
+                description,
+            });
         }
     }
     Err(unreachable(format!(
@@ -184,7 +205,7 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
 /// The IK seed at the start if every checked point of `trajectory` over one
 /// `period` is reached, by continuation from the nearest sample, inside the
 /// limits shrunk by [`LIMIT_MARGIN`].
-fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[&Sample]) -> Option<Vec<f64>> {
+fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[Sample]) -> Option<Vec<f64>> {
     let start = trajectory.at(0.0).p;
     let nearest = samples
         .iter()
