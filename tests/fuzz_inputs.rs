@@ -648,6 +648,28 @@ fn regression_urdf_prismatic_stroke_of_1e300_m_is_refused() {
     check_error(&e).unwrap();
 }
 
+/// `<axis xyz="1e300 1e300 1e300">` overflowed the axis' norm to inf and
+/// normalised it to 0: the joint moved nothing and M lost its rank (the
+/// bound estimate's Cholesky panicked). The axis keeps its direction.
+#[test]
+fn regression_urdf_axis_of_1e300_keeps_its_direction() {
+    let text = std::fs::read_to_string("robots/rrp.urdf").unwrap();
+    let quill = text.find("<joint name=\"quill\"").unwrap();
+    let at = quill + text[quill..].find("<axis xyz=\"0 0 1\"/>").unwrap();
+    let bad = format!(
+        "{}<axis xyz=\"1e300 1e300 1e300\"/>{}",
+        &text[..at],
+        &text[at + "<axis xyz=\"0 0 1\"/>".len()..]
+    );
+    let chain = urdf::parse_chain(&bad).unwrap();
+    let axis = chain.links[2].joint.axis;
+    let third = 1.0 / 3f64.sqrt();
+    assert!(
+        (axis.into_inner() - nalgebra::Vector3::new(third, third, third)).norm() < 1e-15,
+        "{axis:?}"
+    );
+}
+
 /// `model.scale.mass = 5e-324` (a bisection interval's end) made M = 0 and
 /// `1e308` made it infinite; both panicked in the bound estimate.
 #[test]

@@ -286,13 +286,16 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
         let jt = &robot.joints[j];
         let kind = joint_kind(jt)?.expect("moving joint");
         let axis_v = Vector3::from(jt.axis.xyz.0);
-        if !axis_v.iter().all(|v| v.is_finite()) || axis_v.norm() < 1e-9 {
+        if !axis_v.iter().all(|v| v.is_finite()) || axis_v.amax() < 1e-9 {
             return Err(Error::new(
                 format!("joint \"{}\" <axis xyz>", jt.name),
                 format!("axis {:?} has no direction", jt.axis.xyz.0),
                 "give a non-zero axis, e.g. <axis xyz=\"0 0 1\"/>",
             ));
         }
+        // Scaled by its largest component before it is normalised: the norm
+        // of (1e300, 1e300, 1e300) overflows to inf, and the "unit" axis to 0.
+        let axis_v = axis_v / axis_v.amax();
         let (lower, upper) = if jt.joint_type == urdf_rs::JointType::Continuous {
             (f64::NEG_INFINITY, f64::INFINITY)
         } else {
