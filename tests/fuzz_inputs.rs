@@ -96,6 +96,10 @@ const EXTREME_ATTR: &[&str] = &[
     "1 nan 0",
     "1e300 1e300 1e300",
     "0 0 1e-300",
+    "1e308",
+    "-1e308",
+    "5e-324",
+    "1e308 -1e308 1e308",
     "fixed",
     "floating",
     "planar",
@@ -106,6 +110,11 @@ const EXTREME_ATTR: &[&str] = &[
     "tool",
     "link1",
     "missing_link",
+];
+
+/// One number of a multi-number attribute (`xyz`, `rpy`).
+const EXTREME_NUMBER: &[&str] = &[
+    "0", "-1", "1e300", "-1e300", "1e308", "-1e308", "1e-300", "5e-324", "nan", "inf", "-inf", "",
 ];
 
 /// The shipped inputs, read once.
@@ -332,7 +341,7 @@ fn mutate_urdf(rng: &mut Rng, text: &str) -> (String, String) {
             } else {
                 let mut parts: Vec<String> = old.split_whitespace().map(String::from).collect();
                 let k = below(rng, parts.len());
-                parts[k] = pick(rng, &EXTREME_ATTR[..9]).to_string();
+                parts[k] = pick(rng, EXTREME_NUMBER).to_string();
                 parts.join(" ")
             };
             let out = format!("{}{new}{}", &text[..a], &text[b..]);
