@@ -13,6 +13,7 @@ use tsm_testbed::commands::{self, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_OK, Outc
     long_about = "tsm-testbed puts Galicki's finite-time task-space controller (Automatica 67, 2016) against a plant \
 it does not know exactly: a URDF robot simulated by the Rapier physics engine.\n\n\
 Run the default scenario: tsm-testbed --urdf robots/scara.urdf\n\
+Any other robot:        tsm-testbed --urdf robots/rrp.urdf (default conditions on a circle in its workspace)\n\
 Another scenario:       tsm-testbed --scenario scenarios/paper.toml --plant analytic\n\
 Inspect a robot:        tsm-testbed model --urdf robots/scara.urdf --q 0.3,0.7\n\
 Compare the two plants: tsm-testbed compare --open-loop --urdf robots/scara.urdf\n\
@@ -38,9 +39,10 @@ struct Cli {
 /// Run a scenario: closed loop on the plant, report in the output directory.
 #[derive(clap::Args, Clone)]
 struct RunArgs {
-    /// Scenario file (TOML).
-    #[arg(long, default_value = "scenarios/default.toml")]
-    scenario: PathBuf,
+    /// Scenario file (TOML); default scenarios/default.toml, or with --urdf of
+    /// another robot its default conditions on a circle in that robot's workspace.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
     /// The plant's URDF (overrides plant.urdf; the controller uses it too unless model.urdf is set).
     #[arg(long)]
     urdf: Option<PathBuf>,
@@ -144,7 +146,7 @@ enum Command {
         #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         free_motion: bool,
         /// Closed loop: run these controller presets on the same scenario, side by side
-        /// (scenario, default, paper, alpha1, computed_torque, transpose_pd, sliding_mode);
+        /// (scenario, default, paper, alpha1, computed_torque, transpose_pd, sliding_mode, pid_computed_torque, super_twisting);
         /// writes OUT/<preset>/ for each and OUT/comparison.md, comparison.csv, plots.
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,
@@ -214,7 +216,7 @@ fn main() -> ExitCode {
                 substeps: a.substeps,
                 no_plots: a.no_plots,
             };
-            commands::run(&a.scenario, &o, a.quiet)
+            commands::run(a.scenario.as_deref(), &o, a.quiet)
         }
         Command::Model {
             urdf,

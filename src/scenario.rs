@@ -12,10 +12,12 @@ use crate::error::{Error, Result};
 use crate::geometry::ObstacleSpec;
 use crate::model::chain::ParameterScales;
 use crate::plant::actuator::ActuatorSpec;
-use crate::sim::sensor::SensorSpec;
 use crate::trajectory::Trajectory;
+use sensor::SensorSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+pub mod sensor;
 
 /// A whole scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -137,6 +139,11 @@ pub enum ControllerKind {
     ComputedTorque,
     TransposePd,
     SlidingMode,
+    /// Task-space PID computed torque with anti-windup, inverse J (`kp` 1/s²,
+    /// `kd` 1/s, `ki` 1/s³, `i_max` m/s²).
+    PidComputedTorque,
+    /// Super-twisting sliding mode, inverse J (`lambda` 1/s, `k1` m^½/s^(3/2), `k2` m/s³).
+    SuperTwisting,
 }
 
 impl ControllerKind {
@@ -147,6 +154,8 @@ impl ControllerKind {
             ControllerKind::ComputedTorque => "computed_torque",
             ControllerKind::TransposePd => "transpose_pd",
             ControllerKind::SlidingMode => "sliding_mode",
+            ControllerKind::PidComputedTorque => "pid_computed_torque",
+            ControllerKind::SuperTwisting => "super_twisting",
         }
     }
 }
@@ -165,6 +174,12 @@ pub enum ControllerSpec {
     TransposePd { kp: f64, kd: f64 },
     /// Boundary-layer sliding mode, inverse J: `lambda` (1/s), `k` (m/s²), `phi` (m/s).
     SlidingMode { lambda: f64, k: f64, phi: f64 },
+    /// Task-space PID computed torque with anti-windup, inverse J: `kp`
+    /// (1/s²), `kd` (1/s), `ki` (1/s³), `i_max` (m/s²) the limit of |K_i ∫e|.
+    PidComputedTorque { kp: f64, kd: f64, ki: f64, i_max: f64 },
+    /// Super-twisting sliding mode on σ = ė + Λ e, inverse J: `lambda`
+    /// (1/s), `k1` (m^½/s^(3/2)), `k2` (m/s³).
+    SuperTwisting { lambda: f64, k1: f64, k2: f64 },
 }
 
 /// The named configurations of the finite-time law. Every option field of
@@ -365,6 +380,8 @@ impl ControllerSpec {
             ControllerSpec::ComputedTorque { .. } => ControllerKind::ComputedTorque,
             ControllerSpec::TransposePd { .. } => ControllerKind::TransposePd,
             ControllerSpec::SlidingMode { .. } => ControllerKind::SlidingMode,
+            ControllerSpec::PidComputedTorque { .. } => ControllerKind::PidComputedTorque,
+            ControllerSpec::SuperTwisting { .. } => ControllerKind::SuperTwisting,
         }
     }
 
@@ -393,6 +410,12 @@ impl ControllerSpec {
             ControllerSpec::SlidingMode { lambda, k, phi } => {
                 Some(BaselineGains::SlidingMode { lambda, k, phi })
             }
+            ControllerSpec::PidComputedTorque { kp, kd, ki, i_max } => {
+                Some(BaselineGains::PidComputedTorque { kp, kd, ki, i_max })
+            }
+            ControllerSpec::SuperTwisting { lambda, k1, k2 } => {
+                Some(BaselineGains::SuperTwisting { lambda, k1, k2 })
+            }
         }
     }
 
@@ -402,6 +425,12 @@ impl ControllerSpec {
             BaselineGains::ComputedTorque { kp, kd } => ControllerSpec::ComputedTorque { kp, kd },
             BaselineGains::TransposePd { kp, kd } => ControllerSpec::TransposePd { kp, kd },
             BaselineGains::SlidingMode { lambda, k, phi } => ControllerSpec::SlidingMode { lambda, k, phi },
+            BaselineGains::PidComputedTorque { kp, kd, ki, i_max } => {
+                ControllerSpec::PidComputedTorque { kp, kd, ki, i_max }
+            }
+            BaselineGains::SuperTwisting { lambda, k1, k2 } => {
+                ControllerSpec::SuperTwisting { lambda, k1, k2 }
+            }
         }
     }
 
@@ -414,6 +443,17 @@ impl ControllerSpec {
             ControllerSpec::SlidingMode { lambda, k, phi } => {
                 &[("lambda", lambda, "1/s"), ("k", k, "m/s²"), ("phi", phi, "m/s")]
             }
+            ControllerSpec::PidComputedTorque { kp, kd, ki, i_max } => &[
+                ("kp", kp, "1/s²"),
+                ("kd", kd, "1/s"),
+                ("ki", ki, "1/s³"),
+                ("i_max", i_max, "m/s²"),
+            ],
+            ControllerSpec::SuperTwisting { lambda, k1, k2 } => &[
+                ("lambda", lambda, "1/s"),
+                ("k1", k1, "m^½/s^(3/2)"),
+                ("k2", k2, "m/s³"),
+            ],
         };
         for &(name, v, unit) in checks {
             positive(&format!("controller.{name}"), v, unit)?;
@@ -463,6 +503,13 @@ pub struct BoundsSpec {
     #[serde(default)]
     pub c6: Option<f64>,
 }
+
+/// Largest `bounds.margin` (rad | m): more than any joint's travel.
+pub const MAX_MARGIN: f64 = 100.0;
+/// Most bound-estimate samples accepted.
+pub const MAX_BOUND_SAMPLES: usize = 100_000;
+/// Largest |value| of an explicit bound region (rad | m).
+pub const MAX_REGION: f64 = 1e3;
 
 fn default_safety() -> f64 {
     1.4
@@ -593,8 +640,37 @@ impl Scenario {
                 "use samples ≥ 10",
             ));
         }
-        if !(b.margin.is_finite() && b.margin >= 0.0) {
-            return Err(Error::new("bounds.margin", "must be ≥ 0", "e.g. margin = 0.1"));
+        // Each sample costs nested dual-number dynamics; 9e18 of them would
+        // exhaust memory before the first step.
+        if b.samples > MAX_BOUND_SAMPLES {
+            return Err(Error::new(
+                "bounds.samples",
+                format!("{} samples are more than {MAX_BOUND_SAMPLES}", b.samples),
+                "use e.g. samples = 400 (the estimate's cost grows linearly with them)",
+            ));
+        }
+        // A margin beyond any joint's travel is no region (and 1e308 overflows
+        // the box's width to inf, so its samples are NaN).
+        if !(b.margin.is_finite() && (0.0..=MAX_MARGIN).contains(&b.margin)) {
+            return Err(Error::new(
+                "bounds.margin",
+                format!("{} is not in [0, {MAX_MARGIN}] (rad | m)", b.margin),
+                "e.g. margin = 0.1",
+            ));
+        }
+        for (name, v) in [
+            ("bounds.region_lower", &b.region_lower),
+            ("bounds.region_upper", &b.region_upper),
+        ] {
+            if let Some(v) = v
+                && v.iter().any(|x| !(x.is_finite() && x.abs() <= MAX_REGION))
+            {
+                return Err(Error::new(
+                    name,
+                    format!("{v:?} holds a value that is not a finite number within ±{MAX_REGION} (rad | m)"),
+                    "give the joint box in rad (revolute) and m (prismatic), e.g. region_lower = [-0.5, 0.8]",
+                ));
+            }
         }
         if let Some(r) = b.rho
             && !(r.is_finite() && (0.0..1.0).contains(&r))

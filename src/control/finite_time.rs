@@ -286,8 +286,10 @@ impl FiniteTimeController {
             + b.c3 * b.lambda_max * alpha1
     }
 
-    /// M̂ at q (m × m), or why it does not exist (the damped task inertia
-    /// with ε_d = 0 at a singular J: J M⁻¹ Jᵀ is not invertible).
+    /// M̂ at q (m × m), or why it does not exist: the damped task inertia
+    /// needs M(q) and J M⁻¹ Jᵀ + ε_d I positive definite, which fails at a
+    /// singular J with ε_d = 0, or at a measured q where the model's M is not
+    /// finite (a diverging or absurdly noisy measurement).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
         let m = self.model.task_dim();
         match self.config.m_hat {
@@ -297,7 +299,7 @@ impl FiniteTimeController {
                     .model
                     .mass_matrix(q)
                     .cholesky()
-                    .ok_or("the model's mass matrix is not positive definite")?
+                    .ok_or_else(|| format!("the model's mass matrix is not positive definite at q = {q:?}"))?
                     .inverse();
                 let a = j * minv * j.transpose() + DMatrix::identity(m, m) * eps_d;
                 Ok(a

@@ -57,6 +57,9 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
     build_chain(&robot)
 }
 
+/// Largest joint or inertial origin offset accepted (m).
+pub const MAX_OFFSET: f64 = 100.0;
+
 fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;
@@ -65,6 +68,16 @@ fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
             format!("{what} <origin>"),
             "xyz/rpy contain a non-finite number",
             "write finite numbers in xyz and rpy",
+        ));
+    }
+    // A finite but absurd offset (say 1e300 m) overflows the kinematics to
+    // inf/NaN and the mass matrix with it; no arm is this large.
+    let far = x.abs().max(y.abs()).max(z.abs());
+    if far > MAX_OFFSET {
+        return Err(Error::new(
+            format!("{what} <origin>"),
+            format!("xyz has a component of {far:.3e} m, more than {MAX_OFFSET} m from the parent frame"),
+            "give the offset in metres (a robot's frames are within a few metres of each other)",
         ));
     }
     // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
@@ -292,13 +305,16 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
         let jt = &robot.joints[j];
         let kind = joint_kind(jt)?.expect("moving joint");
         let axis_v = Vector3::from(jt.axis.xyz.0);
-        if !axis_v.iter().all(|v| v.is_finite()) || axis_v.norm() < 1e-9 {
+        if !axis_v.iter().all(|v| v.is_finite()) || axis_v.amax() < 1e-9 {
             return Err(Error::new(
                 format!("joint \"{}\" <axis xyz>", jt.name),
                 format!("axis {:?} has no direction", jt.axis.xyz.0),
                 "give a non-zero axis, e.g. <axis xyz=\"0 0 1\"/>",
             ));
         }
+        // Scaled by its largest component before it is normalised: the norm
+        // of (1e300, 1e300, 1e300) overflows to inf, and the "unit" axis to 0.
+        let axis_v = axis_v / axis_v.amax();
         let (lower, upper) = if jt.joint_type == urdf_rs::JointType::Continuous {
             (f64::NEG_INFINITY, f64::INFINITY)
         } else {
@@ -326,6 +342,15 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 format!("joint \"{}\" <limit>", jt.name),
                 format!("lower = {lower} is above upper = {upper}"),
                 "set lower ≤ upper (rad for revolute, m for prismatic)",
+            ));
+        }
+        // A stroke reaching 1e300 m puts the tool there: the model's
+        // kinematics and mass matrix overflow, like an origin that far.
+        if kind == JointKind::Prismatic && lower.abs().max(upper.abs()) > MAX_OFFSET {
+            return Err(Error::new(
+                format!("joint \"{}\" <limit>", jt.name),
+                format!("the prismatic stroke [{lower:.3e}, {upper:.3e}] m reaches more than {MAX_OFFSET} m"),
+                "give the stroke's limits in metres",
             ));
         }
         let damping = jt.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0);

@@ -17,7 +17,6 @@
 //! the substeps (`compare --open-loop`); without friction the plant is RK4.
 
 use super::{JointState, LinkForce, Plant};
-use crate::model::kinematics::{body_poses, point_jacobian};
 use crate::model::{BodyId, Inertia, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -54,21 +53,6 @@ impl AnalyticPlant {
         &self.model
     }
 
-    /// Generalized force of external link forces at q: Σ Jₚ(q)ᵀ F.
-    pub fn generalized_force(model: &Model, q: &[f64], forces: &[LinkForce]) -> DVector<f64> {
-        let mut tau = DVector::zeros(model.dof());
-        if forces.is_empty() {
-            return tau;
-        }
-        let poses = body_poses::<f64>(&model.chain, q);
-        for f in forces {
-            let p = poses.point(f.body, &f.point);
-            let jp = point_jacobian(&model.chain, &poses, f.body, &p);
-            tau += jp.transpose() * f.force;
-        }
-        tau
-    }
-
     /// q̈ of eq. (1) with damping and external forces.
     fn acceleration(
         &self,
@@ -81,8 +65,7 @@ impl AnalyticPlant {
             self.model.dof(),
             self.model.chain.links.iter().map(|l| l.joint.damping),
         );
-        let total =
-            tau + Self::generalized_force(&self.model, q.as_slice(), forces) - damping.component_mul(qd);
+        let total = tau + self.model.generalized_force(q.as_slice(), forces) - damping.component_mul(qd);
         let rhs = total - self.model.bias(q.as_slice(), qd.as_slice());
         match self.joint_space_inertia(q).cholesky() {
             Some(c) => c.solve(&rhs),
