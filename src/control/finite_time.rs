@@ -440,6 +440,10 @@ impl Controller for FiniteTimeController {
         }
     }
 
+    fn holds_sliding_band(&self) -> bool {
+        true
+    }
+
     fn fault(&self) -> Option<String> {
         self.fault.clone()
     }

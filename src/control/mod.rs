@@ -63,6 +63,14 @@ pub trait Controller {
     fn fault(&self) -> Option<String> {
         None
     }
+    /// Whether this law promises to hold its sliding variable s in a band
+    /// and to converge in finite time (the finite-time law, DESIGN §4): the
+    /// run's verdict then watches for sliding lost and no convergence. A
+    /// baseline (or a controller of your own) promises neither: its floor is
+    /// just its result.
+    fn holds_sliding_band(&self) -> bool {
+        false
+    }
     /// The torque the drives actually applied over the period just commanded
     /// (`applied` = `commanded` for ideal, unsaturated drives; see
     /// `plant::actuator`). Called after every `update`. Default: ignored; the

@@ -103,6 +103,11 @@ impl Model {
         Model::new(chain, tool_link).map_err(|e| e.in_file(path))
     }
 
+    /// Build the model of URDF text held in memory (see [`Model::new`]).
+    pub fn from_urdf_text(text: &str, tool_link: Option<&str>) -> Result<Model> {
+        Model::new(urdf::parse_chain(text)?, tool_link)
+    }
+
     /// Number of joints n.
     pub fn dof(&self) -> usize {
         self.chain.dof()

@@ -434,10 +434,20 @@ fn branch_error(robot: &urdf_rs::Robot, l: usize, joints: &[usize]) -> Error {
 /// the URDF's directory (`package://` and `file://` prefixes stripped).
 pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>, Vec<String>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "URDF file", e))?;
-    let robot = urdf_rs::read_from_string(&text).map_err(|e| {
-        Error::new("<robot>", format!("not valid URDF XML: {e}"), "fix the XML").in_file(path)
-    })?;
     let dir = path.parent().unwrap_or(Path::new("."));
+    parse_collisions(&text, dir, &path.display().to_string(), chain).map_err(|e| e.in_file(path))
+}
+
+/// [`load_collisions`] of URDF text: mesh files relative to `dir`; `source`
+/// names the description in warnings (a file name, or "URDF text").
+pub fn parse_collisions(
+    text: &str,
+    dir: &Path,
+    source: &str,
+    chain: &Chain,
+) -> Result<(Vec<LinkCollision>, Vec<String>)> {
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| Error::new("<robot>", format!("not valid URDF XML: {e}"), "fix the XML"))?;
     let mut out = Vec::new();
     let mut warnings = Vec::new();
     for link in &robot.links {
@@ -446,7 +456,7 @@ pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>
         };
         for c in &link.collision {
             let what = format!("link \"{}\" <collision>", link.name);
-            let x = pose(&c.origin, &what).map_err(|e| e.in_file(path))?;
+            let x = pose(&c.origin, &what)?;
             let positive = |v: f64, name: &str| -> Result<f64> {
                 if v.is_finite() && v > 0.0 {
                     Ok(v)
@@ -455,8 +465,7 @@ pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>
                         format!("{what} <geometry> {name}"),
                         format!("{v} is not a positive length"),
                         "give lengths > 0 in m",
-                    )
-                    .in_file(path))
+                    ))
                 }
             };
             use urdf_rs::Geometry as G;
@@ -476,8 +485,7 @@ pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>
                 },
                 G::Capsule { .. } => {
                     warnings.push(format!(
-                        "{}: {what}: a capsule is not supported and is left out of the collision checks",
-                        path.display()
+                        "{source}: {what}: a capsule is not supported and is left out of the collision checks"
                     ));
                     continue;
                 }
@@ -491,8 +499,7 @@ pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>
                         Ok(points) => Geometry::ConvexHull { points },
                         Err(why) => {
                             warnings.push(format!(
-                                "{}: {what}: mesh \"{filename}\" ({}) cannot be read ({why}); the link has no collision shape there",
-                                path.display(),
+                                "{source}: {what}: mesh \"{filename}\" ({}) cannot be read ({why}); the link has no collision shape there",
                                 file.display()
                             ));
                             continue;

@@ -314,7 +314,7 @@ fn inline_svg(svg: String) -> String {
 /// The failure's time, if the summary states one (the first failure with a
 /// time field; a failure without one happened at the log's end).
 fn failure_time(summary: &Value, t_end: f64) -> Option<f64> {
-    let failed = summary["status"].as_str().is_some_and(|s| s != "ok")
+    let failed = summary["status"].as_str() != Some("ok")
         || summary["failures"].as_array().is_some_and(|f| !f.is_empty());
     if !failed {
         return None;
@@ -327,11 +327,13 @@ fn failure_time(summary: &Value, t_end: f64) -> Option<f64> {
     Some(from_fields.unwrap_or(t_end))
 }
 
+/// "ok", or "failed: " and the reason, as summary.json states them.
 fn status_text(summary: &Value) -> String {
-    match &summary["status"] {
-        Value::String(s) => s.clone(),
-        Value::Null => "unknown".into(),
-        other => other.to_string(),
+    match (summary["status"].as_str(), summary["reason"].as_str()) {
+        (Some("ok"), _) => "ok".into(),
+        (Some(word), Some(reason)) if !reason.is_empty() => format!("{word}: {reason}"),
+        (Some(word), _) => word.into(),
+        (None, _) => "unknown".into(),
     }
 }
 

@@ -44,6 +44,8 @@ pub struct Summary<'a> {
     /// Everything the controller's model lacks or gets wrong.
     pub mismatch: Mismatch,
     pub disturbances: serde_json::Value,
+    /// The scenario's `[[obstacles]]` (world frame, m), as given.
+    pub obstacles: &'a [crate::geometry::ObstacleSpec],
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
     /// Actuator saturation, velocity limits, joint stops (`report::plant_limits`).
@@ -219,6 +221,7 @@ impl RunReport {
             bounds: setup.bounds.as_ref(),
             mismatch: mismatch.clone(),
             disturbances: serde_json::to_value(&sc.disturbances).expect("plain data"),
+            obstacles: &sc.obstacles,
             disturbance_bounds: run.disturbance_bounds,
             plant_limits: limits.clone(),
             metrics: &run.metrics,

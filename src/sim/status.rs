@@ -313,12 +313,21 @@ pub struct Monitor {
 }
 
 impl Monitor {
+    /// The judge of a run of the scenario's own controller.
     pub fn new(setup: &Setup) -> Monitor {
+        Monitor::for_controller(setup, setup.bounds.is_some())
+    }
+
+    /// The judge of a run of `setup` with a controller that does
+    /// (`holds_band`) or does not promise a sliding band and finite-time
+    /// convergence ([`crate::control::Controller::holds_sliding_band`]): only
+    /// then are sliding loss and no convergence failures.
+    pub fn for_controller(setup: &Setup, holds_band: bool) -> Monitor {
         let h = setup.scenario.plant.dt;
         let links = &setup.plant_model.chain.links;
         Monitor {
             metrics: MetricsMeter::new(h, links.iter().map(|l| l.joint.effort).collect()),
-            band: Band::of(setup),
+            band: Band::of(setup).filter(|_| holds_band),
             // Instants spanning T_PERSIST (the 1e-9 keeps 0.02/0.001 from rounding up to 21).
             need: (T_PERSIST / h - 1e-9).ceil() as usize + 1,
             excursion: None,
