@@ -4,6 +4,7 @@ use clap::{ArgGroup, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tsm_testbed::commands::{self, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_OK, Outcome};
+use tsm_testbed::scenario::PlantKind;
 
 #[derive(Parser)]
 #[command(
@@ -48,7 +49,7 @@ struct RunArgs {
     urdf: Option<PathBuf>,
     /// Plant: engine (Rapier multibody) or analytic (eq. 1 by RK4).
     #[arg(long, value_enum)]
-    plant: Option<tsm_testbed::scenario::PlantKind>,
+    plant: Option<PlantArg>,
     /// Simulated time (s).
     #[arg(long, allow_hyphen_values = true)]
     duration: Option<f64>,
@@ -111,7 +112,7 @@ enum Command {
         alphas: Vec<f64>,
         /// Plant (default analytic: no engine numerics in the way of the decades).
         #[arg(long, value_enum, default_value = "analytic")]
-        plant: tsm_testbed::scenario::PlantKind,
+        plant: PlantArg,
         /// Controller period (s); default the scenario's. 0.00025 lowers the
         /// discrete-time floor so more decades are visible.
         #[arg(long, allow_hyphen_values = true)]
@@ -203,13 +204,32 @@ enum Command {
     Sweep(tsm_testbed::sweep::SweepArgs),
 }
 
+/// `--plant`: the command line's names of the plant kinds (clap stays in
+/// the binary; the library's [`PlantKind`] knows nothing of it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlantArg {
+    /// Rapier multibody (the "true" plant).
+    Engine,
+    /// Eq. (1) with the plant's model, RK4.
+    Analytic,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> PlantKind {
+        match p {
+            PlantArg::Engine => PlantKind::Engine,
+            PlantArg::Analytic => PlantKind::Analytic,
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Run(cli.run)) {
         Command::Run(a) => {
             let o = commands::RunOverrides {
                 urdf: a.urdf,
-                plant: a.plant,
+                plant: a.plant.map(PlantKind::from),
                 duration: a.duration,
                 out: a.out,
                 seed: a.seed,
@@ -240,7 +260,7 @@ fn main() -> ExitCode {
             plant,
             dt,
             out,
-        } => commands::finite_time(&scenario, &alphas, plant, dt, &out),
+        } => commands::finite_time(&scenario, &alphas, plant.into(), dt, &out),
         Command::Compare {
             controllers,
             plants,
