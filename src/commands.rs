@@ -322,8 +322,16 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     let dir = sc.output_dir();
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
-    let (run, table, _) =
-        crate::report::run_report::run_into(&dir, &setup, sc.output.plots, &mut |f| bar.update(f))?;
+    // The report and the bar both watch the rows as the loop goes.
+    let report = crate::report::run_report::RunReport::start(&dir, &setup, sc.output.plots)?;
+    let progress = crate::report::progress::RunProgress {
+        bar: &mut bar,
+        duration: sc.duration,
+    };
+    let mut sinks = (report, progress);
+    let run = crate::sim::closed_loop::run_setup(&setup, &mut sinks, &mut |_| {})?;
+    let (report, _) = sinks;
+    let (table, _) = report.finish(&setup, &run)?;
     bar.finish();
     let mut text = format!("{table}  outputs in {}/\n", dir.display());
     if !run.status.is_ok() {
@@ -622,4 +630,17 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         start.elapsed().as_secs_f64(),
         dir.display()
     ))
+}
+
+/// On Ctrl-C (SIGINT), say how to continue — `then` — and end the process
+/// with exit code 130 (128 + SIGINT), as shells expect. For sweeps: every
+/// finished case is already flushed to the CSV, and `--resume` cuts a torn
+/// last line, so stopping mid-row loses only the cases still running.
+pub fn on_interrupt(then: String) {
+    // Without a handler (it cannot be installed twice) Ctrl-C still stops
+    // the sweep; only the hint is lost.
+    let _ = ctrlc::set_handler(move || {
+        eprintln!("\ninterrupted; to continue: {then}");
+        std::process::exit(130);
+    });
 }

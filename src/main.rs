@@ -223,6 +223,22 @@ impl From<PlantArg> for PlantKind {
     }
 }
 
+/// The command that continues an interrupted sweep: the same spec, shard
+/// and CSV, with `--resume`.
+fn resume_command(a: &tsm_testbed::sweep::SweepArgs) -> String {
+    let mut cmd = format!("tsm-testbed sweep {} --resume", a.spec.display());
+    if let Some(s) = &a.shard {
+        cmd += &format!(" --shard {s}");
+    }
+    if let Some(o) = &a.out {
+        cmd += &format!(" --out {}", o.display());
+    }
+    if let Some(t) = a.threads {
+        cmd += &format!(" --threads {t}");
+    }
+    cmd
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Run(cli.run)) {
@@ -322,7 +338,12 @@ fn main() -> ExitCode {
             }
             .map(Outcome::report)
         }
-        Command::Sweep(a) => tsm_testbed::sweep::command(&a).map(Outcome::report),
+        Command::Sweep(a) => {
+            if !a.bisect {
+                commands::on_interrupt(resume_command(&a));
+            }
+            tsm_testbed::sweep::command(&a).map(Outcome::report)
+        }
     };
     match result {
         Ok(Outcome { text, failed }) => {

@@ -364,3 +364,46 @@ fn help_teaches_the_main_commands() {
         assert!(h.contains(part), "--help should mention {part}");
     }
 }
+
+/// Ctrl-C during a sweep stops it with exit code 130 and prints the command
+/// that continues it (the same spec and CSV, with --resume); the finished
+/// cases are in the CSV.
+#[test]
+fn interrupted_sweep_prints_the_resume_command() {
+    let dir = tmp("sigint");
+    let csv = dir.join("cases.csv");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .args([
+            "sweep",
+            "sweeps/default_mass.toml",
+            "-q",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(&csv)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first finished case (a header and one row), at most 60 s.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(start.elapsed().as_secs() < 60, "no case finished");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    let want = format!(
+        "tsm-testbed sweep sweeps/default_mass.toml --resume --out {} --threads 1",
+        csv.display()
+    );
+    assert!(err.contains(&want), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

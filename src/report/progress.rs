@@ -1,14 +1,20 @@
 //! A one-line progress indicator on stderr for long runs (only when stderr is
 //! a terminal, so logs and CI output stay clean).
 
+use crate::error::Result;
+use crate::sim::closed_loop::{LogRow, RowSink};
 use std::io::{IsTerminal, Write};
 use std::time::Instant;
 
+/// The bar: label, fraction done, wall time and its estimate left, and —
+/// for a closed-loop run — the simulated time and the current ‖e‖.
 pub struct Progress {
     label: String,
     enabled: bool,
     start: Instant,
     last_percent: i64,
+    /// Simulated time (s) and true ‖e‖ (m) of the last control instant seen.
+    sim: Option<(f64, f64)>,
 }
 
 impl Progress {
@@ -18,6 +24,7 @@ impl Progress {
             enabled: !quiet && std::io::stderr().is_terminal(),
             start: Instant::now(),
             last_percent: -1,
+            sim: None,
         }
     }
 
@@ -36,8 +43,11 @@ impl Progress {
         } else {
             0.0
         };
+        let sim = self
+            .sim
+            .map_or(String::new(), |(t, e)| format!("  t = {t:.2} s, ‖e‖ = {e:.2e} m"));
         eprint!(
-            "\r{} [{}{}] {:>3}%  {:.1} s, ~{:.1} s left ",
+            "\r{} [{}{}] {:>3}%{sim}  {:.1} s, ~{:.1} s left ",
             self.label,
             "#".repeat(filled),
             "-".repeat(width - filled),
@@ -52,5 +62,20 @@ impl Progress {
         if self.enabled {
             eprintln!();
         }
+    }
+}
+
+/// Feeds the bar from the loop's rows: the fraction of `duration` (s)
+/// simulated, the simulated time and the current ‖e‖.
+pub struct RunProgress<'a> {
+    pub bar: &'a mut Progress,
+    pub duration: f64,
+}
+
+impl RowSink for RunProgress<'_> {
+    fn row(&mut self, r: &LogRow) -> Result<()> {
+        self.bar.sim = Some((r.t, r.e.norm()));
+        self.bar.update((r.t / self.duration).clamp(0.0, 1.0));
+        Ok(())
     }
 }
