@@ -372,7 +372,7 @@ fn help_teaches_the_main_commands() {
 fn interrupted_sweep_prints_the_resume_command() {
     let dir = tmp("sigint");
     let csv = dir.join("cases.csv");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
         .args([
             "sweep",
             "sweeps/default_mass.toml",
