@@ -889,6 +889,15 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         }
     };
     if let Some(k) = key("unknown field `") {
+        // serde points at the table's header: name the key's own line when
+        // the table is a plain one ([[…]] arrays keep the header's line).
+        let at = match key_line(text, &format!("[{table}]"), 0, &k) {
+            Some(l) => format!(
+                "line {l} in [{table}] (`{}`)",
+                text.lines().nth(l - 1).unwrap_or("").trim()
+            ),
+            None => at,
+        };
         return Error::new(
             field(&k),
             format!("{msg}, at {at}"),

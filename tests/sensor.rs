@@ -313,7 +313,11 @@ fn bad_sensor_tables_are_clear_errors() {
         assert!(!e.fix.is_empty());
     }
     let e = sensor_err("q_nosie = 1e-5");
-    assert!(e.field == "sensor.q_nosie" && e.problem.contains("line"), "{e}");
+    // The line named is the key's own, not the table's header.
+    assert!(
+        e.field == "sensor.q_nosie" && e.problem.contains("(`q_nosie = 1e-5`)"),
+        "{e}"
+    );
     let e = sensor_err("qdd_filter = \"kalman\"");
     assert!(e.problem.contains("kalman"), "{e}");
 }
