@@ -140,8 +140,28 @@ pub fn figures(setup: &Setup, traces: &RunTraces) -> Vec<Figure> {
         format!("{} (m)", axis(1)),
     )
     .with_equal_aspect();
-    path.push(traces.desired.series("desired p_d").with_dash());
-    path.push(traces.actual.series("actual p"));
+    // The actual path first and the desired one dashed over it: at a µm
+    // error they coincide, and the dashes keep both visible. The starts are
+    // marked (the arm starts off the path).
+    let actual = traces.actual.series("actual p");
+    let desired = traces.desired.series("desired p_d (dashed)").with_dash();
+    let starts = Series::new(
+        "start of p and of p_d",
+        [actual.x.first(), desired.x.first()]
+            .into_iter()
+            .flatten()
+            .copied()
+            .collect(),
+        [actual.y.first(), desired.y.first()]
+            .into_iter()
+            .flatten()
+            .copied()
+            .collect(),
+    )
+    .with_markers();
+    path.push(actual);
+    path.push(desired);
+    path.push(starts);
     let error = Figure::new(format!("{name}: task error"), "t (s)", "‖e‖ (m)")
         .with_log_y()
         .with_series(traces.error.series("‖e‖"));
