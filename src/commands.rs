@@ -13,7 +13,10 @@ use std::path::{Path, PathBuf};
 /// (the binary then exits with [`EXIT_FAILED_RUN`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
+    /// The text the command prints to stdout.
     pub text: String,
+    /// True when a run the command judged has a failed status (DESIGN §5): the
+    /// binary then exits with [`EXIT_FAILED_RUN`].
     pub failed: bool,
 }
 
@@ -93,13 +96,26 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64> {
 /// Options of `compare --open-loop` and `compare --free-motion`.
 #[derive(Debug, Clone)]
 pub struct OpenLoopOptions {
+    /// The robot's URDF file; both plants are built from it.
     pub urdf: PathBuf,
+    /// Torque table (CSV with header `t,tau1,…,taun`, zero-order hold, first row
+    /// at t = 0, torques in N·m or N); `None` uses the built-in multi-sine
+    /// ([`TorqueProgram::multi_sine`]). Open loop only.
     pub torque_csv: Option<PathBuf>,
+    /// Step of both plants (s).
     pub dt: f64,
+    /// Engine substep counts per step; one table row each, the CSV is written
+    /// for the last. Each must be ≥ 1.
     pub substeps: Vec<usize>,
+    /// Simulated time (s).
     pub duration: f64,
+    /// Output directory of `open_loop.csv`.
     pub out: PathBuf,
+    /// Initial joint positions (rad or m, one per joint); `None` starts at half
+    /// of each joint's upper limit (0 where it has none).
     pub q0: Option<Vec<f64>>,
+    /// Initial joint velocities (rad/s or m/s); `None` is 0 in open loop and
+    /// ±1.5 alternating by joint in free motion.
     pub qd0: Option<Vec<f64>>,
 }
 
@@ -243,12 +259,21 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
 /// Flags of a run that override scenario fields.
 #[derive(Debug, Clone, Default)]
 pub struct RunOverrides {
+    /// `--urdf`: another robot than the scenario's, on its default circle
+    /// (see [`run_scenario`]).
     pub urdf: Option<PathBuf>,
+    /// `--plant`: replaces the scenario's plant kind (DESIGN §6).
     pub plant: Option<crate::scenario::PlantKind>,
+    /// `--duration`: simulated time (s).
     pub duration: Option<f64>,
+    /// `--out`: the run's output directory.
     pub out: Option<PathBuf>,
+    /// `--seed`: replaces the scenario's seed of every random quantity of the
+    /// run (sensor noise, random forces).
     pub seed: Option<u64>,
+    /// `--substeps`: plant substeps per control period (≥ 1).
     pub substeps: Option<usize>,
+    /// `--no-plots`: write no SVG plots.
     pub no_plots: bool,
 }
 
@@ -481,6 +506,7 @@ pub fn check_writable(dir: &Path) -> Result<()> {
 /// Options of `compare --controllers` and `compare --plants`.
 #[derive(Debug, Clone)]
 pub struct CompareOptions {
+    /// The scenario every preset runs on (TOML).
     pub scenario: PathBuf,
     /// Preset names ([`crate::compare::PRESET_NAMES`]); `--plants` defaults to `scenario`.
     pub controllers: Option<Vec<String>>,
@@ -488,8 +514,12 @@ pub struct CompareOptions {
     pub plants: bool,
     /// Grid-search the baselines' gains first (see [`crate::compare::tune`]).
     pub tune: bool,
+    /// Output directory; default `out/compare-<scenario name>`, or
+    /// `out/compare-plants-<scenario name>` with [`plants`](Self::plants).
     pub out: Option<PathBuf>,
+    /// Simulated time (s); replaces the scenario's.
     pub duration: Option<f64>,
+    /// Write no SVG plots.
     pub no_plots: bool,
 }
 

@@ -5,6 +5,8 @@
 //! Data flow (DESIGN §7): robot description → [`model`] → [`plant`] and
 //! controller → the loop → report.
 
+#![warn(missing_docs)]
+
 pub mod commands;
 pub mod compare;
 pub mod control;

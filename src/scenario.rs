@@ -25,6 +25,7 @@ pub mod sensor;
 pub struct Scenario {
     /// Name for reports and the default output directory `out/<name>/`.
     pub name: String,
+    /// Free text for reports: what the scenario shows.
     #[serde(default)]
     pub description: String,
     /// Simulated time (s).
@@ -32,14 +33,22 @@ pub struct Scenario {
     /// Seed of every random quantity of the run (noise, random forces).
     #[serde(default)]
     pub seed: u64,
+    /// The true plant (DESIGN §6): its URDF, engine or analytic, step and actuators.
     pub plant: PlantSpec,
+    /// The controller's model, which may differ from the plant (DESIGN §6, "Mismatch").
     #[serde(default)]
     pub model: ModelSpec,
+    /// The desired tool path p_d(t) of eq. (2), in the world frame (m).
     pub trajectory: Trajectory,
+    /// The state the run starts from.
     pub initial: InitialSpec,
+    /// The controller and its gains (`[controller]`, tagged by `kind`).
     pub controller: ControllerSpec,
+    /// How the bounds of eq. (7) and (9) are estimated, and their overrides (DESIGN §3).
     #[serde(default)]
     pub bounds: BoundsSpec,
+    /// The disturbance D of eq. (1): forces and torques on the plant, unknown
+    /// to the controller except for the bound α1 they state (DESIGN §1, §3).
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
     /// Fixed shapes in the world, for clearance and contact detection only
@@ -49,6 +58,7 @@ pub struct Scenario {
     /// The sensor model (default: ideal).
     #[serde(default)]
     pub sensor: SensorSpec,
+    /// Where and what the run writes (directory, plots).
     #[serde(default)]
     pub output: OutputSpec,
 }
@@ -89,11 +99,14 @@ fn default_true() -> bool {
     true
 }
 
+/// Which integrator plays the true plant (DESIGN §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum PlantKind {
+    /// The URDF as a Rapier multibody (`plant::engine`).
     #[default]
     Engine,
+    /// Eq. (1) with the plant's own model, integrated by RK4 (`plant::analytic`).
     Analytic,
 }
 
@@ -108,8 +121,11 @@ fn default_substeps() -> usize {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
+    /// URDF of the controller's model; `None` uses the plant's.
     #[serde(default)]
     pub urdf: Option<PathBuf>,
+    /// Scale factors applied to the model's masses, inertias, centres of mass
+    /// and lengths (1 = the URDF's values).
     #[serde(default)]
     pub scale: ParameterScales,
 }
@@ -119,8 +135,12 @@ pub struct ModelSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
+    /// Initial joint positions (rad or m, one per joint). Exactly one of `q`
+    /// and `task_offset` is given.
     #[serde(default)]
     pub q: Option<Vec<f64>>,
+    /// Initial tool position as an offset from the path's start p_d(0), in the
+    /// world frame (m, one per task coordinate), solved for q by the model's IK.
     #[serde(default)]
     pub task_offset: Option<Vec<f64>>,
     /// IK start (picks the elbow branch); default: 0.3 rad on every revolute joint.
@@ -135,9 +155,13 @@ pub struct InitialSpec {
 /// [`ControllerSpec`], without the gains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerKind {
+    /// Galicki's finite-time law (DESIGN §4).
     FiniteTime,
+    /// Task-space computed torque with an inverse J (a baseline, DESIGN §5).
     ComputedTorque,
+    /// Jacobian-transpose PD (a baseline, DESIGN §5).
     TransposePd,
+    /// Boundary-layer sliding mode with an inverse J (a baseline, DESIGN §5).
     SlidingMode,
     /// Task-space PID computed torque with anti-windup, inverse J (`kp` 1/s²,
     /// `kd` 1/s, `ki` 1/s³, `i_max` m/s²).
@@ -169,17 +193,50 @@ pub enum ControllerSpec {
     /// The paper's finite-time law (α = 1: its exponential limit).
     FiniteTime(FiniteTimeSpec),
     /// Task-space computed torque, inverse J, PD: `kp` (1/s²), `kd` (1/s).
-    ComputedTorque { kp: f64, kd: f64 },
+    ComputedTorque {
+        /// Proportional gain (1/s²).
+        kp: f64,
+        /// Derivative gain (1/s).
+        kd: f64,
+    },
     /// Jacobian-transpose PD with ĥ compensation: `kp` (N/m), `kd` (N·s/m).
-    TransposePd { kp: f64, kd: f64 },
+    TransposePd {
+        /// Task-space stiffness (N/m).
+        kp: f64,
+        /// Task-space damping (N·s/m).
+        kd: f64,
+    },
     /// Boundary-layer sliding mode, inverse J: `lambda` (1/s), `k` (m/s²), `phi` (m/s).
-    SlidingMode { lambda: f64, k: f64, phi: f64 },
+    SlidingMode {
+        /// Slope Λ of the surface σ = ė + Λ e (1/s).
+        lambda: f64,
+        /// Switching gain (m/s²).
+        k: f64,
+        /// Boundary-layer width on σ (m/s).
+        phi: f64,
+    },
     /// Task-space PID computed torque with anti-windup, inverse J: `kp`
     /// (1/s²), `kd` (1/s), `ki` (1/s³), `i_max` (m/s²) the limit of |K_i ∫e|.
-    PidComputedTorque { kp: f64, kd: f64, ki: f64, i_max: f64 },
+    PidComputedTorque {
+        /// Proportional gain (1/s²).
+        kp: f64,
+        /// Derivative gain (1/s).
+        kd: f64,
+        /// Integral gain (1/s³).
+        ki: f64,
+        /// Anti-windup limit of |K_i ∫e| (m/s²).
+        i_max: f64,
+    },
     /// Super-twisting sliding mode on σ = ė + Λ e, inverse J: `lambda`
     /// (1/s), `k1` (m^½/s^(3/2)), `k2` (m/s³).
-    SuperTwisting { lambda: f64, k1: f64, k2: f64 },
+    SuperTwisting {
+        /// Slope Λ of σ = ė + Λ e (1/s).
+        lambda: f64,
+        /// Gain of the √|σ| term (m^½/s^(3/2)).
+        k1: f64,
+        /// Gain of the integrated sign term (m/s³).
+        k2: f64,
+    },
 }
 
 /// The named configurations of the finite-time law. Every option field of
@@ -193,7 +250,7 @@ pub enum LawPreset {
     /// evaluated at mid-period, the ramp's end held.
     #[default]
     Recommended,
-    /// The paper's law sampled, none of the [R] options: M̂ = μ I, F̂
+    /// The paper's law sampled, none of the \[R\] options: M̂ = μ I, F̂
     /// model-based, no compensation, −γ s/‖s‖, evaluated at the sample, the ramp's mean held.
     Paper,
 }
@@ -208,6 +265,7 @@ pub enum LawPreset {
 pub const RECOMMENDED_DRIFT_PERIODS: f64 = 4.0;
 
 impl LawPreset {
+    /// The scenario's name of the preset (`recommended`, `paper`).
     pub fn name(self) -> &'static str {
         match self {
             LawPreset::Recommended => "recommended",
@@ -227,10 +285,13 @@ pub struct FiniteTimeSpec {
     /// Triple pole p (1/s) of s³ + k3 s² + k2 s + k1 (k3 = 3p, k2 = 3p², k1 = p³), unless k1..k3 given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poles: Option<f64>,
+    /// Gain k1 of the chain (1/s³; DESIGN §4), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k1: Option<f64>,
+    /// Gain k2 of the chain (1/s²; DESIGN §4), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k2: Option<f64>,
+    /// Gain k3 of the chain (1/s; DESIGN §4), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k3: Option<f64>,
     /// α ∈ (0, 1]; default 0.9.
@@ -242,10 +303,10 @@ pub struct FiniteTimeSpec {
     /// `model_based` or `model_free`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub f_hat: Option<FHat>,
-    /// `scaled_identity` (the paper's) or `{ damped_task_inertia = { eps_d = … } }` [R].
+    /// `scaled_identity` (the paper's) or `{ damped_task_inertia = { eps_d = … } }` \[R\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m_hat: Option<MHat>,
-    /// [R] subtract 2 J̇ q̈ + J̈ q̇ inside u.
+    /// \[R\] subtract 2 J̇ q̈ + J̈ q̇ inside u.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub compensate_kinematics: Option<bool>,
     /// `unit` (the paper's), `implicit`, `implicit_one_step`,
@@ -485,21 +546,28 @@ pub struct BoundsSpec {
     /// An explicit joint region instead of the swept one.
     #[serde(default)]
     pub region_lower: Option<Vec<f64>>,
+    /// Upper corner of the explicit joint region (rad | m), with `region_lower`.
     #[serde(default)]
     pub region_upper: Option<Vec<f64>>,
     /// Overrides of the estimates.
     #[serde(default)]
     pub rho: Option<f64>,
+    /// Overrides μ of the paper's M̂ = μ I (eq. 10; default 2/(λ + Λ)).
     #[serde(default)]
     pub mu: Option<f64>,
+    /// Overrides Λmax ≥ ‖M⁻¹‖_F of eq. (9).
     #[serde(default)]
     pub lambda_max: Option<f64>,
+    /// Overrides c3 ≥ ‖J‖_F of eq. (9).
     #[serde(default)]
     pub c3: Option<f64>,
+    /// Overrides c4 of eq. (9) (the ‖q̇‖‖q̈‖ term).
     #[serde(default)]
     pub c4: Option<f64>,
+    /// Overrides c5 of eq. (9) (the ‖q̇‖³ term).
     #[serde(default)]
     pub c5: Option<f64>,
+    /// Overrides c6 of eq. (9) (the ‖q̇‖ term).
     #[serde(default)]
     pub c6: Option<f64>,
 }

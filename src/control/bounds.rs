@@ -152,7 +152,7 @@ pub fn at_point(model: &Model, q: &[f64]) -> Option<PointBounds> {
 pub enum MHat {
     /// M̂ = μ I, μ = 2/(λ + Λ) (the paper's Jacobian-transpose choice).
     ScaledIdentity,
-    /// [R] M̂(q) = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, ε_d ≥ 0 (1/kg).
+    /// \[R\] M̂(q) = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, ε_d ≥ 0 (1/kg).
     DampedTaskInertia { eps_d: f64 },
 }
 
@@ -308,7 +308,7 @@ fn not_positive_definite(q: &[f64]) -> Error {
     )
 }
 
-/// ρ for the damped task inertia at q (an estimate, [R]): with
+/// ρ for the damped task inertia at q (an estimate, \[R\]): with
 /// A = J M_model⁻¹ Jᵀ and M̂ = (A + ε_d I)⁻¹, a plant whose inertia is the
 /// model's divided by a scalar c ∈ [1/s, s] gives R = c A (A + ε_d I)⁻¹, whose
 /// eigenvalues are c a/(a + ε_d) over the eigenvalues a of A; so

@@ -53,19 +53,19 @@ impl FHat {
 pub enum Switching {
     /// Explicit: u_s = −γ s/‖s‖ (the paper's law sampled; ‖s‖ chatters in a band ~γh).
     Unit,
-    /// [R] constant boundary layer δ (m/s²): u_s = −γ s/(‖s‖ + δ).
+    /// \[R\] constant boundary layer δ (m/s²): u_s = −γ s/(‖s‖ + δ).
     BoundaryLayer(f64),
-    /// [R] layer derived from the period: u_s = −γ s/(‖s‖ + γh).
+    /// \[R\] layer derived from the period: u_s = −γ s/(‖s‖ + γh).
     GammaHLayer,
-    /// [R] implicit (backward-Euler) switching with Δ̂ = 0 (DESIGN §8):
+    /// \[R\] implicit (backward-Euler) switching with Δ̂ = 0 (DESIGN §8):
     /// u_s = −γ proj_unit-ball(s/(γh)): −s/h inside the ball ‖s‖ ≤ γh, the
     /// paper's switch outside.
     Implicit,
-    /// [R] implicit switching with the one-step estimate of the sliding drift,
+    /// \[R\] implicit switching with the one-step estimate of the sliding drift,
     /// s̃ = s + h Δ̂, Δ̂_k = (s_k − s_k−1)/h − u_s,k−1 (R̂ = I). Used as given:
     /// the loop of s is stable only for ‖R‖ < 4/3 (see [`drift_periods`]).
     ImplicitOneStep,
-    /// [R] implicit switching with the one-step estimate averaged over at
+    /// \[R\] implicit switching with the one-step estimate averaged over at
     /// least N periods (first-order filter, β = 1/N_eff):
     /// Δ̂_k = Δ̂_k−1 + (raw_k − Δ̂_k−1)/N_eff, N_eff = [`drift_periods`]`(N, ρ)`,
     /// so measurement noise in s is not passed on undiminished and the loop of
@@ -98,10 +98,10 @@ pub enum Timing {
     /// At the sample t_k: q_k, q̇_k, p_d(t_k), with q̈ the finite difference
     /// (q̇_k − q̇_k−1)/h, which is q̈ at t_k − h/2 (the paper's law sampled).
     Sample,
-    /// [R] everything at t_k − h/2: q, q̇ and the reference averaged over the
+    /// \[R\] everything at t_k − h/2: q, q̇ and the reference averaged over the
     /// last period, q̈ = the finite difference (exactly the period's mean).
     MidPeriod,
-    /// [R] as `mid_period`, but q̇ at t_k − h/2 taken as (q_k − q_k−1)/h, the
+    /// \[R\] as `mid_period`, but q̇ at t_k − h/2 taken as (q_k − q_k−1)/h, the
     /// mean rate of the measured q over the period: consistent with q for any
     /// plant integrator, at the price of differentiating q (encoder steps and
     /// q noise pass into ė as Δq/h).
@@ -114,7 +114,7 @@ pub enum Timing {
 pub enum TorqueHold {
     /// The mean of the ramp v_k + (t − t_k) v̇_k over the period: v_k + h v̇_k/2.
     RampMean,
-    /// [R] The ramp's end v_k+1 = v_k + h v̇_k: with v accumulated by the left
+    /// \[R\] The ramp's end v_k+1 = v_k + h v̇_k: with v accumulated by the left
     /// Riemann sum, v_k+1 is v at the period's midpoint to O(h²), and one
     /// period's v̇_k shows in the next q̈ measurement at once (no extra delay).
     RampEnd,
@@ -130,7 +130,7 @@ pub struct FiniteTimeConfig {
     pub period: f64,
     pub f_hat: FHat,
     pub m_hat: MHat,
-    /// [R] subtract the known kinematic jerk 2 J̇ q̈ + J̈ q̇ inside u and drop its share of W.
+    /// \[R\] subtract the known kinematic jerk 2 J̇ q̈ + J̈ q̇ inside u and drop its share of W.
     pub compensate_kinematics: bool,
     pub switching: Switching,
     pub timing: Timing,

@@ -1,4 +1,4 @@
-//! Gains and exponents of the nominal finite-time chain (DESIGN §4, [R]):
+//! Gains and exponents of the nominal finite-time chain (DESIGN §4, \[R\]):
 //! e⃛ = w = −k1 sig(e)^a1 − k2 sig(ė)^a2 − k3 sig(ë)^a3, with
 //! a3 = α, a2 = α/(2 − α), a1 = a2 a3/(2 a3 − a2) (Bhat & Bernstein 2005,
 //! Prop. 8.1), and s³ + k3 s² + k2 s + k1 Hurwitz.

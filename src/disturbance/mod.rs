@@ -64,6 +64,7 @@ const SMOOTHSTEP_MAX_SLOPE: f64 = 15.0 / 8.0;
 /// A point fixed to a body of the plant's chain.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Site {
+    /// The body the point moves with (0 the base, k the body of joint k).
     pub body: BodyId,
     /// In the body's frame (m).
     pub point: Vector3<f64>,
@@ -360,6 +361,7 @@ impl Disturbances {
         })
     }
 
+    /// True when the scenario has no disturbance: D = 0 in eq. (1).
     pub fn is_empty(&self) -> bool {
         self.terms.is_empty()
     }

@@ -41,63 +41,99 @@ pub enum DisturbanceSpec {
     /// Viscous joint friction τ_f = −b q̇ on every joint (`coefficient` b in
     /// N·m·s/rad | N·s/m), unknown to the controller; globally unbounded.
     ViscousFriction {
+        /// Viscous coefficient b (N·m·s/rad | N·s/m), the same on every joint.
         coefficient: f64,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// Smoothed Coulomb friction τ_f = −F_c tanh(q̇ / v_s) on every joint
     /// (`force` F_c in N·m | N, `smoothing_velocity` v_s in rad/s | m/s).
     CoulombFriction {
+        /// Coulomb level F_c (N·m | N), the same on every joint.
         force: f64,
+        /// Smoothing velocity v_s of the tanh (rad/s | m/s), > 0.
         smoothing_velocity: f64,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// A constant force F (N, world frame).
     ConstantForce {
+        /// The force F (N, world frame).
         force: [f64; 3],
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// F(t) = amplitude · sin(2π frequency t + phase) · direction/‖direction‖.
     SinusoidForce {
+        /// Peak force (N).
         amplitude: f64,
+        /// Frequency (Hz).
         frequency: f64,
+        /// Phase at t = 0 (rad); default 0.
         #[serde(default)]
         phase: f64,
+        /// Direction of the force in the world frame (normalized by the code).
         direction: [f64; 3],
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// F(t) = (initial + rate · t) · direction/‖direction‖: grows without bound.
     RampForce {
+        /// Force at t = 0 (N); default 0.
         #[serde(default)]
         initial: f64,
+        /// Growth rate of the force (N/s).
         rate: f64,
+        /// Direction of the force in the world frame (normalized by the code).
         direction: [f64; 3],
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// Drag F = −coefficient · v_p (N·s/m), v_p the world velocity of the
     /// point: state-dependent and unbounded.
     Drag {
+        /// Drag coefficient (N·s/m).
         coefficient: f64,
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
@@ -107,30 +143,49 @@ pub enum DisturbanceSpec {
     /// within the world `axes` (weights, default [1, 1, 1]), drawn from the
     /// scenario seed: ‖F‖ ≤ amplitude, ‖Ḟ‖ ≤ 2π · max_frequency · amplitude.
     RandomForce {
+        /// Bound on ‖F‖ (N): the sum of the component amplitudes.
         amplitude: f64,
+        /// Highest component frequency (Hz).
         max_frequency: f64,
+        /// Number of sinusoids summed; default 8.
         #[serde(default = "default_components")]
         components: usize,
+        /// Weights of the world x, y, z axes in the random directions
+        /// (default [1, 1, 1]; e.g. [1, 1, 0] keeps the force horizontal).
         #[serde(default = "all_axes")]
         axes: [f64; 3],
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
     /// A smooth hit: F(t) = peak · ½(1 − cos(2π (t − start)/duration)) ·
     /// direction/‖direction‖ for start ≤ t ≤ start + duration, else 0 (C¹).
     PulseForce {
+        /// Peak force at mid-pulse (N).
         peak: f64,
+        /// Start time of the pulse (s).
         start: f64,
+        /// Length of the pulse (s), > 0.
         duration: f64,
+        /// Direction of the force in the world frame (normalized by the code).
         direction: [f64; 3],
+        /// URDF link the force acts on; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Point of application in the link's frame (m); `None`: the link's
+        /// origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },
@@ -139,14 +194,23 @@ pub enum DisturbanceSpec {
     /// [start, start + duration] by the quintic smoothstep (C²), in the
     /// plant only: the link's mass, centre of mass and inertia change.
     PayloadRamp {
+        /// Payload mass before the ramp (kg).
         mass_from: f64,
+        /// Payload mass after the ramp (kg).
         mass_to: f64,
+        /// Start time of the ramp (s).
         start: f64,
+        /// Length of the ramp (s).
         duration: f64,
+        /// URDF link carrying the payload; `None`: the tool link.
         #[serde(default)]
         link: Option<String>,
+        /// Where the point mass sits, in the link's frame (m); `None`: the
+        /// link's origin, which for the tool link is the tool point.
         #[serde(default)]
         point: Option<[f64; 3]>,
+        /// Factor on the bounds α0, α1 the controller is told (1: the true ones;
+        /// below 1 understated, above 1 overstated; DESIGN §1, §3).
         #[serde(default = "one")]
         bound_scale: f64,
     },

@@ -160,7 +160,7 @@ impl Model {
             .collect()
     }
 
-    /// Christoffel symbols of the first kind, Γ[i][j][k] =
+    /// Christoffel symbols of the first kind, `Γ[i][j][k]` =
     /// ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), so that H_i = Σ_jk Γ_ijk q̇_j q̇_k (DESIGN §1).
     pub fn christoffel<T: Real>(&self, q: &[T]) -> Vec<Vec<Vec<T>>> {
         let dm = self.mass_matrix_derivatives(q);

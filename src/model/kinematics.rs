@@ -16,7 +16,7 @@ pub fn lift33<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(T::cst)
 }
 
-/// Rotation by `angle` about the unit `axis` (Rodrigues: I + sin θ [a]× + (1 − cos θ)[a]×²).
+/// Rotation by `angle` about the unit `axis` (Rodrigues: I + sin θ `[a]×` + (1 − cos θ)`[a]×²`).
 pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
     let a = lift3::<T>(axis);
     let k = Matrix3::new(T::zero(), -a.z, a.y, a.z, T::zero(), -a.x, -a.y, a.x, T::zero());

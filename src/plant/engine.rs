@@ -2,7 +2,7 @@
 //! multibody — reduced coordinates, fixed base, f64 (`rapier3d-f64` 0.36.1) —
 //! stepped by the engine's own integrator.
 //!
-//! Construction, body k = 1…n of the [`Chain`]:
+//! Construction, body k = 1…n of the [`Chain`](crate::model::chain::Chain):
 //! * a dynamic rigid body with no collider whose mass properties are
 //!   `chain.links[k-1].inertia` (mass, centre of mass and full 3 × 3 tensor in
 //!   the body frame; the tensor is diagonalised here with nalgebra and handed

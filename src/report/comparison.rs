@@ -231,7 +231,7 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
     out
 }
 
-/// Write comparison.csv, comparison.md, error.svg, torques_<i>.svg and
+/// Write comparison.csv, comparison.md, error.svg, `torques_<i>.svg` and
 /// dashboard.svg into `dir` (each run wrote its own outputs into
 /// `dir/<label>/` as it ran: [`crate::compare::run_all`]); without plots,
 /// the plots of an earlier comparison in `dir` are removed. `heading` opens comparison.md; `notes` (e.g. the

@@ -54,7 +54,7 @@ pub struct SweepArgs {
     /// Stop after this many cases (the rest later with --resume).
     #[arg(long)]
     pub max_cases: Option<u64>,
-    /// The CSV (default: the spec's output, or out/sweep/<name>.csv).
+    /// The CSV (default: the spec's output, or `out/sweep/<name>.csv`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Search the spec's [bisect] boundary instead of running its cases.
