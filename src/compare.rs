@@ -23,9 +23,11 @@ use std::path::Path;
 /// A named controller configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Preset {
+    /// The name `compare --controllers` takes (see [`PRESET_NAMES`]).
     pub name: String,
     /// One line: what it is.
     pub about: String,
+    /// The controller configuration the preset runs.
     pub spec: ControllerSpec,
 }
 
@@ -41,12 +43,16 @@ fn finite_time(preset: LawPreset) -> ControllerSpec {
 /// viscous friction 2 N·m·s/rad in the plant; least max ‖e‖ after 2 s at peak
 /// |τ| ≤ 1.5 × the `default` law's peak); the search is in docs/comparison.md.
 pub const TUNED_COMPUTED_TORQUE: BaselineGains = BaselineGains::ComputedTorque { kp: 36.0, kd: 12.0 };
+/// Winner of the same search for `transpose_pd` (kp N/m, kd N·s/m).
 pub const TUNED_TRANSPOSE_PD: BaselineGains = BaselineGains::TransposePd { kp: 200.0, kd: 15.0 };
+/// Winner of the same search for `sliding_mode` (Λ 1/s, k m/s², φ m/s).
 pub const TUNED_SLIDING_MODE: BaselineGains = BaselineGains::SlidingMode {
     lambda: 5.0,
     k: 2.0,
     phi: 0.002,
 };
+/// Winner of the same search for `pid_computed_torque` (the error polynomial
+/// (s + 4)³, a_I = 0.5 m/s²), with that kind added to the command's list.
 pub const TUNED_PID_COMPUTED_TORQUE: BaselineGains = BaselineGains::PidComputedTorque {
     kp: 48.0,
     kd: 12.0,
@@ -165,15 +171,21 @@ pub struct Entry {
     /// Row label and output subdirectory: the preset name, with `_<plant>`
     /// when plants are compared.
     pub label: String,
+    /// The controller configuration run.
     pub preset: Preset,
+    /// The plant it ran on (DESIGN §6).
     pub plant: PlantKind,
+    /// The finished run, or the error that refused its set-up.
     pub outcome: std::result::Result<Run, Error>,
 }
 
 /// A finished run: its metrics and its one status (which may be failed).
 pub struct Run {
+    /// The set-up the run was built from (models, bounds, initial state).
     pub setup: Setup,
+    /// Its error, torque and timing metrics.
     pub metrics: Metrics,
+    /// Its one verdict (DESIGN §5).
     pub status: RunStatus,
     /// The plotted series, when the run wrote its report with plots.
     pub traces: Option<RunTraces>,
@@ -280,6 +292,7 @@ pub fn run_all(
     Ok(out)
 }
 
+/// The plant's name in tables and file names: `engine` or `analytic`.
 pub fn plant_name(kind: PlantKind) -> &'static str {
     match kind {
         PlantKind::Engine => "engine",
@@ -350,7 +363,9 @@ pub fn grid(kind: ControllerKind) -> Vec<BaselineGains> {
 
 /// One point of a gain search.
 pub struct Candidate {
+    /// The baseline gains tried.
     pub gains: BaselineGains,
+    /// The run's metrics; `None` when the set-up refused the gains.
     pub metrics: Option<Metrics>,
     /// Why it is not admissible: refused, failed, or over the budget.
     pub rejected: Option<String>,
@@ -358,15 +373,18 @@ pub struct Candidate {
 
 /// The search over one baseline kind's grid.
 pub struct Search {
+    /// The baseline kind searched.
     pub kind: ControllerKind,
     /// Peak torque budget (N·m).
     pub budget: f64,
+    /// Every grid point, in grid order.
     pub candidates: Vec<Candidate>,
     /// Index of the admissible candidate with the least error floor.
     pub winner: Option<usize>,
 }
 
 impl Search {
+    /// The gains of the winner, if any candidate was admissible.
     pub fn winner_gains(&self) -> Option<BaselineGains> {
         self.winner.map(|i| self.candidates[i].gains)
     }

@@ -48,15 +48,48 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum BaselineGains {
     /// K_p (1/s²), K_d (1/s): ë + K_d ė + K_p e = 0 with a perfect model.
-    ComputedTorque { kp: f64, kd: f64 },
+    ComputedTorque {
+        /// Proportional gain K_p (1/s²).
+        kp: f64,
+        /// Derivative gain K_d (1/s).
+        kd: f64,
+    },
     /// K_p (N/m), K_d (N·s/m): a task-space spring and damper at the tool.
-    TransposePd { kp: f64, kd: f64 },
+    TransposePd {
+        /// Task-space stiffness K_p (N/m).
+        kp: f64,
+        /// Task-space damping K_d (N·s/m).
+        kd: f64,
+    },
     /// Λ (1/s), K (m/s²), boundary layer φ (m/s).
-    SlidingMode { lambda: f64, k: f64, phi: f64 },
+    SlidingMode {
+        /// Slope Λ of the surface s = ė + Λ e (1/s).
+        lambda: f64,
+        /// Switching gain K (m/s²).
+        k: f64,
+        /// Boundary-layer width φ on s (m/s).
+        phi: f64,
+    },
     /// K_p (1/s²), K_d (1/s), K_i (1/s³), anti-windup limit a_I (m/s²) of |K_i z_i|.
-    PidComputedTorque { kp: f64, kd: f64, ki: f64, i_max: f64 },
+    PidComputedTorque {
+        /// Proportional gain K_p (1/s²).
+        kp: f64,
+        /// Derivative gain K_d (1/s).
+        kd: f64,
+        /// Integral gain K_i (1/s³).
+        ki: f64,
+        /// Anti-windup limit a_I of |K_i z_i| (m/s²).
+        i_max: f64,
+    },
     /// Λ (1/s) of σ = ė + Λ e, k1 (m^½/s^(3/2)), k2 (m/s³).
-    SuperTwisting { lambda: f64, k1: f64, k2: f64 },
+    SuperTwisting {
+        /// Slope Λ of σ = ė + Λ e (1/s).
+        lambda: f64,
+        /// Gain k1 of the sig(σ)^½ term (m^½/s^(3/2)).
+        k1: f64,
+        /// Gain k2 of the integrated sign, ν̇ = −k2 sign(σ) (m/s³).
+        k2: f64,
+    },
 }
 
 impl BaselineGains {
@@ -126,6 +159,7 @@ pub fn resolved_acceleration_torque(
 }
 
 impl BaselineController {
+    /// A baseline running `gains` on the controller's `model` (M̂, ĥ, J from it).
     pub fn new(model: Model, gains: BaselineGains) -> Self {
         BaselineController {
             model,
@@ -147,6 +181,7 @@ impl BaselineController {
         }
     }
 
+    /// The gains the controller runs.
     pub fn gains(&self) -> BaselineGains {
         self.gains
     }

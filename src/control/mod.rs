@@ -29,7 +29,7 @@ pub struct Measurement {
     /// q̇ (rad/s | m/s).
     pub qd: DVector<f64>,
     /// q̈ (rad/s² | m/s²): the plant's own acceleration over the last step
-    /// (finite difference of q̇), possibly filtered (DESIGN §4, "Measurements").
+    /// (finite difference of q̇), possibly filtered (DESIGN §8, "Timing of q̈").
     pub qdd: DVector<f64>,
 }
 

@@ -27,11 +27,13 @@ use nalgebra::DVector;
 
 /// Everything a run needs, built and checked from a scenario.
 pub struct Setup {
+    /// The scenario the set-up was built from (after command-line overrides).
     pub scenario: Scenario,
     /// The plant's own model (true parameters).
     pub plant_model: Model,
     /// The controller's model (scaled, possibly another URDF).
     pub controller_model: Model,
+    /// The plant's state at t = 0 (given, or solved by IK from the task offset).
     pub initial: JointState,
     /// The DESIGN §3 bounds of the finite-time law; `None` for the baselines,
     /// which use none.
@@ -50,6 +52,10 @@ pub struct Setup {
 const PATH_SAMPLES: usize = 400;
 
 impl Setup {
+    /// Build and check everything a run needs from `scenario`: both models
+    /// (with the scenario's scales and armature), the initial state, the
+    /// disturbances, the geometry scene and, for the finite-time law, the
+    /// DESIGN §3 bound estimate. Every refusal is a named [`Error`].
     pub fn new(scenario: &Scenario) -> Result<Setup> {
         let sc = scenario.clone();
         let mut plant_model = Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())?;
@@ -509,29 +515,42 @@ pub fn path_in_joint_space(
 /// `report::run_report`'s column table, and the verdict through `Monitor::push`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRow {
+    /// Time of the control instant (s).
     pub t: f64,
+    /// True joint positions q (rad | m).
     pub q: DVector<f64>,
+    /// True joint velocities q̇ (rad/s | m/s).
     pub qd: DVector<f64>,
+    /// True joint accelerations q̈ (rad/s² | m/s²), the finite difference of q̇.
     pub qdd: DVector<f64>,
+    /// Measured q given to the controller (rad | m).
     pub q_meas: DVector<f64>,
+    /// Measured q̇ (rad/s | m/s).
     pub qd_meas: DVector<f64>,
+    /// Measured q̈ (rad/s² | m/s²).
     pub qdd_meas: DVector<f64>,
     /// The stated disturbance bounds at the measurement: α0 ≥ ‖D‖ (reported),
     /// α1 ≥ ‖Ḋ‖ (what the controller used), joint space (N·m, N·m/s).
     pub alpha0: f64,
+    /// α1 ≥ ‖Ḋ‖ (N·m/s), the bound the controller used in W of eq. (9).
     pub alpha1: f64,
     /// The true ‖D‖ of the disturbance forces and friction at the true state (N·m).
     pub d_norm: f64,
     /// True task position f(q) and error f(q) − p_d (plant kinematics, true q).
     pub p: DVector<f64>,
+    /// Desired task position p_d(t) (m, world frame).
     pub pd: DVector<f64>,
+    /// Task error e = f(q) − p_d (m), eq. (2).
     pub e: DVector<f64>,
+    /// The controller's sliding variable: s of DESIGN §4 (m/s²) for the
+    /// finite-time law, the baselines' own surface where they have one, zeros otherwise.
     pub s: DVector<f64>,
     /// The torque applied to the joints over [t, t + h) (N·m | N): the
     /// command after the drives (`plant::actuator`); the metrics use this one.
     pub tau: DVector<f64>,
     /// The controller's command (N·m | N).
     pub tau_cmd: DVector<f64>,
+    /// Switching gain γ (m/s³, DESIGN §4); 0 for controllers without one.
     pub gamma: f64,
     /// The smallest distance between watched shapes at the true q (m; +∞
     /// when none are watched; 0 = contact).
@@ -542,6 +561,7 @@ pub struct LogRow {
 /// log.csv, plot traces, a recorder in tests): nothing is kept by the loop
 /// itself, so memory does not grow with the duration.
 pub trait RowSink {
+    /// Take one control instant; an error (e.g. writing log.csv) stops the run.
     fn row(&mut self, r: &LogRow) -> Result<()>;
 }
 
@@ -558,6 +578,7 @@ impl RowSink for Discard {
 /// runs only (its memory grows with the duration).
 #[derive(Debug, Clone, Default)]
 pub struct Recorder {
+    /// Every row received, in time order.
     pub rows: Vec<LogRow>,
 }
 
@@ -586,11 +607,15 @@ pub struct Run {
     pub contacts: Vec<Contact>,
     /// The smallest clearance of the run and its pair (None: no shapes watched).
     pub min_clearance: Option<MinClearance>,
+    /// The plant the run ran on.
     pub plant: PlantKind,
+    /// The controller's name ([`Controller::name`]).
     pub controller: String,
     /// The controller's configuration, as printed.
     pub description: Vec<(String, String)>,
+    /// Error, torque and timing metrics computed online (`sim::metrics`).
     pub metrics: Metrics,
+    /// The run's one verdict (DESIGN §5): ok, or the ways it failed.
     pub status: RunStatus,
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
@@ -602,12 +627,16 @@ pub struct Run {
 /// stopped early, if it did.
 #[derive(Debug, Clone, Default)]
 pub struct RunLog {
+    /// Every control instant, in time order.
     pub rows: Vec<LogRow>,
+    /// Why the loop stopped early, if it did (divergence, a stop contact, …).
     pub stop: Option<Failure>,
     /// The joint-stop contacts and shape contacts the run recorded, and its
     /// smallest clearance.
     pub stops: Vec<StopContact>,
+    /// Every contact of a watched shape pair (`geometry`).
     pub contacts: Vec<Contact>,
+    /// The smallest clearance of the run and its pair.
     pub min_clearance: Option<MinClearance>,
 }
 

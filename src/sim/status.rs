@@ -38,8 +38,9 @@ pub const T_PERSIST: f64 = 0.02;
 /// The error level below which a run must settle to count as converged (m).
 pub const CONVERGED: f64 = EPSILONS[0];
 
-/// Why the loop itself stopped before the end (DESIGN §7: the loop detects
-/// non-finite state and stops with the time and the cause).
+/// Why the loop itself stopped before the end: the loop detects a
+/// non-finite state or torque, or a diverged error, and stops with the time
+/// and the cause.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "cause", rename_all = "snake_case")]
 pub enum Divergence {
@@ -47,9 +48,15 @@ pub enum Divergence {
     NonFiniteState,
     /// The controller's torque became non-finite; `fault` is the controller's
     /// own explanation, when it has one.
-    NonFiniteTorque { fault: Option<String> },
+    NonFiniteTorque {
+        /// The controller's explanation ([`crate::control::Controller::fault`]), if any.
+        fault: Option<String>,
+    },
     /// ‖e‖ reached `error` (m), at or beyond [`super::closed_loop::DIVERGED_ERROR`].
-    ErrorBeyond { error: f64 },
+    ErrorBeyond {
+        /// ‖e‖ when the loop stopped (m).
+        error: f64,
+    },
 }
 
 /// One way a run failed. A new way (a joint stop hit, a contact) is a new
@@ -62,30 +69,48 @@ pub enum Divergence {
 pub enum Failure {
     /// The loop stopped at `t` (s) because it diverged.
     Diverged {
+        /// Time of the last control instant (s).
         t: f64,
+        /// What went non-finite or too large.
         #[serde(flatten)]
         cause: Divergence,
     },
     /// ‖s‖ left its band at `t` (s) and stayed out for `T_PERSIST` (see
     /// [`sliding_lost`]); when that was established, ‖s‖ = `s_norm` (m/s²)
     /// against the band `band` (m/s²).
-    SlidingLost { t: f64, s_norm: f64, band: f64 },
+    SlidingLost {
+        /// When ‖s‖ left its band (s).
+        t: f64,
+        /// ‖s‖ when the loss was established (m/s²).
+        s_norm: f64,
+        /// The band ‖s‖ was held against (m/s²).
+        band: f64,
+    },
     /// |τ_k| of `joint` reached `tau` (N·m | N) at `t`, above its `limit`,
     /// with the switching gain `gamma` (m/s³) at that instant.
     Effort {
+        /// Time of the control instant (s).
         t: f64,
+        /// URDF name of the joint.
         joint: String,
+        /// The commanded |τ| (N·m | N).
         tau: f64,
+        /// The joint's URDF effort limit (N·m | N).
         limit: f64,
+        /// Switching gain γ at that instant (m/s³).
         gamma: f64,
     },
     /// ‖e‖ never stayed below [`CONVERGED`]; `final_error` (m) at the end
     /// `t_end` (s), `gamma_max` (m/s³) the largest switching gain, `band_max`
     /// (m/s²) the widest band of s.
     NoConvergence {
+        /// End time of the run (s).
         t_end: f64,
+        /// ‖e‖ at the end (m).
         final_error: f64,
+        /// Largest switching gain γ of the run (m/s³).
         gamma_max: f64,
+        /// Widest band of ‖s‖ of the run (m/s²).
         band_max: f64,
     },
     /// A joint reached one of its URDF stops: the law's promise is about an
@@ -257,6 +282,7 @@ impl RunStatus {
         m.finish(log.stop.clone(), &log.stops, &log.contacts).1
     }
 
+    /// True when the run has no failure: the one "ok" every report prints.
     pub fn is_ok(&self) -> bool {
         self.failures.is_empty()
     }
@@ -313,6 +339,8 @@ pub struct Monitor {
 }
 
 impl Monitor {
+    /// A monitor for a run of `setup`: its period, effort limits, stops and
+    /// disturbance bounds, with nothing seen yet.
     pub fn new(setup: &Setup) -> Monitor {
         let h = setup.scenario.plant.dt;
         let links = &setup.plant_model.chain.links;

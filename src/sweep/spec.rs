@@ -82,12 +82,20 @@ struct BisectFile {
 /// How one input is drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Distribution {
-    /// Uniform in [lo, hi).
-    Uniform { lo: f64, hi: f64 },
+    /// Uniform in \[lo, hi).
+    Uniform {
+        /// Lower end, included.
+        lo: f64,
+        /// Upper end, excluded.
+        hi: f64,
+    },
     /// mean + sd·z, z standard normal, then clamped to [lo, hi] if given.
     Normal {
+        /// Mean of the normal draw (the input's unit).
         mean: f64,
+        /// Standard deviation of the normal draw (the input's unit), ≥ 0.
         sd: f64,
+        /// Optional `[lo, hi]` the draw is clamped to.
         clamp: Option<(f64, f64)>,
     },
     /// One of the values, each with probability 1/k.
@@ -133,18 +141,24 @@ pub struct Input {
     pub name: String,
     /// Where the value goes (the same value at each: e.g. mass and inertia scale together).
     pub paths: Vec<TomlPath>,
+    /// How the input's value is drawn for each case.
     pub distribution: Distribution,
 }
 
 /// The `[bisect]` search for a failure boundary.
 #[derive(Debug, Clone)]
 pub struct BisectSpec {
+    /// The name of the bisected value in the report (default: its path or paths).
     pub name: String,
+    /// Where the value goes in the scenario (the same value at each path).
     pub paths: Vec<TomlPath>,
     /// The criterion holds at `start` and fails at `end` (either may be the larger).
     pub start: f64,
+    /// The other end of the interval, where the criterion fails.
     pub end: f64,
+    /// What "holds" means for a run ([`Criterion`]).
     pub criterion: Criterion,
+    /// Stop when the bracket of the boundary is this narrow (the value's unit).
     pub tolerance: f64,
 }
 
@@ -153,7 +167,9 @@ pub struct BisectSpec {
 pub struct SweepSpec {
     /// The spec file (for messages).
     pub file: PathBuf,
+    /// Name of the sweep, for reports and the default CSV path.
     pub name: String,
+    /// Free text: what the sweep asks.
     pub description: String,
     /// The base scenario file.
     pub scenario_file: PathBuf,
@@ -165,7 +181,9 @@ pub struct SweepSpec {
     pub seed: u64,
     /// The CSV (default `out/sweep/<name>.csv`).
     pub output: PathBuf,
+    /// The swept inputs, in spec order (the order of the draws and the columns).
     pub inputs: Vec<Input>,
+    /// The `[bisect]` search, if the spec has one.
     pub bisect: Option<BisectSpec>,
 }
 
@@ -177,8 +195,11 @@ pub const STATUS_COLUMNS: [&str; 2] = ["status", "reason"];
 /// One case: its index, its scenario seed and its input values (in spec order).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Case {
+    /// Case number, 0-based; its random stream is `Rng::derived(seed, index)`.
     pub index: u64,
+    /// The seed the case's scenario runs with (its stream's first draw).
     pub scenario_seed: u64,
+    /// The case's input values, in spec order.
     pub values: Vec<Value>,
 }
 
