@@ -285,13 +285,13 @@ pub struct FiniteTimeSpec {
     /// Triple pole p (1/s) of s³ + k3 s² + k2 s + k1 (k3 = 3p, k2 = 3p², k1 = p³), unless k1..k3 given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poles: Option<f64>,
-    /// Gain k1 of the chain (1/s³; DESIGN §4), overriding `poles`.
+    /// Gain k1 of the chain on sig(e)^a1 (1/s³ at α = 1; DESIGN §4), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k1: Option<f64>,
-    /// Gain k2 of the chain (1/s²; DESIGN §4), overriding `poles`.
+    /// Gain k2 of the chain on sig(ė)^a2 (1/s² at α = 1), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k2: Option<f64>,
-    /// Gain k3 of the chain (1/s; DESIGN §4), overriding `poles`.
+    /// Gain k3 of the chain on sig(ë)^a3 (1/s at α = 1), overriding `poles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k3: Option<f64>,
     /// α ∈ (0, 1]; default 0.9.

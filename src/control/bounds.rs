@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 /// A box of joint values (rad | m) the run is expected to stay in.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointRegion {
+    /// Lower corner, one value per joint (rad | m).
     pub lower: Vec<f64>,
+    /// Upper corner, one value per joint (rad | m).
     pub upper: Vec<f64>,
 }
 
@@ -60,6 +62,7 @@ impl JointRegion {
 pub struct PointBounds {
     /// Least and greatest eigenvalue of J M⁻¹ Jᵀ.
     pub eig_min: f64,
+    /// Greatest eigenvalue of J M⁻¹ Jᵀ (1/kg).
     pub eig_max: f64,
     /// ‖J‖_F.
     pub c3: f64,
@@ -153,20 +156,29 @@ pub enum MHat {
     /// M̂ = μ I, μ = 2/(λ + Λ) (the paper's Jacobian-transpose choice).
     ScaledIdentity,
     /// \[R\] M̂(q) = (J M_model⁻¹ Jᵀ + ε_d I)⁻¹, ε_d ≥ 0 (1/kg).
-    DampedTaskInertia { eps_d: f64 },
+    DampedTaskInertia {
+        /// Damping ε_d ≥ 0 added to J M_model⁻¹ Jᵀ (1/kg); 0 is refused
+        /// where J can be singular (DESIGN §2).
+        eps_d: f64,
+    },
 }
 
 /// The bounds used by a run, each possibly overridden by the scenario.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BoundEstimate {
     /// Factor s ≥ 1 by which the true plant's inertia may differ from the
-    /// model's: eigenvalues of J M⁻¹ Jᵀ are widened to [λ_model/s, s Λ_model]
-    /// and c3…c6, Λmax multiplied by s.
+    /// model's: eigenvalues of J M⁻¹ Jᵀ are widened to \[λ_model/s, s Λ_model\]
+    /// and Λmax and the dynamic shares `c4_dyn`, `c5_dyn`, `c6` multiplied by
+    /// s (DESIGN §3 step 3); c3 and the kinematic shares are the model's
+    /// kinematics and are not widened.
     pub safety: f64,
+    /// Number of joint-space samples evaluated (DESIGN §3 step 2).
     pub samples: usize,
+    /// The joint box sampled (DESIGN §3 step 1).
     pub region: JointRegion,
     /// Eigenvalue bounds of J M⁻¹ Jᵀ over the region (eq. 7), widened.
     pub lambda: f64,
+    /// Λ: the greatest eigenvalue, widened to s Λ_model (1/kg).
     pub lambda_cap: f64,
     /// M̂ = μ I (eq. 10; unused with the damped task inertia).
     pub mu: f64,
@@ -174,11 +186,17 @@ pub struct BoundEstimate {
     pub rho: f64,
     /// Λmax ≥ ‖M⁻¹‖_F (eq. 5).
     pub lambda_max: f64,
+    /// c3 ≥ ‖J‖_F of eq. (9), the model's maximum (not widened).
     pub c3: f64,
+    /// Dynamic share of c4 of eq. (9): ‖J M⁻¹‖_F (‖∂M/∂q‖_F + ‖B‖_F + ‖C‖_F), × s.
     pub c4_dyn: f64,
+    /// Kinematic share of c4: 3 ‖∂J/∂q‖_F, dropped when K is compensated (DESIGN §4).
     pub c4_kin: f64,
+    /// Dynamic share of c5 of eq. (9): ‖J M⁻¹‖_F (‖∂B/∂q‖_F + ‖∂C/∂q‖_F), × s.
     pub c5_dyn: f64,
+    /// Kinematic share of c5: ‖∂²J/∂q²‖_F, dropped when K is compensated (DESIGN §4).
     pub c5_kin: f64,
+    /// c6 ≥ ‖J M⁻¹‖_F ‖∂G/∂q‖_F of eq. (9), × s.
     pub c6: f64,
 }
 
@@ -187,6 +205,7 @@ impl BoundEstimate {
     pub fn c4(&self, compensated: bool) -> f64 {
         self.c4_dyn + if compensated { 0.0 } else { self.c4_kin }
     }
+    /// c5 of eq. (9) (with the kinematic share unless it is compensated).
     pub fn c5(&self, compensated: bool) -> f64 {
         self.c5_dyn + if compensated { 0.0 } else { self.c5_kin }
     }

@@ -46,7 +46,7 @@ impl FHat {
 }
 
 /// How the switching term u_s of u = p⃛_d + w + u_s is discretized at the
-/// period h (DESIGN §4 "Discrete time", §8). Every choice has the paper's
+/// period h (DESIGN §8). Every choice has the paper's
 /// u_s = −γ s/‖s‖ as its continuous-time limit h → 0 (δ → 0 for the constant layer).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -123,17 +123,23 @@ pub enum TorqueHold {
 /// Everything that configures the law; the bounds come separately.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FiniteTimeConfig {
+    /// The chain gains k1, k2, k3 and the exponent α (DESIGN §4).
     pub gains: FiniteTimeGains,
     /// η > 0 of γ (m/s³): the rate at which ‖s‖ is driven to 0.
     pub eta: f64,
     /// Controller period h (s).
     pub period: f64,
+    /// F̂ of eq. (8): model-based or model-free (DESIGN §2).
     pub f_hat: FHat,
+    /// M̂ of eqs. (8), (10): the paper's μ I or the damped task inertia (DESIGN §2).
     pub m_hat: MHat,
     /// \[R\] subtract the known kinematic jerk 2 J̇ q̈ + J̈ q̇ inside u and drop its share of W.
     pub compensate_kinematics: bool,
+    /// How u_s is discretized at the period (DESIGN §8).
     pub switching: Switching,
+    /// Where e, the reference and the kinematics are evaluated (DESIGN §8).
     pub timing: Timing,
+    /// Which torque of the integrated ramp is held over the period (DESIGN §8).
     pub torque_hold: TorqueHold,
 }
 
@@ -179,8 +185,11 @@ pub struct FiniteTimeController {
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskError {
+    /// Task position error e = f(q) − p_d (m), eq. (2).
     pub e: DVector<f64>,
+    /// Task velocity error ė = J q̇ − ṗ_d (m/s).
     pub ed: DVector<f64>,
+    /// Task acceleration error ë = J q̈ + J̇ q̇ − p̈_d (m/s²).
     pub edd: DVector<f64>,
 }
 
@@ -234,6 +243,9 @@ fn midpoint(
 }
 
 impl FiniteTimeController {
+    /// The law on the controller's `model` with `config`, the DESIGN §3
+    /// `bounds` and the disturbance rate bound `alpha1` (the only thing it
+    /// knows of D); its state (v, ∫w, ë(0)) is set at the first update.
     pub fn new(model: Model, config: FiniteTimeConfig, bounds: BoundEstimate, alpha1: RateBound) -> Self {
         let n = model.dof();
         let m = model.task_dim();
@@ -259,10 +271,12 @@ impl FiniteTimeController {
         self.anti_windup = Some(tracking_time);
     }
 
+    /// The bounds the law uses (ρ, Λmax, c3…c6; DESIGN §3).
     pub fn bounds(&self) -> &BoundEstimate {
         &self.bounds
     }
 
+    /// The law's configuration.
     pub fn config(&self) -> &FiniteTimeConfig {
         &self.config
     }
@@ -315,7 +329,7 @@ impl FiniteTimeController {
     }
 
     /// The switching term u_s (m/s³) for the sliding variable s at gain γ
-    /// (DESIGN §4 "Discrete time", §8).
+    /// (DESIGN §8).
     fn switching_term(&mut self, s: &DVector<f64>, gamma: f64) -> DVector<f64> {
         let h = self.config.period;
         let s_norm = s.norm();

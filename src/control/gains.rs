@@ -22,8 +22,11 @@ pub fn is_hurwitz(k1: f64, k2: f64, k3: f64) -> bool {
 /// Gains of the nominal chain.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FiniteTimeGains {
+    /// Gain k1 on sig(e)^a1 (1/s³ at α = 1).
     pub k1: f64,
+    /// Gain k2 on sig(ė)^a2 (1/s² at α = 1).
     pub k2: f64,
+    /// Gain k3 on sig(ë)^a3 (1/s at α = 1).
     pub k3: f64,
     /// α ∈ (0, 1]; 1 = the exponential (asymptotic) baseline.
     pub alpha: f64,
@@ -40,6 +43,7 @@ impl FiniteTimeGains {
         }
     }
 
+    /// The exponents (a1, a2, a3) of this α (see [`exponents`]).
     pub fn exponents(&self) -> (f64, f64, f64) {
         exponents(self.alpha)
     }
@@ -153,6 +157,8 @@ impl FiniteTimeGains {
 /// Outcome of [`FiniteTimeGains::check_chain`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainCheck {
+    /// The chain settled below the floor (1e-9·(1 + e0)) within the horizon
+    /// and its peaks did not grow.
     pub converged: bool,
     /// Successive peaks of |e| grew: the chain oscillates with growing amplitude.
     pub growing: bool,

@@ -27,14 +27,26 @@ pub enum TorqueProgram {
     /// start so a vertical prismatic joint does not simply fall. Cosines with
     /// small phases start from the peak, so the velocity they integrate to has
     /// (nearly) zero mean and the arm oscillates instead of drifting away.
-    MultiSine { amplitude: Vec<f64>, offset: Vec<f64> },
+    MultiSine {
+        /// Amplitude a_i per joint (N·m | N).
+        amplitude: Vec<f64>,
+        /// Offset per joint, the gravity torque G(q0) (N·m | N).
+        offset: Vec<f64>,
+    },
     /// Rows (t, τ) from a CSV, zero-order hold between rows.
-    Table { t: Vec<f64>, tau: Vec<Vec<f64>> },
+    Table {
+        /// Row times (s), strictly increasing from 0.
+        t: Vec<f64>,
+        /// Torque row per time, one value per joint (N·m | N).
+        tau: Vec<Vec<f64>>,
+    },
     /// τ = 0.
     Zero(usize),
 }
 
 impl TorqueProgram {
+    /// The [`TorqueProgram::MultiSine`] for `model` started at `q0` (rad | m):
+    /// amplitudes from the diagonal of M(q0), offset the gravity torque G(q0).
     pub fn multi_sine(model: &Model, q0: &[f64]) -> TorqueProgram {
         let g = model.gravity_torque(q0);
         let m = model.mass_matrix(q0);
@@ -177,19 +189,26 @@ impl TorqueProgram {
 /// Settings of one open-loop comparison.
 #[derive(Debug, Clone)]
 pub struct OpenLoopSpec {
+    /// Step of both plants (s).
     pub dt: f64,
+    /// Engine substeps per step (the analytic plant always uses [`ANALYTIC_SUBSTEPS`]).
     pub substeps: usize,
+    /// Simulated time (s).
     pub duration: f64,
+    /// The state both plants start from.
     pub initial: JointState,
 }
 
 /// What one comparison measured.
 #[derive(Debug, Clone)]
 pub struct OpenLoopResult {
+    /// The engine substeps of this comparison.
     pub substeps: usize,
     /// Times of the samples (s), one per step, starting at 0.
     pub t: Vec<f64>,
+    /// Engine plant state at each sample.
     pub engine: Vec<JointState>,
+    /// Analytic plant state at each sample.
     pub analytic: Vec<JointState>,
     /// max over joints and time of |q_engine − q_analytic| (rad | m).
     pub max_q_diff: f64,
@@ -244,7 +263,9 @@ pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Resul
 /// Kinetic-energy drift of free motion (τ = 0) on one plant.
 #[derive(Debug, Clone)]
 pub struct EnergyDrift {
+    /// `engine` or `analytic`.
     pub plant: &'static str,
+    /// Substeps per step of that plant.
     pub substeps: usize,
     /// Initial kinetic energy K(0) (J).
     pub initial_kinetic: f64,
