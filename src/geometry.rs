@@ -33,18 +33,24 @@ use std::path::Path;
 pub enum Geometry {
     /// Full edge lengths (m).
     Box {
+        /// Edge lengths along x, y, z (m).
         size: [f64; 3],
     },
     /// Radius and length along z (m).
     Cylinder {
+        /// Radius (m).
         radius: f64,
+        /// Length along z (m).
         length: f64,
     },
+    /// A sphere centred on the origin.
     Sphere {
+        /// Radius (m).
         radius: f64,
     },
     /// The convex hull of a mesh's vertices (m, after the URDF scale).
     ConvexHull {
+        /// Vertices in the shape's frame (m).
         points: Vec<[f64; 3]>,
     },
 }
@@ -78,9 +84,11 @@ impl Geometry {
 pub struct LinkCollision {
     /// URDF link name.
     pub link: String,
+    /// The chain body the shape moves with (0 the base, k the body of joint k).
     pub body: BodyId,
     /// Pose of the shape's frame in the body frame.
     pub pose: Isometry3<f64>,
+    /// The shape, in the frame `pose` places.
     pub geometry: Geometry,
 }
 
@@ -368,8 +376,11 @@ fn to_pose(x: &Isometry3<f64>) -> Pose {
 /// 0 for `duration` (control instants in contact × the period).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Contact {
+    /// The pair, e.g. "link2 vs obstacle 1".
     pub pair: String,
+    /// Start of the contact (s).
     pub t: f64,
+    /// How long it lasted (s): control instants in contact × the period.
     pub duration: f64,
 }
 
@@ -378,6 +389,7 @@ pub struct Contact {
 pub struct MinClearance {
     /// m.
     pub distance: f64,
+    /// The pair, e.g. "link2 vs obstacle 1".
     pub pair: String,
     /// When (s).
     pub t: f64,
@@ -395,6 +407,7 @@ pub struct ClearanceMonitor {
 }
 
 impl ClearanceMonitor {
+    /// A monitor of `scene` sampled every `period` (s), with nothing seen yet.
     pub fn new(scene: Scene, period: f64) -> ClearanceMonitor {
         let n = scene.pair_count();
         ClearanceMonitor {

@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 /// summary.json.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary<'a> {
+    /// The scenario's name.
     pub scenario: &'a str,
+    /// The scenario's description.
     pub description: &'a str,
     /// `status`: "ok" or "failed"; `reason`: every way the run failed (then
     /// the metrics describe the run, they are not an error floor; see
@@ -30,12 +32,19 @@ pub struct Summary<'a> {
     pub warnings: Vec<String>,
     /// max ‖e‖ over [2 s, end] (m) if the status is ok, else null.
     pub error_floor: Option<f64>,
+    /// The plant the run ran on (DESIGN §6).
     pub plant: PlantKind,
+    /// The plant's URDF path, as the scenario gives it.
     pub plant_urdf: String,
+    /// Plant step = controller period h (s).
     pub dt: f64,
+    /// Plant substeps per step.
     pub substeps: usize,
+    /// The scenario's simulated time (s); `metrics.final_time` is where the run ended.
     pub duration: f64,
+    /// The seed of the run's random quantities.
     pub seed: u64,
+    /// The controller's name.
     pub controller: String,
     /// The controller's configuration and options, as printed.
     pub options: BTreeMap<String, String>,
@@ -43,11 +52,13 @@ pub struct Summary<'a> {
     pub bounds: Option<&'a BoundEstimate>,
     /// Everything the controller's model lacks or gets wrong.
     pub mismatch: Mismatch,
+    /// The scenario's `[[disturbances]]` entries, as given.
     pub disturbances: serde_json::Value,
     /// The largest stated bounds and true ‖D‖ over the run (N·m, N·m/s).
     pub disturbance_bounds: DisturbanceBounds,
     /// Actuator saturation, velocity limits, joint stops (`report::plant_limits`).
     pub plant_limits: PlantLimits,
+    /// The run's metrics (DESIGN §5).
     pub metrics: &'a Metrics,
 }
 
@@ -113,6 +124,8 @@ pub struct LogWriter {
 }
 
 impl LogWriter {
+    /// Start log.csv at `path` (as a hidden partial file) for `n` joints and
+    /// an `m`-dimensional task, keeping every `every`-th row (≥ 1) and the last.
     pub fn create(path: &Path, n: usize, m: usize, every: usize) -> Result<LogWriter> {
         let header = log_header(n, m);
         Ok(LogWriter {
@@ -124,6 +137,8 @@ impl LogWriter {
         })
     }
 
+    /// Write the last row if it was skipped and rename the file into place;
+    /// until this, no log.csv exists (a failed write leaves no half file).
     pub fn commit(mut self) -> Result<()> {
         if self.pending {
             self.csv.row(&self.values)?;

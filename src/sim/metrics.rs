@@ -18,10 +18,13 @@ pub const DTAU_FROM: f64 = 0.5;
 /// In JSON: `{"1e-3": …, "1e-4": …, "1e-5": …}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ConvergenceTimes {
+    /// T(1e-3 m) (s).
     #[serde(rename = "1e-3")]
     pub below_1e_3: Option<f64>,
+    /// T(1e-4 m) (s).
     #[serde(rename = "1e-4")]
     pub below_1e_4: Option<f64>,
+    /// T(1e-5 m) (s).
     #[serde(rename = "1e-5")]
     pub below_1e_5: Option<f64>,
 }
@@ -54,15 +57,18 @@ pub fn eps_label(eps: f64) -> String {
 /// first instant after the last one at which ‖e‖ ≥ ε (or was NaN).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConvergenceClock {
+    /// The level ε (m).
     pub level: f64,
     since: Option<f64>,
 }
 
 impl ConvergenceClock {
+    /// A clock for level ε = `level` (m) that has seen nothing yet.
     pub fn new(level: f64) -> ConvergenceClock {
         ConvergenceClock { level, since: None }
     }
 
+    /// Take ‖e‖ = `norm` (m) at time `t` (s); times must increase.
     pub fn push(&mut self, t: f64, norm: f64) {
         if norm >= self.level || norm.is_nan() {
             self.since = None;
@@ -89,11 +95,13 @@ pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
 /// The first instant at which some |τ_i| exceeded its joint's effort limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EffortExcess {
+    /// Time of the instant (s).
     pub t: f64,
     /// Index of the joint.
     pub joint: usize,
     /// |τ_i| then (N·m | N); NaN counts as beyond any limit.
     pub tau: f64,
+    /// The joint's URDF effort limit (N·m | N).
     pub limit: f64,
     /// The switching gain then (m/s³).
     pub gamma: f64,
@@ -102,6 +110,7 @@ pub struct EffortExcess {
 /// The metrics of one run.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Metrics {
+    /// T(ε) for each ε of [`EPSILONS`] (DESIGN §5).
     pub convergence_time: ConvergenceTimes,
     /// max ‖e‖ over [2 s, end] (m); NaN when the run ended before 2 s.
     pub max_error_after_2s: f64,
@@ -131,8 +140,11 @@ pub struct Metrics {
 /// max over the run of α0, α1 (the stated bounds) and of the true ‖D‖.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct DisturbanceBounds {
+    /// Largest stated bound α0 ≥ ‖D‖ over the run (N·m).
     pub alpha0_max: f64,
+    /// Largest stated bound α1 ≥ ‖Ḋ‖ over the run (N·m/s).
     pub alpha1_max: f64,
+    /// Largest true ‖D‖ over the run (N·m).
     pub d_norm_max: f64,
 }
 
@@ -261,6 +273,7 @@ impl MetricsMeter {
         self.excess.as_ref()
     }
 
+    /// The largest stated bounds and true ‖D‖ so far.
     pub fn disturbance_bounds(&self) -> DisturbanceBounds {
         self.disturbance
     }

@@ -6,11 +6,17 @@ use super::outcome::{Outcome, is_time_column, metric_columns};
 /// A comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Op {
+    /// `<=`
     Le,
+    /// `<`
     Lt,
+    /// `>=`
     Ge,
+    /// `>`
     Gt,
+    /// `==`
     Eq,
+    /// `!=`
     Ne,
 }
 
@@ -42,8 +48,20 @@ impl Op {
 /// CSV) or `status == ok` / `status != ok`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Criterion {
-    Metric { name: String, op: Op, value: f64 },
-    StatusOk { wanted: bool },
+    /// `METRIC OP NUMBER` on one metric column of the sweep CSV.
+    Metric {
+        /// The metric column (e.g. a time-to-ε or the error floor), in its CSV unit.
+        name: String,
+        /// The comparison.
+        op: Op,
+        /// The number the metric is compared with (the column's unit).
+        value: f64,
+    },
+    /// `status == ok` (`wanted` true) or `status != ok` (false), on the run's one status.
+    StatusOk {
+        /// Whether the criterion holds for an ok run.
+        wanted: bool,
+    },
 }
 
 impl std::fmt::Display for Criterion {
@@ -56,6 +74,9 @@ impl std::fmt::Display for Criterion {
 }
 
 impl Criterion {
+    /// Parse `METRIC OP NUMBER`, or `status == ok` / `status != ok` (also
+    /// `== failed` / `!= failed`); the error says what is wrong (no
+    /// comparison, not a metric, not a number).
     pub fn parse(text: &str) -> std::result::Result<Criterion, String> {
         // Two-character operators first, so "<=" is not read as "<".
         let ops = [

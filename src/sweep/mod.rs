@@ -57,7 +57,7 @@ pub struct SweepArgs {
     /// The CSV (default: the spec's output, or `out/sweep/<name>.csv`).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Search the spec's [bisect] boundary instead of running its cases.
+    /// Search the spec's `[bisect]` boundary instead of running its cases.
     #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out"])]
     pub bisect: bool,
     /// No progress bar.
@@ -68,13 +68,17 @@ pub struct SweepArgs {
 /// `--shard I/N`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// This shard's number I, 0 ≤ I < N.
     pub index: u64,
+    /// Number of shards N, ≥ 1.
     pub count: u64,
 }
 
 impl Shard {
+    /// The whole sweep as one shard (0/1).
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
+    /// Parse `"I/N"` (0 ≤ I < N); anything else is a named `--shard` error.
     pub fn parse(text: &str) -> Result<Shard> {
         let bad = || {
             Error::new(
@@ -94,6 +98,7 @@ impl Shard {
         Ok(Shard { index, count })
     }
 
+    /// True when case `index` belongs to this shard (index mod N = I).
     pub fn owns(&self, index: u64) -> bool {
         index % self.count == self.index
     }
@@ -102,14 +107,20 @@ impl Shard {
 /// How to run a sweep.
 #[derive(Debug, Clone)]
 pub struct SweepOptions {
+    /// Complete an existing CSV: check its header against the spec, cut a torn
+    /// last line, skip the cases already in it.
     pub resume: bool,
+    /// Replace an existing CSV.
     pub force: bool,
+    /// The cases this run takes ([`Shard::ALL`]: every case).
     pub shard: Shard,
     /// A pool of this many threads; None = the current rayon pool (all cores by default).
     pub threads: Option<usize>,
+    /// Stop after this many cases (the rest later with `resume`).
     pub max_cases: Option<u64>,
     /// The CSV; None = the spec's (with `.shardIofN` before `.csv` when sharded).
     pub out: Option<PathBuf>,
+    /// Print no progress bar.
     pub quiet: bool,
 }
 
@@ -130,11 +141,13 @@ impl Default for SweepOptions {
 /// What a sweep did.
 #[derive(Debug, Clone)]
 pub struct SweepReport {
+    /// The CSV the cases were written to.
     pub csv: PathBuf,
     /// Cases run now.
     pub ran: u64,
     /// Cases of this shard in the CSV now, and in all.
     pub done: u64,
+    /// Cases of this shard in all.
     pub total: u64,
     /// The summary files, when the sweep is complete.
     pub summary: Option<summary::SummaryFiles>,
@@ -143,6 +156,7 @@ pub struct SweepReport {
 }
 
 impl SweepReport {
+    /// True when every case of this shard is in the CSV.
     pub fn complete(&self) -> bool {
         self.done == self.total
     }
