@@ -34,6 +34,7 @@ pub struct Inertia {
 }
 
 impl Inertia {
+    /// No mass and no inertia (a massless body, e.g. before fixed children are merged).
     pub fn zero() -> Self {
         Inertia {
             mass: 0.0,
@@ -78,14 +79,16 @@ impl Inertia {
 pub struct Joint {
     /// URDF joint name.
     pub name: String,
+    /// Revolute or prismatic: whether q is an angle (rad) or a distance (m).
     pub kind: JointKind,
     /// Pose of the joint frame (at q = 0) in the parent body's frame; fixed
     /// joints between the two moving links are folded into it.
     pub origin: Isometry3<f64>,
     /// Unit joint axis, in the joint frame (= the body frame).
     pub axis: Unit<Vector3<f64>>,
-    /// Position limits (rad or m); ±∞ for a continuous joint.
+    /// Lower position limit (rad or m); −∞ for a continuous joint.
     pub lower: f64,
+    /// Upper position limit (rad or m); +∞ for a continuous joint.
     pub upper: f64,
     /// Effort limit (N·m or N), if the URDF gives one (> 0).
     pub effort: Option<f64>,
@@ -117,6 +120,7 @@ impl Joint {
 pub struct Link {
     /// URDF name of the link the joint moves.
     pub name: String,
+    /// The joint that moves this body relative to its parent.
     pub joint: Joint,
     /// In this body's frame.
     pub inertia: Inertia,
@@ -125,7 +129,9 @@ pub struct Link {
 /// Where a URDF link's frame sits: on which body, at which pose in its frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinkFrame {
+    /// URDF link name.
     pub name: String,
+    /// The chain body the frame is fixed to (0 the base, k the body of joint k).
     pub body: BodyId,
     /// Pose of the URDF link frame in the body frame.
     pub pose: Isometry3<f64>,
@@ -217,6 +223,7 @@ impl Default for ParameterScales {
 }
 
 impl ParameterScales {
+    /// True when every factor is 1: the model is the URDF's.
     pub fn is_identity(&self) -> bool {
         *self == ParameterScales::default()
     }

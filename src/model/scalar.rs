@@ -29,8 +29,11 @@ pub trait Real:
     fn cst(x: f64) -> Self;
     /// The value part, all derivative parts dropped.
     fn re(&self) -> f64;
+    /// sin, with its derivative parts (cos x · ẋ for a dual number).
     fn sin(self) -> Self;
+    /// cos, with its derivative parts (−sin x · ẋ for a dual number).
     fn cos(self) -> Self;
+    /// √x, with its derivative parts (ẋ / (2√x) for a dual number).
     fn sqrt(self) -> Self;
 }
 
@@ -62,6 +65,7 @@ pub struct Dual<T> {
 }
 
 impl<T: Real> Dual<T> {
+    /// The dual number `re + eps·ε`.
     pub fn new(re: T, eps: T) -> Self {
         Dual { re, eps }
     }

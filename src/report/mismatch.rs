@@ -12,15 +12,19 @@ use serde::Serialize;
 /// One moving body as the plant has it and as the controller believes it.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct LinkMismatch {
+    /// URDF name of the link.
     pub link: String,
-    /// Mass (kg): plant, controller.
+    /// The plant's mass (kg).
     pub plant_mass: f64,
+    /// The controller's mass (kg).
     pub model_mass: f64,
-    /// Centre of mass in the body frame (m): plant, controller.
+    /// The plant's centre of mass in the body frame (m).
     pub plant_com: [f64; 3],
+    /// The controller's centre of mass in the body frame (m).
     pub model_com: [f64; 3],
-    /// Trace of the rotational inertia about the centre of mass (kg·m²): plant, controller.
+    /// The plant's trace of the rotational inertia about the centre of mass (kg·m²).
     pub plant_inertia_trace: f64,
+    /// The controller's inertia trace (kg·m²).
     pub model_inertia_trace: f64,
 }
 
@@ -29,6 +33,7 @@ pub struct LinkMismatch {
 pub struct Mismatch {
     /// One line saying all of it (also printed in the terminal table).
     pub summary: String,
+    /// The plant's URDF.
     pub plant_urdf: String,
     /// The controller's URDF (the plant's unless `model.urdf` is given).
     pub controller_urdf: String,
@@ -59,6 +64,7 @@ fn fmt3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 }
 
 impl Mismatch {
+    /// Everything the controller's model of `setup` lacks or gets wrong.
     pub fn of(setup: &Setup) -> Mismatch {
         let sc = &setup.scenario;
         let plant_urdf = sc.plant.urdf.display().to_string();

@@ -8,13 +8,19 @@ use serde::Serialize;
 /// p = f(q), J, M(q), h = H + G, τ = ID(q, q̇, q̈), F_model(q, q̇, q̈) (DESIGN §2).
 #[derive(Debug, Clone, Serialize)]
 pub struct ModelReport {
+    /// Tool position p = f(q) in the world frame (m), eq. (2).
     pub p: Vec<f64>,
+    /// Task Jacobian J = ∂f/∂q (m × n, rows of m/rad | 1), one row per task axis.
     #[serde(rename = "J")]
     pub j: Vec<Vec<f64>>,
+    /// Joint-space mass matrix M(q) (n × n, kg·m² | kg), eq. (1), by CRBA.
     #[serde(rename = "M")]
     pub m: Vec<Vec<f64>>,
+    /// Bias h = H(q, q̇) + G(q) (N·m | N), eq. (1).
     pub h: Vec<f64>,
+    /// Inverse dynamics τ = M q̈ + H + G (N·m | N), by RNEA.
     pub tau: Vec<f64>,
+    /// F_model = ∂ID/∂q · q̇ + ∂ID/∂q̇ · q̈ (N·m/s | N/s), the F̂ of eq. (8) (DESIGN §2).
     #[serde(rename = "F")]
     pub f: Vec<f64>,
 }
@@ -30,6 +36,7 @@ fn vec(v: &DVector<f64>) -> Vec<f64> {
 }
 
 impl ModelReport {
+    /// Evaluate every quantity of `model` at q (rad | m), q̇, q̈.
     pub fn at(model: &Model, q: &[f64], qd: &[f64], qdd: &[f64]) -> ModelReport {
         ModelReport {
             p: vec(&model.task_position(q)),
@@ -41,6 +48,7 @@ impl ModelReport {
         }
     }
 
+    /// The report as pretty JSON with exactly the keys p, J, M, h, tau, F.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain numbers serialize")
     }

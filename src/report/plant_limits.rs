@@ -12,6 +12,7 @@ use serde::Serialize;
 /// One joint's drive over the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointDrive {
+    /// URDF name of the joint.
     pub joint: String,
     /// URDF effort (N·m | N), if the URDF gives one.
     pub effort: Option<f64>,
@@ -31,6 +32,7 @@ pub struct JointDrive {
 /// A URDF `velocity` limit exceeded: reported, not enforced.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VelocityExceeded {
+    /// URDF name of the joint.
     pub joint: String,
     /// URDF velocity limit (rad/s | m/s).
     pub limit: f64,
@@ -55,12 +57,16 @@ impl std::fmt::Display for VelocityExceeded {
 pub struct PlantLimits {
     /// `[plant] actuator_limits`: the drives saturate at the URDF effort.
     pub actuator_limits: bool,
+    /// One entry per joint, in chain order.
     pub drives: Vec<JointDrive>,
+    /// Every joint that exceeded its URDF velocity limit, first instant only.
     pub velocity_exceeded: Vec<VelocityExceeded>,
+    /// Every contact with a URDF joint stop (`sim::stops`).
     pub joint_stops: Vec<StopContact>,
     /// The smallest clearance between watched shapes (m) and its pair; None
     /// when the robot has no collision geometry and there are no obstacles.
     pub min_clearance: Option<MinClearance>,
+    /// Every contact of a watched shape pair (`geometry`).
     pub contacts: Vec<Contact>,
 }
 
@@ -86,6 +92,7 @@ pub struct PlantLimitsMeter {
 }
 
 impl PlantLimitsMeter {
+    /// A meter for a run of `setup` (its joints' limits and period), empty.
     pub fn new(setup: &Setup) -> PlantLimitsMeter {
         let links = &setup.plant_model.chain.links;
         let n = links.len();

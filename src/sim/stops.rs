@@ -22,7 +22,9 @@ pub const AT_STOP: f64 = 1e-6;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopSide {
+    /// The stop at the joint's URDF `lower` limit.
     Lower,
+    /// The stop at the joint's URDF `upper` limit.
     Upper,
 }
 
@@ -31,6 +33,7 @@ pub enum StopSide {
 pub struct StopContact {
     /// URDF joint name.
     pub joint: String,
+    /// Which of the two stops.
     pub side: StopSide,
     /// The limit (rad | m).
     pub limit: f64,
@@ -59,6 +62,7 @@ pub struct StopMonitor {
 }
 
 impl StopMonitor {
+    /// A monitor of `model`'s joints with finite stops, sampled every `period` (s).
     pub fn new(model: &Model, period: f64) -> StopMonitor {
         let joints: Vec<(usize, String, [f64; 2])> = model
             .chain

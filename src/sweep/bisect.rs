@@ -18,16 +18,20 @@ use crate::report::progress::Progress;
 /// One run of the search.
 #[derive(Debug, Clone)]
 pub struct Probe {
+    /// The value tried (the bisected input's unit).
     pub value: f64,
+    /// The run's outcome at that value (status and metrics).
     pub outcome: Outcome,
+    /// Whether the criterion held.
     pub holds: bool,
 }
 
 /// The result of a search.
 #[derive(Debug, Clone)]
 pub struct Boundary {
-    /// The value nearest the boundary seen to hold, and the one seen to fail.
+    /// The value nearest the boundary seen to hold.
     pub holds_at: f64,
+    /// The value nearest the boundary seen to fail.
     pub fails_at: f64,
     /// In the order run.
     pub probes: Vec<Probe>,

@@ -178,18 +178,22 @@ impl SweepCsv {
         ))
     }
 
+    /// The CSV file.
     pub fn path(&self) -> &Path {
         &self.path
     }
 
+    /// True when case `index` already has a row in the CSV.
     pub fn contains(&self, index: u64) -> bool {
         self.rows.contains_key(&index)
     }
 
+    /// Number of case rows in the CSV.
     pub fn len(&self) -> usize {
         self.rows.len()
     }
 
+    /// True when the CSV has no case row yet.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
     }
