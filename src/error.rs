@@ -18,9 +18,12 @@ pub struct Error {
     pub fix: String,
 }
 
+/// The crate's result: every fallible step returns a named, fixable [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// An error about `field` (a flag, a scenario key, a URDF element): what
+    /// is wrong (`problem`) and what to do (`fix`); no file until [`Error::in_file`].
     pub fn new(field: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) -> Self {
         Error {
             file: None,

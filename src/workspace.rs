@@ -42,6 +42,7 @@ type Sample = (Vec<f64>, DVector<f64>);
 /// The default path of a robot and how it was found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DefaultPath {
+    /// The path p_d(t) found for the robot (m, world frame).
     pub trajectory: Trajectory,
     /// An IK seed at the path's start (elbow branch of the checked path).
     pub q_seed: Vec<f64>,

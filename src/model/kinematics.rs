@@ -27,7 +27,9 @@ pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
 /// `pos[b]` is body b's origin in world (m). Index by [`BodyId`] (0 = base).
 #[derive(Debug, Clone)]
 pub struct BodyPoses<T: Real> {
+    /// Rotation from body b's frame to the world frame.
     pub rot: Vec<Matrix3<T>>,
+    /// Origin of body b in the world frame (m).
     pub pos: Vec<Vector3<T>>,
 }
 

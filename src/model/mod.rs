@@ -40,7 +40,9 @@ pub struct ToolPoint {
 /// Pinocchio `Model`): chain, tool point, task axes, gravity.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
+    /// The validated serial chain: joints, link inertias, frames (DESIGN §1).
     pub chain: Chain,
+    /// The tool point p = f(q) of eq. (2): a point fixed to a body.
     pub tool: ToolPoint,
     /// World axes (0 = x, 1 = y, 2 = z) of the tool point that form the task
     /// coordinates; m = n (paper §2).

@@ -49,6 +49,7 @@ impl AnalyticPlant {
         }
     }
 
+    /// The plant's own model: the M, H, G of eq. (1) it integrates.
     pub fn model(&self) -> &Model {
         &self.model
     }

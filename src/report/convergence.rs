@@ -43,6 +43,7 @@ pub struct DecadeClocks {
 }
 
 impl DecadeClocks {
+    /// Clocks for the levels `top`, `top`/10, … (m), nothing seen yet.
     pub fn new(top: f64) -> DecadeClocks {
         let mut clocks = Vec::with_capacity(DECADE_LEVELS);
         let mut level = top;

@@ -88,6 +88,7 @@ pub struct CsvOut {
 }
 
 impl CsvOut {
+    /// Start the CSV at `path` (as a hidden partial file) with its header row.
     pub fn create(path: &Path, header: &[String]) -> Result<CsvOut> {
         let mut file = AtomicFile::create(path)?;
         writeln!(file.writer(), "{}", header.join(",")).map_err(|e| Error::io(path, "CSV header", e))?;
@@ -115,6 +116,7 @@ impl CsvOut {
             .map_err(|e| Error::io(&self.path, "CSV row", e))
     }
 
+    /// Rename the finished CSV into place; until then no file exists at `path`.
     pub fn commit(self) -> Result<()> {
         self.file.commit()
     }

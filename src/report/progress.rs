@@ -4,6 +4,7 @@
 use std::io::{IsTerminal, Write};
 use std::time::Instant;
 
+/// A progress bar with elapsed time and an estimate of the time left.
 pub struct Progress {
     label: String,
     enabled: bool,
@@ -12,6 +13,7 @@ pub struct Progress {
 }
 
 impl Progress {
+    /// A bar labelled `label`, drawn only when `quiet` is false and stderr is a terminal.
     pub fn new(label: &str, quiet: bool) -> Progress {
         Progress {
             label: label.to_string(),
@@ -48,6 +50,7 @@ impl Progress {
         let _ = std::io::stderr().flush();
     }
 
+    /// End the bar's line.
     pub fn finish(&mut self) {
         if self.enabled {
             eprintln!();

@@ -17,8 +17,11 @@ use std::path::{Path, PathBuf};
 pub struct Row {
     /// File stem (e.g. `tool_sinusoid`).
     pub scenario: String,
+    /// The scenario's description.
     pub description: String,
+    /// The run's metrics (DESIGN §5).
     pub metrics: Metrics,
+    /// The run's one status.
     pub status: RunStatus,
 }
 

@@ -44,6 +44,8 @@ impl Trace {
         }
     }
 
+    /// Add the point (x, y); the trace keeps the first, lowest, highest and
+    /// last point of each bucket, so its size does not grow with the run.
     pub fn push(&mut self, x: f64, y: f64) {
         let k = self.filled;
         if k == 0 {
@@ -95,6 +97,7 @@ impl Trace {
 pub struct RunTraces {
     /// Desired and actual path, first two task coordinates (m).
     pub desired: Trace,
+    /// Actual path f(q), same coordinates (m).
     pub actual: Trace,
     /// ‖e‖(t) (m).
     pub error: Trace,

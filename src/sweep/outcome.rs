@@ -40,6 +40,7 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// True when the case ran and its status is ok.
     pub fn ok(&self) -> bool {
         self.failure.is_none()
     }

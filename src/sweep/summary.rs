@@ -108,8 +108,11 @@ fn columns(layout: &Layout, rows: &[Vec<String>]) -> Vec<Column> {
 /// The files written next to the CSV.
 #[derive(Debug, Clone)]
 pub struct SummaryFiles {
+    /// `<csv stem>_summary.md`: the percentiles of each metric.
     pub markdown: PathBuf,
+    /// `<csv stem>_histograms.svg`: one histogram per metric.
     pub histograms: PathBuf,
+    /// `<csv stem>_scatter.svg`: each metric against each input; `None` without inputs.
     pub scatter: Option<PathBuf>,
 }
 
