@@ -1,6 +1,7 @@
 //! One error type for everything a user writes (URDF, scenario, flags) and for
 //! runs that fail. Every message names the file, the field and the fix, in the
-//! manner of MuJoCo's model compiler (see `shared/STYLE.md`, "Errors").
+//! manner of MuJoCo's model compiler ("inertia must satisfy A + B >= C; use
+//! 'balanceinertia' to fix").
 
 use std::fmt;
 use std::path::{Path, PathBuf};

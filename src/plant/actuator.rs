@@ -1,6 +1,6 @@
 //! The actuators between the controller's command and the joints: what a
 //! real drive does to a torque command, per joint, once per control period
-//! (the torque is held over the period, DESIGN §4):
+//! (the torque is held over the period, DESIGN §8, "Torque"):
 //!
 //! ```text
 //!   τ_cmd ──▶ first-order lag (bandwidth f) ──▶ rate limit (r) ──▶ saturation (effort) ──▶ τ applied

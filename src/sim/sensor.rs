@@ -1,5 +1,5 @@
 //! The one place where the plant's state becomes the controller's
-//! measurement (DESIGN §4, "Measurements"), as the scenario's `[sensor]`
+//! measurement (the q̈ it differentiates: DESIGN §8, "Timing of q̈"), as the scenario's `[sensor]`
 //! table ([`SensorSpec`], in `crate::scenario::sensor`) asks. The default is the ideal sensor: q and q̇ as the plant reports
 //! them, q̈ as the plant's own finite difference of q̇ over the last step.
 //!

@@ -471,7 +471,7 @@ impl Band {
 }
 
 /// The sliding-loss detector. While the stated bound holds, the law keeps
-/// ‖s‖ in a band (DESIGN §4): with the pure switching term, s changes by at
+/// ‖s‖ in a band (DESIGN §8, "Explicit switching and its band"): with the pure switching term, s changes by at
 /// most (1 + ρ)γh < 2γh per period and is pushed back towards 0 each
 /// period, so ‖s‖ ≤ 2γh; with the boundary layer s settles inside δ (the
 /// drift is below the switching authority (1 − ρ)γ); q̈ measured τ_d late
