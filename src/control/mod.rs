@@ -38,7 +38,9 @@ pub struct Measurement {
 pub struct ControlOutput {
     /// Joint torques to hold over the next period (N·m | N).
     pub tau: DVector<f64>,
-    /// Sliding variable s (m/s²); zeros for controllers without one.
+    /// Sliding variable: s of DESIGN §4 (m/s²) for the finite-time law,
+    /// σ = ė + Λ e (m/s) for the sliding-mode and super-twisting baselines,
+    /// zeros for controllers without one.
     pub s: DVector<f64>,
     /// Switching gain γ (m/s³); 0 for controllers without one.
     pub gamma: f64,

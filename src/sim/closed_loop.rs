@@ -542,8 +542,9 @@ pub struct LogRow {
     pub pd: DVector<f64>,
     /// Task error e = f(q) − p_d (m), eq. (2).
     pub e: DVector<f64>,
-    /// The controller's sliding variable: s of DESIGN §4 (m/s²) for the
-    /// finite-time law, the baselines' own surface where they have one, zeros otherwise.
+    /// The controller's sliding variable ([`crate::control::ControlOutput::s`]): s of
+    /// DESIGN §4 (m/s²) for the finite-time law, σ = ė + Λ e (m/s) for the
+    /// sliding-mode and super-twisting baselines, zeros otherwise.
     pub s: DVector<f64>,
     /// The torque applied to the joints over [t, t + h) (N·m | N): the
     /// command after the drives (`plant::actuator`); the metrics use this one.
