@@ -52,8 +52,8 @@ pub struct Setup {
 const PATH_SAMPLES: usize = 400;
 
 impl Setup {
-    /// Build and check everything a run needs from `scenario`: both models
-    /// (with the scenario's scales and armature), the initial state, the
+    /// Build and check everything a run needs from `scenario`: the plant's
+    /// model (with its armature), the controller's (with its scales), the initial state, the
     /// disturbances, the geometry scene and, for the finite-time law, the
     /// DESIGN §3 bound estimate. Every refusal is a named [`Error`].
     pub fn new(scenario: &Scenario) -> Result<Setup> {

@@ -339,8 +339,8 @@ pub struct Monitor {
 }
 
 impl Monitor {
-    /// A monitor for a run of `setup`: its period, effort limits, stops and
-    /// disturbance bounds, with nothing seen yet.
+    /// A monitor for a run of `setup`: its period, the joints' effort limits
+    /// and the band of s (DESIGN §8), with nothing seen yet.
     pub fn new(setup: &Setup) -> Monitor {
         let h = setup.scenario.plant.dt;
         let links = &setup.plant_model.chain.links;
