@@ -1,6 +1,7 @@
 //! One error type for everything a user writes (URDF, scenario, flags) and for
 //! runs that fail. Every message names the file, the field and the fix, in the
-//! manner of MuJoCo's model compiler (see `shared/STYLE.md`, "Errors").
+//! manner of MuJoCo's model compiler ("inertia must satisfy A + B >= C; use
+//! 'balanceinertia' to fix").
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -18,9 +19,12 @@ pub struct Error {
     pub fix: String,
 }
 
+/// The crate's result: every fallible step returns a named, fixable [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// An error about `field` (a flag, a scenario key, a URDF element): what
+    /// is wrong (`problem`) and what to do (`fix`); no file until [`Error::in_file`].
     pub fn new(field: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) -> Self {
         Error {
             file: None,

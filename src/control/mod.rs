@@ -29,7 +29,7 @@ pub struct Measurement {
     /// q̇ (rad/s | m/s).
     pub qd: DVector<f64>,
     /// q̈ (rad/s² | m/s²): the plant's own acceleration over the last step
-    /// (finite difference of q̇), possibly filtered (DESIGN §4, "Measurements").
+    /// (finite difference of q̇), possibly filtered (DESIGN §8, "Timing of q̈").
     pub qdd: DVector<f64>,
 }
 
@@ -38,7 +38,9 @@ pub struct Measurement {
 pub struct ControlOutput {
     /// Joint torques to hold over the next period (N·m | N).
     pub tau: DVector<f64>,
-    /// Sliding variable s (m/s²); zeros for controllers without one.
+    /// Sliding variable: s of DESIGN §4 (m/s²) for the finite-time law,
+    /// σ = ė + Λ e (m/s) for the sliding-mode and super-twisting baselines,
+    /// zeros for controllers without one.
     pub s: DVector<f64>,
     /// Switching gain γ (m/s³); 0 for controllers without one.
     pub gamma: f64,

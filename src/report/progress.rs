@@ -18,6 +18,7 @@ pub struct Progress {
 }
 
 impl Progress {
+    /// A bar labelled `label`, drawn only when `quiet` is false and stderr is a terminal.
     pub fn new(label: &str, quiet: bool) -> Progress {
         Progress {
             label: label.to_string(),
@@ -58,6 +59,7 @@ impl Progress {
         let _ = std::io::stderr().flush();
     }
 
+    /// End the bar's line.
     pub fn finish(&mut self) {
         if self.enabled {
             eprintln!();
@@ -68,7 +70,9 @@ impl Progress {
 /// Feeds the bar from the loop's rows: the fraction of `duration` (s)
 /// simulated, the simulated time and the current ‖e‖.
 pub struct RunProgress<'a> {
+    /// The bar to update.
     pub bar: &'a mut Progress,
+    /// The run's simulated duration (s): the fraction done is t / duration.
     pub duration: f64,
 }
 
