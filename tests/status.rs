@@ -267,3 +267,30 @@ fn robustness_table_of_a_directory() {
     assert!(base.join("out/understated_bound/summary.json").exists());
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+/// A baseline has no switching gain: its effort failure names its own
+/// command, not "the bounds" and a γ of 0 (found re-measuring
+/// `compare --controllers super_twisting --scenario scenarios/singular_through.toml`).
+#[test]
+fn effort_failure_of_a_law_without_gamma_blames_its_command() {
+    let f = |gamma: f64| {
+        Failure::Effort {
+            t: 1.9,
+            joint: "shoulder".into(),
+            tau: 97.5,
+            limit: 60.0,
+            gamma,
+        }
+        .to_string()
+    };
+    let baseline = f(0.0);
+    assert!(
+        baseline.contains("the controller demands more") && !baseline.contains("γ"),
+        "{baseline}"
+    );
+    let law = f(2.5e3);
+    assert!(
+        law.contains("γ = 2.5000e3 m/s³") && law.contains("the bounds demand"),
+        "{law}"
+    );
+}

@@ -200,9 +200,16 @@ impl fmt::Display for Failure {
                 limit,
                 gamma,
                 ..
+            } if *gamma > 0.0 => write!(
+                f,
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
+            ),
+            // A law without a switching gain (a baseline): its own command.
+            Failure::Effort {
+                joint, tau, limit, ..
             } => write!(
                 f,
-                "{head}: |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit}: the controller demands more than the robot gives"
             ),
             Failure::NoConvergence {
                 t_end, final_error, ..
