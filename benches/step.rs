@@ -1,18 +1,25 @@
-//! `cargo bench`: controller step, plant steps and closed-loop step times.
+//! `cargo bench --bench step`: the per-step costs of the loop's parts and
+//! their ratios, all measured in one run (issue 9's targets are ratios:
+//! absolute times on these machines vary several-fold from one to the next).
 //!
 //! A plain harness (no benchmarking crate): each case is run in batches until
 //! about 0.3 s has passed per sample, 7 samples; the median time per call is
-//! printed with the spread (min–max). Numbers in the README come from here.
+//! printed with the spread (min–max). The machine (CPU model, cores, load
+//! average) is printed first, so an absolute figure is never quoted without it.
 
 use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
 use tsm_testbed::control::Measurement;
+use tsm_testbed::plant::{AnalyticPlant, EnginePlant, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, Setup};
 
-fn time_per_call(mut f: impl FnMut()) -> (f64, f64, f64) {
+/// (median, min, max) seconds per call.
+type Timing = (f64, f64, f64);
+
+fn time_per_call(mut f: impl FnMut()) -> Timing {
     // Calibrate a batch size of ~0.3 s.
     let mut batch = 1usize;
     loop {
@@ -39,16 +46,53 @@ fn time_per_call(mut f: impl FnMut()) -> (f64, f64, f64) {
     (samples[3], samples[0], samples[6])
 }
 
-fn report(name: &str, (median, lo, hi): (f64, f64, f64)) {
-    let unit = |s: f64| {
-        if s < 1e-3 {
-            format!("{:.2} µs", s * 1e6)
-        } else {
-            format!("{:.2} ms", s * 1e3)
-        }
-    };
-    println!("{name:<48} {:>12}   ({} – {})", unit(median), unit(lo), unit(hi));
+fn unit(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.2} µs", s * 1e6)
+    } else {
+        format!("{:.2} ms", s * 1e3)
+    }
 }
+
+/// The measured cases, in the order printed.
+#[derive(Default)]
+struct Results(Vec<(String, Timing)>);
+
+impl Results {
+    fn report(&mut self, name: &str, t: Timing) {
+        let (median, lo, hi) = t;
+        println!("{name:<52} {:>12}   ({} – {})", unit(median), unit(lo), unit(hi));
+        self.0.push((name.to_string(), t));
+    }
+
+    fn median(&self, name: &str) -> Option<f64> {
+        self.0.iter().find(|(n, _)| n == name).map(|(_, t)| t.0)
+    }
+}
+
+/// CPU model name, logical cores and load average, from /proc (Linux).
+fn machine() -> String {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = cpuinfo
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split(':').nth(1))
+        .map(str::trim)
+        .unwrap_or("unknown CPU");
+    let cores = cpuinfo.lines().filter(|l| l.starts_with("processor")).count();
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load: Vec<&str> = load.split_whitespace().take(3).collect();
+    format!("{model}, {cores} logical cores, load average {}", load.join(" "))
+}
+
+const CONTROLLER: &str = "controller step (finite-time law, default options)";
+const ENGINE: &str = "plant step (Engine, 4 substeps)";
+const BARE: &str = "bare Rapier step (same multibody, 4 substeps)";
+const ANALYTIC4: &str = "plant step (Analytic, 4 substeps)";
+const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
+const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
+const LOOP_ANALYTIC: &str = "closed-loop step (Analytic plant + controller)";
+const RNEA: &str = "one RNEA call (inverse dynamics, f64)";
 
 fn main() {
     // `cargo bench -- FILTER` runs only cases whose name contains FILTER.
@@ -58,12 +102,17 @@ fn main() {
         .unwrap_or_default();
     let sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
     let setup = Setup::new(&sc).unwrap();
+    let (dt, substeps) = (sc.plant.dt, sc.plant.substeps);
+    println!("machine: {}", machine());
     println!(
-        "tsm-testbed benchmarks (default scenario: SCARA, 1 kHz, 4 substeps); median per call (min – max of 7)"
+        "tsm-testbed benchmarks (default scenario: SCARA, {} Hz, {substeps} substeps); median per call (min – max of 7)",
+        (1.0 / dt).round()
     );
     let wanted = |name: &str| filter.is_empty() || name.contains(&filter);
+    let mut res = Results::default();
+    let tau = DVector::from_vec(vec![0.01, -0.01]);
 
-    if wanted("controller step") {
+    if wanted(CONTROLLER) {
         let mut ctrl = setup.controller().unwrap();
         let m = Measurement {
             q: setup.initial.q.clone(),
@@ -72,26 +121,40 @@ fn main() {
         };
         let r = sc.trajectory.at(0.0);
         let mut t = 0.0;
-        report(
-            "controller step (finite-time law, default options)",
+        res.report(
+            CONTROLLER,
             time_per_call(|| {
                 t += 1e-3;
                 black_box(ctrl.update(t, &m, &r));
             }),
         );
     }
-    for kind in [PlantKind::Engine, PlantKind::Analytic] {
-        let name = format!("plant step ({kind:?}, 4 substeps)");
-        if wanted(&name) {
-            let mut plant = setup.plant(kind).unwrap();
-            let tau = DVector::from_vec(vec![0.01, -0.01]);
-            report(&name, time_per_call(|| plant.step(black_box(&tau), &[])));
+    if wanted(ENGINE) {
+        let mut plant = setup.plant(PlantKind::Engine).unwrap();
+        res.report(ENGINE, time_per_call(|| plant.step(black_box(&tau), &[])));
+    }
+    if wanted(BARE) {
+        // The engine plant's own world (built by `EnginePlant::new`, so the
+        // same multibody and integration parameters), stepped with nothing
+        // of ours around it.
+        let mut plant = EnginePlant::new(&setup.plant_model, dt, substeps).unwrap();
+        plant.set_state(&setup.initial);
+        res.report(BARE, time_per_call(|| plant.step_world_only()));
+    }
+    for (name, n) in [(ANALYTIC4, 4), (ANALYTIC1, 1)] {
+        if wanted(name) {
+            let mut plant = AnalyticPlant::new(setup.plant_model.clone(), dt, n);
+            plant.set_state(&setup.initial);
+            res.report(name, time_per_call(|| plant.step(black_box(&tau), &[])));
         }
     }
-    for kind in [PlantKind::Engine, PlantKind::Analytic] {
-        let name = format!("closed-loop step ({kind:?} plant + controller)");
-        if wanted(&name) {
-            // Whole 6 s default run divided by its 6000 steps: includes sensor, reference, log.
+    for (kind, name) in [
+        (PlantKind::Engine, LOOP_ENGINE),
+        (PlantKind::Analytic, LOOP_ANALYTIC),
+    ] {
+        if wanted(name) {
+            // Whole 6 s default run divided by its 6000 steps: includes sensor,
+            // reference, disturbances; the log is discarded.
             let mut sc_kind = sc.clone();
             sc_kind.plant.kind = kind;
             let s = Setup::new(&sc_kind).unwrap();
@@ -108,20 +171,77 @@ fn main() {
                 ))
                 .expect("runs");
             });
-            let steps = (sc.duration / sc.plant.dt).round();
-            report(&name, (med / steps, lo / steps, hi / steps));
-            report(
-                &format!("whole default run, 6 s simulated ({kind:?})"),
+            let steps = (sc.duration / dt).round();
+            res.report(name, (med / steps, lo / steps, hi / steps));
+            res.report(
+                &format!("whole default run, {} s simulated ({kind:?})", sc.duration),
                 (med, lo, hi),
             );
         }
     }
     if wanted("setup") {
-        report(
+        res.report(
             "setup (URDF, IK of the path, bound estimation)",
             time_per_call(|| {
                 black_box(Setup::new(&sc).unwrap());
             }),
         );
+    }
+    if wanted(RNEA) {
+        let model = &setup.controller_model;
+        let q = setup.initial.q.as_slice().to_vec();
+        let (qd, qdd) = ([0.3, -0.2], [0.5, 0.1]);
+        res.report(
+            RNEA,
+            time_per_call(|| {
+                black_box(model.inverse_dynamics::<f64>(black_box(&q), &qd, &qdd));
+            }),
+        );
+    }
+
+    // The ratios of issue 9's targets, from the medians of this one run.
+    println!("\nratios (medians of this run):");
+    let ratio = |label: &str, num: &str, den: &str, target: &str| {
+        if let (Some(a), Some(b)) = (res.median(num), res.median(den)) {
+            println!("  {label:<52} {:>7.3}   {target}", a / b);
+        }
+    };
+    ratio(
+        "controller / closed-loop (Engine)",
+        CONTROLLER,
+        LOOP_ENGINE,
+        "(target ≤ 0.10)",
+    );
+    ratio(
+        "closed-loop (Engine) / plant (Engine)",
+        LOOP_ENGINE,
+        ENGINE,
+        "(target ≤ 1.15)",
+    );
+    ratio("plant (Engine) / bare Rapier", ENGINE, BARE, "(target ≤ 1.10)");
+    ratio("plant (Analytic, 1 substep) / bare Rapier", ANALYTIC1, BARE, "");
+    ratio(
+        "plant (Analytic, 1 substep) / plant (Engine)",
+        ANALYTIC1,
+        ENGINE,
+        "",
+    );
+    ratio(
+        "closed-loop (Analytic) / plant (Analytic, 4)",
+        LOOP_ANALYTIC,
+        ANALYTIC4,
+        "",
+    );
+    println!("\nas multiples of one RNEA call:");
+    for name in [
+        CONTROLLER,
+        ENGINE,
+        BARE,
+        ANALYTIC4,
+        ANALYTIC1,
+        LOOP_ENGINE,
+        LOOP_ANALYTIC,
+    ] {
+        ratio(name, name, RNEA, "");
     }
 }

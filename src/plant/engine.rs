@@ -285,6 +285,24 @@ impl EnginePlant {
         self.substeps
     }
 
+    /// `substeps` calls of the Rapier pipeline and nothing else: no loads
+    /// applied, no state read, no q̈ measured. The engine's own cost of one
+    /// plant step on this very world, the floor `step` is measured against
+    /// (`benches/step.rs`, "bare Rapier step"); not a plant step.
+    pub fn step_world_only(&mut self) {
+        for _ in 0..self.substeps {
+            self.world.step();
+        }
+    }
+
+    /// Rapier's internal substeps per pipeline call (`num_solver_iterations`,
+    /// 1 as built: see the module docs, "Stepping"). Only for measuring the
+    /// engine's accuracy for its cost (`cargo bench --bench frontier`).
+    pub fn set_solver_iterations(&mut self, iterations: usize) {
+        assert!(iterations >= 1, "at least one solver iteration");
+        self.world.integration_parameters.num_solver_iterations = iterations;
+    }
+
     /// World pose of body `b` as Rapier holds it: (rotation body → world, origin in world, m).
     pub fn body_world_pose(&self, b: BodyId) -> (Matrix3<f64>, Vector3<f64>) {
         let p = self.world.bodies[self.bodies[b]].position();

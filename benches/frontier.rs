@@ -1,0 +1,135 @@
+//! `cargo bench --bench frontier`: the plants' accuracy for their cost.
+//!
+//! Error: max over joints and 2 s of |q − q_ref| under the multi-sine torque
+//! of `compare --open-loop` (SCARA, 1 ms steps, from half way to the joint
+//! limits, at rest), q_ref the RK4 reference of that command (the analytic
+//! plant at 4 substeps) for the engine rows, and the analytic plant at 64
+//! substeps for the analytic rows (whose errors are far below 4 substeps').
+//! Cost: median time of one 1 ms plant step (7 samples of ≈ 0.3 s), printed
+//! also as a ratio to the default engine step (4 substeps, 1 iteration), so
+//! the table can be quoted without the machine's absolute speed.
+
+use nalgebra::DVector;
+use std::hint::black_box;
+use std::time::Instant;
+use tsm_testbed::model::Model;
+use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
+use tsm_testbed::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
+
+const DT: f64 = 1e-3;
+const DURATION: f64 = 2.0;
+
+fn median_step_time(plant: &mut dyn Plant, tau: &DVector<f64>) -> f64 {
+    let mut batch = 1usize;
+    loop {
+        let t0 = Instant::now();
+        for _ in 0..batch {
+            plant.step(black_box(tau), &[]);
+        }
+        if t0.elapsed().as_secs_f64() > 0.05 {
+            break;
+        }
+        batch *= 4;
+    }
+    batch = (batch as f64 * 0.3 / 0.05).ceil() as usize;
+    let mut samples: Vec<f64> = (0..7)
+        .map(|_| {
+            let t0 = Instant::now();
+            for _ in 0..batch {
+                plant.step(black_box(tau), &[]);
+            }
+            t0.elapsed().as_secs_f64() / batch as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[3]
+}
+
+/// max |q_a − q_b| over joints and the run, both plants driven by `program`.
+fn max_q_error(a: &mut dyn Plant, b: &mut dyn Plant, program: &TorqueProgram, initial: &JointState) -> f64 {
+    a.set_state(initial);
+    b.set_state(initial);
+    let steps = (DURATION / DT).round() as usize;
+    let mut worst: f64 = 0.0;
+    for k in 0..steps {
+        let tau = program.at(k as f64 * DT);
+        a.step(&tau, &[]);
+        b.step(&tau, &[]);
+        worst = worst.max((&a.state().q - &b.state().q).amax());
+    }
+    worst
+}
+
+fn main() {
+    let model = Model::from_urdf(std::path::Path::new("robots/scara.urdf"), None).expect("SCARA");
+    let n = model.dof();
+    // The start of `compare --open-loop`: half way to each upper limit, at rest.
+    let q0: Vec<f64> = model
+        .chain
+        .links
+        .iter()
+        .map(|l| {
+            if l.joint.upper.is_finite() {
+                0.5 * l.joint.upper
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let initial = JointState {
+        q: DVector::from_vec(q0.clone()),
+        qd: DVector::zeros(n),
+    };
+    let program = TorqueProgram::multi_sine(&model, &q0);
+    let tau = program.at(0.0);
+    println!(
+        "plant accuracy for its cost: SCARA, multi-sine torque, {DURATION} s of {} ms steps",
+        DT * 1e3
+    );
+
+    let mut rows: Vec<(String, f64, f64)> = Vec::new();
+    for (substeps, iterations) in [(1, 1), (2, 1), (4, 1), (8, 1), (16, 1), (1, 4), (1, 16), (4, 4)] {
+        let error = if iterations == 1 {
+            // The same comparison as `compare --open-loop --substeps S`.
+            let spec = OpenLoopSpec {
+                dt: DT,
+                substeps,
+                duration: DURATION,
+                initial: initial.clone(),
+            };
+            open_loop::run(&model, &program, &spec).expect("runs").max_q_diff
+        } else {
+            let mut engine = EnginePlant::without_stops(&model, DT, substeps).expect("engine");
+            engine.set_solver_iterations(iterations);
+            let mut reference = AnalyticPlant::new(model.clone(), DT, open_loop::ANALYTIC_SUBSTEPS);
+            max_q_error(&mut engine, &mut reference, &program, &initial)
+        };
+        let mut engine = EnginePlant::new(&model, DT, substeps).expect("engine");
+        engine.set_solver_iterations(iterations);
+        engine.set_state(&initial);
+        let cost = median_step_time(&mut engine, &tau);
+        rows.push((
+            format!("Rapier, {substeps} substep(s) × {iterations} solver iteration(s)"),
+            error,
+            cost,
+        ));
+    }
+    for substeps in 1..=4 {
+        let mut plant = AnalyticPlant::new(model.clone(), DT, substeps);
+        let mut reference = AnalyticPlant::new(model.clone(), DT, 64);
+        let error = max_q_error(&mut plant, &mut reference, &program, &initial);
+        plant.set_state(&initial);
+        let cost = median_step_time(&mut plant, &tau);
+        rows.push((format!("analytic RK4, {substeps} substep(s)"), error, cost));
+    }
+    let default = rows[2].2;
+    println!("\n| plant setting | max error (rad) | cost per 1 ms step | cost / default engine step |");
+    println!("|---|---|---|---|");
+    for (name, error, cost) in &rows {
+        println!(
+            "| {name} | {error:.2e} | {:.2} µs | {:.2} |",
+            cost * 1e6,
+            cost / default
+        );
+    }
+}
