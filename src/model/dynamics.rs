@@ -6,13 +6,65 @@
 //! * Derivatives by forward-mode duals over those algorithms: F_model (DESIGN §2),
 //!   ∂M/∂q, the Christoffel symbols and the paper's B, C (DESIGN §1).
 //!
-//! All generic over [`Real`].
+//! All generic over [`Real`]. The `_into` forms write into a preallocated
+//! [`DynamicsData`] (Pinocchio's Model/Data split: the [`Model`] is immutable,
+//! the workspace holds every intermediate) and allocate nothing; the plain
+//! forms allocate one and return its result, with the same arithmetic.
 
 use super::Model;
 use super::chain::JointKind;
-use super::kinematics::{body_poses, lift3, lift33};
+use super::kinematics::{BodyPoses, body_poses, body_poses_into, lift3, lift33};
 use super::scalar::{Dual, Real};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The workspace of RNEA and CRBA for one chain of n joints (Pinocchio's
+/// `Data`): sized once by [`DynamicsData::new`], overwritten by every call.
+/// Vectors indexed by [`BodyId`](super::BodyId) have n + 1 entries (0 = base).
+#[derive(Debug, Clone)]
+pub struct DynamicsData<T: Real> {
+    /// Body poses at the last q (world frame), n + 1.
+    pub poses: BodyPoses<T>,
+    /// Angular velocity ω_k of body k (rad/s, world), n + 1.
+    omega: Vec<Vector3<T>>,
+    /// Angular acceleration ω̇_k (rad/s², world), n + 1.
+    omega_dot: Vec<Vector3<T>>,
+    /// Linear acceleration of body k's origin, gravity included as a_0 = −g (m/s², world), n + 1.
+    accel: Vec<Vector3<T>>,
+    /// m_k a_{c,k}: the force on body k alone (N, world), n + 1.
+    force: Vec<Vector3<T>>,
+    /// I_k ω̇_k + ω_k × I_k ω_k: body k's moment about its centre of mass (N·m, world), n + 1.
+    moment_com: Vec<Vector3<T>>,
+    /// c_k − o_k: body k's centre of mass from its origin (m, world), n + 1.
+    com_arm: Vec<Vector3<T>>,
+    /// n zeros: the q̈ (or q̇) of [`Model::bias_into`].
+    zeros: Vec<T>,
+    /// Output of [`Model::rnea_into`] / [`Model::bias_into`]: τ (N·m | N), n.
+    pub tau: DVector<T>,
+    /// Output of [`Model::crba_into`]: M(q) (n × n).
+    pub mass: DMatrix<T>,
+}
+
+impl<T: Real> DynamicsData<T> {
+    /// A workspace for a chain of `n` joints.
+    pub fn new(n: usize) -> Self {
+        let v = vec![Vector3::<T>::zeros(); n + 1];
+        DynamicsData {
+            poses: BodyPoses {
+                rot: vec![Matrix3::identity(); n + 1],
+                pos: v.clone(),
+            },
+            omega: v.clone(),
+            omega_dot: v.clone(),
+            accel: v.clone(),
+            force: v.clone(),
+            moment_com: v.clone(),
+            com_arm: v,
+            zeros: vec![T::zero(); n],
+            tau: DVector::zeros(n),
+            mass: DMatrix::zeros(n, n),
+        }
+    }
+}
 
 impl Model {
     /// τ = ID(q, q̇, q̈) = M q̈ + H + G (RNEA, world frame).
@@ -25,16 +77,30 @@ impl Model {
     ///   N_k = I_k ω̇_k + ω_k × I_k ω_k + (c_k − o_k) × m_k a_{c,k} + N_{k+1} + (o_{k+1} − o_k) × F_{k+1},
     ///   τ_k = z_k · N_k (revolute) or z_k · F_k (prismatic).
     pub fn inverse_dynamics<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T]) -> DVector<T> {
+        let mut data = DynamicsData::new(self.dof());
+        self.rnea_into(&mut data, q, qd, qdd);
+        data.tau
+    }
+
+    /// [`Model::inverse_dynamics`] into `data.tau`, allocation-free.
+    pub fn rnea_into<T: Real>(&self, data: &mut DynamicsData<T>, q: &[T], qd: &[T], qdd: &[T]) {
         let chain = &self.chain;
         let n = chain.dof();
-        let poses = body_poses(chain, q);
-        let mut w = vec![Vector3::<T>::zeros(); n + 1];
-        let mut wd = vec![Vector3::<T>::zeros(); n + 1];
-        let mut a = vec![Vector3::<T>::zeros(); n + 1];
+        body_poses_into(chain, q, &mut data.poses);
+        let DynamicsData {
+            poses,
+            omega: w,
+            omega_dot: wd,
+            accel: a,
+            force: f,
+            moment_com: nc,
+            com_arm: c,
+            tau,
+            ..
+        } = data;
+        w[0] = Vector3::zeros();
+        wd[0] = Vector3::zeros();
         a[0] = -lift3::<T>(&self.gravity);
-        let mut f = vec![Vector3::<T>::zeros(); n + 1];
-        let mut nc = vec![Vector3::<T>::zeros(); n + 1];
-        let mut c = vec![Vector3::<T>::zeros(); n + 1];
         for k in 1..=n {
             let link = &chain.links[k - 1];
             let z = poses.axis(chain, k);
@@ -60,7 +126,6 @@ impl Model {
             f[k] = ac * m;
             nc[k] = iw * wd[k] + w[k].cross(&(iw * w[k]));
         }
-        let mut tau = DVector::zeros(n);
         let mut force = Vector3::<T>::zeros(); // F_{k+1}
         let mut moment = Vector3::<T>::zeros(); // N_{k+1}, about o_{k+1}
         for k in (1..=n).rev() {
@@ -77,7 +142,6 @@ impl Model {
                 JointKind::Prismatic => z.dot(&force),
             };
         }
-        tau
     }
 
     /// Joint-space inertia M(q) (n × n) by the composite-rigid-body algorithm.
@@ -87,9 +151,17 @@ impl Model {
     /// M_jk = S_jᵀ I^c_k S_k for j ≤ k, with S = (z, o × z) revolute, (0, z) prismatic,
     /// and a spatial inertia maps (ω, v) to (Ī ω + h × v, m v + ω × h).
     pub fn mass_matrix<T: Real>(&self, q: &[T]) -> DMatrix<T> {
+        let mut data = DynamicsData::new(self.dof());
+        self.crba_into(&mut data, q);
+        data.mass
+    }
+
+    /// [`Model::mass_matrix`] into `data.mass`, allocation-free.
+    pub fn crba_into<T: Real>(&self, data: &mut DynamicsData<T>, q: &[T]) {
         let chain = &self.chain;
         let n = chain.dof();
-        let poses = body_poses(chain, q);
+        body_poses_into(chain, q, &mut data.poses);
+        let (poses, mm) = (&data.poses, &mut data.mass);
         // Composite spatial inertia accumulated from the tip.
         let mut m_c = T::zero();
         let mut h_c = Vector3::<T>::zeros();
@@ -101,7 +173,6 @@ impl Model {
                 JointKind::Prismatic => (Vector3::zeros(), z),
             }
         };
-        let mut mm = DMatrix::zeros(n, n);
         for k in (1..=n).rev() {
             let link = &chain.links[k - 1];
             let m = T::cst(link.inertia.mass);
@@ -122,13 +193,19 @@ impl Model {
                 mm[(k - 1, j - 1)] = val;
             }
         }
-        mm
     }
 
     /// Bias h(q, q̇) = H(q, q̇) + G(q) = ID(q, q̇, 0).
     pub fn bias<T: Real>(&self, q: &[T], qd: &[T]) -> DVector<T> {
         let zero = vec![T::zero(); q.len()];
         self.inverse_dynamics(q, qd, &zero)
+    }
+
+    /// [`Model::bias`] into `data.tau`, allocation-free.
+    pub fn bias_into<T: Real>(&self, data: &mut DynamicsData<T>, q: &[T], qd: &[T]) {
+        let zeros = std::mem::take(&mut data.zeros);
+        self.rnea_into(data, q, qd, &zeros);
+        data.zeros = zeros;
     }
 
     /// Gravity G(q) = ID(q, 0, 0).

@@ -46,10 +46,19 @@ impl<T: Real> BodyPoses<T> {
 /// Forward kinematics of all bodies.
 pub fn body_poses<T: Real>(chain: &Chain, q: &[T]) -> BodyPoses<T> {
     let n = chain.dof();
-    let mut rot = Vec::with_capacity(n + 1);
-    let mut pos = Vec::with_capacity(n + 1);
-    rot.push(Matrix3::identity());
-    pos.push(Vector3::zeros());
+    let mut poses = BodyPoses {
+        rot: vec![Matrix3::identity(); n + 1],
+        pos: vec![Vector3::zeros(); n + 1],
+    };
+    body_poses_into(chain, q, &mut poses);
+    poses
+}
+
+/// [`body_poses`] into preallocated `poses` (n + 1 each): no allocation.
+pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>) {
+    let BodyPoses { rot, pos } = poses;
+    rot[0] = Matrix3::identity();
+    pos[0] = Vector3::zeros();
     for (k, link) in chain.links.iter().enumerate() {
         let j = &link.joint;
         let r0 = lift33::<T>(j.origin.rotation.to_rotation_matrix().matrix());
@@ -59,12 +68,9 @@ pub fn body_poses<T: Real>(chain: &Chain, q: &[T]) -> BodyPoses<T> {
             JointKind::Revolute => (r0 * axis_angle(&j.axis, q[k]), p0),
             JointKind::Prismatic => (r0, p0 + r0 * lift3::<T>(&j.axis) * q[k]),
         };
-        let r = rot[k] * r_joint;
-        let p = rot[k] * p_joint + pos[k];
-        rot.push(r);
-        pos.push(p);
+        rot[k + 1] = rot[k] * r_joint;
+        pos[k + 1] = rot[k] * p_joint + pos[k];
     }
-    BodyPoses { rot, pos }
 }
 
 /// Linear-velocity Jacobian (3 × n, world frame) of a point fixed to body `b`
@@ -104,17 +110,50 @@ impl Model {
     /// Generalized force (n-vector, N·m | N) of external link forces at q:
     /// Σ Jₚ(q)ᵀ F, with Jₚ the point Jacobian at each application point.
     pub fn generalized_force(&self, q: &[f64], forces: &[LinkForce]) -> DVector<f64> {
-        let mut tau = DVector::zeros(self.dof());
+        let n = self.dof();
+        let mut tau = DVector::zeros(n);
         if forces.is_empty() {
             return tau;
         }
-        let poses = body_poses::<f64>(&self.chain, q);
+        let mut poses = BodyPoses {
+            rot: vec![Matrix3::identity(); n + 1],
+            pos: vec![Vector3::zeros(); n + 1],
+        };
+        self.generalized_force_into(&mut poses, q, forces, &mut tau);
+        tau
+    }
+
+    /// [`Model::generalized_force`] into `tau` (n), using `poses` (n + 1) as
+    /// scratch: no allocation. Entry k of Jₚᵀ F is column k of
+    /// [`point_jacobian`] (zero downstream of the body) dotted with F.
+    pub fn generalized_force_into(
+        &self,
+        poses: &mut BodyPoses<f64>,
+        q: &[f64],
+        forces: &[LinkForce],
+        tau: &mut DVector<f64>,
+    ) {
+        tau.fill(0.0);
+        if forces.is_empty() {
+            return;
+        }
+        let chain = &self.chain;
+        body_poses_into(chain, q, poses);
         for f in forces {
             let p = poses.point(f.body, &f.point);
-            let jp = point_jacobian(&self.chain, &poses, f.body, &p);
-            tau += jp.transpose() * f.force;
+            for k in 1..=chain.dof() {
+                let col = if k <= f.body {
+                    let z = poses.axis(chain, k);
+                    match chain.links[k - 1].joint.kind {
+                        JointKind::Revolute => z.cross(&(p - poses.pos[k])),
+                        JointKind::Prismatic => z,
+                    }
+                } else {
+                    Vector3::zeros()
+                };
+                tau[k - 1] += col.dot(&f.force);
+            }
         }
-        tau
     }
 
     /// Tool point in world coordinates (3-vector, m).

@@ -17,6 +17,7 @@
 //! the substeps (`compare --open-loop`); without friction the plant is RK4.
 
 use super::{JointState, LinkForce, Plant};
+use crate::model::dynamics::DynamicsData;
 use crate::model::{BodyId, Inertia, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -32,6 +33,87 @@ pub struct AnalyticPlant {
     q: DVector<f64>,
     qd: DVector<f64>,
     qdd_measured: DVector<f64>,
+    /// Preallocated scratch of [`Plant::step`]: a step allocates nothing
+    /// (without dry friction; `tests/allocations.rs`).
+    ws: Rk4Workspace,
+}
+
+/// The scratch of one RK4 step: the dynamics workspace and the stage
+/// vectors, each n long.
+#[derive(Debug, Clone)]
+struct Rk4Workspace {
+    data: DynamicsData<f64>,
+    /// Σ Jₚᵀ F of the external forces at the stage's q.
+    generalized_force: DVector<f64>,
+    k1v: DVector<f64>,
+    k2v: DVector<f64>,
+    k3v: DVector<f64>,
+    k4v: DVector<f64>,
+    q2: DVector<f64>,
+    v2: DVector<f64>,
+    q3: DVector<f64>,
+    v3: DVector<f64>,
+    q4: DVector<f64>,
+    v4: DVector<f64>,
+    qd_before: DVector<f64>,
+}
+
+impl Rk4Workspace {
+    fn new(n: usize) -> Self {
+        let z = DVector::zeros(n);
+        Rk4Workspace {
+            data: DynamicsData::new(n),
+            generalized_force: z.clone(),
+            k1v: z.clone(),
+            k2v: z.clone(),
+            k3v: z.clone(),
+            k4v: z.clone(),
+            q2: z.clone(),
+            v2: z.clone(),
+            q3: z.clone(),
+            v3: z.clone(),
+            q4: z.clone(),
+            v4: z.clone(),
+            qd_before: z,
+        }
+    }
+}
+
+/// q̈ of eq. (1) with damping and external forces, into `qdd`:
+/// (M + A) q̈ = τ + Σ Jₚᵀ F − d q̇ − h, solved by Cholesky in place.
+#[allow(clippy::too_many_arguments)]
+fn acceleration(
+    model: &Model,
+    data: &mut DynamicsData<f64>,
+    generalized_force: &mut DVector<f64>,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    tau: &DVector<f64>,
+    forces: &[LinkForce],
+    qdd: &mut DVector<f64>,
+) {
+    let n = model.dof();
+    model.generalized_force_into(&mut data.poses, q.as_slice(), forces, generalized_force);
+    model.bias_into(data, q.as_slice(), qd.as_slice());
+    for (i, l) in model.chain.links.iter().enumerate() {
+        qdd[i] = tau[i] + generalized_force[i] - l.joint.damping * qd[i] - data.tau[i];
+    }
+    model.crba_into(data, q.as_slice());
+    for (i, l) in model.chain.links.iter().enumerate() {
+        data.mass[(i, i)] += l.joint.armature;
+    }
+    // Cholesky factorises the matrix in place; it is handed back afterwards.
+    let m = std::mem::replace(&mut data.mass, DMatrix::zeros(0, 0));
+    match m.cholesky() {
+        Some(c) => {
+            c.solve_mut(qdd);
+            data.mass = c.unpack_dirty();
+        }
+        None => {
+            qdd.fill(f64::NAN);
+            data.mass = DMatrix::zeros(n, n);
+        }
+    }
 }
 
 impl AnalyticPlant {
@@ -46,31 +128,12 @@ impl AnalyticPlant {
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
+            ws: Rk4Workspace::new(n),
         }
     }
 
     pub fn model(&self) -> &Model {
         &self.model
-    }
-
-    /// q̈ of eq. (1) with damping and external forces.
-    fn acceleration(
-        &self,
-        q: &DVector<f64>,
-        qd: &DVector<f64>,
-        tau: &DVector<f64>,
-        forces: &[LinkForce],
-    ) -> DVector<f64> {
-        let damping = DVector::from_iterator(
-            self.model.dof(),
-            self.model.chain.links.iter().map(|l| l.joint.damping),
-        );
-        let total = tau + self.model.generalized_force(q.as_slice(), forces) - damping.component_mul(qd);
-        let rhs = total - self.model.bias(q.as_slice(), qd.as_slice());
-        match self.joint_space_inertia(q).cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => DVector::from_element(q.len(), f64::NAN),
-        }
     }
 
     /// M(q) + diag(armature).
@@ -134,25 +197,40 @@ impl Plant for AnalyticPlant {
 
     fn step(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
         let h = self.dt / self.substeps as f64;
-        let qd_before = self.qd.clone();
+        let n = self.model.dof();
+        self.ws.qd_before.copy_from(&self.qd);
         for _ in 0..self.substeps {
-            let (q, v) = (&self.q, &self.qd);
-            let k1v = self.acceleration(q, v, tau, forces);
-            let k1q = v.clone();
-            let q2 = q + &k1q * (h / 2.0);
-            let v2 = v + &k1v * (h / 2.0);
-            let k2v = self.acceleration(&q2, &v2, tau, forces);
-            let q3 = q + &v2 * (h / 2.0);
-            let v3 = v + &k2v * (h / 2.0);
-            let k3v = self.acceleration(&q3, &v3, tau, forces);
-            let q4 = q + &v3 * h;
-            let v4 = v + &k3v * h;
-            let k4v = self.acceleration(&q4, &v4, tau, forces);
-            self.q += (k1q + &v2 * 2.0 + &v3 * 2.0 + &v4) * (h / 6.0);
-            self.qd += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+            let ws = &mut self.ws;
+            let (model, q, v) = (&self.model, &self.q, &self.qd);
+            let (data, gf) = (&mut ws.data, &mut ws.generalized_force);
+            // Classical RK4 on (q, q̇); k1q = q̇, k2q = v2, k3q = v3, k4q = v4.
+            acceleration(model, data, gf, q, v, tau, forces, &mut ws.k1v);
+            for i in 0..n {
+                ws.q2[i] = q[i] + v[i] * (h / 2.0);
+                ws.v2[i] = v[i] + ws.k1v[i] * (h / 2.0);
+            }
+            acceleration(model, data, gf, &ws.q2, &ws.v2, tau, forces, &mut ws.k2v);
+            for i in 0..n {
+                ws.q3[i] = q[i] + ws.v2[i] * (h / 2.0);
+                ws.v3[i] = v[i] + ws.k2v[i] * (h / 2.0);
+            }
+            acceleration(model, data, gf, &ws.q3, &ws.v3, tau, forces, &mut ws.k3v);
+            for i in 0..n {
+                ws.q4[i] = q[i] + ws.v3[i] * h;
+                ws.v4[i] = v[i] + ws.k3v[i] * h;
+            }
+            acceleration(model, data, gf, &ws.q4, &ws.v4, tau, forces, &mut ws.k4v);
+            for i in 0..n {
+                self.q[i] += (self.qd[i] + ws.v2[i] * 2.0 + ws.v3[i] * 2.0 + ws.v4[i]) * (h / 6.0);
+            }
+            for i in 0..n {
+                self.qd[i] += (ws.k1v[i] + ws.k2v[i] * 2.0 + ws.k3v[i] * 2.0 + ws.k4v[i]) * (h / 6.0);
+            }
             self.dry_friction(h);
         }
-        self.qdd_measured = (&self.qd - qd_before) / self.dt;
+        for i in 0..n {
+            self.qdd_measured[i] = (self.qd[i] - self.ws.qd_before[i]) / self.dt;
+        }
     }
 
     fn dt(&self) -> f64 {

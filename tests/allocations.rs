@@ -1,0 +1,165 @@
+//! Heap allocations per step in steady state (issue 9), counted by a global
+//! allocator that tallies the allocations of the calling thread.
+//!
+//! Asserted zero: RNEA, the bias and CRBA into a preallocated
+//! [`DynamicsData`] (Pinocchio's Model/Data split), the generalized force of
+//! link forces into a preallocated vector, and the analytic plant's step (RK4
+//! of eq. 1, with and without link forces), each also equal bit for bit to
+//! the allocating form. Printed, not asserted (they still allocate): the
+//! controller's update, the engine plant's step and one closed-loop step
+//! without logging. Counts, not times: no timing here.
+
+use nalgebra::{DVector, Vector3};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+use tsm_testbed::control::Measurement;
+use tsm_testbed::model::LinkForce;
+use tsm_testbed::model::dynamics::DynamicsData;
+use tsm_testbed::model::kinematics::BodyPoses;
+use tsm_testbed::plant::{AnalyticPlant, Plant};
+use tsm_testbed::scenario::{PlantKind, Scenario};
+use tsm_testbed::sim::closed_loop::{self, Setup};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by this thread during `f`, per call, over `calls` calls
+/// after one warm-up call (steady state: scratch already sized).
+fn per_call(calls: u64, mut f: impl FnMut()) -> f64 {
+    f();
+    let before = ALLOCATIONS.with(Cell::get);
+    for _ in 0..calls {
+        f();
+    }
+    (ALLOCATIONS.with(Cell::get) - before) as f64 / calls as f64
+}
+
+fn setup() -> Setup {
+    let sc = Scenario::load(Path::new("scenarios/default.toml")).expect("default scenario");
+    Setup::new(&sc).expect("sets up")
+}
+
+/// A force on the last link, off its axis, so every joint sees it.
+fn link_forces(n: usize) -> Vec<LinkForce> {
+    vec![LinkForce {
+        body: n,
+        point: Vector3::new(0.05, 0.02, 0.0),
+        force: Vector3::new(1.5, -2.0, 0.5),
+    }]
+}
+
+#[test]
+fn dynamics_and_the_analytic_plant_step_allocate_nothing() {
+    let s = setup();
+    let model = &s.plant_model;
+    let n = model.dof();
+    let q = s.initial.q.as_slice().to_vec();
+    let (qd, qdd) = (vec![0.3; n], vec![-0.4; n]);
+    let mut data = DynamicsData::<f64>::new(n);
+
+    let rnea = per_call(100, || model.rnea_into(&mut data, &q, &qd, &qdd));
+    let bias = per_call(100, || model.bias_into(&mut data, &q, &qd));
+    let crba = per_call(100, || model.crba_into(&mut data, &q));
+    let forces = link_forces(n);
+    let mut poses = BodyPoses::<f64> {
+        rot: vec![nalgebra::Matrix3::identity(); n + 1],
+        pos: vec![Vector3::zeros(); n + 1],
+    };
+    let mut gf = DVector::zeros(n);
+    let generalized = per_call(100, || {
+        model.generalized_force_into(&mut poses, &q, &forces, &mut gf)
+    });
+    // The preallocated forms compute what the allocating ones do, bit for bit.
+    model.rnea_into(&mut data, &q, &qd, &qdd);
+    assert_eq!(data.tau, model.inverse_dynamics(&q, &qd, &qdd));
+    model.crba_into(&mut data, &q);
+    assert_eq!(data.mass, model.mass_matrix(&q));
+    assert_eq!(gf, model.generalized_force(&q, &forces));
+
+    let tau = DVector::from_element(n, 0.05);
+    let mut plant = AnalyticPlant::new(model.clone(), s.scenario.plant.dt, s.scenario.plant.substeps);
+    plant.set_state(&s.initial);
+    let analytic = per_call(200, || plant.step(&tau, &[]));
+    let analytic_forces = per_call(200, || plant.step(&tau, &forces));
+
+    println!("allocations per call (steady state):");
+    for (name, count) in [
+        ("rnea_into", rnea),
+        ("bias_into", bias),
+        ("crba_into", crba),
+        ("generalized_force_into (one link force)", generalized),
+        ("AnalyticPlant::step (no forces)", analytic),
+        ("AnalyticPlant::step (one link force)", analytic_forces),
+    ] {
+        println!("  {name:<44} {count}");
+        assert_eq!(count, 0.0, "{name} allocates {count} times per call");
+    }
+    print_what_still_allocates(&s);
+}
+
+/// What still allocates, printed for the report (`cargo test --test
+/// allocations -- --nocapture`), not asserted: the controller's update
+/// (nested duals over `DVector`, owned outputs), the engine plant's step
+/// (inside Rapier's pipeline) and the loop around them.
+fn print_what_still_allocates(s: &Setup) {
+    let n = s.plant_model.dof();
+    let mut ctrl = s.controller().expect("controller");
+    let m = Measurement {
+        q: s.initial.q.clone(),
+        qd: DVector::from_element(n, 0.3),
+        qdd: DVector::from_element(n, 0.1),
+    };
+    let r = s.scenario.trajectory.at(0.0);
+    let mut t = 0.0;
+    let controller = per_call(50, || {
+        t += 1e-3;
+        std::hint::black_box(ctrl.update(t, &m, &r));
+    });
+    let mut engine = s.plant(PlantKind::Engine).expect("engine plant");
+    let tau = DVector::from_element(n, 0.05);
+    let engine_step = per_call(50, || engine.step(&tau, &[]));
+    // One closed-loop step without logging: a short run's allocations over
+    // its steps (the plant and controller built before counting).
+    let mut sc = s.scenario.clone();
+    sc.duration = 0.5;
+    let short = Setup::new(&sc).expect("sets up");
+    let steps = (sc.duration / sc.plant.dt).round();
+    let mut plant = short.plant(PlantKind::Engine).expect("plant");
+    let mut law = short.controller().expect("controller");
+    let before = ALLOCATIONS.with(Cell::get);
+    closed_loop::run(
+        &short,
+        plant.as_mut(),
+        law.as_mut(),
+        PlantKind::Engine,
+        &mut closed_loop::Discard,
+        &mut |_| {},
+    )
+    .expect("runs");
+    let closed = (ALLOCATIONS.with(Cell::get) - before) as f64 / steps;
+    println!("allocations per call, still allocating (steady state, not asserted):");
+    println!("  controller update (finite-time law)          {controller}");
+    println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
+    println!("  closed-loop step, Engine, no logging         {closed:.1}");
+}
