@@ -424,3 +424,94 @@ fn resume_refuses_unparsable_metric_cells_naming_the_line() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn merged_shards_equal_a_single_machine_sweep_byte_for_byte() {
+    let dir = workdir("merge");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 5")).unwrap();
+    let single = dir.join("single");
+    let whole = sweep::run(
+        &s,
+        &SweepOptions {
+            out: Some(single.join("out.csv")),
+            ..opts(2)
+        },
+    )
+    .unwrap();
+    assert!(whole.complete());
+    // Three shards (uneven: 2, 2, 1 cases), each on its own "machine".
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|i| {
+            let o = SweepOptions {
+                shard: Shard { index: i, count: 3 },
+                out: Some(dir.join(format!("shard{i}.csv"))),
+                ..opts(1)
+            };
+            let r = sweep::run(&s, &o).unwrap();
+            assert!(r.complete());
+            r.csv
+        })
+        .collect();
+    let merged = dir.join("merged");
+    // Given in any order.
+    let order = [shards[2].clone(), shards[0].clone(), shards[1].clone()];
+    let m = sweep::merge(&s, &order, Some(&merged.join("out.csv")), false).unwrap();
+    assert!(m.complete() && m.ran == 0, "{}", m.text);
+    for f in [
+        "out.csv",
+        "out_summary.md",
+        "out_histograms.svg",
+        "out_scatter.svg",
+    ] {
+        assert_eq!(
+            std::fs::read(merged.join(f)).unwrap(),
+            std::fs::read(single.join(f)).unwrap(),
+            "{f} differs from the single-machine sweep's"
+        );
+    }
+    // An existing output is kept without --force.
+    let e = sweep::merge(&s, &order, Some(&merged.join("out.csv")), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("exists already") && e.contains("--force"), "{e}");
+
+    // A gap: shard 1 missing; case 1 is the first case in none of the files.
+    let out = dir.join("gap.csv");
+    let e = sweep::merge(&s, &[shards[0].clone(), shards[2].clone()], Some(&out), false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("case 1 ") && e.contains("shard0.csv") && e.contains("shard2.csv"),
+        "{e}"
+    );
+    // A duplicate: shard 0 twice, the second file named.
+    let e = sweep::merge(
+        &s,
+        &[shards[0].clone(), shards[1].clone(), shards[0].clone()],
+        Some(&out),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("case 0 ") && e.contains("again in") && e.contains("shard0.csv"),
+        "{e}"
+    );
+    // A shard of another spec (another seed draws other inputs): refused, file named.
+    let other = spec(
+        &dir,
+        &INPUTS
+            .replace("cases = 8", "cases = 5")
+            .replace("seed = 42", "seed = 43"),
+    )
+    .unwrap();
+    let e = sweep::merge(&other, &shards, Some(&out), false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("not what the spec draws") && e.contains("shard0.csv"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written when the merge is refused");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

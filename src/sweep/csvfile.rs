@@ -101,68 +101,7 @@ impl SweepCsv {
             let csv = SweepCsv::create(path, header)?;
             return Ok((csv, note));
         }
-        let mut lines = text.lines().enumerate();
-        let (_, first) = lines.next().expect("non-empty");
-        let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
-        if found != header {
-            return Err(Error::new(
-                "header",
-                format!(
-                    "the CSV's columns do not match the spec's:\n    CSV:  {}\n    spec: {}",
-                    found.join(","),
-                    header.join(",")
-                ),
-                "the spec's inputs changed since the CSV was written: write to another --out, or start over with --force",
-            )
-            .in_file(path));
-        }
-        let mut rows = BTreeMap::new();
-        for (k, l) in lines {
-            let at = format!("line {}", k + 1);
-            if l == first {
-                continue;
-            }
-            let cells = parse_line(l).map_err(|p| {
-                Error::new(
-                    at.clone(),
-                    p,
-                    "the CSV is damaged: remove the line to re-run that case",
-                )
-                .in_file(path)
-            })?;
-            if cells.len() != header.len() {
-                return Err(Error::new(
-                    at,
-                    format!("{} cells, the header has {}", cells.len(), header.len()),
-                    "the CSV is damaged: remove the line to re-run that case",
-                )
-                .in_file(path));
-            }
-            let index: u64 = cells[0].parse().map_err(|_| {
-                Error::new(
-                    at.clone(),
-                    format!("\"{}\" is not a case index", cells[0]),
-                    "the CSV is damaged: remove the line to re-run that case",
-                )
-                .in_file(path)
-            })?;
-            check(index, &cells).map_err(|p| {
-                Error::new(
-                    at.clone(),
-                    p,
-                    "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force",
-                )
-                .in_file(path)
-            })?;
-            if rows.insert(index, l.to_string()).is_some() {
-                return Err(Error::new(
-                    at,
-                    format!("case {index} appears twice"),
-                    "remove one of the two rows (shards' CSVs must not overlap)",
-                )
-                .in_file(path));
-            }
-        }
+        let rows = parse_rows(path, &text, header, check)?;
         let file = OpenOptions::new()
             .append(true)
             .open(path)
@@ -212,27 +151,131 @@ impl SweepCsv {
     /// Rewrite the file with its rows in index order, atomically (a crash
     /// leaves the unsorted file, never a partial one).
     pub fn rewrite_sorted(&self) -> Result<()> {
-        let mut f = AtomicFile::create(&self.path)?;
-        let w = f.writer();
-        let mut write = |s: &str| {
-            w.write_all(s.as_bytes())
-                .and_then(|_| w.write_all(b"\n"))
-                .map_err(|e| Error::io(&self.path, "sweep CSV", e))
-        };
-        write(&line(&self.header))?;
-        for l in self.rows.values() {
-            write(l)?;
-        }
-        f.commit()
+        write_sorted(&self.path, &self.header, &self.rows)
     }
 
     /// The rows' cells, in index order.
     pub fn records(&self) -> Vec<Vec<String>> {
-        self.rows
-            .values()
-            .map(|l| parse_line(l).expect("rows were written or checked by this type"))
-            .collect()
+        records(&self.rows)
     }
+}
+
+/// The rows of a whole CSV `text` (read from `path`) by case index, as
+/// written: the header must be `header`, lines repeating the header
+/// (concatenated shards) are skipped, and every row must parse, have a
+/// unique index and pass `check(index, cells)`.
+fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> Result<BTreeMap<u64, String>> {
+    let mut lines = text.lines().enumerate();
+    let (_, first) = lines.next().expect("non-empty");
+    let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
+    if found != header {
+        return Err(Error::new(
+                "header",
+                format!(
+                    "the CSV's columns do not match the spec's:\n    CSV:  {}\n    spec: {}",
+                    found.join(","),
+                    header.join(",")
+                ),
+                "the spec's inputs changed since the CSV was written: write to another --out, or start over with --force",
+            )
+            .in_file(path));
+    }
+    let mut rows = BTreeMap::new();
+    for (k, l) in lines {
+        let at = format!("line {}", k + 1);
+        if l == first {
+            continue;
+        }
+        let cells = parse_line(l).map_err(|p| {
+            Error::new(
+                at.clone(),
+                p,
+                "the CSV is damaged: remove the line to re-run that case",
+            )
+            .in_file(path)
+        })?;
+        if cells.len() != header.len() {
+            return Err(Error::new(
+                at,
+                format!("{} cells, the header has {}", cells.len(), header.len()),
+                "the CSV is damaged: remove the line to re-run that case",
+            )
+            .in_file(path));
+        }
+        let index: u64 = cells[0].parse().map_err(|_| {
+            Error::new(
+                at.clone(),
+                format!("\"{}\" is not a case index", cells[0]),
+                "the CSV is damaged: remove the line to re-run that case",
+            )
+            .in_file(path)
+        })?;
+        check(index, &cells).map_err(|p| {
+                Error::new(
+                    at.clone(),
+                    p,
+                    "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force",
+                )
+                .in_file(path)
+            })?;
+        if rows.insert(index, l.to_string()).is_some() {
+            return Err(Error::new(
+                at,
+                format!("case {index} appears twice"),
+                "remove one of the two rows (shards' CSVs must not overlap)",
+            )
+            .in_file(path));
+        }
+    }
+    Ok(rows)
+}
+
+/// The rows of a finished shard CSV at `path`, read-only (see
+/// [`SweepCsv::resume`] for the checks); a torn last line is refused, since
+/// that shard is not finished.
+pub fn read_rows(path: &Path, header: &[String], check: &RowCheck) -> Result<BTreeMap<u64, String>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "shard CSV", e))?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        Error::new(
+            "shard CSV",
+            "is not UTF-8 text",
+            "give the CSVs that `sweep --shard I/N` wrote",
+        )
+        .in_file(path)
+    })?;
+    if text.is_empty() || !text.ends_with('\n') {
+        return Err(Error::new(
+            "shard CSV",
+            "is empty or ends in a torn line: that shard did not finish",
+            "complete it with `sweep SPEC --shard I/N --resume --out` this file, then merge again",
+        )
+        .in_file(path));
+    }
+    parse_rows(path, &text, header, check)
+}
+
+/// Write `header` and `rows` (lines as written, in index order) to `path`,
+/// atomically (a crash leaves the old file, never a partial one).
+pub fn write_sorted(path: &Path, header: &[String], rows: &BTreeMap<u64, String>) -> Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    let w = f.writer();
+    let mut write = |s: &str| {
+        w.write_all(s.as_bytes())
+            .and_then(|_| w.write_all(b"\n"))
+            .map_err(|e| Error::io(path, "sweep CSV", e))
+    };
+    write(&line(header))?;
+    for l in rows.values() {
+        write(l)?;
+    }
+    f.commit()
+}
+
+/// The cells of `rows`, in index order.
+pub fn records(rows: &BTreeMap<u64, String>) -> Vec<Vec<String>> {
+    rows.values()
+        .map(|l| parse_line(l).expect("rows were written or checked by this module"))
+        .collect()
 }
 
 #[cfg(test)]

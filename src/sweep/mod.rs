@@ -29,7 +29,7 @@ use crate::report::progress::Progress;
 use csvfile::SweepCsv;
 use rayon::prelude::*;
 pub use spec::SweepSpec;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -58,8 +58,13 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Search the spec's [bisect] boundary instead of running its cases.
-    #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out"])]
+    #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out", "merge"])]
     pub bisect: bool,
+    /// Run nothing: merge the finished CSVs of all shards (`--shard I/N`,
+    /// I = 0…N−1) into the CSV and summary of a single-machine sweep (at the
+    /// spec's output or --out), after checking they cover every case once.
+    #[arg(long, value_name = "SHARD_CSV", num_args = 1.., conflicts_with_all = ["resume", "shard", "threads", "max_cases"])]
+    pub merge: Vec<PathBuf>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -192,44 +197,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         ));
     }
     let csv = if path.exists() && o.resume {
-        let shard = o.shard;
-        let check = |index: u64, cells: &[String]| -> std::result::Result<(), String> {
-            if index >= cases {
-                return Err(format!("case {index} is beyond the spec's {cases} cases"));
-            }
-            if !shard.owns(index) {
-                return Err(format!(
-                    "case {index} is not in shard {}/{}",
-                    shard.index, shard.count
-                ));
-            }
-            let case = spec.case(index);
-            let mut want = vec![case.index.to_string(), case.scenario_seed.to_string()];
-            want.extend(case.values.iter().map(spec::cell));
-            if cells[..want.len()] != want[..] {
-                return Err(format!(
-                    "case {index}'s seed and inputs ({}) are not what the spec draws for it ({}): the seed or the distributions changed",
-                    cells[1..want.len()].join(","),
-                    want[1..].join(",")
-                ));
-            }
-            // The metrics and the status must read back as this sweep wrote them.
-            let metrics = outcome::metric_columns();
-            for (name, cell) in metrics.iter().zip(&cells[want.len()..]) {
-                if !(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite)) {
-                    return Err(format!(
-                        "case {index}: {name} = \"{cell}\" is not a finite number (the sweep writes numbers, or nothing for none): the CSV is corrupt"
-                    ));
-                }
-            }
-            let status = &cells[want.len() + metrics.len()];
-            if status != "ok" && status != "failed" {
-                return Err(format!(
-                    "case {index}: status = \"{status}\" is neither ok nor failed: the CSV is corrupt"
-                ));
-            }
-            Ok(())
-        };
+        let check = row_check(spec, cases, o.shard);
         let (csv, note) = SweepCsv::resume(&path, &header, &check)?;
         notes.extend(note);
         csv
@@ -373,6 +341,148 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     })
 }
 
+/// The check of a row read back from a CSV of `spec` (its `cases` cases,
+/// `shard` of them): the index is one of the shard's, the seed and inputs are
+/// what the spec draws for it, the metrics are numbers and the status is one
+/// the sweep writes. Used by `--resume` and by `--merge`.
+fn row_check(
+    spec: &SweepSpec,
+    cases: u64,
+    shard: Shard,
+) -> impl Fn(u64, &[String]) -> std::result::Result<(), String> + '_ {
+    move |index: u64, cells: &[String]| -> std::result::Result<(), String> {
+        if index >= cases {
+            return Err(format!("case {index} is beyond the spec's {cases} cases"));
+        }
+        if !shard.owns(index) {
+            return Err(format!(
+                "case {index} is not in shard {}/{}",
+                shard.index, shard.count
+            ));
+        }
+        let case = spec.case(index);
+        let mut want = vec![case.index.to_string(), case.scenario_seed.to_string()];
+        want.extend(case.values.iter().map(spec::cell));
+        if cells[..want.len()] != want[..] {
+            return Err(format!(
+                "case {index}'s seed and inputs ({}) are not what the spec draws for it ({}): the seed or the distributions changed",
+                cells[1..want.len()].join(","),
+                want[1..].join(",")
+            ));
+        }
+        // The metrics and the status must read back as this sweep wrote them.
+        let metrics = outcome::metric_columns();
+        for (name, cell) in metrics.iter().zip(&cells[want.len()..]) {
+            if !(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite)) {
+                return Err(format!(
+                    "case {index}: {name} = \"{cell}\" is not a finite number (the sweep writes numbers, or nothing for none): the CSV is corrupt"
+                ));
+            }
+        }
+        let status = &cells[want.len() + metrics.len()];
+        if status != "ok" && status != "failed" {
+            return Err(format!(
+                "case {index}: status = \"{status}\" is neither ok nor failed: the CSV is corrupt"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `sweep SPEC --merge SHARD_CSV…`: the finished shards' CSVs of `spec`
+/// (from `--shard I/N` on any machines) into the CSV and summary a
+/// single-machine sweep writes — byte-identical, since each row is the line
+/// its shard wrote and the rows are written in index order by the same code.
+///
+/// Every row is checked as `--resume` checks it (the header, and each case's
+/// seed and inputs are what this spec draws, so a shard of another spec or
+/// seed is refused); a case in two shards, or in none, is refused with its
+/// index and the files. Nothing is written unless all of that holds; an
+/// existing output is replaced only with `force`.
+pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bool) -> Result<SweepReport> {
+    let Some(cases) = spec.cases else {
+        return Err(Error::new(
+            "cases",
+            "this spec has no cases, only a [bisect] search",
+            "merge the shards of a spec with cases = N",
+        )
+        .in_file(&spec.file));
+    };
+    let path = out.map_or_else(|| spec.output.clone(), Path::to_path_buf);
+    if path.exists() && !force && !shards.contains(&path) {
+        return Err(Error::new(
+            "sweep CSV",
+            "exists already",
+            "pass --force to replace it, or --out for another file",
+        )
+        .in_file(&path));
+    }
+    let header = spec.header();
+    let check = row_check(spec, cases, Shard::ALL);
+    let mut rows = std::collections::BTreeMap::new();
+    let mut source: std::collections::BTreeMap<u64, &Path> = std::collections::BTreeMap::new();
+    for shard in shards {
+        for (index, line) in csvfile::read_rows(shard, &header, &check)? {
+            if let Some(first) = source.get(&index) {
+                return Err(Error::new(
+                    "--merge",
+                    format!(
+                        "case {index} is in {} and again in {}",
+                        first.display(),
+                        shard.display()
+                    ),
+                    "give each shard's CSV once; shards of one sweep must use the same N and different I",
+                ));
+            }
+            source.insert(index, shard);
+            rows.insert(index, line);
+        }
+    }
+    if let Some(missing) = (0..cases).find(|i| !rows.contains_key(i)) {
+        let names: Vec<String> = shards.iter().map(|p| p.display().to_string()).collect();
+        return Err(Error::new(
+            "--merge",
+            format!(
+                "case {missing} of the spec's {cases} is in none of {} ({} cases in all)",
+                names.join(", "),
+                rows.len()
+            ),
+            "give every shard's CSV (I = 0…N−1), each finished (`sweep SPEC --shard I/N --resume`)",
+        ));
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
+    }
+    csvfile::write_sorted(&path, &header, &rows)?;
+    let records = csvfile::records(&rows);
+    let (table, files) = summary::write(spec, &path, &records)?;
+    let mut text = format!(
+        "sweep {}: merged {} shard{} ({cases} cases) into {} (rows in index order)\n\n{table}\n",
+        spec.name,
+        shards.len(),
+        if shards.len() == 1 { "" } else { "s" },
+        path.display()
+    );
+    text += &format!(
+        "wrote {}, {}{}\n",
+        files.markdown.display(),
+        files.histograms.display(),
+        files
+            .scatter
+            .as_ref()
+            .map(|p| format!(", {}", p.display()))
+            .unwrap_or_default()
+    );
+    Ok(SweepReport {
+        csv: path,
+        ran: 0,
+        done: cases,
+        total: cases,
+        summary: Some(files),
+        text,
+    })
+}
+
 /// `tsm-testbed sweep`: the command, from its flags.
 pub fn command(a: &SweepArgs) -> Result<String> {
     let spec = SweepSpec::load(&a.spec)?;
@@ -387,6 +497,9 @@ pub fn command(a: &SweepArgs) -> Result<String> {
         };
         let r = bisect::search(&spec, b, a.quiet)?;
         return Ok(bisect::report(&spec, b, &r));
+    }
+    if !a.merge.is_empty() {
+        return Ok(merge(&spec, &a.merge, a.out.as_deref(), a.force)?.text);
     }
     let o = SweepOptions {
         resume: a.resume,
