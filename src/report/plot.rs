@@ -48,6 +48,19 @@ pub struct Series {
     pub dashed: bool,
     /// Draw a marker at each point and no line (a scatter plot).
     pub markers: bool,
+    /// Palette slot (colour and stroke pattern, see [`Series::with_slot`]);
+    /// `None`: the series' position in its figure.
+    pub slot: Option<usize>,
+}
+
+/// A labelled vertical line across the plot area at `x` (a percentile, a
+/// failure time); its label goes in the legend, beside its stroke pattern.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VLine {
+    /// Abscissa, x-axis units.
+    pub x: f64,
+    /// Legend text, e.g. "p50 = 0.012 m".
+    pub label: String,
 }
 
 impl Series {
@@ -59,6 +72,7 @@ impl Series {
             y,
             dashed: false,
             markers: false,
+            slot: None,
         }
     }
 
@@ -71,6 +85,16 @@ impl Series {
     /// The same series drawn as markers only (one dot per point, no line).
     pub fn with_markers(mut self) -> Series {
         self.markers = true;
+        self
+    }
+
+    /// Draw with palette slot `slot` whatever the series' position, so a
+    /// meaning keeps its colour when another series is absent (e.g. "failed"
+    /// cases always in slot 1). Slots 0–4 are solid; 5–7 (the second blue,
+    /// black and yellow) add a dotted, dash-dot or long-dash pattern so no two
+    /// of the first eight look alike; from slot 8 on the colours repeat dashed.
+    pub fn with_slot(mut self, slot: usize) -> Series {
+        self.slot = Some(slot);
         self
     }
 }
@@ -106,6 +130,12 @@ pub struct Figure {
     pub width: u32,
     /// Panel height, pixels.
     pub height: u32,
+    /// Labelled vertical lines, drawn over the data in dark grey with
+    /// patterns in turn (dashed, solid, dotted).
+    pub v_lines: Vec<VLine>,
+    /// The x axis covers at least this range (`lo`, `hi`), e.g. to share it
+    /// between panels; the data and vertical lines widen it further.
+    pub x_span: Option<(f64, f64)>,
 }
 
 impl Figure {
@@ -120,7 +150,25 @@ impl Figure {
             equal_aspect: false,
             width: 640,
             height: 400,
+            v_lines: Vec::new(),
+            x_span: None,
         }
+    }
+
+    /// Add a labelled vertical line at `x` (builder style).
+    pub fn with_v_line(mut self, x: f64, label: impl Into<String>) -> Figure {
+        self.v_lines.push(VLine {
+            x,
+            label: label.into(),
+        });
+        self
+    }
+
+    /// Make the x axis cover at least `lo..hi` (builder style); see
+    /// [`Figure::x_span`].
+    pub fn with_x_span(mut self, lo: f64, hi: f64) -> Figure {
+        self.x_span = Some((lo, hi));
+        self
     }
 
     /// Add a series (builder style).
@@ -170,12 +218,54 @@ impl Figure {
         )
     }
 
+    /// The data in plot units, its bounds (widened by the vertical lines and
+    /// [`Figure::x_span`]), the plot area and the legend (entries and box).
+    fn geometry(&self) -> Geometry {
+        let (w, h) = self.size();
+        let data: Vec<Vec<Vec<(f64, f64)>>> = self.series.iter().map(|s| prepare(s, self.y_scale)).collect();
+        let bounds = data_bounds(&data).map(|mut b| {
+            let xs = self
+                .v_lines
+                .iter()
+                .map(|v| v.x)
+                .chain(self.x_span.into_iter().flat_map(|(lo, hi)| [lo, hi]))
+                .filter(|x| x.is_finite() && x.abs() <= MAX_ABS);
+            for x in xs {
+                b.x = (b.x.0.min(x), b.x.1.max(x));
+            }
+            b
+        });
+        let legend = if bounds.is_some() && self.series.len() + self.v_lines.len() > 1 {
+            self.legend_entries(&data, w)
+        } else {
+            Vec::new()
+        };
+        let (lw, lh) = legend_size(&legend);
+        let plot = self.layout(w, h, bounds, lw);
+        // The legend's own column right of the plot area, top-aligned with it.
+        let legend_box = (!legend.is_empty()).then(|| {
+            let x = w - LEGEND_MARGIN - lw;
+            (x, plot.y0, x + lw, plot.y0 + lh)
+        });
+        Geometry {
+            data,
+            bounds,
+            plot,
+            legend,
+            legend_box,
+        }
+    }
+
     /// Draw the panel's elements in panel coordinates (origin top-left).
     fn render(&self, out: &mut String) {
         let (w, h) = self.size();
-        let data: Vec<Vec<Vec<(f64, f64)>>> = self.series.iter().map(|s| prepare(s, self.y_scale)).collect();
-        let bounds = data_bounds(&data);
-        let plot = self.layout(w, h, bounds);
+        let Geometry {
+            data,
+            bounds,
+            plot,
+            legend,
+            legend_box,
+        } = self.geometry();
 
         let _ = writeln!(
             out,
@@ -260,8 +350,8 @@ impl Figure {
                     out,
                     r#"<path d="{}" fill="none" stroke="{}" stroke-width="1.5" stroke-linejoin="round" stroke-linecap="round"{}/>"#,
                     d,
-                    colour(i),
-                    dash_attr(s.dashed)
+                    colour(s.slot.unwrap_or(i)),
+                    dash_attr(s.slot.unwrap_or(i), s.dashed)
                 );
             }
             for (x, y) in dots {
@@ -270,7 +360,27 @@ impl Figure {
                     r#"<circle cx="{}" cy="{}" r="2" fill="{}"/>"#,
                     N(x),
                     N(y),
-                    colour(i)
+                    colour(s.slot.unwrap_or(i))
+                );
+            }
+        }
+
+        // Vertical lines over the data.
+        if bounds.is_some() {
+            for (k, v) in self.v_lines.iter().enumerate() {
+                let f = plot.xa.frac(v.x);
+                if !(v.x.is_finite() && (0.0..=1.0).contains(&f)) {
+                    continue;
+                }
+                let x = plot.px(v.x);
+                let _ = writeln!(
+                    out,
+                    r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{V_LINE_COLOUR}" stroke-width="1.25"{}/>"##,
+                    N(x),
+                    N(plot.y0),
+                    N(x),
+                    N(bottom),
+                    v_line_dash(k)
                 );
             }
         }
@@ -355,18 +465,20 @@ impl Figure {
                 N(plot.y0 + plot.h / 2.0 + 0.35 * LABEL_FS),
                 N(LABEL_FS)
             );
-        } else if self.series.len() > 1 {
-            self.legend(out, &plot, &pixel);
+        } else if let Some(r) = legend_box {
+            draw_legend(out, &legend, r);
         }
     }
 
-    /// Legend box in the plot corner that hides the least data.
-    fn legend(&self, out: &mut String, plot: &Plot, pixel: &[Vec<Vec<(f64, f64)>>]) {
-        let max_text = (plot.w * 0.6).max(40.0);
-        let entries: Vec<(String, f64)> = self
+    /// The legend's entries: every series (marked "(no data)" when it has
+    /// nothing to draw), then every vertical line; text fitted to at most
+    /// [`LEGEND_MAX_FRAC`] of the panel width.
+    fn legend_entries(&self, data: &[Vec<Vec<(f64, f64)>>], w: f64) -> Vec<LegendEntry> {
+        let max_text = (w * LEGEND_MAX_FRAC - LEGEND_CHROME).max(40.0);
+        let mut entries: Vec<LegendEntry> = self
             .series
             .iter()
-            .zip(pixel)
+            .zip(data)
             .enumerate()
             .map(|(i, (s, segs))| {
                 let base = if s.label.trim().is_empty() {
@@ -379,93 +491,31 @@ impl Figure {
                 } else {
                     base
                 };
-                fit_text(&text, LEGEND_FS, max_text)
+                let (text, fs) = fit_text(&text, LEGEND_FS, max_text);
+                let slot = s.slot.unwrap_or(i);
+                let key = if s.markers {
+                    Key::Dot(slot)
+                } else {
+                    Key::Line(slot, s.dashed)
+                };
+                LegendEntry { text, fs, key }
             })
             .collect();
-        let line_h = LEGEND_FS * 1.45;
-        let sample = 22.0;
-        let text_w = entries
-            .iter()
-            .map(|(t, fs)| text_width(t, *fs))
-            .fold(0.0, f64::max);
-        let bw = 8.0 + sample + 6.0 + text_w + 8.0;
-        let bh = 6.0 + line_h * entries.len() as f64 + 2.0;
-        let inset = 6.0;
-        let left = plot.x0 + inset;
-        let right = plot.x0 + plot.w - inset - bw;
-        let top = plot.y0 + inset;
-        let bottom = plot.y0 + plot.h - inset - bh;
-        // Preference order: top-right, top-left, bottom-right, bottom-left.
-        let corners = [(right, top), (left, top), (right, bottom), (left, bottom)];
-        let mut best = corners[0];
-        let mut best_hits = usize::MAX;
-        for &(cx, cy) in &corners {
-            let r = (cx, cy, cx + bw, cy + bh);
-            let hits = pixel
-                .iter()
-                .flatten()
-                .map(|seg| {
-                    if seg.len() == 1 {
-                        usize::from(point_in_rect(seg[0], r))
-                    } else {
-                        seg.windows(2)
-                            .filter(|p| segment_hits_rect(p[0], p[1], r))
-                            .count()
-                    }
-                })
-                .sum::<usize>();
-            if hits < best_hits {
-                best_hits = hits;
-                best = (cx, cy);
+        entries.extend(self.v_lines.iter().enumerate().map(|(k, v)| {
+            let (text, fs) = fit_text(&v.label, LEGEND_FS, max_text);
+            LegendEntry {
+                text,
+                fs,
+                key: Key::VLine(k),
             }
-        }
-        let (bx, by) = best;
-        let _ = writeln!(out, r##"<g font-size="{}" fill="#222222">"##, N(LEGEND_FS));
-        let _ = writeln!(
-            out,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ffffff" fill-opacity="0.85" stroke="#aaaaaa" stroke-width="1"/>"##,
-            N(bx),
-            N(by),
-            N(bw),
-            N(bh)
-        );
-        for (i, ((text, fs), s)) in entries.iter().zip(&self.series).enumerate() {
-            let cy = by + 4.0 + line_h * (i as f64 + 0.5);
-            if s.markers {
-                let _ = writeln!(
-                    out,
-                    r#"<circle cx="{}" cy="{}" r="3" fill="{}"/>"#,
-                    N(bx + 8.0 + sample / 2.0),
-                    N(cy),
-                    colour(i)
-                );
-            } else {
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"{}/>"#,
-                    N(bx + 8.0),
-                    N(cy),
-                    N(bx + 8.0 + sample),
-                    N(cy),
-                    colour(i),
-                    dash_attr(s.dashed)
-                );
-            }
-            let _ = writeln!(
-                out,
-                r#"<text x="{}" y="{}" font-size="{}">{}</text>"#,
-                N(bx + 8.0 + sample + 6.0),
-                N(cy + 0.35 * fs),
-                N(*fs),
-                xml_escape(text)
-            );
-        }
-        out.push_str("</g>\n");
+        }));
+        entries
     }
 
     /// Place the plot area and choose the axes. Margins depend on the tick
     /// labels, which depend on the plot size, so this settles in a few passes.
-    fn layout(&self, w: f64, h: f64, bounds: Option<Bounds>) -> Plot {
+    /// `legend_w` (pixels, 0 for none) is reserved right of the plot area.
+    fn layout(&self, w: f64, h: f64, bounds: Option<Bounds>, legend_w: f64) -> Plot {
         let top = if self.title.trim().is_empty() {
             12.0
         } else {
@@ -508,6 +558,9 @@ impl Figure {
             };
             left = (y_label_space + y_ticks_w + 3.0 + TICK_LEN + 2.0).max(first_x / 2.0 + 4.0);
             right = (last_x / 2.0 + 6.0).max(14.0);
+            if legend_w > 0.0 {
+                right += LEGEND_GAP + legend_w + LEGEND_MARGIN;
+            }
             axes = self.axes(b, (w - left - right).max(10.0), ph);
         }
         Plot {
@@ -611,8 +664,136 @@ fn colour(i: usize) -> &'static str {
     PALETTE[i % PALETTE.len()]
 }
 
-fn dash_attr(dashed: bool) -> &'static str {
-    if dashed { r#" stroke-dasharray="6 4""# } else { "" }
+/// The stroke pattern of palette slot `slot` (see [`Series::with_slot`]).
+fn dash_attr(slot: usize, dashed: bool) -> &'static str {
+    match slot % PALETTE.len() {
+        _ if dashed || slot >= PALETTE.len() => r#" stroke-dasharray="6 4""#,
+        5 => r#" stroke-dasharray="2 3""#,
+        6 => r#" stroke-dasharray="9 3 2 3""#,
+        7 => r#" stroke-dasharray="12 4""#,
+        _ => "",
+    }
+}
+
+/// The stroke pattern of the `k`-th vertical line.
+fn v_line_dash(k: usize) -> &'static str {
+    [r#" stroke-dasharray="5 3""#, "", r#" stroke-dasharray="1.5 2.5""#][k % 3]
+}
+
+/// What a legend entry's sample shows.
+enum Key {
+    /// A line in a palette slot, dashed or not.
+    Line(usize, bool),
+    /// A scatter marker in a palette slot.
+    Dot(usize),
+    /// The `k`-th vertical line.
+    VLine(usize),
+}
+
+/// One legend line: fitted text, its font size, its sample.
+struct LegendEntry {
+    text: String,
+    fs: f64,
+    key: Key,
+}
+
+/// Everything [`Figure::render`] lays out before drawing.
+struct Geometry {
+    data: Vec<Vec<Vec<(f64, f64)>>>,
+    bounds: Option<Bounds>,
+    plot: Plot,
+    legend: Vec<LegendEntry>,
+    /// (x0, y0, x1, y1), panel pixels.
+    legend_box: Option<(f64, f64, f64, f64)>,
+}
+
+const LEGEND_LINE_H: f64 = LEGEND_FS * 1.45;
+const LEGEND_SAMPLE: f64 = 22.0;
+/// Legend width besides its text: padding and the sample.
+const LEGEND_CHROME: f64 = 8.0 + LEGEND_SAMPLE + 6.0 + 8.0;
+/// The legend column's text is at most this fraction of the panel width.
+const LEGEND_MAX_FRAC: f64 = 0.3;
+/// Gap between the plot area (with its last x tick label) and the legend.
+const LEGEND_GAP: f64 = 4.0;
+/// Space right of the legend, pixels.
+const LEGEND_MARGIN: f64 = 6.0;
+const V_LINE_COLOUR: &str = "#333333";
+
+/// Width and height of the legend box (0 × 0 without entries).
+fn legend_size(entries: &[LegendEntry]) -> (f64, f64) {
+    if entries.is_empty() {
+        return (0.0, 0.0);
+    }
+    let text_w = entries
+        .iter()
+        .map(|e| text_width(&e.text, e.fs))
+        .fold(0.0, f64::max);
+    (
+        LEGEND_CHROME + text_w,
+        6.0 + LEGEND_LINE_H * entries.len() as f64 + 2.0,
+    )
+}
+
+/// The legend in box `r` = (x0, y0, x1, y1).
+fn draw_legend(out: &mut String, entries: &[LegendEntry], r: (f64, f64, f64, f64)) {
+    let (bx, by) = (r.0, r.1);
+    let _ = writeln!(out, r##"<g font-size="{}" fill="#222222">"##, N(LEGEND_FS));
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ffffff" stroke="#aaaaaa" stroke-width="1"/>"##,
+        N(bx),
+        N(by),
+        N(r.2 - r.0),
+        N(r.3 - r.1)
+    );
+    for (i, e) in entries.iter().enumerate() {
+        let cy = by + 4.0 + LEGEND_LINE_H * (i as f64 + 0.5);
+        let (x1, x2) = (bx + 8.0, bx + 8.0 + LEGEND_SAMPLE);
+        match e.key {
+            Key::Dot(slot) => {
+                let _ = writeln!(
+                    out,
+                    r#"<circle cx="{}" cy="{}" r="3" fill="{}"/>"#,
+                    N(0.5 * (x1 + x2)),
+                    N(cy),
+                    colour(slot)
+                );
+            }
+            Key::Line(slot, dashed) => {
+                let _ = writeln!(
+                    out,
+                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"{}/>"#,
+                    N(x1),
+                    N(cy),
+                    N(x2),
+                    N(cy),
+                    colour(slot),
+                    dash_attr(slot, dashed)
+                );
+            }
+            Key::VLine(k) => {
+                // Drawn upright, as on the plot.
+                let _ = writeln!(
+                    out,
+                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{V_LINE_COLOUR}" stroke-width="1.5"{}/>"#,
+                    N(0.5 * (x1 + x2)),
+                    N(cy - 0.45 * LEGEND_LINE_H),
+                    N(0.5 * (x1 + x2)),
+                    N(cy + 0.45 * LEGEND_LINE_H),
+                    v_line_dash(k)
+                );
+            }
+        }
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}" font-size="{}">{}</text>"#,
+            N(x2 + 6.0),
+            N(cy + 0.35 * e.fs),
+            N(e.fs),
+            xml_escape(&e.text)
+        );
+    }
+    out.push_str("</g>\n");
 }
 
 /// A pixel quantity printed with at most two decimals, trailing zeros
@@ -973,11 +1154,13 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
+#[cfg(test)]
 fn point_in_rect(p: (f64, f64), r: (f64, f64, f64, f64)) -> bool {
     p.0 >= r.0 && p.0 <= r.2 && p.1 >= r.1 && p.1 <= r.3
 }
 
 /// Whether segment a–b meets rectangle (x0, y0, x1, y1) (Liang–Barsky).
+#[cfg(test)]
 fn segment_hits_rect(a: (f64, f64), b: (f64, f64), r: (f64, f64, f64, f64)) -> bool {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
@@ -1324,7 +1507,7 @@ mod tests {
         let path = svg.lines().find(|l| l.starts_with("<path")).unwrap();
         assert!(path.matches('L').count() < 4 * 700, "not decimated");
         let (w, h) = f.size();
-        let plot = f.layout(w, h, data_bounds(&[prepare(&f.series[0], Scale::Linear)]));
+        let plot = f.layout(w, h, data_bounds(&[prepare(&f.series[0], Scale::Linear)]), 0.0);
         assert!(path.contains(&format!(",{}L", N(plot.py(10.0)))));
         assert!(path.contains(&format!(",{}L", N(plot.py(0.0)))));
         assert!(path.contains(&format!(",{}L", N(plot.py(1.0)))));
@@ -1367,7 +1550,7 @@ mod tests {
             ));
         let (w, h) = f.size();
         let b = data_bounds(&[prepare(&f.series[0], Scale::Linear)]);
-        let p = f.layout(w, h, b);
+        let p = f.layout(w, h, b, 0.0);
         let ux = (p.xa.hi - p.xa.lo) / p.w;
         let uy = (p.ya.hi - p.ya.lo) / p.h;
         assert!((ux / uy - 1.0).abs() < 1e-9, "{ux} vs {uy}");
@@ -1388,6 +1571,128 @@ mod tests {
         let svg = two.to_svg();
         assert!(svg.contains(">only<") && svg.contains(">second<"));
         assert!(svg.contains(PALETTE[0]) && svg.contains(PALETTE[1]));
+    }
+
+    /// Figures of every kind the crate draws (lines, log, equal aspect,
+    /// scatter, vertical lines, many and long labels, small panels).
+    fn figure_kinds() -> Vec<Figure> {
+        let t: Vec<f64> = (0..500).map(|i| i as f64 * 0.01).collect();
+        let wave = |k: f64| -> Vec<f64> { t.iter().map(|&t| (k * t).sin() + k).collect() };
+        let mut overlay = Figure::new("eight controllers", "t (s)", "τ (N·m)");
+        for k in 0..8 {
+            overlay.push(Series::new(format!("controller-{k}"), t.clone(), wave(k as f64)));
+        }
+        let long = Figure::new("long labels", "t", "y")
+            .with_size(380, 260)
+            .with_series(Series::new("a".repeat(120), t.clone(), wave(1.0)))
+            .with_series(Series::new("b", t.clone(), wave(2.0)).with_dash());
+        let log = Figure::new("log", "t", "‖e‖")
+            .with_log_y()
+            .with_series(Series::new(
+                "e",
+                t.clone(),
+                t.iter().map(|t| (-t).exp()).collect(),
+            ))
+            .with_v_line(2.5, "failed at t = 2.5 s: ‖τ‖ not finite");
+        let path = Figure::new("path", "x", "y")
+            .with_equal_aspect()
+            .with_series(Series::new("p", wave(1.0), wave(2.0)))
+            .with_series(Series::new("p_d", wave(1.0), wave(3.0)).with_dash());
+        let scatter = Figure::new("scatter", "k", "m")
+            .with_size(380, 260)
+            .with_series(Series::new("ok (n=3)", vec![1.0, 2.0, 3.0], vec![1.0, 4.0, 9.0]).with_markers())
+            .with_series(
+                Series::new("failed (n=1)", vec![4.0], vec![16.0])
+                    .with_markers()
+                    .with_slot(1),
+            );
+        let hist = Figure::new("hist", "v", "cases")
+            .with_size(380, 260)
+            .with_series(Series::new(
+                "v",
+                vec![0.0, 0.0, 1.0, 1.0, 2.0, 2.0],
+                vec![0.0, 3.0, 3.0, 5.0, 5.0, 0.0],
+            ))
+            .with_v_line(0.1, "p5 = 0.1")
+            .with_v_line(1.0, "p50 = 1")
+            .with_v_line(1.9, "p95 = 1.9");
+        vec![overlay, long, log, path, scatter, hist]
+    }
+
+    #[test]
+    fn legend_lies_outside_the_plot_area_and_inside_the_panel() {
+        for f in figure_kinds() {
+            let g = f.geometry();
+            let (w, h) = f.size();
+            let r = g.legend_box.unwrap_or_else(|| panic!("{}: no legend", f.title));
+            let p = &g.plot;
+            // Disjoint from the frame: entirely right of it.
+            assert!(
+                r.0 > p.x0 + p.w,
+                "{}: legend {r:?} meets plot {:?}",
+                f.title,
+                (p.x0, p.w)
+            );
+            assert!(
+                r.2 <= w && r.3 <= h && r.1 >= 0.0,
+                "{}: legend {r:?} leaves the panel",
+                f.title
+            );
+            // Its size follows from its labels (0.6 × font size per character).
+            let widest = g
+                .legend
+                .iter()
+                .map(|e| CHAR_W * e.fs * e.text.chars().count() as f64)
+                .fold(0.0, f64::max);
+            assert!((r.2 - r.0 - LEGEND_CHROME - widest).abs() < 1e-9, "{}", f.title);
+            assert_eq!(g.legend.len(), f.series.len() + f.v_lines.len());
+            // No drawn data point or segment enters it.
+            let px: Vec<(f64, f64)> = g
+                .data
+                .iter()
+                .flatten()
+                .flatten()
+                .map(|&(x, y)| (p.px(x), p.py(y)))
+                .collect();
+            assert!(px.iter().all(|&q| !point_in_rect(q, r)), "{}", f.title);
+            assert!(px.windows(2).all(|s| !segment_hits_rect(s[0], s[1], r)) || px.len() < 2);
+            // The plot area keeps most of the panel width.
+            assert!(p.w > 0.45 * w, "{}: plot width {} of {w}", f.title, p.w);
+        }
+    }
+
+    #[test]
+    fn eight_series_look_pairwise_different() {
+        let styles: Vec<(&str, &str)> = (0..8).map(|i| (colour(i), dash_attr(i, false))).collect();
+        for i in 0..8 {
+            for j in 0..i {
+                assert_ne!(styles[i], styles[j], "slots {i} and {j}");
+            }
+        }
+        // The two blues differ in pattern too.
+        let blue = |c: &str| c == "#0072B2" || c == "#56B4E9";
+        let blues: Vec<_> = styles.iter().filter(|s| blue(s.0)).collect();
+        assert_eq!(blues.len(), 2);
+        assert_ne!(blues[0].1, blues[1].1);
+    }
+
+    #[test]
+    fn v_lines_are_drawn_at_their_x_and_widen_the_axis() {
+        let f = Figure::new("", "t", "y")
+            .with_series(Series::new("y", vec![0.0, 1.0], vec![0.0, 1.0]))
+            .with_v_line(3.0, "at 3");
+        let g = f.geometry();
+        assert!(g.plot.xa.hi >= 3.0);
+        let x = N(g.plot.px(3.0)).to_string();
+        let svg = f.to_svg();
+        assert!(
+            svg.contains(&format!(r#"x1="{x}" y1="{}" x2="{x}""#, N(g.plot.y0))),
+            "{svg}"
+        );
+        assert!(svg.contains(">at 3<"));
+        // A span covers at least its range.
+        let g = f.clone().with_x_span(-5.0, 0.5).geometry();
+        assert!(g.plot.xa.lo <= -5.0 && g.plot.xa.hi >= 3.0);
     }
 
     #[test]
