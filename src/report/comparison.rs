@@ -219,11 +219,18 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
             Figure::new(format!("{title}: τ{} ({joint})", i + 1), "t (s)", "τ (N·m | N)")
         })
         .collect();
-    for (e, r) in &runs {
+    // Each run keeps its palette slot (colour and pattern: distinct for up
+    // to eight) in every overlay, whichever runs drew nothing.
+    for (slot, (e, r)) in runs.iter().enumerate() {
         let Some(tr) = &r.traces else { continue };
-        error.push(tr.error.series(e.label.clone()));
+        let label = if r.status.is_ok() {
+            e.label.clone()
+        } else {
+            format!("{} ({})", e.label, r.status.word())
+        };
+        error.push(tr.error.series(label.clone()).with_slot(slot));
         for (fig, t) in torques.iter_mut().zip(&tr.torques) {
-            fig.push(t.series(e.label.clone()));
+            fig.push(t.series(label.clone()).with_slot(slot));
         }
     }
     let mut out = vec![error];
