@@ -7,9 +7,10 @@
 //! so a long run's plots cost no more memory than a short one's.
 
 use super::output::write_file;
-use super::plot::{Figure, Series, grid};
+use super::plot::{Figure, Series, VLine, grid};
 use crate::error::Result;
 use crate::sim::closed_loop::{LogRow, RowSink, Setup};
+use crate::sim::status::RunStatus;
 use std::path::Path;
 
 /// Buckets per trace: 4096 consecutive groups of rows, each keeping ≤ 4
@@ -133,8 +134,9 @@ impl RowSink for RunTraces {
     }
 }
 
-/// The four figures of a run.
-pub fn figures(setup: &Setup, traces: &RunTraces) -> Vec<Figure> {
+/// The four figures of a run, each title ending in the run's status, and a
+/// failed run's failures marked on the time plots ([`mark_status`]).
+pub fn figures(setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Vec<Figure> {
     let name = &setup.scenario.name;
     let axis = |k: usize| ["x", "y", "z"][setup.plant_model.task_axes[k]];
     let mut path = Figure::new(
@@ -182,7 +184,37 @@ pub fn figures(setup: &Setup, traces: &RunTraces) -> Vec<Figure> {
     let sliding = Figure::new(format!("{name}: sliding variable"), "t (s)", "‖s‖ (m/s²)")
         .with_log_y()
         .with_series(traces.sliding.series("‖s‖"));
-    vec![path, error, torque, sliding]
+    let mut figs = vec![path, error, torque, sliding];
+    mark_status(&mut figs, status);
+    figs
+}
+
+/// Say the run's status in every title ("ok", or "FAILED (<first failure>)")
+/// and, on every figure with a time axis (all but the first, the path), draw
+/// each failure that has an instant as a vertical line at that time,
+/// labelled with its headline: a diverged run's dashboard says it failed and
+/// where. (No convergence is a verdict on the whole run: title only.)
+pub fn mark_status(figs: &mut [Figure], status: &RunStatus) {
+    let word = if status.is_ok() {
+        "ok".to_string()
+    } else {
+        format!("FAILED ({})", status.label())
+    };
+    for (k, f) in figs.iter_mut().enumerate() {
+        f.title = format!("{} — {word}", f.title);
+        if k == 0 {
+            continue;
+        }
+        for failure in &status.failures {
+            let t = failure.time();
+            if t.is_finite() {
+                f.v_lines.push(VLine {
+                    x: t,
+                    label: failure.headline(),
+                });
+            }
+        }
+    }
 }
 
 /// The plot files of a run, in the order of [`figures`], then the dashboard.
@@ -194,9 +226,10 @@ pub const PLOT_FILES: [&str; 5] = [
     "dashboard.svg",
 ];
 
-/// Write path.svg, error.svg, torques.svg, sliding.svg and dashboard.svg into `dir`.
-pub fn write_plots(dir: &Path, setup: &Setup, traces: &RunTraces) -> Result<()> {
-    let figs = figures(setup, traces);
+/// Write path.svg, error.svg, torques.svg, sliding.svg and dashboard.svg into
+/// `dir`, marked with the run's `status` ([`mark_status`]).
+pub fn write_plots(dir: &Path, setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Result<()> {
+    let figs = figures(setup, traces, status);
     for (fig, file) in figs.iter().zip(PLOT_FILES) {
         write_file(&dir.join(file), fig.to_svg().as_bytes())?;
     }
@@ -243,5 +276,58 @@ mod tests {
         // The envelope: the true min and max of sin over the run are kept.
         let ymin = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
         assert!(ymin < -0.999_999, "{ymin}");
+    }
+
+    /// A failed run's time plots carry a line at each failure instant,
+    /// labelled with its headline, and every title says the status; an ok
+    /// run's titles say ok and carry no line.
+    #[test]
+    fn status_marks_titles_and_failure_instants() {
+        use crate::sim::status::{Divergence, Failure};
+        let figs = || -> Vec<Figure> {
+            ["path", "error", "torque", "sliding"]
+                .iter()
+                .map(|n| {
+                    Figure::new(*n, "t (s)", "y").with_series(Series::new(
+                        "y",
+                        vec![0.0, 1.0],
+                        vec![1.0, 2.0],
+                    ))
+                })
+                .collect()
+        };
+        let diverged = Failure::Diverged {
+            t: 0.625,
+            cause: Divergence::NonFiniteState,
+        };
+        let never = Failure::NoConvergence {
+            t_end: 1.0,
+            final_error: 1.0,
+            gamma_max: 1.0,
+            band_max: 1.0,
+        };
+        let failed = RunStatus {
+            failures: vec![diverged.clone(), never],
+        };
+        let mut f = figs();
+        mark_status(&mut f, &failed);
+        assert!(f.iter().all(|f| f.title.ends_with("FAILED (diverged)")));
+        assert!(f[0].v_lines.is_empty(), "the path has no time axis");
+        for fig in &f[1..] {
+            assert_eq!(
+                fig.v_lines,
+                vec![VLine {
+                    x: 0.625,
+                    label: diverged.headline()
+                }]
+            );
+            assert!(fig.to_svg().contains(&diverged.headline()[..10]));
+        }
+        let mut ok = figs();
+        mark_status(&mut ok, &RunStatus { failures: vec![] });
+        assert!(
+            ok.iter()
+                .all(|f| f.title.ends_with("— ok") && f.v_lines.is_empty())
+        );
     }
 }

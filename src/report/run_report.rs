@@ -248,7 +248,7 @@ impl RunReport {
                 .as_bytes(),
         )?;
         if let Some(t) = &self.traces {
-            write_plots(&self.dir, setup, t)?;
+            write_plots(&self.dir, setup, t, &run.status)?;
         }
         // The page a person opens, built from the files just written.
         super::html::write_run_html(&self.dir, &setup.plant_model)?;
