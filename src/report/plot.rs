@@ -134,7 +134,8 @@ pub struct Figure {
     /// patterns in turn (dashed, solid, dotted).
     pub v_lines: Vec<VLine>,
     /// The x axis covers at least this range (`lo`, `hi`), e.g. to share it
-    /// between panels; the data and vertical lines widen it further.
+    /// between panels; the data and vertical lines widen it further. When
+    /// they lie inside it, the axis is exactly this range.
     pub x_span: Option<(f64, f64)>,
 }
 
@@ -574,7 +575,10 @@ impl Figure {
     }
 
     fn axes(&self, b: Bounds, pw: f64, ph: f64) -> (Axis, Axis) {
-        let mut xa = linear_axis(b.x.0, b.x.1, pw, true, true);
+        // A span that holds all the data is the axis itself (ticks inside
+        // it), so panels given one span show one range whatever their width.
+        let exact = self.x_span == Some(b.x);
+        let mut xa = linear_axis(b.x.0, b.x.1, pw, true, !exact);
         let mut ya = match self.y_scale {
             Scale::Linear => linear_axis(b.y.0, b.y.1, ph, false, true),
             Scale::Log10 => log_axis(b.y.0, b.y.1, ph),
@@ -1693,6 +1697,11 @@ mod tests {
         // A span covers at least its range.
         let g = f.clone().with_x_span(-5.0, 0.5).geometry();
         assert!(g.plot.xa.lo <= -5.0 && g.plot.xa.hi >= 3.0);
+        // A span holding everything is the axis, whatever the panel width.
+        for w in [300, 380, 640] {
+            let g = f.clone().with_size(w, 260).with_x_span(-0.35, 3.7).geometry();
+            assert_eq!((g.plot.xa.lo, g.plot.xa.hi), (-0.35, 3.7), "width {w}");
+        }
     }
 
     #[test]

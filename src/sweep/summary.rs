@@ -59,10 +59,21 @@ fn fmt_value(v: f64, metric: &str) -> String {
 }
 
 /// The rows of one metric over the ok cases: values (times never reached = +∞)
-/// and, per value, the row it came from.
+/// and, per value, the row it came from; `failed`: the same for the failed
+/// cases (plotted apart, never counted in the percentiles).
 struct Column {
     name: String,
     values: Vec<(usize, f64)>,
+    failed: Vec<(usize, f64)>,
+}
+
+impl Column {
+    /// The [`PERCENTILES`] of the ok values: the table's and the histogram's.
+    fn percentiles(&self) -> [f64; 3] {
+        let mut v: Vec<f64> = self.values.iter().map(|&(_, v)| v).collect();
+        v.sort_by(f64::total_cmp);
+        PERCENTILES.map(|p| percentile(&v, p))
+    }
 }
 
 /// Where things are in a row.
@@ -87,19 +98,21 @@ fn columns(layout: &Layout, rows: &[Vec<String>]) -> Vec<Column> {
         .enumerate()
         .map(|(k, name)| {
             let c = layout.metric_col(k);
-            let values = rows
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| r[layout.status_col()] == "ok")
-                .filter_map(|(i, r)| match r[c].parse::<f64>() {
-                    Ok(v) => Some((i, v)),
-                    Err(_) if is_time_column(name) => Some((i, f64::INFINITY)),
-                    Err(_) => None,
-                })
-                .collect();
+            let of = |ok: bool| -> Vec<(usize, f64)> {
+                rows.iter()
+                    .enumerate()
+                    .filter(|(_, r)| (r[layout.status_col()] == "ok") == ok)
+                    .filter_map(|(i, r)| match r[c].parse::<f64>() {
+                        Ok(v) => Some((i, v)),
+                        Err(_) if is_time_column(name) => Some((i, f64::INFINITY)),
+                        Err(_) => None,
+                    })
+                    .collect()
+            };
             Column {
                 name: name.clone(),
-                values,
+                values: of(true),
+                failed: of(false),
             }
         })
         .collect()
@@ -145,10 +158,7 @@ pub fn table(spec: &SweepSpec, rows: &[Vec<String>]) -> String {
     for c in &cols {
         let mut v: Vec<f64> = c.values.iter().map(|&(_, v)| v).collect();
         v.sort_by(f64::total_cmp);
-        let mut cells: Vec<String> = PERCENTILES
-            .iter()
-            .map(|&p| fmt_value(percentile(&v, p), &c.name))
-            .collect();
+        let mut cells: Vec<String> = c.percentiles().iter().map(|&p| fmt_value(p, &c.name)).collect();
         cells.push(fmt_value(percentile(&v, 1.0), &c.name));
         s += &format!(
             "| {} | {} | {} | {} |\n",
@@ -176,8 +186,15 @@ fn wide(v: &[f64]) -> bool {
     lo > 0.0 && hi / lo >= 100.0
 }
 
-/// A histogram as a step polyline (bars' outlines).
-fn histogram(c: &Column) -> Figure {
+/// A percentile's name: "p5", "p50", "p95".
+fn percentile_name(p: f64) -> String {
+    format!("p{}", (p * 100.0).round())
+}
+
+/// A histogram of the ok cases as a step polyline (bars' outlines), with a
+/// labelled line at each of the table's percentiles; the title counts the
+/// `failed` cases of the sweep (not in the histogram).
+fn histogram(c: &Column, failed: usize) -> Figure {
     let finite: Vec<f64> = c
         .values
         .iter()
@@ -191,11 +208,11 @@ fn histogram(c: &Column) -> Figure {
     } else {
         finite.clone()
     };
-    let title = if never > 0 {
-        format!("{} ({never} never)", c.name)
-    } else {
-        c.name.clone()
-    };
+    let mut notes = vec![format!("{} ok", c.values.len()), format!("{failed} failed")];
+    if never > 0 {
+        notes.push(format!("{never} never"));
+    }
+    let title = format!("{} ({})", c.name, notes.join(", "));
     let x_label = if log {
         format!("log10 {} [{}]", c.name, unit(&c.name))
     } else {
@@ -229,6 +246,19 @@ fn histogram(c: &Column) -> Figure {
     px.push(lo + bins as f64 * width);
     py.push(0.0);
     f.push(Series::new(c.name.clone(), px, py));
+    for (p, v) in PERCENTILES.iter().zip(c.percentiles()) {
+        // A level never reached is +∞: named, not drawn.
+        let x = if log { v.log10() } else { v };
+        let u = if v.is_finite() {
+            format!(" {}", unit(&c.name))
+        } else {
+            String::new()
+        };
+        f = f.with_v_line(
+            x,
+            format!("{} = {}{u}", percentile_name(*p), fmt_value(v, &c.name)),
+        );
+    }
     f
 }
 
@@ -248,24 +278,46 @@ fn input_x(d: &Distribution, text: &str) -> Option<f64> {
     }
 }
 
+/// Each metric against each input, one row of panels per metric: ok cases
+/// and failed ones as two series (palette slots 0 and 1), and every panel of
+/// one input on the same x range (that input's values over all rows).
 fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figure> {
+    let x_of = |k: usize, i: usize| input_x(&spec.inputs[k].distribution, &rows[i][INDEX_COLUMNS.len() + k]);
+    let spans: Vec<Option<(f64, f64)>> = (0..spec.inputs.len())
+        .map(|k| {
+            let xs: Vec<f64> = (0..rows.len())
+                .filter_map(|i| x_of(k, i))
+                .filter(|x| x.is_finite())
+                .collect();
+            let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            // 5 % each side keeps the extreme cases off the frame.
+            let pad = if hi > lo {
+                0.05 * (hi - lo)
+            } else {
+                0.5_f64.max(0.05 * lo.abs())
+            };
+            (lo <= hi).then_some((lo - pad, hi + pad))
+        })
+        .collect();
     let mut figs = Vec::new();
     for c in cols {
         let finite: Vec<f64> = c
             .values
             .iter()
+            .chain(&c.failed)
             .map(|&(_, v)| v)
             .filter(|v| v.is_finite())
             .collect();
         let log = wide(&finite);
         for (k, inp) in spec.inputs.iter().enumerate() {
-            let (mut x, mut y) = (Vec::new(), Vec::new());
-            for &(i, v) in &c.values {
-                if let Some(xv) = input_x(&inp.distribution, &rows[i][INDEX_COLUMNS.len() + k]) {
-                    x.push(xv);
-                    y.push(v);
-                }
-            }
+            let points = |vals: &[(usize, f64)]| -> (Vec<f64>, Vec<f64>) {
+                vals.iter()
+                    .filter_map(|&(i, v)| x_of(k, i).map(|x| (x, v)))
+                    .unzip()
+            };
+            let (x, y) = points(&c.values);
+            let (fx, fy) = points(&c.failed);
             let x_label = match &inp.distribution {
                 Distribution::Choices(ch) if !all_numeric(ch) => {
                     let names: Vec<String> = ch
@@ -277,13 +329,34 @@ fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figur
                 }
                 _ => inp.name.clone(),
             };
+            let failed_note = if c.failed.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} failed)", c.failed.len())
+            };
             let mut f = Figure::new(
-                format!("{} vs {}", c.name, inp.name),
+                format!("{} vs {}{failed_note}", c.name, inp.name),
                 x_label,
                 format!("{} [{}]", c.name, unit(&c.name)),
             )
-            .with_size(380, 260)
-            .with_series(Series::new(c.name.clone(), x, y).with_markers());
+            .with_size(380, 260);
+            if !x.is_empty() {
+                f.push(
+                    Series::new(format!("ok ({})", x.len()), x, y)
+                        .with_markers()
+                        .with_slot(0),
+                );
+            }
+            if !fx.is_empty() {
+                f.push(
+                    Series::new(format!("failed ({})", fx.len()), fx, fy)
+                        .with_markers()
+                        .with_slot(1),
+                );
+            }
+            if let Some((lo, hi)) = spans[k] {
+                f = f.with_x_span(lo, hi);
+            }
             if log {
                 f = f.with_log_y();
             }
@@ -326,7 +399,8 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
     md += ".\n";
     write_file(&files.markdown, md.as_bytes())?;
     let cols = columns(&layout, rows);
-    let hists: Vec<Figure> = cols.iter().map(histogram).collect();
+    let failed = rows.iter().filter(|r| r[layout.status_col()] != "ok").count();
+    let hists: Vec<Figure> = cols.iter().map(|c| histogram(c, failed)).collect();
     write_file(&files.histograms, grid(&hists, 3).as_bytes())?;
     if let Some(p) = &files.scatter {
         let figs = scatter(spec, &cols, rows);
@@ -363,5 +437,89 @@ mod tests {
         assert_eq!(percentile(&n, 0.5), 2.0);
         assert!(percentile(&n, 0.95).is_infinite());
         assert_eq!(fmt_value(f64::INFINITY, "convergence_time_1e-4"), "never");
+    }
+
+    /// Rows of a sweep with the shipped default_mass spec's three inputs:
+    /// 20 ok cases with max_abs_tau = 1..=20 N·m, and 3 failed ones.
+    fn sample() -> (SweepSpec, Vec<Vec<String>>) {
+        let spec = SweepSpec::load(Path::new("sweeps/default_mass.toml")).expect("shipped spec");
+        let metrics = metric_columns();
+        let rows = (0..23)
+            .map(|i| {
+                let ok = i < 20;
+                let mut r = vec![i.to_string(), "7".into()];
+                // Inputs: the failed cases lie beyond every ok case in the first.
+                r.push(format!("{}", 0.7 + 0.02 * i as f64));
+                r.push(format!("{}", 0.001 * i as f64));
+                r.push("-0.02".into());
+                for m in &metrics {
+                    r.push(match m.as_str() {
+                        "max_abs_tau" => format!("{}", i + 1),
+                        _ => "0.5".into(),
+                    });
+                }
+                r.push(if ok { "ok" } else { "failed" }.into());
+                r.push(if ok { "" } else { "diverged" }.into());
+                r
+            })
+            .collect();
+        (spec, rows)
+    }
+
+    /// The histogram's percentile lines sit at the type-7 percentiles of
+    /// the ok values (closed form for 1..=20: 1 + 19p) and say the table's
+    /// numbers; the title counts the failed cases.
+    #[test]
+    fn histogram_marks_the_tables_percentiles_and_the_failed_count() {
+        let (spec, rows) = sample();
+        let layout = Layout {
+            inputs: spec.inputs.len(),
+            metrics: metric_columns(),
+        };
+        let cols = columns(&layout, &rows);
+        let c = cols.iter().find(|c| c.name == "max_abs_tau").unwrap();
+        let f = histogram(c, 3);
+        assert!(f.title.contains("20 ok, 3 failed"), "{}", f.title);
+        let xs: Vec<f64> = f.v_lines.iter().map(|v| v.x).collect();
+        let expected = PERCENTILES.map(|p| 1.0 + 19.0 * p);
+        assert_eq!(xs.len(), 3);
+        for (x, e) in xs.iter().zip(expected) {
+            assert!((x - e).abs() < 1e-12, "{x} vs {e}");
+        }
+        let table = table(&spec, &rows);
+        let row = table.lines().find(|l| l.starts_with("| max_abs_tau |")).unwrap();
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        for (k, v) in f.v_lines.iter().enumerate() {
+            // "| metric | unit | n | p5 | p50 | p95 | max |"
+            let cell = cells[4 + k];
+            assert!(v.label.contains(&format!("= {cell} ")), "{} vs {cell}", v.label);
+        }
+    }
+
+    /// Failed cases are exactly the failed series; every panel of one input
+    /// shares one x range, covering all cases.
+    #[test]
+    fn scatter_splits_by_status_and_shares_x_per_input() {
+        let (spec, rows) = sample();
+        let layout = Layout {
+            inputs: spec.inputs.len(),
+            metrics: metric_columns(),
+        };
+        let cols = columns(&layout, &rows);
+        let figs = scatter(&spec, &cols, &rows);
+        let n_in = spec.inputs.len();
+        assert_eq!(figs.len(), cols.len() * n_in);
+        for (j, f) in figs.iter().enumerate() {
+            let k = j % n_in;
+            let input = |i: usize| rows[i][INDEX_COLUMNS.len() + k].parse::<f64>().unwrap();
+            let ok = f.series.iter().find(|s| s.label.starts_with("ok")).unwrap();
+            let failed = f.series.iter().find(|s| s.label.starts_with("failed")).unwrap();
+            assert_eq!(failed.slot, Some(1));
+            assert_eq!(failed.x, (20..23).map(input).collect::<Vec<_>>(), "{}", f.title);
+            assert_eq!(ok.x, (0..20).map(input).collect::<Vec<_>>());
+            let span = f.x_span.unwrap();
+            assert_eq!(Some(span), figs[k].x_span, "panel {j} shares input {k}'s range");
+            assert!((0..23).all(|i| (span.0..=span.1).contains(&input(i))));
+        }
     }
 }
