@@ -716,7 +716,7 @@ const LEGEND_SAMPLE: f64 = 22.0;
 /// Legend width besides its text: padding and the sample.
 const LEGEND_CHROME: f64 = 8.0 + LEGEND_SAMPLE + 6.0 + 8.0;
 /// The legend column's text is at most this fraction of the panel width.
-const LEGEND_MAX_FRAC: f64 = 0.3;
+const LEGEND_MAX_FRAC: f64 = 0.34;
 /// Gap between the plot area (with its last x tick label) and the legend.
 const LEGEND_GAP: f64 = 4.0;
 /// Space right of the legend, pixels.

@@ -245,7 +245,7 @@ fn histogram(c: &Column, failed: usize) -> Figure {
     }
     px.push(lo + bins as f64 * width);
     py.push(0.0);
-    f.push(Series::new(c.name.clone(), px, py));
+    f.push(Series::new("ok cases", px, py));
     for (p, v) in PERCENTILES.iter().zip(c.percentiles()) {
         // A level never reached is +∞: named, not drawn.
         let x = if log { v.log10() } else { v };
