@@ -189,7 +189,7 @@ pub fn figures(setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Vec<Fig
     figs
 }
 
-/// Say the run's status in every title ("ok", or "FAILED (" and the first failure's label ")")
+/// Say the run's status in every title ("ok", or "FAILED" with the first failure's label)
 /// and, on every figure with a time axis (all but the first, the path), draw
 /// each failure that has an instant as a vertical line at that time,
 /// labelled with its headline: a diverged run's dashboard says it failed and
