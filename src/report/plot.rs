@@ -1130,7 +1130,9 @@ fn fit_text(s: &str, fs: f64, avail: f64) -> (String, f64) {
     }
     let small = fs * 0.75;
     let shrunk = (fs * avail / w).max(small);
-    if text_width(s, shrunk) <= avail {
+    // The relative slack absorbs the rounding of fs · avail / w, which can
+    // leave the exactly shrunk text a hair too wide.
+    if text_width(s, shrunk) <= avail * (1.0 + 1e-9) {
         return (s.to_string(), shrunk);
     }
     let keep = ((avail / (CHAR_W * small)) as usize).saturating_sub(1).max(1);
@@ -1662,6 +1664,22 @@ mod tests {
             assert!(px.windows(2).all(|s| !segment_hits_rect(s[0], s[1], r)) || px.len() < 2);
             // The plot area keeps most of the panel width.
             assert!(p.w > 0.45 * w, "{}: plot width {} of {w}", f.title, p.w);
+        }
+    }
+
+    /// Text that fits once shrunk is shrunk, not cut (the shrink factor is
+    /// exact up to rounding).
+    #[test]
+    fn fit_text_shrinks_before_cutting() {
+        for n in 1..200 {
+            let s = "x".repeat(n);
+            for avail in [173.6, 100.0, 57.3, 41.0] {
+                let (t, fs) = fit_text(&s, LEGEND_FS, avail);
+                if text_width(&s, 0.75 * LEGEND_FS) <= avail {
+                    assert_eq!(t, s, "n = {n}, avail = {avail}");
+                }
+                assert!(text_width(&t, fs) <= avail * (1.0 + 1e-9) || t.chars().count() <= 2);
+            }
         }
     }
 
