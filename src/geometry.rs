@@ -20,7 +20,7 @@
 use crate::error::{Error, Result};
 use crate::model::kinematics::body_poses;
 use crate::model::{BodyId, Model};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::SharedShape;
@@ -297,7 +297,11 @@ impl Scene {
             .map(|s| {
                 let x = match s.owner {
                     Owner::Link { body, .. } => {
-                        let r = UnitQuaternion::from_matrix(&poses.rot[body]);
+                        // body_poses' rotations are orthonormal to round-off: the
+                        // direct conversion, not the iterative re-orthonormalising
+                        // `from_matrix` (9 % of a closed-loop step when it was used).
+                        let rot = Rotation3::from_matrix_unchecked(poses.rot[body]);
+                        let r = UnitQuaternion::from_rotation_matrix(&rot);
                         Isometry3::from_parts(Translation3::from(poses.pos[body]), r) * s.pose
                     }
                     Owner::Obstacle { .. } => s.pose,
