@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use tsm_testbed::commands::{self, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_OK, Outcome};
 use tsm_testbed::scenario::PlantKind;
+use tsm_testbed::sweep::SweepRequest;
 
 #[derive(Parser)]
 #[command(
@@ -201,7 +202,7 @@ enum Command {
     },
     /// Run many cases of a scenario with inputs drawn from distributions, or
     /// bisect one input for a failure boundary (docs/sweep.md).
-    Sweep(tsm_testbed::sweep::SweepArgs),
+    Sweep(SweepArgs),
 }
 
 /// `--plant`: the command line's names of the plant kinds (clap stays in
@@ -223,9 +224,63 @@ impl From<PlantArg> for PlantKind {
     }
 }
 
+/// The flags of `tsm-testbed sweep` (parsed into the library's `SweepRequest`).
+#[derive(clap::Args, Clone, Debug)]
+struct SweepArgs {
+    /// The sweep spec (TOML); see docs/sweep.md.
+    spec: PathBuf,
+    /// Complete an existing CSV: check its header against the spec, cut a torn
+    /// last line, skip the cases already in it.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Replace an existing CSV.
+    #[arg(long)]
+    force: bool,
+    /// Run only the cases with index % N == I (written "I/N"); CSVs of all shards concatenate.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Stop after this many cases (the rest later with --resume).
+    #[arg(long)]
+    max_cases: Option<u64>,
+    /// The CSV (default: the spec's output, or `out/sweep/<name>.csv`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Search the spec's `[bisect]` boundary instead of running its cases.
+    #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out", "merge"])]
+    bisect: bool,
+    /// Run nothing: merge the finished CSVs of all shards (`--shard I/N`,
+    /// I = 0…N−1) into the CSV and summary of a single-machine sweep (at the
+    /// spec's output or --out), after checking they cover every case once.
+    #[arg(long, value_name = "SHARD_CSV", num_args = 1.., conflicts_with_all = ["resume", "shard", "threads", "max_cases"])]
+    merge: Vec<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+impl From<SweepArgs> for SweepRequest {
+    fn from(a: SweepArgs) -> SweepRequest {
+        SweepRequest {
+            spec: a.spec,
+            resume: a.resume,
+            force: a.force,
+            shard: a.shard,
+            threads: a.threads,
+            max_cases: a.max_cases,
+            out: a.out,
+            bisect: a.bisect,
+            merge: a.merge,
+            quiet: a.quiet,
+        }
+    }
+}
+
 /// The command that continues an interrupted sweep: the same spec, shard
 /// and CSV, with `--resume`.
-fn resume_command(a: &tsm_testbed::sweep::SweepArgs) -> String {
+fn resume_command(a: &SweepArgs) -> String {
     let mut cmd = format!("tsm-testbed sweep {} --resume", a.spec.display());
     if let Some(s) = &a.shard {
         cmd += &format!(" --shard {s}");
@@ -342,7 +397,7 @@ fn main() -> ExitCode {
             if !a.bisect {
                 commands::on_interrupt(resume_command(&a));
             }
-            tsm_testbed::sweep::command(&a).map(Outcome::report)
+            tsm_testbed::sweep::command(&SweepRequest::from(a)).map(Outcome::report)
         }
     };
     match result {

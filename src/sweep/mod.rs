@@ -33,40 +33,32 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The flags of `tsm-testbed sweep`.
-#[derive(clap::Args, Clone, Debug)]
-pub struct SweepArgs {
+/// What `tsm-testbed sweep` is asked to do (the binary parses its flags
+/// into this; the library knows nothing of the command line).
+#[derive(Clone, Debug, Default)]
+pub struct SweepRequest {
     /// The sweep spec (TOML); see docs/sweep.md.
     pub spec: PathBuf,
     /// Complete an existing CSV: check its header against the spec, cut a torn
     /// last line, skip the cases already in it.
-    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
     /// Replace an existing CSV.
-    #[arg(long)]
     pub force: bool,
     /// Run only the cases with index % N == I (written "I/N"); CSVs of all shards concatenate.
-    #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
     /// Worker threads (default: all cores).
-    #[arg(long)]
     pub threads: Option<usize>,
     /// Stop after this many cases (the rest later with --resume).
-    #[arg(long)]
     pub max_cases: Option<u64>,
     /// The CSV (default: the spec's output, or `out/sweep/<name>.csv`).
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Search the spec's `[bisect]` boundary instead of running its cases.
-    #[arg(long, conflicts_with_all = ["resume", "force", "shard", "threads", "max_cases", "out", "merge"])]
     pub bisect: bool,
     /// Run nothing: merge the finished CSVs of all shards (`--shard I/N`,
     /// I = 0…N−1) into the CSV and summary of a single-machine sweep (at the
     /// spec's output or --out), after checking they cover every case once.
-    #[arg(long, value_name = "SHARD_CSV", num_args = 1.., conflicts_with_all = ["resume", "shard", "threads", "max_cases"])]
     pub merge: Vec<PathBuf>,
     /// No progress bar.
-    #[arg(long, short)]
     pub quiet: bool,
 }
 
@@ -498,7 +490,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
 }
 
 /// `tsm-testbed sweep`: the command, from its flags.
-pub fn command(a: &SweepArgs) -> Result<String> {
+pub fn command(a: &SweepRequest) -> Result<String> {
     let spec = SweepSpec::load(&a.spec)?;
     if a.bisect || spec.cases.is_none() {
         let Some(b) = &spec.bisect else {
