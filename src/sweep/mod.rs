@@ -327,16 +327,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         if ran == 1 { "" } else { "s" },
         path.display()
     );
-    text += &format!(
-        "wrote {}, {}{}\n",
-        files.markdown.display(),
-        files.histograms.display(),
-        files
-            .scatter
-            .as_ref()
-            .map(|p| format!(", {}", p.display()))
-            .unwrap_or_default()
-    );
+    text += &wrote_line(&files);
     Ok(SweepReport {
         csv: path,
         ran,
@@ -469,16 +460,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
         if shards.len() == 1 { "" } else { "s" },
         path.display()
     );
-    text += &format!(
-        "wrote {}, {}{}\n",
-        files.markdown.display(),
-        files.histograms.display(),
-        files
-            .scatter
-            .as_ref()
-            .map(|p| format!(", {}", p.display()))
-            .unwrap_or_default()
-    );
+    text += &wrote_line(&files);
     Ok(SweepReport {
         csv: path,
         ran: 0,
@@ -522,4 +504,18 @@ pub fn command(a: &SweepRequest) -> Result<String> {
         quiet: a.quiet,
     };
     Ok(run(&spec, &o)?.text)
+}
+
+/// "wrote SUMMARY.md, HISTOGRAMS.svg[, SCATTER.svg]" for the command's text.
+fn wrote_line(files: &summary::SummaryFiles) -> String {
+    format!(
+        "wrote {}, {}{}\n",
+        files.markdown.display(),
+        files.histograms.display(),
+        files
+            .scatter
+            .as_ref()
+            .map(|p| format!(", {}", p.display()))
+            .unwrap_or_default()
+    )
 }
