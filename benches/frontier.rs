@@ -63,19 +63,8 @@ fn max_q_error(a: &mut dyn Plant, b: &mut dyn Plant, program: &TorqueProgram, in
 fn main() {
     let model = Model::from_urdf(std::path::Path::new("robots/scara.urdf"), None).expect("SCARA");
     let n = model.dof();
-    // The start of `compare --open-loop`: half way to each upper limit, at rest.
-    let q0: Vec<f64> = model
-        .chain
-        .links
-        .iter()
-        .map(|l| {
-            if l.joint.upper.is_finite() {
-                0.5 * l.joint.upper
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    // The start of `compare --open-loop`.
+    let q0 = open_loop::default_start(&model);
     let initial = JointState {
         q: DVector::from_vec(q0.clone()),
         qd: DVector::zeros(n),

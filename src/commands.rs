@@ -138,20 +138,7 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     }
     let model = Model::from_urdf(&o.urdf, None)?;
     let n = model.dof();
-    // Default start: half way to each joint's upper limit (0 for a continuous
-    // joint) — away from the SCARA's stretched singularity at q = 0.
-    let default_q0: Vec<f64> = model
-        .chain
-        .links
-        .iter()
-        .map(|l| {
-            if l.joint.upper.is_finite() {
-                0.5 * l.joint.upper
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let default_q0 = crate::sim::open_loop::default_start(&model);
     let initial = JointState {
         q: DVector::from_vec(match &o.q0 {
             Some(_) => joint_vector("--q0", o.q0.as_deref(), n)?,

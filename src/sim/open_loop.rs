@@ -12,6 +12,24 @@ use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use nalgebra::DVector;
 use std::path::Path;
 
+/// The default start of an open-loop comparison: half way to each joint's
+/// upper limit (0 for a continuous joint), at rest — away from the SCARA's
+/// stretched singularity at q = 0 (rad | m).
+pub fn default_start(model: &Model) -> Vec<f64> {
+    model
+        .chain
+        .links
+        .iter()
+        .map(|l| {
+            if l.joint.upper.is_finite() {
+                0.5 * l.joint.upper
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
 /// Substeps of the analytic (RK4) reference: its error is ~1e-12 rad, far
 /// below the engine's, so the difference measures the engine alone.
 pub const ANALYTIC_SUBSTEPS: usize = 4;
