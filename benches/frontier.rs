@@ -11,7 +11,6 @@
 
 use nalgebra::DVector;
 use std::hint::black_box;
-use std::time::Instant;
 use tsm_testbed::model::Model;
 use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use tsm_testbed::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
@@ -19,30 +18,11 @@ use tsm_testbed::sim::open_loop::{self, OpenLoopSpec, TorqueProgram};
 const DT: f64 = 1e-3;
 const DURATION: f64 = 2.0;
 
+mod common;
+
+/// Median seconds per step of `plant` under the held torque `tau`.
 fn median_step_time(plant: &mut dyn Plant, tau: &DVector<f64>) -> f64 {
-    let mut batch = 1usize;
-    loop {
-        let t0 = Instant::now();
-        for _ in 0..batch {
-            plant.step(black_box(tau), &[]);
-        }
-        if t0.elapsed().as_secs_f64() > 0.05 {
-            break;
-        }
-        batch *= 4;
-    }
-    batch = (batch as f64 * 0.3 / 0.05).ceil() as usize;
-    let mut samples: Vec<f64> = (0..7)
-        .map(|_| {
-            let t0 = Instant::now();
-            for _ in 0..batch {
-                plant.step(black_box(tau), &[]);
-            }
-            t0.elapsed().as_secs_f64() / batch as f64
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    samples[3]
+    common::time_per_call(|| plant.step(black_box(tau), &[])).0
 }
 
 /// max |q_a − q_b| over joints and the run, both plants driven by `program`.

@@ -10,7 +10,6 @@
 use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Instant;
 use tsm_testbed::control::Measurement;
 use tsm_testbed::plant::{AnalyticPlant, EnginePlant, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
@@ -19,32 +18,8 @@ use tsm_testbed::sim::closed_loop::{self, Setup};
 /// (median, min, max) seconds per call.
 type Timing = (f64, f64, f64);
 
-fn time_per_call(mut f: impl FnMut()) -> Timing {
-    // Calibrate a batch size of ~0.3 s.
-    let mut batch = 1usize;
-    loop {
-        let t0 = Instant::now();
-        for _ in 0..batch {
-            f();
-        }
-        if t0.elapsed().as_secs_f64() > 0.05 {
-            break;
-        }
-        batch *= 4;
-    }
-    batch = (batch as f64 * 0.3 / 0.05).ceil() as usize;
-    let mut samples: Vec<f64> = (0..7)
-        .map(|_| {
-            let t0 = Instant::now();
-            for _ in 0..batch {
-                f();
-            }
-            t0.elapsed().as_secs_f64() / batch as f64
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    (samples[3], samples[0], samples[6])
-}
+mod common;
+use common::time_per_call;
 
 fn unit(s: f64) -> String {
     if s < 1e-3 {
