@@ -125,3 +125,13 @@ impl Model {
 pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
     (1..=n).map(|i| format!("{prefix}{i}")).collect()
 }
+
+/// The shipped SCARA (robots/scara.urdf), for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn shipped_scara() -> Model {
+    Model::from_urdf(
+        &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/scara.urdf"),
+        None,
+    )
+    .expect("robots/scara.urdf loads")
+}

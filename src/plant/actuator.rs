@@ -173,11 +173,7 @@ mod tests {
     use super::*;
 
     fn scara() -> Model {
-        Model::from_urdf(
-            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/scara.urdf"),
-            None,
-        )
-        .unwrap()
+        crate::model::shipped_scara()
     }
 
     fn v(x: &[f64]) -> DVector<f64> {

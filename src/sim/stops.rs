@@ -148,11 +148,7 @@ mod tests {
     use super::*;
 
     fn scara() -> Model {
-        Model::from_urdf(
-            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/scara.urdf"),
-            None,
-        )
-        .unwrap()
+        crate::model::shipped_scara()
     }
 
     /// Intervals, sides and durations of hand-made q sequences.
