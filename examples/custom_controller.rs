@@ -27,7 +27,7 @@ impl Controller for TransposePdWithBias {
         "my transpose PD".into()
     }
 
-    fn update(&mut self, _t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+    fn update_into(&mut self, _t: f64, m: &Measurement, r: &TaskReference, out: &mut ControlOutput) {
         let q = m.q.as_slice();
         let p = self.model.task_position(q);
         let j = self.model.task_jacobian(q);
@@ -35,13 +35,13 @@ impl Controller for TransposePdWithBias {
         let ed = &j * &m.qd - &r.v;
         let force = -(&e * self.kp) - &ed * self.kd;
         let tau = j.transpose() * force + self.model.bias(q, m.qd.as_slice());
-        ControlOutput {
+        *out = ControlOutput {
             tau,
             s: DVector::zeros(e.len()),
             gamma: 0.0,
             e,
             p,
-        }
+        };
     }
 
     fn describe(&self) -> Vec<(String, String)> {

@@ -47,14 +47,14 @@ impl Controller for Limp {
     fn name(&self) -> String {
         "limp".into()
     }
-    fn update(&mut self, _: f64, _: &Measurement, r: &TaskReference) -> ControlOutput {
-        ControlOutput {
+    fn update_into(&mut self, _: f64, _: &Measurement, r: &TaskReference, out: &mut ControlOutput) {
+        *out = ControlOutput {
             tau: DVector::zeros(self.0),
             s: DVector::zeros(self.1),
             gamma: 0.0,
             e: r.p.clone() * 0.0,
             p: r.p.clone(),
-        }
+        };
     }
     fn describe(&self) -> Vec<(String, String)> {
         Vec::new()

@@ -201,7 +201,7 @@ impl Controller for BaselineController {
         .into()
     }
 
-    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+    fn update_into(&mut self, t: f64, m: &Measurement, r: &TaskReference, out: &mut ControlOutput) {
         let (err, p, j) = TaskError::measure(&self.model, m, r);
         let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
         let n = self.model.dof();
@@ -245,13 +245,13 @@ impl Controller for BaselineController {
                 DVector::from_element(n, f64::NAN)
             }
         };
-        ControlOutput {
+        *out = ControlOutput {
             tau,
             s,
             gamma: 0.0,
             e: err.e,
             p,
-        }
+        };
     }
 
     fn describe(&self) -> Vec<(String, String)> {

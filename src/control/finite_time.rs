@@ -378,7 +378,7 @@ impl Controller for FiniteTimeController {
         }
     }
 
-    fn update(&mut self, t: f64, now: &Measurement, r_now: &TaskReference) -> ControlOutput {
+    fn update_into(&mut self, t: f64, now: &Measurement, r_now: &TaskReference, out: &mut ControlOutput) {
         let h = self.config.period;
         // The instant the law is evaluated at (DESIGN §8): the sample, or the
         // last period's midpoint, where the finite-difference q̈ belongs.
@@ -427,13 +427,14 @@ impl Controller for FiniteTimeController {
                 // No torque exists: report NaN and the fault; the loop stops
                 // with a failed status and writes its outputs.
                 self.fault.get_or_insert(why);
-                return ControlOutput {
+                *out = ControlOutput {
                     tau: DVector::from_element(self.model.dof(), f64::NAN),
                     s,
                     gamma,
                     e: err.e,
                     p,
                 };
+                return;
             }
         };
         // Eq. (8): v̇ = Jᵀ M̂ u + F̂, v integrated by the left Riemann sum; the
@@ -445,13 +446,13 @@ impl Controller for FiniteTimeController {
         };
         self.v += v_dot * h;
         self.w_integral += w * h;
-        ControlOutput {
+        *out = ControlOutput {
             tau,
             s,
             gamma,
             e: err.e,
             p,
-        }
+        };
     }
 
     fn holds_sliding_band(&self) -> bool {

@@ -33,7 +33,9 @@ pub struct Measurement {
     pub qdd: DVector<f64>,
 }
 
-/// What a controller returns each period.
+/// What a controller returns each period. The loop keeps one, sized by
+/// [`ControlOutput::zeros`], and the controller overwrites it every period
+/// ([`Controller::update_into`]): no allocation per step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
     /// Joint torques to hold over the next period (N·m | N).
@@ -50,13 +52,37 @@ pub struct ControlOutput {
     pub p: DVector<f64>,
 }
 
+impl ControlOutput {
+    /// An output for `n` joints and a task of dimension `m`, all zeros.
+    pub fn zeros(n: usize, m: usize) -> ControlOutput {
+        ControlOutput {
+            tau: DVector::zeros(n),
+            s: DVector::zeros(m),
+            gamma: 0.0,
+            e: DVector::zeros(m),
+            p: DVector::zeros(m),
+        }
+    }
+}
+
 /// A feedback law run at a fixed period.
 pub trait Controller {
     /// Short name for reports, e.g. "finite-time".
     fn name(&self) -> String;
     /// The torque to hold over [t, t + h), given the measurement at t and the
-    /// reference at t. The first call initialises internal state (s(0) = 0).
-    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput;
+    /// reference at t, written into `out` (sized by [`ControlOutput::zeros`]
+    /// for n = `m.q.len()` joints and the task dimension `r.p.len()`). The
+    /// first call initialises internal state (s(0) = 0). The shipped laws
+    /// write in place and allocate nothing in steady state; a controller of
+    /// your own may simply assign `*out = ControlOutput { … }`.
+    fn update_into(&mut self, t: f64, m: &Measurement, r: &TaskReference, out: &mut ControlOutput);
+    /// [`Controller::update_into`] into a new output (allocates; for tests
+    /// and one-off calls — the loop uses `update_into`).
+    fn update(&mut self, t: f64, m: &Measurement, r: &TaskReference) -> ControlOutput {
+        let mut out = ControlOutput::zeros(m.q.len(), r.p.len());
+        self.update_into(t, m, r, &mut out);
+        out
+    }
     /// Lines describing the configuration, bounds and options (printed and
     /// saved with every run).
     fn describe(&self) -> Vec<(String, String)>;

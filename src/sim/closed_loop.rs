@@ -14,7 +14,7 @@ use super::sensor::Sensor;
 use super::status::{Divergence, Failure, Monitor, RunStatus};
 use super::stops::{StopContact, StopMonitor};
 use crate::control::bounds::{self, BoundEstimate, JointRegion, MHat};
-use crate::control::{BaselineController, Controller, FiniteTimeController};
+use crate::control::{BaselineController, ControlOutput, Controller, FiniteTimeController};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
 use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
@@ -751,6 +751,7 @@ pub fn run(
         h,
     );
     let report_every = (steps / 100).max(1);
+    let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
     for k in 0..=steps {
         let t = k as f64 * h;
         let state = plant.state();
@@ -763,7 +764,7 @@ pub fn run(
         }
         let meas = sensor.measure(plant, &state);
         let reference = sc.trajectory.at(t);
-        let out = controller.update(t, &meas, &reference);
+        controller.update_into(t, &meas, &reference, &mut out);
         let tau_applied = drives.apply(&out.tau);
         controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and
