@@ -163,3 +163,79 @@ fn print_what_still_allocates(s: &Setup) {
     println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
     println!("  closed-loop step, Engine, no logging         {closed:.1}");
 }
+
+/// The finite-time law's `update_into` allocates nothing in steady state,
+/// under every option that changes its arithmetic (M̂, F̂, compensation, the
+/// switching, the timing, the held torque) on a 2-joint and a 3-joint arm,
+/// and its output equals the allocating `update`'s bit for bit.
+#[test]
+fn the_finite_time_update_allocates_nothing() {
+    use tsm_testbed::control::finite_time::{FHat, Switching, Timing, TorqueHold};
+    use tsm_testbed::control::{ControlOutput, MHat};
+    use tsm_testbed::scenario::ControllerSpec;
+    for file in [
+        "scenarios/default.toml",
+        "scenarios/paper.toml",
+        "scenarios/rrp.toml",
+    ] {
+        let base = Scenario::load(Path::new(file)).expect("scenario");
+        let variants: [(&str, fn(&mut tsm_testbed::scenario::FiniteTimeSpec)); 5] = [
+            ("as written", |_| {}),
+            ("scaled-identity M̂, model-free F̂, unit switching", |f| {
+                f.m_hat = Some(MHat::ScaledIdentity);
+                f.f_hat = Some(FHat::ModelFree);
+                f.switching = Some(Switching::Unit);
+            }),
+            ("one-step implicit, position-difference timing, ramp mean", |f| {
+                f.switching = Some(Switching::ImplicitOneStep);
+                f.timing = Some(Timing::MidPeriodPositionDifference);
+                f.torque_hold = Some(TorqueHold::RampMean);
+            }),
+            ("boundary layer at the sample, no compensation", |f| {
+                f.switching = Some(Switching::BoundaryLayer(0.1));
+                f.timing = Some(Timing::Sample);
+                f.compensate_kinematics = Some(false);
+            }),
+            ("γh layer", |f| {
+                f.switching = Some(Switching::GammaHLayer);
+            }),
+        ];
+        for (name, change) in variants {
+            let mut sc = base.clone();
+            let ControllerSpec::FiniteTime(spec) = &mut sc.controller else {
+                panic!("{file} runs the finite-time law");
+            };
+            change(spec);
+            let s = Setup::new(&sc).expect("sets up");
+            let (n, m) = (s.controller_model.dof(), s.controller_model.task_dim());
+            let (mut a, mut b) = (s.controller().unwrap(), s.controller().unwrap());
+            let mut out = ControlOutput::zeros(n, m);
+            let meas = |k: f64| Measurement {
+                q: s.initial.q.add_scalar(0.01 * k.sin()),
+                qd: DVector::from_element(n, 0.3 * k.cos()),
+                qdd: DVector::from_element(n, 0.1),
+            };
+            let mut k = 0.0;
+            let count = per_call(50, || {
+                k += 1.0;
+                let t = k * 1e-3;
+                let r = s.scenario.trajectory.at(t);
+                let mm = meas(k);
+                // The reference and measurement are built outside the count.
+                let before = ALLOCATIONS.with(Cell::get);
+                a.update_into(t, &mm, &r, &mut out);
+                let made = ALLOCATIONS.with(Cell::get) - before;
+                assert_eq!(made, 0, "{file}, {name}: update_into allocated {made} times");
+                assert_eq!(
+                    b.update(t, &mm, &r),
+                    out,
+                    "{file}, {name}: update and update_into differ"
+                );
+            });
+            assert!(
+                count > 0.0,
+                "the count includes the reference and the allocating update"
+            );
+        }
+    }
+}

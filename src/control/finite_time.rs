@@ -19,8 +19,10 @@
 
 use super::bounds::{BoundEstimate, MHat};
 use super::gains::FiniteTimeGains;
-use super::{ControlOutput, Controller, Measurement, sig};
+use super::{ControlOutput, Controller, Measurement, sig_scalar};
 use crate::model::Model;
+use crate::model::dynamics::{DynamicsData, FModelData};
+use crate::model::kinematics::KinematicsData;
 use crate::trajectory::TaskReference;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -158,7 +160,7 @@ impl FiniteTimeConfig {
 pub type RateBound = Box<dyn Fn(f64, &Measurement) -> f64 + Send>;
 
 /// The finite-time controller with its state (v, ∫w, ë(0), the last period's
-/// measurement, reference and switching term).
+/// measurement, reference and switching term) and its workspace.
 pub struct FiniteTimeController {
     model: Model,
     config: FiniteTimeConfig,
@@ -168,18 +170,129 @@ pub struct FiniteTimeController {
     v: DVector<f64>,
     /// ∫₀ᵗ w dτ (m/s²).
     w_integral: DVector<f64>,
-    /// ë(0) (m/s²).
-    edd0: Option<DVector<f64>>,
-    /// The previous sample's measurement and reference (mid-period timing).
-    last: Option<(Measurement, TaskReference)>,
-    /// s and u_s of the previous period (one-step estimate of Δ).
-    last_switch: Option<(DVector<f64>, DVector<f64>)>,
-    /// Δ̂ of the averaged one-step estimate (m/s³).
-    drift: Option<DVector<f64>>,
+    /// ë(0) (m/s²), once the first update has run (`started`).
+    edd0: DVector<f64>,
+    started: bool,
+    /// The previous sample's measurement and reference (mid-period timing),
+    /// once there is one (`has_last`).
+    last: (Measurement, TaskReference),
+    has_last: bool,
+    /// s and u_s of the previous period (one-step estimate of Δ), once
+    /// there is one (`has_last_switch`).
+    last_switch: (DVector<f64>, DVector<f64>),
+    has_last_switch: bool,
+    /// Δ̂ of the averaged one-step estimate (m/s³), once there is one (`has_drift`).
+    drift: DVector<f64>,
+    has_drift: bool,
     /// Why no torque could be computed, once that happened.
     fault: Option<String>,
     /// Back-calculation tracking time T_t (s), if anti-windup is on.
     anti_windup: Option<f64>,
+    /// Every intermediate of one update, overwritten each period.
+    ws: LawData,
+}
+
+/// The law's workspace (Pinocchio's `Data`): every intermediate of one
+/// update, sized once by [`FiniteTimeController::new`] and overwritten each
+/// period, so that an update allocates nothing in steady state.
+struct LawData {
+    /// The measurement and reference at the instant the law is evaluated
+    /// (the sample, or the last period's midpoint).
+    m: Measurement,
+    r: TaskReference,
+    /// p, ṗ, p̈, the known jerk and J at that instant.
+    kin: KinematicsData,
+    err: TaskError,
+    /// F̂ (N·m/s | N/s) and the dual-number RNEA behind it.
+    f_model: FModelData,
+    f_hat: DVector<f64>,
+    /// w, s, the applied feed p⃛_d + w − K, u_s and u (m/s³ except s, m/s²).
+    w: DVector<f64>,
+    s: DVector<f64>,
+    feed: DVector<f64>,
+    u_s: DVector<f64>,
+    u: DVector<f64>,
+    /// s̃ = s + h Δ̂ of the implicit switching (m/s²).
+    predicted: DVector<f64>,
+    /// M̂ and its intermediates.
+    inertia: TaskInertiaData,
+    /// M̂ u (m-vector), then v̇ = Jᵀ M̂ u + F̂ (n).
+    m_hat_u: DVector<f64>,
+    v_dot: DVector<f64>,
+}
+
+/// M̂ of eqs. (8), (10) at q and its intermediates.
+struct TaskInertiaData {
+    /// RNEA/CRBA workspace: M(q), and ID at the first update.
+    dynamics: DynamicsData<f64>,
+    /// M⁻¹ Jᵀ (n × m).
+    minv_jt: DMatrix<f64>,
+    /// J M⁻¹ Jᵀ + ε_d I (m × m), factorised in place.
+    task: DMatrix<f64>,
+    /// Output: M̂ (m × m).
+    m_hat: DMatrix<f64>,
+}
+
+impl TaskInertiaData {
+    fn new(n: usize, m: usize) -> Self {
+        TaskInertiaData {
+            dynamics: DynamicsData::new(n),
+            minv_jt: DMatrix::zeros(n, m),
+            task: DMatrix::zeros(m, m),
+            m_hat: DMatrix::zeros(m, m),
+        }
+    }
+
+    /// M̂ at q into `self.m_hat`, or why it does not exist: the damped task
+    /// inertia (J M⁻¹ Jᵀ + ε_d I)⁻¹ needs M(q) and J M⁻¹ Jᵀ + ε_d I positive
+    /// definite, which fails at a singular J with ε_d = 0, or at a measured q
+    /// where the model's M is not finite (a diverging or absurdly noisy
+    /// measurement). Both matrices are factorised in place (Cholesky).
+    fn compute(
+        &mut self,
+        model: &Model,
+        m_hat: MHat,
+        mu: f64,
+        q: &[f64],
+        j: &DMatrix<f64>,
+    ) -> Result<(), String> {
+        match m_hat {
+            MHat::ScaledIdentity => {
+                self.m_hat.fill_with_identity();
+                self.m_hat *= mu;
+                Ok(())
+            }
+            MHat::DampedTaskInertia { eps_d } => {
+                model.crba_into(&mut self.dynamics, q);
+                let mass = std::mem::replace(&mut self.dynamics.mass, DMatrix::zeros(0, 0));
+                let Some(chol) = mass.cholesky() else {
+                    self.dynamics.mass = DMatrix::zeros(q.len(), q.len());
+                    return Err(format!(
+                        "the model's mass matrix is not positive definite at q = {q:?}"
+                    ));
+                };
+                j.transpose_to(&mut self.minv_jt);
+                chol.solve_mut(&mut self.minv_jt);
+                self.dynamics.mass = chol.unpack_dirty();
+                j.mul_to(&self.minv_jt, &mut self.task);
+                for i in 0..self.task.nrows() {
+                    self.task[(i, i)] += eps_d;
+                }
+                let m = self.task.nrows();
+                let task = std::mem::replace(&mut self.task, DMatrix::zeros(0, 0));
+                let Some(chol) = task.cholesky() else {
+                    self.task = DMatrix::zeros(m, m);
+                    return Err(format!(
+                        "J M⁻¹ Jᵀ + ε_d I is singular at q = {q:?} (ε_d = {eps_d}): the damped task inertia needs ε_d > 0 where J can be singular"
+                    ));
+                };
+                self.m_hat.fill_with_identity();
+                chol.solve_mut(&mut self.m_hat);
+                self.task = chol.unpack_dirty();
+                Ok(())
+            }
+        }
+    }
 }
 
 /// The task-space error (e, ė, ë) (m, m/s, m/s²).
@@ -194,52 +307,72 @@ pub struct TaskError {
 }
 
 impl TaskError {
-    /// From the measurement and the reference through the model's kinematics (eq. 2).
+    /// Zeros, for a task of dimension `m`.
+    pub fn zeros(m: usize) -> TaskError {
+        TaskError {
+            e: DVector::zeros(m),
+            ed: DVector::zeros(m),
+            edd: DVector::zeros(m),
+        }
+    }
+
+    /// From the measurement and the reference through the model's
+    /// kinematics (eq. 2), with p, ṗ, p̈, the known jerk and J left in `kin`;
+    /// allocation-free.
+    pub fn measure_into(
+        &mut self,
+        model: &Model,
+        kin: &mut KinematicsData,
+        m: &Measurement,
+        r: &TaskReference,
+    ) {
+        let (q, qd, qdd) = (m.q.as_slice(), m.qd.as_slice(), m.qdd.as_slice());
+        model.task_motion_into(kin, q, qd, qdd);
+        model.task_jacobian_into(kin, q);
+        let x = &kin.motion;
+        for i in 0..self.e.len() {
+            self.e[i] = x.p[i] - r.p[i];
+            self.ed[i] = x.v[i] - r.v[i];
+            self.edd[i] = x.a[i] - r.a[i];
+        }
+    }
+
+    /// [`TaskError::measure_into`] into new vectors: (error, p, J).
     pub fn measure(
         model: &Model,
         m: &Measurement,
         r: &TaskReference,
     ) -> (TaskError, DVector<f64>, DMatrix<f64>) {
-        let (q, qd) = (m.q.as_slice(), m.qd.as_slice());
-        let p = model.task_position(q);
-        let j = model.task_jacobian(q);
-        let pd = &j * &m.qd;
-        let pdd = &j * &m.qdd + model.task_jdot_qdot(q, qd);
-        (
-            TaskError {
-                e: &p - &r.p,
-                ed: pd - &r.v,
-                edd: pdd - &r.a,
-            },
-            p,
-            j,
-        )
+        let mut kin = KinematicsData::new(model);
+        let mut err = TaskError::zeros(model.task_dim());
+        err.measure_into(model, &mut kin, m, r);
+        (err, kin.motion.p, kin.jacobian)
     }
 }
 
-/// The mean of two measurements' q and q̇ with `now`'s q̈ (the finite
-/// difference over the period is already its mean), and the mean of two
-/// references: both at the period's midpoint t_k − h/2 to O(h²) (DESIGN §8).
-fn midpoint(
+/// Into `mid`: the mean of two measurements' q and q̇ with `now`'s q̈ (the
+/// finite difference over the period is already its mean), and the mean of
+/// two references: both at the period's midpoint t_k − h/2 to O(h²) (DESIGN §8).
+fn midpoint_into(
     now: &Measurement,
     r_now: &TaskReference,
     before: &Measurement,
     r_before: &TaskReference,
-) -> (Measurement, TaskReference) {
-    let mean = |a: &DVector<f64>, b: &DVector<f64>| (a + b) * 0.5;
-    (
-        Measurement {
-            q: mean(&now.q, &before.q),
-            qd: mean(&now.qd, &before.qd),
-            qdd: now.qdd.clone(),
-        },
-        TaskReference {
-            p: mean(&r_now.p, &r_before.p),
-            v: mean(&r_now.v, &r_before.v),
-            a: mean(&r_now.a, &r_before.a),
-            j: mean(&r_now.j, &r_before.j),
-        },
-    )
+    mid: (&mut Measurement, &mut TaskReference),
+) {
+    let mean = |out: &mut DVector<f64>, a: &DVector<f64>, b: &DVector<f64>| {
+        for i in 0..out.len() {
+            out[i] = (a[i] + b[i]) * 0.5;
+        }
+    };
+    let (m, r) = mid;
+    mean(&mut m.q, &now.q, &before.q);
+    mean(&mut m.qd, &now.qd, &before.qd);
+    m.qdd.copy_from(&now.qdd);
+    mean(&mut r.p, &r_now.p, &r_before.p);
+    mean(&mut r.v, &r_now.v, &r_before.v);
+    mean(&mut r.a, &r_now.a, &r_before.a);
+    mean(&mut r.j, &r_now.j, &r_before.j);
 }
 
 impl FiniteTimeController {
@@ -249,6 +382,29 @@ impl FiniteTimeController {
     pub fn new(model: Model, config: FiniteTimeConfig, bounds: BoundEstimate, alpha1: RateBound) -> Self {
         let n = model.dof();
         let m = model.task_dim();
+        let measurement = || Measurement {
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+        };
+        let reference = || TaskReference::at_rest(DVector::zeros(m));
+        let ws = LawData {
+            m: measurement(),
+            r: reference(),
+            kin: KinematicsData::new(&model),
+            err: TaskError::zeros(m),
+            f_model: FModelData::new(n),
+            f_hat: DVector::zeros(n),
+            w: DVector::zeros(m),
+            s: DVector::zeros(m),
+            feed: DVector::zeros(m),
+            u_s: DVector::zeros(m),
+            u: DVector::zeros(m),
+            predicted: DVector::zeros(m),
+            inertia: TaskInertiaData::new(n, m),
+            m_hat_u: DVector::zeros(m),
+            v_dot: DVector::zeros(n),
+        };
         FiniteTimeController {
             model,
             config,
@@ -256,12 +412,17 @@ impl FiniteTimeController {
             alpha1,
             v: DVector::zeros(n),
             w_integral: DVector::zeros(m),
-            edd0: None,
-            last: None,
-            last_switch: None,
-            drift: None,
+            edd0: DVector::zeros(m),
+            started: false,
+            last: (measurement(), reference()),
+            has_last: false,
+            last_switch: (DVector::zeros(m), DVector::zeros(m)),
+            has_last_switch: false,
+            drift: DVector::zeros(m),
+            has_drift: false,
             fault: None,
             anti_windup: None,
+            ws,
         }
     }
 
@@ -283,9 +444,9 @@ impl FiniteTimeController {
 
     /// w(e, ė, ë) of DESIGN §4.
     pub fn nominal(&self, err: &TaskError) -> DVector<f64> {
-        let g = &self.config.gains;
-        let (a1, a2, a3) = g.exponents();
-        -(sig(&err.e, a1) * g.k1 + sig(&err.ed, a2) * g.k2 + sig(&err.edd, a3) * g.k3)
+        let mut w = DVector::zeros(err.e.len());
+        nominal_into(&self.config.gains, err, &mut w);
+        w
     }
 
     /// W of eq. (9) at the measurement, for F̂ and the disturbance-rate bound α1.
@@ -300,72 +461,81 @@ impl FiniteTimeController {
             + b.c3 * b.lambda_max * alpha1
     }
 
-    /// M̂ at q (m × m), or why it does not exist: the damped task inertia
-    /// needs M(q) and J M⁻¹ Jᵀ + ε_d I positive definite, which fails at a
-    /// singular J with ε_d = 0, or at a measured q where the model's M is not
-    /// finite (a diverging or absurdly noisy measurement).
+    /// M̂ at q (m × m), or why it does not exist (see `TaskInertiaData::compute`).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
-        let m = self.model.task_dim();
-        match self.config.m_hat {
-            MHat::ScaledIdentity => Ok(DMatrix::identity(m, m) * self.bounds.mu),
-            MHat::DampedTaskInertia { eps_d } => {
-                let minv = self
-                    .model
-                    .mass_matrix(q)
-                    .cholesky()
-                    .ok_or_else(|| format!("the model's mass matrix is not positive definite at q = {q:?}"))?
-                    .inverse();
-                let a = j * minv * j.transpose() + DMatrix::identity(m, m) * eps_d;
-                Ok(a
-                    .cholesky()
-                    .ok_or_else(|| {
-                        format!(
-                            "J M⁻¹ Jᵀ + ε_d I is singular at q = {q:?} (ε_d = {eps_d}): the damped task inertia needs ε_d > 0 where J can be singular"
-                        )
-                    })?
-                    .inverse())
-            }
-        }
+        let mut data = TaskInertiaData::new(self.model.dof(), self.model.task_dim());
+        data.compute(&self.model, self.config.m_hat, self.bounds.mu, q, j)?;
+        Ok(data.m_hat)
     }
 
     /// The switching term u_s (m/s³) for the sliding variable s at gain γ
-    /// (DESIGN §8).
-    fn switching_term(&mut self, s: &DVector<f64>, gamma: f64) -> DVector<f64> {
+    /// (DESIGN §8), into `self.ws.u_s`; updates the drift estimate Δ̂.
+    fn switching_term(&mut self, gamma: f64) {
         let h = self.config.period;
+        let LawData {
+            s, u_s, predicted, ..
+        } = &mut self.ws;
         let s_norm = s.norm();
+        let scaled = |u_s: &mut DVector<f64>, x: &DVector<f64>, k: f64| {
+            for i in 0..x.len() {
+                u_s[i] = -x[i] * k;
+            }
+        };
         match self.config.switching {
-            Switching::Unit if s_norm > 0.0 => -s * (gamma / s_norm),
-            Switching::Unit => DVector::zeros(s.len()),
-            Switching::BoundaryLayer(delta) => -s * (gamma / (s_norm + delta)),
-            Switching::GammaHLayer => -s * (gamma / (s_norm + gamma * h)),
+            Switching::Unit if s_norm > 0.0 => scaled(u_s, s, gamma / s_norm),
+            Switching::Unit => u_s.fill(0.0),
+            Switching::BoundaryLayer(delta) => scaled(u_s, s, gamma / (s_norm + delta)),
+            Switching::GammaHLayer => scaled(u_s, s, gamma / (s_norm + gamma * h)),
             Switching::Implicit | Switching::ImplicitOneStep | Switching::ImplicitAveraged(_) => {
-                // Δ̂: 0, the last period's drift, or its running average.
-                let raw = self
-                    .last_switch
-                    .as_ref()
-                    .map(|(s_prev, us_prev)| (s - s_prev) / h - us_prev);
-                let drift = match (self.config.switching, raw) {
-                    (Switching::ImplicitOneStep, Some(raw)) => Some(raw),
-                    (Switching::ImplicitAveraged(n), Some(raw)) => Some(match self.drift.take() {
-                        Some(d) => &d + (raw - &d) / drift_periods(n, self.bounds.rho),
-                        None => raw / drift_periods(n, self.bounds.rho),
-                    }),
-                    _ => None,
+                // Δ̂: 0, the last period's drift (raw = (s − s_prev)/h − u_s,prev),
+                // or its running average.
+                let (s_prev, us_prev) = &self.last_switch;
+                let raw = |i: usize| (s[i] - s_prev[i]) / h - us_prev[i];
+                let estimated = match (self.config.switching, self.has_last_switch) {
+                    (Switching::ImplicitOneStep, true) => {
+                        for i in 0..s.len() {
+                            self.drift[i] = raw(i);
+                        }
+                        true
+                    }
+                    (Switching::ImplicitAveraged(n), true) => {
+                        let periods = drift_periods(n, self.bounds.rho);
+                        for i in 0..s.len() {
+                            self.drift[i] = if self.has_drift {
+                                self.drift[i] + (raw(i) - self.drift[i]) / periods
+                            } else {
+                                raw(i) / periods
+                            };
+                        }
+                        true
+                    }
+                    _ => false,
                 };
-                self.drift.clone_from(&drift);
+                self.has_drift = estimated;
                 // s̃ = s + h Δ̂; u_s = −γ proj_unit-ball(s̃/(γh)).
-                let predicted = match drift {
-                    Some(d) => s + d * h,
-                    None => s.clone(),
-                };
+                for i in 0..s.len() {
+                    predicted[i] = if estimated { s[i] + self.drift[i] * h } else { s[i] };
+                }
                 let norm = predicted.norm();
                 if norm <= gamma * h {
-                    -predicted / h
+                    for i in 0..s.len() {
+                        u_s[i] = -predicted[i] / h;
+                    }
                 } else {
-                    -predicted * (gamma / norm)
+                    scaled(u_s, predicted, gamma / norm);
                 }
             }
         }
+    }
+}
+
+/// w(e, ė, ë) = −k1 sig(e)^a1 − k2 sig(ė)^a2 − k3 sig(ë)^a3 of DESIGN §4, into `w`.
+fn nominal_into(g: &FiniteTimeGains, err: &TaskError, w: &mut DVector<f64>) {
+    let (a1, a2, a3) = g.exponents();
+    for i in 0..w.len() {
+        w[i] = -(sig_scalar(err.e[i], a1) * g.k1
+            + sig_scalar(err.ed[i], a2) * g.k2
+            + sig_scalar(err.edd[i], a3) * g.k3);
     }
 }
 
@@ -382,77 +552,115 @@ impl Controller for FiniteTimeController {
         let h = self.config.period;
         // The instant the law is evaluated at (DESIGN §8): the sample, or the
         // last period's midpoint, where the finite-difference q̈ belongs.
-        let (m, r) = match (self.config.timing, &self.last) {
-            (Timing::MidPeriod, Some((m0, r0))) => midpoint(now, r_now, m0, r0),
-            (Timing::MidPeriodPositionDifference, Some((m0, r0))) => {
-                let (mut m, r) = midpoint(now, r_now, m0, r0);
-                m.qd = (&now.q - &m0.q) / h;
-                (m, r)
+        {
+            let LawData { m, r, .. } = &mut self.ws;
+            let (m0, r0) = &self.last;
+            match (self.config.timing, self.has_last) {
+                (Timing::MidPeriod, true) => midpoint_into(now, r_now, m0, r0, (m, r)),
+                (Timing::MidPeriodPositionDifference, true) => {
+                    midpoint_into(now, r_now, m0, r0, (m, r));
+                    for i in 0..m.qd.len() {
+                        m.qd[i] = (now.q[i] - m0.q[i]) / h;
+                    }
+                }
+                _ => {
+                    m.q.copy_from(&now.q);
+                    m.qd.copy_from(&now.qd);
+                    m.qdd.copy_from(&now.qdd);
+                    r.p.copy_from(&r_now.p);
+                    r.v.copy_from(&r_now.v);
+                    r.a.copy_from(&r_now.a);
+                    r.j.copy_from(&r_now.j);
+                }
             }
-            _ => (now.clone(), r_now.clone()),
-        };
-        if self.config.timing != Timing::Sample {
-            self.last = Some((now.clone(), r_now.clone()));
         }
-        let (err, p, j) = TaskError::measure(&self.model, &m, &r);
-        let (q, qd, qdd) = (m.q.as_slice(), m.qd.as_slice(), m.qdd.as_slice());
-        if self.edd0.is_none() {
+        if self.config.timing != Timing::Sample {
+            let (m0, r0) = &mut self.last;
+            m0.q.copy_from(&now.q);
+            m0.qd.copy_from(&now.qd);
+            m0.qdd.copy_from(&now.qdd);
+            r0.p.copy_from(&r_now.p);
+            r0.v.copy_from(&r_now.v);
+            r0.a.copy_from(&r_now.a);
+            r0.j.copy_from(&r_now.j);
+            self.has_last = true;
+        }
+        let ws = &mut self.ws;
+        ws.err.measure_into(&self.model, &mut ws.kin, &ws.m, &ws.r);
+        let (q, qd, qdd) = (ws.m.q.as_slice(), ws.m.qd.as_slice(), ws.m.qdd.as_slice());
+        if !self.started {
             // t = 0: s(0) = 0 by construction; v(0) = the model's torque for the
             // measured motion, so the torque starts where the model says it must.
-            self.edd0 = Some(err.edd.clone());
-            self.v = self.model.inverse_dynamics(q, qd, qdd);
+            self.edd0.copy_from(&ws.err.edd);
+            self.model.rnea_into(&mut ws.inertia.dynamics, q, qd, qdd);
+            self.v.copy_from(&ws.inertia.dynamics.tau);
+            self.started = true;
         }
-        let w = self.nominal(&err);
+        nominal_into(&self.config.gains, &ws.err, &mut ws.w);
         // s = ë − ë(0) − ∫ w (left Riemann sum of the previous periods).
-        let s = &err.edd - self.edd0.as_ref().expect("set above") - &self.w_integral;
-        let f_hat = match self.config.f_hat {
-            FHat::ModelBased => self.model.f_model(q, qd, qdd),
-            FHat::ModelFree => DVector::zeros(self.model.dof()),
-        };
+        for i in 0..ws.s.len() {
+            ws.s[i] = ws.err.edd[i] - self.edd0[i] - self.w_integral[i];
+        }
+        match self.config.f_hat {
+            FHat::ModelBased => {
+                self.model.f_model_into(&mut ws.f_model, q, qd, qdd);
+                ws.f_hat.copy_from(&ws.f_model.f);
+            }
+            FHat::ModelFree => ws.f_hat.fill(0.0),
+        }
         // The applied feed p⃛_d + w − K, K = 2 J̇ q̈ + J̈ q̇ when compensated
         // (DESIGN §4): γ must cover (R − I) times what is applied.
-        let mut feed = &r.j + &w;
-        if self.config.compensate_kinematics {
-            feed -= self.model.task_known_jerk(q, qd, qdd);
-        }
-        let big_w = self.q_bound(&m, &f_hat, (self.alpha1)(t, &m));
-        let rho = self.bounds.rho;
-        let gamma = (rho * feed.norm() + big_w + self.config.eta) / (1.0 - rho);
-        let u_s = self.switching_term(&s, gamma);
-        let u = feed + &u_s;
-        self.last_switch = Some((s.clone(), u_s));
-        let m_hat = match self.m_hat(q, &j) {
-            Ok(m_hat) => m_hat,
-            Err(why) => {
-                // No torque exists: report NaN and the fault; the loop stops
-                // with a failed status and writes its outputs.
-                self.fault.get_or_insert(why);
-                *out = ControlOutput {
-                    tau: DVector::from_element(self.model.dof(), f64::NAN),
-                    s,
-                    gamma,
-                    e: err.e,
-                    p,
-                };
-                return;
+        for i in 0..ws.feed.len() {
+            ws.feed[i] = ws.r.j[i] + ws.w[i];
+            if self.config.compensate_kinematics {
+                ws.feed[i] -= ws.kin.motion.known_jerk[i];
             }
-        };
+        }
+        let big_w = self.q_bound(&self.ws.m, &self.ws.f_hat, (self.alpha1)(t, &self.ws.m));
+        let rho = self.bounds.rho;
+        let gamma = (rho * self.ws.feed.norm() + big_w + self.config.eta) / (1.0 - rho);
+        self.switching_term(gamma);
+        let ws = &mut self.ws;
+        for i in 0..ws.u.len() {
+            ws.u[i] = ws.feed[i] + ws.u_s[i];
+        }
+        self.last_switch.0.copy_from(&ws.s);
+        self.last_switch.1.copy_from(&ws.u_s);
+        self.has_last_switch = true;
+        out.s.copy_from(&ws.s);
+        out.gamma = gamma;
+        out.e.copy_from(&ws.err.e);
+        out.p.copy_from(&ws.kin.motion.p);
+        let j = &ws.kin.jacobian;
+        if let Err(why) = ws.inertia.compute(
+            &self.model,
+            self.config.m_hat,
+            self.bounds.mu,
+            ws.m.q.as_slice(),
+            j,
+        ) {
+            // No torque exists: report NaN and the fault; the loop stops
+            // with a failed status and writes its outputs.
+            self.fault.get_or_insert(why);
+            out.tau.fill(f64::NAN);
+            return;
+        }
         // Eq. (8): v̇ = Jᵀ M̂ u + F̂, v integrated by the left Riemann sum; the
         // torque held over the period is the ramp's mean or its end.
-        let v_dot = j.transpose() * m_hat * u + f_hat;
-        let tau = match self.config.torque_hold {
-            TorqueHold::RampMean => &self.v + &v_dot * (0.5 * h),
-            TorqueHold::RampEnd => &self.v + &v_dot * h,
+        ws.m_hat_u.gemv(1.0, &ws.inertia.m_hat, &ws.u, 0.0);
+        ws.v_dot.copy_from(&ws.f_hat);
+        ws.v_dot.gemv_tr(1.0, j, &ws.m_hat_u, 1.0);
+        let held = match self.config.torque_hold {
+            TorqueHold::RampMean => 0.5 * h,
+            TorqueHold::RampEnd => h,
         };
-        self.v += v_dot * h;
-        self.w_integral += w * h;
-        *out = ControlOutput {
-            tau,
-            s,
-            gamma,
-            e: err.e,
-            p,
-        };
+        for i in 0..self.v.len() {
+            out.tau[i] = self.v[i] + ws.v_dot[i] * held;
+            self.v[i] += ws.v_dot[i] * h;
+        }
+        for i in 0..self.w_integral.len() {
+            self.w_integral[i] += ws.w[i] * h;
+        }
     }
 
     fn holds_sliding_band(&self) -> bool {
@@ -470,7 +678,9 @@ impl Controller for FiniteTimeController {
     fn applied_torque(&mut self, commanded: &DVector<f64>, applied: &DVector<f64>) {
         if let Some(tt) = self.anti_windup {
             let gain = (self.config.period / tt).min(1.0);
-            self.v += (applied - commanded) * gain;
+            for i in 0..self.v.len() {
+                self.v[i] += (applied[i] - commanded[i]) * gain;
+            }
         }
     }
 

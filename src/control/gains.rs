@@ -51,7 +51,7 @@ impl FiniteTimeGains {
     /// w(e, ė, ë) for one coordinate.
     pub fn w(&self, e: f64, ed: f64, edd: f64) -> f64 {
         let (a1, a2, a3) = self.exponents();
-        let sig = |x: f64, a: f64| x.abs().powf(a).copysign(x);
+        let sig = super::sig_scalar;
         -self.k1 * sig(e, a1) - self.k2 * sig(ed, a2) - self.k3 * sig(edd, a3)
     }
 

@@ -110,5 +110,10 @@ pub trait Controller {
 
 /// sig(x)^a = |x|^a sign(x), element-wise (DESIGN §4).
 pub fn sig(x: &DVector<f64>, a: f64) -> DVector<f64> {
-    x.map(|v| v.abs().powf(a).copysign(v))
+    x.map(|v| sig_scalar(v, a))
+}
+
+/// sig(x)^a = |x|^a sign(x) of one number (DESIGN §4).
+pub fn sig_scalar(x: f64, a: f64) -> f64 {
+    x.abs().powf(a).copysign(x)
 }

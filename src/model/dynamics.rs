@@ -66,6 +66,32 @@ impl<T: Real> DynamicsData<T> {
     }
 }
 
+/// The workspace of [`Model::f_model_into`]: the dual-number RNEA and its
+/// seeded inputs (n each), and the result F_model (n).
+#[derive(Debug, Clone)]
+pub struct FModelData {
+    rnea: DynamicsData<Dual<f64>>,
+    q: Vec<Dual<f64>>,
+    qd: Vec<Dual<f64>>,
+    qdd: Vec<Dual<f64>>,
+    /// Output: F_model(q, q̇, q̈) (N·m/s | N/s), n.
+    pub f: DVector<f64>,
+}
+
+impl FModelData {
+    /// A workspace for a chain of `n` joints.
+    pub fn new(n: usize) -> Self {
+        let z = vec![Dual::cst(0.0); n];
+        FModelData {
+            rnea: DynamicsData::new(n),
+            q: z.clone(),
+            qd: z.clone(),
+            qdd: z,
+            f: DVector::zeros(n),
+        }
+    }
+}
+
 impl Model {
     /// τ = ID(q, q̇, q̈) = M q̈ + H + G (RNEA, world frame).
     ///
@@ -218,10 +244,23 @@ impl Model {
     /// the time derivative of the model's torque along the motion, exactly, as the
     /// dual part of ID(q + ε q̇, q̇ + ε q̈, q̈).
     pub fn f_model(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> DVector<f64> {
-        let qq: Vec<Dual<f64>> = q.iter().zip(qd).map(|(&a, &b)| Dual::var(a, b)).collect();
-        let vv: Vec<Dual<f64>> = qd.iter().zip(qdd).map(|(&a, &b)| Dual::var(a, b)).collect();
-        let aa: Vec<Dual<f64>> = qdd.iter().map(|&a| Dual::cst(a)).collect();
-        self.inverse_dynamics(&qq, &vv, &aa).map(|d| d.eps)
+        let mut data = FModelData::new(self.dof());
+        self.f_model_into(&mut data, q, qd, qdd);
+        data.f
+    }
+
+    /// [`Model::f_model`] into `data.f`, allocation-free.
+    pub fn f_model_into(&self, data: &mut FModelData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        for i in 0..q.len() {
+            data.q[i] = Dual::var(q[i], qd[i]);
+            data.qd[i] = Dual::var(qd[i], qdd[i]);
+            data.qdd[i] = Dual::cst(qdd[i]);
+        }
+        let FModelData { rnea, q, qd, qdd, f } = data;
+        self.rnea_into(rnea, q, qd, qdd);
+        for (fi, d) in f.iter_mut().zip(rnea.tau.iter()) {
+            *fi = d.eps;
+        }
     }
 
     /// ∂M/∂q_k for k = 0…n−1 (each n × n), exact (duals over CRBA).

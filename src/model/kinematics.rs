@@ -3,7 +3,7 @@
 
 use super::Model;
 use super::chain::{BodyId, Chain, JointKind};
-use super::scalar::{Dual, Real};
+use super::scalar::{Real, Taylor3};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// A constant f64 vector lifted into the scalar `T`.
@@ -75,9 +75,28 @@ pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>
     }
 }
 
-/// Linear-velocity Jacobian (3 × n, world frame) of a point fixed to body `b`
-/// at world position `point`: column k is z_k × (point − o_k) for a revolute
+/// Column k (k = 1…n) of the linear-velocity Jacobian of a point fixed to
+/// body `b` at world position `point`: z_k × (point − o_k) for a revolute
 /// joint, z_k for a prismatic one, and zero for joints downstream of `b`.
+fn point_jacobian_column<T: Real>(
+    chain: &Chain,
+    poses: &BodyPoses<T>,
+    b: BodyId,
+    point: &Vector3<T>,
+    k: usize,
+) -> Vector3<T> {
+    if k > b {
+        return Vector3::zeros();
+    }
+    let z = poses.axis(chain, k);
+    match chain.links[k - 1].joint.kind {
+        JointKind::Revolute => z.cross(&(point - poses.pos[k])),
+        JointKind::Prismatic => z,
+    }
+}
+
+/// Linear-velocity Jacobian (3 × n, world frame) of a point fixed to body `b`
+/// at world position `point` (columns: [`point_jacobian_column`]).
 pub fn point_jacobian<T: Real>(
     chain: &Chain,
     poses: &BodyPoses<T>,
@@ -86,15 +105,63 @@ pub fn point_jacobian<T: Real>(
 ) -> DMatrix<T> {
     let n = chain.dof();
     let mut jac = DMatrix::zeros(3, n);
-    for k in 1..=b.min(n) {
-        let z = poses.axis(chain, k);
-        let col = match chain.links[k - 1].joint.kind {
-            JointKind::Revolute => z.cross(&(point - poses.pos[k])),
-            JointKind::Prismatic => z,
-        };
+    for k in 1..=n {
+        let col = point_jacobian_column(chain, poses, b, point, k);
         jac.fixed_view_mut::<3, 1>(0, k - 1).copy_from(&col);
     }
     jac
+}
+
+/// The tool point's motion along q(t) = q + q̇ t + q̈ t²/2 at t = 0 (m-vectors
+/// of the task coordinates): p = f(q), ṗ = J q̇, p̈ = J q̈ + J̇ q̇ and the known
+/// part of the jerk, p⃛ − J q⃛ = 2 J̇ q̈ + J̈ q̇ (DESIGN §2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskMotion {
+    /// p = f(q) (m).
+    pub p: DVector<f64>,
+    /// ṗ = J q̇ (m/s).
+    pub v: DVector<f64>,
+    /// p̈ = J q̈ + J̇ q̇ (m/s²).
+    pub a: DVector<f64>,
+    /// 2 J̇ q̈ + J̈ q̇ (m/s³).
+    pub known_jerk: DVector<f64>,
+}
+
+/// The workspace of the task-space kinematics for one model (Pinocchio's
+/// `Data`): sized once by [`KinematicsData::new`], overwritten by
+/// [`Model::task_motion_into`] and [`Model::task_jacobian_into`]; no allocation.
+#[derive(Debug, Clone)]
+pub struct KinematicsData {
+    /// q(t) as Taylor polynomials, n.
+    q_curve: Vec<Taylor3<f64>>,
+    /// Body poses at the last q of [`Model::task_jacobian_into`], n + 1.
+    pub poses: BodyPoses<f64>,
+    /// Output of [`Model::task_motion_into`].
+    pub motion: TaskMotion,
+    /// Output of [`Model::task_jacobian_into`]: J (m × n).
+    pub jacobian: DMatrix<f64>,
+}
+
+impl KinematicsData {
+    /// A workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let (n, m) = (model.dof(), model.task_dim());
+        let z = DVector::zeros(m);
+        KinematicsData {
+            q_curve: vec![Taylor3::cst(0.0); n],
+            poses: BodyPoses {
+                rot: vec![Matrix3::identity(); n + 1],
+                pos: vec![Vector3::zeros(); n + 1],
+            },
+            motion: TaskMotion {
+                p: z.clone(),
+                v: z.clone(),
+                a: z.clone(),
+                known_jerk: z,
+            },
+            jacobian: DMatrix::zeros(m, n),
+        }
+    }
 }
 
 /// An external force on a link, held over a plant step (world frame).
@@ -163,10 +230,33 @@ impl Model {
         poses.point(self.tool.body, &self.tool.offset)
     }
 
+    /// The tool point in world coordinates at q (m), from the tool inwards:
+    /// x ← origin_k · motion_k(q_k) · x for k = tool body … 1, with the
+    /// rotation applied to the vector by Rodrigues' formula
+    /// x + sin q (a × x) + (1 − cos q) a × (a × x) — matrix–vector work only,
+    /// no body rotations composed (the cheap path for one point; the
+    /// Jacobian and the dynamics need every body's pose, [`body_poses`]).
+    pub fn tool_point<T: Real>(&self, q: &[T]) -> Vector3<T> {
+        let mut x = lift3::<T>(&self.tool.offset);
+        for k in (1..=self.tool.body).rev() {
+            let j = &self.chain.links[k - 1].joint;
+            let a = lift3::<T>(&j.axis);
+            let local = match j.kind {
+                JointKind::Revolute => {
+                    let ax = a.cross(&x);
+                    x + ax * q[k - 1].sin() + a.cross(&ax) * (T::one() - q[k - 1].cos())
+                }
+                JointKind::Prismatic => x + a * q[k - 1],
+            };
+            let r0 = lift33::<T>(j.origin.rotation.to_rotation_matrix().matrix());
+            x = r0 * local + lift3::<T>(&j.origin.translation.vector);
+        }
+        x
+    }
+
     /// Task coordinates p = f(q) (m-vector, m): the task axes of the tool point.
     pub fn task_position<T: Real>(&self, q: &[T]) -> DVector<T> {
-        let poses = body_poses(&self.chain, q);
-        let w = self.tool_world(&poses);
+        let w = self.tool_point(q);
         DVector::from_iterator(self.task_axes.len(), self.task_axes.iter().map(|&a| w[a]))
     }
 
@@ -180,37 +270,54 @@ impl Model {
         })
     }
 
-    /// J̇ q̇ (m-vector): the task acceleration at q̈ = 0. J̇ = ∂J/∂q · q̇ is the
-    /// dual part of J evaluated at q + ε q̇.
+    /// [`Model::task_jacobian`] at q into `data.jacobian` (body poses into
+    /// `data.poses`), allocation-free.
+    pub fn task_jacobian_into(&self, data: &mut KinematicsData, q: &[f64]) {
+        let chain = &self.chain;
+        body_poses_into(chain, q, &mut data.poses);
+        let w = self.tool_world(&data.poses);
+        for k in 1..=self.dof() {
+            let col = point_jacobian_column(chain, &data.poses, self.tool.body, &w, k);
+            for (r, &axis) in self.task_axes.iter().enumerate() {
+                data.jacobian[(r, k - 1)] = col[axis];
+            }
+        }
+    }
+
+    /// The tool point's [`TaskMotion`] along q(t) = q + q̇ t + q̈ t²/2 into
+    /// `data.motion`: one pass of [`Model::tool_point`] in Taylor-mode
+    /// arithmetic ([`Taylor3`]) gives f(q(t)) and its first three time
+    /// derivatives at t = 0, exactly; with q⃛ = 0 the third is the known
+    /// jerk 2 J̇ q̈ + J̈ q̇. Allocation-free.
+    pub fn task_motion_into(&self, data: &mut KinematicsData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        for (i, x) in data.q_curve.iter_mut().enumerate() {
+            *x = Taylor3::new([q[i], qd[i], 0.5 * qdd[i], 0.0]);
+        }
+        let w = self.tool_point(&data.q_curve);
+        let TaskMotion { p, v, a, known_jerk } = &mut data.motion;
+        for (r, &axis) in self.task_axes.iter().enumerate() {
+            let [d0, d1, d2, d3] = w[axis].derivatives();
+            (p[r], v[r], a[r], known_jerk[r]) = (d0, d1, d2, d3);
+        }
+    }
+
+    /// [`TaskMotion`] along q(t) = q + q̇ t + q̈ t²/2 (allocates a workspace;
+    /// the loop uses [`Model::task_motion_into`]).
+    pub fn task_motion(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> TaskMotion {
+        let mut data = KinematicsData::new(self);
+        self.task_motion_into(&mut data, q, qd, qdd);
+        data.motion
+    }
+
+    /// J̇ q̇ (m-vector): the task acceleration at q̈ = 0 ([`TaskMotion::a`] with q̈ = 0).
     pub fn task_jdot_qdot(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
-        let qq: Vec<Dual<f64>> = q.iter().zip(qd).map(|(&a, &b)| Dual::var(a, b)).collect();
-        let jd = self.task_jacobian(&qq).map(|d| d.eps);
-        jd * DVector::from_column_slice(qd)
+        self.task_motion(q, qd, &vec![0.0; q.len()]).a
     }
 
     /// The known kinematic part of the task jerk, 2 J̇ q̈ + J̈ q̇ (DESIGN §2):
     /// the third time derivative of f(q(t)) along q(t) = q + q̇ t + q̈ t²/2
-    /// (so q⃛ = 0), computed exactly with three nested duals t = ε₁ + ε₂ + ε₃.
+    /// (so q⃛ = 0), [`TaskMotion::known_jerk`].
     pub fn task_known_jerk(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> DVector<f64> {
-        type D3 = Dual<Dual<Dual<f64>>>;
-        let e1: D3 = Dual::new(
-            Dual::new(Dual::new(0.0, 0.0), Dual::new(0.0, 0.0)),
-            Dual::new(Dual::new(1.0, 0.0), Dual::new(0.0, 0.0)),
-        );
-        let e2: D3 = Dual::new(
-            Dual::new(Dual::new(0.0, 0.0), Dual::new(1.0, 0.0)),
-            Dual::new(Dual::new(0.0, 0.0), Dual::new(0.0, 0.0)),
-        );
-        let e3: D3 = Dual::new(
-            Dual::new(Dual::new(0.0, 1.0), Dual::new(0.0, 0.0)),
-            Dual::new(Dual::new(0.0, 0.0), Dual::new(0.0, 0.0)),
-        );
-        let t = e1 + e2 + e3;
-        let half = D3::cst(0.5);
-        let qt: Vec<D3> = (0..q.len())
-            .map(|i| D3::cst(q[i]) + D3::cst(qd[i]) * t + D3::cst(qdd[i]) * half * t * t)
-            .collect();
-        // Coefficient of ε₁ε₂ε₃ is d³/dt³ at t = 0.
-        self.task_position(&qt).map(|d| d.eps.eps.eps)
+        self.task_motion(q, qd, qdd).known_jerk
     }
 }

@@ -5,7 +5,12 @@
 //! [`Real`]. Run with `f64` it gives values; run with [`Dual<f64>`] seeded along
 //! a direction it gives the exact directional derivative (DESIGN §2: F_model,
 //! ∂M/∂q); nested duals (`Dual<Dual<f64>>`, …) give second and third derivatives
-//! (Christoffel derivatives, J̈q̇) with no finite-difference error.
+//! (Christoffel derivatives) with no finite-difference error. A
+//! [`Taylor3`] carries a whole truncated Taylor polynomial instead (Taylor-mode
+//! differentiation): one pass of an algorithm along a curve q(t) gives the
+//! first three time derivatives at once, for the price of about 10 products
+//! per product where three nested duals take 27 (the tool point's ṗ, p̈ and
+//! known jerk, `Model::task_motion_into`).
 
 use nalgebra::{ClosedAddAssign, ClosedDivAssign, ClosedMulAssign, ClosedSubAssign};
 use num_traits::{One, Zero};
@@ -161,6 +166,156 @@ impl<T: Real> Real for Dual<T> {
     }
 }
 
+/// A truncated Taylor polynomial x(t) = c₀ + c₁ t + c₂ t² + c₃ t³ (t → 0):
+/// arithmetic on it is arithmetic on functions of t to third order, so
+/// running an algorithm on q(t) = q + q̇ t + q̈ t²/2 gives f and its first
+/// three time derivatives at t = 0 as c₀, c₁, 2c₂, 6c₃, exactly (no
+/// truncation error below the third order, no finite differences).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Taylor3<T> {
+    /// c₀ … c₃: the value and the k-th derivatives over k!.
+    pub c: [T; 4],
+}
+
+impl<T: Real> Taylor3<T> {
+    /// The polynomial with coefficients `c`.
+    pub fn new(c: [T; 4]) -> Self {
+        Taylor3 { c }
+    }
+
+    /// f, ḟ, f̈, f⃛ at t = 0: c₀, c₁, 2c₂, 6c₃.
+    pub fn derivatives(&self) -> [T; 4] {
+        let [c0, c1, c2, c3] = self.c;
+        [c0, c1, c2 * T::cst(2.0), c3 * T::cst(6.0)]
+    }
+}
+
+impl<T: Real> Zero for Taylor3<T> {
+    fn zero() -> Self {
+        Taylor3::new([T::zero(); 4])
+    }
+    fn is_zero(&self) -> bool {
+        self.c.iter().all(|c| c.is_zero())
+    }
+}
+
+impl<T: Real> One for Taylor3<T> {
+    fn one() -> Self {
+        Taylor3::new([T::one(), T::zero(), T::zero(), T::zero()])
+    }
+}
+
+impl<T: Real> Add for Taylor3<T> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        let (a, b) = (self.c, o.c);
+        Taylor3::new([a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]])
+    }
+}
+impl<T: Real> Sub for Taylor3<T> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        let (a, b) = (self.c, o.c);
+        Taylor3::new([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
+    }
+}
+impl<T: Real> Mul for Taylor3<T> {
+    type Output = Self;
+    /// The Cauchy product, truncated after t³.
+    fn mul(self, o: Self) -> Self {
+        let (a, b) = (self.c, o.c);
+        Taylor3::new([
+            a[0] * b[0],
+            a[0] * b[1] + a[1] * b[0],
+            a[0] * b[2] + a[1] * b[1] + a[2] * b[0],
+            a[0] * b[3] + a[1] * b[2] + a[2] * b[1] + a[3] * b[0],
+        ])
+    }
+}
+impl<T: Real> Div for Taylor3<T> {
+    type Output = Self;
+    /// c = a/b from b·c = a: c_k = (a_k − Σ_{j=1..k} b_j c_{k−j}) / b₀.
+    fn div(self, o: Self) -> Self {
+        let (a, b) = (self.c, o.c);
+        let inv = T::one() / b[0];
+        let c0 = a[0] * inv;
+        let c1 = (a[1] - b[1] * c0) * inv;
+        let c2 = (a[2] - b[1] * c1 - b[2] * c0) * inv;
+        let c3 = (a[3] - b[1] * c2 - b[2] * c1 - b[3] * c0) * inv;
+        Taylor3::new([c0, c1, c2, c3])
+    }
+}
+impl<T: Real> Neg for Taylor3<T> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        let a = self.c;
+        Taylor3::new([-a[0], -a[1], -a[2], -a[3]])
+    }
+}
+impl<T: Real> AddAssign for Taylor3<T> {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+impl<T: Real> SubAssign for Taylor3<T> {
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+impl<T: Real> MulAssign for Taylor3<T> {
+    fn mul_assign(&mut self, o: Self) {
+        *self = *self * o;
+    }
+}
+impl<T: Real> DivAssign for Taylor3<T> {
+    fn div_assign(&mut self, o: Self) {
+        *self = *self / o;
+    }
+}
+
+impl<T: Real> Real for Taylor3<T> {
+    fn cst(x: f64) -> Self {
+        Taylor3::new([T::cst(x), T::zero(), T::zero(), T::zero()])
+    }
+    fn re(&self) -> f64 {
+        self.c[0].re()
+    }
+    /// sin(c₀ + δ) = sin c₀ (1 − δ²/2) + cos c₀ (δ − δ³/6), δ = c₁t + c₂t² + c₃t³.
+    fn sin(self) -> Self {
+        let [a0, a1, a2, a3] = self.c;
+        let (s, c) = (a0.sin(), a0.cos());
+        let (half, sixth) = (T::cst(0.5), T::cst(1.0 / 6.0));
+        Taylor3::new([
+            s,
+            c * a1,
+            c * a2 - s * a1 * a1 * half,
+            c * a3 - s * a1 * a2 - c * a1 * a1 * a1 * sixth,
+        ])
+    }
+    /// cos(c₀ + δ) = cos c₀ (1 − δ²/2) − sin c₀ (δ − δ³/6).
+    fn cos(self) -> Self {
+        let [a0, a1, a2, a3] = self.c;
+        let (s, c) = (a0.sin(), a0.cos());
+        let (half, sixth) = (T::cst(0.5), T::cst(1.0 / 6.0));
+        Taylor3::new([
+            c,
+            -(s * a1),
+            -(s * a2) - c * a1 * a1 * half,
+            -(s * a3) - c * a1 * a2 + s * a1 * a1 * a1 * sixth,
+        ])
+    }
+    /// r = √x from r² = x: 2 r₀ r_k = x_k − Σ_{0<i<k} r_i r_{k−i}.
+    fn sqrt(self) -> Self {
+        let [a0, a1, a2, a3] = self.c;
+        let r0 = a0.sqrt();
+        let inv = T::one() / (r0 + r0);
+        let r1 = a1 * inv;
+        let r2 = (a2 - r1 * r1) * inv;
+        let r3 = (a3 - (r1 * r2 + r1 * r2)) * inv;
+        Taylor3::new([r0, r1, r2, r3])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,5 +340,52 @@ mod tests {
         let xx: Dual<Dual<f64>> = Dual::var(Dual::var(x, 1.0), Dual::var(1.0, 0.0));
         let y = xx.sin() * xx;
         assert!((y.eps.eps - (2.0 * x.cos() - x * x.sin())).abs() < 1e-14);
+    }
+
+    /// Taylor3 along x(t) = x₀ + t gives f, f′, f″, f‴ of a composite
+    /// function of sin, cos, √, × and ÷, against their closed forms.
+    #[test]
+    fn taylor3_gives_three_derivatives_of_closed_forms() {
+        let x0 = 0.7_f64;
+        let x = Taylor3::new([x0, 1.0, 0.0, 0.0]);
+        // f = sin x · √x: f' = cos x √x + sin x/(2√x), and so on by hand.
+        let d = (x.sin() * x.sqrt()).derivatives();
+        let (s, c, r) = (x0.sin(), x0.cos(), x0.sqrt());
+        let f1 = c * r + s / (2.0 * r);
+        let f2 = -s * r + c / r - s / (4.0 * r * r * r);
+        let f3 = -c * r - 1.5 * s / r - 0.75 * c / (r * r * r) + 0.375 * s / (r * r * r * r * r);
+        for (got, want) in d.iter().zip([s * r, f1, f2, f3]) {
+            assert!((got - want).abs() < 1e-13, "{got} vs {want}");
+        }
+        // g = cos x / (1 + x²): against the nested-dual third derivative.
+        let g3 = |x: Taylor3<f64>| x.cos() / (Taylor3::cst(1.0) + x * x);
+        type D3 = Dual<Dual<Dual<f64>>>;
+        let one = |a, b, c| -> D3 {
+            Dual::new(
+                Dual::new(Dual::new(x0, a), Dual::new(b, 0.0)),
+                Dual::new(Dual::new(c, 0.0), Dual::new(0.0, 0.0)),
+            )
+        };
+        let xd = one(1.0, 1.0, 1.0);
+        let gd = xd.cos() / (D3::cst(1.0) + xd * xd);
+        let d = g3(x).derivatives();
+        assert!(
+            (d[1] - gd.eps.re.re).abs() < 1e-13,
+            "{} vs {}",
+            d[1],
+            gd.eps.re.re
+        );
+        assert!(
+            (d[2] - gd.eps.eps.re).abs() < 1e-13,
+            "{} vs {}",
+            d[2],
+            gd.eps.eps.re
+        );
+        assert!(
+            (d[3] - gd.eps.eps.eps).abs() < 1e-12,
+            "{} vs {}",
+            d[3],
+            gd.eps.eps.eps
+        );
     }
 }
