@@ -164,6 +164,9 @@ fn print_what_still_allocates(s: &Setup) {
     println!("  closed-loop step, Engine, no logging         {closed:.1}");
 }
 
+/// A change to a scenario's finite-time options.
+type SpecChange = fn(&mut tsm_testbed::scenario::FiniteTimeSpec);
+
 /// The finite-time law's `update_into` allocates nothing in steady state,
 /// under every option that changes its arithmetic (M̂, F̂, compensation, the
 /// switching, the timing, the held torque) on a 2-joint and a 3-joint arm,
@@ -179,7 +182,7 @@ fn the_finite_time_update_allocates_nothing() {
         "scenarios/rrp.toml",
     ] {
         let base = Scenario::load(Path::new(file)).expect("scenario");
-        let variants: [(&str, fn(&mut tsm_testbed::scenario::FiniteTimeSpec)); 5] = [
+        let variants: [(&str, SpecChange); 5] = [
             ("as written", |_| {}),
             ("scaled-identity M̂, model-free F̂, unit switching", |f| {
                 f.m_hat = Some(MHat::ScaledIdentity);
