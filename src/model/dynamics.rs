@@ -13,7 +13,7 @@
 
 use super::Model;
 use super::chain::JointKind;
-use super::kinematics::{BodyPoses, body_poses, body_poses_into, lift3, lift33};
+use super::kinematics::{BodyPoses, body_poses, body_poses_into, const_times, lift3, lift33, times_const};
 use super::scalar::{Dual, Real};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -144,13 +144,17 @@ impl Model {
                     a[k] += w[k - 1].cross(&(z * qd[k - 1])) * two + z * qdd[k - 1];
                 }
             }
-            let m = T::cst(link.inertia.mass);
-            let rc = poses.rot[k] * lift3::<T>(&link.inertia.com);
+            let rc = times_const(&poses.rot[k], &link.inertia.com);
             c[k] = rc;
             let ac = a[k] + wd[k].cross(&rc) + w[k].cross(&w[k].cross(&rc));
-            let iw = poses.rot[k] * lift33::<T>(&link.inertia.inertia) * poses.rot[k].transpose();
-            f[k] = ac * m;
-            nc[k] = iw * wd[k] + w[k].cross(&(iw * w[k]));
+            f[k] = ac.map(|x| x.scale(link.inertia.mass));
+            // I_k ω̇ + ω × I_k ω with I_k = R I Rᵀ, applied through the body
+            // frame (R (I (Rᵀ x))) rather than formed as a matrix.
+            let rot = &poses.rot[k];
+            let inertia = &link.inertia.inertia;
+            let i_wd = rot * const_times(inertia, &(rot.transpose() * wd[k]));
+            let i_w = rot * const_times(inertia, &(rot.transpose() * w[k]));
+            nc[k] = i_wd + w[k].cross(&i_w);
         }
         let mut force = Vector3::<T>::zeros(); // F_{k+1}
         let mut moment = Vector3::<T>::zeros(); // N_{k+1}, about o_{k+1}

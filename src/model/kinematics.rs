@@ -16,11 +16,44 @@ pub fn lift33<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(T::cst)
 }
 
-/// Rotation by `angle` about the unit `axis` (Rodrigues: I + sin θ `[a]×` + (1 − cos θ)`[a]×²`).
+/// A constant matrix times a vector of `T`: `m x`, by [`Real::scale`].
+pub fn const_times<T: Real>(m: &Matrix3<f64>, x: &Vector3<T>) -> Vector3<T> {
+    Vector3::from_fn(|i, _| x.x.scale(m[(i, 0)]) + x.y.scale(m[(i, 1)]) + x.z.scale(m[(i, 2)]))
+}
+
+/// A matrix of `T` times a constant vector: `m x`, by [`Real::scale`].
+pub fn times_const<T: Real>(m: &Matrix3<T>, x: &Vector3<f64>) -> Vector3<T> {
+    Vector3::from_fn(|i, _| m[(i, 0)].scale(x.x) + m[(i, 1)].scale(x.y) + m[(i, 2)].scale(x.z))
+}
+
+/// A constant vector crossed with a vector of `T`: `a × x`.
+pub fn const_cross<T: Real>(a: &Vector3<f64>, x: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        x.z.scale(a.y) - x.y.scale(a.z),
+        x.x.scale(a.z) - x.z.scale(a.x),
+        x.y.scale(a.x) - x.x.scale(a.y),
+    )
+}
+
+/// Rotation by `angle` about the unit `axis` (Rodrigues: I + sin θ `[a]×` +
+/// (1 − cos θ)`[a]×²`, with `[a]×² = a aᵀ − I`: cos θ I + sin θ `[a]×` + (1 − cos θ) a aᵀ).
 pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
-    let a = lift3::<T>(axis);
-    let k = Matrix3::new(T::zero(), -a.z, a.y, a.z, T::zero(), -a.x, -a.y, a.x, T::zero());
-    Matrix3::identity() + k * angle.sin() + k * k * (T::one() - angle.cos())
+    let a = axis;
+    let k = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
+    let aat = a * a.transpose();
+    let (s, c) = (angle.sin(), angle.cos());
+    let c1 = T::one() - c;
+    Matrix3::from_fn(|i, j| {
+        let r = s.scale(k[(i, j)]) + c1.scale(aat[(i, j)]);
+        if i == j { r + c } else { r }
+    })
+}
+
+/// A constant matrix times a matrix of `T`: `c m`, by [`Real::scale`].
+fn const_times_matrix<T: Real>(c: &Matrix3<f64>, m: &Matrix3<T>) -> Matrix3<T> {
+    Matrix3::from_fn(|i, j| {
+        m[(0, j)].scale(c[(i, 0)]) + m[(1, j)].scale(c[(i, 1)]) + m[(2, j)].scale(c[(i, 2)])
+    })
 }
 
 /// World poses of every body at q: `rot[b]` maps body-b coordinates to world,
@@ -36,12 +69,12 @@ pub struct BodyPoses<T: Real> {
 impl<T: Real> BodyPoses<T> {
     /// World coordinates of a point given in body `b`'s frame.
     pub fn point(&self, b: BodyId, local: &Vector3<f64>) -> Vector3<T> {
-        self.rot[b] * lift3::<T>(local) + self.pos[b]
+        times_const(&self.rot[b], local) + self.pos[b]
     }
 
     /// World direction of joint k's axis (k = 1…n): z_k.
     pub fn axis(&self, chain: &Chain, k: usize) -> Vector3<T> {
-        self.rot[k] * lift3::<T>(&chain.links[k - 1].joint.axis)
+        times_const(&self.rot[k], &chain.links[k - 1].joint.axis)
     }
 }
 
@@ -63,15 +96,24 @@ pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>
     pos[0] = Vector3::zeros();
     for (k, link) in chain.links.iter().enumerate() {
         let j = &link.joint;
-        let r0 = lift33::<T>(j.origin.rotation.to_rotation_matrix().matrix());
+        let r0 = j.origin.rotation.to_rotation_matrix().into_inner();
         let p0 = lift3::<T>(&j.origin.translation.vector);
         // Joint frame in the parent body: origin · motion(q).
         let (r_joint, p_joint) = match j.kind {
-            JointKind::Revolute => (r0 * axis_angle(&j.axis, q[k]), p0),
-            JointKind::Prismatic => (r0, p0 + r0 * lift3::<T>(&j.axis) * q[k]),
+            JointKind::Revolute => (const_times_matrix(&r0, &axis_angle(&j.axis, q[k])), p0),
+            JointKind::Prismatic => (
+                lift33::<T>(&r0),
+                p0 + (r0 * j.axis.into_inner()).map(|x| q[k].scale(x)),
+            ),
         };
-        rot[k + 1] = rot[k] * r_joint;
-        pos[k + 1] = rot[k] * p_joint + pos[k];
+        if k == 0 {
+            // The base is the world frame: nothing to compose.
+            rot[1] = r_joint;
+            pos[1] = p_joint;
+        } else {
+            rot[k + 1] = rot[k] * r_joint;
+            pos[k + 1] = rot[k] * p_joint + pos[k];
+        }
     }
 }
 
@@ -240,16 +282,16 @@ impl Model {
         let mut x = lift3::<T>(&self.tool.offset);
         for k in (1..=self.tool.body).rev() {
             let j = &self.chain.links[k - 1].joint;
-            let a = lift3::<T>(&j.axis);
+            let a = &j.axis;
             let local = match j.kind {
                 JointKind::Revolute => {
-                    let ax = a.cross(&x);
-                    x + ax * q[k - 1].sin() + a.cross(&ax) * (T::one() - q[k - 1].cos())
+                    let ax = const_cross(a, &x);
+                    x + ax * q[k - 1].sin() + const_cross(a, &ax) * (T::one() - q[k - 1].cos())
                 }
-                JointKind::Prismatic => x + a * q[k - 1],
+                JointKind::Prismatic => x + a.map(|c| q[k - 1].scale(c)),
             };
-            let r0 = lift33::<T>(j.origin.rotation.to_rotation_matrix().matrix());
-            x = r0 * local + lift3::<T>(&j.origin.translation.vector);
+            let r0 = j.origin.rotation.to_rotation_matrix().into_inner();
+            x = const_times(&r0, &local) + lift3::<T>(&j.origin.translation.vector);
         }
         x
     }

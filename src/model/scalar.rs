@@ -40,6 +40,10 @@ pub trait Real:
     fn cos(self) -> Self;
     /// √x, with its derivative parts (ẋ / (2√x) for a dual number).
     fn sqrt(self) -> Self;
+    /// self · k for a constant k: every part scaled, the same as
+    /// `self * Self::cst(k)` without the products with the constant's zero
+    /// derivative parts (the algorithms' model constants: inertias, axes, offsets).
+    fn scale(self, k: f64) -> Self;
 }
 
 impl Real for f64 {
@@ -57,6 +61,9 @@ impl Real for f64 {
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    fn scale(self, k: f64) -> Self {
+        self * k
     }
 }
 
@@ -163,6 +170,9 @@ impl<T: Real> Real for Dual<T> {
     fn sqrt(self) -> Self {
         let r = self.re.sqrt();
         Dual::new(r, self.eps / (r + r))
+    }
+    fn scale(self, k: f64) -> Self {
+        Dual::new(self.re.scale(k), self.eps.scale(k))
     }
 }
 
@@ -313,6 +323,9 @@ impl<T: Real> Real for Taylor3<T> {
         let r2 = (a2 - r1 * r1) * inv;
         let r3 = (a3 - (r1 * r2 + r1 * r2)) * inv;
         Taylor3::new([r0, r1, r2, r3])
+    }
+    fn scale(self, k: f64) -> Self {
+        Taylor3::new(self.c.map(|c| c.scale(k)))
     }
 }
 
