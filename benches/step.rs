@@ -10,7 +10,8 @@
 use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
-use tsm_testbed::control::Measurement;
+use tsm_testbed::control::{ControlOutput, Measurement};
+use tsm_testbed::model::dynamics::DynamicsData;
 use tsm_testbed::plant::{AnalyticPlant, EnginePlant, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, Setup};
@@ -67,7 +68,7 @@ const ANALYTIC4: &str = "plant step (Analytic, 4 substeps)";
 const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
 const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
 const LOOP_ANALYTIC: &str = "closed-loop step (Analytic plant + controller)";
-const RNEA: &str = "one RNEA call (inverse dynamics, f64)";
+const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
 
 fn main() {
     // `cargo bench -- FILTER` runs only cases whose name contains FILTER.
@@ -95,12 +96,14 @@ fn main() {
             qdd: DVector::from_vec(vec![0.5, 0.1]),
         };
         let r = sc.trajectory.at(0.0);
+        let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
         let mut t = 0.0;
         res.report(
             CONTROLLER,
             time_per_call(|| {
                 t += 1e-3;
-                black_box(ctrl.update(t, &m, &r));
+                ctrl.update_into(t, &m, &r, &mut out);
+                black_box(&out);
             }),
         );
     }
@@ -166,10 +169,13 @@ fn main() {
         let model = &setup.controller_model;
         let q = setup.initial.q.as_slice().to_vec();
         let (qd, qdd) = ([0.3, -0.2], [0.5, 0.1]);
+        // Into a preallocated workspace, as the plants and the law call it.
+        let mut data = DynamicsData::<f64>::new(model.dof());
         res.report(
             RNEA,
             time_per_call(|| {
-                black_box(model.inverse_dynamics::<f64>(black_box(&q), &qd, &qdd));
+                model.rnea_into(&mut data, black_box(&q), &qd, &qdd);
+                black_box(&data.tau);
             }),
         );
     }
