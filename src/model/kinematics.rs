@@ -138,7 +138,8 @@ fn point_jacobian_column<T: Real>(
 }
 
 /// Linear-velocity Jacobian (3 × n, world frame) of a point fixed to body `b`
-/// at world position `point` (columns: [`point_jacobian_column`]).
+/// at world position `point`: column k is z_k × (point − o_k) for a revolute
+/// joint, z_k for a prismatic one, and zero for joints downstream of `b`.
 pub fn point_jacobian<T: Real>(
     chain: &Chain,
     poses: &BodyPoses<T>,
