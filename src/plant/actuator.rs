@@ -131,25 +131,35 @@ impl Actuators {
 
     /// The torque the joints receive over the next period for command `cmd`.
     pub fn apply(&mut self, cmd: &DVector<f64>) -> DVector<f64> {
+        let mut out = DVector::zeros(cmd.len());
+        self.apply_into(cmd, &mut out);
+        out
+    }
+
+    /// [`Actuators::apply`] into `out` (n), allocation-free: the drives' state
+    /// is updated in place and the applied torque copied out.
+    pub fn apply_into(&mut self, cmd: &DVector<f64>, out: &mut DVector<f64>) {
         if !self.started {
-            self.lagged = cmd.clone();
-            self.applied = self.saturate(cmd.clone());
+            self.lagged.copy_from(cmd);
+            self.applied.copy_from(cmd);
             self.started = true;
-            return self.applied.clone();
-        }
-        let mut out = cmd.clone();
-        for k in 0..out.len() {
-            if let Some(g) = self.lag_gain[k] {
-                self.lagged[k] += g * (cmd[k] - self.lagged[k]);
-                out[k] = self.lagged[k];
+        } else {
+            for k in 0..cmd.len() {
+                let mut tau = cmd[k];
+                if let Some(g) = self.lag_gain[k] {
+                    self.lagged[k] += g * (cmd[k] - self.lagged[k]);
+                    tau = self.lagged[k];
+                }
+                if let Some(d) = self.max_step[k] {
+                    // The previous period's torque: entry k is not yet overwritten.
+                    let prev = self.applied[k];
+                    tau = tau.clamp(prev - d, prev + d);
+                }
+                self.applied[k] = tau;
             }
-            if let Some(d) = self.max_step[k] {
-                let prev = self.applied[k];
-                out[k] = out[k].clamp(prev - d, prev + d);
-            }
         }
-        self.applied = self.saturate(out);
-        self.applied.clone()
+        self.saturate_applied();
+        out.copy_from(&self.applied);
     }
 
     /// Whether joint k's torque is being clipped at its effort limit.
@@ -157,14 +167,14 @@ impl Actuators {
         self.effort[k].is_some_and(|e| self.applied[k].abs() >= e)
     }
 
-    fn saturate(&self, mut tau: DVector<f64>) -> DVector<f64> {
-        for (t, e) in tau.iter_mut().zip(&self.effort) {
+    /// Clip the applied torque at the joints' effort limits, in place.
+    fn saturate_applied(&mut self) {
+        for (t, e) in self.applied.iter_mut().zip(&self.effort) {
             if let Some(e) = e {
                 // NaN stays NaN: the loop reports a non-finite torque itself.
                 *t = t.clamp(-e, *e);
             }
         }
-        tau
     }
 }
 

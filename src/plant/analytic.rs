@@ -196,6 +196,11 @@ impl Plant for AnalyticPlant {
         }
     }
 
+    fn state_into(&self, out: &mut JointState) {
+        out.q.copy_from(&self.q);
+        out.qd.copy_from(&self.qd);
+    }
+
     fn step(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
         let h = self.dt / self.substeps as f64;
         let n = self.model.dof();
@@ -240,6 +245,10 @@ impl Plant for AnalyticPlant {
 
     fn measured_qdd(&self) -> DVector<f64> {
         self.qdd_measured.clone()
+    }
+
+    fn measured_qdd_into(&self, out: &mut DVector<f64>) {
+        out.copy_from(&self.qdd_measured);
     }
 
     /// The model's link inertia is replaced: M, H and G follow at once.
