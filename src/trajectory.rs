@@ -168,23 +168,31 @@ pub fn septic(tau: f64) -> [f64; 4] {
 }
 
 /// A septic rest-to-rest leg from `a` to `b` lasting `d` seconds, at time
-/// `t` since the leg's start: p = a + (b − a) s(t/d), and the chain rule
-/// gives the k-th time derivative (b − a) s⁽ᵏ⁾(t/d) / dᵏ.
-fn septic_leg(a: &[f64], b: &[f64], d: f64, t: f64) -> TaskReference {
+/// `t` since the leg's start, into `r`: p = a + (b − a) s(t/d), and the chain
+/// rule gives the k-th time derivative (b − a) s⁽ᵏ⁾(t/d) / dᵏ.
+fn septic_leg_into(a: &[f64], b: &[f64], d: f64, t: f64, r: &mut TaskReference) {
     assert_eq!(
         a.len(),
         b.len(),
         "trajectory end points differ in length (Trajectory::validate reports this)"
     );
     let [s, s1, s2, s3] = septic(t / d);
-    let a = DVector::from_column_slice(a);
-    let delta = DVector::from_column_slice(b) - &a;
-    TaskReference {
-        p: a + &delta * s,
-        v: &delta * (s1 / d),
-        a: &delta * (s2 / (d * d)),
-        j: delta * (s3 / (d * d * d)),
+    let (cv, ca, cj) = (s1 / d, s2 / (d * d), s3 / (d * d * d));
+    for (i, (&a, &b)) in a.iter().zip(b).enumerate() {
+        let delta = b - a;
+        r.p[i] = a + delta * s;
+        r.v[i] = delta * cv;
+        r.a[i] = delta * ca;
+        r.j[i] = delta * cj;
     }
+}
+
+/// `r` at rest at `p`: zero velocity, acceleration and jerk.
+fn at_rest_into(p: &[f64], r: &mut TaskReference) {
+    r.p.copy_from_slice(p);
+    r.v.fill(0.0);
+    r.a.fill(0.0);
+    r.j.fill(0.0);
 }
 
 impl Trajectory {
@@ -195,6 +203,16 @@ impl Trajectory {
     /// If `p0` and `p1` differ in length, which [`Trajectory::validate`]
     /// reports as an error; validate first.
     pub fn at(&self, t: f64) -> TaskReference {
+        let mut r = TaskReference::at_rest(DVector::zeros(self.dim()));
+        self.at_into(t, &mut r);
+        r
+    }
+
+    /// [`Trajectory::at`] into `r` (its vectors sized m), allocation-free.
+    ///
+    /// # Panics
+    /// As [`Trajectory::at`], and if `r` is not of the task dimension.
+    pub fn at_into(&self, t: f64, r: &mut TaskReference) {
         match self {
             Trajectory::Circle {
                 center,
@@ -206,7 +224,7 @@ impl Trajectory {
                 // multiplies by ω and advances the phase by π/2.
                 let w = TAU / period;
                 let (sn, cs) = (phase + w * t).sin_cos();
-                let mut r = TaskReference::at_rest(DVector::from_column_slice(center));
+                at_rest_into(center, r);
                 let (rw, rw2, rw3) = (radius * w, radius * w * w, radius * w * w * w);
                 r.p[0] += radius * cs;
                 r.p[1] += radius * sn;
@@ -216,7 +234,6 @@ impl Trajectory {
                 r.a[1] = -rw2 * sn;
                 r.j[0] = rw3 * sn;
                 r.j[1] = -rw3 * cs;
-                r
             }
             Trajectory::Lemniscate {
                 center,
@@ -230,7 +247,7 @@ impl Trajectory {
                 let (s1, c1) = phi.sin_cos();
                 let (s2, c2) = (2.0 * phi).sin_cos();
                 let (aw, aw2, aw3) = (a * w, a * w * w, a * w * w * w);
-                let mut r = TaskReference::at_rest(DVector::from_column_slice(center));
+                at_rest_into(center, r);
                 r.p[0] += a * s1;
                 r.p[1] += 0.5 * a * s2;
                 r.v[0] = aw * c1;
@@ -239,9 +256,8 @@ impl Trajectory {
                 r.a[1] = -2.0 * aw2 * s2;
                 r.j[0] = -aw3 * c1;
                 r.j[1] = -4.0 * aw3 * c2;
-                r
             }
-            Trajectory::PointToPoint { p0, p1, duration } => septic_leg(p0, p1, *duration, t),
+            Trajectory::PointToPoint { p0, p1, duration } => septic_leg_into(p0, p1, *duration, t, r),
             Trajectory::StretchLine {
                 p0,
                 p1,
@@ -250,19 +266,19 @@ impl Trajectory {
             } => {
                 let d = *duration;
                 if t <= 0.0 || t >= d * f64::from(*repeat) {
-                    return TaskReference::at_rest(DVector::from_column_slice(p0));
+                    return at_rest_into(p0, r);
                 }
                 // Time into the current cycle; out for the first half, back
                 // for the second.
                 let local = t - (t / d).floor() * d;
                 let half = 0.5 * d;
                 if local < half {
-                    septic_leg(p0, p1, half, local)
+                    septic_leg_into(p0, p1, half, local, r)
                 } else {
-                    septic_leg(p1, p0, half, local - half)
+                    septic_leg_into(p1, p0, half, local - half, r)
                 }
             }
-            Trajectory::Hold { point } => TaskReference::at_rest(DVector::from_column_slice(point)),
+            Trajectory::Hold { point } => at_rest_into(point, r),
         }
     }
 

@@ -86,9 +86,24 @@ impl Sensor {
     /// The measurement at the plant's current state (call once per control
     /// instant, in order: the differentiators keep history).
     pub fn measure(&mut self, plant: &dyn Plant, state: &JointState) -> Measurement {
+        let n = state.q.len();
+        let mut out = Measurement {
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+        };
+        self.measure_into(plant, state, &mut out);
+        out
+    }
+
+    /// [`Sensor::measure`] into `out` (its vectors sized n). In steady state
+    /// it allocates nothing: the filter's history is kept in place (the
+    /// first sample sizes it, the regression window reuses its oldest vector).
+    pub fn measure_into(&mut self, plant: &dyn Plant, state: &JointState, out: &mut Measurement) {
         let h = plant.dt();
         let sp = &self.spec;
-        let mut q = state.q.clone();
+        let Measurement { q, qd, qdd } = out;
+        q.copy_from(&state.q);
         if sp.q_noise > 0.0 {
             for v in q.iter_mut() {
                 *v += sp.q_noise * self.rng.normal();
@@ -99,59 +114,84 @@ impl Sensor {
                 *v = d * (*v / d).round();
             }
         }
-        let mut qd = state.qd.clone();
+        qd.copy_from(&state.qd);
         if sp.qd_noise > 0.0 {
             for v in qd.iter_mut() {
                 *v += sp.qd_noise * self.rng.normal();
             }
         }
-        let raw = if sp.qd_noise > 0.0 {
+        // The raw q̈ a_k (module docs), into `qdd`.
+        if sp.qd_noise > 0.0 {
             match &self.last_qd {
-                Some(prev) => (&qd - prev) / h,
-                None => DVector::zeros(qd.len()),
+                Some(prev) => {
+                    for ((a, v), p) in qdd.iter_mut().zip(qd.iter()).zip(prev.iter()) {
+                        *a = (v - p) / h;
+                    }
+                }
+                None => qdd.fill(0.0),
             }
         } else {
-            plant.measured_qdd()
-        };
-        self.last_qd = Some(qd.clone());
-        let qdd = match sp.qdd_filter {
-            QddFilter::None => raw,
+            plant.measured_qdd_into(qdd);
+        }
+        match &mut self.last_qd {
+            Some(prev) => prev.copy_from(qd),
+            None => self.last_qd = Some(qd.clone()),
+        }
+        match sp.qdd_filter {
+            QddFilter::None => {}
             QddFilter::LowPass => {
                 let beta = low_pass_beta(h, sp.qdd_cutoff.expect("validated"));
-                let y = match self.filtered.take() {
-                    Some(y) => &y + (raw - &y) * beta,
-                    None => raw * beta,
-                };
-                self.filtered = Some(y.clone());
-                y
+                match &mut self.filtered {
+                    Some(y) => {
+                        for (y, a) in y.iter_mut().zip(qdd.iter()) {
+                            *y += (a - *y) * beta;
+                        }
+                    }
+                    None => self.filtered = Some(&*qdd * beta),
+                }
+                qdd.copy_from(self.filtered.as_ref().expect("just set"));
             }
             QddFilter::Regression => {
                 let nw = sp.qdd_window.expect("validated");
-                self.window.push_back(qd.clone());
-                if self.window.len() > nw {
-                    self.window.pop_front();
+                // A ring of nw vectors: once full, the oldest is overwritten.
+                if self.window.len() >= nw {
+                    let mut oldest = self.window.pop_front().expect("nw ≥ 2 samples");
+                    oldest.copy_from(qd);
+                    self.window.push_back(oldest);
+                } else {
+                    self.window.push_back(qd.clone());
                 }
-                regression_slope(&self.window, h)
+                regression_slope_into(&self.window, h, qdd);
             }
-        };
-        Measurement { q, qd, qdd }
+        }
     }
 }
 
 /// Least-squares slope of samples v_j taken h apart:
 /// Σ (t_j − t̄)(v_j − v̄) / Σ (t_j − t̄)²; zeros for fewer than two samples.
 pub fn regression_slope(samples: &VecDeque<DVector<f64>>, h: f64) -> DVector<f64> {
+    let mut slope = DVector::zeros(samples.front().map_or(0, |v| v.len()));
+    regression_slope_into(samples, h, &mut slope);
+    slope
+}
+
+/// [`regression_slope`] into `slope` (sized as the samples), allocation-free.
+pub fn regression_slope_into(samples: &VecDeque<DVector<f64>>, h: f64, slope: &mut DVector<f64>) {
     let k = samples.len();
-    let n = samples.front().map_or(0, |v| v.len());
+    slope.fill(0.0);
     if k < 2 {
-        return DVector::zeros(n);
+        return;
     }
     let mean_t = 0.5 * (k - 1) as f64;
     let denom: f64 = (0..k).map(|j| (j as f64 - mean_t).powi(2)).sum::<f64>() * h;
-    let mut num = DVector::zeros(n);
     for (j, v) in samples.iter().enumerate() {
-        num += v * (j as f64 - mean_t);
+        let w = j as f64 - mean_t;
+        for (s, x) in slope.iter_mut().zip(v.iter()) {
+            *s += x * w;
+        }
     }
     // Σ (t_j − t̄) v̄ = 0, so the mean need not be subtracted from v.
-    num / denom
+    for s in slope.iter_mut() {
+        *s /= denom;
+    }
 }
