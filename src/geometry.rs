@@ -18,7 +18,7 @@
 //! distance is 0 (touching or overlapping).
 
 use crate::error::{Error, Result};
-use crate::model::kinematics::body_poses;
+use crate::model::kinematics::{BodyPoses, body_poses, body_poses_into};
 use crate::model::{BodyId, Model};
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
@@ -298,38 +298,46 @@ impl Scene {
 
     /// The distance of every watched pair at joint values `q` (m), in pair order.
     pub fn distances(&self, model: &Model, q: &[f64]) -> Vec<f64> {
-        let poses = body_poses::<f64>(&model.chain, q);
-        let world: Vec<Pose> = self
-            .shapes
-            .iter()
-            .map(|s| {
-                let x = match s.owner {
-                    Owner::Link { body, .. } => {
-                        // body_poses' rotations are orthonormal to round-off: the
-                        // direct conversion, not the iterative re-orthonormalising
-                        // `from_matrix` (9 % of a closed-loop step when it was used).
-                        let rot = Rotation3::from_matrix_unchecked(poses.rot[body]);
-                        let r = UnitQuaternion::from_rotation_matrix(&rot);
-                        Isometry3::from_parts(Translation3::from(poses.pos[body]), r) * s.pose
-                    }
-                    Owner::Obstacle { .. } => s.pose,
-                };
-                to_pose(&x)
-            })
-            .collect();
-        self.pairs
-            .iter()
-            .map(|(a, b, _)| {
-                query::distance(
-                    &world[*a],
-                    &*self.shapes[*a].shape,
-                    &world[*b],
-                    &*self.shapes[*b].shape,
-                )
-                .map(|d| d.distance)
-                .unwrap_or(f64::NAN)
-            })
-            .collect()
+        let mut scratch = DistanceScratch::new(model);
+        self.distances_into(model, q, &mut scratch);
+        scratch.distances
+    }
+
+    /// [`Scene::distances`] into `scratch.distances`, reusing its buffers: no
+    /// allocation once they are sized (from the second call on).
+    fn distances_into(&self, model: &Model, q: &[f64], scratch: &mut DistanceScratch) {
+        let DistanceScratch {
+            poses,
+            world,
+            distances,
+        } = scratch;
+        body_poses_into(&model.chain, q, poses);
+        world.clear();
+        world.extend(self.shapes.iter().map(|s| {
+            let x = match s.owner {
+                Owner::Link { body, .. } => {
+                    // body_poses' rotations are orthonormal to round-off: the
+                    // direct conversion, not the iterative re-orthonormalising
+                    // `from_matrix` (9 % of a closed-loop step when it was used).
+                    let rot = Rotation3::from_matrix_unchecked(poses.rot[body]);
+                    let r = UnitQuaternion::from_rotation_matrix(&rot);
+                    Isometry3::from_parts(Translation3::from(poses.pos[body]), r) * s.pose
+                }
+                Owner::Obstacle { .. } => s.pose,
+            };
+            to_pose(&x)
+        }));
+        distances.clear();
+        distances.extend(self.pairs.iter().map(|(a, b, _)| {
+            query::distance(
+                &world[*a],
+                &*self.shapes[*a].shape,
+                &world[*b],
+                &*self.shapes[*b].shape,
+            )
+            .map(|d| d.distance)
+            .unwrap_or(f64::NAN)
+        }));
     }
 
     /// The closest pair at `q`, if any pair is watched.
@@ -364,6 +372,24 @@ impl Scene {
 
     fn pair_name(&self, k: usize) -> &str {
         &self.pairs[k].2
+    }
+}
+
+/// The buffers of [`Scene::distances_into`]: the bodies' poses, the shapes'
+/// world poses and the pair distances.
+struct DistanceScratch {
+    poses: BodyPoses<f64>,
+    world: Vec<Pose>,
+    distances: Vec<f64>,
+}
+
+impl DistanceScratch {
+    fn new(model: &Model) -> DistanceScratch {
+        DistanceScratch {
+            poses: body_poses(&model.chain, &vec![0.0; model.dof()]),
+            world: Vec::new(),
+            distances: Vec::new(),
+        }
     }
 }
 
@@ -408,6 +434,8 @@ pub struct ClearanceMonitor {
     /// Per pair: the contact in progress.
     open: Vec<Option<Contact>>,
     done: Vec<Contact>,
+    /// The buffers of each observation (built at the first).
+    scratch: Option<DistanceScratch>,
 }
 
 impl ClearanceMonitor {
@@ -420,6 +448,7 @@ impl ClearanceMonitor {
             min: vec![(f64::INFINITY, 0.0); n],
             open: vec![None; n],
             done: Vec::new(),
+            scratch: None,
         }
     }
 
@@ -429,7 +458,9 @@ impl ClearanceMonitor {
         if self.scene.pair_count() == 0 {
             return f64::INFINITY;
         }
-        let d = self.scene.distances(model, q);
+        let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
+        self.scene.distances_into(model, q, scratch);
+        let d = &scratch.distances;
         for (k, &dk) in d.iter().enumerate() {
             if dk < self.min[k].0 {
                 self.min[k] = (dk, t);
