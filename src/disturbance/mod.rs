@@ -371,10 +371,29 @@ impl Disturbances {
     pub fn at(&self, t: f64, state: &JointState) -> (DVector<f64>, Vec<LinkForce>) {
         let mut tau = DVector::zeros(self.model.dof());
         let mut forces = Vec::new();
+        self.at_into(t, state, &mut tau, &mut forces);
+        (tau, forces)
+    }
+
+    /// [`Disturbances::at`] into `tau` (n) and `forces` (cleared first). With
+    /// `forces` reused from step to step it allocates nothing for friction
+    /// and the force profiles; a drag term still builds its point Jacobian
+    /// ([`Site::jacobians`]).
+    pub fn at_into(&self, t: f64, state: &JointState, tau: &mut DVector<f64>, forces: &mut Vec<LinkForce>) {
+        tau.fill(0.0);
+        forces.clear();
         for (term, _) in &self.terms {
             match term {
-                Term::Viscous { b } => tau -= &state.qd * *b,
-                Term::Coulomb { fc, vs } => tau -= state.qd.map(|v| fc * (v / vs).tanh()),
+                Term::Viscous { b } => {
+                    for (x, v) in tau.iter_mut().zip(state.qd.iter()) {
+                        *x -= v * *b;
+                    }
+                }
+                Term::Coulomb { fc, vs } => {
+                    for (x, v) in tau.iter_mut().zip(state.qd.iter()) {
+                        *x -= fc * (v / vs).tanh();
+                    }
+                }
                 Term::Force { site, profile } => forces.push(LinkForce {
                     body: site.body,
                     point: site.point,
@@ -393,7 +412,6 @@ impl Disturbances {
                 Term::Payload { .. } => {}
             }
         }
-        (tau, forces)
     }
 
     /// The joint-space generalized force of the disturbance forces and
@@ -461,7 +479,15 @@ impl Disturbances {
     /// The inertia of every body that carries a payload, at t: its own
     /// inertia (the plant URDF's) with each payload's point mass merged in.
     pub fn payload_inertias(&self, t: f64) -> Vec<(BodyId, Inertia)> {
-        let mut out: Vec<(BodyId, Inertia)> = Vec::new();
+        let mut out = Vec::new();
+        self.payload_inertias_into(t, &mut out);
+        out
+    }
+
+    /// [`Disturbances::payload_inertias`] into `out` (cleared first): no
+    /// allocation once `out` has held every payload body.
+    pub fn payload_inertias_into(&self, t: f64, out: &mut Vec<(BodyId, Inertia)>) {
+        out.clear();
         for (term, _) in &self.terms {
             if let Term::Payload {
                 site,
@@ -483,13 +509,15 @@ impl Disturbances {
                 }
             }
         }
-        out
     }
 
-    /// Set the plant's payload inertias for the step that starts at t.
-    pub fn apply_payloads(&self, t: f64, plant: &mut dyn Plant) {
-        for (body, inertia) in self.payload_inertias(t) {
-            plant.set_body_inertia(body, &inertia);
+    /// Set the plant's payload inertias for the step that starts at t;
+    /// `scratch` holds them between steps (nothing to do, and no allocation,
+    /// without payloads).
+    pub fn apply_payloads(&self, t: f64, plant: &mut dyn Plant, scratch: &mut Vec<(BodyId, Inertia)>) {
+        self.payload_inertias_into(t, scratch);
+        for (body, inertia) in scratch.iter() {
+            plant.set_body_inertia(*body, inertia);
         }
     }
 }

@@ -14,15 +14,16 @@ use super::sensor::Sensor;
 use super::status::{Divergence, Failure, Monitor, RunStatus};
 use super::stops::{StopContact, StopMonitor};
 use crate::control::bounds::{self, BoundEstimate, JointRegion, MHat};
-use crate::control::{BaselineController, ControlOutput, Controller, FiniteTimeController};
+use crate::control::{BaselineController, ControlOutput, Controller, FiniteTimeController, Measurement};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
 use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
+use crate::model::kinematics::body_poses;
 use crate::model::{Model, ik};
 use crate::plant::actuator::Actuators;
-use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
+use crate::plant::{AnalyticPlant, EnginePlant, JointState, LinkForce, Plant};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
-use crate::trajectory::Trajectory;
+use crate::trajectory::{TaskReference, Trajectory};
 use nalgebra::DVector;
 
 /// Everything a run needs, built and checked from a scenario.
@@ -751,10 +752,49 @@ pub fn run(
         h,
     );
     let report_every = (steps / 100).max(1);
+    // Every per-step quantity lives in a buffer made here and overwritten in
+    // place each step: the loop without logging allocates nothing per step
+    // in steady state (`tests/allocations.rs`; issue 9).
+    let model = &setup.plant_model;
+    let (n, m) = (model.dof(), model.task_dim());
     let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
+    let mut state = setup.initial.clone();
+    let mut meas = Measurement {
+        q: DVector::zeros(n),
+        qd: DVector::zeros(n),
+        qdd: DVector::zeros(n),
+    };
+    let mut reference = TaskReference::at_rest(DVector::zeros(m));
+    let mut tau_applied = DVector::zeros(n);
+    let mut tau_d = DVector::zeros(n);
+    let mut forces: Vec<LinkForce> = Vec::new();
+    let mut d_total = DVector::zeros(n);
+    let mut tau_plant = DVector::zeros(n);
+    let mut payloads = Vec::new();
+    let mut poses = body_poses(&model.chain, state.q.as_slice());
+    let mut row = LogRow {
+        t: 0.0,
+        q: DVector::zeros(n),
+        qd: DVector::zeros(n),
+        qdd: DVector::zeros(n),
+        q_meas: DVector::zeros(n),
+        qd_meas: DVector::zeros(n),
+        qdd_meas: DVector::zeros(n),
+        alpha0: 0.0,
+        alpha1: 0.0,
+        d_norm: 0.0,
+        p: DVector::zeros(m),
+        pd: DVector::zeros(m),
+        e: DVector::zeros(m),
+        s: out.s.clone(),
+        tau: DVector::zeros(n),
+        tau_cmd: out.tau.clone(),
+        gamma: 0.0,
+        clearance: f64::INFINITY,
+    };
     for k in 0..=steps {
         let t = k as f64 * h;
-        let state = plant.state();
+        plant.state_into(&mut state);
         if !state.q.iter().chain(state.qd.iter()).all(|v| v.is_finite()) {
             stop = Some(Failure::Diverged {
                 t,
@@ -762,22 +802,29 @@ pub fn run(
             });
             break;
         }
-        let meas = sensor.measure(plant, &state);
-        let reference = sc.trajectory.at(t);
+        sensor.measure_into(plant, &state, &mut meas);
+        sc.trajectory.at_into(t, &mut reference);
         controller.update_into(t, &meas, &reference, &mut out);
-        let tau_applied = drives.apply(&out.tau);
+        drives.apply_into(&out.tau, &mut tau_applied);
         controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and
         // state (the controller's `out.e` is its view through the sensor and its model).
-        let p_true = setup.plant_model.task_position(state.q.as_slice());
-        let e_true = &p_true - &reference.p;
-        let e_norm = e_true.norm();
+        model.task_position_into(&mut poses, state.q.as_slice(), &mut row.p);
+        for ((e, p), pd) in row.e.iter_mut().zip(row.p.iter()).zip(reference.p.iter()) {
+            *e = p - pd;
+        }
+        let e_norm = row.e.norm();
         let (alpha0, alpha1) = dist.bounds(t, &meas);
-        let (tau_d, forces) = dist.at(t, &state);
-        let d_norm = (&tau_d + setup.plant_model.generalized_force(state.q.as_slice(), &forces)).norm();
+        dist.at_into(t, &state, &mut tau_d, &mut forces);
+        // ‖D‖ = ‖τ_d + Σ Jₚᵀ F‖ at the true state.
+        model.generalized_force_into(&mut poses, state.q.as_slice(), &forces, &mut d_total);
+        for (d, td) in d_total.iter_mut().zip(tau_d.iter()) {
+            *d += td;
+        }
+        let d_norm = d_total.norm();
         // ── The plant's physical limits, checked on the true state ──
         // Collision geometry: clearance and contacts, detection only (`geometry`).
-        let min_clearance = clearance.observe(&setup.plant_model, t, state.q.as_slice());
+        let min_clearance = clearance.observe(model, t, state.q.as_slice());
         // Joint stops: every contact is recorded; a plant without stops
         // (analytic) ends the run at the first crossing, once this instant
         // is logged (`sim::stops`).
@@ -785,26 +832,22 @@ pub fn run(
             .observe(t, state.q.as_slice())
             .filter(|_| !plant.has_joint_stops());
         // ── end of the physical-limit checks ──
-        let row = LogRow {
-            t,
-            q: state.q.clone(),
-            qd: state.qd.clone(),
-            qdd: plant.measured_qdd(),
-            q_meas: meas.q.clone(),
-            qd_meas: meas.qd.clone(),
-            qdd_meas: meas.qdd.clone(),
-            alpha0,
-            alpha1,
-            d_norm,
-            p: p_true,
-            pd: reference.p.clone(),
-            e: e_true,
-            s: out.s.clone(),
-            tau: tau_applied.clone(),
-            tau_cmd: out.tau.clone(),
-            gamma: out.gamma,
-            clearance: min_clearance,
-        };
+        row.t = t;
+        row.q.copy_from(&state.q);
+        row.qd.copy_from(&state.qd);
+        plant.measured_qdd_into(&mut row.qdd);
+        row.q_meas.copy_from(&meas.q);
+        row.qd_meas.copy_from(&meas.qd);
+        row.qdd_meas.copy_from(&meas.qdd);
+        row.alpha0 = alpha0;
+        row.alpha1 = alpha1;
+        row.d_norm = d_norm;
+        row.pd.copy_from(&reference.p);
+        copy_into(&mut row.s, &out.s);
+        row.tau.copy_from(&tau_applied);
+        copy_into(&mut row.tau_cmd, &out.tau);
+        row.gamma = out.gamma;
+        row.clearance = min_clearance;
         monitor.push(&row);
         sink.row(&row)?;
         rows += 1;
@@ -831,8 +874,11 @@ pub fn run(
         if k == steps {
             break;
         }
-        dist.apply_payloads(t, plant);
-        plant.step(&(&tau_applied + tau_d), &forces);
+        dist.apply_payloads(t, plant, &mut payloads);
+        for ((x, a), d) in tau_plant.iter_mut().zip(tau_applied.iter()).zip(tau_d.iter()) {
+            *x = a + d;
+        }
+        plant.step(&tau_plant, &forces);
         if k % report_every == 0 {
             progress(k as f64 / steps as f64);
         }
@@ -853,6 +899,16 @@ pub fn run(
         disturbance_bounds: monitor.disturbance_bounds(),
         rows,
     })
+}
+
+/// `dst` ← `src`, in place when their lengths agree (every step after the
+/// first: the controller keeps its output's sizes).
+fn copy_into(dst: &mut DVector<f64>, src: &DVector<f64>) {
+    if dst.len() == src.len() {
+        dst.copy_from(src);
+    } else {
+        *dst = src.clone();
+    }
 }
 
 /// Set up and run a scenario on its own plant kind, silently, keeping no
