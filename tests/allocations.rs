@@ -5,21 +5,26 @@
 //! [`DynamicsData`] (Pinocchio's Model/Data split), the generalized force of
 //! link forces into a preallocated vector, and the analytic plant's step (RK4
 //! of eq. 1, with and without link forces), each also equal bit for bit to
-//! the allocating form. Printed, not asserted (they still allocate): the
-//! controller's update, the engine plant's step and one closed-loop step
-//! without logging. Counts, not times: no timing here.
+//! the allocating form; and the closed loop itself without logging (sensor,
+//! reference, drives, friction, monitors, the row) on the analytic plant,
+//! with a fixed-gain controller that allocates nothing so that only the loop
+//! is measured. Printed, not asserted (they still allocate): the
+//! finite-time controller's update, the engine plant's step, the loop with
+//! force disturbances (their point Jacobians) and the loops around those.
+//! Counts, not times: no timing here.
 
 use nalgebra::{DVector, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::Path;
-use tsm_testbed::control::Measurement;
+use tsm_testbed::control::{ControlOutput, Controller, Measurement};
 use tsm_testbed::model::LinkForce;
 use tsm_testbed::model::dynamics::DynamicsData;
 use tsm_testbed::model::kinematics::BodyPoses;
 use tsm_testbed::plant::{AnalyticPlant, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, Setup};
+use tsm_testbed::trajectory::TaskReference;
 
 struct Counting;
 
@@ -121,7 +126,8 @@ fn dynamics_and_the_analytic_plant_step_allocate_nothing() {
 /// What still allocates, printed for the report (`cargo test --test
 /// allocations -- --nocapture`), not asserted: the controller's update
 /// (nested duals over `DVector`, owned outputs), the engine plant's step
-/// (inside Rapier's pipeline) and the loop around them.
+/// (inside Rapier's pipeline), the loops around them, and the loop alone
+/// with a force disturbance (its point Jacobians).
 fn print_what_still_allocates(s: &Setup) {
     let n = s.plant_model.dof();
     let mut ctrl = s.controller().expect("controller");
@@ -136,30 +142,151 @@ fn print_what_still_allocates(s: &Setup) {
         t += 1e-3;
         std::hint::black_box(ctrl.update(t, &m, &r));
     });
+    let mut out = ControlOutput::zeros(n, r.dim());
+    let controller_into = per_call(50, || {
+        t += 1e-3;
+        ctrl.update_into(t, &m, &r, &mut out);
+    });
     let mut engine = s.plant(PlantKind::Engine).expect("engine plant");
     let tau = DVector::from_element(n, 0.05);
     let engine_step = per_call(50, || engine.step(&tau, &[]));
-    // One closed-loop step without logging: a short run's allocations over
-    // its steps (the plant and controller built before counting).
-    let mut sc = s.scenario.clone();
-    sc.duration = 0.5;
-    let short = Setup::new(&sc).expect("sets up");
-    let steps = (sc.duration / sc.plant.dt).round();
-    let mut plant = short.plant(PlantKind::Engine).expect("plant");
-    let mut law = short.controller().expect("controller");
-    let before = ALLOCATIONS.with(Cell::get);
-    closed_loop::run(
-        &short,
-        plant.as_mut(),
-        law.as_mut(),
-        PlantKind::Engine,
-        &mut closed_loop::Discard,
-        &mut |_| {},
-    )
-    .expect("runs");
-    let closed = (ALLOCATIONS.with(Cell::get) - before) as f64 / steps;
+    let finite_time = |kind| {
+        loop_allocations_per_step(&s.scenario, kind, &|setup: &Setup| {
+            setup.controller().expect("controller")
+        })
+    };
+    let (closed_engine, closed_analytic) = (finite_time(PlantKind::Engine), finite_time(PlantKind::Analytic));
+    // Force disturbances: their stated bounds and the drag's velocity need
+    // the point Jacobians (`Site::jacobians`, nested duals over Vec).
+    let forces = Scenario::load(Path::new("scenarios/robustness/tool_sinusoid.toml")).expect("scenario");
+    let mut with_forces = s.scenario.clone();
+    with_forces.disturbances = forces.disturbances;
+    let closed_forces = loop_allocations_per_step(&with_forces, PlantKind::Analytic, &JointPathPd::of);
     println!("allocations per call, still allocating (steady state, not asserted):");
     println!("  controller update (finite-time law)          {controller}");
+    println!("  controller update_into (finite-time law)     {controller_into}");
     println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
-    println!("  closed-loop step, Engine, no logging         {closed:.1}");
+    println!("  closed-loop step, Engine, finite-time law    {closed_engine}");
+    println!("  closed-loop step, Analytic, finite-time law  {closed_analytic}");
+    println!("  loop only, Analytic, with a sinusoid force   {closed_forces}");
+}
+
+/// A controller that allocates nothing, so that a loop test measures the
+/// loop alone: joint-space PD towards the set-up's IK samples of the path,
+/// τ = K_p (q_path(t) − q) − K_d q̇, with fixed gains. Not a law under test.
+struct JointPathPd {
+    /// The path in joint space, sampled evenly over [0, duration].
+    path: Vec<DVector<f64>>,
+    duration: f64,
+}
+
+impl JointPathPd {
+    /// Fixed gains (N·m/rad, N·m·s/rad); [`loop_allocations_per_step`]
+    /// checks that each run reaches its end (no divergence, no stop crossed).
+    const KP: f64 = 400.0;
+    const KD: f64 = 40.0;
+
+    fn of(setup: &Setup) -> Box<dyn Controller> {
+        Box::new(JointPathPd {
+            path: setup.path_joints.clone(),
+            duration: setup.scenario.duration,
+        })
+    }
+}
+
+impl Controller for JointPathPd {
+    fn name(&self) -> String {
+        "joint-space PD on the IK path (allocation test)".into()
+    }
+
+    fn update_into(&mut self, t: f64, m: &Measurement, r: &TaskReference, out: &mut ControlOutput) {
+        let last = self.path.len() - 1;
+        let i = ((t / self.duration).clamp(0.0, 1.0) * last as f64).round() as usize;
+        let q_path = &self.path[i];
+        for k in 0..out.tau.len() {
+            out.tau[k] = Self::KP * (q_path[k] - m.q[k]) - Self::KD * m.qd[k];
+        }
+        out.s.fill(0.0);
+        out.gamma = 0.0;
+        out.p.copy_from(&r.p);
+        out.e.fill(0.0);
+    }
+
+    fn describe(&self) -> Vec<(String, String)> {
+        Vec::new()
+    }
+}
+
+/// Allocations per step of the closed loop of `sc` on `kind` with the
+/// controller `make` builds, in steady state: the allocations of a 2 s run
+/// minus those of a 1 s run, over the 1000 extra steps, so that the set-up
+/// inside `run` and any one-off growth cancel. Both runs must run to the end.
+fn loop_allocations_per_step(
+    sc: &Scenario,
+    kind: PlantKind,
+    make: &dyn Fn(&Setup) -> Box<dyn Controller>,
+) -> f64 {
+    let count = |duration: f64| {
+        let mut sc = sc.clone();
+        sc.duration = duration;
+        let setup = Setup::new(&sc).expect("sets up");
+        let mut plant = setup.plant(kind).expect("plant");
+        let mut controller = make(&setup);
+        let before = ALLOCATIONS.with(Cell::get);
+        let run = closed_loop::run(
+            &setup,
+            plant.as_mut(),
+            controller.as_mut(),
+            kind,
+            &mut closed_loop::Discard,
+            &mut |_| {},
+        )
+        .expect("runs");
+        let allocations = ALLOCATIONS.with(Cell::get) - before;
+        assert_eq!(
+            run.rows,
+            closed_loop::instants(&sc),
+            "the {duration} s run stopped early: {:?}",
+            run.status
+        );
+        (allocations, run.rows)
+    };
+    let (short, short_rows) = count(1.0);
+    let (long, long_rows) = count(2.0);
+    (long as f64 - short as f64) / (long_rows - short_rows) as f64
+}
+
+/// The loop without logging allocates nothing per step in steady state on
+/// the analytic plant: the default scenario (ideal sensor, no disturbances),
+/// and with a noisy, quantizing sensor (low-pass and regression q̈ filters)
+/// and viscous and Coulomb friction. The controller is [`JointPathPd`], so
+/// only the loop is measured.
+#[test]
+fn closed_loop_without_logging_allocates_nothing_per_step() {
+    let default = setup().scenario;
+    let load = |name: &str| {
+        Scenario::load(Path::new(&format!("scenarios/robustness/{name}.toml"))).expect("scenario")
+    };
+    let mut noisy = default.clone();
+    noisy.sensor = load("sensor_noise").sensor;
+    noisy.disturbances = load("viscous_friction").disturbances;
+    noisy.disturbances.extend(load("coulomb_friction").disturbances);
+    let mut regression = noisy.clone();
+    regression.sensor.qdd_filter = tsm_testbed::sim::sensor::QddFilter::Regression;
+    regression.sensor.qdd_cutoff = None;
+    regression.sensor.qdd_window = Some(7);
+    println!("allocations per closed-loop step (analytic plant, fixed-gain PD, no logging):");
+    for (name, sc) in [
+        ("default scenario", &default),
+        ("noisy sensor (low-pass q̈), friction", &noisy),
+        ("noisy sensor (regression q̈), friction", &regression),
+    ] {
+        assert!(sc.sensor.validate(sc.plant.dt).is_ok(), "{name}: sensor spec");
+        let per_step = loop_allocations_per_step(sc, PlantKind::Analytic, &JointPathPd::of);
+        println!("  {name:<44} {per_step}");
+        assert_eq!(
+            per_step, 0.0,
+            "{name}: the loop allocates {per_step} times per step"
+        );
+    }
 }
