@@ -170,16 +170,6 @@ impl Model {
         DVector::from_iterator(self.task_axes.len(), self.task_axes.iter().map(|&a| w[a]))
     }
 
-    /// [`Model::task_position`] into `p` (m), using `poses` (n + 1) as
-    /// scratch: no allocation.
-    pub fn task_position_into<T: Real>(&self, poses: &mut BodyPoses<T>, q: &[T], p: &mut DVector<T>) {
-        body_poses_into(&self.chain, q, poses);
-        let w = self.tool_world(poses);
-        for (r, &a) in self.task_axes.iter().enumerate() {
-            p[r] = w[a];
-        }
-    }
-
     /// Task Jacobian J = ∂f/∂q (m × n).
     pub fn task_jacobian<T: Real>(&self, q: &[T]) -> DMatrix<T> {
         let poses = body_poses(&self.chain, q);
