@@ -123,54 +123,6 @@ fn dynamics_and_the_analytic_plant_step_allocate_nothing() {
     print_what_still_allocates(&s);
 }
 
-/// What still allocates, printed for the report (`cargo test --test
-/// allocations -- --nocapture`), not asserted: the controller's update
-/// (nested duals over `DVector`, owned outputs), the engine plant's step
-/// (inside Rapier's pipeline), the loops around them, and the loop alone
-/// with a force disturbance (its point Jacobians).
-fn print_what_still_allocates(s: &Setup) {
-    let n = s.plant_model.dof();
-    let mut ctrl = s.controller().expect("controller");
-    let m = Measurement {
-        q: s.initial.q.clone(),
-        qd: DVector::from_element(n, 0.3),
-        qdd: DVector::from_element(n, 0.1),
-    };
-    let r = s.scenario.trajectory.at(0.0);
-    let mut t = 0.0;
-    let controller = per_call(50, || {
-        t += 1e-3;
-        std::hint::black_box(ctrl.update(t, &m, &r));
-    });
-    let mut out = ControlOutput::zeros(n, r.dim());
-    let controller_into = per_call(50, || {
-        t += 1e-3;
-        ctrl.update_into(t, &m, &r, &mut out);
-    });
-    let mut engine = s.plant(PlantKind::Engine).expect("engine plant");
-    let tau = DVector::from_element(n, 0.05);
-    let engine_step = per_call(50, || engine.step(&tau, &[]));
-    let finite_time = |kind| {
-        loop_allocations_per_step(&s.scenario, kind, &|setup: &Setup| {
-            setup.controller().expect("controller")
-        })
-    };
-    let (closed_engine, closed_analytic) = (finite_time(PlantKind::Engine), finite_time(PlantKind::Analytic));
-    // Force disturbances: their stated bounds and the drag's velocity need
-    // the point Jacobians (`Site::jacobians`, nested duals over Vec).
-    let forces = Scenario::load(Path::new("scenarios/robustness/tool_sinusoid.toml")).expect("scenario");
-    let mut with_forces = s.scenario.clone();
-    with_forces.disturbances = forces.disturbances;
-    let closed_forces = loop_allocations_per_step(&with_forces, PlantKind::Analytic, &JointPathPd::of);
-    println!("allocations per call, still allocating (steady state, not asserted):");
-    println!("  controller update (finite-time law)          {controller}");
-    println!("  controller update_into (finite-time law)     {controller_into}");
-    println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
-    println!("  closed-loop step, Engine, finite-time law    {closed_engine}");
-    println!("  closed-loop step, Analytic, finite-time law  {closed_analytic}");
-    println!("  loop only, Analytic, with a sinusoid force   {closed_forces}");
-}
-
 /// A controller that allocates nothing, so that a loop test measures the
 /// loop alone: joint-space PD towards the set-up's IK samples of the path,
 /// τ = K_p (q_path(t) − q) − K_d q̇, with fixed gains. Not a law under test.
@@ -289,4 +241,66 @@ fn closed_loop_without_logging_allocates_nothing_per_step() {
             "{name}: the loop allocates {per_step} times per step"
         );
     }
+    // Printed, not asserted: the loop with what still allocates in it.
+    let finite_time = |kind| {
+        loop_allocations_per_step(&default, kind, &|setup: &Setup| {
+            setup.controller().expect("controller")
+        })
+    };
+    let (engine, analytic) = (finite_time(PlantKind::Engine), finite_time(PlantKind::Analytic));
+    // A force's stated bounds need its point Jacobians (`Site::jacobians`,
+    // nested duals over Vec and a DMatrix), built afresh each step.
+    let mut with_force = default.clone();
+    with_force.disturbances = load("tool_sinusoid").disturbances;
+    let forced = loop_allocations_per_step(&with_force, PlantKind::Analytic, &JointPathPd::of);
+    println!("still allocating (steady state, per step, not asserted):");
+    println!("  {:<44} {engine}", "loop, Engine plant, finite-time law");
+    println!("  {:<44} {analytic}", "loop, Analytic plant, finite-time law");
+    println!("  {:<44} {forced}", "loop, Analytic plant, PD, a sinusoid force");
+}
+
+/// What still allocates, printed for the report (`cargo test --test
+/// allocations -- --nocapture`), not asserted: the controller's update
+/// (nested duals over `DVector`, owned outputs), the engine plant's step
+/// (inside Rapier's pipeline) and the loop around them.
+fn print_what_still_allocates(s: &Setup) {
+    let n = s.plant_model.dof();
+    let mut ctrl = s.controller().expect("controller");
+    let m = Measurement {
+        q: s.initial.q.clone(),
+        qd: DVector::from_element(n, 0.3),
+        qdd: DVector::from_element(n, 0.1),
+    };
+    let r = s.scenario.trajectory.at(0.0);
+    let mut t = 0.0;
+    let controller = per_call(50, || {
+        t += 1e-3;
+        std::hint::black_box(ctrl.update(t, &m, &r));
+    });
+    let mut engine = s.plant(PlantKind::Engine).expect("engine plant");
+    let tau = DVector::from_element(n, 0.05);
+    let engine_step = per_call(50, || engine.step(&tau, &[]));
+    // One closed-loop step without logging: a short run's allocations over
+    // its steps (the plant and controller built before counting).
+    let mut sc = s.scenario.clone();
+    sc.duration = 0.5;
+    let short = Setup::new(&sc).expect("sets up");
+    let steps = (sc.duration / sc.plant.dt).round();
+    let mut plant = short.plant(PlantKind::Engine).expect("plant");
+    let mut law = short.controller().expect("controller");
+    let before = ALLOCATIONS.with(Cell::get);
+    closed_loop::run(
+        &short,
+        plant.as_mut(),
+        law.as_mut(),
+        PlantKind::Engine,
+        &mut closed_loop::Discard,
+        &mut |_| {},
+    )
+    .expect("runs");
+    let closed = (ALLOCATIONS.with(Cell::get) - before) as f64 / steps;
+    println!("allocations per call, still allocating (steady state, not asserted):");
+    println!("  controller update (finite-time law)          {controller}");
+    println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
+    println!("  closed-loop step, Engine, no logging         {closed:.1}");
 }
