@@ -8,9 +8,10 @@
 //! the allocating form; and the closed loop itself without logging (sensor,
 //! reference, drives, friction, monitors, the row) on the analytic plant,
 //! with a fixed-gain controller that allocates nothing so that only the loop
-//! is measured. Printed, not asserted (they still allocate): the
-//! finite-time controller's update, the engine plant's step, the loop with
-//! force disturbances (their point Jacobians) and the loops around those.
+//! is measured, and with the finite-time law; the finite-time law's update
+//! under every option. Printed, not asserted (they still allocate): the
+//! engine plant's step (inside Rapier), the loop with force disturbances
+//! (their point Jacobians) and the engine loop around those.
 //! Counts, not times: no timing here.
 
 use nalgebra::{DVector, Vector3};
@@ -241,68 +242,44 @@ fn closed_loop_without_logging_allocates_nothing_per_step() {
             "{name}: the loop allocates {per_step} times per step"
         );
     }
-    // Printed, not asserted: the loop with what still allocates in it.
+    // The whole loop with the finite-time law (default options) on the
+    // analytic plant: nothing either.
     let finite_time = |kind| {
         loop_allocations_per_step(&default, kind, &|setup: &Setup| {
             setup.controller().expect("controller")
         })
     };
-    let (engine, analytic) = (finite_time(PlantKind::Engine), finite_time(PlantKind::Analytic));
+    let analytic = finite_time(PlantKind::Analytic);
+    println!("  {:<44} {analytic}", "default scenario, finite-time law");
+    assert_eq!(
+        analytic, 0.0,
+        "the loop with the finite-time law allocates {analytic} times per step"
+    );
+    // Printed, not asserted: the loop with what still allocates in it.
+    let engine = finite_time(PlantKind::Engine);
     // A force's stated bounds need its point Jacobians (`Site::jacobians`,
     // nested duals over Vec and a DMatrix), built afresh each step.
     let mut with_force = default.clone();
     with_force.disturbances = load("tool_sinusoid").disturbances;
     let forced = loop_allocations_per_step(&with_force, PlantKind::Analytic, &JointPathPd::of);
     println!("still allocating (steady state, per step, not asserted):");
-    println!("  {:<44} {engine}", "loop, Engine plant, finite-time law");
-    println!("  {:<44} {analytic}", "loop, Analytic plant, finite-time law");
+    println!(
+        "  {:<44} {engine}",
+        "loop, Engine plant (Rapier's step), finite-time law"
+    );
     println!("  {:<44} {forced}", "loop, Analytic plant, PD, a sinusoid force");
 }
 
 /// What still allocates, printed for the report (`cargo test --test
-/// allocations -- --nocapture`), not asserted: the controller's update
-/// (nested duals over `DVector`, owned outputs), the engine plant's step
-/// (inside Rapier's pipeline) and the loop around them.
+/// allocations -- --nocapture`), not asserted: the engine plant's step
+/// (inside Rapier's pipeline: its island, solver and broad-phase buffers).
 fn print_what_still_allocates(s: &Setup) {
     let n = s.plant_model.dof();
-    let mut ctrl = s.controller().expect("controller");
-    let m = Measurement {
-        q: s.initial.q.clone(),
-        qd: DVector::from_element(n, 0.3),
-        qdd: DVector::from_element(n, 0.1),
-    };
-    let r = s.scenario.trajectory.at(0.0);
-    let mut t = 0.0;
-    let controller = per_call(50, || {
-        t += 1e-3;
-        std::hint::black_box(ctrl.update(t, &m, &r));
-    });
     let mut engine = s.plant(PlantKind::Engine).expect("engine plant");
     let tau = DVector::from_element(n, 0.05);
     let engine_step = per_call(50, || engine.step(&tau, &[]));
-    // One closed-loop step without logging: a short run's allocations over
-    // its steps (the plant and controller built before counting).
-    let mut sc = s.scenario.clone();
-    sc.duration = 0.5;
-    let short = Setup::new(&sc).expect("sets up");
-    let steps = (sc.duration / sc.plant.dt).round();
-    let mut plant = short.plant(PlantKind::Engine).expect("plant");
-    let mut law = short.controller().expect("controller");
-    let before = ALLOCATIONS.with(Cell::get);
-    closed_loop::run(
-        &short,
-        plant.as_mut(),
-        law.as_mut(),
-        PlantKind::Engine,
-        &mut closed_loop::Discard,
-        &mut |_| {},
-    )
-    .expect("runs");
-    let closed = (ALLOCATIONS.with(Cell::get) - before) as f64 / steps;
     println!("allocations per call, still allocating (steady state, not asserted):");
-    println!("  controller update (finite-time law)          {controller}");
     println!("  EnginePlant::step (Rapier pipeline inside)   {engine_step}");
-    println!("  closed-loop step, Engine, no logging         {closed:.1}");
 }
 
 /// A change to a scenario's finite-time options.

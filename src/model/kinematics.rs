@@ -303,6 +303,14 @@ impl Model {
         DVector::from_iterator(self.task_axes.len(), self.task_axes.iter().map(|&a| w[a]))
     }
 
+    /// [`Model::task_position`] into `p` (m), allocation-free.
+    pub fn task_position_into(&self, q: &[f64], p: &mut DVector<f64>) {
+        let w = self.tool_point(q);
+        for (r, &axis) in self.task_axes.iter().enumerate() {
+            p[r] = w[axis];
+        }
+    }
+
     /// Task Jacobian J = ∂f/∂q (m × n).
     pub fn task_jacobian<T: Real>(&self, q: &[T]) -> DMatrix<T> {
         let poses = body_poses(&self.chain, q);

@@ -18,7 +18,7 @@ use crate::control::{BaselineController, ControlOutput, Controller, FiniteTimeCo
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
 use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
-use crate::model::kinematics::{BodyPoses, body_poses, body_poses_into};
+use crate::model::kinematics::body_poses;
 use crate::model::{Model, ik};
 use crate::plant::actuator::Actuators;
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, LinkForce, Plant};
@@ -809,7 +809,7 @@ pub fn run(
         controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and
         // state (the controller's `out.e` is its view through the sensor and its model).
-        true_task_position(model, &mut poses, state.q.as_slice(), &mut row.p);
+        model.task_position_into(state.q.as_slice(), &mut row.p);
         for ((e, p), pd) in row.e.iter_mut().zip(row.p.iter()).zip(reference.p.iter()) {
             *e = p - pd;
         }
@@ -899,17 +899,6 @@ pub fn run(
         disturbance_bounds: monitor.disturbance_bounds(),
         rows,
     })
-}
-
-/// [`Model::task_position`] f(q) into `p` (m), through `poses` (n + 1) as
-/// scratch: the same arithmetic without its allocations, for the loop's true
-/// task position.
-fn true_task_position(model: &Model, poses: &mut BodyPoses<f64>, q: &[f64], p: &mut DVector<f64>) {
-    body_poses_into(&model.chain, q, poses);
-    let w = model.tool_world(poses);
-    for (r, &axis) in model.task_axes.iter().enumerate() {
-        p[r] = w[axis];
-    }
 }
 
 /// `dst` ← `src`, in place when their lengths agree (every step after the
