@@ -87,7 +87,7 @@ use nalgebra::{
 };
 use rapier3d_f64::prelude::{
     GenericJointBuilder, JointAxesMask, JointAxis, MassProperties, MultibodyIndex, PhysicsWorld, Pose,
-    RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
+    RigidBody, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
 };
 
 /// Index of Rapier's free joint coordinate in `MultibodyJoint::coords()`:
@@ -116,6 +116,10 @@ pub struct EnginePlant {
     links: Vec<usize>,
     /// Index of joint k's DoF in the multibody's generalized vectors, indexed k − 1, n.
     dofs: Vec<usize>,
+    /// Joint k's axis in body k's frame (Rapier vector), indexed k − 1, n.
+    axes: Vec<Vector>,
+    /// Scratch: the load each body is to hold over the next substep, indexed by [`BodyId`], n + 1.
+    loads: Vec<BodyLoad>,
     /// Scratch: generalized displacement for `set_state` (multibody DoF order), n.
     disp: Vec<f64>,
     /// q̇ at the start of the current step, n.
@@ -263,6 +267,8 @@ impl EnginePlant {
             multibody,
             links,
             dofs,
+            axes: chain.links.iter().map(|l| gl(&l.joint.axis)).collect(),
+            loads: vec![BodyLoad::ZERO; n + 1],
             disp: vec![0.0; n],
             qd_before: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
@@ -339,45 +345,98 @@ impl EnginePlant {
         }
     }
 
-    /// Clear every user force, then apply τ and the external forces at the
-    /// current poses (DESIGN §6). Joint k: a couple τ_k z_k on body k and −τ_k z_k
-    /// on body k−1 (revolute), or forces ±τ_k z_k at body k's origin on both
-    /// bodies (prismatic), so joint k alone receives τ_k.
+    /// Apply τ and the external forces at the current poses (DESIGN §6), as
+    /// the user force and torque each body holds over the next substep. Joint
+    /// k: a couple τ_k z_k on body k and −τ_k z_k on body k−1 (revolute), or
+    /// forces ±τ_k z_k at body k's origin on both bodies (prismatic), so joint
+    /// k alone receives τ_k.
+    ///
+    /// The totals are summed here, in the order and with the arithmetic of
+    /// Rapier's `add_torque` / `add_force_at_point` onto cleared accumulators,
+    /// so they are bit for bit what clearing the body and adding each load
+    /// would leave in it (a sum started at +0 never becomes −0, so writing it
+    /// back as 0 + total stores the total). A body is then written only if its
+    /// total changed: every mutable access to a body marks it modified, and
+    /// Rapier answers any modified body by bumping its active-set epoch and
+    /// rebuilding its solver caches at the next pipeline call, even when
+    /// nothing in the body changed (callgrind, default SCARA, 4 substeps: one
+    /// untouched body fetched mutably before each substep adds ≈ 10⁴
+    /// instructions to a plant step of ≈ 1.4·10⁵). The fixed base is never
+    /// written: Rapier ignores loads on a fixed body.
     fn apply_loads(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
-        let set = &mut self.world.bodies;
-        for &h in &self.bodies {
-            let rb = set.get_mut(h).expect("body exists");
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-        }
-        for (k, link) in self.model.chain.links.iter().enumerate() {
-            let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
-            let (z, o) = {
-                let p = set[child].position();
-                (p.rotation * gl(&link.joint.axis), p.translation)
-            };
+        let set = &self.world.bodies;
+        let loads = &mut self.loads;
+        loads.fill(BodyLoad::ZERO);
+        for (k, (link, axis)) in self.model.chain.links.iter().zip(&self.axes).enumerate() {
+            let child = &set[self.bodies[k + 1]];
+            let z = child.position().rotation * *axis;
             let t = tau[k];
             match link.joint.kind {
                 JointKind::Revolute => {
-                    set.get_mut(child).expect("body").add_torque(z * t, false);
-                    set.get_mut(parent).expect("body").add_torque(-z * t, false);
+                    loads[k + 1].add_torque(z * t);
+                    loads[k].add_torque(-z * t);
                 }
                 JointKind::Prismatic => {
-                    let f = z * t;
-                    set.get_mut(child).expect("body").add_force_at_point(f, o, false);
-                    set.get_mut(parent)
-                        .expect("body")
-                        .add_force_at_point(-f, o, false);
+                    let (f, o) = (z * t, child.position().translation);
+                    loads[k + 1].add_force_at_point(f, o, child.center_of_mass());
+                    let parent_com = set[self.bodies[k]].center_of_mass();
+                    loads[k].add_force_at_point(-f, o, parent_com);
                 }
             }
         }
         for f in forces {
-            let h = self.bodies[f.body];
-            let point = set[h].position().transform_point(gl(&f.point));
-            set.get_mut(h)
-                .expect("body")
-                .add_force_at_point(gl(&f.force), point, false);
+            let rb = &set[self.bodies[f.body]];
+            let point = rb.position().transform_point(gl(&f.point));
+            loads[f.body].add_force_at_point(gl(&f.force), point, rb.center_of_mass());
         }
+        for (&h, load) in self.bodies.iter().zip(loads.iter()).skip(1) {
+            let rb = &self.world.bodies[h];
+            if !load.held_by(rb) {
+                let rb = self.world.bodies.get_mut(h).expect("body exists");
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+                rb.add_force(load.force, false);
+                rb.add_torque(load.torque, false);
+            }
+        }
+    }
+}
+
+/// The user force and torque (world frame, N and N·m about the body's centre
+/// of mass) one body holds over a substep.
+#[derive(Clone, Copy)]
+struct BodyLoad {
+    force: Vector,
+    torque: Vector,
+}
+
+impl BodyLoad {
+    const ZERO: BodyLoad = BodyLoad {
+        force: Vector::ZERO,
+        torque: Vector::ZERO,
+    };
+
+    /// Rapier's `RigidBody::add_torque` on a dynamic body.
+    fn add_torque(&mut self, torque: Vector) {
+        if torque != Vector::ZERO {
+            self.torque += torque;
+        }
+    }
+
+    /// Rapier's `RigidBody::add_force_at_point` on a dynamic body whose world
+    /// centre of mass is `com`.
+    fn add_force_at_point(&mut self, force: Vector, point: Vector, com: Vector) {
+        if force != Vector::ZERO {
+            self.force += force;
+            self.torque += (point - com).cross(force);
+        }
+    }
+
+    /// Whether `rb` already holds exactly this load (bit for bit, so that
+    /// skipping the write cannot change a result).
+    fn held_by(&self, rb: &RigidBody) -> bool {
+        let same = |a: Vector, b: Vector| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
+        same(rb.user_force(), self.force) && same(rb.user_torque(), self.torque)
     }
 }
 
@@ -422,10 +481,26 @@ impl Plant for EnginePlant {
 
     fn state(&self) -> JointState {
         let n = self.dof();
-        let q = DVector::from_iterator(n, (1..=n).map(|k| self.joint_coord(k)));
-        let mut qd = DVector::zeros(n);
-        self.read_qd(&mut qd);
-        JointState { q, qd }
+        let mut s = JointState {
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+        };
+        self.state_into(&mut s);
+        s
+    }
+
+    fn state_into(&self, out: &mut JointState) {
+        let n = self.dof();
+        assert!(
+            out.q.len() == n && out.qd.len() == n,
+            "state_into: the plant has {n} joints, the state has q: {}, q̇: {}",
+            out.q.len(),
+            out.qd.len()
+        );
+        for k in 1..=n {
+            out.q[k - 1] = self.joint_coord(k);
+        }
+        self.read_qd(&mut out.qd);
     }
 
     /// `substeps` Rapier steps of dt/substeps, the loads re-applied before each;
@@ -466,6 +541,10 @@ impl Plant for EnginePlant {
 
     fn measured_qdd(&self) -> DVector<f64> {
         self.qdd_measured.clone()
+    }
+
+    fn measured_qdd_into(&self, out: &mut DVector<f64>) {
+        out.copy_from(&self.qdd_measured);
     }
 
     /// The body's additional mass properties are replaced and Rapier's local and
@@ -826,6 +905,30 @@ mod tests {
             let (r, o) = p.body_world_pose(b);
             assert!((o - fk.pos[b]).amax() < 1e-12 && (r - fk.rot[b]).amax() < 1e-12);
         }
+    }
+
+    /// The allocation-free readers give what the owned ones give, into vectors
+    /// holding stale values, and the measured q̈ is the change of q̇ over the
+    /// step divided by dt.
+    #[test]
+    fn readers_into_match_the_owned_ones() {
+        let m = robot("tilted");
+        let dt = 1e-3;
+        let mut p = EnginePlant::new(&m, dt, 4).unwrap();
+        p.set_state(&state(&[0.3, -0.4, 0.05], &[1.0, -2.0, 0.5]));
+        let before = p.state();
+        p.step(&DVector::from_column_slice(&[0.5, -1.0, 2.0]), &[]);
+        let mut s = state(&[9.0; 3], &[9.0; 3]);
+        p.state_into(&mut s);
+        assert_eq!(s, p.state());
+        let mut qdd = DVector::from_element(3, 9.0);
+        p.measured_qdd_into(&mut qdd);
+        assert_eq!(qdd, p.measured_qdd());
+        let expect = (&s.qd - &before.qd) / dt;
+        assert!(
+            (&qdd - &expect).amax() < 1e-12 * expect.amax(),
+            "{qdd} vs {expect}"
+        );
     }
 
     /// (2) RRP: the model's gravity torque holds the arm still; without it the

@@ -42,6 +42,14 @@ pub trait Plant {
     fn dt(&self) -> f64;
     /// q̈ measured as the change of q̇ over the last step divided by dt (zeros before the first step).
     fn measured_qdd(&self) -> DVector<f64>;
+    /// The current joint state into `out` (sized n), allocation-free.
+    fn state_into(&self, out: &mut JointState) {
+        *out = self.state();
+    }
+    /// measured_qdd into `out` (sized n), allocation-free.
+    fn measured_qdd_into(&self, out: &mut DVector<f64>) {
+        out.copy_from(&self.measured_qdd());
+    }
     /// Replace the mass properties of moving body `body` (1…n) — mass, centre of
     /// mass and tensor about it, in the body's frame — from the next step on: a
     /// payload picked up, dropped or changing during the run. q and q̇ are kept
