@@ -11,7 +11,7 @@ use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
 use tsm_testbed::control::Measurement;
-use tsm_testbed::plant::{AnalyticPlant, EnginePlant, Plant};
+use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
 use tsm_testbed::sim::closed_loop::{self, Setup};
 
@@ -104,17 +104,49 @@ fn main() {
             }),
         );
     }
+    // The engine plant and the bare Rapier world step the same multibody from
+    // the same moving start and go back to it every `RESET_EVERY` calls (1 s
+    // simulated): held long enough, any constant τ drives the arm onto its
+    // joint stops, whose constraints Rapier then solves every substep, while
+    // the bare world coasts. τ alternates between two values, as a
+    // controller's changes every step, so the plant applies new loads each
+    // step as it does in the loop (a constant τ would let it skip them).
+    let start = JointState {
+        q: setup.initial.q.clone(),
+        qd: DVector::from_vec(vec![0.3, -0.2]),
+    };
+    let taus = [tau.clone(), DVector::from_vec(vec![0.011, -0.009])];
+    const RESET_EVERY: usize = 1000;
     if wanted(ENGINE) {
         let mut plant = setup.plant(PlantKind::Engine).unwrap();
-        res.report(ENGINE, time_per_call(|| plant.step(black_box(&tau), &[])));
+        let mut i = 0;
+        res.report(
+            ENGINE,
+            time_per_call(|| {
+                if i % RESET_EVERY == 0 {
+                    plant.set_state(&start);
+                }
+                plant.step(black_box(&taus[i % 2]), &[]);
+                i += 1;
+            }),
+        );
     }
     if wanted(BARE) {
         // The engine plant's own world (built by `EnginePlant::new`, so the
         // same multibody and integration parameters), stepped with nothing
         // of ours around it.
         let mut plant = EnginePlant::new(&setup.plant_model, dt, substeps).unwrap();
-        plant.set_state(&setup.initial);
-        res.report(BARE, time_per_call(|| plant.step_world_only()));
+        let mut i = 0;
+        res.report(
+            BARE,
+            time_per_call(|| {
+                if i % RESET_EVERY == 0 {
+                    plant.set_state(&start);
+                }
+                plant.step_world_only();
+                i += 1;
+            }),
+        );
     }
     for (name, n) in [(ANALYTIC4, 4), (ANALYTIC1, 1)] {
         if wanted(name) {

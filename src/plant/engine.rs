@@ -66,7 +66,9 @@
 //! call into 4 internal substeps). Before each call the joint torques and
 //! external forces are applied afresh at the current link poses, so τ is held
 //! in joint space and each external force keeps its body-fixed application
-//! point over the step — the same hold as the analytic plant's. Each Rapier
+//! point over the step — the same hold as the analytic plant's (a body whose
+//! recomputed load differs from the one it holds by rounding only keeps it,
+//! [`LOAD_ROUNDING`]). Each Rapier
 //! call is semi-implicit Euler on the multibody (first order in h), with the
 //! Coriolis/gyroscopic and damping terms linearly implicit. For unloaded motion
 //! this is bit-identical to one call with `num_solver_iterations = substeps`
@@ -351,17 +353,18 @@ impl EnginePlant {
     /// forces ±τ_k z_k at body k's origin on both bodies (prismatic), so joint
     /// k alone receives τ_k.
     ///
-    /// The totals are summed here, in the order and with the arithmetic of
-    /// Rapier's `add_torque` / `add_force_at_point` onto cleared accumulators,
-    /// so they are bit for bit what clearing the body and adding each load
-    /// would leave in it (a sum started at +0 never becomes −0, so writing it
-    /// back as 0 + total stores the total). A body is then written only if its
-    /// total changed: every mutable access to a body marks it modified, and
-    /// Rapier answers any modified body by bumping its active-set epoch and
-    /// rebuilding its solver caches at the next pipeline call, even when
+    /// The totals are summed here first, in the order and with the arithmetic
+    /// of Rapier's `add_torque` / `add_force_at_point` onto cleared
+    /// accumulators, so a written total is bit for bit what clearing the body
+    /// and adding each load would leave in it (a sum started at +0 never
+    /// becomes −0, so writing it back as 0 + total stores the total). A body
+    /// is written only if its total changed by more than rounding
+    /// ([`LOAD_ROUNDING`]): every mutable access to a body marks it modified,
+    /// and Rapier answers any modified body by bumping its active-set epoch
+    /// and rebuilding its solver caches at the next pipeline call, even when
     /// nothing in the body changed (callgrind, default SCARA, 4 substeps: one
-    /// untouched body fetched mutably before each substep adds ≈ 10⁴
-    /// instructions to a plant step of ≈ 1.4·10⁵). The fixed base is never
+    /// unchanged body fetched mutably before each substep adds ≈ 10⁴
+    /// instructions to a bare step of ≈ 1.4·10⁵). The fixed base is never
     /// written: Rapier ignores loads on a fixed body.
     fn apply_loads(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
         let set = &self.world.bodies;
@@ -402,24 +405,48 @@ impl EnginePlant {
     }
 }
 
+/// How far (relative to the sum of its parts' sizes) a body's recomputed load
+/// may differ from the one it holds and still count as unchanged: 8 ε.
+///
+/// Recomputing a load that has not physically changed still changes its last
+/// bits: a joint axis's world direction R·a comes from the link's quaternion
+/// (unit to a few ε, its rotation of a vector a few roundings deep), and it
+/// differs from substep to substep by a few ε while the arm moves about that
+/// same axis — on the SCARA every substep, which would otherwise write every
+/// moving body before every substep ([`EnginePlant::apply_loads`]). A load
+/// held under this bound is the exact one to within 8 ε ≈ 1.8·10⁻¹⁵ of its
+/// parts, the size of the rounding in computing it; any physical change
+/// (a new τ, a turning axis, a moving application point) is written. Measured
+/// (default SCARA run, 6000 steps, 2 moving bodies, 4 substeps): writes per
+/// step 8 at 0 ε (bit comparison), 2.6 at 2 ε, 2.02 at 4 ε, 2.00 (once per new τ)
+/// at 8 ε and up to 64 ε.
+const LOAD_ROUNDING: f64 = 8.0 * f64::EPSILON;
+
 /// The user force and torque (world frame, N and N·m about the body's centre
-/// of mass) one body holds over a substep.
+/// of mass) one body holds over a substep, with the sizes of its parts.
 #[derive(Clone, Copy)]
 struct BodyLoad {
     force: Vector,
     torque: Vector,
+    /// Σ ‖part‖∞ of the forces summed into `force` (N), and of the torques
+    /// summed into `torque` (N·m): the scale of their rounding.
+    force_scale: f64,
+    torque_scale: f64,
 }
 
 impl BodyLoad {
     const ZERO: BodyLoad = BodyLoad {
         force: Vector::ZERO,
         torque: Vector::ZERO,
+        force_scale: 0.0,
+        torque_scale: 0.0,
     };
 
     /// Rapier's `RigidBody::add_torque` on a dynamic body.
     fn add_torque(&mut self, torque: Vector) {
         if torque != Vector::ZERO {
             self.torque += torque;
+            self.torque_scale += torque.abs().max_element();
         }
     }
 
@@ -427,16 +454,22 @@ impl BodyLoad {
     /// centre of mass is `com`.
     fn add_force_at_point(&mut self, force: Vector, point: Vector, com: Vector) {
         if force != Vector::ZERO {
+            let torque = (point - com).cross(force);
             self.force += force;
-            self.torque += (point - com).cross(force);
+            self.torque += torque;
+            self.force_scale += force.abs().max_element();
+            self.torque_scale += torque.abs().max_element();
         }
     }
 
-    /// Whether `rb` already holds exactly this load (bit for bit, so that
-    /// skipping the write cannot change a result).
+    /// Whether `rb` already holds this load to within rounding
+    /// ([`LOAD_ROUNDING`]). False for any non-finite difference, so a NaN or
+    /// infinite load is always written (and Rapier's quarantine sees it).
     fn held_by(&self, rb: &RigidBody) -> bool {
-        let same = |a: Vector, b: Vector| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
-        same(rb.user_force(), self.force) && same(rb.user_torque(), self.torque)
+        let close =
+            |held: Vector, new: Vector, scale: f64| (held - new).abs().max_element() <= LOAD_ROUNDING * scale;
+        close(rb.user_force(), self.force, self.force_scale)
+            && close(rb.user_torque(), self.torque, self.torque_scale)
     }
 }
 
@@ -904,6 +937,68 @@ mod tests {
         for b in 0..=m.dof() {
             let (r, o) = p.body_world_pose(b);
             assert!((o - fk.pos[b]).amax() < 1e-12 && (r - fk.rot[b]).amax() < 1e-12);
+        }
+    }
+
+    /// Before every substep each body holds the load of τ and the external
+    /// force at its current pose (computed here independently, in nalgebra),
+    /// to within rounding — also when τ changes by only 10⁻¹² of itself, a
+    /// change far below any physical one but 500 times the bound under which
+    /// a body keeps its load ([`LOAD_ROUNDING`]): skipping unchanged bodies
+    /// never leaves a stale load.
+    #[test]
+    fn held_loads_are_the_current_ones() {
+        for name in ["scara", "tilted"] {
+            let m = robot(name);
+            let n = m.dof();
+            let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            let qd: Vec<f64> = (0..n).map(|i| 1.0 - 0.7 * i as f64).collect();
+            p.set_state(&state(&configurations(name)[1], &qd));
+            let ext = [LinkForce {
+                body: n,
+                point: Vector3::new(0.1, 0.0, 0.02),
+                force: Vector3::new(1.0, -2.0, 0.5),
+            }];
+            let mut worst: f64 = 0.0;
+            for i in 0..40 {
+                let tau = DVector::from_fn(n, |k, _| (1.0 + k as f64) * (1.0 + 1e-12 * (i % 3) as f64));
+                p.apply_loads(&tau, &ext);
+                let mut force = vec![Vector3::zeros(); n + 1];
+                let mut torque = vec![Vector3::zeros(); n + 1];
+                let com = |b: usize| {
+                    let (r, o) = p.body_world_pose(b);
+                    o + r * m.chain.links[b - 1].inertia.com
+                };
+                for k in 1..=n {
+                    let (r, o) = p.body_world_pose(k);
+                    let j = &m.chain.links[k - 1].joint;
+                    let z = r * j.axis.into_inner() * tau[k - 1];
+                    match j.kind {
+                        JointKind::Revolute => {
+                            torque[k] += z;
+                            torque[k - 1] -= z;
+                        }
+                        JointKind::Prismatic => {
+                            force[k] += z;
+                            torque[k] += (o - com(k)).cross(&z);
+                            force[k - 1] -= z;
+                            torque[k - 1] -= (o - com(k - 1)).cross(&z);
+                        }
+                    }
+                }
+                let (r, o) = p.body_world_pose(n);
+                force[n] += ext[0].force;
+                torque[n] += (o + r * ext[0].point - com(n)).cross(&ext[0].force);
+                for b in 1..=n {
+                    let rb = &p.world.bodies[p.bodies[b]];
+                    worst = worst
+                        .max((na(rb.user_force()) - force[b]).amax())
+                        .max((na(rb.user_torque()) - torque[b]).amax());
+                }
+                p.world.step();
+            }
+            // τ's 10⁻¹² steps are ≥ 10⁻¹² N·m here; rounding is ~10⁻¹⁵.
+            assert!(worst < 1e-13, "{name}: held load off by {worst:e}");
         }
     }
 
