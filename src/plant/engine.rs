@@ -66,7 +66,9 @@
 //! call into 4 internal substeps). Before each call the joint torques and
 //! external forces are applied afresh at the current link poses, so τ is held
 //! in joint space and each external force keeps its body-fixed application
-//! point over the step — the same hold as the analytic plant's. Each Rapier
+//! point over the step — the same hold as the analytic plant's (a body whose
+//! recomputed load differs from the one it holds by rounding only keeps it,
+//! [`LOAD_ROUNDING`]). Each Rapier
 //! call is semi-implicit Euler on the multibody (first order in h), with the
 //! Coriolis/gyroscopic and damping terms linearly implicit. For unloaded motion
 //! this is bit-identical to one call with `num_solver_iterations = substeps`
@@ -87,7 +89,7 @@ use nalgebra::{
 };
 use rapier3d_f64::prelude::{
     GenericJointBuilder, JointAxesMask, JointAxis, MassProperties, MultibodyIndex, PhysicsWorld, Pose,
-    RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
+    RigidBody, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
 };
 
 /// Index of Rapier's free joint coordinate in `MultibodyJoint::coords()`:
@@ -116,6 +118,10 @@ pub struct EnginePlant {
     links: Vec<usize>,
     /// Index of joint k's DoF in the multibody's generalized vectors, indexed k − 1, n.
     dofs: Vec<usize>,
+    /// Joint k's axis in body k's frame (Rapier vector), indexed k − 1, n.
+    axes: Vec<Vector>,
+    /// Scratch: the load each body is to hold over the next substep, indexed by [`BodyId`], n + 1.
+    loads: Vec<BodyLoad>,
     /// Scratch: generalized displacement for `set_state` (multibody DoF order), n.
     disp: Vec<f64>,
     /// q̇ at the start of the current step, n.
@@ -263,6 +269,8 @@ impl EnginePlant {
             multibody,
             links,
             dofs,
+            axes: chain.links.iter().map(|l| gl(&l.joint.axis)).collect(),
+            loads: vec![BodyLoad::ZERO; n + 1],
             disp: vec![0.0; n],
             qd_before: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
@@ -339,45 +347,129 @@ impl EnginePlant {
         }
     }
 
-    /// Clear every user force, then apply τ and the external forces at the
-    /// current poses (DESIGN §6). Joint k: a couple τ_k z_k on body k and −τ_k z_k
-    /// on body k−1 (revolute), or forces ±τ_k z_k at body k's origin on both
-    /// bodies (prismatic), so joint k alone receives τ_k.
+    /// Apply τ and the external forces at the current poses (DESIGN §6), as
+    /// the user force and torque each body holds over the next substep. Joint
+    /// k: a couple τ_k z_k on body k and −τ_k z_k on body k−1 (revolute), or
+    /// forces ±τ_k z_k at body k's origin on both bodies (prismatic), so joint
+    /// k alone receives τ_k.
+    ///
+    /// The totals are summed here first, in the order and with the arithmetic
+    /// of Rapier's `add_torque` / `add_force_at_point` onto cleared
+    /// accumulators, so a written total is bit for bit what clearing the body
+    /// and adding each load would leave in it (a sum started at +0 never
+    /// becomes −0, so writing it back as 0 + total stores the total). A body
+    /// is written only if its total changed by more than rounding
+    /// ([`LOAD_ROUNDING`]): every mutable access to a body marks it modified,
+    /// and Rapier answers any modified body by bumping its active-set epoch
+    /// and rebuilding its solver caches at the next pipeline call, even when
+    /// nothing in the body changed (callgrind, default SCARA, 4 substeps: one
+    /// unchanged body fetched mutably before each substep adds ≈ 10⁴
+    /// instructions to a bare step of ≈ 1.4·10⁵). The fixed base is never
+    /// written: Rapier ignores loads on a fixed body.
     fn apply_loads(&mut self, tau: &DVector<f64>, forces: &[LinkForce]) {
-        let set = &mut self.world.bodies;
-        for &h in &self.bodies {
-            let rb = set.get_mut(h).expect("body exists");
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-        }
-        for (k, link) in self.model.chain.links.iter().enumerate() {
-            let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
-            let (z, o) = {
-                let p = set[child].position();
-                (p.rotation * gl(&link.joint.axis), p.translation)
-            };
+        let set = &self.world.bodies;
+        let loads = &mut self.loads;
+        loads.fill(BodyLoad::ZERO);
+        for (k, (link, axis)) in self.model.chain.links.iter().zip(&self.axes).enumerate() {
+            let child = &set[self.bodies[k + 1]];
+            let z = child.position().rotation * *axis;
             let t = tau[k];
             match link.joint.kind {
                 JointKind::Revolute => {
-                    set.get_mut(child).expect("body").add_torque(z * t, false);
-                    set.get_mut(parent).expect("body").add_torque(-z * t, false);
+                    loads[k + 1].add_torque(z * t);
+                    loads[k].add_torque(-z * t);
                 }
                 JointKind::Prismatic => {
-                    let f = z * t;
-                    set.get_mut(child).expect("body").add_force_at_point(f, o, false);
-                    set.get_mut(parent)
-                        .expect("body")
-                        .add_force_at_point(-f, o, false);
+                    let (f, o) = (z * t, child.position().translation);
+                    loads[k + 1].add_force_at_point(f, o, child.center_of_mass());
+                    let parent_com = set[self.bodies[k]].center_of_mass();
+                    loads[k].add_force_at_point(-f, o, parent_com);
                 }
             }
         }
         for f in forces {
-            let h = self.bodies[f.body];
-            let point = set[h].position().transform_point(gl(&f.point));
-            set.get_mut(h)
-                .expect("body")
-                .add_force_at_point(gl(&f.force), point, false);
+            let rb = &set[self.bodies[f.body]];
+            let point = rb.position().transform_point(gl(&f.point));
+            loads[f.body].add_force_at_point(gl(&f.force), point, rb.center_of_mass());
         }
+        for (&h, load) in self.bodies.iter().zip(loads.iter()).skip(1) {
+            let rb = &self.world.bodies[h];
+            if !load.held_by(rb) {
+                let rb = self.world.bodies.get_mut(h).expect("body exists");
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+                rb.add_force(load.force, false);
+                rb.add_torque(load.torque, false);
+            }
+        }
+    }
+}
+
+/// How far (relative to the sum of its parts' sizes) a body's recomputed load
+/// may differ from the one it holds and still count as unchanged: 8 ε.
+///
+/// Recomputing a load that has not physically changed still changes its last
+/// bits: a joint axis's world direction R·a comes from the link's quaternion
+/// (unit to a few ε, its rotation of a vector a few roundings deep), and it
+/// differs from substep to substep by a few ε while the arm moves about that
+/// same axis — on the SCARA every substep, which would otherwise write every
+/// moving body before every substep ([`EnginePlant::apply_loads`]). A load
+/// held under this bound is the exact one to within 8 ε ≈ 1.8·10⁻¹⁵ of its
+/// parts, the size of the rounding in computing it; any physical change
+/// (a new τ, a turning axis, a moving application point) is written. Measured
+/// (default SCARA run, 6000 steps, 2 moving bodies, 4 substeps): writes per
+/// step 8 at 0 ε (bit comparison), 2.6 at 2 ε, 2.02 at 4 ε, 2.00 (once per new τ)
+/// at 8 ε and up to 64 ε.
+const LOAD_ROUNDING: f64 = 8.0 * f64::EPSILON;
+
+/// The user force and torque (world frame, N and N·m about the body's centre
+/// of mass) one body holds over a substep, with the sizes of its parts.
+#[derive(Clone, Copy)]
+struct BodyLoad {
+    force: Vector,
+    torque: Vector,
+    /// Σ ‖part‖∞ of the forces summed into `force` (N), and of the torques
+    /// summed into `torque` (N·m): the scale of their rounding.
+    force_scale: f64,
+    torque_scale: f64,
+}
+
+impl BodyLoad {
+    const ZERO: BodyLoad = BodyLoad {
+        force: Vector::ZERO,
+        torque: Vector::ZERO,
+        force_scale: 0.0,
+        torque_scale: 0.0,
+    };
+
+    /// Rapier's `RigidBody::add_torque` on a dynamic body.
+    fn add_torque(&mut self, torque: Vector) {
+        if torque != Vector::ZERO {
+            self.torque += torque;
+            self.torque_scale += torque.abs().max_element();
+        }
+    }
+
+    /// Rapier's `RigidBody::add_force_at_point` on a dynamic body whose world
+    /// centre of mass is `com`.
+    fn add_force_at_point(&mut self, force: Vector, point: Vector, com: Vector) {
+        if force != Vector::ZERO {
+            let torque = (point - com).cross(force);
+            self.force += force;
+            self.torque += torque;
+            self.force_scale += force.abs().max_element();
+            self.torque_scale += torque.abs().max_element();
+        }
+    }
+
+    /// Whether `rb` already holds this load to within rounding
+    /// ([`LOAD_ROUNDING`]). False for any non-finite difference, so a NaN or
+    /// infinite load is always written (and Rapier's quarantine sees it).
+    fn held_by(&self, rb: &RigidBody) -> bool {
+        let close =
+            |held: Vector, new: Vector, scale: f64| (held - new).abs().max_element() <= LOAD_ROUNDING * scale;
+        close(rb.user_force(), self.force, self.force_scale)
+            && close(rb.user_torque(), self.torque, self.torque_scale)
     }
 }
 
@@ -422,10 +514,26 @@ impl Plant for EnginePlant {
 
     fn state(&self) -> JointState {
         let n = self.dof();
-        let q = DVector::from_iterator(n, (1..=n).map(|k| self.joint_coord(k)));
-        let mut qd = DVector::zeros(n);
-        self.read_qd(&mut qd);
-        JointState { q, qd }
+        let mut s = JointState {
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+        };
+        self.state_into(&mut s);
+        s
+    }
+
+    fn state_into(&self, out: &mut JointState) {
+        let n = self.dof();
+        assert!(
+            out.q.len() == n && out.qd.len() == n,
+            "state_into: the plant has {n} joints, the state has q: {}, q̇: {}",
+            out.q.len(),
+            out.qd.len()
+        );
+        for k in 1..=n {
+            out.q[k - 1] = self.joint_coord(k);
+        }
+        self.read_qd(&mut out.qd);
     }
 
     /// `substeps` Rapier steps of dt/substeps, the loads re-applied before each;
@@ -466,6 +574,10 @@ impl Plant for EnginePlant {
 
     fn measured_qdd(&self) -> DVector<f64> {
         self.qdd_measured.clone()
+    }
+
+    fn measured_qdd_into(&self, out: &mut DVector<f64>) {
+        out.copy_from(&self.qdd_measured);
     }
 
     /// The body's additional mass properties are replaced and Rapier's local and
@@ -826,6 +938,92 @@ mod tests {
             let (r, o) = p.body_world_pose(b);
             assert!((o - fk.pos[b]).amax() < 1e-12 && (r - fk.rot[b]).amax() < 1e-12);
         }
+    }
+
+    /// Before every substep each body holds the load of τ and the external
+    /// force at its current pose (computed here independently, in nalgebra),
+    /// to within rounding — also when τ changes by only 10⁻¹² of itself, a
+    /// change far below any physical one but 500 times the bound under which
+    /// a body keeps its load ([`LOAD_ROUNDING`]): skipping unchanged bodies
+    /// never leaves a stale load.
+    #[test]
+    fn held_loads_are_the_current_ones() {
+        for name in ["scara", "tilted"] {
+            let m = robot(name);
+            let n = m.dof();
+            let mut p = EnginePlant::new(&m, 1e-3, 4).unwrap();
+            let qd: Vec<f64> = (0..n).map(|i| 1.0 - 0.7 * i as f64).collect();
+            p.set_state(&state(&configurations(name)[1], &qd));
+            let ext = [LinkForce {
+                body: n,
+                point: Vector3::new(0.1, 0.0, 0.02),
+                force: Vector3::new(1.0, -2.0, 0.5),
+            }];
+            let mut worst: f64 = 0.0;
+            for i in 0..40 {
+                let tau = DVector::from_fn(n, |k, _| (1.0 + k as f64) * (1.0 + 1e-12 * (i % 3) as f64));
+                p.apply_loads(&tau, &ext);
+                let mut force = vec![Vector3::zeros(); n + 1];
+                let mut torque = vec![Vector3::zeros(); n + 1];
+                let com = |b: usize| {
+                    let (r, o) = p.body_world_pose(b);
+                    o + r * m.chain.links[b - 1].inertia.com
+                };
+                for k in 1..=n {
+                    let (r, o) = p.body_world_pose(k);
+                    let j = &m.chain.links[k - 1].joint;
+                    let z = r * j.axis.into_inner() * tau[k - 1];
+                    match j.kind {
+                        JointKind::Revolute => {
+                            torque[k] += z;
+                            torque[k - 1] -= z;
+                        }
+                        JointKind::Prismatic => {
+                            force[k] += z;
+                            torque[k] += (o - com(k)).cross(&z);
+                            force[k - 1] -= z;
+                            torque[k - 1] -= (o - com(k - 1)).cross(&z);
+                        }
+                    }
+                }
+                let (r, o) = p.body_world_pose(n);
+                force[n] += ext[0].force;
+                torque[n] += (o + r * ext[0].point - com(n)).cross(&ext[0].force);
+                for b in 1..=n {
+                    let rb = &p.world.bodies[p.bodies[b]];
+                    worst = worst
+                        .max((na(rb.user_force()) - force[b]).amax())
+                        .max((na(rb.user_torque()) - torque[b]).amax());
+                }
+                p.world.step();
+            }
+            // τ's 10⁻¹² steps are ≥ 10⁻¹² N·m here; rounding is ~10⁻¹⁵.
+            assert!(worst < 1e-13, "{name}: held load off by {worst:e}");
+        }
+    }
+
+    /// The allocation-free readers give what the owned ones give, into vectors
+    /// holding stale values, and the measured q̈ is the change of q̇ over the
+    /// step divided by dt.
+    #[test]
+    fn readers_into_match_the_owned_ones() {
+        let m = robot("tilted");
+        let dt = 1e-3;
+        let mut p = EnginePlant::new(&m, dt, 4).unwrap();
+        p.set_state(&state(&[0.3, -0.4, 0.05], &[1.0, -2.0, 0.5]));
+        let before = p.state();
+        p.step(&DVector::from_column_slice(&[0.5, -1.0, 2.0]), &[]);
+        let mut s = state(&[9.0; 3], &[9.0; 3]);
+        p.state_into(&mut s);
+        assert_eq!(s, p.state());
+        let mut qdd = DVector::from_element(3, 9.0);
+        p.measured_qdd_into(&mut qdd);
+        assert_eq!(qdd, p.measured_qdd());
+        let expect = (&s.qd - &before.qd) / dt;
+        assert!(
+            (&qdd - &expect).amax() < 1e-12 * expect.amax(),
+            "{qdd} vs {expect}"
+        );
     }
 
     /// (2) RRP: the model's gravity torque holds the arm still; without it the
