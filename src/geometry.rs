@@ -16,6 +16,22 @@
 //! 0): adjacent links touch at their joint by design. Shapes of URDF links
 //! fixed to the same body are one body. A pair is in contact when parry's
 //! distance is 0 (touching or overlapping).
+//!
+//! Skipping far pairs: when a run keeps no rows (sweeps, comparisons, the
+//! benches), nothing needs each instant's clearance, only each pair's
+//! minimum and its contacts. A pair's distance is Lipschitz in q,
+//! |d(q) − d(q′)| ≤ Σ_j L_j |q_j − q′_j|, with L_j the sum over its two
+//! shapes of how fast a point of the shape can move per unit q̇_j in any
+//! configuration (`Scene::lipschitz`: for a revolute joint, the shape's
+//! bounding sphere's reach from the joint's origin, the joint offsets out to
+//! its body summed and prismatic travel included; 1 for a prismatic joint).
+//! So from the last exact distance d(q_e), d(q) ≥ d(q_e) − Σ L_j |q_j − q_e,j|;
+//! while that lower bound (less a 1 µm margin for parry's tolerance) stays
+//! above the pair's minimum so far and above 0, the pair can set no new
+//! minimum and touch nothing, and its exact distance is not computed
+//! ([`ClearanceMonitor::observe_limits`]). The minimum, its time and every
+//! contact are the same as with the exact distance at every instant
+//! ([`ClearanceMonitor::observe`]; `tests/geometry.rs` checks both).
 
 use crate::error::{Error, Result};
 use crate::model::kinematics::{BodyPoses, body_poses, body_poses_into};
@@ -230,6 +246,9 @@ pub struct Scene {
     shapes: Vec<Placed>,
     /// Indices into `shapes`, with the pair's name "a vs b".
     pairs: Vec<(usize, usize, String)>,
+    /// Per pair, per joint: L_j of the module docs (m/rad | m/m; +∞ where a
+    /// prismatic joint without limits lies between).
+    lipschitz: Vec<Vec<f64>>,
 }
 
 /// The closest watched pair at one configuration.
@@ -245,7 +264,6 @@ impl Scene {
     /// The scene of `model`'s collision shapes and `obstacles`. A shape parry
     /// cannot build (a degenerate mesh hull) is an error naming the link.
     pub fn new(model: &Model, links: &[LinkCollision], obstacles: &[ObstacleSpec]) -> Result<Scene> {
-        let _ = model;
         let mut shapes = Vec::new();
         for c in links {
             let (shape, r) = c.geometry.shape().ok_or_else(|| {
@@ -288,7 +306,24 @@ impl Scene {
                 }
             }
         }
-        Ok(Scene { shapes, pairs })
+        let lipschitz = pairs
+            .iter()
+            .map(|&(a, b, _)| {
+                let (ra, rb) = (joint_reach(model, &shapes[a]), joint_reach(model, &shapes[b]));
+                ra.iter().zip(&rb).map(|(x, y)| x + y).collect()
+            })
+            .collect();
+        Ok(Scene {
+            shapes,
+            pairs,
+            lipschitz,
+        })
+    }
+
+    /// Per watched pair, per joint j: L_j, a bound on |∂d/∂q_j| over every
+    /// configuration (module docs, "Skipping far pairs").
+    pub fn lipschitz(&self) -> &[Vec<f64>] {
+        &self.lipschitz
     }
 
     /// Number of watched pairs (0: nothing to check).
@@ -306,6 +341,18 @@ impl Scene {
     /// [`Scene::distances`] into `scratch.distances`, reusing its buffers: no
     /// allocation once they are sized (from the second call on).
     fn distances_into(&self, model: &Model, q: &[f64], scratch: &mut DistanceScratch) {
+        self.distances_of_into(model, q, scratch, None);
+    }
+
+    /// [`Scene::distances_into`] for the pairs `needed` marks (all when
+    /// None); the others are left NaN, not computed.
+    fn distances_of_into(
+        &self,
+        model: &Model,
+        q: &[f64],
+        scratch: &mut DistanceScratch,
+        needed: Option<&[bool]>,
+    ) {
         let DistanceScratch {
             poses,
             world,
@@ -328,7 +375,10 @@ impl Scene {
             to_pose(&x)
         }));
         distances.clear();
-        distances.extend(self.pairs.iter().map(|(a, b, _)| {
+        distances.extend(self.pairs.iter().enumerate().map(|(k, (a, b, _))| {
+            if needed.is_some_and(|n| !n[k]) {
+                return f64::NAN;
+            }
             query::distance(
                 &world[*a],
                 &*self.shapes[*a].shape,
@@ -393,6 +443,47 @@ impl DistanceScratch {
     }
 }
 
+/// Per joint j: the most a point of `shape` moves per unit q̇_j in any
+/// configuration (m/rad | m/m): 0 for joints downstream of its body and for
+/// obstacles; 1 for a prismatic joint; for a revolute joint the distance
+/// from the joint's origin o_j to the shape's farthest point, bounded by the
+/// joint offsets |t_i| (and the prismatic travels max |q_i|) from body j out
+/// to the shape's body, plus the reach of its bounding sphere from that
+/// body's origin.
+fn joint_reach(model: &Model, shape: &Placed) -> Vec<f64> {
+    let n = model.dof();
+    let Owner::Link { body, .. } = shape.owner else {
+        return vec![0.0; n];
+    };
+    let sphere = shape.shape.compute_local_bounding_sphere();
+    let c = sphere.center();
+    let centre = shape.pose * nalgebra::Point3::new(c.x, c.y, c.z);
+    let reach = centre.coords.norm() + sphere.radius();
+    let links = &model.chain.links;
+    (1..=n)
+        .map(|j| {
+            if j > body {
+                return 0.0;
+            }
+            if links[j - 1].joint.kind == crate::model::JointKind::Prismatic {
+                return 1.0;
+            }
+            // Body j's origin is joint j's; bodies j + 1 … body follow.
+            let offsets: f64 = links[j..body]
+                .iter()
+                .map(|l| {
+                    let travel = match l.joint.kind {
+                        crate::model::JointKind::Prismatic => l.joint.lower.abs().max(l.joint.upper.abs()),
+                        crate::model::JointKind::Revolute => 0.0,
+                    };
+                    l.joint.origin.translation.vector.norm() + travel
+                })
+                .sum();
+            offsets + reach
+        })
+        .collect()
+}
+
 fn to_pose(x: &Isometry3<f64>) -> Pose {
     let q = x.rotation;
     let t = x.translation.vector;
@@ -436,7 +527,16 @@ pub struct ClearanceMonitor {
     done: Vec<Contact>,
     /// The buffers of each observation (built at the first).
     scratch: Option<DistanceScratch>,
+    /// Per pair: the last exact distance and the q it was computed at
+    /// ([`ClearanceMonitor::observe_limits`]).
+    last_exact: Vec<Option<(f64, Vec<f64>)>>,
+    /// Per pair: whether this instant needs its exact distance.
+    needed: Vec<bool>,
 }
+
+/// Parry's distance is exact only to its GJK tolerance: a skipped pair's
+/// lower bound must clear the minimum by this much (m).
+const SKIP_MARGIN: f64 = 1e-6;
 
 impl ClearanceMonitor {
     /// A monitor of `scene` sampled every `period` (s), with nothing seen yet.
@@ -449,6 +549,8 @@ impl ClearanceMonitor {
             open: vec![None; n],
             done: Vec::new(),
             scratch: None,
+            last_exact: vec![None; n],
+            needed: vec![true; n],
         }
     }
 
@@ -460,8 +562,65 @@ impl ClearanceMonitor {
         }
         let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
         self.scene.distances_into(model, q, scratch);
-        let d = &scratch.distances;
+        self.record(t, None);
+        let d = &self.scratch.as_ref().expect("built above").distances;
+        d.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Record the true q at `t` for the run's minimum clearance and contacts
+    /// only: the same minimum, time and contacts as [`ClearanceMonitor::observe`],
+    /// but a pair whose Lipschitz lower bound keeps it above its minimum so
+    /// far and above contact is not computed (module docs, "Skipping far pairs").
+    pub fn observe_limits(&mut self, model: &Model, t: f64, q: &[f64]) {
+        if self.scene.pair_count() == 0 {
+            return;
+        }
+        let mut any = false;
+        for k in 0..self.needed.len() {
+            let skip = self.open[k].is_none()
+                && self.last_exact[k].as_ref().is_some_and(|(d, qe)| {
+                    let moved: f64 = self.scene.lipschitz[k]
+                        .iter()
+                        .zip(q.iter().zip(qe))
+                        .map(|(l, (a, b))| if *l == 0.0 { 0.0 } else { l * (a - b).abs() })
+                        .sum();
+                    let lower = d - moved - SKIP_MARGIN;
+                    lower > 0.0 && lower >= self.min[k].0
+                });
+            self.needed[k] = !skip;
+            any |= !skip;
+        }
+        if !any {
+            return;
+        }
+        let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
+        self.scene
+            .distances_of_into(model, q, scratch, Some(&self.needed));
+        let needed = std::mem::take(&mut self.needed);
+        self.record(t, Some(&needed));
+        self.needed = needed;
+        for (k, slot) in self.last_exact.iter_mut().enumerate() {
+            if self.needed[k] {
+                let d = self.scratch.as_ref().expect("built above").distances[k];
+                match slot {
+                    Some((de, qe)) => {
+                        *de = d;
+                        qe.copy_from_slice(q);
+                    }
+                    None => *slot = Some((d, q.to_vec())),
+                }
+            }
+        }
+    }
+
+    /// Fold this instant's distances (of the pairs `needed` marks, or all)
+    /// into the minima and contacts.
+    fn record(&mut self, t: f64, needed: Option<&[bool]>) {
+        let d = &self.scratch.as_ref().expect("distances computed").distances;
         for (k, &dk) in d.iter().enumerate() {
+            if needed.is_some_and(|n| !n[k]) {
+                continue;
+            }
             if dk < self.min[k].0 {
                 self.min[k] = (dk, t);
             }
@@ -480,7 +639,6 @@ impl ClearanceMonitor {
                 self.done.push(c);
             }
         }
-        d.iter().copied().fold(f64::INFINITY, f64::min)
     }
 
     /// The run's contacts (by start time) and its minimum clearance (None: no pairs).

@@ -202,3 +202,101 @@ fn meshes_are_convex_hulls_or_named_warnings() {
     assert!((link2.distance - 0.1).abs() < 1e-9, "{link2:?} {d:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The Lipschitz constants behind skipping far pairs are bounds: over random
+/// pairs of configurations of the SCARA (with obstacles) and of the RRP (a
+/// prismatic joint between its links), no pair's distance changes by more
+/// than Σ_j L_j |Δq_j|. Checked against parry's distances, not against the
+/// bound's own arithmetic.
+#[test]
+fn pair_distances_change_no_faster_than_their_lipschitz_bound() {
+    let mut rng = tsm_testbed::rng::Rng::new(7);
+    let cases = [
+        (
+            "robots/scara.urdf",
+            vec![sphere(0.05, [0.55, 0.2, 0.5]), sphere(0.1, [-0.3, -0.4, 0.45])],
+        ),
+        ("robots/rrp.urdf", vec![sphere(0.05, [0.3, 0.3, 0.2])]),
+    ];
+    for (urdf, obstacles) in cases {
+        let m = Model::from_urdf(Path::new(urdf), None).unwrap();
+        let (links, _) = load_collisions(Path::new(urdf), &m.chain).unwrap();
+        let scene = Scene::new(&m, &links, &obstacles).unwrap();
+        assert!(scene.pair_count() > 0, "{urdf}: pairs watched");
+        let draw = |rng: &mut tsm_testbed::rng::Rng| -> Vec<f64> {
+            m.chain
+                .links
+                .iter()
+                .map(|l| l.joint.lower + (l.joint.upper - l.joint.lower) * rng.uniform())
+                .collect()
+        };
+        let mut tightest = 0.0_f64;
+        for _ in 0..400 {
+            let q0 = draw(&mut rng);
+            // Near pairs (one small step) and far ones.
+            let scale = if rng.uniform() < 0.5 { 1e-3 } else { 1.0 };
+            let q1: Vec<f64> = q0
+                .iter()
+                .zip(&m.chain.links)
+                .map(|(q, l)| (q + scale * (rng.uniform() - 0.5)).clamp(l.joint.lower, l.joint.upper))
+                .collect();
+            let (d0, d1) = (scene.distances(&m, &q0), scene.distances(&m, &q1));
+            for (k, l) in scene.lipschitz().iter().enumerate() {
+                let bound: f64 = l
+                    .iter()
+                    .zip(q0.iter().zip(&q1))
+                    .map(|(l, (a, b))| l * (a - b).abs())
+                    .sum();
+                let change = (d1[k] - d0[k]).abs();
+                assert!(
+                    change <= bound + 1e-9,
+                    "{urdf}, pair {k}: |Δd| = {change} > bound {bound}"
+                );
+                if bound > 0.0 {
+                    tightest = tightest.max(change / bound);
+                }
+            }
+        }
+        // A bound so loose that it never skips would be useless: it is within 10×.
+        assert!(
+            tightest > 0.1,
+            "{urdf}: the bound is at least 10× loose everywhere ({tightest})"
+        );
+    }
+}
+
+/// A run that keeps no rows (the sweeps' and comparisons' `Discard`) skips
+/// far pairs' distances, and its verdict, minimum clearance (value, pair,
+/// time) and contacts are those of the run that computes every distance.
+#[test]
+fn skipping_far_pairs_changes_no_minimum_and_no_contact() {
+    let mut contact = Scenario::load(Path::new("scenarios/stop_hold.toml")).unwrap();
+    contact.duration = 0.5;
+    let m = scara();
+    let tip = body_poses::<f64>(&m.chain, &[0.3, 2.6]).point(2, &Vector3::new(0.29, 0.0, 0.0));
+    contact.obstacles = vec![sphere(0.005, [tip.x, tip.y, tip.z])];
+    let mut runs = vec![contact];
+    for file in ["scenarios/obstacle_near_path.toml", "scenarios/default.toml"] {
+        runs.push(Scenario::load(Path::new(file)).unwrap());
+    }
+    for sc in runs {
+        let (setup, every, log) = closed_loop::record(&sc).unwrap();
+        assert!(
+            log.rows.iter().all(|r| !r.clearance.is_nan()),
+            "{}: every row has its clearance",
+            sc.name
+        );
+        let skipped = closed_loop::run_setup(&setup, &mut closed_loop::Discard, &mut |_| {}).unwrap();
+        assert!(every.min_clearance.is_some(), "{}: pairs are watched", sc.name);
+        assert_eq!(skipped.min_clearance, every.min_clearance, "{}", sc.name);
+        assert_eq!(skipped.contacts, every.contacts, "{}", sc.name);
+        assert_eq!(skipped.status, every.status, "{}", sc.name);
+        // Debug text: a short run's after-2 s metrics are NaN, and NaN ≠ NaN.
+        assert_eq!(
+            format!("{:?}", skipped.metrics),
+            format!("{:?}", every.metrics),
+            "{}",
+            sc.name
+        );
+    }
+}

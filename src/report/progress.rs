@@ -82,4 +82,7 @@ impl RowSink for RunProgress<'_> {
         self.bar.update((r.t / self.duration).clamp(0.0, 1.0));
         Ok(())
     }
+    fn reads_clearance(&self) -> bool {
+        false
+    }
 }

@@ -601,6 +601,14 @@ pub struct LogRow {
 pub trait RowSink {
     /// Take one control instant; an error (e.g. writing log.csv) stops the run.
     fn row(&mut self, r: &LogRow) -> Result<()>;
+    /// Whether this sink reads each row's `clearance`. When no sink does,
+    /// the loop computes only what the verdict needs — each pair's minimum
+    /// and contacts, exactly — and skips the distance of pairs that provably
+    /// set neither (`geometry`, "Skipping far pairs"); the rows' `clearance`
+    /// is then NaN. Default: true.
+    fn reads_clearance(&self) -> bool {
+        true
+    }
 }
 
 /// A sink that keeps nothing (sweeps, gain searches).
@@ -609,6 +617,9 @@ pub struct Discard;
 impl RowSink for Discard {
     fn row(&mut self, _: &LogRow) -> Result<()> {
         Ok(())
+    }
+    fn reads_clearance(&self) -> bool {
+        false
     }
 }
 
@@ -632,6 +643,9 @@ impl<A: RowSink, B: RowSink> RowSink for (A, B) {
     fn row(&mut self, r: &LogRow) -> Result<()> {
         self.0.row(r)?;
         self.1.row(r)
+    }
+    fn reads_clearance(&self) -> bool {
+        self.0.reads_clearance() || self.1.reads_clearance()
     }
 }
 
@@ -745,6 +759,8 @@ pub fn run(
     let mut rows = 0;
     let mut stops = StopMonitor::new(&setup.plant_model, h);
     let mut clearance = ClearanceMonitor::new(setup.scene.clone(), h);
+    // Each instant's clearance only where a sink reads it (`RowSink::reads_clearance`).
+    let exact_clearance = sink.reads_clearance();
     let mut drives = Actuators::new(
         &setup.plant_model,
         sc.plant.actuator_limits,
@@ -824,7 +840,12 @@ pub fn run(
         let d_norm = d_total.norm();
         // ── The plant's physical limits, checked on the true state ──
         // Collision geometry: clearance and contacts, detection only (`geometry`).
-        let min_clearance = clearance.observe(model, t, state.q.as_slice());
+        let min_clearance = if exact_clearance {
+            clearance.observe(model, t, state.q.as_slice())
+        } else {
+            clearance.observe_limits(model, t, state.q.as_slice());
+            f64::NAN
+        };
         // Joint stops: every contact is recorded; a plant without stops
         // (analytic) ends the run at the first crossing, once this instant
         // is logged (`sim::stops`).
