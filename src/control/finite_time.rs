@@ -22,7 +22,7 @@ use super::gains::FiniteTimeGains;
 use super::{ControlOutput, Controller, Measurement, sig_scalar};
 use crate::model::Model;
 use crate::model::dynamics::{DynamicsData, FModelData};
-use crate::model::kinematics::KinematicsData;
+use crate::model::kinematics::{BodyPoses, KinematicsData};
 use crate::trajectory::TaskReference;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -248,12 +248,14 @@ impl TaskInertiaData {
     /// definite, which fails at a singular J with ε_d = 0, or at a measured q
     /// where the model's M is not finite (a diverging or absurdly noisy
     /// measurement). Both matrices are factorised in place (Cholesky).
+    /// `poses` are the body poses at q (those the Jacobian `j` was built on).
     fn compute(
         &mut self,
         model: &Model,
         m_hat: MHat,
         mu: f64,
         q: &[f64],
+        poses: &BodyPoses<f64>,
         j: &DMatrix<f64>,
     ) -> Result<(), String> {
         match m_hat {
@@ -263,7 +265,9 @@ impl TaskInertiaData {
                 Ok(())
             }
             MHat::DampedTaskInertia { eps_d } => {
-                model.crba_into(&mut self.dynamics, q);
+                self.dynamics.poses.rot.copy_from_slice(&poses.rot);
+                self.dynamics.poses.pos.copy_from_slice(&poses.pos);
+                model.crba_at_poses_into(&mut self.dynamics);
                 let mass = std::mem::replace(&mut self.dynamics.mass, DMatrix::zeros(0, 0));
                 let Some(chol) = mass.cholesky() else {
                     self.dynamics.mass = DMatrix::zeros(q.len(), q.len());
@@ -464,7 +468,8 @@ impl FiniteTimeController {
     /// M̂ at q (m × m), or why it does not exist (see `TaskInertiaData::compute`).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
         let mut data = TaskInertiaData::new(self.model.dof(), self.model.task_dim());
-        data.compute(&self.model, self.config.m_hat, self.bounds.mu, q, j)?;
+        let poses = crate::model::kinematics::body_poses(&self.model.chain, q);
+        data.compute(&self.model, self.config.m_hat, self.bounds.mu, q, &poses, j)?;
         Ok(data.m_hat)
     }
 
@@ -637,6 +642,7 @@ impl Controller for FiniteTimeController {
             self.config.m_hat,
             self.bounds.mu,
             ws.m.q.as_slice(),
+            &ws.kin.poses,
             j,
         ) {
             // No torque exists: report NaN and the fault; the loop stops

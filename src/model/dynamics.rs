@@ -188,9 +188,15 @@ impl Model {
 
     /// [`Model::mass_matrix`] into `data.mass`, allocation-free.
     pub fn crba_into<T: Real>(&self, data: &mut DynamicsData<T>, q: &[T]) {
+        body_poses_into(&self.chain, q, &mut data.poses);
+        self.crba_at_poses_into(data);
+    }
+
+    /// [`Model::crba_into`] at the body poses already in `data.poses` (the
+    /// caller computed them for the same q, e.g. for the Jacobian).
+    pub fn crba_at_poses_into<T: Real>(&self, data: &mut DynamicsData<T>) {
         let chain = &self.chain;
         let n = chain.dof();
-        body_poses_into(chain, q, &mut data.poses);
         let (poses, mm) = (&data.poses, &mut data.mass);
         // Composite spatial inertia accumulated from the tip.
         let mut m_c = T::zero();

@@ -41,7 +41,7 @@ pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
     let a = axis;
     let k = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
     let aat = a * a.transpose();
-    let (s, c) = (angle.sin(), angle.cos());
+    let (s, c) = angle.sin_cos();
     let c1 = T::one() - c;
     Matrix3::from_fn(|i, j| {
         let r = s.scale(k[(i, j)]) + c1.scale(aat[(i, j)]);
@@ -287,7 +287,8 @@ impl Model {
             let local = match j.kind {
                 JointKind::Revolute => {
                     let ax = const_cross(a, &x);
-                    x + ax * q[k - 1].sin() + const_cross(a, &ax) * (T::one() - q[k - 1].cos())
+                    let (s, c) = q[k - 1].sin_cos();
+                    x + ax * s + const_cross(a, &ax) * (T::one() - c)
                 }
                 JointKind::Prismatic => x + a.map(|c| q[k - 1].scale(c)),
             };

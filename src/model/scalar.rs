@@ -40,6 +40,9 @@ pub trait Real:
     fn cos(self) -> Self;
     /// √x, with its derivative parts (ẋ / (2√x) for a dual number).
     fn sqrt(self) -> Self;
+    /// (sin, cos) together, from one evaluation of the value's sine and
+    /// cosine (the algorithms need both for every revolute joint).
+    fn sin_cos(self) -> (Self, Self);
     /// self · k for a constant k: every part scaled, the same as
     /// `self * Self::cst(k)` without the products with the constant's zero
     /// derivative parts (the algorithms' model constants: inertias, axes, offsets).
@@ -61,6 +64,9 @@ impl Real for f64 {
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
     }
     fn scale(self, k: f64) -> Self {
         self * k
@@ -170,6 +176,10 @@ impl<T: Real> Real for Dual<T> {
     fn sqrt(self) -> Self {
         let r = self.re.sqrt();
         Dual::new(r, self.eps / (r + r))
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (Dual::new(s, self.eps * c), Dual::new(c, -(self.eps * s)))
     }
     fn scale(self, k: f64) -> Self {
         Dual::new(self.re.scale(k), self.eps.scale(k))
@@ -290,29 +300,32 @@ impl<T: Real> Real for Taylor3<T> {
     fn re(&self) -> f64 {
         self.c[0].re()
     }
-    /// sin(c₀ + δ) = sin c₀ (1 − δ²/2) + cos c₀ (δ − δ³/6), δ = c₁t + c₂t² + c₃t³.
     fn sin(self) -> Self {
+        self.sin_cos().0
+    }
+    fn cos(self) -> Self {
+        self.sin_cos().1
+    }
+    /// With δ = c₁t + c₂t² + c₃t³:
+    /// sin(c₀ + δ) = sin c₀ (1 − δ²/2) + cos c₀ (δ − δ³/6),
+    /// cos(c₀ + δ) = cos c₀ (1 − δ²/2) − sin c₀ (δ − δ³/6).
+    fn sin_cos(self) -> (Self, Self) {
         let [a0, a1, a2, a3] = self.c;
-        let (s, c) = (a0.sin(), a0.cos());
+        let (s, c) = a0.sin_cos();
         let (half, sixth) = (T::cst(0.5), T::cst(1.0 / 6.0));
-        Taylor3::new([
+        let sin = Taylor3::new([
             s,
             c * a1,
             c * a2 - s * a1 * a1 * half,
             c * a3 - s * a1 * a2 - c * a1 * a1 * a1 * sixth,
-        ])
-    }
-    /// cos(c₀ + δ) = cos c₀ (1 − δ²/2) − sin c₀ (δ − δ³/6).
-    fn cos(self) -> Self {
-        let [a0, a1, a2, a3] = self.c;
-        let (s, c) = (a0.sin(), a0.cos());
-        let (half, sixth) = (T::cst(0.5), T::cst(1.0 / 6.0));
-        Taylor3::new([
+        ]);
+        let cos = Taylor3::new([
             c,
             -(s * a1),
             -(s * a2) - c * a1 * a1 * half,
             -(s * a3) - c * a1 * a2 + s * a1 * a1 * a1 * sixth,
-        ])
+        ]);
+        (sin, cos)
     }
     /// r = √x from r² = x: 2 r₀ r_k = x_k − Σ_{0<i<k} r_i r_{k−i}.
     fn sqrt(self) -> Self {
