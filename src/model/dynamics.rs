@@ -130,9 +130,18 @@ impl Model {
         for k in 1..=n {
             let link = &chain.links[k - 1];
             let z = poses.axis(chain, k);
-            let r = poses.pos[k] - poses.pos[k - 1];
-            a[k] = a[k - 1] + wd[k - 1].cross(&r) + w[k - 1].cross(&w[k - 1].cross(&r));
+            if k == 1 {
+                // The fixed base: ω_0 = ω̇_0 = 0, so every term in ω_0, ω̇_0 vanishes.
+                (w[1], wd[1], a[1]) = match link.joint.kind {
+                    JointKind::Revolute => (z * qd[0], z * qdd[0], a[0]),
+                    JointKind::Prismatic => (Vector3::zeros(), Vector3::zeros(), a[0] + z * qdd[0]),
+                };
+            } else {
+                let r = poses.pos[k] - poses.pos[k - 1];
+                a[k] = a[k - 1] + wd[k - 1].cross(&r) + w[k - 1].cross(&w[k - 1].cross(&r));
+            }
             match link.joint.kind {
+                _ if k == 1 => {}
                 JointKind::Revolute => {
                     w[k] = w[k - 1] + z * qd[k - 1];
                     wd[k] = wd[k - 1] + w[k - 1].cross(&(z * qd[k - 1])) + z * qdd[k - 1];
