@@ -2,10 +2,13 @@
 //! their ratios, all measured in one run (issue 9's targets are ratios:
 //! absolute times on these machines vary several-fold from one to the next).
 //!
-//! A plain harness (no benchmarking crate): each case is run in batches until
-//! about 0.3 s has passed per sample, 7 samples; the median time per call is
-//! printed with the spread (min–max). The machine (CPU model, cores, load
-//! average) is printed first, so an absolute figure is never quoted without it.
+//! A plain harness (no benchmarking crate): each case's batch is calibrated
+//! to about 0.2 s, then 9 rounds each time one batch of every case in turn
+//! (`common::interleaved`); the median time per call is printed with the
+//! spread (min–max), and each ratio is taken round by round, so a drift of
+//! the shared machine's speed during the run cancels in it. The machine (CPU
+//! model, cores, load average) is printed first, so an absolute figure is
+//! never quoted without it.
 
 use nalgebra::DVector;
 use std::hint::black_box;
@@ -20,7 +23,6 @@ use tsm_testbed::sim::closed_loop::{self, Setup};
 type Timing = (f64, f64, f64);
 
 mod common;
-use common::time_per_call;
 
 fn unit(s: f64) -> String {
     if s < 1e-3 {
@@ -39,10 +41,6 @@ impl Results {
         let (median, lo, hi) = t;
         println!("{name:<52} {:>12}   ({} – {})", unit(median), unit(lo), unit(hi));
         self.0.push((name.to_string(), t));
-    }
-
-    fn median(&self, name: &str) -> Option<f64> {
-        self.0.iter().find(|(n, _)| n == name).map(|(_, t)| t.0)
     }
 }
 
@@ -69,6 +67,8 @@ const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
 const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
 const LOOP_ANALYTIC: &str = "closed-loop step (Analytic plant + controller)";
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
+/// Interleaved rounds of every case (`common::interleaved`).
+const ROUNDS: usize = 9;
 
 fn main() {
     // `cargo bench -- FILTER` runs only cases whose name contains FILTER.
@@ -81,12 +81,18 @@ fn main() {
     let (dt, substeps) = (sc.plant.dt, sc.plant.substeps);
     println!("machine: {}", machine());
     println!(
-        "tsm-testbed benchmarks (default scenario: SCARA, {} Hz, {substeps} substeps); median per call (min – max of 7)",
+        "tsm-testbed benchmarks (default scenario: SCARA, {} Hz, {substeps} substeps); median per call (min – max of {ROUNDS} interleaved rounds)",
         (1.0 / dt).round()
     );
     let wanted = |name: &str| filter.is_empty() || name.contains(&filter);
     let mut res = Results::default();
     let tau = DVector::from_vec(vec![0.01, -0.01]);
+
+    // Every case is a closure; all are timed in interleaved rounds
+    // (`common::interleaved`), so the ratios below are taken round by round.
+    let mut names: Vec<String> = Vec::new();
+    let mut per_call: Vec<f64> = Vec::new(); // calls per sample unit (steps per run)
+    let mut cases: Vec<Box<dyn FnMut() + '_>> = Vec::new();
 
     if wanted(CONTROLLER) {
         let mut ctrl = setup.controller().unwrap();
@@ -98,14 +104,13 @@ fn main() {
         let r = sc.trajectory.at(0.0);
         let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
         let mut t = 0.0;
-        res.report(
-            CONTROLLER,
-            time_per_call(|| {
-                t += 1e-3;
-                ctrl.update_into(t, &m, &r, &mut out);
-                black_box(&out);
-            }),
-        );
+        names.push(CONTROLLER.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            t += 1e-3;
+            ctrl.update_into(t, &m, &r, &mut out);
+            black_box(&out);
+        }));
     }
     // The engine plant and the bare Rapier world step the same multibody from
     // the same moving start and go back to it every `RESET_EVERY` calls (1 s
@@ -122,101 +127,138 @@ fn main() {
     const RESET_EVERY: usize = 1000;
     if wanted(ENGINE) {
         let mut plant = setup.plant(PlantKind::Engine).unwrap();
+        let (start, taus) = (start.clone(), taus.clone());
         let mut i = 0;
-        res.report(
-            ENGINE,
-            time_per_call(|| {
-                if i % RESET_EVERY == 0 {
-                    plant.set_state(&start);
-                }
-                plant.step(black_box(&taus[i % 2]), &[]);
-                i += 1;
-            }),
-        );
+        names.push(ENGINE.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            if i % RESET_EVERY == 0 {
+                plant.set_state(&start);
+            }
+            plant.step(black_box(&taus[i % 2]), &[]);
+            i += 1;
+        }));
     }
     if wanted(BARE) {
         // The engine plant's own world (built by `EnginePlant::new`, so the
         // same multibody and integration parameters), stepped with nothing
         // of ours around it.
         let mut plant = EnginePlant::new(&setup.plant_model, dt, substeps).unwrap();
+        let start = start.clone();
         let mut i = 0;
-        res.report(
-            BARE,
-            time_per_call(|| {
-                if i % RESET_EVERY == 0 {
-                    plant.set_state(&start);
-                }
-                plant.step_world_only();
-                i += 1;
-            }),
-        );
+        names.push(BARE.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            if i % RESET_EVERY == 0 {
+                plant.set_state(&start);
+            }
+            plant.step_world_only();
+            i += 1;
+        }));
     }
     for (name, n) in [(ANALYTIC4, 4), (ANALYTIC1, 1)] {
         if wanted(name) {
             let mut plant = AnalyticPlant::new(setup.plant_model.clone(), dt, n);
             plant.set_state(&setup.initial);
-            res.report(name, time_per_call(|| plant.step(black_box(&tau), &[])));
+            let tau = tau.clone();
+            names.push(name.into());
+            per_call.push(1.0);
+            cases.push(Box::new(move || plant.step(black_box(&tau), &[])));
         }
     }
+    // A closed-loop step is the marginal cost of one more control period in
+    // steady state: (time of the 6 s default run − time of the same run cut
+    // to 1 s) / 5000 steps, round by round. Building the plant and the
+    // controller, the engine's first-step buffers and the run's summary
+    // cancel in the difference; what is left is the loop itself: sensor,
+    // reference, controller, drives, disturbances, monitors (the log discarded).
+    const SHORT: f64 = 1.0;
+    let extra_steps = ((sc.duration - SHORT) / dt).round();
     for (kind, name) in [
         (PlantKind::Engine, LOOP_ENGINE),
         (PlantKind::Analytic, LOOP_ANALYTIC),
     ] {
         if wanted(name) {
-            // Whole 6 s default run divided by its 6000 steps: includes sensor,
-            // reference, disturbances; the log is discarded.
-            let mut sc_kind = sc.clone();
-            sc_kind.plant.kind = kind;
-            let s = Setup::new(&sc_kind).unwrap();
-            let (med, lo, hi) = time_per_call(|| {
-                let mut plant = s.plant(kind).unwrap();
-                let mut ctrl = s.controller().unwrap();
-                black_box(closed_loop::run(
-                    &s,
-                    plant.as_mut(),
-                    ctrl.as_mut(),
-                    kind,
-                    &mut closed_loop::Discard,
-                    &mut |_| {},
-                ))
-                .expect("runs");
-            });
-            let steps = (sc.duration / dt).round();
-            res.report(name, (med / steps, lo / steps, hi / steps));
-            res.report(
-                &format!("whole default run, {} s simulated ({kind:?})", sc.duration),
-                (med, lo, hi),
-            );
+            for duration in [sc.duration, SHORT] {
+                let mut sc_kind = sc.clone();
+                sc_kind.plant.kind = kind;
+                sc_kind.duration = duration;
+                let s = Setup::new(&sc_kind).unwrap();
+                names.push(format!("{name} [{duration} s run]"));
+                per_call.push(1.0);
+                cases.push(Box::new(move || {
+                    let mut plant = s.plant(kind).unwrap();
+                    let mut ctrl = s.controller().unwrap();
+                    black_box(closed_loop::run(
+                        &s,
+                        plant.as_mut(),
+                        ctrl.as_mut(),
+                        kind,
+                        &mut closed_loop::Discard,
+                        &mut |_| {},
+                    ))
+                    .expect("runs");
+                }));
+            }
         }
     }
     if wanted("setup") {
-        res.report(
-            "setup (URDF, IK of the path, bound estimation)",
-            time_per_call(|| {
-                black_box(Setup::new(&sc).unwrap());
-            }),
-        );
+        let sc = sc.clone();
+        names.push("setup (URDF, IK of the path, bound estimation)".into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            black_box(Setup::new(&sc).unwrap());
+        }));
     }
     if wanted(RNEA) {
-        let model = &setup.controller_model;
+        let model = setup.controller_model.clone();
         let q = setup.initial.q.as_slice().to_vec();
         let (qd, qdd) = ([0.3, -0.2], [0.5, 0.1]);
         // Into a preallocated workspace, as the plants and the law call it.
         let mut data = DynamicsData::<f64>::new(model.dof());
-        res.report(
-            RNEA,
-            time_per_call(|| {
-                model.rnea_into(&mut data, black_box(&q), &qd, &qdd);
-                black_box(&data.tau);
-            }),
-        );
+        names.push(RNEA.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            model.rnea_into(&mut data, black_box(&q), &qd, &qdd);
+            black_box(&data.tau);
+        }));
     }
+    let samples: Vec<Vec<f64>> = common::interleaved(&mut cases, ROUNDS, 0.2)
+        .into_iter()
+        .zip(&per_call)
+        .map(|(v, d)| v.into_iter().map(|x| x / d).collect())
+        .collect();
+    // The closed-loop steps from their two runs (see above), then every case in order.
+    let mut derived: Vec<(String, Vec<f64>)> = Vec::new();
+    for (name, v) in names.iter().zip(&samples) {
+        if let Some(base) = name.strip_suffix(&format!(" [{} s run]", sc.duration)) {
+            let short = &samples[names
+                .iter()
+                .position(|n| n == &format!("{base} [{SHORT} s run]"))
+                .expect("the short run is timed too")];
+            let step: Vec<f64> = v.iter().zip(short).map(|(l, s)| (l - s) / extra_steps).collect();
+            let kind = if base == LOOP_ENGINE { "Engine" } else { "Analytic" };
+            derived.push((base.to_string(), step));
+            derived.push((
+                format!("whole default run, {} s simulated ({kind})", sc.duration),
+                v.clone(),
+            ));
+        } else if !name.ends_with(" s run]") {
+            derived.push((name.clone(), v.clone()));
+        }
+    }
+    for (name, v) in &derived {
+        res.report(name, common::spread(v));
+    }
+    let of = |name: &str| derived.iter().find(|(n, _)| n == name).map(|(_, v)| v);
 
-    // The ratios of issue 9's targets, from the medians of this one run.
-    println!("\nratios (medians of this run):");
+    // The ratios of issue 9's targets, round by round (median, min – max).
+    println!("\nratios (median of the {ROUNDS} rounds' ratios, min – max):");
     let ratio = |label: &str, num: &str, den: &str, target: &str| {
-        if let (Some(a), Some(b)) = (res.median(num), res.median(den)) {
-            println!("  {label:<52} {:>7.3}   {target}", a / b);
+        if let (Some(a), Some(b)) = (of(num), of(den)) {
+            let r: Vec<f64> = a.iter().zip(b).map(|(x, y)| x / y).collect();
+            let (med, lo, hi) = common::spread(&r);
+            println!("  {label:<52} {med:>7.3}   ({lo:.3} – {hi:.3})   {target}");
         }
     };
     ratio(
