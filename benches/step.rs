@@ -66,6 +66,7 @@ const ANALYTIC4: &str = "plant step (Analytic, 4 substeps)";
 const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
 const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
 const LOOP_ANALYTIC: &str = "closed-loop step (Analytic plant + controller)";
+const ALTERNATING: &str = "controller + plant step (Engine), alternating";
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
 /// Interleaved rounds of every case (`common::interleaved`).
 const ROUNDS: usize = 9;
@@ -135,6 +136,35 @@ fn main() {
             if i % RESET_EVERY == 0 {
                 plant.set_state(&start);
             }
+            plant.step(black_box(&taus[i % 2]), &[]);
+            i += 1;
+        }));
+    }
+    if wanted(ALTERNATING) {
+        // The controller and the engine plant called in turn, as the loop
+        // calls them, with nothing else: what this costs beyond the two
+        // timed alone is their interference (each evicts the other's
+        // working set), printed below.
+        let mut ctrl = setup.controller().unwrap();
+        let m = Measurement {
+            q: setup.initial.q.clone(),
+            qd: DVector::from_vec(vec![0.3, -0.2]),
+            qdd: DVector::from_vec(vec![0.5, 0.1]),
+        };
+        let r = sc.trajectory.at(0.0);
+        let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
+        let mut plant = setup.plant(PlantKind::Engine).unwrap();
+        let (start, taus) = (start.clone(), taus.clone());
+        let (mut i, mut t) = (0, 0.0);
+        names.push(ALTERNATING.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            if i % RESET_EVERY == 0 {
+                plant.set_state(&start);
+            }
+            t += 1e-3;
+            ctrl.update_into(t, &m, &r, &mut out);
+            black_box(&out);
             plant.step(black_box(&taus[i % 2]), &[]);
             i += 1;
         }));
@@ -274,6 +304,15 @@ fn main() {
         "(target ≤ 1.15)",
     );
     ratio("plant (Engine) / bare Rapier", ENGINE, BARE, "(target ≤ 1.10)");
+    if let (Some(both), Some(c), Some(p)) = (of(ALTERNATING), of(CONTROLLER), of(ENGINE)) {
+        // Round by round: (alternating − controller − plant) / plant.
+        let r: Vec<f64> = (0..both.len()).map(|k| (both[k] - c[k] - p[k]) / p[k]).collect();
+        let (med, lo, hi) = common::spread(&r);
+        println!(
+            "  {:<52} {med:>7.3}   ({lo:.3} – {hi:.3})   (their interference)",
+            "(controller + plant, alternating − both alone) / plant"
+        );
+    }
     ratio("plant (Analytic, 1 substep) / bare Rapier", ANALYTIC1, BARE, "");
     ratio(
         "plant (Analytic, 1 substep) / plant (Engine)",
