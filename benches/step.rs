@@ -95,7 +95,8 @@ fn main() {
     let mut per_call: Vec<f64> = Vec::new(); // calls per sample unit (steps per run)
     let mut cases: Vec<Box<dyn FnMut() + '_>> = Vec::new();
 
-    if wanted(CONTROLLER) {
+    // One update of the default law per call, at a fixed moving measurement.
+    let controller_step = || {
         let mut ctrl = setup.controller().unwrap();
         let m = Measurement {
             q: setup.initial.q.clone(),
@@ -105,13 +106,16 @@ fn main() {
         let r = sc.trajectory.at(0.0);
         let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
         let mut t = 0.0;
-        names.push(CONTROLLER.into());
-        per_call.push(1.0);
-        cases.push(Box::new(move || {
+        move || {
             t += 1e-3;
             ctrl.update_into(t, &m, &r, &mut out);
             black_box(&out);
-        }));
+        }
+    };
+    if wanted(CONTROLLER) {
+        names.push(CONTROLLER.into());
+        per_call.push(1.0);
+        cases.push(Box::new(controller_step()));
     }
     // The engine plant and the bare Rapier world step the same multibody from
     // the same moving start and go back to it every `RESET_EVERY` calls (1 s
@@ -145,26 +149,17 @@ fn main() {
         // calls them, with nothing else: what this costs beyond the two
         // timed alone is their interference (each evicts the other's
         // working set), printed below.
-        let mut ctrl = setup.controller().unwrap();
-        let m = Measurement {
-            q: setup.initial.q.clone(),
-            qd: DVector::from_vec(vec![0.3, -0.2]),
-            qdd: DVector::from_vec(vec![0.5, 0.1]),
-        };
-        let r = sc.trajectory.at(0.0);
-        let mut out = ControlOutput::zeros(setup.controller_model.dof(), setup.controller_model.task_dim());
+        let mut update = controller_step();
         let mut plant = setup.plant(PlantKind::Engine).unwrap();
         let (start, taus) = (start.clone(), taus.clone());
-        let (mut i, mut t) = (0, 0.0);
+        let mut i = 0;
         names.push(ALTERNATING.into());
         per_call.push(1.0);
         cases.push(Box::new(move || {
             if i % RESET_EVERY == 0 {
                 plant.set_state(&start);
             }
-            t += 1e-3;
-            ctrl.update_into(t, &m, &r, &mut out);
-            black_box(&out);
+            update();
             plant.step(black_box(&taus[i % 2]), &[]);
             i += 1;
         }));

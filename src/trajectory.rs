@@ -54,6 +54,14 @@ pub struct TaskReference {
 }
 
 impl TaskReference {
+    /// Overwrite with `other` (same m), in place: no allocation.
+    pub fn copy_from(&mut self, other: &TaskReference) {
+        self.p.copy_from(&other.p);
+        self.v.copy_from(&other.v);
+        self.a.copy_from(&other.a);
+        self.j.copy_from(&other.j);
+    }
+
     /// At rest at `p`: zero velocity, acceleration and jerk.
     pub fn at_rest(p: DVector<f64>) -> Self {
         let m = p.len();

@@ -569,25 +569,15 @@ impl Controller for FiniteTimeController {
                     }
                 }
                 _ => {
-                    m.q.copy_from(&now.q);
-                    m.qd.copy_from(&now.qd);
-                    m.qdd.copy_from(&now.qdd);
-                    r.p.copy_from(&r_now.p);
-                    r.v.copy_from(&r_now.v);
-                    r.a.copy_from(&r_now.a);
-                    r.j.copy_from(&r_now.j);
+                    m.copy_from(now);
+                    r.copy_from(r_now);
                 }
             }
         }
         if self.config.timing != Timing::Sample {
             let (m0, r0) = &mut self.last;
-            m0.q.copy_from(&now.q);
-            m0.qd.copy_from(&now.qd);
-            m0.qdd.copy_from(&now.qdd);
-            r0.p.copy_from(&r_now.p);
-            r0.v.copy_from(&r_now.v);
-            r0.a.copy_from(&r_now.a);
-            r0.j.copy_from(&r_now.j);
+            m0.copy_from(now);
+            r0.copy_from(r_now);
             self.has_last = true;
         }
         let ws = &mut self.ws;

@@ -33,6 +33,15 @@ pub struct Measurement {
     pub qdd: DVector<f64>,
 }
 
+impl Measurement {
+    /// Overwrite with `other` (same n), in place: no allocation.
+    pub fn copy_from(&mut self, other: &Measurement) {
+        self.q.copy_from(&other.q);
+        self.qd.copy_from(&other.qd);
+        self.qdd.copy_from(&other.qdd);
+    }
+}
+
 /// What a controller returns each period. The loop keeps one, sized by
 /// [`ControlOutput::zeros`], and the controller overwrites it every period
 /// ([`Controller::update_into`]): no allocation per step.
