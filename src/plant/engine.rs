@@ -67,9 +67,9 @@
 //! external forces are applied afresh at the current link poses, so τ is held
 //! in joint space and each external force keeps its body-fixed application
 //! point over the step — the same hold as the analytic plant's (a body whose
-//! recomputed load differs from the one it holds by rounding only keeps it,
-//! [`LOAD_ROUNDING`]). Each Rapier
-//! call is semi-implicit Euler on the multibody (first order in h), with the
+//! recomputed load differs from the one it holds by rounding only, 8 ε of
+//! its parts, keeps it: writing a body makes Rapier rebuild its solver
+//! caches). Each Rapier call is semi-implicit Euler on the multibody (first order in h), with the
 //! Coriolis/gyroscopic and damping terms linearly implicit. For unloaded motion
 //! this is bit-identical to one call with `num_solver_iterations = substeps`
 //! (Rapier's internal substeps), which is cheaper (release build, 2-link SCARA:
