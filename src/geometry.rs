@@ -25,13 +25,28 @@
 //! configuration (`Scene::lipschitz`: for a revolute joint, the shape's
 //! bounding sphere's reach from the joint's origin, the joint offsets out to
 //! its body summed and prismatic travel included; 1 for a prismatic joint).
-//! So from the last exact distance d(q_e), d(q) ≥ d(q_e) − Σ L_j |q_j − q_e,j|;
-//! while that lower bound (less a 1 µm margin for parry's tolerance) stays
-//! above the pair's minimum so far and above 0, the pair can set no new
-//! minimum and touch nothing, and its exact distance is not computed
-//! ([`ClearanceMonitor::observe_limits`]). The minimum, its time and every
-//! contact are the same as with the exact distance at every instant
-//! ([`ClearanceMonitor::observe`]; `tests/geometry.rs` checks both).
+//! So from any exact distance d(q_e), d(q) ≥ d(q_e) − Σ L_j |q_j − q_e,j|
+//! (less a 1 µm margin for parry's tolerance): a lower bound, and the best
+//! one over every exact distance computed so far is kept
+//! ([`ClearanceMonitor::observe_limits`]):
+//! * an instant whose bound is ≤ 0, or a pair in contact, is computed at
+//!   once, so every contact starts and ends at the instants it would with
+//!   every distance computed;
+//! * an instant whose bound is at or above the pair's minimum so far can set
+//!   no new minimum and is dropped;
+//! * any other instant might be the minimum: its q is kept, not computed.
+//!   Every 16th such instant in a row (and any when 256 are kept) is
+//!   computed, and each exact distance raises the bounds of the kept ones
+//!   and drops those it lifts above the minimum. On a steady approach the
+//!   minimum falls, so the kept instants behind are dropped without being
+//!   computed; near the minimum, where the bound cannot separate them, they
+//!   are computed at the end of the run ([`ClearanceMonitor::finish`]),
+//!   lowest bound first, until no bound lies below the minimum.
+//!
+//! The minimum, its time (the first instant at it) and every contact are
+//! then exactly those with the exact distance at every instant
+//! ([`ClearanceMonitor::observe`]; `tests/geometry.rs` checks both, on runs
+//! and on random walks with contacts).
 
 use crate::error::{Error, Result};
 use crate::model::kinematics::{BodyPoses, body_poses, body_poses_into};
@@ -530,17 +545,109 @@ pub struct ClearanceMonitor {
     /// Per pair: the last exact distance and the q it was computed at
     /// ([`ClearanceMonitor::observe_limits`]).
     last_exact: Vec<Option<(f64, Vec<f64>)>>,
+    /// Per pair: the instants that might still hold its minimum, not computed.
+    deferred: Vec<Deferred>,
     /// Per pair: whether this instant needs its exact distance.
     needed: Vec<bool>,
+    /// Pair distances computed so far.
+    computed: usize,
 }
 
 /// Parry's distance is exact only to its GJK tolerance: a skipped pair's
 /// lower bound must clear the minimum by this much (m).
 const SKIP_MARGIN: f64 = 1e-6;
+/// A pair's distance is computed at every this many deferred instants in a
+/// row (module docs): the spacing of the exact distances that bound the
+/// deferred ones. It changes how many distances are computed, not the result.
+const DEFER_RUN: usize = 16;
+/// At most this many instants are deferred per pair (constant memory).
+const DEFER_CAP: usize = 256;
+
+/// The instants of one pair that might hold its minimum, not computed yet:
+/// their times, lower bounds (m) and q (n values each, in order).
+struct Deferred {
+    t: Vec<f64>,
+    lower: Vec<f64>,
+    q: Vec<f64>,
+    /// Instants deferred since the pair's last exact distance.
+    run: usize,
+}
+
+impl Deferred {
+    fn new(n: usize) -> Deferred {
+        Deferred {
+            t: Vec::with_capacity(DEFER_CAP),
+            lower: Vec::with_capacity(DEFER_CAP),
+            q: Vec::with_capacity(DEFER_CAP * n),
+            run: 0,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Raise every kept bound with the exact distance `d` at `qe`, and drop
+    /// the instants that cannot beat `min` (distance, time).
+    fn tighten(&mut self, lipschitz: &[f64], d: f64, qe: &[f64], min: (f64, f64)) {
+        let n = qe.len();
+        let mut kept = 0;
+        for i in 0..self.len() {
+            let q = &self.q[i * n..(i + 1) * n];
+            let lower = self.lower[i].max(lower_bound(lipschitz, d, qe, q));
+            if cannot_beat(lower, self.t[i], min) {
+                continue;
+            }
+            self.t[kept] = self.t[i];
+            self.lower[kept] = lower;
+            self.q.copy_within(i * n..(i + 1) * n, kept * n);
+            kept += 1;
+        }
+        self.t.truncate(kept);
+        self.lower.truncate(kept);
+        self.q.truncate(kept * n);
+    }
+
+    /// Remove the instant with the lowest bound; returns its time, its q
+    /// into `q` (sized n).
+    fn pop_lowest(&mut self, q: &mut [f64]) -> f64 {
+        let n = q.len();
+        let i = (0..self.len())
+            .min_by(|&a, &b| self.lower[a].total_cmp(&self.lower[b]))
+            .expect("called when not empty");
+        q.copy_from_slice(&self.q[i * n..(i + 1) * n]);
+        let t = self.t.swap_remove(i);
+        self.lower.swap_remove(i);
+        let last = self.len();
+        self.q.copy_within(last * n..(last + 1) * n, i * n);
+        self.q.truncate(last * n);
+        t
+    }
+}
+
+/// The Lipschitz lower bound at `q` from the exact distance `d` at `qe`
+/// (module docs), less the margin for parry's tolerance.
+fn lower_bound(lipschitz: &[f64], d: f64, qe: &[f64], q: &[f64]) -> f64 {
+    let moved: f64 = lipschitz
+        .iter()
+        .zip(q.iter().zip(qe))
+        // L_j = 0 (a joint that cannot move the pair) times an unbounded |Δq| is 0.
+        .map(|(l, (a, b))| if *l == 0.0 { 0.0 } else { l * (a - b).abs() })
+        .sum();
+    d - moved - SKIP_MARGIN
+}
+
+/// Whether an instant at `t` whose distance is at least `lower` cannot be
+/// the minimum `min` (distance, time): the first instant at the minimum is it.
+fn cannot_beat(lower: f64, t: f64, min: (f64, f64)) -> bool {
+    lower > min.0 || (lower == min.0 && t > min.1)
+}
 
 impl ClearanceMonitor {
     /// A monitor of `scene` sampled every `period` (s), with nothing seen yet.
-    pub fn new(scene: Scene, period: f64) -> ClearanceMonitor {
+    /// `dof` is the model's joint count (the deferred instants' q are kept
+    /// in buffers sized once, here).
+    pub fn new(scene: Scene, period: f64, dof: usize) -> ClearanceMonitor {
         let n = scene.pair_count();
         ClearanceMonitor {
             scene,
@@ -550,7 +657,9 @@ impl ClearanceMonitor {
             done: Vec::new(),
             scratch: None,
             last_exact: vec![None; n],
+            deferred: (0..n).map(|_| Deferred::new(dof)).collect(),
             needed: vec![true; n],
+            computed: 0,
         }
     }
 
@@ -562,33 +671,43 @@ impl ClearanceMonitor {
         }
         let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
         self.scene.distances_into(model, q, scratch);
+        self.computed += self.scene.pair_count();
         self.record(t, None);
         let d = &self.scratch.as_ref().expect("built above").distances;
         d.iter().copied().fold(f64::INFINITY, f64::min)
     }
 
     /// Record the true q at `t` for the run's minimum clearance and contacts
-    /// only: the same minimum, time and contacts as [`ClearanceMonitor::observe`],
-    /// but a pair whose Lipschitz lower bound keeps it above its minimum so
-    /// far and above contact is not computed (module docs, "Skipping far pairs").
+    /// only: with [`ClearanceMonitor::finish`], the same minimum, time and
+    /// contacts as [`ClearanceMonitor::observe`] at every instant, computing
+    /// only the distances the Lipschitz bounds cannot rule out (module docs,
+    /// "Skipping far pairs"). Do not mix the two on one monitor.
     pub fn observe_limits(&mut self, model: &Model, t: f64, q: &[f64]) {
         if self.scene.pair_count() == 0 {
             return;
         }
         let mut any = false;
         for k in 0..self.needed.len() {
-            let skip = self.open[k].is_none()
-                && self.last_exact[k].as_ref().is_some_and(|(d, qe)| {
-                    let moved: f64 = self.scene.lipschitz[k]
-                        .iter()
-                        .zip(q.iter().zip(qe))
-                        .map(|(l, (a, b))| if *l == 0.0 { 0.0 } else { l * (a - b).abs() })
-                        .sum();
-                    let lower = d - moved - SKIP_MARGIN;
-                    lower > 0.0 && lower >= self.min[k].0
-                });
-            self.needed[k] = !skip;
-            any |= !skip;
+            let lower = match (&self.open[k], &self.last_exact[k]) {
+                (None, Some((d, qe))) => lower_bound(&self.scene.lipschitz[k], *d, qe, q),
+                _ => f64::NEG_INFINITY,
+            };
+            let deferred = &mut self.deferred[k];
+            let needed = if lower <= 0.0 {
+                true // a contact may start (or one is open): computed now
+            } else if cannot_beat(lower, t, self.min[k]) {
+                false
+            } else if deferred.run + 1 < DEFER_RUN && deferred.len() < DEFER_CAP {
+                deferred.t.push(t);
+                deferred.lower.push(lower);
+                deferred.q.extend_from_slice(q);
+                deferred.run += 1;
+                false
+            } else {
+                true
+            };
+            self.needed[k] = needed;
+            any |= needed;
         }
         if !any {
             return;
@@ -596,19 +715,56 @@ impl ClearanceMonitor {
         let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
         self.scene
             .distances_of_into(model, q, scratch, Some(&self.needed));
+        self.computed += self.needed.iter().filter(|&&x| x).count();
         let needed = std::mem::take(&mut self.needed);
         self.record(t, Some(&needed));
         self.needed = needed;
-        for (k, slot) in self.last_exact.iter_mut().enumerate() {
+        for k in 0..self.needed.len() {
             if self.needed[k] {
                 let d = self.scratch.as_ref().expect("built above").distances[k];
-                match slot {
-                    Some((de, qe)) => {
-                        *de = d;
-                        qe.copy_from_slice(q);
-                    }
-                    None => *slot = Some((d, q.to_vec())),
+                self.exact(k, d, q);
+            }
+        }
+    }
+
+    /// Pair `k`'s exact distance `d` at `q`: the new reference of its bound,
+    /// and a tighter bound on its deferred instants.
+    fn exact(&mut self, k: usize, d: f64, q: &[f64]) {
+        match &mut self.last_exact[k] {
+            Some((de, qe)) => {
+                *de = d;
+                qe.copy_from_slice(q);
+            }
+            slot => *slot = Some((d, q.to_vec())),
+        }
+        let deferred = &mut self.deferred[k];
+        deferred.run = 0;
+        deferred.tighten(&self.scene.lipschitz[k], d, q, self.min[k]);
+    }
+
+    /// How many pair distances have been computed so far.
+    pub fn distances_computed(&self) -> usize {
+        self.computed
+    }
+
+    /// Compute the deferred instants that may still hold a pair's minimum,
+    /// lowest bound first, until none can (module docs; `finish` does it).
+    /// Each is clear (its bound is > 0), so only the minimum can change.
+    pub fn settle(&mut self, model: &Model) {
+        let mut q = vec![0.0; model.dof()];
+        for k in 0..self.deferred.len() {
+            while self.deferred[k].len() > 0 {
+                let t = self.deferred[k].pop_lowest(&mut q);
+                let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
+                self.needed.iter_mut().enumerate().for_each(|(j, x)| *x = j == k);
+                self.scene
+                    .distances_of_into(model, &q, scratch, Some(&self.needed));
+                let d = scratch.distances[k];
+                self.computed += 1;
+                if (d, t) < self.min[k] {
+                    self.min[k] = (d, t);
                 }
+                self.exact(k, d, &q);
             }
         }
     }
@@ -641,8 +797,11 @@ impl ClearanceMonitor {
         }
     }
 
-    /// The run's contacts (by start time) and its minimum clearance (None: no pairs).
-    pub fn finish(mut self) -> (Vec<Contact>, Option<MinClearance>) {
+    /// The run's contacts (by start time) and its minimum clearance (None:
+    /// no pairs), after computing the deferred instants that may hold it
+    /// (`model`: the one observed).
+    pub fn finish(mut self, model: &Model) -> (Vec<Contact>, Option<MinClearance>) {
+        self.settle(model);
         self.done.extend(self.open.drain(..).flatten());
         self.done.sort_by(|a, b| a.t.total_cmp(&b.t));
         let min = self

@@ -72,12 +72,12 @@ fn crossing_is_detected_within_one_period() {
         &[sphere(0.05, [0.55 * theta0.cos(), 0.55 * theta0.sin(), 0.5])],
     );
     let h = 1e-3;
-    let mut mon = ClearanceMonitor::new(s, h);
+    let mut mon = ClearanceMonitor::new(s, h, m.dof());
     for k in 0..1000 {
         let t = k as f64 * h;
         mon.observe(&m, t, &[t, 0.0]);
     }
-    let (contacts, min) = mon.finish();
+    let (contacts, min) = mon.finish(&m);
     let t_star = theta0 - (0.075f64 / 0.55).asin();
     let c = &contacts[0];
     assert_eq!(c.pair, "link2 vs obstacle 1");
@@ -299,4 +299,57 @@ fn skipping_far_pairs_changes_no_minimum_and_no_contact() {
             sc.name
         );
     }
+}
+
+/// The deferred instants of `observe_limits` (module docs of `geometry`)
+/// leave the result exact: on random walks of the SCARA among obstacles —
+/// slow and fast, with approaches, minima, touches and long contacts — the
+/// monitor that skips reports the same minimum (value, pair, time) and the
+/// same contacts as the one that computes every distance, and computes
+/// fewer of them.
+#[test]
+fn deferred_distances_change_no_minimum_and_no_contact() {
+    let m = scara();
+    let s = scene(
+        &m,
+        &[
+            sphere(0.04, [0.5, 0.25, 0.5]),
+            sphere(0.08, [-0.2, 0.45, 0.45]),
+            sphere(0.03, [0.1, -0.6, 0.52]),
+        ],
+    );
+    let mut rng = tsm_testbed::rng::Rng::new(11);
+    let h = 1e-3;
+    let (mut contacts_seen, mut computed, mut instants) = (0, 0usize, 0usize);
+    for walk in 0..24 {
+        let mut every = ClearanceMonitor::new(s.clone(), h, m.dof());
+        let mut skipping = ClearanceMonitor::new(s.clone(), h, m.dof());
+        // A smooth random motion: velocities that drift, at speeds from
+        // creeping (0.05 rad/s) to fast (5 rad/s).
+        let speed = 0.05 * 100f64.powf(rng.uniform());
+        let mut q = [6.0 * rng.uniform() - 3.0, 5.0 * rng.uniform() - 2.5];
+        let mut qd = [speed * (rng.uniform() - 0.5), speed * (rng.uniform() - 0.5)];
+        for k in 0..3000 {
+            let t = k as f64 * h;
+            every.observe(&m, t, &q);
+            skipping.observe_limits(&m, t, &q);
+            for j in 0..2 {
+                qd[j] += speed * 20.0 * h * (rng.uniform() - 0.5);
+                q[j] += qd[j] * h;
+            }
+        }
+        skipping.settle(&m);
+        computed += skipping.distances_computed();
+        instants += every.distances_computed();
+        let (c_every, min_every) = every.finish(&m);
+        let (c_skip, min_skip) = skipping.finish(&m);
+        assert_eq!(min_skip, min_every, "walk {walk}: the minimum");
+        assert_eq!(c_skip, c_every, "walk {walk}: the contacts");
+        contacts_seen += c_every.len();
+    }
+    assert!(contacts_seen > 0, "the walks touch the obstacles");
+    assert!(
+        computed < instants,
+        "skipping computes fewer distances ({computed} of {instants})"
+    );
 }

@@ -758,7 +758,7 @@ pub fn run(
     let mut stop = None;
     let mut rows = 0;
     let mut stops = StopMonitor::new(&setup.plant_model, h);
-    let mut clearance = ClearanceMonitor::new(setup.scene.clone(), h);
+    let mut clearance = ClearanceMonitor::new(setup.scene.clone(), h, setup.plant_model.dof());
     // Each instant's clearance only where a sink reads it (`RowSink::reads_clearance`).
     let exact_clearance = sink.reads_clearance();
     let mut drives = Actuators::new(
@@ -905,7 +905,7 @@ pub fn run(
         }
     }
     progress(1.0);
-    let (contacts, min_clearance) = clearance.finish();
+    let (contacts, min_clearance) = clearance.finish(model);
     let stops = stops.finish();
     let (metrics, status) = monitor.finish(stop, &stops, &contacts);
     Ok(Run {
