@@ -24,7 +24,8 @@
 //! shapes of how fast a point of the shape can move per unit q̇_j in any
 //! configuration (`Scene::lipschitz`: for a revolute joint, the shape's
 //! bounding sphere's reach from the joint's origin, the joint offsets out to
-//! its body summed and prismatic travel included; 1 for a prismatic joint).
+//! its body summed and prismatic travel included; 1 for a prismatic joint;
+//! 0 for the joints up to the nearer body of two links, which carry both).
 //! So from any exact distance d(q_e), d(q) ≥ d(q_e) − Σ L_j |q_j − q_e,j|
 //! (less a 1 µm margin for parry's tolerance): a lower bound, and the best
 //! one over every exact distance computed so far is kept
@@ -35,7 +36,7 @@
 //! * an instant whose bound is at or above the pair's minimum so far can set
 //!   no new minimum and is dropped;
 //! * any other instant might be the minimum: its q is kept, not computed.
-//!   Every 16th such instant in a row (and any when 256 are kept) is
+//!   Every 16th such instant in a row (and any when 32 are kept) is
 //!   computed, and each exact distance raises the bounds of the kept ones
 //!   and drops those it lifts above the minimum. On a steady approach the
 //!   minimum falls, so the kept instants behind are dropped without being
@@ -325,7 +326,18 @@ impl Scene {
             .iter()
             .map(|&(a, b, _)| {
                 let (ra, rb) = (joint_reach(model, &shapes[a]), joint_reach(model, &shapes[b]));
-                ra.iter().zip(&rb).map(|(x, y)| x + y).collect()
+                // Joints up to the nearer body of two links carry both
+                // rigidly: the pair's relative pose, so its distance, does
+                // not depend on them (L_j = 0).
+                let common = match (&shapes[a].owner, &shapes[b].owner) {
+                    (Owner::Link { body: ba, .. }, Owner::Link { body: bb, .. }) => (*ba).min(*bb),
+                    _ => 0,
+                };
+                ra.iter()
+                    .zip(&rb)
+                    .enumerate()
+                    .map(|(i, (x, y))| if i < common { 0.0 } else { x + y })
+                    .collect()
             })
             .collect();
         Ok(Scene {
@@ -561,7 +573,7 @@ const SKIP_MARGIN: f64 = 1e-6;
 /// deferred ones. It changes how many distances are computed, not the result.
 const DEFER_RUN: usize = 16;
 /// At most this many instants are deferred per pair (constant memory).
-const DEFER_CAP: usize = 256;
+const DEFER_CAP: usize = 32;
 
 /// The instants of one pair that might hold its minimum, not computed yet:
 /// their times, lower bounds (m) and q (n values each, in order).
@@ -598,9 +610,11 @@ impl Deferred {
             if cannot_beat(lower, self.t[i], min) {
                 continue;
             }
-            self.t[kept] = self.t[i];
             self.lower[kept] = lower;
-            self.q.copy_within(i * n..(i + 1) * n, kept * n);
+            if kept != i {
+                self.t[kept] = self.t[i];
+                self.q.copy_within(i * n..(i + 1) * n, kept * n);
+            }
             kept += 1;
         }
         self.t.truncate(kept);
