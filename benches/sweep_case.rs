@@ -31,7 +31,10 @@ fn main() {
     let steps = (sc.duration / sc.plant.dt).round();
     let setup = time(5, || Setup::new(&sc).expect("sets up"));
     // Parts of the set-up: the numerical α check of the nominal chain
-    // (DESIGN §4; 8 s at 1e-4 s by RK4) and the bound estimation (DESIGN §3).
+    // (DESIGN §4; 8 s at 1e-4 s by RK4), timed uncached: `Setup::new` calls
+    // it through a per-process memo (`FiniteTimeGains::check_chain_memo`),
+    // so after a process's first case it costs a case nothing; and the
+    // bound estimation (DESIGN §3), part of every set-up.
     let gains = sc.gains().expect("gains");
     let chain = time(5, || gains.check_chain(0.05, 8.0));
     let s0 = Setup::new(&sc).expect("sets up");
@@ -57,17 +60,17 @@ fn main() {
         sc.plant.dt, sc.plant.substeps
     );
     println!(
-        "  Setup::new (IK of the path, bound estimation, α check)  {:8.1} ms",
+        "  Setup::new (IK of the path, bound estimation, α check)  {:8.1} ms   (α check memoized after its first call)",
         1e3 * setup
-    );
-    println!(
-        "    of which the α check of the nominal chain            {:8.1} ms",
-        1e3 * chain
     );
     println!(
         "    of which the bound estimation ({} samples)          {:8.1} ms",
         sc.bounds.samples,
         1e3 * estimate
+    );
+    println!(
+        "  the α check of the nominal chain, uncached            {:8.1} ms   (once per process and gains, not per case)",
+        1e3 * chain
     );
     println!(
         "  whole run, engine plant                                {:8.1} ms  ({:.1} µs per step after set-up)",

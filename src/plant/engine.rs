@@ -72,9 +72,10 @@
 //! caches). Each Rapier call is semi-implicit Euler on the multibody (first order in h), with the
 //! Coriolis/gyroscopic and damping terms linearly implicit. For unloaded motion
 //! this is bit-identical to one call with `num_solver_iterations = substeps`
-//! (Rapier's internal substeps), which is cheaper (release build, 2-link SCARA:
-//! ≈ 12 µs per ×4 step this way, ≈ 7 µs that way, ≈ 3.3 µs at ×1) but would
-//! freeze the loads' world directions and application points at the step's start.
+//! (Rapier's internal substeps), which is cheaper (2-link SCARA, `cargo bench
+//! --bench frontier`: 0.61× the cost of this way at ×4; one substep 0.25×)
+//! but would freeze the loads' world directions and application points at
+//! the step's start.
 //!
 //! State: q and q̇ are read from the multibody itself (joint coordinates and
 //! `generalized_velocity()`), never from the link bodies, whose velocities lag
