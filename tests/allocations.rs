@@ -8,10 +8,11 @@
 //! the allocating form; and the closed loop itself without logging (sensor,
 //! reference, drives, friction, monitors, the row) on the analytic plant,
 //! with a fixed-gain controller that allocates nothing so that only the loop
-//! is measured, and with the finite-time law; the finite-time law's update
-//! under every option. Printed, not asserted (they still allocate): the
-//! engine plant's step (inside Rapier), the loop with force disturbances
-//! (their point Jacobians) and the engine loop around those.
+//! is measured, and with the finite-time law, also under every kind of
+//! link-force disturbance (the forces' point Jacobians and stated bounds,
+//! which the law's α1 reads too); the finite-time law's update under every
+//! option. Printed, not asserted (it still allocates): the engine plant's
+//! step (inside Rapier's pipeline) and the engine loop around it.
 //! Counts, not times: no timing here.
 
 use nalgebra::{DVector, Vector3};
@@ -255,19 +256,56 @@ fn closed_loop_without_logging_allocates_nothing_per_step() {
         analytic, 0.0,
         "the loop with the finite-time law allocates {analytic} times per step"
     );
+    // Link forces of every kind (sinusoid, pulse, ramp, random, drag, a
+    // payload ramp) and their stated bounds, with both controllers: the
+    // Jacobians of the force points go into buffers sized once.
+    let mut forced = default.clone();
+    forced.disturbances = [
+        "tool_sinusoid",
+        "random_force",
+        "drag",
+        "payload_change",
+        "everything",
+    ]
+    .iter()
+    .flat_map(|name| load(name).disturbances)
+    .collect();
+    let kinds: std::collections::BTreeSet<String> = forced
+        .disturbances
+        .iter()
+        .map(|d| {
+            format!("{d:?}")
+                .split([' ', '{'])
+                .next()
+                .unwrap_or_default()
+                .to_string()
+        })
+        .collect();
+    for (label, per_step) in [
+        (
+            "link forces of every kind, PD",
+            loop_allocations_per_step(&forced, PlantKind::Analytic, &JointPathPd::of),
+        ),
+        (
+            "link forces of every kind, finite-time law",
+            loop_allocations_per_step(&forced, PlantKind::Analytic, &|setup: &Setup| {
+                setup.controller().expect("controller")
+            }),
+        ),
+    ] {
+        println!("  {label:<44} {per_step}   ({} kinds: {kinds:?})", kinds.len());
+        assert_eq!(
+            per_step, 0.0,
+            "{label}: the loop allocates {per_step} times per step"
+        );
+    }
     // Printed, not asserted: the loop with what still allocates in it.
     let engine = finite_time(PlantKind::Engine);
-    // A force's stated bounds need its point Jacobians (`Site::jacobians`,
-    // nested duals over Vec and a DMatrix), built afresh each step.
-    let mut with_force = default.clone();
-    with_force.disturbances = load("tool_sinusoid").disturbances;
-    let forced = loop_allocations_per_step(&with_force, PlantKind::Analytic, &JointPathPd::of);
     println!("still allocating (steady state, per step, not asserted):");
     println!(
         "  {:<44} {engine}",
         "loop, Engine plant (Rapier's step), finite-time law"
     );
-    println!("  {:<44} {forced}", "loop, Analytic plant, PD, a sinusoid force");
 }
 
 /// What still allocates, printed for the report (`cargo test --test

@@ -47,11 +47,12 @@ use crate::control::Measurement;
 use crate::control::finite_time::RateBound;
 use crate::error::{Error, Result};
 use crate::model::LinkForce;
-use crate::model::kinematics::{body_poses, point_jacobian};
+use crate::model::kinematics::{BodyPoses, body_poses, body_poses_into, point_jacobian_into};
 use crate::model::{BodyId, Dual, Inertia, Model};
 use crate::plant::{JointState, Plant};
 use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector, Vector3};
+use std::cell::RefCell;
 use std::f64::consts::{PI, TAU};
 
 /// Sub-stream of the scenario seed from which random force `i` draws its
@@ -100,11 +101,59 @@ impl Site {
     /// Jₚ and J̇ₚ (3 × n, world frame) at (q, q̇): J̇ₚ is the dual part of Jₚ
     /// evaluated at q + ε q̇.
     pub fn jacobians(&self, model: &Model, q: &[f64], qd: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
-        let qq: Vec<Dual<f64>> = q.iter().zip(qd).map(|(&a, &b)| Dual::var(a, b)).collect();
-        let poses = body_poses(&model.chain, &qq);
-        let p = poses.point(self.body, &self.point);
-        let j = point_jacobian(&model.chain, &poses, self.body, &p);
-        (j.map(|d| d.re), j.map(|d| d.eps))
+        let mut scratch = SiteJacobians::new(model);
+        self.jacobians_into(model, q, qd, &mut scratch);
+        (scratch.jp, scratch.jpd)
+    }
+
+    /// [`Site::jacobians`] into `out.jp` and `out.jpd`, allocation-free.
+    pub fn jacobians_into(&self, model: &Model, q: &[f64], qd: &[f64], out: &mut SiteJacobians) {
+        for ((x, &a), &b) in out.q.iter_mut().zip(q).zip(qd) {
+            *x = Dual::var(a, b);
+        }
+        body_poses_into(&model.chain, &out.q, &mut out.poses);
+        let p = out.poses.point(self.body, &self.point);
+        point_jacobian_into(&model.chain, &out.poses, self.body, &p, &mut out.jac);
+        for ((re, eps), d) in out.jp.iter_mut().zip(out.jpd.iter_mut()).zip(out.jac.iter()) {
+            *re = d.re;
+            *eps = d.eps;
+        }
+    }
+}
+
+/// The buffers of [`Site::jacobians_into`] for one model, sized once:
+/// Jₚ and J̇ₚ, and what the stated bounds and the drag force compute from them.
+#[derive(Debug, Clone)]
+pub struct SiteJacobians {
+    q: Vec<Dual<f64>>,
+    poses: BodyPoses<Dual<f64>>,
+    jac: DMatrix<Dual<f64>>,
+    /// Jₚ (3 × n).
+    pub jp: DMatrix<f64>,
+    /// J̇ₚ (3 × n).
+    pub jpd: DMatrix<f64>,
+    /// Jₚᵀ (n × 3) and Jₚᵀ g (n), for a payload's bound.
+    jpt: DMatrix<f64>,
+    jpt_g: DVector<f64>,
+    /// Jₚ q̇ (3), for the drag force.
+    v: DVector<f64>,
+}
+
+impl SiteJacobians {
+    /// Zeros, sized for `model`.
+    pub fn new(model: &Model) -> SiteJacobians {
+        let n = model.dof();
+        let q = vec![Dual::var(0.0, 0.0); n];
+        SiteJacobians {
+            poses: body_poses(&model.chain, &q),
+            q,
+            jac: DMatrix::from_element(3, n, Dual::var(0.0, 0.0)),
+            jp: DMatrix::zeros(3, n),
+            jpd: DMatrix::zeros(3, n),
+            jpt: DMatrix::zeros(n, 3),
+            jpt_g: DVector::zeros(n),
+            v: DVector::zeros(3),
+        }
     }
 }
 
@@ -227,6 +276,10 @@ pub struct Disturbances {
     /// point velocity, computed from the plant's state) and the payload links'
     /// own inertias.
     model: Model,
+    /// The force points' Jacobians, computed into these each step
+    /// (`bounds` and `at_into` take `&self`: the stated bound is also the
+    /// controller's shared α1 closure).
+    jacobians: RefCell<SiteJacobians>,
 }
 
 fn unit(d: &[f64; 3]) -> Vector3<f64> {
@@ -358,6 +411,7 @@ impl Disturbances {
         Ok(Disturbances {
             terms,
             model: plant_model.clone(),
+            jacobians: RefCell::new(SiteJacobians::new(plant_model)),
         })
     }
 
@@ -401,8 +455,10 @@ impl Disturbances {
                 }),
                 Term::Drag { site, c } => {
                     // v_p = Jₚ q̇ with the plant's own kinematics and state.
-                    let (jp, _) = site.jacobians(&self.model, state.q.as_slice(), state.qd.as_slice());
-                    let v = &jp * &state.qd;
+                    let jac = &mut *self.jacobians.borrow_mut();
+                    site.jacobians_into(&self.model, state.q.as_slice(), state.qd.as_slice(), jac);
+                    jac.jp.mul_to(&state.qd, &mut jac.v);
+                    let v = &jac.v;
                     forces.push(LinkForce {
                         body: site.body,
                         point: site.point,
@@ -428,18 +484,19 @@ impl Disturbances {
         let (vq, aq) = (m.qd.norm(), m.qdd.norm());
         let n = self.model.dof() as f64;
         let (mut a0, mut a1) = (0.0, 0.0);
+        let jac = &mut *self.jacobians.borrow_mut();
         for (term, scale) in &self.terms {
             let (b0, b1) = match term {
                 Term::Viscous { b } => (b * vq, b * aq),
                 Term::Coulomb { fc, vs } => (fc * n.sqrt(), fc / vs * aq),
                 Term::Force { site, profile } => {
-                    let (jp, jpd) = site.jacobians(&self.model, q, qd);
+                    site.jacobians_into(&self.model, q, qd, jac);
                     let (f0, f1) = profile.bound(t);
-                    (jp.norm() * f0, jp.norm() * f1 + jpd.norm() * f0)
+                    (jac.jp.norm() * f0, jac.jp.norm() * f1 + jac.jpd.norm() * f0)
                 }
                 Term::Drag { site, c } => {
-                    let (jp, jpd) = site.jacobians(&self.model, q, qd);
-                    let (j, jd) = (jp.norm(), jpd.norm());
+                    site.jacobians_into(&self.model, q, qd, jac);
+                    let (j, jd) = (jac.jp.norm(), jac.jpd.norm());
                     let f0 = c * j * vq;
                     let f1 = c * (j * aq + jd * vq);
                     (j * f0, j * f1 + jd * f0)
@@ -451,9 +508,11 @@ impl Disturbances {
                     duration,
                     ..
                 } => {
-                    let (jp, jpd) = site.jacobians(&self.model, q, qd);
-                    let (j, jd) = (jp.norm(), jpd.norm());
-                    let p = j * (j * aq + jd * vq) + (jp.transpose() * self.model.gravity).norm();
+                    site.jacobians_into(&self.model, q, qd, jac);
+                    let (j, jd) = (jac.jp.norm(), jac.jpd.norm());
+                    jac.jp.transpose_to(&mut jac.jpt);
+                    jac.jpt.mul_to(&self.model.gravity, &mut jac.jpt_g);
+                    let p = j * (j * aq + jd * vq) + jac.jpt_g.norm();
                     let m_max = from.max(*to);
                     let mdot_max = (to - from).abs() * SMOOTHSTEP_MAX_SLOPE / duration;
                     (m_max * p, mdot_max * p)

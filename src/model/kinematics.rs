@@ -146,13 +146,23 @@ pub fn point_jacobian<T: Real>(
     b: BodyId,
     point: &Vector3<T>,
 ) -> DMatrix<T> {
-    let n = chain.dof();
-    let mut jac = DMatrix::zeros(3, n);
-    for k in 1..=n {
+    let mut jac = DMatrix::zeros(3, chain.dof());
+    point_jacobian_into(chain, poses, b, point, &mut jac);
+    jac
+}
+
+/// [`point_jacobian`] into `jac` (3 × n), allocation-free.
+pub fn point_jacobian_into<T: Real>(
+    chain: &Chain,
+    poses: &BodyPoses<T>,
+    b: BodyId,
+    point: &Vector3<T>,
+    jac: &mut DMatrix<T>,
+) {
+    for k in 1..=chain.dof() {
         let col = point_jacobian_column(chain, poses, b, point, k);
         jac.fixed_view_mut::<3, 1>(0, k - 1).copy_from(&col);
     }
-    jac
 }
 
 /// The tool point's motion along q(t) = q + q̇ t + q̈ t²/2 at t = 0 (m-vectors
