@@ -501,8 +501,12 @@ pub fn check_writable(dir: &Path) -> Result<()> {
 /// Options of `compare --controllers` and `compare --plants`.
 #[derive(Debug, Clone)]
 pub struct CompareOptions {
-    /// The scenario every preset runs on (TOML).
-    pub scenario: PathBuf,
+    /// The scenario every preset runs on (TOML); None: as `run` chooses it
+    /// ([`run_scenario`]: the default scenario, or with `urdf` of another
+    /// robot its conditions on that robot's default circle).
+    pub scenario: Option<PathBuf>,
+    /// The plant's URDF, as `run --urdf` (overrides the scenario's plant.urdf).
+    pub urdf: Option<PathBuf>,
     /// Preset names ([`crate::compare::PRESET_NAMES`]); `--plants` defaults to `scenario`.
     pub controllers: Option<Vec<String>>,
     /// Each controller on the analytic and on the engine plant.
@@ -523,13 +527,17 @@ pub struct CompareOptions {
 pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     use crate::compare;
     use crate::report::comparison;
-    use crate::scenario::{ControllerKind, Scenario};
+    use crate::scenario::ControllerKind;
     let start = std::time::Instant::now();
-    let mut sc = Scenario::load(&o.scenario)?;
+    let (mut sc, choice) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
+    let scenario_path = o
+        .scenario
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;
     }
-    sc.validate().map_err(|e| e.in_file(&o.scenario))?;
+    sc.validate().map_err(|e| e.in_file(&scenario_path))?;
     let names = match (&o.controllers, o.plants) {
         (Some(list), _) => list.clone(),
         (None, true) => vec!["scenario".to_string()],
@@ -566,7 +574,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             })?;
         let run = compare::run_spec(&sc, &reference.spec, sc.plant.kind).map_err(|e| {
             if e.file.is_none() {
-                e.in_file(&o.scenario)
+                e.in_file(&scenario_path)
             } else {
                 e
             }
@@ -610,10 +618,15 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots)?;
     runs += entries.len();
     let command = format!(
-        "tsm-testbed compare {}--controllers {} --scenario {}{}{}",
+        "tsm-testbed compare {}--controllers {}{}{}{}{}",
         if o.plants { "--plants " } else { "" },
         names.join(","),
-        o.scenario.display(),
+        o.scenario
+            .as_ref()
+            .map_or(String::new(), |p| format!(" --scenario {}", p.display())),
+        o.urdf
+            .as_ref()
+            .map_or(String::new(), |u| format!(" --urdf {}", u.display())),
         o.duration.map_or(String::new(), |d| format!(" --duration {d}")),
         if o.tune { " --tune" } else { "" }
     );
@@ -642,7 +655,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     );
     let table = comparison::write(&dir, &heading, &entries, &notes, plots)?;
     Ok(format!(
-        "{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
+        "{choice}\n{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
         comparison::preset_lines(&entries),
         start.elapsed().as_secs_f64(),
         dir.display()

@@ -161,21 +161,23 @@ enum Command {
         /// compare at the winners.
         #[arg(long, requires = "controllers", conflicts_with = "plants")]
         tune: bool,
-        /// Scenario of --controllers / --plants.
-        #[arg(long, default_value = "scenarios/default.toml")]
-        scenario: PathBuf,
+        /// Scenario of --controllers / --plants; default scenarios/default.toml, or with
+        /// --urdf of another robot its conditions on that robot's default circle (as `run`).
+        #[arg(long, conflicts_with_all = ["open_loop", "free_motion"])]
+        scenario: Option<PathBuf>,
         /// Do not write SVG plots (--controllers / --plants).
         #[arg(long)]
         no_plots: bool,
-        /// The robot's URDF file (open loop, free motion).
-        #[arg(long, default_value = "robots/scara.urdf")]
-        urdf: PathBuf,
+        /// The robot's URDF file: the plant of both plants (open loop, free motion;
+        /// default robots/scara.urdf), or of --controllers / --plants as `run --urdf`.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
         /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
         /// default: a built-in multi-sine (open loop).
         #[arg(long, conflicts_with_all = ["controllers", "plants"])]
         torque_csv: Option<PathBuf>,
-        /// Step of both plants (s) (open loop, free motion).
-        #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
+        /// Step of both plants (s) (open loop, free motion; a closed-loop scenario has its own).
+        #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
         dt: f64,
         /// Engine substeps per step; a list prints one row each (the CSV is for the last)
         /// (open loop, free motion).
@@ -183,7 +185,8 @@ enum Command {
             long,
             value_delimiter = ',',
             default_value = "1,2,4,8,16",
-            allow_hyphen_values = true
+            allow_hyphen_values = true,
+            conflicts_with_all = ["controllers", "plants"]
         )]
         substeps: Vec<usize>,
         /// Simulated time (s); default 2 s open loop, 10 s free motion, the scenario's closed loop.
@@ -337,12 +340,14 @@ fn main() -> ExitCode {
             plants,
             tune,
             scenario,
+            urdf,
             no_plots,
             duration,
             out,
             ..
         } if controllers.is_some() || plants => commands::compare_controllers(&commands::CompareOptions {
             scenario,
+            urdf,
             controllers,
             plants,
             tune,
@@ -377,7 +382,7 @@ fn main() -> ExitCode {
             ..
         } => {
             let o = commands::OpenLoopOptions {
-                urdf,
+                urdf: urdf.unwrap_or_else(|| PathBuf::from("robots/scara.urdf")),
                 torque_csv,
                 dt,
                 substeps,

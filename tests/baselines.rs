@@ -409,7 +409,8 @@ fn presets_match_the_scenario_files() {
 fn compare_plants_writes_the_comparison() {
     let out = std::env::temp_dir().join(format!("tsm-compare-{}", std::process::id()));
     let text = compare_controllers(&CompareOptions {
-        scenario: "scenarios/default.toml".into(),
+        scenario: Some("scenarios/default.toml".into()),
+        urdf: None,
         controllers: Some(vec!["scenario".into(), "computed_torque".into()]),
         plants: true,
         tune: false,
@@ -447,6 +448,37 @@ fn compare_plants_writes_the_comparison() {
         assert!(out.join(f).exists(), "{f}");
     }
     assert!(text.contains("| scenario_engine | engine |"), "{text}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// `compare --plants --urdf` of another robot, no `--scenario`: the runs are
+/// of that robot, on the default conditions `run --urdf` gives it (before,
+/// the flag was the open loop's and the default SCARA scenario ran silently).
+#[test]
+fn compare_plants_runs_the_urdf_it_is_given() {
+    let out = std::env::temp_dir().join(format!("tsm-compare-urdf-{}", std::process::id()));
+    let text = compare_controllers(&CompareOptions {
+        scenario: None,
+        urdf: Some("robots/rrp.urdf".into()),
+        controllers: None,
+        plants: true,
+        tune: false,
+        out: Some(out.clone()),
+        duration: Some(0.3),
+        no_plots: true,
+    })
+    .unwrap();
+    assert!(text.contains("robot \"rrp\""), "{text}");
+    assert!(
+        text.contains("--urdf robots/rrp.urdf"),
+        "the reproducing command: {text}"
+    );
+    for label in ["scenario_analytic", "scenario_engine"] {
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(label).join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["plant_urdf"].as_str(), Some("robots/rrp.urdf"), "{label}");
+    }
     std::fs::remove_dir_all(&out).unwrap();
 }
 
