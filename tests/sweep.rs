@@ -515,3 +515,41 @@ fn merged_shards_equal_a_single_machine_sweep_byte_for_byte() {
     assert!(!out.exists(), "nothing is written when the merge is refused");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The `min_clearance` column is each case's minimum clearance: a sweep of
+/// a sphere's height above the tiny scenario's circle writes, per case, the
+/// minimum that the run computing every instant's distance (`record`, not
+/// the sweep's skipping sink) finds for that case's drawn height, bit for bit.
+#[test]
+fn the_min_clearance_column_is_each_cases_minimum_clearance() {
+    let dir = workdir("clearance");
+    let scenario = dir.join("tiny.toml");
+    let mut text = read(&scenario);
+    text += "[[obstacles]]\nshape = \"sphere\"\nradius = 0.02\nposition = [0.35, 0.25, 0.58]\n";
+    std::fs::write(&scenario, &text).unwrap();
+    let s = spec(
+        &dir,
+        "cases = 3\nseed = 9\n[[inputs]]\npath = \"obstacles[0].position[2]\"\nuniform = [0.555, 0.6]\n",
+    )
+    .unwrap();
+    let r = sweep::run(&s, &opts(2)).unwrap();
+    let csv = read(&r.csv);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (height, clearance) = (col("obstacles[0].position[2]"), col("min_clearance"));
+    let base = tsm_testbed::scenario::Scenario::load(&scenario).unwrap();
+    let mut seen = Vec::new();
+    for row in csv.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        let z: f64 = cells[height].parse().unwrap();
+        let mut sc = base.clone();
+        sc.obstacles[0].position[2] = z;
+        let (_, run, _) = tsm_testbed::sim::closed_loop::record(&sc).unwrap();
+        let exact = run.min_clearance.expect("pairs are watched").distance;
+        assert_eq!(cells[clearance].parse::<f64>().unwrap(), exact, "{row}");
+        seen.push(exact);
+    }
+    // The drawn heights move the minimum.
+    assert!(seen.windows(2).any(|w| w[0] != w[1]), "{seen:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

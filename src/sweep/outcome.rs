@@ -17,6 +17,7 @@ pub fn metric_columns() -> Vec<String> {
                 "rms_error_after_2s",
                 "max_abs_tau",
                 "dtau_ratio",
+                "min_clearance",
             ]
             .map(String::from),
         )
@@ -63,6 +64,8 @@ impl Outcome {
             finite(m.rms_error_after_2s),
             finite(m.max_abs_tau),
             finite(m.dtau_ratio),
+            // None: the robot has no collision shapes (no pair is watched).
+            run.min_clearance.as_ref().and_then(|c| finite(c.distance)),
         ]);
         Outcome {
             metrics,

@@ -36,7 +36,7 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
 fn unit(metric: &str) -> &'static str {
     match metric {
         m if is_time_column(m) => "s",
-        "max_error_after_2s" | "rms_error_after_2s" => "m",
+        "max_error_after_2s" | "rms_error_after_2s" | "min_clearance" => "m",
         "max_abs_tau" => "N·m",
         _ => "–",
     }
