@@ -529,7 +529,9 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     use crate::report::comparison;
     use crate::scenario::ControllerKind;
     let start = std::time::Instant::now();
-    let (mut sc, choice) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
+    // The heading names the scenario, and its description says how an
+    // adapted default was chosen: `run`'s line saying which path would repeat it.
+    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
     let scenario_path = o
         .scenario
         .clone()
@@ -655,7 +657,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     );
     let table = comparison::write(&dir, &heading, &entries, &notes, plots)?;
     Ok(format!(
-        "{choice}\n{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
+        "{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
         comparison::preset_lines(&entries),
         start.elapsed().as_secs_f64(),
         dir.display()
