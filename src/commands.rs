@@ -529,17 +529,14 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     use crate::report::comparison;
     use crate::scenario::ControllerKind;
     let start = std::time::Instant::now();
-    // The heading names the scenario, and its description says how an
-    // adapted default was chosen: `run`'s line saying which path would repeat it.
+    // `run`'s choice of scenario; its line is not printed: an adapted
+    // default's description, in the heading below, already says the same.
     let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
-    let scenario_path = o
-        .scenario
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENARIO));
+    let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;
     }
-    sc.validate().map_err(|e| e.in_file(&scenario_path))?;
+    sc.validate().map_err(|e| e.in_file(scenario_path))?;
     let names = match (&o.controllers, o.plants) {
         (Some(list), _) => list.clone(),
         (None, true) => vec!["scenario".to_string()],
@@ -576,7 +573,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             })?;
         let run = compare::run_spec(&sc, &reference.spec, sc.plant.kind).map_err(|e| {
             if e.file.is_none() {
-                e.in_file(&scenario_path)
+                e.in_file(scenario_path)
             } else {
                 e
             }
