@@ -174,6 +174,49 @@ fn f_model_equals_finite_difference_of_inverse_dynamics() {
     }
 }
 
+/// The law builds J and M̂ on the real parts of the dual RNEA's body poses
+/// (`FModelData::poses_into`) instead of computing the poses again: they
+/// must be the f64 poses to the bit, so J is the one `task_jacobian` gives,
+/// on every shipped robot, revolute and prismatic.
+#[test]
+fn dual_rnea_poses_are_the_f64_poses_to_the_bit() {
+    use tsm_testbed::model::dynamics::FModelData;
+    use tsm_testbed::model::kinematics::{KinematicsData, body_poses};
+    let mut rng = Rng::new(17);
+    let mut robots: Vec<_> = std::fs::read_dir("robots")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    assert!(robots.len() >= 3, "{robots:?}");
+    for path in robots {
+        let model = Model::from_urdf(&path, None).unwrap();
+        let n = model.dof();
+        let mut data = FModelData::new(n);
+        let mut kin = KinematicsData::new(&model);
+        for _ in 0..50 {
+            let (q, qd, qdd) = random_state(&mut rng, n);
+            model.f_model_into(&mut data, &q, &qd, &qdd);
+            data.poses_into(&mut kin.poses);
+            let f64_poses = body_poses(&model.chain, &q);
+            let bits = |xs: &mut dyn Iterator<Item = &f64>| xs.map(|x| x.to_bits()).collect::<Vec<_>>();
+            let rot = |p: &[nalgebra::Matrix3<f64>]| bits(&mut p.iter().flat_map(|m| m.iter()));
+            let pos = |p: &[nalgebra::Vector3<f64>]| bits(&mut p.iter().flat_map(|v| v.iter()));
+            assert_eq!(rot(&kin.poses.rot), rot(&f64_poses.rot), "{}", path.display());
+            assert_eq!(pos(&kin.poses.pos), pos(&f64_poses.pos), "{}", path.display());
+            model.task_jacobian_at_poses_into(&mut kin);
+            let j = model.task_jacobian(&q);
+            assert_eq!(
+                bits(&mut kin.jacobian.iter()),
+                bits(&mut j.iter()),
+                "{}",
+                path.display()
+            );
+        }
+    }
+}
+
 #[test]
 fn mass_matrix_derivatives_equal_finite_differences() {
     let mut rng = Rng::new(6);

@@ -321,7 +321,7 @@ impl TaskError {
     }
 
     /// From the measurement and the reference through the model's
-    /// kinematics (eq. 2), with p, ṗ, p̈, the known jerk and J left in `kin`;
+    /// kinematics (eq. 2), with p, ṗ, p̈ and the known jerk left in `kin`;
     /// allocation-free.
     pub fn measure_into(
         &mut self,
@@ -332,7 +332,6 @@ impl TaskError {
     ) {
         let (q, qd, qdd) = (m.q.as_slice(), m.qd.as_slice(), m.qdd.as_slice());
         model.task_motion_into(kin, q, qd, qdd);
-        model.task_jacobian_into(kin, q);
         let x = &kin.motion;
         for i in 0..self.e.len() {
             self.e[i] = x.p[i] - r.p[i];
@@ -350,6 +349,7 @@ impl TaskError {
         let mut kin = KinematicsData::new(model);
         let mut err = TaskError::zeros(model.task_dim());
         err.measure_into(model, &mut kin, m, r);
+        model.task_jacobian_into(&mut kin, m.q.as_slice());
         (err, kin.motion.p, kin.jacobian)
     }
 }
@@ -596,12 +596,20 @@ impl Controller for FiniteTimeController {
         for i in 0..ws.s.len() {
             ws.s[i] = ws.err.edd[i] - self.edd0[i] - self.w_integral[i];
         }
+        // F̂, and J at q: the dual RNEA behind F_model has the body poses at
+        // q as its real parts, so J is built on those rather than on poses
+        // computed again.
         match self.config.f_hat {
             FHat::ModelBased => {
                 self.model.f_model_into(&mut ws.f_model, q, qd, qdd);
                 ws.f_hat.copy_from(&ws.f_model.f);
+                ws.f_model.poses_into(&mut ws.kin.poses);
+                self.model.task_jacobian_at_poses_into(&mut ws.kin);
             }
-            FHat::ModelFree => ws.f_hat.fill(0.0),
+            FHat::ModelFree => {
+                ws.f_hat.fill(0.0);
+                self.model.task_jacobian_into(&mut ws.kin, q);
+            }
         }
         // The applied feed p⃛_d + w − K, K = 2 J̇ q̈ + J̈ q̇ when compensated
         // (DESIGN §4): γ must cover (R − I) times what is applied.

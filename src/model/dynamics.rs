@@ -79,6 +79,21 @@ pub struct FModelData {
 }
 
 impl FModelData {
+    /// Into `out`: the body poses at the q of the last [`Model::f_model_into`],
+    /// as the real parts of its dual poses. A dual's real part is computed
+    /// by the very f64 operations the f64 algorithm performs (ε never feeds
+    /// back into it), so these are, to the bit, the poses
+    /// [`body_poses_into`] gives at that q, without computing them again.
+    pub fn poses_into(&self, out: &mut BodyPoses<f64>) {
+        let dual = &self.rnea.poses;
+        for (r, d) in out.rot.iter_mut().zip(&dual.rot) {
+            *r = d.map(|x| x.re);
+        }
+        for (p, d) in out.pos.iter_mut().zip(&dual.pos) {
+            *p = d.map(|x| x.re);
+        }
+    }
+
     /// A workspace for a chain of `n` joints.
     pub fn new(n: usize) -> Self {
         let z = vec![Dual::cst(0.0); n];

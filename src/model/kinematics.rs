@@ -335,8 +335,14 @@ impl Model {
     /// [`Model::task_jacobian`] at q into `data.jacobian` (body poses into
     /// `data.poses`), allocation-free.
     pub fn task_jacobian_into(&self, data: &mut KinematicsData, q: &[f64]) {
+        body_poses_into(&self.chain, q, &mut data.poses);
+        self.task_jacobian_at_poses_into(data);
+    }
+
+    /// [`Model::task_jacobian_into`] at the body poses already in
+    /// `data.poses` (the caller computed them for the same q).
+    pub fn task_jacobian_at_poses_into(&self, data: &mut KinematicsData) {
         let chain = &self.chain;
-        body_poses_into(chain, q, &mut data.poses);
         let w = self.tool_world(&data.poses);
         for k in 1..=self.dof() {
             let col = point_jacobian_column(chain, &data.poses, self.tool.body, &w, k);
