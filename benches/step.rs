@@ -67,6 +67,11 @@ const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
 const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
 const LOOP_ANALYTIC: &str = "closed-loop step (Analytic plant + controller)";
 const ALTERNATING: &str = "controller + plant step (Engine), alternating";
+const BUSY: &str = "busy loop (arithmetic, no memory, ≈ a controller step)";
+const BUSY_ALTERNATING: &str = "busy loop + plant step (Engine), alternating";
+/// Iterations of the busy loop: about one controller step's time here; its
+/// cost is measured, not assumed, so the exact length does not matter.
+const BUSY_ITERATIONS: usize = 300;
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
 /// Interleaved rounds of every case (`common::interleaved`).
 const ROUNDS: usize = 9;
@@ -160,6 +165,38 @@ fn main() {
                 plant.set_state(&start);
             }
             update();
+            plant.step(black_box(&taus[i % 2]), &[]);
+            i += 1;
+        }));
+    }
+    // The control case of the one above: code that touches no memory and
+    // has one predictable branch, for about as long as a controller step,
+    // called in turn with the same plant. What it costs beyond the two
+    // alone is what merely alternating costs; the rest of the controller's
+    // figure is its working set (code and data) evicting Rapier's.
+    let busy = || {
+        let mut x = 1.0f64;
+        for _ in 0..BUSY_ITERATIONS {
+            x = black_box(x * (1.0 + 1e-9) + 1e-12);
+        }
+        black_box(x);
+    };
+    if wanted(BUSY) {
+        names.push(BUSY.into());
+        per_call.push(1.0);
+        cases.push(Box::new(busy));
+    }
+    if wanted(BUSY_ALTERNATING) {
+        let mut plant = setup.plant(PlantKind::Engine).unwrap();
+        let (start, taus) = (start.clone(), taus.clone());
+        let mut i = 0;
+        names.push(BUSY_ALTERNATING.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            if i % RESET_EVERY == 0 {
+                plant.set_state(&start);
+            }
+            busy();
             plant.step(black_box(&taus[i % 2]), &[]);
             i += 1;
         }));
@@ -299,15 +336,26 @@ fn main() {
         "(target ≤ 1.15)",
     );
     ratio("plant (Engine) / bare Rapier", ENGINE, BARE, "(target ≤ 1.10)");
-    if let (Some(both), Some(c), Some(p)) = (of(ALTERNATING), of(CONTROLLER), of(ENGINE)) {
-        // Round by round: (alternating − controller − plant) / plant.
-        let r: Vec<f64> = (0..both.len()).map(|k| (both[k] - c[k] - p[k]) / p[k]).collect();
-        let (med, lo, hi) = common::spread(&r);
-        println!(
-            "  {:<52} {med:>7.3}   ({lo:.3} – {hi:.3})   (their interference)",
-            "(controller + plant, alternating − both alone) / plant"
-        );
-    }
+    // Round by round: (alternating − the two alone) / plant.
+    let interference = |label: &str, both: &str, other: &str, note: &str| {
+        if let (Some(both), Some(c), Some(p)) = (of(both), of(other), of(ENGINE)) {
+            let r: Vec<f64> = (0..both.len()).map(|k| (both[k] - c[k] - p[k]) / p[k]).collect();
+            let (med, lo, hi) = common::spread(&r);
+            println!("  {label:<52} {med:>7.3}   ({lo:.3} – {hi:.3})   {note}");
+        }
+    };
+    interference(
+        "(controller + plant, alternating − both alone) / plant",
+        ALTERNATING,
+        CONTROLLER,
+        "(their interference)",
+    );
+    interference(
+        "(busy loop + plant, alternating − both alone) / plant",
+        BUSY_ALTERNATING,
+        BUSY,
+        "(alternating alone)",
+    );
     ratio("plant (Analytic, 1 substep) / bare Rapier", ANALYTIC1, BARE, "");
     ratio(
         "plant (Analytic, 1 substep) / plant (Engine)",
