@@ -381,12 +381,14 @@ impl crate::sim::closed_loop::RowSink for FiniteTimeTrace {
     }
 }
 
-/// `tsm-testbed finite-time`: the scenario once per α on one plant; prints
-/// the time the error envelope spends in each decade and writes an overlay
-/// of log ‖e‖ (DESIGN §5: finite time shown, not claimed). A failed run
-/// shows its failure and no floor; `failed` if any run failed.
+/// `tsm-testbed finite-time`: the scenario (chosen as [`run_scenario`]
+/// chooses it) once per α on one plant; prints the time the error envelope
+/// spends in each decade and writes an overlay of log ‖e‖ (DESIGN §5: finite
+/// time shown, not claimed). A failed run shows its failure and no floor;
+/// `failed` if any run failed.
 pub fn finite_time(
-    scenario_path: &Path,
+    scenario: Option<&Path>,
+    urdf: Option<&Path>,
     alphas: &[f64],
     plant: crate::scenario::PlantKind,
     dt: Option<f64>,
@@ -394,9 +396,9 @@ pub fn finite_time(
 ) -> Result<Outcome> {
     use crate::report::output::write_file;
     use crate::report::plot::Figure;
-    use crate::scenario::Scenario;
     use crate::sim::closed_loop;
-    let base = Scenario::load(scenario_path)?;
+    let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
+    let (base, choice) = run_scenario(scenario, urdf)?;
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
@@ -407,7 +409,7 @@ pub fn finite_time(
         "E(t) = max over τ ≥ t of ‖e(τ)‖ (m)",
     )
     .with_log_y();
-    let mut s = String::new();
+    let mut s = format!("{choice}\n");
     let mut failed = false;
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
     for &alpha in alphas {

@@ -100,9 +100,15 @@ enum Command {
     /// Finite time shown, not claimed: the scenario once per α, the time the
     /// error envelope spends in each decade, and an overlay plot of log ‖e‖.
     FiniteTime {
-        /// Scenario file.
-        #[arg(long, default_value = "scenarios/default.toml")]
-        scenario: PathBuf,
+        /// Scenario file; default scenarios/default.toml, or with --urdf of
+        /// another robot its default conditions on a circle in that robot's
+        /// workspace (as `run`).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// The plant's URDF (overrides plant.urdf; the controller uses it too
+        /// unless model.urdf is set).
+        #[arg(long)]
+        urdf: Option<PathBuf>,
         /// Values of α to run (α = 1 is the exponential baseline).
         #[arg(
             long,
@@ -330,11 +336,19 @@ fn main() -> ExitCode {
         .map(Outcome::report),
         Command::FiniteTime {
             scenario,
+            urdf,
             alphas,
             plant,
             dt,
             out,
-        } => commands::finite_time(&scenario, &alphas, plant.into(), dt, &out),
+        } => commands::finite_time(
+            scenario.as_deref(),
+            urdf.as_deref(),
+            &alphas,
+            plant.into(),
+            dt,
+            &out,
+        ),
         Command::Compare {
             controllers,
             plants,

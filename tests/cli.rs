@@ -407,3 +407,29 @@ fn interrupted_sweep_prints_the_resume_command() {
     assert!(err.contains(&want), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `finite-time --urdf` runs that robot, as `run --urdf` does: without
+/// --scenario, its default conditions on a circle in its own workspace (it
+/// was refused as an unknown argument).
+#[test]
+fn finite_time_runs_the_urdf_it_is_given() {
+    let out = tmp("finite-time-urdf");
+    let o = run(&[
+        "finite-time",
+        "--urdf",
+        "robots/rrp.urdf",
+        "--alphas",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    assert!(text.contains("robot \"rrp\""), "{text}");
+    let svg = std::fs::read_to_string(out.join("finite_time.svg")).unwrap();
+    assert!(
+        svg.contains("default_rrp"),
+        "the figure's title names the rrp's scenario"
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}
