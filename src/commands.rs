@@ -323,6 +323,9 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         sc.output.plots = false;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    for note in sc.notes() {
+        println!("note: {note}");
+    }
     let in_scenario = |e: Error| {
         if e.file.is_none() {
             e.in_file(scenario_path)

@@ -661,6 +661,17 @@ impl Scenario {
         Ok(s)
     }
 
+    /// What this (valid) scenario does that its author may not expect, as
+    /// sentences for the user: today the disturbances' notes
+    /// ([`DisturbanceSpec::notes`]). Empty when nothing; never an error.
+    pub fn notes(&self) -> Vec<String> {
+        self.disturbances
+            .iter()
+            .enumerate()
+            .flat_map(|(i, d)| d.notes(i, self.duration, self.plant.dt))
+            .collect()
+    }
+
     /// Check every value that TOML's types alone do not.
     pub fn validate(&self) -> Result<()> {
         let pos = |field: &str, v: f64, unit: &str| -> Result<()> {

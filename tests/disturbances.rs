@@ -518,3 +518,83 @@ fn bad_disturbances_are_clear_errors() {
     let e = parse_err("kind = \"drag\"\ncoefficient = 5.0\nlink = \"forearm\"");
     assert!(e.fix.contains("link2") && e.fix.contains("tool"), "{e}");
 }
+
+/// The default scenario cut to `seconds`, with `extra` disturbance entries.
+fn default_with(extra: &[&str], seconds: f64) -> Scenario {
+    let mut text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replace("duration = 6.0", &format!("duration = {seconds}"));
+    for d in extra {
+        text += &format!("\n[[disturbances]]\n{d}\n");
+    }
+    Scenario::parse(&text).unwrap()
+}
+
+/// The scenario's notes say what its run does. A pulse starting at the run's
+/// end never acts: the run is bit for bit the one without it (and a pulse
+/// within the run changes it, with no note). A sinusoid faster than half the
+/// control rate is felt aliased: at f + 1/h it gives the run of f (the same
+/// force at every sample, to the rounding of the phase).
+#[test]
+fn scenario_notes_say_what_the_run_does() {
+    let seconds = 0.5;
+    let pulse = |start: f64| {
+        format!("kind = \"pulse_force\"\npeak = 5.0\nstart = {start}\nduration = 0.1\ndirection = [1, 0, 0]")
+    };
+    let errors = |sc: &Scenario| -> Vec<f64> {
+        let (_, run, log) = closed_loop::record(sc).unwrap();
+        assert!(run.status.divergence().is_none(), "{}", run.status.text());
+        log.rows.iter().map(|r| r.e.norm()).collect()
+    };
+    let bare = default_with(&[], seconds);
+    assert!(bare.notes().is_empty());
+    let late = default_with(&[&pulse(seconds)], seconds);
+    let notes = late.notes();
+    assert!(notes.len() == 1 && notes[0].contains("never acts"), "{notes:?}");
+    assert_eq!(
+        errors(&late),
+        errors(&bare),
+        "a pulse from the run's end on changes nothing"
+    );
+    let early = default_with(&[&pulse(0.2)], seconds);
+    assert!(early.notes().is_empty());
+    assert_ne!(errors(&early), errors(&bare), "a pulse within the run acts");
+
+    let sine = |f: f64| {
+        format!("kind = \"sinusoid_force\"\namplitude = 5.0\nfrequency = {f}\ndirection = [1, 0, 0]")
+    };
+    let (f, rate) = (3.0, 1.0 / bare.plant.dt);
+    let slow = default_with(&[&sine(f)], seconds);
+    let fast = default_with(&[&sine(f + rate)], seconds);
+    assert!(slow.notes().is_empty());
+    let notes = fast.notes();
+    assert!(notes.len() == 1 && notes[0].contains("aliased"), "{notes:?}");
+    let (a, b) = (errors(&slow), errors(&fast));
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let scale = a.iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-9 * scale,
+        "aliased run differs by {worst:e} (of {scale:e})"
+    );
+}
+
+/// No shipped scenario carries a disturbance its own run never feels, or
+/// one it feels aliased: their notes are empty.
+#[test]
+fn shipped_scenarios_have_no_notes() {
+    let mut dirs = vec![std::path::PathBuf::from("scenarios")];
+    let mut checked = 0;
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|x| x == "toml") {
+                let sc = Scenario::load(&path).unwrap();
+                assert!(sc.notes().is_empty(), "{}: {:?}", path.display(), sc.notes());
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 40, "{checked} scenarios");
+}

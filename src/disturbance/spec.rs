@@ -232,6 +232,49 @@ impl DisturbanceSpec {
         }
     }
 
+    /// What a run of `duration` s with control period `dt` s makes of this
+    /// entry (`disturbances[i]`) that its author may not expect, as
+    /// sentences; empty when nothing. A pulse or payload ramp starting at or
+    /// after the run's end never acts, or the payload keeps its initial mass
+    /// (e.g. a scenario cut short by `--duration`). A force oscillating faster than half the control rate
+    /// is evaluated once per period and held over it (`sim::closed_loop`),
+    /// so the plant feels it aliased, not at its frequency. Neither is an
+    /// error: the run is what the scenario says.
+    pub fn notes(&self, i: usize, duration: f64, dt: f64) -> Vec<String> {
+        let mut notes = Vec::new();
+        let nyquist = 0.5 / dt;
+        match *self {
+            DisturbanceSpec::PulseForce { start, .. } if start >= duration => {
+                notes.push(format!(
+                    "disturbances[{i}] (pulse_force) starts at {start} s, at or after the run's end ({duration} s): it never acts"
+                ));
+            }
+            DisturbanceSpec::PayloadRamp { start, mass_from, .. } if start >= duration => {
+                notes.push(if mass_from == 0.0 {
+                    format!(
+                        "disturbances[{i}] (payload_ramp) starts at {start} s, at or after the run's end ({duration} s): it never acts"
+                    )
+                } else {
+                    format!(
+                        "disturbances[{i}] (payload_ramp) starts at {start} s, at or after the run's end ({duration} s): the payload keeps mass_from = {mass_from} kg all run"
+                    )
+                });
+            }
+            DisturbanceSpec::SinusoidForce { frequency, .. } if frequency > nyquist => {
+                notes.push(format!(
+                    "disturbances[{i}].frequency = {frequency} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): the force is evaluated once per period, so the plant feels it aliased"
+                ));
+            }
+            DisturbanceSpec::RandomForce { max_frequency, .. } if max_frequency > nyquist => {
+                notes.push(format!(
+                    "disturbances[{i}].max_frequency = {max_frequency} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): its faster components are evaluated once per period, so the plant feels them aliased"
+                ));
+            }
+            _ => {}
+        }
+        notes
+    }
+
     /// The link and point of a force or payload (None for joint friction).
     pub fn site(&self) -> Option<(Option<&str>, Option<[f64; 3]>)> {
         match self {
