@@ -36,13 +36,17 @@
 //! * an instant whose bound is at or above the pair's minimum so far can set
 //!   no new minimum and is dropped;
 //! * any other instant might be the minimum: its q is kept, not computed.
-//!   Every 16th such instant in a row (and any when 32 are kept) is
-//!   computed, and each exact distance raises the bounds of the kept ones
-//!   and drops those it lifts above the minimum. On a steady approach the
-//!   minimum falls, so the kept instants behind are dropped without being
-//!   computed; near the minimum, where the bound cannot separate them, they
-//!   are computed at the end of the run ([`ClearanceMonitor::finish`]),
-//!   lowest bound first, until no bound lies below the minimum.
+//!   Every 16th such instant in a row is computed, and each exact distance
+//!   raises the bounds of the kept ones (at most 32) and drops those it
+//!   lifts above the minimum. On a steady approach the minimum falls, so the
+//!   kept instants behind are dropped without being computed. Near the
+//!   minimum, where the bound cannot separate them, they stay: when 32 are
+//!   kept, one moves to the pair's spill (at most 1024, not rescanned), and
+//!   only when that is full too is an instant computed at once. Both are
+//!   computed at the end of the run ([`ClearanceMonitor::finish`]), lowest
+//!   bound first, until no bound lies below the minimum: out of the loop,
+//!   where a query runs parry's code warm instead of cold between two
+//!   Rapier steps.
 //!
 //! The minimum, its time (the first instant at it) and every contact are
 //! then exactly those with the exact distance at every instant
@@ -572,8 +576,18 @@ const SKIP_MARGIN: f64 = 1e-6;
 /// row (module docs): the spacing of the exact distances that bound the
 /// deferred ones. It changes how many distances are computed, not the result.
 const DEFER_RUN: usize = 16;
-/// At most this many instants are deferred per pair (constant memory).
+/// At most this many instants are kept per pair and tightened by every exact
+/// distance (each exact distance scans them all).
 const DEFER_CAP: usize = 32;
+/// When those are full, the oldest moves to the pair's spill, which holds at
+/// most this many (constant memory, (2 + n) · 8 bytes each), is never scanned
+/// during the run, and is resolved at its end, lowest bound first. The kept
+/// instants that survive many exact distances are the ones nearest the
+/// minimum, which no bound separates; with nowhere to go they filled the
+/// kept set and made every later candidate instant compute its distance in
+/// the loop (on the default run, about 3.5 times as many as with the
+/// spill).
+const SPILL_CAP: usize = 1024;
 
 /// The instants of one pair that might hold its minimum, not computed yet:
 /// their times, lower bounds (m) and q (n values each, in order).
@@ -583,6 +597,12 @@ struct Deferred {
     q: Vec<f64>,
     /// Instants deferred since the pair's last exact distance.
     run: usize,
+    /// The spill ([`SPILL_CAP`]): times, bounds, q (n each), and the visiting
+    /// order of [`ClearanceMonitor::settle`].
+    spill_t: Vec<f64>,
+    spill_lower: Vec<f64>,
+    spill_q: Vec<f64>,
+    spill_order: Vec<usize>,
 }
 
 impl Deferred {
@@ -592,7 +612,35 @@ impl Deferred {
             lower: Vec::with_capacity(DEFER_CAP),
             q: Vec::with_capacity(DEFER_CAP * n),
             run: 0,
+            spill_t: Vec::with_capacity(SPILL_CAP),
+            spill_lower: Vec::with_capacity(SPILL_CAP),
+            spill_q: Vec::with_capacity(SPILL_CAP * n),
+            spill_order: Vec::with_capacity(SPILL_CAP),
         }
+    }
+
+    /// Keep the instant at `t` with bound `lower` and joint values `q`; when
+    /// the kept set is full, its oldest instant moves to the spill first.
+    /// False (nothing kept) when both are full.
+    fn keep(&mut self, t: f64, lower: f64, q: &[f64]) -> bool {
+        if self.len() == DEFER_CAP {
+            if self.spill_t.len() == SPILL_CAP {
+                return false;
+            }
+            // Slot 0 (after the swaps below, not the oldest: any kept instant
+            // may go, the spill is resolved as exactly), refilled from the last.
+            let n = q.len();
+            self.spill_t.push(self.t.swap_remove(0));
+            self.spill_lower.push(self.lower.swap_remove(0));
+            self.spill_q.extend_from_slice(&self.q[..n]);
+            let last = self.len();
+            self.q.copy_within(last * n..(last + 1) * n, 0);
+            self.q.truncate(last * n);
+        }
+        self.t.push(t);
+        self.lower.push(lower);
+        self.q.extend_from_slice(q);
+        true
     }
 
     fn len(&self) -> usize {
@@ -711,10 +759,7 @@ impl ClearanceMonitor {
                 true // a contact may start (or one is open): computed now
             } else if cannot_beat(lower, t, self.min[k]) {
                 false
-            } else if deferred.run + 1 < DEFER_RUN && deferred.len() < DEFER_CAP {
-                deferred.t.push(t);
-                deferred.lower.push(lower);
-                deferred.q.extend_from_slice(q);
+            } else if deferred.run + 1 < DEFER_RUN && deferred.keep(t, lower, q) {
                 deferred.run += 1;
                 false
             } else {
@@ -780,6 +825,38 @@ impl ClearanceMonitor {
                 }
                 self.exact(k, d, &q);
             }
+            // The spill, lowest bound first, until no bound can beat the
+            // minimum (each is clear, so only the minimum can change).
+            let d = &mut self.deferred[k];
+            let mut order = std::mem::take(&mut d.spill_order);
+            order.clear();
+            order.extend(0..d.spill_t.len());
+            order.sort_unstable_by(|&a, &b| d.spill_lower[a].total_cmp(&d.spill_lower[b]));
+            let n = q.len();
+            for &i in &order {
+                let (t, lower) = (self.deferred[k].spill_t[i], self.deferred[k].spill_lower[i]);
+                if lower > self.min[k].0 {
+                    break;
+                }
+                if cannot_beat(lower, t, self.min[k]) {
+                    continue;
+                }
+                q.copy_from_slice(&self.deferred[k].spill_q[i * n..(i + 1) * n]);
+                let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
+                self.needed.iter_mut().enumerate().for_each(|(j, x)| *x = j == k);
+                self.scene
+                    .distances_of_into(model, &q, scratch, Some(&self.needed));
+                let dist = scratch.distances[k];
+                self.computed += 1;
+                if (dist, t) < self.min[k] {
+                    self.min[k] = (dist, t);
+                }
+            }
+            let d = &mut self.deferred[k];
+            d.spill_order = order;
+            d.spill_t.clear();
+            d.spill_lower.clear();
+            d.spill_q.clear();
         }
     }
 
