@@ -3,10 +3,12 @@
 //! absolute times on these machines vary several-fold from one to the next).
 //!
 //! A plain harness (no benchmarking crate): each case's batch is calibrated
-//! to about 0.2 s, then 9 rounds each time one batch of every case in turn
+//! to about 0.1 s, then 21 rounds each time one batch of every case in turn
 //! (`common::interleaved`); the median time per call is printed with the
 //! spread (min–max), and each ratio is taken round by round, so a drift of
-//! the shared machine's speed during the run cancels in it. The machine (CPU
+//! the shared machine's speed during the run cancels in it. Many short
+//! rounds rather than a few long ones: a burst of another tenant's load
+//! spoils a few rounds, which the median then ignores. The machine (CPU
 //! model, cores, load average) is printed first, so an absolute figure is
 //! never quoted without it.
 
@@ -74,7 +76,7 @@ const BUSY_ALTERNATING: &str = "busy loop + plant step (Engine), alternating";
 const BUSY_ITERATIONS: usize = 300;
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
 /// Interleaved rounds of every case (`common::interleaved`).
-const ROUNDS: usize = 9;
+const ROUNDS: usize = 21;
 
 fn main() {
     // `cargo bench -- FILTER` runs only cases whose name contains FILTER.
@@ -285,7 +287,7 @@ fn main() {
             black_box(&data.tau);
         }));
     }
-    let samples: Vec<Vec<f64>> = common::interleaved(&mut cases, ROUNDS, 0.2)
+    let samples: Vec<Vec<f64>> = common::interleaved(&mut cases, ROUNDS, 0.1)
         .into_iter()
         .zip(&per_call)
         .map(|(v, d)| v.into_iter().map(|x| x / d).collect())
