@@ -16,6 +16,7 @@ use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
 use tsm_testbed::control::{ControlOutput, Measurement};
+use tsm_testbed::geometry::ClearanceMonitor;
 use tsm_testbed::model::dynamics::DynamicsData;
 use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
@@ -75,6 +76,29 @@ const BUSY_ALTERNATING: &str = "busy loop + plant step (Engine), alternating";
 /// cost is measured, not assumed, so the exact length does not matter.
 const BUSY_ITERATIONS: usize = 300;
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
+/// How many pair distances the clearance monitor computes over the default
+/// run's path when no sink reads each instant's clearance (the closed-loop
+/// cases below, sweeps, comparisons), against the instants it watches: the
+/// count behind the loop's clearance cost (`src/geometry.rs`, "Skipping far
+/// pairs"). The path is the default run's own, recorded once.
+fn clearance_queries(sc: &Scenario, setup: &Setup) {
+    let (_, _, log) = closed_loop::record(sc).expect("the default run runs");
+    let model = &setup.plant_model;
+    let pairs = setup.scene.pair_count();
+    let mut monitor = ClearanceMonitor::new(setup.scene.clone(), sc.plant.dt, model.dof());
+    for row in &log.rows {
+        monitor.observe_limits(model, row.t, row.q.as_slice());
+    }
+    let during = monitor.distances_computed();
+    monitor.settle(model);
+    println!(
+        "clearance over the default run's path: {} pair distances computed ({during} during the run, {} at its end) for {} instants × {pairs} pair(s)",
+        monitor.distances_computed(),
+        monitor.distances_computed() - during,
+        log.rows.len()
+    );
+}
+
 /// Interleaved rounds of every case (`common::interleaved`).
 const ROUNDS: usize = 21;
 
@@ -93,6 +117,9 @@ fn main() {
         (1.0 / dt).round()
     );
     let wanted = |name: &str| filter.is_empty() || name.contains(&filter);
+    if filter.is_empty() {
+        clearance_queries(&sc, &setup);
+    }
     let mut res = Results::default();
     let tau = DVector::from_vec(vec![0.01, -0.01]);
 

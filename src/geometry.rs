@@ -585,8 +585,9 @@ const DEFER_CAP: usize = 32;
 /// instants that survive many exact distances are the ones nearest the
 /// minimum, which no bound separates; with nowhere to go they filled the
 /// kept set and made every later candidate instant compute its distance in
-/// the loop (on the default run, about 3.5 times as many as with the
-/// spill).
+/// the loop (over the default run's path, 1174 distances computed during
+/// the run against 303 with the spill: the first line of `cargo bench
+/// --bench step`).
 const SPILL_CAP: usize = 1024;
 
 /// The instants of one pair that might hold its minimum, not computed yet:
