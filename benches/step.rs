@@ -76,6 +76,29 @@ const BUSY_ALTERNATING: &str = "busy loop + plant step (Engine), alternating";
 /// cost is measured, not assumed, so the exact length does not matter.
 const BUSY_ITERATIONS: usize = 300;
 const RNEA: &str = "one RNEA call (inverse dynamics, f64, into its workspace)";
+/// One call: `before`, then a step of `plant` under τ alternating between
+/// the two `taus`, back to `start` every [`RESET_EVERY`] calls (why: where
+/// the cases are built in `main`).
+fn alternating<'a>(
+    mut plant: Box<dyn Plant>,
+    start: JointState,
+    taus: [DVector<f64>; 2],
+    mut before: Box<dyn FnMut() + 'a>,
+) -> Box<dyn FnMut() + 'a> {
+    let mut i = 0;
+    Box::new(move || {
+        if i % RESET_EVERY == 0 {
+            plant.set_state(&start);
+        }
+        before();
+        plant.step(black_box(&taus[i % 2]), &[]);
+        i += 1;
+    })
+}
+
+/// Plant steps between two returns to the start state (1 s at 1 kHz).
+const RESET_EVERY: usize = 1000;
+
 /// How many pair distances the clearance monitor computes over the default
 /// run's path when no sink reads each instant's clearance (the closed-loop
 /// cases below, sweeps, comparisons), against the instants it watches: the
@@ -163,40 +186,32 @@ fn main() {
         qd: DVector::from_vec(vec![0.3, -0.2]),
     };
     let taus = [tau.clone(), DVector::from_vec(vec![0.011, -0.009])];
-    const RESET_EVERY: usize = 1000;
+    // A fresh engine plant, stepped by `alternating` with nothing, the
+    // controller or the busy loop before each step.
+    let engine = || setup.plant(PlantKind::Engine).unwrap();
     if wanted(ENGINE) {
-        let mut plant = setup.plant(PlantKind::Engine).unwrap();
-        let (start, taus) = (start.clone(), taus.clone());
-        let mut i = 0;
         names.push(ENGINE.into());
         per_call.push(1.0);
-        cases.push(Box::new(move || {
-            if i % RESET_EVERY == 0 {
-                plant.set_state(&start);
-            }
-            plant.step(black_box(&taus[i % 2]), &[]);
-            i += 1;
-        }));
+        cases.push(alternating(
+            engine(),
+            start.clone(),
+            taus.clone(),
+            Box::new(|| {}),
+        ));
     }
     if wanted(ALTERNATING) {
         // The controller and the engine plant called in turn, as the loop
         // calls them, with nothing else: what this costs beyond the two
         // timed alone is their interference (each evicts the other's
         // working set), printed below.
-        let mut update = controller_step();
-        let mut plant = setup.plant(PlantKind::Engine).unwrap();
-        let (start, taus) = (start.clone(), taus.clone());
-        let mut i = 0;
         names.push(ALTERNATING.into());
         per_call.push(1.0);
-        cases.push(Box::new(move || {
-            if i % RESET_EVERY == 0 {
-                plant.set_state(&start);
-            }
-            update();
-            plant.step(black_box(&taus[i % 2]), &[]);
-            i += 1;
-        }));
+        cases.push(alternating(
+            engine(),
+            start.clone(),
+            taus.clone(),
+            Box::new(controller_step()),
+        ));
     }
     // The control case of the one above: code that touches no memory and
     // has one predictable branch, for about as long as a controller step,
@@ -216,19 +231,9 @@ fn main() {
         cases.push(Box::new(busy));
     }
     if wanted(BUSY_ALTERNATING) {
-        let mut plant = setup.plant(PlantKind::Engine).unwrap();
-        let (start, taus) = (start.clone(), taus.clone());
-        let mut i = 0;
         names.push(BUSY_ALTERNATING.into());
         per_call.push(1.0);
-        cases.push(Box::new(move || {
-            if i % RESET_EVERY == 0 {
-                plant.set_state(&start);
-            }
-            busy();
-            plant.step(black_box(&taus[i % 2]), &[]);
-            i += 1;
-        }));
+        cases.push(alternating(engine(), start.clone(), taus.clone(), Box::new(busy)));
     }
     if wanted(BARE) {
         // The engine plant's own world (built by `EnginePlant::new`, so the

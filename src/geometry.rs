@@ -815,15 +815,7 @@ impl ClearanceMonitor {
         for k in 0..self.deferred.len() {
             while self.deferred[k].len() > 0 {
                 let t = self.deferred[k].pop_lowest(&mut q);
-                let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
-                self.needed.iter_mut().enumerate().for_each(|(j, x)| *x = j == k);
-                self.scene
-                    .distances_of_into(model, &q, scratch, Some(&self.needed));
-                let d = scratch.distances[k];
-                self.computed += 1;
-                if (d, t) < self.min[k] {
-                    self.min[k] = (d, t);
-                }
+                let d = self.settle_instant(model, k, t, &q);
                 self.exact(k, d, &q);
             }
             // The spill, lowest bound first, until no bound can beat the
@@ -843,15 +835,7 @@ impl ClearanceMonitor {
                     continue;
                 }
                 q.copy_from_slice(&self.deferred[k].spill_q[i * n..(i + 1) * n]);
-                let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
-                self.needed.iter_mut().enumerate().for_each(|(j, x)| *x = j == k);
-                self.scene
-                    .distances_of_into(model, &q, scratch, Some(&self.needed));
-                let dist = scratch.distances[k];
-                self.computed += 1;
-                if (dist, t) < self.min[k] {
-                    self.min[k] = (dist, t);
-                }
+                self.settle_instant(model, k, t, &q);
             }
             let d = &mut self.deferred[k];
             d.spill_order = order;
@@ -859,6 +843,21 @@ impl ClearanceMonitor {
             d.spill_lower.clear();
             d.spill_q.clear();
         }
+    }
+
+    /// Pair `k`'s distance at its deferred instant (`t`, `q`), folded into
+    /// its minimum: a deferred instant is clear, so only the minimum can change.
+    fn settle_instant(&mut self, model: &Model, k: usize, t: f64, q: &[f64]) -> f64 {
+        let scratch = self.scratch.get_or_insert_with(|| DistanceScratch::new(model));
+        self.needed.iter_mut().enumerate().for_each(|(j, x)| *x = j == k);
+        self.scene
+            .distances_of_into(model, q, scratch, Some(&self.needed));
+        let d = scratch.distances[k];
+        self.computed += 1;
+        if (d, t) < self.min[k] {
+            self.min[k] = (d, t);
+        }
+        d
     }
 
     /// Fold this instant's distances (of the pairs `needed` marks, or all)
