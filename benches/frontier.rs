@@ -5,9 +5,12 @@
 //! limits, at rest), q_ref the RK4 reference of that command (the analytic
 //! plant at 4 substeps) for the engine rows, and the analytic plant at 64
 //! substeps for the analytic rows (whose errors are far below 4 substeps').
-//! Cost: median time of one 1 ms plant step (7 samples of ≈ 0.3 s), printed
-//! also as a ratio to the default engine step (4 substeps, 1 iteration), so
-//! the table can be quoted without the machine's absolute speed.
+//! Cost: median time of one 1 ms plant step over 21 interleaved rounds of
+//! ≈ 0.1 s batches (each round steps every plant in turn,
+//! `common::interleaved`), printed also as the median of the rounds' ratios
+//! to the default engine step (4 substeps, 1 iteration): so the table can be
+//! quoted without the machine's absolute speed, and a burst of another
+//! tenant's load, which spoils a few rounds, drops out of the medians.
 
 use nalgebra::DVector;
 use std::hint::black_box;
@@ -20,10 +23,8 @@ const DURATION: f64 = 2.0;
 
 mod common;
 
-/// Median seconds per step of `plant` under the held torque `tau`.
-fn median_step_time(plant: &mut dyn Plant, tau: &DVector<f64>) -> f64 {
-    common::time_per_call(|| plant.step(black_box(tau), &[])).0
-}
+/// Interleaved rounds of the cost timing (`common::interleaved`).
+const ROUNDS: usize = 21;
 
 /// max |q_a − q_b| over joints and the run, both plants driven by `program`.
 fn max_q_error(a: &mut dyn Plant, b: &mut dyn Plant, program: &TorqueProgram, initial: &JointState) -> f64 {
@@ -56,7 +57,8 @@ fn main() {
         DT * 1e3
     );
 
-    let mut rows: Vec<(String, f64, f64)> = Vec::new();
+    // (name, error, the plant whose step is timed, set at the start).
+    let mut rows: Vec<(String, f64, Box<dyn Plant>)> = Vec::new();
     for (substeps, iterations) in [(1, 1), (2, 1), (4, 1), (8, 1), (16, 1), (1, 4), (1, 16), (4, 4)] {
         let error = if iterations == 1 {
             // The same comparison as `compare --open-loop --substeps S`.
@@ -76,11 +78,10 @@ fn main() {
         let mut engine = EnginePlant::new(&model, DT, substeps).expect("engine");
         engine.set_solver_iterations(iterations);
         engine.set_state(&initial);
-        let cost = median_step_time(&mut engine, &tau);
         rows.push((
             format!("Rapier, {substeps} substep(s) × {iterations} solver iteration(s)"),
             error,
-            cost,
+            Box::new(engine),
         ));
     }
     for substeps in 1..=4 {
@@ -88,17 +89,28 @@ fn main() {
         let mut reference = AnalyticPlant::new(model.clone(), DT, 64);
         let error = max_q_error(&mut plant, &mut reference, &program, &initial);
         plant.set_state(&initial);
-        let cost = median_step_time(&mut plant, &tau);
-        rows.push((format!("analytic RK4, {substeps} substep(s)"), error, cost));
+        rows.push((
+            format!("analytic RK4, {substeps} substep(s)"),
+            error,
+            Box::new(plant),
+        ));
     }
-    let default = rows[2].2;
+    // Every plant's step under the held torque, in interleaved rounds.
+    let mut cases: Vec<Box<dyn FnMut() + '_>> = rows
+        .iter_mut()
+        .map(|(_, _, plant)| -> Box<dyn FnMut() + '_> { Box::new(|| plant.step(black_box(&tau), &[])) })
+        .collect();
+    let samples = common::interleaved(&mut cases, ROUNDS, 0.1);
+    drop(cases);
+    let default = &samples[2];
     println!("\n| plant setting | max error (rad) | cost per 1 ms step | cost / default engine step |");
     println!("|---|---|---|---|");
-    for (name, error, cost) in &rows {
+    for ((name, error, _), v) in rows.iter().zip(&samples) {
+        let ratios: Vec<f64> = v.iter().zip(default).map(|(a, b)| a / b).collect();
         println!(
             "| {name} | {error:.2e} | {:.2} µs | {:.2} |",
-            cost * 1e6,
-            cost / default
+            common::spread(v).0 * 1e6,
+            common::spread(&ratios).0
         );
     }
 }
