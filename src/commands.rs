@@ -415,6 +415,9 @@ pub fn finite_time(
     let mut s = format!("{choice}\n");
     let mut failed = false;
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
+    // Every α's scenario and set-up first, so a bad α or --dt is refused
+    // before any run spends time.
+    let mut setups = Vec::new();
     for &alpha in alphas {
         let mut sc = base.clone();
         sc.controller
@@ -432,8 +435,34 @@ pub fn finite_time(
         if let Some(dt) = dt {
             sc.plant.dt = dt;
         }
-        sc.validate().map_err(|e| e.in_file(scenario_path))?;
-        let rows = closed_loop::instants(&sc);
+        // A value that came from a flag is the flag's error, not the file's.
+        let attribute = |mut e: Error| {
+            if e.field.starts_with("controller.alpha") {
+                let problem = if e.problem.contains(&format!("α = {alpha}")) {
+                    e.problem
+                } else {
+                    format!("α = {alpha}: {}", e.problem)
+                };
+                return Error::new("--alphas", problem, e.fix);
+            }
+            if let Some(dt) = dt {
+                if e.field == "plant.dt" {
+                    return Error::new("--dt", e.problem, e.fix);
+                }
+                e.problem += &format!(" (at --dt {dt})");
+            }
+            if e.file.is_none() {
+                e.in_file(scenario_path)
+            } else {
+                e
+            }
+        };
+        sc.validate().map_err(attribute)?;
+        setups.push((alpha, closed_loop::Setup::new(&sc).map_err(attribute)?));
+    }
+    for (alpha, setup) in &setups {
+        let (alpha, sc) = (*alpha, &setup.scenario);
+        let rows = closed_loop::instants(sc);
         let mut trace = FiniteTimeTrace {
             decades: crate::report::convergence::DecadeClocks::new(1e-2),
             error: crate::report::run_plots::Trace::new(rows),
@@ -441,8 +470,8 @@ pub fn finite_time(
             seen: 0,
             floor: 0.0,
         };
-        let (_, run) =
-            closed_loop::simulate_with(&sc, &mut trace, &mut |_| {}).map_err(|e| e.in_file(scenario_path))?;
+        let run =
+            closed_loop::run_setup(setup, &mut trace, &mut |_| {}).map_err(|e| e.in_file(scenario_path))?;
         let ok = run.status.is_ok();
         failed |= !ok;
         s += &format!(

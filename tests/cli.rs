@@ -433,3 +433,17 @@ fn finite_time_runs_the_urdf_it_is_given() {
     );
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// A bad value given to `finite-time` by a flag is that flag's error, not
+/// the scenario file's (it was reported as `scenarios/default.toml:
+/// controller.alpha`, a field the file does not set), and it is refused
+/// before any α runs: nothing is written.
+#[test]
+fn finite_time_names_the_flag_that_gave_the_bad_value() {
+    let out = tmp("finite-time-bad-alpha");
+    let o = run(&["finite-time", "--alphas", "0.9,2", "--out", out.to_str().unwrap()]);
+    assert_user_error(&o, &["--alphas", "α = 2", "outside (0, 1]"]);
+    assert!(!stderr(&o).contains("default.toml"), "{}", stderr(&o));
+    assert!(!out.join("decades.md").exists(), "no α ran");
+    std::fs::remove_dir_all(&out).unwrap();
+}
