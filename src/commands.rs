@@ -591,7 +591,8 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         })
     });
     check_writable(&dir)?;
-    let mut notes = String::new();
+    // The scenario's own notes (`run` prints them too), then the tuning's.
+    let mut notes: String = sc.notes().iter().map(|n| format!("note: {n}\n")).collect();
     let mut runs = 0;
     if o.tune {
         // The torque budget: the first finite-time preset's peak on this scenario.

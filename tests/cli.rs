@@ -447,3 +447,32 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
     assert!(!out.join("decades.md").exists(), "no α ran");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// `compare` prints the scenario's notes as `run` does (and keeps them in
+/// comparison.md): cut to 1 s, the payload of `payload_change` (from 1.5 s)
+/// never acts.
+#[test]
+fn compare_prints_the_scenarios_notes() {
+    let out = tmp("compare-notes");
+    let o = run(&[
+        "compare",
+        "--controllers",
+        "default",
+        "--scenario",
+        "scenarios/robustness/payload_change.toml",
+        "--duration",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("note: disturbances[0] (payload_ramp)") && text.contains("never acts"),
+        "{text}"
+    );
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("never acts"), "{md}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
