@@ -283,8 +283,9 @@ pub fn run_scenario(
         _ => a == b,
     };
     let choice = match (scenario, urdf) {
-        (None, Some(u)) if !same(u, &sc.plant.urdf) => crate::workspace::adapt_default(&mut sc, u)
-            .map_err(|e| if e.file.is_none() { e.in_file(u) } else { e })?,
+        (None, Some(u)) if !same(u, &sc.plant.urdf) => {
+            crate::workspace::adapt_default(&mut sc, u).map_err(|e| e.in_file(u))?
+        }
         _ => format!("scenario {}: its own path", path.display()),
     };
     if let Some(u) = urdf {
@@ -326,14 +327,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     for note in sc.notes() {
         println!("note: {note}");
     }
-    let in_scenario = |e: Error| {
-        if e.file.is_none() {
-            e.in_file(scenario_path)
-        } else {
-            e
-        }
-    };
-    let setup = Setup::new(&sc).map_err(in_scenario)?;
+    let setup = Setup::new(&sc).map_err(|e| e.in_file(scenario_path))?;
     let dir = sc.output_dir();
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
@@ -451,11 +445,7 @@ pub fn finite_time(
                 }
                 e.problem += &format!(" (at --dt {dt})");
             }
-            if e.file.is_none() {
-                e.in_file(scenario_path)
-            } else {
-                e
-            }
+            e.in_file(scenario_path)
         };
         sc.validate().map_err(attribute)?;
         setups.push((alpha, closed_loop::Setup::new(&sc).map_err(attribute)?));
@@ -606,13 +596,8 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
                     "add one to --controllers, e.g. --controllers default,computed_torque --tune",
                 )
             })?;
-        let run = compare::run_spec(&sc, &reference.spec, sc.plant.kind).map_err(|e| {
-            if e.file.is_none() {
-                e.in_file(scenario_path)
-            } else {
-                e
-            }
-        })?;
+        let run =
+            compare::run_spec(&sc, &reference.spec, sc.plant.kind).map_err(|e| e.in_file(scenario_path))?;
         runs += 1;
         if !run.status.is_ok() {
             return Err(Error::new(

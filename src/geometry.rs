@@ -579,7 +579,7 @@ const DEFER_RUN: usize = 16;
 /// At most this many instants are kept per pair and tightened by every exact
 /// distance (each exact distance scans them all).
 const DEFER_CAP: usize = 32;
-/// When those are full, the oldest moves to the pair's spill, which holds at
+/// When those are full, one of them moves to the pair's spill, which holds at
 /// most this many (constant memory, (2 + n) · 8 bytes each), is never scanned
 /// during the run, and is resolved at its end, lowest bound first. The kept
 /// instants that survive many exact distances are the ones nearest the
@@ -621,22 +621,20 @@ impl Deferred {
     }
 
     /// Keep the instant at `t` with bound `lower` and joint values `q`; when
-    /// the kept set is full, its oldest instant moves to the spill first.
-    /// False (nothing kept) when both are full.
+    /// the kept set is full, the one in slot 0 moves to the spill first (not
+    /// the oldest after the swaps of [`Deferred::remove`]: any kept instant
+    /// may go, the spill is resolved as exactly). False (nothing kept) when
+    /// both are full.
     fn keep(&mut self, t: f64, lower: f64, q: &[f64]) -> bool {
         if self.len() == DEFER_CAP {
             if self.spill_t.len() == SPILL_CAP {
                 return false;
             }
-            // Slot 0 (after the swaps below, not the oldest: any kept instant
-            // may go, the spill is resolved as exactly), refilled from the last.
             let n = q.len();
-            self.spill_t.push(self.t.swap_remove(0));
-            self.spill_lower.push(self.lower.swap_remove(0));
             self.spill_q.extend_from_slice(&self.q[..n]);
-            let last = self.len();
-            self.q.copy_within(last * n..(last + 1) * n, 0);
-            self.q.truncate(last * n);
+            let (t0, lower0) = self.remove(0, n);
+            self.spill_t.push(t0);
+            self.spill_lower.push(lower0);
         }
         self.t.push(t);
         self.lower.push(lower);
@@ -679,12 +677,18 @@ impl Deferred {
             .min_by(|&a, &b| self.lower[a].total_cmp(&self.lower[b]))
             .expect("called when not empty");
         q.copy_from_slice(&self.q[i * n..(i + 1) * n]);
+        self.remove(i, n).0
+    }
+
+    /// Remove instant `i` (its q has `n` values), the last taking its slot;
+    /// returns its time and bound.
+    fn remove(&mut self, i: usize, n: usize) -> (f64, f64) {
         let t = self.t.swap_remove(i);
-        self.lower.swap_remove(i);
+        let lower = self.lower.swap_remove(i);
         let last = self.len();
         self.q.copy_within(last * n..(last + 1) * n, i * n);
         self.q.truncate(last * n);
-        t
+        (t, lower)
     }
 }
 
