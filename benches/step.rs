@@ -262,40 +262,47 @@ fn main() {
             cases.push(Box::new(move || plant.step(black_box(&tau), &[])));
         }
     }
-    // A closed-loop step is the marginal cost of one more control period in
-    // steady state: (time of the 6 s default run − time of the same run cut
-    // to 1 s) / 5000 steps, round by round. Building the plant and the
-    // controller, the engine's first-step buffers and the run's summary
-    // cancel in the difference; what is left is the loop itself: sensor,
-    // reference, controller, drives, disturbances, monitors (the log discarded).
-    const SHORT: f64 = 1.0;
-    let extra_steps = ((sc.duration - SHORT) / dt).round();
+    // A closed-loop step is the default run's cost per control period:
+    // (time of the whole 6 s run − time of building its plant and
+    // controller) / 6000 steps, round by round. Everything the run does
+    // once (the engine's first-step buffers, the clearance monitor's
+    // end-of-run distances, the summary) is charged to it, spread over its
+    // steps. Not the marginal cost (6 s run − the run cut to 1 s) / 5000,
+    // which this bench took before: the cut run's clearance monitor settles
+    // hundreds of deferred pair distances at its end that the whole run
+    // never computes (848 against 37), which made that difference
+    // ≈ 0.1 µs per step too small.
+    let run_steps = (sc.duration / dt).round();
     for (kind, name) in [
         (PlantKind::Engine, LOOP_ENGINE),
         (PlantKind::Analytic, LOOP_ANALYTIC),
     ] {
         if wanted(name) {
-            for duration in [sc.duration, SHORT] {
-                let mut sc_kind = sc.clone();
-                sc_kind.plant.kind = kind;
-                sc_kind.duration = duration;
-                let s = Setup::new(&sc_kind).unwrap();
-                names.push(format!("{name} [{duration} s run]"));
-                per_call.push(1.0);
-                cases.push(Box::new(move || {
-                    let mut plant = s.plant(kind).unwrap();
-                    let mut ctrl = s.controller().unwrap();
-                    black_box(closed_loop::run(
-                        &s,
-                        plant.as_mut(),
-                        ctrl.as_mut(),
-                        kind,
-                        &mut closed_loop::Discard,
-                        &mut |_| {},
-                    ))
-                    .expect("runs");
-                }));
-            }
+            let mut sc_kind = sc.clone();
+            sc_kind.plant.kind = kind;
+            let s = Setup::new(&sc_kind).unwrap();
+            let build = Setup::new(&sc_kind).unwrap();
+            names.push(format!("{name} [whole run]"));
+            per_call.push(1.0);
+            cases.push(Box::new(move || {
+                let mut plant = s.plant(kind).unwrap();
+                let mut ctrl = s.controller().unwrap();
+                black_box(closed_loop::run(
+                    &s,
+                    plant.as_mut(),
+                    ctrl.as_mut(),
+                    kind,
+                    &mut closed_loop::Discard,
+                    &mut |_| {},
+                ))
+                .expect("runs");
+            }));
+            names.push(format!("{name} [build]"));
+            per_call.push(1.0);
+            cases.push(Box::new(move || {
+                black_box(build.plant(kind).unwrap());
+                black_box(build.controller().unwrap());
+            }));
         }
     }
     if wanted("setup") {
@@ -327,19 +334,19 @@ fn main() {
     // The closed-loop steps from their two runs (see above), then every case in order.
     let mut derived: Vec<(String, Vec<f64>)> = Vec::new();
     for (name, v) in names.iter().zip(&samples) {
-        if let Some(base) = name.strip_suffix(&format!(" [{} s run]", sc.duration)) {
-            let short = &samples[names
+        if let Some(base) = name.strip_suffix(" [whole run]") {
+            let build = &samples[names
                 .iter()
-                .position(|n| n == &format!("{base} [{SHORT} s run]"))
-                .expect("the short run is timed too")];
-            let step: Vec<f64> = v.iter().zip(short).map(|(l, s)| (l - s) / extra_steps).collect();
+                .position(|n| n == &format!("{base} [build]"))
+                .expect("the build is timed too")];
+            let step: Vec<f64> = v.iter().zip(build).map(|(r, b)| (r - b) / run_steps).collect();
             let kind = if base == LOOP_ENGINE { "Engine" } else { "Analytic" };
             derived.push((base.to_string(), step));
             derived.push((
                 format!("whole default run, {} s simulated ({kind})", sc.duration),
                 v.clone(),
             ));
-        } else if !name.ends_with(" s run]") {
+        } else if !name.ends_with(" [build]") {
             derived.push((name.clone(), v.clone()));
         }
     }
