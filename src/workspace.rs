@@ -7,8 +7,9 @@
 //!        ──▶ circle at mid-reach (radius (ρ_hi − ρ_lo)/6), z held ──▶ IK along it, within the limits
 //! ```
 //!
-//! The reach ρ is the horizontal distance of the tool point from the first
-//! moving joint's origin. Its 5th and 95th percentiles over seeded joint
+//! The reach ρ is the distance of the tool point from the first moving
+//! joint's origin in the task plane (the first two task coordinates: x, y
+//! for a SCARA and for a 3-D task, x, z for an arm turning about y). Its 5th and 95th percentiles over seeded joint
 //! samples (each joint inside its limits, shrunk by [`LIMIT_MARGIN`] of its
 //! range on both sides) give the band; the circle's centre sits at
 //! (ρ_lo + ρ_hi)/2 and its radius is a sixth of the band, so the circle stays
@@ -53,21 +54,7 @@ pub struct DefaultPath {
 /// The joint box the samples are drawn from: each joint's limits shrunk by
 /// [`LIMIT_MARGIN`] (a revolute joint without finite limits: ±π).
 fn joint_box(model: &Model) -> Vec<(f64, f64)> {
-    model
-        .chain
-        .links
-        .iter()
-        .map(|l| {
-            let (lo, hi) =
-                if l.joint.lower.is_finite() && l.joint.upper.is_finite() && l.joint.upper > l.joint.lower {
-                    (l.joint.lower, l.joint.upper)
-                } else {
-                    (-PI, PI)
-                };
-            let m = LIMIT_MARGIN * (hi - lo);
-            (lo + m, hi - m)
-        })
-        .collect()
+    model.chain.joint_box(LIMIT_MARGIN)
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -78,8 +65,9 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 /// height, the samples at that height, their reach band and the median
 /// direction of those at mid-reach.
 struct Reach {
-    /// The first moving joint's origin (world, m).
-    base: Vector3<f64>,
+    /// The first moving joint's origin in the first two task coordinates
+    /// (the task plane of a 2-D task, x and y of a 3-D one; m).
+    base: [f64; 2],
     /// The held height of a 3-D task (m).
     z_hold: Option<f64>,
     /// The samples at the held height (all of them for a 2-D task).
@@ -94,7 +82,8 @@ struct Reach {
 impl Reach {
     fn of(model: &Model) -> std::result::Result<Reach, String> {
         let bx = joint_box(model);
-        let base = kinematics::body_poses(&model.chain, &vec![0.0; bx.len()]).pos[1];
+        let origin: Vector3<f64> = kinematics::body_poses(&model.chain, &vec![0.0; bx.len()]).pos[1];
+        let base = [origin[model.task_axes[0]], origin[model.task_axes[1]]];
         // Seeded samples of the joint box and their tool positions.
         let mut rng = Rng::new(0x5eed);
         let samples: Vec<Sample> = (0..SAMPLES)
@@ -118,7 +107,7 @@ impl Reach {
         } else {
             (None, samples)
         };
-        let reach = |p: &DVector<f64>| (p[0] - base.x).hypot(p[1] - base.y);
+        let reach = |p: &DVector<f64>| (p[0] - base[0]).hypot(p[1] - base[1]);
         let mut rho: Vec<f64> = near.iter().map(|(_, p)| reach(p)).collect();
         rho.sort_by(f64::total_cmp);
         if rho.len() < 20 {
@@ -129,7 +118,7 @@ impl Reach {
         let mut angles: Vec<f64> = near
             .iter()
             .filter(|(_, p)| (reach(p) - mid).abs() <= radius)
-            .map(|(_, p)| (p[1] - base.y).atan2(p[0] - base.x))
+            .map(|(_, p)| (p[1] - base[1]).atan2(p[0] - base[0]))
             .collect();
         angles.sort_by(f64::total_cmp);
         let heading = if angles.is_empty() {
@@ -158,12 +147,20 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
             "give a scenario whose path suits this robot: --scenario FILE (scenarios/rrp.toml is one for a 3-joint arm)",
         )
     };
+    model.check_task_rank()?;
     let w = Reach::of(model).map_err(unreachable)?;
     let (lo, hi) = (w.lo, w.hi);
     let (mid, radius) = (0.5 * (lo + hi), (hi - lo) / 6.0);
+    // "horizontal reach" for a SCARA-like plane (and the x, y of a 3-D task).
+    let axes = model.task_axis_names();
+    let plane = if axes[..2] == ["x", "y"] {
+        "horizontal reach".to_string()
+    } else {
+        format!("reach in the {}-{} plane", axes[0], axes[1])
+    };
     if radius.is_nan() || radius <= 1e-3 {
         return Err(unreachable(format!(
-            "its horizontal reach spans only {lo:.4}…{hi:.4} m: no circle fits"
+            "its {plane} spans only {lo:.4}…{hi:.4} m: no circle fits"
         )));
     }
     // The median direction first, then turned by ±30°, ±60°, …
@@ -171,7 +168,7 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
     for r in [radius, 0.5 * radius] {
         for k in turns {
             let theta = w.heading + k * PI / 6.0;
-            let mut center = vec![w.base.x + mid * theta.cos(), w.base.y + mid * theta.sin()];
+            let mut center = vec![w.base[0] + mid * theta.cos(), w.base[1] + mid * theta.sin()];
             center.extend(w.z_hold);
             let trajectory = Trajectory::Circle {
                 center: center.clone(),
@@ -187,7 +184,7 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
                 .map_or(String::new(), |z| format!(", z held at {z:.4} m"));
             let centre: Vec<String> = center.iter().map(|c| format!("{c:.4}")).collect();
             let description = format!(
-                "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its horizontal reach {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
+                "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its {plane} {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
                 model.chain.name,
                 centre.join(", "),
             );

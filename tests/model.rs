@@ -378,3 +378,126 @@ fn generalized_force_of_a_tool_force_is_j_transpose_f() {
     }
     assert_eq!(model.generalized_force(&[0.3, 0.7], &[]), DVector::zeros(2));
 }
+
+/// A two-link arm: both joints revolute about `axis`, links `l1` = 0.4 m and
+/// 0.3 m along `along`, and a tool link `tool` m beyond the elbow's child
+/// (0 puts the tool point on the elbow's axis).
+fn two_link(axis: &str, along: [f64; 3], tool: f64) -> String {
+    let at = |l: f64| format!("{} {} {}", along[0] * l, along[1] * l, along[2] * l);
+    format!(
+        r#"<?xml version="1.0"?>
+<robot name="two_link">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.5"/><axis xyz="{axis}"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+  <link name="l1"><inertial><origin xyz="{c1}"/><mass value="2"/><inertia ixx="0.02" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="{o2}"/><axis xyz="{axis}"/><limit lower="-2.5" upper="2.5" effort="30" velocity="5"/></joint>
+  <link name="l2"><inertial><origin xyz="{c2}"/><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="tool_fix" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="{t}"/></joint>
+  <link name="tool"/>
+</robot>"#,
+        c1 = at(0.2),
+        o2 = at(0.4),
+        c2 = at(0.15),
+        t = at(tool),
+    )
+}
+
+/// The task axes are the plane the tool moves in: checked against the
+/// tool's velocity by finite differences of its position (no Jacobian),
+/// whose component along the axis left out is zero at random states, and
+/// the chosen 2 × 2 Jacobian's determinant is the planar closed form's.
+#[test]
+fn planar_task_axes_are_the_plane_the_tool_moves_in() {
+    let mut rng = Rng::new(41);
+    for (axis, along, want) in [
+        ("0 0 1", [1.0, 0.0, 0.0], [0, 1]),
+        ("0 1 0", [1.0, 0.0, 0.0], [0, 2]),
+        ("1 0 0", [0.0, 1.0, 0.0], [1, 2]),
+        ("0 -1 0", [0.0, 0.0, 1.0], [0, 2]),
+    ] {
+        let model = Model::from_urdf_text(&two_link(axis, along, 0.3), None).unwrap();
+        assert_eq!(model.task_axes, want, "axis {axis}");
+        let left_out = 3 - want[0] - want[1];
+        for _ in 0..20 {
+            let q = [rng.range(-2.5, 2.5), rng.range(-2.0, 2.0)];
+            let qd = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let h = 1e-6;
+            let at = |s: f64| model.tool_point(&[q[0] + s * qd[0], q[1] + s * qd[1]]);
+            let v = (at(h) - at(-h)) / (2.0 * h);
+            assert!(
+                v[left_out].abs() <= 1e-9 * v.norm().max(1e-3),
+                "axis {axis}: the tool moves along the left-out axis at {v:?}"
+            );
+            // The planar 2R closed form: |det J| = l1 l2 |sin q2|, l2 = 0.3 m to the tool.
+            let det = model.task_jacobian(&q).determinant();
+            assert!(
+                (det.abs() - 0.4 * 0.3 * q[1].sin().abs()).abs() < 1e-12,
+                "axis {axis}: det J = {det} at {q:?}"
+            );
+        }
+    }
+    // The shipped robots keep theirs: x, y for the SCARAs and the vendor
+    // arm (vertical joint axes), x, y, z for the 3-joint arms, x, z for the
+    // vertical-plane arm.
+    for (file, want) in [
+        ("scara", vec![0, 1]),
+        ("scara_payload", vec![0, 1]),
+        ("scara_small_drives", vec![0, 1]),
+        ("vendor_arm", vec![0, 1]),
+        ("rrp", vec![0, 1, 2]),
+        ("vendor", vec![0, 1, 2]),
+        ("vertical_2r", vec![0, 2]),
+    ] {
+        let model = Model::from_urdf(Path::new(&format!("robots/{file}.urdf")), None).unwrap();
+        assert_eq!(model.task_axes, want, "{file}");
+    }
+}
+
+/// A tool point that some joint can never move (here on the elbow's axis)
+/// leaves J singular at every q: `check_task_rank` refuses it, naming the
+/// joint and how to fix it, and a closed-loop setup runs that check first
+/// (naming the URDF), rather than failing later as an unreachable path. The
+/// model itself still loads: its dynamics need no task (open-loop runs).
+#[test]
+fn a_tool_point_no_joint_moves_is_refused_naming_the_joint() {
+    let on_axis = two_link("0 0 1", [1.0, 0.0, 0.0], 0.0);
+    let err = Model::from_urdf_text(&on_axis, None)
+        .unwrap()
+        .check_task_rank()
+        .unwrap_err();
+    assert_eq!(err.field, "tool link");
+    assert!(
+        err.problem.contains("joint \"j2\" never moves it"),
+        "{}",
+        err.problem
+    );
+    assert!(err.fix.contains("[plant] tool"), "{}", err.fix);
+    let mut sc = tsm_testbed::scenario::Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    sc.initial.q_seed = None;
+    let err = tsm_testbed::sim::closed_loop::Setup::from_urdf_text(&sc, &on_axis)
+        .err()
+        .unwrap();
+    assert_eq!(err.field, "tool link");
+    // The same arm with the tool 0.3 m out passes, as every shipped robot does.
+    let off_axis = two_link("0 0 1", [1.0, 0.0, 0.0], 0.3);
+    assert!(
+        Model::from_urdf_text(&off_axis, None)
+            .unwrap()
+            .check_task_rank()
+            .is_ok()
+    );
+    for file in [
+        "scara",
+        "scara_payload",
+        "scara_small_drives",
+        "vendor_arm",
+        "rrp",
+        "vendor",
+        "vertical_2r",
+    ] {
+        let model = Model::from_urdf(Path::new(&format!("robots/{file}.urdf")), None).unwrap();
+        assert!(model.check_task_rank().is_ok(), "{file}");
+    }
+}

@@ -64,6 +64,13 @@ fn points_of(dom: &str, id: &str) -> String {
     tag[p..p + tag[p..].find('"').expect("attribute ends")].to_string()
 }
 
+/// The `<body …>` tag of a dumped DOM (where the page marks itself ready
+/// or records a script error).
+fn body_tag(dom: &str) -> &str {
+    let at = dom.find("<body").expect("a body");
+    &dom[at..at + dom[at..].find('>').expect("tag end")]
+}
+
 /// Console messages the page logged at error level (Chromium writes them to
 /// stderr as `…:CONSOLE(line)] "message"` with the level in the prefix).
 fn console_errors(stderr: &str) -> Vec<&str> {
@@ -109,8 +116,7 @@ fn report_html_draws_and_the_scrub_moves_the_arm() {
     let (early, err_early) = headless(&browser, &profile, &["--dump-dom"], &format!("{url}#t=0.2"));
     let (late, err_late) = headless(&browser, &profile, &["--dump-dom"], &format!("{url}#t=1.6"));
     for (dom, err) in [(&early, &err_early), (&late, &err_late)] {
-        let body_at = dom.find("<body").expect("a body");
-        let body = &dom[body_at..body_at + dom[body_at..].find('>').expect("tag end")];
+        let body = body_tag(dom);
         assert!(
             body.contains("data-ready=\"1\""),
             "the page never marked itself ready: {body}\n{err}"
@@ -150,4 +156,80 @@ fn report_html_draws_and_the_scrub_moves_the_arm() {
     );
     assert!(shot.is_file(), "no screenshot written:\n{err_shot}");
     eprintln!("report screenshot: {}", shot.display());
+}
+
+/// The replay of a 2-D task draws the task plane: for the vertical-plane arm
+/// (task x, z) the main view is labelled x-z and the desired circle of one
+/// full turn is drawn as a circle there (its pixel box square to 10 %, at
+/// equal aspect), not flattened to a line as a top view would show it.
+#[test]
+fn report_html_draws_the_task_plane_of_a_vertical_arm() {
+    let Some(browser) = browser() else {
+        eprintln!(
+            "\n*** SKIPPED report_html_draws_the_task_plane_of_a_vertical_arm: no Chromium on PATH \
+             (install Debian's `chromium` package; .ci/run does) — report.html was NOT checked in a browser ***\n"
+        );
+        return;
+    };
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("report_browser_vertical");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let out = tmp.join("run");
+    // The default conditions keep default.toml's circle period (4 s): one turn.
+    let run = Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "--urdf",
+            "robots/vertical_2r.urdf",
+            "--duration",
+            "4",
+            "-q",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("the testbed runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let page = out.join("report.html");
+    let url = format!("file://{}", page.canonicalize().expect("path").display());
+    let (dom, err) = headless(
+        &browser,
+        &tmp.join("profile"),
+        &["--dump-dom"],
+        &format!("{url}#t=1"),
+    );
+    let body = body_tag(&dom);
+    assert!(
+        body.contains("data-ready=\"1\""),
+        "the page never marked itself ready: {body}\n{err}"
+    );
+    assert!(
+        !body.contains("data-errors"),
+        "the page reported a script error: {body}"
+    );
+    assert!(
+        dom.contains("x-z view (x right, z up)"),
+        "the main view is not labelled x-z"
+    );
+    let desired: Vec<(f64, f64)> = points_of(&dom, "path-desired")
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').expect("x,y");
+            (x.parse().unwrap(), y.parse().unwrap())
+        })
+        .collect();
+    assert!(
+        desired.len() > 100,
+        "the desired path has {} points",
+        desired.len()
+    );
+    let span = |f: fn(&(f64, f64)) -> f64| {
+        let v: Vec<f64> = desired.iter().map(f).collect();
+        v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - v.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    let (w, h) = (span(|p| p.0), span(|p| p.1));
+    assert!(
+        w > 20.0 && (w / h - 1.0).abs() < 0.1,
+        "the circle is drawn {w} × {h} px"
+    );
 }

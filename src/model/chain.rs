@@ -172,6 +172,27 @@ impl Chain {
         }
     }
 
+    /// Each joint's range shrunk by `margin` of it at both ends: its limits,
+    /// or ±π where the URDF gives none (a continuous joint). The box that
+    /// workspace samples and the task-axis choice draw configurations from.
+    pub fn joint_box(&self, margin: f64) -> Vec<(f64, f64)> {
+        self.links
+            .iter()
+            .map(|l| {
+                let (lo, hi) = if l.joint.lower.is_finite()
+                    && l.joint.upper.is_finite()
+                    && l.joint.upper > l.joint.lower
+                {
+                    (l.joint.lower, l.joint.upper)
+                } else {
+                    (-std::f64::consts::PI, std::f64::consts::PI)
+                };
+                let m = margin * (hi - lo);
+                (lo + m, hi - m)
+            })
+            .collect()
+    }
+
     /// Name of the last URDF link of the chain in the tree (the default tool link):
     /// the deepest frame attached to the last body, else the last moving link.
     pub fn last_frame_name(&self) -> &str {

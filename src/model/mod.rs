@@ -45,7 +45,8 @@ pub struct Model {
     /// The tool point p = f(q) of eq. (2): a point fixed to a body.
     pub tool: ToolPoint,
     /// World axes (0 = x, 1 = y, 2 = z) of the tool point that form the task
-    /// coordinates; m = n (paper §2).
+    /// coordinates; m = n (paper §2): x, y, z for 3 joints, the plane the
+    /// tool moves in for 2 (see [`Model::new`]).
     pub task_axes: Vec<usize>,
     /// Gravity in the world frame (m/s²).
     pub gravity: Vector3<f64>,
@@ -54,7 +55,11 @@ pub struct Model {
 impl Model {
     /// Build the model of `chain` with the tool point at the origin of link
     /// `tool_link` (default: the chain's last link), task axes chosen for
-    /// m = n (n = 2: x, y; n = 3: x, y, z), and standard gravity.
+    /// m = n, and standard gravity. n = 3: x, y, z. n = 2: the two world
+    /// axes of the plane the tool moves in — x, y for a SCARA (joint axes
+    /// vertical, DESIGN §1), x, z for an arm whose joints turn about y (see
+    /// `task_axes`). Whether the joints can move the tool in m independent
+    /// directions at all is [`Model::check_task_rank`].
     pub fn new(chain: Chain, tool_link: Option<&str>) -> Result<Model> {
         let name = tool_link.unwrap_or(chain.last_frame_name()).to_string();
         let frame = chain.frame(&name).ok_or_else(|| {
@@ -70,20 +75,16 @@ impl Model {
             body: frame.body,
             offset: frame.pose.translation.vector,
         };
-        let task_axes = match chain.dof() {
-            2 => vec![0, 1],
-            3 => vec![0, 1, 2],
-            n => {
-                return Err(Error::new(
-                    "robot",
-                    format!(
-                        "the robot has {}, but the task space (tool x, y[, z]) has only 2 or 3 coordinates and the paper's law needs m = n",
-                        crate::error::count(n, "joint")
-                    ),
-                    "use a robot with 2 joints (planar task x, y) or 3 joints (task x, y, z)",
-                ));
-            }
-        };
+        if !(2..=3).contains(&chain.dof()) {
+            return Err(Error::new(
+                "robot",
+                format!(
+                    "the robot has {}, but the task space (tool x, y[, z]) has only 2 or 3 coordinates and the paper's law needs m = n",
+                    crate::error::count(chain.dof(), "joint")
+                ),
+                "use a robot with 2 joints (planar task) or 3 joints (task x, y, z)",
+            ));
+        }
         if tool.body == 0 {
             return Err(Error::new(
                 "tool link",
@@ -91,12 +92,18 @@ impl Model {
                 "choose a link on the moving chain as the tool",
             ));
         }
+        let task_axes = task_axes(&chain, &tool);
         Ok(Model {
             chain,
             tool,
             task_axes,
             gravity: GRAVITY,
         })
+    }
+
+    /// The task coordinates' world axes by name, e.g. `["x", "z"]`.
+    pub fn task_axis_names(&self) -> Vec<&'static str> {
+        self.task_axes.iter().map(|&a| ["x", "y", "z"][a]).collect()
     }
 
     /// Load the URDF at `path` and build its model (see [`Model::new`]).
@@ -134,4 +141,137 @@ pub(crate) fn shipped_scara() -> Model {
         None,
     )
     .expect("robots/scara.urdf loads")
+}
+
+/// Grid points per joint over which the task axes are chosen (7ⁿ configurations).
+const AXIS_GRID: usize = 7;
+/// Fraction of each joint's range left out at both ends of that grid.
+const AXIS_GRID_MARGIN: f64 = 0.05;
+/// The rank test's floor on |det J| / Π ‖column‖ (the volume spanned by the
+/// tool's unit velocity directions): below it everywhere, J is singular at
+/// every q, to rounding.
+const RANK_FLOOR: f64 = 1e-9;
+
+/// The candidate task axes of a chain of n joints (n = 3: (x, y, z); n = 2:
+/// (x, y), (x, z), (y, z)), each candidate's score at every configuration of
+/// a grid over the joint box, and for each joint the largest length of its
+/// Jacobian column seen on the grid. A candidate's score is |det| of its
+/// rows of the tool's 3 × n point Jacobian over the product of the full
+/// columns' lengths: the sine of the angle the tool's velocity directions
+/// span in that plane, scaled by how much of them lies in it (1: the plane
+/// of motion itself, 0: seen edge on).
+struct AxisScores {
+    candidates: Vec<Vec<usize>>,
+    scores: Vec<Vec<f64>>,
+    moves: Vec<f64>,
+}
+
+impl AxisScores {
+    fn of(chain: &Chain, tool: &ToolPoint) -> AxisScores {
+        let n = chain.dof();
+        let candidates: Vec<Vec<usize>> = if n == 3 {
+            vec![vec![0, 1, 2]]
+        } else {
+            vec![vec![0, 1], vec![0, 2], vec![1, 2]]
+        };
+        let bx = chain.joint_box(AXIS_GRID_MARGIN);
+        let mut scores: Vec<Vec<f64>> = vec![Vec::new(); candidates.len()];
+        let mut moves = vec![0.0f64; n];
+        for index in 0..AXIS_GRID.pow(n as u32) {
+            let q: Vec<f64> = (0..n)
+                .map(|k| {
+                    let i = (index / AXIS_GRID.pow(k as u32)) % AXIS_GRID;
+                    let (lo, hi) = bx[k];
+                    lo + (hi - lo) * i as f64 / (AXIS_GRID - 1) as f64
+                })
+                .collect();
+            let poses = kinematics::body_poses(chain, &q);
+            let point = poses.point(tool.body, &tool.offset);
+            let jac = kinematics::point_jacobian(chain, &poses, tool.body, &point);
+            let lengths: Vec<f64> = (0..n).map(|k| jac.column(k).norm()).collect();
+            for (m, l) in moves.iter_mut().zip(&lengths) {
+                *m = m.max(*l);
+            }
+            let volume: f64 = lengths.iter().product();
+            for (c, rows) in candidates.iter().enumerate() {
+                let minor = nalgebra::DMatrix::from_fn(n, n, |r, k| jac[(rows[r], k)]);
+                let score = if volume > 0.0 {
+                    minor.determinant().abs() / volume
+                } else {
+                    0.0
+                };
+                scores[c].push(score);
+            }
+        }
+        AxisScores {
+            candidates,
+            scores,
+            moves,
+        }
+    }
+}
+
+/// The task axes of the tool point (m = n): the candidate of [`AxisScores`]
+/// with the largest median score over the grid, the first listed on a tie,
+/// so a SCARA (z rows exactly 0) keeps x, y.
+fn task_axes(chain: &Chain, tool: &ToolPoint) -> Vec<usize> {
+    let AxisScores {
+        candidates,
+        mut scores,
+        ..
+    } = AxisScores::of(chain, tool);
+    let mut best = (0, f64::NEG_INFINITY);
+    for (c, s) in scores.iter_mut().enumerate() {
+        s.sort_by(f64::total_cmp);
+        let median = s[s.len() / 2];
+        if median > best.1 {
+            best = (c, median);
+        }
+    }
+    candidates[best.0].clone()
+}
+
+impl Model {
+    /// Whether the joints can move the tool point in m independent
+    /// directions somewhere inside their limits (some candidate of
+    /// [`AxisScores`] above [`RANK_FLOOR`] at some grid point). If not, J is
+    /// singular at every q and no task-space law can track a path: an error
+    /// naming the joints that never move the tool, with the fix. The
+    /// dynamics do not need it (open-loop comparisons run such a robot);
+    /// the closed loop and the default path check it first.
+    pub fn check_task_rank(&self) -> Result<()> {
+        let AxisScores { scores, moves, .. } = AxisScores::of(&self.chain, &self.tool);
+        let best_anywhere = scores.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+        if best_anywhere > RANK_FLOOR {
+            return Ok(());
+        }
+        let n = self.dof();
+        let scale = moves.iter().fold(0.0f64, |a, &b| a.max(b)).max(1e-3);
+        let still: Vec<String> = self
+            .chain
+            .links
+            .iter()
+            .zip(&moves)
+            .filter(|(_, m)| **m <= RANK_FLOOR * scale)
+            .map(|(l, _)| format!("\"{}\"", l.joint.name))
+            .collect();
+        let why = if still.is_empty() {
+            "its velocity directions are dependent at every configuration".to_string()
+        } else {
+            format!(
+                "joint {} never moves it (the point lies on that joint's axis)",
+                still.join(", ")
+            )
+        };
+        Err(Error::new(
+            "tool link",
+            format!(
+                "robot \"{}\": its {} cannot move the tool point (origin of link \"{}\") in {n} independent directions anywhere inside the joint limits: {why}",
+                self.chain.name,
+                crate::error::count(n, "joint"),
+                self.tool.link
+            ),
+            "put the tool point where every joint moves it: a fixed joint to a tool link at the tool's position, off the last joint's axis (as robots/scara.urdf does), or another link named by [plant] tool",
+        ))
+    }
 }

@@ -389,7 +389,8 @@ fn figures(summary: &Value, log: &RunColumns, model: &Model) -> Vec<Figure> {
         .and_then(Value::as_f64)
         .unwrap_or(0.0)
         .min(t_end);
-    let axis = |k: usize| ["x", "y", "z"][model.task_axes[k]];
+    let names = model.task_axis_names();
+    let axis = |k: usize| names[k];
     let mut components = Figure::new(
         format!("error components from t = {t_zoom:.2} s (µm)"),
         "t (s)",
@@ -521,7 +522,11 @@ fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> String {
         "n": log.n,
         "m": log.m,
         "task_axes": model.task_axes,
-        "side_view": model.task_axes.contains(&2),
+        // The main view: the task plane of a 2-D task (x, y for a SCARA,
+        // x, z for an arm turning about y), the top view of a 3-D one, which
+        // then gets a side view (x, z) as well.
+        "view": main_view(model),
+        "side_view": model.task_dim() == 3,
         "joints": links.iter().map(|l| l.joint.name.clone()).collect::<Vec<_>>(),
         "lower": finite_vec(&links.iter().map(|l| l.joint.lower).collect::<Vec<_>>()),
         "upper": finite_vec(&links.iter().map(|l| l.joint.upper).collect::<Vec<_>>()),
@@ -608,8 +613,27 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
     ]
 }
 
+/// The world axes of the replay's main view (see `replay_json`).
+fn main_view(model: &Model) -> [usize; 2] {
+    if model.task_dim() == 2 {
+        [model.task_axes[0], model.task_axes[1]]
+    } else {
+        [0, 1]
+    }
+}
+
 fn render(summary: &Value, log: &RunColumns, model: &Model) -> String {
     let name = summary["scenario"].as_str().unwrap_or("run");
+    let view = main_view(model);
+    let view_name = if view == [0, 1] {
+        "top view".to_string()
+    } else {
+        let names = ["x", "y", "z"];
+        format!(
+            "{}-{} view ({} right, {} up)",
+            names[view[0]], names[view[1]], names[view[0]], names[view[1]]
+        )
+    };
     let ok = status_text(summary) == "ok";
     let figs = figures(summary, log, model);
     let plots = inline_svg(grid(&figs, 2));
@@ -643,7 +667,7 @@ table.head td {{ font-family: DejaVu Sans Mono, monospace; }}
 {rows}</table>
 <section id="replay">
 <div>
-<svg id="arm" width="480" height="480" viewBox="0 0 480 480" role="img" aria-label="arm replay, top view">
+<svg id="arm" width="480" height="480" viewBox="0 0 480 480" role="img" aria-label="arm replay, {view_name}">
 <polyline id="path-desired" fill="none" stroke="#0072B2" stroke-width="3" stroke-opacity="0.35" points=""/>
 <polyline id="path-actual" fill="none" stroke="#D55E00" stroke-width="1.2" points=""/>
 <g id="obstacles" fill="#999" fill-opacity="0.5"></g>
@@ -651,7 +675,7 @@ table.head td {{ font-family: DejaVu Sans Mono, monospace; }}
 <g id="arm-joints"></g>
 <circle id="start" r="5" fill="none" stroke="#009E73" stroke-width="2"/>
 <circle id="tool" r="4" fill="#D55E00"/>
-<text x="8" y="18" font-size="12">top view: desired (blue), tool trace (orange), start (green)</text>
+<text x="8" y="18" font-size="12">{view_name}: desired (blue), tool trace (orange), start (green)</text>
 </svg>
 <div id="controls"><button id="play" type="button">play</button>
 <input id="scrub" type="range" min="0" max="0" step="1" value="0" aria-label="time"></div>
@@ -682,6 +706,7 @@ table.head td {{ font-family: DejaVu Sans Mono, monospace; }}
         plots = plots,
         data = data,
         script = SCRIPT,
+        view_name = esc(&view_name),
     );
     html
 }
@@ -709,7 +734,9 @@ const SCRIPT: &str = r##"
     var cx = (lo[a] + hi[a]) / 2, cy = (lo[b] + hi[b]) / 2;
     return function (x, y) { return [W / 2 + (x - cx) * sc, H / 2 - (y - cy) * sc]; };
   }
-  var top = mapper(0, 1, 480, 480), side = mapper(0, 2, 360, 240);
+  // The main view's world axes (VA right, VB up), and the side view's (x, z).
+  var VA = D.view[0], VB = D.view[1];
+  var top = mapper(VA, VB, 480, 480), side = mapper(0, 2, 360, 240);
   // The task coordinates' world axes, for drawing p and p_d in the views.
   function world(p) { var w = [NaN, NaN, NaN]; for (var k = 0; k < D.m; k++) { w[D.task_axes[k]] = p[k]; } return w; }
   function pts(list, map, a, b) {
@@ -724,24 +751,24 @@ const SCRIPT: &str = r##"
   function toolWorld(i) { var a = D.arm[i]; return [a[a.length - 3], a[a.length - 2], a[a.length - 1]]; }
   var desired = D.pd.map(world), actual = [];
   for (var i = 0; i < N; i++) { actual.push(toolWorld(i)); }
-  document.getElementById("path-desired").setAttribute("points", pts(desired, top, 0, 1));
+  document.getElementById("path-desired").setAttribute("points", pts(desired, top, VA, VB));
   if (D.side_view) {
     document.getElementById("arm-side").style.display = "";
     document.getElementById("side-desired").setAttribute("points", pts(desired, side, 0, 2));
   }
   if (N > 0) {
-    var s0 = top(actual[0][0], actual[0][1]);
+    var s0 = top(actual[0][VA], actual[0][VB]);
     if (ok(s0[0]) && ok(s0[1])) { var st = document.getElementById("start"); st.setAttribute("cx", s0[0]); st.setAttribute("cy", s0[1]); }
   }
-  // Obstacles (top view), when the run has any.
+  // Obstacles (main view), when the run has any.
   (D.obstacles || []).forEach(function (o) {
-    var pos = o.position || [0, 0, 0], c = top(pos[0], pos[1]), el;
+    var pos = o.position || [0, 0, 0], c = top(pos[VA], pos[VB]), el;
     if (o.radius !== undefined && o.shape !== "box") {
-      var r = top(pos[0] + o.radius, pos[1]);
+      var r = top(pos[VA] + o.radius, pos[VB]);
       el = document.createElementNS(NS, "circle");
       el.setAttribute("cx", c[0]); el.setAttribute("cy", c[1]); el.setAttribute("r", Math.abs(r[0] - c[0]));
     } else if (o.size) {
-      var a = top(pos[0] - o.size[0] / 2, pos[1] + o.size[1] / 2), b = top(pos[0] + o.size[0] / 2, pos[1] - o.size[1] / 2);
+      var a = top(pos[VA] - o.size[VA] / 2, pos[VB] + o.size[VB] / 2), b = top(pos[VA] + o.size[VA] / 2, pos[VB] - o.size[VB] / 2);
       el = document.createElementNS(NS, "rect");
       el.setAttribute("x", a[0]); el.setAttribute("y", a[1]); el.setAttribute("width", b[0] - a[0]); el.setAttribute("height", b[1] - a[1]);
     }
@@ -772,10 +799,10 @@ const SCRIPT: &str = r##"
     i = Math.max(0, Math.min(N - 1, i | 0));
     var a = D.arm[i], joints = [];
     for (var k = 0; k < a.length; k += 3) { joints.push([a[k], a[k + 1], a[k + 2]]); }
-    document.getElementById("arm-links").setAttribute("points", pts(joints, top, 0, 1));
+    document.getElementById("arm-links").setAttribute("points", pts(joints, top, VA, VB));
     document.getElementById("side-links").setAttribute("points", pts(joints, side, 0, 2));
-    document.getElementById("path-actual").setAttribute("points", pts(actual.slice(0, i + 1), top, 0, 1));
-    var tw = top(actual[i][0], actual[i][1]), tool = document.getElementById("tool");
+    document.getElementById("path-actual").setAttribute("points", pts(actual.slice(0, i + 1), top, VA, VB));
+    var tw = top(actual[i][VA], actual[i][VB]), tool = document.getElementById("tool");
     if (ok(tw[0]) && ok(tw[1])) { tool.setAttribute("cx", tw[0]); tool.setAttribute("cy", tw[1]); }
     for (var j = 0; j < D.n; j++) {
       var q = D.q[i][j], lo = D.lower[j], hi = D.upper[j], x = 230, near = false;

@@ -63,12 +63,7 @@ impl ModelReport {
             crate::error::count(model.dof(), "joint"),
             names.join(", "),
             model.tool.link,
-            model
-                .task_axes
-                .iter()
-                .map(|&a| ["x", "y", "z"][a])
-                .collect::<Vec<_>>()
-                .join(",")
+            model.task_axis_names().join(",")
         );
         let v = |x: &[f64]| {
             x.iter()

@@ -138,7 +138,8 @@ impl RowSink for RunTraces {
 /// failed run's failures marked on the time plots ([`mark_status`]).
 pub fn figures(setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Vec<Figure> {
     let name = &setup.scenario.name;
-    let axis = |k: usize| ["x", "y", "z"][setup.plant_model.task_axes[k]];
+    let names = setup.plant_model.task_axis_names();
+    let axis = |k: usize| names[k];
     let mut path = Figure::new(
         format!("{name}: tool path"),
         format!("{} (m)", axis(0)),

@@ -86,6 +86,12 @@ impl Setup {
             PlantUrdf::File => Model::from_urdf(&sc.plant.urdf, tool)?,
             PlantUrdf::Text(text) => Model::from_urdf_text(text, tool)?,
         };
+        // A task-space law needs J regular somewhere: refuse a tool point
+        // that some joint can never move, naming the URDF and the joint.
+        plant_model.check_task_rank().map_err(|e| match source {
+            PlantUrdf::File => e.in_file(&sc.plant.urdf),
+            PlantUrdf::Text(_) => e,
+        })?;
         set_armature(&mut plant_model, &sc.plant.armature)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let base = match (&sc.model.urdf, source) {
@@ -96,6 +102,9 @@ impl Setup {
         let mut controller_model = base.clone();
         controller_model.chain = base.chain.scaled(&sc.model.scale);
         controller_model.tool.offset *= sc.model.scale.length;
+        // The task is the plant's: the controller tracks the same coordinates
+        // even where its own description would have picked another plane.
+        controller_model.task_axes = plant_model.task_axes.clone();
         let n = plant_model.dof();
         if controller_model.dof() != n {
             return Err(Error::new(
@@ -128,8 +137,8 @@ impl Setup {
                     sc.trajectory.dim()
                 ),
                 format!(
-                    "give {m}-dimensional points ({})",
-                    if m == 2 { "x, y" } else { "x, y, z" }
+                    "give {m}-dimensional points ({}: the task axes of this robot)",
+                    plant_model.task_axis_names().join(", ")
                 ),
             ));
         }
