@@ -82,7 +82,7 @@ impl Model {
                     "the robot has {}, but the task space (tool x, y[, z]) has only 2 or 3 coordinates and the paper's law needs m = n",
                     crate::error::count(chain.dof(), "joint")
                 ),
-                "use a robot with 2 joints (planar task) or 3 joints (task x, y, z)",
+                "use a robot with 2 joints (planar task) or 3 joints (task x, y, z); for an arm with more (e.g. a 4-axis SCARA's tool roll), make the joints the task does not need type=\"fixed\" in a copy of its URDF",
             ));
         }
         if tool.body == 0 {
