@@ -480,6 +480,26 @@ fn a_tool_point_no_joint_moves_is_refused_naming_the_joint() {
         .err()
         .unwrap();
     assert_eq!(err.field, "tool link");
+    // A planar 3R arm moves its tool in a plane only: no 3-D task, and the
+    // fix says so rather than blaming the tool point.
+    let planar_3r = two_link("0 0 1", [1.0, 0.0, 0.0], 0.3).replace(
+        r#"<joint name="tool_fix""#,
+        r#"<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="10" velocity="5"/></joint>
+  <link name="l3"><inertial><mass value="0.5"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="tool_fix3" type="fixed"><parent link="l3"/><child link="tool3"/><origin xyz="0.2 0 0"/></joint>
+  <link name="tool3"/>
+  <joint name="tool_fix""#,
+    );
+    let model = Model::from_urdf_text(&planar_3r, Some("tool3")).unwrap();
+    assert_eq!(model.dof(), 3);
+    let err = model.check_task_rank().unwrap_err();
+    assert!(
+        err.problem.contains("fewer than 3 independent directions"),
+        "{}",
+        err.problem
+    );
+    assert!(err.fix.contains("type=\"fixed\""), "{}", err.fix);
     // The same arm with the tool 0.3 m out passes, as every shipped robot does.
     let off_axis = two_link("0 0 1", [1.0, 0.0, 0.0], 0.3);
     assert!(

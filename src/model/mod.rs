@@ -255,12 +255,24 @@ impl Model {
             .filter(|(_, m)| **m <= RANK_FLOOR * scale)
             .map(|(l, _)| format!("\"{}\"", l.joint.name))
             .collect();
-        let why = if still.is_empty() {
-            "its velocity directions are dependent at every configuration".to_string()
+        let (why, fix) = if still.is_empty() {
+            (
+                format!(
+                    "the joints move it in fewer than {n} independent directions at every configuration (e.g. all joint axes parallel: a planar arm)"
+                ),
+                if n == 3 {
+                    "give the robot a joint that moves the tool out of that plane, or, for a planar task, make one joint type=\"fixed\" in a copy of the URDF (a 2-joint arm's task is the plane its tool moves in)".to_string()
+                } else {
+                    "give the robot joints that move the tool in two independent directions".to_string()
+                },
+            )
         } else {
-            format!(
-                "joint {} never moves it (the point lies on that joint's axis)",
-                still.join(", ")
+            (
+                format!(
+                    "joint {} never moves it (the point lies on that joint's axis)",
+                    still.join(", ")
+                ),
+                "put the tool point where every joint moves it: a fixed joint to a tool link at the tool's position, off the last joint's axis (as robots/scara.urdf does), or another link named by [plant] tool".to_string(),
             )
         };
         Err(Error::new(
@@ -271,7 +283,7 @@ impl Model {
                 crate::error::count(n, "joint"),
                 self.tool.link
             ),
-            "put the tool point where every joint moves it: a fixed joint to a tool link at the tool's position, off the last joint's axis (as robots/scara.urdf does), or another link named by [plant] tool",
+            fix,
         ))
     }
 }
