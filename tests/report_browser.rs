@@ -80,37 +80,49 @@ fn console_errors(stderr: &str) -> Vec<&str> {
         .collect()
 }
 
-#[test]
-fn report_html_draws_and_the_scrub_moves_the_arm() {
+/// A run of the testbed with `args` into a fresh directory `name` under the
+/// test's temporary directory: (the browser, that directory, report.html as
+/// a file:// URL). None, said loudly on stderr, where no Chromium is installed.
+fn report_of(test: &str, name: &str, args: &[&str]) -> Option<(PathBuf, PathBuf, String)> {
     let Some(browser) = browser() else {
         eprintln!(
-            "\n*** SKIPPED report_html_draws_and_the_scrub_moves_the_arm: no Chromium on PATH \
+            "\n*** SKIPPED {test}: no Chromium on PATH \
              (install Debian's `chromium` package; .ci/run does) — report.html was NOT checked in a browser ***\n"
         );
-        return;
+        return None;
     };
-    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("report_browser");
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&tmp);
     let out = tmp.join("run");
     let run = Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "--scenario",
-            "scenarios/default.toml",
-            "--duration",
-            "2",
-            "-q",
-            "--no-plots",
-            "--out",
-        ])
+        .args(args)
+        .args(["-q", "--no-plots", "--out"])
         .arg(&out)
         .output()
         .expect("the testbed runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let page = out.join("report.html");
-    let size = std::fs::metadata(&page).expect("report.html written").len();
+    let url = format!(
+        "file://{}",
+        page.canonicalize().expect("report.html written").display()
+    );
+    Some((browser, tmp, url))
+}
+
+#[test]
+fn report_html_draws_and_the_scrub_moves_the_arm() {
+    let Some((browser, tmp, url)) = report_of(
+        "report_html_draws_and_the_scrub_moves_the_arm",
+        "report_browser",
+        &["--scenario", "scenarios/default.toml", "--duration", "2"],
+    ) else {
+        return;
+    };
+    let size = std::fs::metadata(tmp.join("run/report.html"))
+        .expect("report.html")
+        .len();
     assert!(size < 5 << 20, "report.html is {size} bytes, over 5 MB");
-    let url = format!("file://{}", page.canonicalize().expect("path").display());
     let profile = tmp.join("profile");
 
     let (early, err_early) = headless(&browser, &profile, &["--dump-dom"], &format!("{url}#t=0.2"));
@@ -164,34 +176,14 @@ fn report_html_draws_and_the_scrub_moves_the_arm() {
 /// equal aspect), not flattened to a line as a top view would show it.
 #[test]
 fn report_html_draws_the_task_plane_of_a_vertical_arm() {
-    let Some(browser) = browser() else {
-        eprintln!(
-            "\n*** SKIPPED report_html_draws_the_task_plane_of_a_vertical_arm: no Chromium on PATH \
-             (install Debian's `chromium` package; .ci/run does) — report.html was NOT checked in a browser ***\n"
-        );
+    // The default conditions keep default.toml's circle period (4 s): one turn.
+    let Some((browser, tmp, url)) = report_of(
+        "report_html_draws_the_task_plane_of_a_vertical_arm",
+        "report_browser_vertical",
+        &["--urdf", "robots/vertical_2r.urdf", "--duration", "4"],
+    ) else {
         return;
     };
-    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("report_browser_vertical");
-    let _ = std::fs::remove_dir_all(&tmp);
-    let out = tmp.join("run");
-    // The default conditions keep default.toml's circle period (4 s): one turn.
-    let run = Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "--urdf",
-            "robots/vertical_2r.urdf",
-            "--duration",
-            "4",
-            "-q",
-            "--no-plots",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .expect("the testbed runs");
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let page = out.join("report.html");
-    let url = format!("file://{}", page.canonicalize().expect("path").display());
     let (dom, err) = headless(
         &browser,
         &tmp.join("profile"),
