@@ -284,6 +284,19 @@ impl Scene {
     /// The scene of `model`'s collision shapes and `obstacles`. A shape parry
     /// cannot build (a degenerate mesh hull) is an error naming the link.
     pub fn new(model: &Model, links: &[LinkCollision], obstacles: &[ObstacleSpec]) -> Result<Scene> {
+        // Obstacles beside a robot whose moving links have no shape would be
+        // watched by nothing: refused, not silently unchecked.
+        if !obstacles.is_empty() && !links.iter().any(|c| c.body >= 1) {
+            return Err(Error::new(
+                "obstacles",
+                format!(
+                    "robot \"{}\" has no <collision> shape on a moving link, so nothing of it can touch the {}: clearance and contacts would go unchecked",
+                    model.chain.name,
+                    crate::error::count(obstacles.len(), "obstacle")
+                ),
+                "add <collision> elements (box, cylinder, sphere or mesh) to the moving links of its URDF, or remove [[obstacles]]",
+            ));
+        }
         let mut shapes = Vec::new();
         for c in links {
             let (shape, r) = c.geometry.shape().ok_or_else(|| {

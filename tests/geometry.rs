@@ -353,3 +353,18 @@ fn deferred_distances_change_no_minimum_and_no_contact() {
         "skipping computes fewer distances ({computed} of {instants})"
     );
 }
+
+/// Obstacles beside a robot whose moving links have no `<collision>` shape
+/// (robots/vertical_2r.urdf) would be watched by nothing: the setup refuses
+/// them with the fix instead of running with clearance silently unchecked.
+/// Without obstacles the same scenario runs.
+#[test]
+fn obstacles_beside_a_robot_without_shapes_are_refused() {
+    let mut sc = Scenario::load(Path::new("scenarios/generalization/vertical_circle_1x.toml")).unwrap();
+    assert!(Setup::new(&sc).is_ok());
+    sc.obstacles.push(sphere(0.05, [0.55, 0.0, 0.75]));
+    let err = Setup::new(&sc).err().expect("refused");
+    assert_eq!(err.field, "obstacles");
+    assert!(err.problem.contains("no <collision> shape"), "{}", err.problem);
+    assert!(err.fix.contains("<collision>"), "{}", err.fix);
+}
