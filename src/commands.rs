@@ -77,7 +77,19 @@ pub fn model(
     let qd = joint_vector("--qd", qd, n)?;
     let qdd = joint_vector("--qdd", qdd, n)?;
     let r = ModelReport::at(&model, &q, &qd, &qdd);
-    Ok(if json { r.to_json() } else { r.to_text(&model) })
+    Ok(if json {
+        r.to_json()
+    } else {
+        // The model prints at any state; say when no closed loop can run on it.
+        let mut text = r.to_text(&model);
+        if let Err(e) = model.check_task_rank() {
+            text += &format!(
+                "note: no closed loop runs on this robot: {}\n  fix: {}\n",
+                e.problem, e.fix
+            );
+        }
+        text
+    })
 }
 
 /// Positive finite number check for flags.

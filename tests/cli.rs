@@ -94,6 +94,34 @@ fn model_rejects_a_wrong_joint_vector() {
     );
 }
 
+/// A robot whose tool point (its last link's origin) lies on its last
+/// joint's axis: `model` still prints it, with a note that no closed loop
+/// runs on it and why; `run` refuses it, naming the URDF and the joint.
+#[test]
+fn a_tool_on_the_last_axis_is_printed_with_a_note_and_refused_by_run() {
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap().replace(
+        "<child link=\"tool\"/>\n    <origin xyz=\"0.3 0 0\"",
+        "<child link=\"tool\"/>\n    <origin xyz=\"0 0 0\"",
+    );
+    assert!(
+        text.contains("<origin xyz=\"0 0 0\""),
+        "the tool mount moved in robots/scara.urdf"
+    );
+    let dir = tmp("tool_on_axis");
+    let urdf = dir.join("on_axis.urdf");
+    std::fs::write(&urdf, &text).unwrap();
+    let urdf = urdf.to_str().unwrap();
+    let o = run(&["model", "--urdf", urdf]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("note: no closed loop runs on this robot"), "{out}");
+    assert!(out.contains("joint \"elbow\" never moves it"), "{out}");
+    assert_user_error(
+        &run(&["--urdf", urdf, "-q", "--out", dir.join("out").to_str().unwrap()]),
+        &["on_axis.urdf", "tool link", "\"elbow\" never moves it", "fix:"],
+    );
+}
+
 fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
