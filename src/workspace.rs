@@ -226,23 +226,43 @@ fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[Sam
 /// Turn `sc` (the default scenario) into its conditions on the robot of
 /// `urdf`: the same plant, mismatch, controller, bounds and duration, the
 /// circle of [`default_circle`] with the default's period, its initial offset
-/// with 0 in z for a 3-D task, the IK seed of the checked path, and the name
+/// with 0 in z for a 3-D task (scaled by the circles' radii where the new one
+/// is smaller), the IK seed of the checked path, and the name
 /// `<default>_<robot>` (so `out/default/` stays the SCARA's). Returns the
 /// line that says which path was chosen.
 pub fn adapt_default(sc: &mut Scenario, urdf: &Path) -> Result<String> {
     let model = Model::from_urdf(urdf, sc.plant.tool.as_deref())?;
-    let period = match sc.trajectory {
-        Trajectory::Circle { period, .. } => period,
-        _ => 4.0,
+    let (period, default_radius) = match sc.trajectory {
+        Trajectory::Circle { period, radius, .. } => (period, radius),
+        _ => (4.0, f64::INFINITY),
     };
-    let path = default_circle(&model, period)?;
+    let mut path = default_circle(&model, period)?;
     let m = model.task_dim();
+    // The start offset is the default's where the robot's circle is at least
+    // the default's size; on a smaller robot it shrinks with the circle, so
+    // the start stays as far off the path relative to it (a 4 cm arm is not
+    // started 3.6 cm away).
+    let radius = match path.trajectory {
+        Trajectory::Circle { radius, .. } => radius,
+        _ => default_radius,
+    };
+    let shrink = (radius / default_radius).min(1.0);
     sc.plant.urdf = urdf.to_path_buf();
     sc.model.urdf = None;
-    sc.trajectory = path.trajectory;
-    sc.initial.q_seed = Some(path.q_seed);
+    sc.trajectory = path.trajectory.clone();
+    sc.initial.q_seed = Some(path.q_seed.clone());
     if let Some(off) = &mut sc.initial.task_offset {
         off.resize(m, 0.0);
+        if shrink < 1.0 {
+            for x in off.iter_mut() {
+                *x *= shrink;
+            }
+            let shown: Vec<String> = off.iter().map(|x| format!("{x:.4}")).collect();
+            path.description += &format!(
+                ", start offset ({}) m (the default's, scaled by {shrink:.3} with the circle)",
+                shown.join(", ")
+            );
+        }
     }
     sc.initial.q = None;
     sc.initial.qd = None;

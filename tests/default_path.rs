@@ -155,3 +155,74 @@ fn urdf_without_scenario_prints_the_chosen_path() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The default's start offset (0.03, −0.02) m keeps its ratio to the circle
+/// on a robot whose circle is smaller than the default's 10 cm, and the
+/// start lies that much off the path: on rrp (circle ≈ 6.3 cm) the offset
+/// is the default's × r/0.1, and on the SCARA scaled to a tenth of its size
+/// (4 cm reach, where 3.6 cm would start it outside its workspace) the run
+/// sets up and converges.
+#[test]
+fn a_smaller_robot_starts_proportionally_closer_to_its_path() {
+    let default = Scenario::load(Path::new(DEFAULT_SCENARIO)).unwrap();
+    let (_, r0) = circle(&default);
+    let off0 = default.initial.task_offset.clone().unwrap();
+    let (sc, choice) = run_scenario(None, Some(Path::new("robots/rrp.urdf"))).unwrap();
+    let (_, r) = circle(&sc);
+    let off = sc.initial.task_offset.clone().unwrap();
+    for (a, b) in off.iter().zip(&off0) {
+        assert!(
+            (a - b * r / r0).abs() < 1e-15,
+            "{off:?} against {off0:?} × {r}/{r0}"
+        );
+    }
+    assert!(choice.contains("start offset"), "{choice}");
+
+    // The SCARA at a tenth of its size: lengths × 0.1, masses × 1e-3,
+    // inertias × 1e-5, efforts × 1e-4 (every number rewritten by hand here).
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let scaled = scale_numbers(&text);
+    let dir = std::env::temp_dir().join(format!("tsm-default-path-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("micro_scara.urdf");
+    std::fs::write(&urdf, scaled).unwrap();
+    let (mut sc, _) = run_scenario(None, Some(&urdf)).unwrap();
+    let (_, r) = circle(&sc);
+    assert!(r < 0.01, "a {r} m circle on a 4 cm arm");
+    sc.duration = 2.0;
+    let (_, run) = closed_loop::simulate(&sc).unwrap();
+    assert!(run.status.is_ok(), "{}", run.status.text());
+}
+
+/// robots/scara.urdf with lengths (xyz, size, radius, length) × 0.1, masses
+/// × 1e-3, inertias × 1e-5 and efforts × 1e-4: the same arm at a tenth of
+/// its size, dynamically similar.
+fn scale_numbers(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(at) = rest.find("=\"") {
+        let key_start = rest[..at].rfind(|c: char| c.is_whitespace()).map_or(0, |i| i + 1);
+        let key = &rest[key_start..at];
+        let end = at + 2 + rest[at + 2..].find('"').unwrap();
+        let value = &rest[at + 2..end];
+        let k = match key {
+            "xyz" | "size" | "radius" | "length" => 0.1,
+            "value" => 1e-3,
+            "ixx" | "iyy" | "izz" | "ixy" | "ixz" | "iyz" => 1e-5,
+            "effort" => 1e-4,
+            _ => 1.0,
+        };
+        out += &rest[..at + 2];
+        let nums: Option<Vec<f64>> = value.split_whitespace().map(|v| v.parse().ok()).collect();
+        match nums {
+            Some(v) if k != 1.0 && !v.is_empty() => {
+                let s: Vec<String> = v.iter().map(|x| format!("{}", x * k)).collect();
+                out += &s.join(" ");
+            }
+            _ => out += value,
+        }
+        out += "\"";
+        rest = &rest[end + 1..];
+    }
+    out + rest
+}
