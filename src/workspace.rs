@@ -9,14 +9,14 @@
 //!
 //! The reach ρ is the distance of the tool point from the first moving
 //! joint's origin in the task plane (the first two task coordinates: x, y
-//! for a SCARA and for a 3-D task, x, z for an arm turning about y). Its 5th and 95th percentiles over seeded joint
-//! samples (each joint inside its limits, shrunk by [`LIMIT_MARGIN`] of its
-//! range on both sides) give the band; the circle's centre sits at
-//! (ρ_lo + ρ_hi)/2 and its radius is a sixth of the band, so the circle stays
-//! a third of the band from either edge (robots/rrp.urdf: band 0.32…0.70 m,
-//! radius 6.3 cm about 0.51 m). For a 3-D task the third coordinate
-//! is held at the median tool height, and only samples near that height
-//! count for the band. The centre's direction is the median direction of the
+//! for a SCARA and for a 3-D task, x, z for an arm turning about y). Its 5th
+//! and 95th percentiles over seeded joint samples (each joint inside its
+//! limits, shrunk by [`LIMIT_MARGIN`] of its range on both sides) give the
+//! band; the circle's centre sits at (ρ_lo + ρ_hi)/2 and its radius is a
+//! sixth of the band, so the circle stays a third of the band from either
+//! edge (robots/rrp.urdf: band 0.32…0.70 m, radius 6.3 cm about 0.51 m). For
+//! a 3-D task the third coordinate is held at the median tool height, and
+//! only samples near that height count for the band. The centre's direction is the median direction of the
 //! mid-reach samples, then directions turned from it by ±30°, ±60°, …; the
 //! first circle whose every point the IK reaches inside the joint limits is
 //! the path.
