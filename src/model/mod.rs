@@ -233,8 +233,10 @@ fn task_axes(chain: &Chain, tool: &ToolPoint) -> Vec<usize> {
 
 impl Model {
     /// Whether the joints can move the tool point in m independent
-    /// directions somewhere inside their limits (some candidate of
-    /// [`AxisScores`] above [`RANK_FLOOR`] at some grid point). If not, J is
+    /// directions somewhere inside their limits: some candidate task plane
+    /// (or, for 3 joints, the whole space) spanned with |det| / Π ‖column‖
+    /// above 10⁻⁹ at some point of the 7ⁿ grid the task axes are chosen on
+    /// (`AxisScores`, `RANK_FLOOR`). If not, J is
     /// singular at every q and no task-space law can track a path: an error
     /// naming the joints that never move the tool, with the fix. The
     /// dynamics do not need it (open-loop comparisons run such a robot);
