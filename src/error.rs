@@ -42,6 +42,27 @@ impl Error {
         self
     }
 
+    /// `file` could not be read as the `what` (e.g. "URDF file"); `fix`
+    /// says what to pass instead. A relative path that does not exist is
+    /// read from the working directory, which the message names: a stranger
+    /// running from another directory sees why a shipped path is missing.
+    pub fn unreadable(file: impl AsRef<Path>, what: &str, err: &std::io::Error, fix: &str) -> Self {
+        let file = file.as_ref();
+        let relative_missing = err.kind() == std::io::ErrorKind::NotFound && file.is_relative();
+        let (problem, fix) = if relative_missing {
+            let cwd = std::env::current_dir().map_or_else(|_| "?".into(), |d| d.display().to_string());
+            (
+                format!("cannot read it: {err} (a relative path is read from the working directory, {cwd})"),
+                format!(
+                    "{fix}; relative paths, on the command line and in scenario files, are read from the working directory, so run from the one they are relative to (the project's root for the shipped scenarios, robots and sweeps) or give absolute paths"
+                ),
+            )
+        } else {
+            (format!("cannot read it: {err}"), fix.to_string())
+        };
+        Error::new(what, problem, fix).in_file(file)
+    }
+
     /// An I/O failure on `file` while doing `what`.
     pub fn io(file: impl AsRef<Path>, what: &str, err: std::io::Error) -> Self {
         Error::new(

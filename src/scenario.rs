@@ -644,12 +644,12 @@ impl Scenario {
     /// Read and check a scenario file.
     pub fn load(path: &Path) -> Result<Scenario> {
         let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::new(
+            Error::unreadable(
+                path,
                 "scenario file",
-                format!("cannot read it: {e}"),
+                &e,
                 "pass an existing TOML file, e.g. --scenario scenarios/default.toml",
             )
-            .in_file(path)
         })?;
         Scenario::parse(&text).map_err(|e| e.in_file(path))
     }

@@ -122,6 +122,37 @@ fn a_tool_on_the_last_axis_is_printed_with_a_note_and_refused_by_run() {
     );
 }
 
+/// Run from another directory, the shipped relative paths are missing: the
+/// error says they are read from the working directory, names it, and says
+/// to run from the project's root, for the default scenario and for a
+/// scenario's own URDF path alike.
+#[test]
+fn relative_paths_missing_from_another_directory_name_the_working_directory() {
+    let dir = tmp("elsewhere");
+    let here = |args: &[&str]| bin().current_dir(&dir).args(args).output().expect("binary runs");
+    let where_ = dir.canonicalize().unwrap().display().to_string();
+    assert_user_error(
+        &here(&["--urdf", "robots/scara.urdf", "-q"]),
+        &[
+            "scenarios/default.toml",
+            "working directory",
+            &where_,
+            "project's root",
+        ],
+    );
+    let scenario =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/generalization/vertical_circle_1x.toml");
+    assert_user_error(
+        &here(&["--scenario", scenario.to_str().unwrap(), "-q"]),
+        &[
+            "robots/vertical_2r.urdf",
+            "working directory",
+            &where_,
+            "project's root",
+        ],
+    );
+}
+
 fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();

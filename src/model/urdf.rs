@@ -17,12 +17,12 @@ use std::path::Path;
 /// Read and validate the URDF file at `path`.
 pub fn load_chain(path: &Path) -> Result<Chain> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::new(
+        Error::unreadable(
+            path,
             "URDF file",
-            format!("cannot read it: {e}"),
+            &e,
             "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
         )
-        .in_file(path)
     })?;
     parse_chain(&text).map_err(|e| e.in_file(path))
 }

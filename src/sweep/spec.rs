@@ -242,12 +242,12 @@ impl SweepSpec {
     /// Read and check a spec file.
     pub fn load(path: &Path) -> Result<SweepSpec> {
         let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::new(
+            Error::unreadable(
+                path,
                 "sweep spec",
-                format!("cannot read it: {e}"),
+                &e,
                 "pass an existing TOML file, e.g. sweeps/default_mass.toml",
             )
-            .in_file(path)
         })?;
         SweepSpec::parse(&text, path).map_err(|e| e.in_file(path))
     }
