@@ -126,3 +126,72 @@ fn finite_time_decades_shrink_for_alpha_below_one_and_not_for_alpha_one() {
         assert!((w[1] / w[0] - 1.0).abs() <= 0.15, "α = 1 decades {lin:?}");
     }
 }
+
+/// A 3-D elbow arm (yaw about z, shoulder and elbow about y, tool 0.3 m out).
+const ELBOW3: &str = r#"<?xml version="1.0"?>
+<robot name="elbow3">
+  <link name="base"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="60" velocity="3"/></joint>
+  <link name="turret"><inertial><origin xyz="0 0 0.05"/><mass value="2"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="60" velocity="3"/></joint>
+  <link name="upper"><inertial><origin xyz="0.2 0 0"/><mass value="1.5"/><inertia ixx="0.002" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="30" velocity="4"/></joint>
+  <link name="fore"><inertial><origin xyz="0.15 0 0"/><mass value="0.8"/><inertia ixx="0.001" iyy="0.008" izz="0.008" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="tool_fix" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="0.3 0 0"/></joint>
+  <link name="tool"/>
+</robot>"#;
+
+/// A path over the top of the elbow arm, through its yaw axis (x = y = 0,
+/// where the yaw column of J vanishes). From the default start branch the
+/// IK continuation stalls at a joint limit before the axis: the set-up
+/// refuses the path saying it is out of reach *on that branch* and names a
+/// start configuration from which all of it is reachable. With that
+/// `initial.q_seed` the run is ok through the singular point (the law never
+/// inverts J), which checks the suggestion, not just its wording. A path out
+/// of every branch's reach keeps "leaves the workspace".
+#[test]
+fn a_path_out_of_reach_on_its_start_branch_names_a_start_that_reaches_it() {
+    let text = r#"
+name = "elbow3_over_the_top"
+duration = 4.0
+[plant]
+urdf = "unused.urdf"
+[trajectory]
+kind = "point_to_point"
+p0 = [0.3, 0.0, 0.75]
+p1 = [-0.3, 0.0, 0.75]
+duration = 3.0
+[initial]
+task_offset = [0.02, 0.0, -0.01]
+[controller]
+kind = "finite_time"
+poles = 8
+"#;
+    let mut sc = Scenario::parse(text).unwrap();
+    let err = closed_loop::Setup::from_urdf_text(&sc, ELBOW3)
+        .err()
+        .expect("refused");
+    assert_eq!(err.field, "trajectory");
+    assert!(
+        err.problem.contains("out of reach on that branch"),
+        "{}",
+        err.problem
+    );
+    let at = err.fix.find("initial.q_seed = [").expect("a q_seed in the fix") + "initial.q_seed = [".len();
+    let end = at + err.fix[at..].find(']').unwrap();
+    let q_seed: Vec<f64> = err.fix[at..end].split(", ").map(|v| v.parse().unwrap()).collect();
+    assert_eq!(q_seed.len(), 3);
+    sc.initial.q_seed = Some(q_seed);
+    let setup = closed_loop::Setup::from_urdf_text(&sc, ELBOW3).expect("the suggested start sets up");
+    let run = closed_loop::run_setup(&setup, &mut closed_loop::Discard, &mut |_| {}).unwrap();
+    assert!(run.status.is_ok(), "{}", run.status.text());
+
+    let far = text.replace("p1 = [-0.3, 0.0, 0.75]", "p1 = [-3.0, 0.0, 0.75]");
+    let err = closed_loop::Setup::from_urdf_text(&Scenario::parse(&far).unwrap(), ELBOW3)
+        .err()
+        .expect("refused");
+    assert!(err.problem.contains("leaves the workspace"), "{}", err.problem);
+}

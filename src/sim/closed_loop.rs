@@ -527,32 +527,105 @@ fn check_path_clear_of_stops(model: &Model, path: &[DVector<f64>], duration: f64
 
 /// IK of the path at `PATH_SAMPLES` times over [0, duration], each from the
 /// previous solution; an unreachable point is an error naming its time.
+/// When the path cannot be followed from `seed`'s branch, other start
+/// configurations are tried (`other_start`): if one reaches the whole path,
+/// the error says the point is out of reach only on this branch and names
+/// the `initial.q_seed` that works, instead of calling it out of reach.
 pub fn path_in_joint_space(
     model: &Model,
     traj: &Trajectory,
     duration: f64,
     seed: &[f64],
 ) -> Result<Vec<DVector<f64>>> {
+    follow_path(model, traj, duration, seed).map_err(|(t, target, res)| {
+        let robot = &model.chain.name;
+        let at = point(target.as_slice());
+        match other_start(model, traj, duration, seed) {
+            Some(q) => Error::new(
+                "trajectory",
+                format!(
+                    "robot \"{robot}\" cannot follow the path from the configuration it starts in (IK from q_seed {}): at t = {t:.3} s the point {at} m is out of reach on that branch (closest IK residual {res:.3e} m); from the start configuration {} the whole path is reachable",
+                    joints(seed),
+                    joints(q.as_slice())
+                ),
+                format!(
+                    "start there: initial.q_seed = {} (rad | m), or move or shrink the path",
+                    joints(q.as_slice())
+                ),
+            ),
+            None => Error::new(
+                "trajectory",
+                format!(
+                    "the path leaves the workspace of robot \"{robot}\": at t = {t:.3} s the point {at} m is out of reach (closest IK residual {res:.3e} m), from the start configuration and from each of the {} others tried",
+                    START_GRID.pow(model.dof() as u32)
+                ),
+                "move or shrink the path so every point is reachable within the joint limits",
+            ),
+        }
+    })
+}
+
+/// Points per joint of the grid of start configurations [`other_start`] tries.
+const START_GRID: usize = 5;
+
+/// `path_in_joint_space` from `seed`: the joint path, or where it stalls
+/// (t, the target, the IK residual).
+fn follow_path(
+    model: &Model,
+    traj: &Trajectory,
+    duration: f64,
+    seed: &[f64],
+) -> std::result::Result<Vec<DVector<f64>>, (f64, DVector<f64>, f64)> {
     let mut out = Vec::with_capacity(PATH_SAMPLES);
     let mut q = seed.to_vec();
     for i in 0..PATH_SAMPLES {
         let t = duration * i as f64 / (PATH_SAMPLES - 1) as f64;
         let target = traj.at(t).p;
-        let sol = ik::solve(model, &target, &q, 1e-9).map_err(|res| {
-            Error::new(
-                "trajectory",
-                format!(
-                    "the path leaves the workspace of robot \"{}\": at t = {t:.3} s the point {} m is out of reach (closest IK residual {res:.3e} m)",
-                    model.chain.name,
-                    point(target.as_slice())
-                ),
-                "move or shrink the path so every point is reachable within the joint limits",
-            )
-        })?;
+        let sol = ik::solve(model, &target, &q, 1e-9).map_err(|res| (t, target.clone(), res))?;
         q = sol.iter().copied().collect();
         out.push(sol);
     }
     Ok(out)
+}
+
+/// A start configuration, other than the one IK reaches from `seed`, from
+/// which the whole path is followed and stays clear of the stops: IK of the
+/// path's start from each point of a `START_GRID`ⁿ grid of the joint box
+/// (5 % in from the limits), each distinct start tried once, in grid order.
+fn other_start(model: &Model, traj: &Trajectory, duration: f64, seed: &[f64]) -> Option<DVector<f64>> {
+    let start = traj.at(0.0).p;
+    let own = ik::solve(model, &start, seed, 1e-9).ok();
+    let bx = model.chain.joint_box(0.05);
+    let n = model.dof();
+    let mut tried: Vec<DVector<f64>> = own.into_iter().collect();
+    for index in 0..START_GRID.pow(n as u32) {
+        let grid: Vec<f64> = (0..n)
+            .map(|k| {
+                let i = (index / START_GRID.pow(k as u32)) % START_GRID;
+                let (lo, hi) = bx[k];
+                lo + (hi - lo) * i as f64 / (START_GRID - 1) as f64
+            })
+            .collect();
+        let Ok(q0) = ik::solve(model, &start, &grid, 1e-9) else {
+            continue;
+        };
+        if tried.iter().any(|q| (q - &q0).amax() < 1e-3) {
+            continue;
+        }
+        tried.push(q0.clone());
+        if let Ok(path) = follow_path(model, traj, duration, q0.as_slice())
+            && check_path_clear_of_stops(model, &path, duration).is_ok()
+        {
+            return Some(q0);
+        }
+    }
+    None
+}
+
+/// Joint values for messages, to 1e-4: "[0.0000, -0.3012, -2.0000]".
+fn joints(q: &[f64]) -> String {
+    let c: Vec<String> = q.iter().map(|v| format!("{v:.4}")).collect();
+    format!("[{}]", c.join(", "))
 }
 
 /// One logged control instant. q, q̇, q̈ are the plant's true values (q̈ its
