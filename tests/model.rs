@@ -521,3 +521,23 @@ fn a_tool_point_no_joint_moves_is_refused_naming_the_joint() {
         assert!(model.check_task_rank().is_ok(), "{file}");
     }
 }
+
+/// The controller tracks in the plant's task coordinates; a controller URDF
+/// whose tool cannot move in them (the SCARA, horizontal, against the
+/// vertical-plane arm) is refused at set-up naming `model.urdf`, instead of
+/// failing later as ρ ≥ 1 from a singular J M⁻¹ Jᵀ.
+#[test]
+fn a_controller_robot_that_cannot_move_in_the_plants_task_plane_is_refused() {
+    use tsm_testbed::scenario::Scenario;
+    use tsm_testbed::sim::closed_loop::Setup;
+    let mut sc = Scenario::load(Path::new("scenarios/generalization/vertical_circle_1x.toml")).unwrap();
+    sc.model.urdf = Some("robots/vertical_2r.urdf".into());
+    let setup = Setup::new(&sc).unwrap();
+    assert_eq!(setup.controller_model.task_axes, vec![0, 2]);
+    sc.model.urdf = Some("robots/scara.urdf".into());
+    let err = Setup::new(&sc).err().expect("refused");
+    assert_eq!(err.field, "model.urdf");
+    assert!(err.problem.contains("(x, z)"), "{}", err.problem);
+    let scara = Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap();
+    assert!(scara.moves_tool_in(&[0, 1]) && !scara.moves_tool_in(&[0, 2]) && !scara.moves_tool_in(&[1, 2]));
+}

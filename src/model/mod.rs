@@ -232,6 +232,21 @@ fn task_axes(chain: &Chain, tool: &ToolPoint) -> Vec<usize> {
 }
 
 impl Model {
+    /// Whether the joints can move the tool point in the task coordinates
+    /// `axes` (world axes, as [`Model::task_axes`]) in m independent
+    /// directions somewhere inside their limits: the test of
+    /// [`Model::check_task_rank`] for one given choice of axes (a controller
+    /// model must track in the plant's).
+    pub fn moves_tool_in(&self, axes: &[usize]) -> bool {
+        let AxisScores {
+            candidates, scores, ..
+        } = AxisScores::of(&self.chain, &self.tool);
+        candidates
+            .iter()
+            .zip(&scores)
+            .any(|(c, s)| c.as_slice() == axes && s.iter().any(|&x| x > RANK_FLOOR))
+    }
+
     /// Whether the joints can move the tool point in m independent
     /// directions somewhere inside their limits: some candidate task plane
     /// (or, for 3 joints, the whole space) spanned with |det| / Π ‖column‖

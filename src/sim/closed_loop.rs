@@ -103,7 +103,22 @@ impl Setup {
         controller_model.chain = base.chain.scaled(&sc.model.scale);
         controller_model.tool.offset *= sc.model.scale.length;
         // The task is the plant's: the controller tracks the same coordinates
-        // even where its own description would have picked another plane.
+        // even where its own description would have picked another plane
+        // (a near tie), but it must be able to move its tool in them.
+        if controller_model.dof() == plant_model.dof()
+            && !controller_model.moves_tool_in(&plant_model.task_axes)
+        {
+            return Err(Error::new(
+                "model.urdf",
+                format!(
+                    "the controller's robot \"{}\" cannot move its tool in the plant's task coordinates ({}): its own are {}",
+                    controller_model.chain.name,
+                    plant_model.task_axis_names().join(", "),
+                    controller_model.task_axis_names().join(", ")
+                ),
+                "use a controller URDF of the same robot (its parameters may differ, its joint axes not)",
+            ));
+        }
         controller_model.task_axes = plant_model.task_axes.clone();
         let n = plant_model.dof();
         if controller_model.dof() != n {
