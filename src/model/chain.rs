@@ -193,6 +193,24 @@ impl Chain {
             .collect()
     }
 
+    /// The `points`ⁿ grid over [`Chain::joint_box`]`(margin)`, both ends of
+    /// each range included, joint 1 varying fastest: the configurations the
+    /// task-axis choice scores and the search for another IK start of a path
+    /// tries, in a fixed order.
+    pub fn joint_grid(&self, points: usize, margin: f64) -> impl Iterator<Item = Vec<f64>> + '_ {
+        let bx = self.joint_box(margin);
+        let n = self.dof();
+        (0..points.pow(n as u32)).map(move |index| {
+            (0..n)
+                .map(|k| {
+                    let i = (index / points.pow(k as u32)) % points;
+                    let (lo, hi) = bx[k];
+                    lo + (hi - lo) * i as f64 / (points - 1) as f64
+                })
+                .collect()
+        })
+    }
+
     /// Name of the last URDF link of the chain in the tree (the default tool link):
     /// the deepest frame attached to the last body, else the last moving link.
     pub fn last_frame_name(&self) -> &str {

@@ -174,17 +174,9 @@ impl AxisScores {
         } else {
             vec![vec![0, 1], vec![0, 2], vec![1, 2]]
         };
-        let bx = chain.joint_box(AXIS_GRID_MARGIN);
         let mut scores: Vec<Vec<f64>> = vec![Vec::new(); candidates.len()];
         let mut moves = vec![0.0f64; n];
-        for index in 0..AXIS_GRID.pow(n as u32) {
-            let q: Vec<f64> = (0..n)
-                .map(|k| {
-                    let i = (index / AXIS_GRID.pow(k as u32)) % AXIS_GRID;
-                    let (lo, hi) = bx[k];
-                    lo + (hi - lo) * i as f64 / (AXIS_GRID - 1) as f64
-                })
-                .collect();
+        for q in chain.joint_grid(AXIS_GRID, AXIS_GRID_MARGIN) {
             let poses = kinematics::body_poses(chain, &q);
             let point = poses.point(tool.body, &tool.offset);
             let jac = kinematics::point_jacobian(chain, &poses, tool.body, &point);

@@ -610,17 +610,8 @@ fn follow_path(
 fn other_start(model: &Model, traj: &Trajectory, duration: f64, seed: &[f64]) -> Option<DVector<f64>> {
     let start = traj.at(0.0).p;
     let own = ik::solve(model, &start, seed, 1e-9).ok();
-    let bx = model.chain.joint_box(0.05);
-    let n = model.dof();
     let mut tried: Vec<DVector<f64>> = own.into_iter().collect();
-    for index in 0..START_GRID.pow(n as u32) {
-        let grid: Vec<f64> = (0..n)
-            .map(|k| {
-                let i = (index / START_GRID.pow(k as u32)) % START_GRID;
-                let (lo, hi) = bx[k];
-                lo + (hi - lo) * i as f64 / (START_GRID - 1) as f64
-            })
-            .collect();
+    for grid in model.chain.joint_grid(START_GRID, 0.05) {
         let Ok(q0) = ik::solve(model, &start, &grid, 1e-9) else {
             continue;
         };
