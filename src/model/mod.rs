@@ -203,6 +203,13 @@ impl AxisScores {
     }
 }
 
+/// Whether one candidate's scores over the grid ([`AxisScores`]) exceed
+/// [`RANK_FLOOR`] anywhere: the joints move the tool in m independent
+/// directions of those axes somewhere inside their limits.
+fn full_rank_somewhere(scores: &[f64]) -> bool {
+    scores.iter().any(|&x| x > RANK_FLOOR)
+}
+
 /// The task axes of the tool point (m = n): the candidate of [`AxisScores`]
 /// with the largest median score over the grid, the first listed on a tie,
 /// so a SCARA (z rows exactly 0) keeps x, y.
@@ -236,7 +243,7 @@ impl Model {
         candidates
             .iter()
             .zip(&scores)
-            .any(|(c, s)| c.as_slice() == axes && s.iter().any(|&x| x > RANK_FLOOR))
+            .any(|(c, s)| c.as_slice() == axes && full_rank_somewhere(s))
     }
 
     /// Whether the joints can move the tool point in m independent
@@ -250,8 +257,7 @@ impl Model {
     /// the closed loop and the default path check it first.
     pub fn check_task_rank(&self) -> Result<()> {
         let AxisScores { scores, moves, .. } = AxisScores::of(&self.chain, &self.tool);
-        let best_anywhere = scores.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
-        if best_anywhere > RANK_FLOOR {
+        if scores.iter().any(|s| full_rank_somewhere(s)) {
             return Ok(());
         }
         let n = self.dof();
