@@ -298,7 +298,7 @@ pub fn run_scenario(
         (None, Some(u)) if !same(u, &sc.plant.urdf) => {
             crate::workspace::adapt_default(&mut sc, u).map_err(|e| e.in_file(u))?
         }
-        _ => format!("scenario {}: its own path", path.display()),
+        _ => format!("scenario {}: the path and conditions it defines", path.display()),
     };
     if let Some(u) = urdf {
         sc.plant.urdf = u.to_path_buf();

@@ -174,7 +174,7 @@ fn no_convergence_and_loop_failures_are_reported() {
 #[test]
 fn summary_and_table_of_a_failed_run() {
     let su = setup(
-        "[model]\nurdf = \"robots/scara.urdf\"\n[sensor]\nq_noise = 1e-5\n[[disturbances]]\nkind = \"viscous_friction\"\ncoefficient = 2.0",
+        "[model]\nurdf = \"robots/scara.urdf\"\n[sensor]\nq_noise = 1e-5\n[plant.actuator]\nbandwidth = [50.0, 60.0]\n[[disturbances]]\nkind = \"viscous_friction\"\ncoefficient = 2.0",
     );
     let l = log(3000, |_| 0.05);
     let dir = std::env::temp_dir().join(format!("tsm-status-test-{}", std::process::id()));
@@ -207,6 +207,19 @@ fn summary_and_table_of_a_failed_run() {
         .filter(|l| l.trim_start().starts_with("mismatch"))
         .collect();
     assert_eq!(mismatch_lines.len(), 1, "{table}");
+    // The drives' lag is a mismatch (the law does not model it); the
+    // disturbances are named on a line of their own.
+    assert_eq!(mm["drives"], "first-order lag [50.0, 60.0] Hz");
+    assert!(
+        mismatch_lines[0].contains("drives: first-order lag [50.0, 60.0] Hz"),
+        "{table}"
+    );
+    let disturbance_lines: Vec<&str> = table
+        .lines()
+        .filter(|l| l.trim_start().starts_with("disturbances (plant only)"))
+        .collect();
+    assert_eq!(disturbance_lines.len(), 1, "{table}");
+    assert!(disturbance_lines[0].contains("viscous_friction"), "{table}");
     assert!(
         table.contains("status                               failed: sliding lost"),
         "{table}"

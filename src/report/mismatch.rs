@@ -57,6 +57,11 @@ pub struct Mismatch {
     pub payload_changes: Vec<String>,
     /// The sensor between plant and controller.
     pub sensor: String,
+    /// The drives' dynamics between the commanded and the applied torque
+    /// (`[plant.actuator]` lag and rate limit), which the law does not model;
+    /// empty for drives that apply the command at once (saturation at the
+    /// URDF effort is in `plant_limits`).
+    pub drives: String,
 }
 
 fn fmt3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
@@ -141,6 +146,7 @@ impl Mismatch {
             }
         }
         let sensor = describe_sensor(setup);
+        let drives = describe_drives(&sc.plant.actuator);
         let mut parts = Vec::new();
         if controller_urdf != plant_urdf {
             let dm: f64 = links.iter().map(|l| l.plant_mass - l.model_mass).sum();
@@ -181,6 +187,9 @@ impl Mismatch {
         if !sc.sensor.is_ideal() {
             parts.push(format!("sensor: {sensor}"));
         }
+        if !drives.is_empty() {
+            parts.push(format!("drives: {drives}"));
+        }
         let model_part = if parts.is_empty() {
             "none in the model".to_string()
         } else {
@@ -203,8 +212,21 @@ impl Mismatch {
             friction,
             payload_changes,
             sensor,
+            drives,
         }
     }
+}
+
+/// The drives' lag and rate limit per joint, or "" when they have neither.
+fn describe_drives(a: &crate::plant::actuator::ActuatorSpec) -> String {
+    let mut p = Vec::new();
+    if let Some(b) = &a.bandwidth {
+        p.push(format!("first-order lag {b:?} Hz"));
+    }
+    if let Some(r) = &a.rate_limit {
+        p.push(format!("rate limit {r:?} N·m/s"));
+    }
+    p.join(", ")
 }
 
 fn describe_sensor(setup: &Setup) -> String {

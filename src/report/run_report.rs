@@ -355,6 +355,23 @@ fn line(label: &str, value: &str) -> String {
     format!("  {label}{:pad$} {value}\n", "")
 }
 
+/// The kinds of the scenario's `[[disturbances]]` in order (their values are
+/// in summary.json), or None without any: so the terminal says what the
+/// plant was subjected to, not only what its model lacks.
+fn disturbance_kinds(sc: &crate::scenario::Scenario) -> Option<String> {
+    let kinds: Vec<String> = sc
+        .disturbances
+        .iter()
+        .map(|d| {
+            serde_json::to_value(d)
+                .ok()
+                .and_then(|v| v["kind"].as_str().map(str::to_string))
+                .unwrap_or_else(|| "?".into())
+        })
+        .collect();
+    (!kinds.is_empty()).then(|| format!("{} (values in summary.json)", kinds.join(", ")))
+}
+
 /// The short terminal table of a run.
 pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     let sc = &setup.scenario;
@@ -375,6 +392,9 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
         s += &format!("  WARNING: {w}\n");
     }
     s += &line("mismatch", &mismatch.summary);
+    if let Some(d) = disturbance_kinds(sc) {
+        s += &line("disturbances (plant only)", &d);
+    }
     s += &line("status", &run.status.text());
     if !run.status.is_ok() {
         s += "  (the numbers below describe the run; they are not an error floor)\n";
