@@ -40,6 +40,8 @@ const DECADE_LEVELS: usize = 19;
 #[derive(Debug, Clone)]
 pub struct DecadeClocks {
     clocks: Vec<ConvergenceClock>,
+    /// The last instant seen (s).
+    t_end: f64,
 }
 
 impl DecadeClocks {
@@ -51,7 +53,7 @@ impl DecadeClocks {
             clocks.push(ConvergenceClock::new(level));
             level /= 10.0;
         }
-        DecadeClocks { clocks }
+        DecadeClocks { clocks, t_end: 0.0 }
     }
 
     /// ‖e(t)‖ (m) at the next instant.
@@ -59,6 +61,7 @@ impl DecadeClocks {
         for c in &mut self.clocks {
             c.push(t, norm);
         }
+        self.t_end = t;
     }
 
     /// The decades crossed completely, from `top` downwards, stopping at the
@@ -66,7 +69,7 @@ impl DecadeClocks {
     pub fn decades(&self) -> Vec<Decade> {
         let mut out = Vec::new();
         for w in self.clocks.windows(2) {
-            match (w[0].time(), w[1].time()) {
+            match (w[0].settled_by(self.t_end), w[1].settled_by(self.t_end)) {
                 (Some(a), Some(b)) => out.push(Decade {
                     from: w[0].level,
                     to: w[1].level,
@@ -141,9 +144,11 @@ mod tests {
     }
 
     /// The online clocks cross where the envelope, computed from the whole
-    /// series, first drops below each level.
+    /// series, first drops below each level — a crossing that leaves less
+    /// than `MIN_HOLD` of the series after it does not count (T(ε)'s rule).
     #[test]
     fn clocks_cross_where_the_envelope_does() {
+        use crate::sim::metrics::MIN_HOLD;
         let t: Vec<f64> = (0..5000).map(|k| k as f64 * 1e-3).collect();
         // Decaying with a ripple, so ‖e‖ re-crosses each level several times.
         let e: Vec<f64> = t
@@ -151,16 +156,21 @@ mod tests {
             .map(|t| 0.05 * (-3.0 * t).exp() * (1.0 + 0.9 * (40.0 * t).sin()))
             .collect();
         let env = envelope(&e);
+        let t_end = t[t.len() - 1];
+        let held = |level: f64| crossing(&t, &env, level).filter(|&c| t_end - c >= MIN_HOLD * t_end);
         let d = decade_times(&t, &e, 1e-2);
         assert!(d.len() >= 3, "{d:?}");
         let mut level = 1e-2;
-        let mut prev = crossing(&t, &env, level).unwrap();
+        let mut prev = held(level).unwrap();
         for x in &d {
-            let next = crossing(&t, &env, level / 10.0).unwrap();
+            let next = held(level / 10.0).unwrap();
             assert_eq!((x.from, x.duration), (level, next - prev));
             (level, prev) = (level / 10.0, next);
         }
-        assert_eq!(crossing(&t, &env, level / 10.0), None, "stops at the floor");
+        assert_eq!(held(level / 10.0), None, "stops at the floor");
+        // Here the next level's envelope crossing exists, late in the series:
+        // the hold rule, not the level, ends the decades.
+        assert!(crossing(&t, &env, level / 10.0).is_some_and(|c| c > 0.9 * t_end));
     }
 
     #[test]

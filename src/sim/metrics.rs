@@ -53,6 +53,16 @@ pub fn eps_label(eps: f64) -> String {
     format!("{eps:e}")
 }
 
+/// The share of a run that ‖e‖ must stay below ε, to its end, for T(ε) to
+/// count: a run only witnesses "stays below" up to its last instant, so an
+/// error that dips below ε in the last few periods (a 5 s run's T(1e-5) =
+/// 4.999 s on an error hovering at 1e-5) has not been seen to settle there.
+/// T(ε) is reported only if it leaves at least this fraction of the run's
+/// length after it; else "never". No shipped scenario's T is near this
+/// limit: the latest, T(1e-5) = 3.86 s of `robustness/everything` (6 s),
+/// holds for 36 % of its run.
+pub const MIN_HOLD: f64 = 0.1;
+
 /// The online form of T(ε): fed ‖e‖ instant by instant, it remembers the
 /// first instant after the last one at which ‖e‖ ≥ ε (or was NaN).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,19 +87,23 @@ impl ConvergenceClock {
         }
     }
 
-    /// T(level) so far: None while ‖e‖ was at or above the level at the last instant.
-    pub fn time(&self) -> Option<f64> {
-        self.since
+    /// T(level) of a run from t = 0 whose last instant was `t_end` (s): the
+    /// time since which ‖e‖ has stayed below the level, if that leaves at
+    /// least [`MIN_HOLD`] of the run after it; None otherwise, or while ‖e‖
+    /// was at or above the level at the last instant.
+    pub fn settled_by(&self, t_end: f64) -> Option<f64> {
+        self.since.filter(|&t| t_end - t >= MIN_HOLD * t_end)
     }
 }
 
-/// First time after which `norms` (sampled at `t`) stays below `eps`.
+/// First time after which `norms` (sampled at `t`, from t = 0) stays below
+/// `eps` for the rest of the series, held for at least [`MIN_HOLD`] of it.
 pub fn convergence_time(t: &[f64], norms: &[f64], eps: f64) -> Option<f64> {
     let mut c = ConvergenceClock::new(eps);
     for (&t, &v) in t.iter().zip(norms) {
         c.push(t, v);
     }
-    c.time()
+    c.settled_by(t.last().copied().unwrap_or(0.0))
 }
 
 /// The first instant at which some |τ_i| exceeded its joint's effort limit.
@@ -263,9 +277,10 @@ impl MetricsMeter {
         self.final_time = r.t;
     }
 
-    /// T(ε) of the instants so far, for each ε of [`EPSILONS`].
-    pub fn clocks(&self) -> &[ConvergenceClock; 3] {
-        &self.clocks
+    /// T(ε) of the instants so far, for each ε of [`EPSILONS`], as if the
+    /// run ended at the last one ([`ConvergenceClock::settled_by`]).
+    pub fn convergence_times(&self) -> [Option<f64>; 3] {
+        self.clocks.map(|c| c.settled_by(self.final_time))
     }
 
     /// The first torque beyond an effort limit, if any.
@@ -281,7 +296,11 @@ impl MetricsMeter {
     /// The metrics; `stopped` = the loop ended early (then no T(ε): the error
     /// did not stay anywhere, the run ended).
     pub fn finish(&self, stopped: bool) -> Metrics {
-        let times = self.clocks.map(|c| if stopped { None } else { c.time() });
+        let times = if stopped {
+            [None; 3]
+        } else {
+            self.convergence_times()
+        };
         Metrics {
             convergence_time: ConvergenceTimes::from_array(times),
             max_error_after_2s: self.steady_max,
@@ -369,26 +388,39 @@ mod tests {
     }
 
     /// The online clock against the definition read off the whole series:
-    /// T(ε) = t after the last sample ≥ ε.
+    /// T(ε) = t after the last sample ≥ ε, if it leaves at least
+    /// [`MIN_HOLD`] of the series after it.
     #[test]
     fn convergence_clock_matches_the_definition() {
-        let t: Vec<f64> = (0..8).map(|k| k as f64).collect();
-        let e = [5.0, 0.5, 2.0, 0.5, 0.4, f64::NAN, 0.3, 0.2];
+        // 0, 1, …, 10 s: the hold needs 1 s after T.
+        let t: Vec<f64> = (0..11).map(|k| k as f64).collect();
+        let e = [5.0, 0.5, 2.0, 0.5, 0.4, f64::NAN, 0.3, 0.2, 0.2, 0.2, 0.05];
         for (eps, want) in [
             (1.0, Some(6.0)),
             (0.25, Some(7.0)),
+            // Below 0.1 only at the last instant: not seen to settle.
             (0.1, None),
+            (0.01, None),
             (10.0, Some(6.0)),
         ] {
-            // Definition: the sample after the last violation (NaN violates).
+            // Definition: the sample after the last violation (NaN violates),
+            // kept if the series goes on for MIN_HOLD of its length after it.
             let last_bad = e.iter().rposition(|&v| v >= eps || v.is_nan());
             let def = match last_bad {
                 None => Some(t[0]),
                 Some(k) => t.get(k + 1).copied(),
-            };
+            }
+            .filter(|&tc| t[10] - tc >= MIN_HOLD * t[10]);
             assert_eq!(convergence_time(&t, &e, eps), def, "ε = {eps}");
             assert_eq!(def, want, "ε = {eps}");
         }
-        assert_eq!(convergence_time(&t, &[0.0; 8], 1.0), Some(0.0));
+        assert_eq!(convergence_time(&t, &[0.0; 11], 1.0), Some(0.0));
+        // Exactly MIN_HOLD of the run after T still counts; less does not.
+        let mut e = [1.0; 11];
+        e[9] = 0.0;
+        e[10] = 0.0;
+        assert_eq!(convergence_time(&t, &e, 0.5), Some(9.0));
+        e[9] = 1.0;
+        assert_eq!(convergence_time(&t, &e, 0.5), None);
     }
 }

@@ -251,10 +251,13 @@ impl fmt::Display for Failure {
                 gamma_max,
                 band_max,
                 ..
-            } => write!(
-                f,
-                "{head}: ‖e‖ never stayed below {CONVERGED:e} m (‖e‖ = {final_error:.3e} m at the end) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
-            ),
+            } => {
+                let hold = 100.0 * super::metrics::MIN_HOLD;
+                write!(
+                    f,
+                    "{head}: ‖e‖ never stayed below {CONVERGED:e} m for the last {hold} % of the run or longer (‖e‖ = {final_error:.3e} m at the end) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
+                )
+            }
         }
     }
 }
@@ -431,7 +434,7 @@ impl Monitor {
         failures.extend(contacts.iter().cloned().map(Failure::Contact));
         // Non-convergence is a failure of the finite-time law (it promises
         // convergence); an asymptotic baseline's floor is just its result.
-        let converged = self.metrics.clocks()[0].time().is_some();
+        let converged = self.metrics.convergence_times()[0].is_some();
         if failures.is_empty() && self.band.is_some() && self.final_error.is_finite() && !converged {
             failures.push(Failure::NoConvergence {
                 t_end: metrics.final_time,
