@@ -153,6 +153,27 @@ fn no_convergence_and_loop_failures_are_reported() {
         r.e[0] = 2e-3;
     }
     assert_eq!(RunStatus::of(&su, &l).label(), "no convergence");
+    // Below 1e-3 m only over the run's last 5 % (3 s run, from 2.85 s): not
+    // seen to settle (MIN_HOLD = 10 %), so still no convergence, and T(1e-3)
+    // is "never" in the metrics; from 2.69 s on (just over 10 %) it counts.
+    for (from, converged) in [(2.85, false), (2.69, true)] {
+        let mut l = log(3001, |_| 0.0);
+        for r in &mut l.rows {
+            r.e[0] = if r.t < from - 1e-9 { 2e-3 } else { 5e-4 };
+        }
+        let mut m = tsm_testbed::sim::status::Monitor::new(&su);
+        for r in &l.rows {
+            m.push(r);
+        }
+        let (metrics, status) = m.finish(None, &[], &[]);
+        assert_eq!(status, RunStatus::of(&su, &l));
+        assert_eq!(status.is_ok(), converged, "from {from} s: {}", status.text());
+        let t3 = metrics.convergence_time.below_1e_3;
+        assert_eq!(t3.is_some(), converged, "from {from} s: {t3:?}");
+        if converged {
+            assert!((t3.unwrap() - from).abs() < 1.5e-3, "{t3:?}");
+        }
+    }
     let mut l = log(1000, |_| 0.0);
     l.stop = Some(Failure::Diverged {
         t: 0.5,
