@@ -153,7 +153,7 @@ pub fn table(spec: &SweepSpec, rows: &[Vec<String>]) -> String {
         rows.len() - ok
     );
     s += "Percentiles over the ok cases (linear interpolation between order statistics; \
-\"never\": the error level was not reached by the end):\n\n";
+\"never\": the error did not settle below the level for the last 10 % of the run or longer):\n\n";
     s += "| metric | unit | n | p5 | p50 | p95 | max |\n|---|---|---:|---:|---:|---:|---:|\n";
     for c in &cols {
         let mut v: Vec<f64> = c.values.iter().map(|&(_, v)| v).collect();
