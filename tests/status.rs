@@ -241,6 +241,16 @@ fn summary_and_table_of_a_failed_run() {
         .collect();
     assert_eq!(disturbance_lines.len(), 1, "{table}");
     assert!(disturbance_lines[0].contains("viscous_friction"), "{table}");
+    // report.html's header says the same.
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let at = html
+        .find("disturbances (plant only)")
+        .expect("a disturbances row in report.html");
+    assert!(
+        html[at..].find("viscous_friction").is_some_and(|k| k < 200),
+        "{}",
+        &html[at..at + 300]
+    );
     assert!(
         table.contains("status                               failed: sliding lost"),
         "{table}"

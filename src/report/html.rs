@@ -576,6 +576,12 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
     } else {
         "—".into()
     };
+    // The plant's `[[disturbances]]` by kind, as the terminal table lists
+    // them (their values are in summary.json).
+    let disturbances: Vec<&str> = summary["disturbances"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|d| d["kind"].as_str()).collect())
+        .unwrap_or_default();
     vec![
         ("status".into(), status_text(summary)),
         (
@@ -592,6 +598,14 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
         (
             "mismatch".into(),
             summary["mismatch"]["summary"].as_str().unwrap_or("—").to_string(),
+        ),
+        (
+            "disturbances (plant only)".into(),
+            if disturbances.is_empty() {
+                "none".into()
+            } else {
+                disturbances.join(", ")
+            },
         ),
         (
             "plant".into(),
