@@ -535,3 +535,33 @@ fn compare_prints_the_scenarios_notes() {
     assert!(md.contains("never acts"), "{md}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// A `[plant] tool` the URDF lacks, or one fixed to the base, is the
+/// scenario's error: it names the scenario file and `plant.tool`, not the URDF.
+#[test]
+fn a_bad_plant_tool_names_the_scenario_field() {
+    let dir = tmp("bad_tool");
+    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    assert!(text.contains("\n[plant]\n"), "default.toml has no [plant] table");
+    for (tool, problem) in [
+        ("base_link", "fixed to the base"),
+        ("no_such_link", "has no link \"no_such_link\""),
+    ] {
+        let sc = dir.join(format!("{tool}.toml"));
+        std::fs::write(
+            &sc,
+            text.replace("\n[plant]\n", &format!("\n[plant]\ntool = \"{tool}\"\n")),
+        )
+        .unwrap();
+        assert_user_error(
+            &run(&[
+                "--scenario",
+                sc.to_str().unwrap(),
+                "-q",
+                "--out",
+                dir.join("out").to_str().unwrap(),
+            ]),
+            &[&format!("{tool}.toml: plant.tool"), problem, "fix:"],
+        );
+    }
+}

@@ -82,10 +82,24 @@ impl Setup {
     fn build(scenario: &Scenario, source: PlantUrdf) -> Result<Setup> {
         let sc = scenario.clone();
         let tool = sc.plant.tool.as_deref();
-        let mut plant_model = match source {
-            PlantUrdf::File => Model::from_urdf(&sc.plant.urdf, tool)?,
-            PlantUrdf::Text(text) => Model::from_urdf_text(text, tool)?,
+        // A tool link the scenario names (`plant.tool`) that the URDF lacks
+        // or fixes to the base is the scenario's error, not the URDF's.
+        let scenario_tool = |e: crate::error::Error| {
+            if tool.is_some() && e.field == "tool link" {
+                crate::error::Error {
+                    file: None,
+                    field: "plant.tool".into(),
+                    ..e
+                }
+            } else {
+                e
+            }
         };
+        let mut plant_model = match source {
+            PlantUrdf::File => Model::from_urdf(&sc.plant.urdf, tool),
+            PlantUrdf::Text(text) => Model::from_urdf_text(text, tool),
+        }
+        .map_err(scenario_tool)?;
         // A task-space law needs J regular somewhere: refuse a tool point
         // that some joint can never move, naming the URDF and the joint.
         plant_model.check_task_rank().map_err(|e| match source {
