@@ -693,15 +693,24 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     ))
 }
 
-/// On Ctrl-C (SIGINT), say how to continue — `then` — and end the process
-/// with exit code 130 (128 + SIGINT), as shells expect. For sweeps: every
-/// finished case is already flushed to the CSV, and `--resume` cuts a torn
-/// last line, so stopping mid-row loses only the cases still running.
-pub fn on_interrupt(then: String) {
+/// On Ctrl-C (SIGINT): remove the output files still being written (they
+/// would be half-written: `report::output`), say what is left — or, with
+/// `then`, how to continue — and end the process with exit code 130
+/// (128 + SIGINT), as shells expect. For sweeps: every finished case is
+/// already flushed to the CSV, and `--resume` cuts a torn last line, so
+/// stopping mid-row loses only the cases still running.
+pub fn on_interrupt(then: Option<String>) {
     // Without a handler (it cannot be installed twice) Ctrl-C still stops
-    // the sweep; only the hint is lost.
+    // the process; only the clean-up and the hint are lost.
     let _ = ctrlc::set_handler(move || {
-        eprintln!("\ninterrupted; to continue: {then}");
+        let removed = crate::report::output::remove_partials();
+        match &then {
+            Some(then) => eprintln!("\ninterrupted; to continue: {then}"),
+            None => eprintln!(
+                "\ninterrupted: {} removed; every output file in place is whole (files this command had not finished are absent, or still those of an earlier run)",
+                crate::error::count(removed, "unfinished output file")
+            ),
+        }
         std::process::exit(130);
     });
 }

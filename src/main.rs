@@ -27,7 +27,8 @@ Failure boundary:       tsm-testbed sweep --bisect sweeps/boundary_mass.toml\n\n
 Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md",
     after_help = "Exit codes: 0 the command finished and every run it judged is ok; 2 bad input or usage (the error names \
 the file, the field and the fix); 3 a run (`run`, `finite-time`) finished, its outputs are written, and its status is failed \
-(summary.json says how). compare, robustness and sweep report each run's status in their tables and exit 0 when they finish."
+(summary.json says how); 130 interrupted (Ctrl-C: unfinished output files are removed, a sweep says how to resume). compare, \
+robustness and sweep report each run's status in their tables and exit 0 when they finish."
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -305,7 +306,12 @@ fn resume_command(a: &SweepArgs) -> String {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Run(cli.run)) {
+    let command = cli.command.unwrap_or(Command::Run(cli.run));
+    match &command {
+        Command::Sweep(a) if !a.bisect => commands::on_interrupt(Some(resume_command(a))),
+        _ => commands::on_interrupt(None),
+    }
+    let result = match command {
         Command::Run(a) => {
             let o = commands::RunOverrides {
                 urdf: a.urdf,
@@ -412,12 +418,7 @@ fn main() -> ExitCode {
             }
             .map(Outcome::report)
         }
-        Command::Sweep(a) => {
-            if !a.bisect {
-                commands::on_interrupt(resume_command(&a));
-            }
-            tsm_testbed::sweep::command(&SweepRequest::from(a)).map(Outcome::report)
-        }
+        Command::Sweep(a) => tsm_testbed::sweep::command(&SweepRequest::from(a)).map(Outcome::report),
     };
     match result {
         Ok(Outcome { text, failed }) => {

@@ -565,3 +565,43 @@ fn a_bad_plant_tool_names_the_scenario_field() {
         );
     }
 }
+
+/// Ctrl-C during a run stops it with exit code 130 and leaves no
+/// half-written file: the log being streamed (`.log.csv.partial`) is
+/// removed, and the message says so.
+#[test]
+fn interrupted_run_leaves_no_partial_file() {
+    let dir = tmp("sigint_run");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .args(["--urdf", "robots/scara.urdf", "--duration", "600", "-q", "--out"])
+        .arg(&dir)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the log is being written, at most 60 s.
+    let partial = dir.join(".log.csv.partial");
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) == 0 {
+        assert!(start.elapsed().as_secs() < 60, "the run never started its log");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted: 1 unfinished output file removed"),
+        "{err}"
+    );
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

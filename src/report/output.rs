@@ -7,6 +7,34 @@ use crate::error::{Error, Result};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The partial files being written now, so that an interrupt (Ctrl-C, which
+/// ends the process without unwinding, so no `Drop` runs) can remove them:
+/// [`remove_partials`].
+static PARTIALS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn partials() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while the lock was held leaves the list itself intact.
+    PARTIALS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn forget(partial: &Path) {
+    partials().retain(|p| p != partial);
+}
+
+/// Remove every partial file still being written (for the interrupt
+/// handler, `commands::on_interrupt`); returns how many there were. Files
+/// already moved into place are whole and stay.
+pub fn remove_partials() -> usize {
+    let mut list = partials();
+    for p in list.iter() {
+        let _ = std::fs::remove_file(p);
+    }
+    let n = list.len();
+    list.clear();
+    n
+}
 
 /// A file being written; becomes visible at its path on [`AtomicFile::commit`].
 pub struct AtomicFile {
@@ -37,6 +65,7 @@ impl AtomicFile {
             .unwrap_or_default();
         let partial = dir.join(format!(".{name}.partial"));
         let file = File::create(&partial).map_err(|e| Error::io(&partial, "output file", e))?;
+        partials().push(partial.clone());
         Ok(AtomicFile {
             path: path.to_path_buf(),
             partial,
@@ -57,7 +86,10 @@ impl AtomicFile {
             .map_err(|e| Error::io(&self.partial, "output file", e.into_error()))?;
         file.sync_all()
             .map_err(|e| Error::io(&self.partial, "output file", e))?;
-        std::fs::rename(&self.partial, &self.path).map_err(|e| Error::io(&self.path, "output file", e))
+        let moved =
+            std::fs::rename(&self.partial, &self.path).map_err(|e| Error::io(&self.path, "output file", e));
+        forget(&self.partial);
+        moved
     }
 }
 
@@ -67,6 +99,7 @@ impl Drop for AtomicFile {
             // Not committed: remove the partial file rather than leave it behind.
             self.writer = None;
             let _ = std::fs::remove_file(&self.partial);
+            forget(&self.partial);
         }
     }
 }
