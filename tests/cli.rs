@@ -424,6 +424,28 @@ fn help_teaches_the_main_commands() {
     }
 }
 
+/// Start the binary with `args`, wait (at most 60 s) until `ready` holds,
+/// send it SIGINT, and return its output (stderr captured).
+fn interrupt_when(args: &[&str], ready: impl Fn() -> bool) -> std::process::Output {
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !ready() {
+        assert!(start.elapsed().as_secs() < 60, "not ready after 60 s: {args:?}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    child.wait_with_output().unwrap()
+}
+
 /// Ctrl-C during a sweep stops it with exit code 130 and prints the command
 /// that continues it (the same spec and CSV, with --resume); the finished
 /// cases are in the CSV.
@@ -431,32 +453,20 @@ fn help_teaches_the_main_commands() {
 fn interrupted_sweep_prints_the_resume_command() {
     let dir = tmp("sigint");
     let csv = dir.join("cases.csv");
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
-        .args([
+    let csv_arg = csv.to_str().unwrap();
+    // Once the first case is finished: a header and one row.
+    let out = interrupt_when(
+        &[
             "sweep",
             "sweeps/default_mass.toml",
             "-q",
             "--threads",
             "1",
             "--out",
-        ])
-        .arg(&csv)
-        .stderr(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    // Wait for the first finished case (a header and one row), at most 60 s.
-    let start = std::time::Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 2 {
-        assert!(start.elapsed().as_secs() < 60, "no case finished");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
-    let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+            csv_arg,
+        ],
+        || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) >= 2,
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
     let want = format!(
@@ -547,12 +557,11 @@ fn a_bad_plant_tool_names_the_scenario_field() {
         ("base_link", "fixed to the base"),
         ("no_such_link", "has no link \"no_such_link\""),
     ] {
-        let sc = dir.join(format!("{tool}.toml"));
-        std::fs::write(
-            &sc,
-            text.replace("\n[plant]\n", &format!("\n[plant]\ntool = \"{tool}\"\n")),
-        )
-        .unwrap();
+        let sc = write_scenario(
+            &dir,
+            &format!("{tool}.toml"),
+            &text.replace("\n[plant]\n", &format!("\n[plant]\ntool = \"{tool}\"\n")),
+        );
         assert_user_error(
             &run(&[
                 "--scenario",
@@ -572,26 +581,20 @@ fn a_bad_plant_tool_names_the_scenario_field() {
 #[test]
 fn interrupted_run_leaves_no_partial_file() {
     let dir = tmp("sigint_run");
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
-        .args(["--urdf", "robots/scara.urdf", "--duration", "600", "-q", "--out"])
-        .arg(&dir)
-        .stderr(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    // Wait until the log is being written, at most 60 s.
     let partial = dir.join(".log.csv.partial");
-    let start = std::time::Instant::now();
-    while std::fs::metadata(&partial).map_or(0, |m| m.len()) == 0 {
-        assert!(start.elapsed().as_secs() < 60, "the run never started its log");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+    // Once the log is being written.
+    let out = interrupt_when(
+        &[
+            "--urdf",
+            "robots/scara.urdf",
+            "--duration",
+            "600",
+            "-q",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        || std::fs::metadata(&partial).is_ok_and(|m| m.len() > 0),
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
     assert!(

@@ -223,10 +223,13 @@ fn summary_and_table_of_a_failed_run() {
         summary.contains("masses ×1.3") && summary.contains("viscous") && summary.contains("substeps"),
         "{summary}"
     );
-    let mismatch_lines: Vec<&str> = table
-        .lines()
-        .filter(|l| l.trim_start().starts_with("mismatch"))
-        .collect();
+    let lines_of = |label: &str| -> Vec<&str> {
+        table
+            .lines()
+            .filter(|l| l.trim_start().starts_with(label))
+            .collect()
+    };
+    let mismatch_lines = lines_of("mismatch");
     assert_eq!(mismatch_lines.len(), 1, "{table}");
     // The drives' lag is a mismatch (the law does not model it); the
     // disturbances are named on a line of their own.
@@ -235,10 +238,7 @@ fn summary_and_table_of_a_failed_run() {
         mismatch_lines[0].contains("drives: first-order lag [50.0, 60.0] Hz"),
         "{table}"
     );
-    let disturbance_lines: Vec<&str> = table
-        .lines()
-        .filter(|l| l.trim_start().starts_with("disturbances (plant only)"))
-        .collect();
+    let disturbance_lines = lines_of("disturbances (plant only)");
     assert_eq!(disturbance_lines.len(), 1, "{table}");
     assert!(disturbance_lines[0].contains("viscous_friction"), "{table}");
     // report.html's header says the same.
