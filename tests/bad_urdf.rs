@@ -273,3 +273,75 @@ fn non_positive_collision_size() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A number the URDF reader cannot take (a word, the wrong count, an empty
+/// value) or an unknown joint type is named by its line, element and
+/// attribute, with the count it needs — not only the XML parser's
+/// "invalid float literal", which names nothing.
+#[test]
+fn unreadable_numbers_and_joint_types_name_their_line_and_attribute() {
+    let good = arm("revolute", GOOD_INERTIAL, "");
+    let line_of = |needle: &str| {
+        good.lines()
+            .position(|l| l.contains(needle))
+            .expect("the test arm has it")
+            + 1
+    };
+    let cases = [
+        (
+            r#"<origin xyz="0.4 0 0"/>"#,
+            r#"<origin xyz="0.4 0"/>"#,
+            vec![
+                r#"<origin xyz="0.4 0">"#,
+                "xyz needs 3 numbers, found 2",
+                "e.g. xyz=",
+            ],
+        ),
+        (
+            r#"<mass value="1"/><inertia ixx="0.01""#,
+            r#"<mass value="1"/><inertia ixx="heavy""#,
+            vec![
+                r#"<inertia ixx="heavy">"#,
+                "\"heavy\" is not a number",
+                "write one number",
+            ],
+        ),
+        (
+            r#"effort="10" velocity="1"/>
+  </joint>
+  <link name="l1">"#,
+            r#"effort="" velocity="1"/>
+  </joint>
+  <link name="l1">"#,
+            vec![r#"<limit effort="">"#, "effort needs 1 number, found 0"],
+        ),
+        (
+            r#"<joint name="j2" type="revolute">"#,
+            r#"<joint name="j2" type="hinge">"#,
+            vec![
+                r#"<joint type="hinge">"#,
+                "not a URDF joint type",
+                "revolute, continuous, prismatic",
+            ],
+        ),
+    ];
+    for (from, to, parts) in cases {
+        assert!(good.contains(from), "the test arm has no {from:?}");
+        let text = good.replacen(from, to, 1);
+        let line = line_of(from.lines().next().unwrap());
+        let msg = err(&text);
+        assert_mentions(&msg, &[&format!("line {line}: ")]);
+        assert_mentions(&msg, &parts);
+        assert_mentions(&msg, &["fix:"]);
+    }
+}
+
+/// A NaN joint limit is called what it is, not "above" the other limit.
+#[test]
+fn a_nan_limit_is_named_as_such() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(r#"lower="-1""#, r#"lower="nan""#, 1);
+    assert_mentions(
+        &err(&text),
+        &["joint \"j1\" <limit>", "NaN is not a joint limit", "fix:"],
+    );
+}

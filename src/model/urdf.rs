@@ -46,6 +46,9 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
                 ),
                 "restore the rest of the file, up to its closing </robot>",
             )
+        } else if let Some(bad) = bad_attribute(text) {
+            // The XML parser's message names no element; this one does.
+            bad
         } else {
             Error::new(
                 "<robot>",
@@ -55,6 +58,131 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
         }
     })?;
     build_chain(&robot)
+}
+
+/// URDF attributes that hold numbers, with how many: (attribute, count, an
+/// example). Element-specific ones (`xyz` of `<box size>`…) are the same
+/// count wherever they appear.
+const NUMERIC_ATTRIBUTES: [(&str, usize, &str); 18] = [
+    ("xyz", 3, "0 0 0.1"),
+    ("rpy", 3, "0 0 0"),
+    ("size", 3, "0.1 0.1 0.1"),
+    ("scale", 3, "1 1 1"),
+    ("value", 1, "1.5"),
+    ("ixx", 1, "0.01"),
+    ("ixy", 1, "0"),
+    ("ixz", 1, "0"),
+    ("iyy", 1, "0.01"),
+    ("iyz", 1, "0"),
+    ("izz", 1, "0.01"),
+    ("lower", 1, "-1.57"),
+    ("upper", 1, "1.57"),
+    ("effort", 1, "10"),
+    ("velocity", 1, "3"),
+    ("radius", 1, "0.05"),
+    ("length", 1, "0.2"),
+    ("damping", 1, "0.1"),
+];
+
+/// The joint types the URDF reader knows (URDF's six, and `spherical`).
+const JOINT_TYPES: [&str; 7] = [
+    "revolute",
+    "continuous",
+    "prismatic",
+    "fixed",
+    "floating",
+    "planar",
+    "spherical",
+];
+
+/// The first attribute of `text` that the URDF reader cannot take — a number
+/// that does not parse, the wrong count of numbers, an unknown joint type —
+/// as an error naming its line, element and attribute; None if every one
+/// reads (the problem is elsewhere: the XML parser's message stands).
+/// `friction` is numeric too, but only in `<dynamics>` (a `<mimic>` has
+/// none): it is checked there.
+fn bad_attribute(text: &str) -> Option<Error> {
+    let mut rest = text;
+    let mut offset = 0;
+    while let Some(open) = rest.find('<') {
+        let after = &rest[open + 1..];
+        let close = after.find('>')?;
+        let tag = &after[..close];
+        let start = offset + open;
+        offset += open + 1 + close + 1;
+        rest = &after[close + 1..];
+        if tag.starts_with(['/', '?', '!']) {
+            continue;
+        }
+        let element = tag.split_whitespace().next().unwrap_or("").trim_end_matches('/');
+        let line = text[..start].matches('\n').count() + 1;
+        for (attr, value) in attributes(tag) {
+            let at = || format!("line {line}: <{element} {attr}=\"{value}\">");
+            let numeric = NUMERIC_ATTRIBUTES
+                .iter()
+                .find(|(a, ..)| *a == attr)
+                .copied()
+                .or((attr == "friction" && element == "dynamics").then_some(("friction", 1, "0.05")));
+            if let Some((_, count, example)) = numeric {
+                let example = if element == "axis" { "0 0 1" } else { example };
+                let write = if count == 1 {
+                    "write one number".to_string()
+                } else {
+                    format!("write {} separated by spaces", numbers(count))
+                };
+                let parts: Vec<&str> = value.split_whitespace().collect();
+                if let Some(word) = parts.iter().find(|w| w.parse::<f64>().is_err()) {
+                    return Some(Error::new(
+                        at(),
+                        format!("\"{word}\" is not a number"),
+                        format!("{write}, e.g. {attr}=\"{example}\""),
+                    ));
+                }
+                if parts.len() != count {
+                    return Some(Error::new(
+                        at(),
+                        format!("{attr} needs {}, found {}", numbers(count), parts.len()),
+                        format!("{write}, e.g. {attr}=\"{example}\""),
+                    ));
+                }
+            }
+            if element == "joint" && attr == "type" && !JOINT_TYPES.contains(&value) {
+                return Some(Error::new(
+                    at(),
+                    format!("\"{value}\" is not a URDF joint type"),
+                    format!(
+                        "use one of {} (this testbed moves revolute, continuous and prismatic joints)",
+                        JOINT_TYPES.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// "1 number", "3 numbers".
+fn numbers(count: usize) -> String {
+    crate::error::count(count, "number")
+}
+
+/// The `name="value"` (or `name='value'`) attributes of one tag's text.
+fn attributes(tag: &str) -> Vec<(&str, &str)> {
+    let mut out = Vec::new();
+    let mut rest = tag;
+    while let Some(eq) = rest.find('=') {
+        let name = rest[..eq].split_whitespace().last().unwrap_or("");
+        let after = rest[eq + 1..].trim_start();
+        let Some(quote) = after.chars().next().filter(|c| *c == '"' || *c == '\'') else {
+            break;
+        };
+        let Some(end) = after[1..].find(quote) else {
+            break;
+        };
+        out.push((name, &after[1..1 + end]));
+        rest = &after[1 + end + 1..];
+    }
+    out
 }
 
 /// Largest joint or inertial origin offset accepted (m).
@@ -337,7 +465,14 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 "add e.g. <limit lower=\"-2.5\" upper=\"2.5\" effort=\"30\" velocity=\"3\"/> (rad or m, N·m or N), or make an unlimited rotation type=\"continuous\"",
             ));
         }
-        if lower.is_nan() || upper.is_nan() || lower > upper {
+        if lower.is_nan() || upper.is_nan() {
+            return Err(Error::new(
+                format!("joint \"{}\" <limit>", jt.name),
+                format!("lower = {lower}, upper = {upper}: NaN is not a joint limit"),
+                "write numbers in lower and upper (rad for revolute, m for prismatic)",
+            ));
+        }
+        if lower > upper {
             return Err(Error::new(
                 format!("joint \"{}\" <limit>", jt.name),
                 format!("lower = {lower} is above upper = {upper}"),
