@@ -58,9 +58,9 @@ pub fn eps_label(eps: f64) -> String {
 /// error that dips below ε in the last few periods (a 5 s run's T(1e-5) =
 /// 4.999 s on an error hovering at 1e-5) has not been seen to settle there.
 /// T(ε) is reported only if it leaves at least this fraction of the run's
-/// length after it; else "never". No shipped scenario's T is near this
-/// limit: the latest, T(1e-5) = 3.86 s of `robustness/everything` (6 s),
-/// holds for 36 % of its run.
+/// length after it; else "never". Of the shipped tables this changed one
+/// robustness row (`everything`: T(1e-5) = 3.86 s of a 4 s run whose floor,
+/// 1.9e-5 m, is above 1e-5) and six `compare` rows (docs/comparison.md).
 pub const MIN_HOLD: f64 = 0.1;
 
 /// The online form of T(ε): fed ‖e‖ instant by instant, it remembers the
