@@ -309,6 +309,23 @@ fn robustness_table_of_a_directory() {
         table
     );
     assert!(base.join("out/understated_bound/summary.json").exists());
+    // A bad file sorted after a good one: refused before anything runs,
+    // naming the file and the field; the good one leaves no outputs.
+    std::fs::write(
+        dir.join("zz_broken.toml"),
+        std::fs::read_to_string(dir.join("model_plus30.toml"))
+            .unwrap()
+            .replace("[plant]\n", "[plant]\nsubstep = 4\n"),
+    )
+    .unwrap();
+    let out = base.join("out_broken");
+    let err = tsm_testbed::report::robustness::run_dir(&dir, &out, &mut |_| {}).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("zz_broken.toml") && msg.contains("plant.substep"),
+        "{msg}"
+    );
+    assert!(!out.exists(), "a run started before the bad file was refused");
     std::fs::remove_dir_all(&base).unwrap();
 }
 

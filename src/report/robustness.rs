@@ -56,16 +56,21 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// Run one scenario file; write its report (log.csv, summary.json, no plots)
-/// into `out/<stem>/`.
-pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
+/// Load and set up one scenario file (every check that needs no run).
+fn set_up(path: &Path) -> Result<(Scenario, Setup)> {
+    let sc = Scenario::load(path)?;
+    let setup = Setup::new(&sc).map_err(|e| e.in_file(path))?;
+    Ok((sc, setup))
+}
+
+/// Run a set-up scenario; write its report (log.csv, summary.json, no
+/// plots) into `out/<stem of path>/`.
+fn run_set_up(path: &Path, sc: &Scenario, setup: &Setup, out: &Path) -> Result<Row> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let sc = Scenario::load(path)?;
-    let setup = Setup::new(&sc).map_err(|e| e.in_file(path))?;
-    let (run, _, _) = run_into(&out.join(&stem), &setup, false, &mut |_| {})?;
+    let (run, _, _) = run_into(&out.join(&stem), setup, false, &mut |_| {})?;
     Ok(Row {
         scenario: stem,
         description: sc.description.clone(),
@@ -74,12 +79,25 @@ pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
     })
 }
 
+/// Run one scenario file; write its report (log.csv, summary.json, no plots)
+/// into `out/<stem>/`.
+pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
+    let (sc, setup) = set_up(path)?;
+    run_set_up(path, &sc, &setup, out)
+}
+
 /// Run every scenario of `dir`, writing each report under `out` and the
-/// table to `out/robustness.md`; `progress` gets each finished row.
+/// table to `out/robustness.md`; `progress` gets each finished row. Every
+/// file is loaded and set up first, so a bad one is reported before any
+/// runs (not after the ones before it in the directory have).
 pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result<(Vec<Row>, String)> {
+    let set: Vec<(PathBuf, Scenario, Setup)> = scenario_files(dir)?
+        .into_iter()
+        .map(|f| set_up(&f).map(|(sc, setup)| (f, sc, setup)))
+        .collect::<Result<_>>()?;
     let mut rows = Vec::new();
-    for f in scenario_files(dir)? {
-        let row = run_one(&f, out)?;
+    for (f, sc, setup) in &set {
+        let row = run_set_up(f, sc, setup, out)?;
         progress(&row);
         rows.push(row);
     }
