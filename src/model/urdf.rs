@@ -60,9 +60,9 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
     build_chain(&robot)
 }
 
-/// URDF attributes that hold numbers, with how many: (attribute, count, an
-/// example). Element-specific ones (`xyz` of `<box size>`…) are the same
-/// count wherever they appear.
+/// URDF attributes that hold numbers: (attribute, how many numbers, an
+/// example). Each name holds the same count wherever it appears (`xyz` in
+/// `<origin>` and `<axis>`, `radius` in `<sphere>` and `<cylinder>`).
 const NUMERIC_ATTRIBUTES: [(&str, usize, &str); 18] = [
     ("xyz", 3, "0 0 0.1"),
     ("rpy", 3, "0 0 0"),
@@ -99,8 +99,9 @@ const JOINT_TYPES: [&str; 7] = [
 /// that does not parse, the wrong count of numbers, an unknown joint type —
 /// as an error naming its line, element and attribute; None if every one
 /// reads (the problem is elsewhere: the XML parser's message stands).
-/// `friction` is numeric too, but only in `<dynamics>` (a `<mimic>` has
-/// none): it is checked there.
+/// `friction` is checked in `<dynamics>` only, the one URDF element that
+/// gives it a number. A light scan of tags, not an XML parser: it runs only
+/// once the URDF reader has refused the file, to say where.
 fn bad_attribute(text: &str) -> Option<Error> {
     let mut rest = text;
     let mut offset = 0;
