@@ -88,6 +88,10 @@ impl AtomicFile {
             .map_err(|e| Error::io(&self.partial, "output file", e))?;
         let moved =
             std::fs::rename(&self.partial, &self.path).map_err(|e| Error::io(&self.path, "output file", e));
+        if moved.is_err() {
+            // Not moved into place: do not leave the partial file behind.
+            let _ = std::fs::remove_file(&self.partial);
+        }
         forget(&self.partial);
         moved
     }
