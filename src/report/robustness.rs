@@ -79,13 +79,6 @@ fn run_set_up(path: &Path, sc: &Scenario, setup: &Setup, out: &Path) -> Result<R
     })
 }
 
-/// Run one scenario file; write its report (log.csv, summary.json, no plots)
-/// into `out/<stem>/`.
-pub fn run_one(path: &Path, out: &Path) -> Result<Row> {
-    let (sc, setup) = set_up(path)?;
-    run_set_up(path, &sc, &setup, out)
-}
-
 /// Run every scenario of `dir`, writing each report under `out` and the
 /// table to `out/robustness.md`; `progress` gets each finished row. Every
 /// file is loaded and set up first, so a bad one is reported before any
