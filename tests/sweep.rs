@@ -289,6 +289,20 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ),
         (input("path = \"model..mass\"\nuniform = [0, 1]"), &["inputs[0].path", "unexpected '.'"]),
         (input("path = \"seed\"\nuniform = [0, 1]"), &["scenario seed is not an input"]),
+        // A value the scenario refuses at a reachable extreme: a uniform's
+        // end, a normal's clamp, a choice (the type alone would pass).
+        (
+            input("path = \"model.scale.mass\"\nuniform = [-1.0, 0.5]"),
+            &["inputs[0].path \"model.scale.mass\"", "at -1 the scenario is refused", "scale factor -1"],
+        ),
+        (
+            input("path = \"duration\"\nnormal = { mean = 1, sd = 1, clamp = [-1, 2] }"),
+            &["at -1 the scenario is refused", "duration"],
+        ),
+        (
+            input("path = \"controller.alpha\"\nchoices = [0.9, 1.5]"),
+            &["at 1.5 the scenario is refused", "controller.alpha"],
+        ),
         (
             input("path = \"duration\"\nuniform = [1, 2]\nchoices = [1]"),
             &["gives 2 distributions"],

@@ -121,14 +121,17 @@ impl Distribution {
         }
     }
 
-    /// Values that stand for the distribution when the spec is checked.
+    /// Values that stand for the distribution when the spec is checked: the
+    /// extremes a draw can take — a uniform's two ends, a clamped normal's
+    /// clamp (clamping lands draws on it), every choice — or, for a normal
+    /// without a clamp (unbounded), its mean.
     fn representatives(&self) -> Vec<Value> {
         match self {
             Distribution::Uniform { lo, hi } => vec![Value::Float(*lo), Value::Float(*hi)],
-            Distribution::Normal { mean, clamp, .. } => vec![Value::Float(match clamp {
-                Some((lo, hi)) => mean.clamp(*lo, *hi),
-                None => *mean,
-            })],
+            Distribution::Normal { mean, clamp, .. } => match clamp {
+                Some((lo, hi)) => vec![Value::Float(*lo), Value::Float(*hi)],
+                None => vec![Value::Float(*mean)],
+            },
             Distribution::Choices(c) => c.clone(),
         }
     }
@@ -601,7 +604,10 @@ fn column_name(field: &str, name: Option<String>, paths: &[TomlPath], taken: &[S
     Ok(name)
 }
 
-/// The value, set at the paths of the base, must give a scenario of the right shape.
+/// The value, set at the paths of the base, must give a scenario of the
+/// right shape whose values the scenario accepts (`Scenario::validate`):
+/// a uniform over [-1, 0.5] for a mass scale is the spec's error, not one
+/// failed case after another.
 fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &str) -> Result<()> {
     for p in paths {
         let mut t = base.clone();
@@ -624,6 +630,23 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
                 "check the path's spelling against the scenario's fields and the value's type",
             )
         })?;
+        // The shape was checked above, so this is the values' check.
+        let sc: Scenario = Value::Table(t).try_into().expect("schema_check passed");
+        if let Err(e) = sc.validate() {
+            return Err(Error::new(
+                at,
+                format!(
+                    "at {} the scenario is refused: {}: {}",
+                    cell(v),
+                    e.field,
+                    e.problem
+                ),
+                format!(
+                    "keep the input's values (a uniform's ends, a normal's clamp, every choice) inside what the scenario accepts: {}",
+                    e.fix
+                ),
+            ));
+        }
     }
     Ok(())
 }
