@@ -57,15 +57,13 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Load and set up one scenario file (every check that needs no run).
-fn set_up(path: &Path) -> Result<(Scenario, Setup)> {
-    let sc = Scenario::load(path)?;
-    let setup = Setup::new(&sc).map_err(|e| e.in_file(path))?;
-    Ok((sc, setup))
+fn set_up(path: &Path) -> Result<Setup> {
+    Setup::new(&Scenario::load(path)?).map_err(|e| e.in_file(path))
 }
 
 /// Run a set-up scenario; write its report (log.csv, summary.json, no
 /// plots) into `out/<stem of path>/`.
-fn run_set_up(path: &Path, sc: &Scenario, setup: &Setup, out: &Path) -> Result<Row> {
+fn run_set_up(path: &Path, setup: &Setup, out: &Path) -> Result<Row> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -73,7 +71,7 @@ fn run_set_up(path: &Path, sc: &Scenario, setup: &Setup, out: &Path) -> Result<R
     let (run, _, _) = run_into(&out.join(&stem), setup, false, &mut |_| {})?;
     Ok(Row {
         scenario: stem,
-        description: sc.description.clone(),
+        description: setup.scenario.description.clone(),
         metrics: run.metrics,
         status: run.status,
     })
@@ -84,13 +82,13 @@ fn run_set_up(path: &Path, sc: &Scenario, setup: &Setup, out: &Path) -> Result<R
 /// file is loaded and set up first, so a bad one is reported before any
 /// runs (not after the ones before it in the directory have).
 pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result<(Vec<Row>, String)> {
-    let set: Vec<(PathBuf, Scenario, Setup)> = scenario_files(dir)?
+    let set: Vec<(PathBuf, Setup)> = scenario_files(dir)?
         .into_iter()
-        .map(|f| set_up(&f).map(|(sc, setup)| (f, sc, setup)))
+        .map(|f| set_up(&f).map(|setup| (f, setup)))
         .collect::<Result<_>>()?;
     let mut rows = Vec::new();
-    for (f, sc, setup) in &set {
-        let row = run_set_up(f, sc, setup, out)?;
+    for (f, setup) in &set {
+        let row = run_set_up(f, setup, out)?;
         progress(&row);
         rows.push(row);
     }
