@@ -172,6 +172,15 @@ fn no_convergence_and_loop_failures_are_reported() {
         assert_eq!(t3.is_some(), converged, "from {from} s: {t3:?}");
         if converged {
             assert!((t3.unwrap() - from).abs() < 1.5e-3, "{t3:?}");
+        } else {
+            // The verdict says when ‖e‖ came below, and how little was left.
+            assert!(
+                status
+                    .text()
+                    .contains("below it only from t = 2.850 s, the last 0.150 s of the run"),
+                "{}",
+                status.text()
+            );
         }
     }
     let mut l = log(1000, |_| 0.0);

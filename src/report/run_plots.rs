@@ -306,6 +306,7 @@ mod tests {
             final_error: 1.0,
             gamma_max: 1.0,
             band_max: 1.0,
+            below_since: None,
         };
         let failed = RunStatus {
             failures: vec![diverged.clone(), never],

@@ -87,6 +87,13 @@ impl ConvergenceClock {
         }
     }
 
+    /// The first instant after the last one at which ‖e‖ was at or above
+    /// the level (s), however short the time since; None while ‖e‖ is at or
+    /// above it. Not T(level): that also needs the hold ([`Self::settled_by`]).
+    pub fn since(&self) -> Option<f64> {
+        self.since
+    }
+
     /// T(level) of a run from t = 0 whose last instant was `t_end` (s): the
     /// time since which ‖e‖ has stayed below the level, if that leaves at
     /// least [`MIN_HOLD`] of the run after it; None otherwise, or while ‖e‖
@@ -281,6 +288,11 @@ impl MetricsMeter {
     /// run ended at the last one ([`ConvergenceClock::settled_by`]).
     pub fn convergence_times(&self) -> [Option<f64>; 3] {
         self.clocks.map(|c| c.settled_by(self.final_time))
+    }
+
+    /// The clocks of T(ε), for each ε of [`EPSILONS`].
+    pub fn clocks(&self) -> &[ConvergenceClock; 3] {
+        &self.clocks
     }
 
     /// The first torque beyond an effort limit, if any.

@@ -112,6 +112,10 @@ pub enum Failure {
         gamma_max: f64,
         /// Widest band of ‖s‖ of the run (m/s²).
         band_max: f64,
+        /// When ‖e‖ ended below 1e-3 m but came there too late to count
+        /// (less than `metrics::MIN_HOLD` of the run before its end): the
+        /// time since which it was (s). None when it ended above.
+        below_since: Option<f64>,
     },
     /// A joint reached one of its URDF stops: the law's promise is about an
     /// arm moving freely, and an arm held by a stop is not tracking what was
@@ -247,15 +251,23 @@ impl fmt::Display for Failure {
                 c.t, c.pair, c.duration
             ),
             Failure::NoConvergence {
+                t_end,
                 final_error,
                 gamma_max,
                 band_max,
-                ..
+                below_since,
             } => {
                 let hold = 100.0 * super::metrics::MIN_HOLD;
+                let when = match below_since {
+                    Some(t0) => format!(
+                        "below it only from t = {t0:.3} s, the last {:.3} s of the run",
+                        t_end - t0
+                    ),
+                    None => format!("‖e‖ = {final_error:.3e} m at the end"),
+                };
                 write!(
                     f,
-                    "{head}: ‖e‖ never stayed below {CONVERGED:e} m for the last {hold} % of the run or longer (‖e‖ = {final_error:.3e} m at the end) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
+                    "{head}: ‖e‖ never stayed below {CONVERGED:e} m for the last {hold} % of the run or longer ({when}) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
                 )
             }
         }
@@ -441,6 +453,7 @@ impl Monitor {
                 final_error: self.final_error,
                 gamma_max: self.gamma_max,
                 band_max: self.band_max,
+                below_since: self.metrics.clocks()[0].since(),
             });
         }
         // In the order they happened: the first is the cause, the rest its consequences.
