@@ -8,7 +8,9 @@ use tsm_testbed::report::mismatch::Mismatch;
 use tsm_testbed::report::run_report;
 use tsm_testbed::scenario::Scenario;
 use tsm_testbed::sim::closed_loop::{LogRow, RunLog, Setup};
-use tsm_testbed::sim::status::{Band, Divergence, Failure, RunStatus, T_PERSIST, T_REACH, sliding_lost};
+use tsm_testbed::sim::status::{
+    Band, Divergence, Failure, RunStatus, SlidingLoss, T_PERSIST, T_REACH, sliding_lost,
+};
 
 /// The default scenario with a constant boundary layer δ = 0.005 m/s² (the
 /// band's δ term is then exercised; the recommended switching has none).
@@ -116,10 +118,56 @@ fn persistence_and_reach_are_as_defined() {
     // Inside the reaching window only: ignored, however large.
     let reach = log(2000, |t| if t < T_REACH - 0.01 { 100.0 } else { 0.0 });
     assert_eq!(sliding_lost(&su, &reach.rows), None);
-    // Out since the start and still out past T_REACH + T_PERSIST: lost at the start.
+    // Out since the start and never back in the band: lost at the start.
     let never = log(2000, |_| out);
     match sliding_lost(&su, &never.rows) {
-        Some(Failure::SlidingLost { t, .. }) => assert_eq!(t, 0.0),
+        Some(Failure::SlidingLost { t, how, .. }) => {
+            assert_eq!((t, how), (0.0, SlidingLoss::NeverReached))
+        }
+        other => panic!("{other:?}"),
+    }
+    // A kick the law takes 0.8 s to bring back (a joint carrying its weight
+    // under a wrong mass): ‖s‖ falls all the way, then stays in the band —
+    // reaching, not a loss (a stranger's RP arm did this, and failed).
+    let slow = log(2000, |t| {
+        if t > 0.0 && t < 0.8 {
+            2.0 * (1.0 - t / 0.8) + 0.03
+        } else {
+            0.0
+        }
+    });
+    assert_eq!(sliding_lost(&su, &slow.rows), None);
+    // Reaching, but ‖s‖ rises from 0.2 s by more than the band (0.025 m/s²)
+    // above its lowest value since T_REACH, and stays up: lost where it rose.
+    let grows = log(2000, |t| {
+        if t <= 0.0 {
+            0.0
+        } else if t < 0.2 - 1e-9 {
+            1.0
+        } else {
+            1.1
+        }
+    });
+    match sliding_lost(&su, &grows.rows) {
+        Some(Failure::SlidingLost { t, how, .. }) => {
+            assert!((t - 0.2).abs() < 1e-9, "at {t}");
+            assert_eq!(how, SlidingLoss::GrewWhileReaching);
+        }
+        other => panic!("{other:?}"),
+    }
+    // A wobble of less than the band (0.02 of 0.025 m/s², peak to trough)
+    // while reaching is noise, not a loss.
+    let wobble = log(2000, |t| {
+        if t > 0.0 && t < 1.0 {
+            1.0 + 0.01 * (60.0 * t).sin()
+        } else {
+            0.0
+        }
+    });
+    assert_eq!(sliding_lost(&su, &wobble.rows), None);
+    // Back in the band, then out for T_PERSIST: left the band.
+    match sliding_lost(&su, &long.rows) {
+        Some(Failure::SlidingLost { how, .. }) => assert_eq!(how, SlidingLoss::LeftBand),
         other => panic!("{other:?}"),
     }
     // Just inside the band, all the time: fine.

@@ -31,12 +31,30 @@ use std::fmt;
 /// off 0, because q̈ is unknown at t = 0 (measured as 0) and a disturbance
 /// present at t = 0 is a step the initial torque v(0) does not contain; the
 /// measured reaching phases of the robustness scenarios end within 0.05 s.
+/// A kick can take longer to bring back (a joint carrying its weight under a
+/// model that gets the mass wrong: v(0) is off by the mismatch of the
+/// gravity torque); until ‖s‖ is back in its band, the detector asks only
+/// that it falls ([`sliding_lost`], "reaching").
 pub const T_REACH: f64 = 0.1;
 /// How long ‖s‖ must stay outside its band to count as lost (s): 20 periods
 /// at 1 kHz; measurement noise beyond 4 σ never lasts that long.
 pub const T_PERSIST: f64 = 0.02;
 /// The error level below which a run must settle to count as converged (m).
 pub const CONVERGED: f64 = EPSILONS[0];
+
+/// How sliding was lost ([`sliding_lost`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlidingLoss {
+    /// ‖s‖ was in its band, then out of it for `T_PERSIST`.
+    LeftBand,
+    /// Still reaching (not yet back in its band since the start), ‖s‖ rose
+    /// above its lowest value since `T_REACH` by more than the band, for
+    /// `T_PERSIST`: the switching term no longer brought it down.
+    GrewWhileReaching,
+    /// ‖s‖ never came back into its band after the start, to the end of the run.
+    NeverReached,
+}
 
 /// Why the loop itself stopped before the end: the loop detects a
 /// non-finite state or torque, or a diverged error, and stops with the time
@@ -85,6 +103,10 @@ pub enum Failure {
         s_norm: f64,
         /// The band ‖s‖ was held against (m/s²).
         band: f64,
+        /// How: it left the band after being in it, or — before it was
+        /// back in its band after the start's kick — it grew instead of
+        /// falling, or it never came back by the end of the run.
+        how: SlidingLoss,
     },
     /// |τ_k| of `joint` reached `tau` (N·m | N) at `t`, above its `limit`,
     /// with the switching gain `gamma` (m/s³) at that instant.
@@ -193,11 +215,27 @@ impl fmt::Display for Failure {
                     super::closed_loop::DIVERGED_ERROR
                 ),
             },
-            Failure::SlidingLost { s_norm, band, .. } => write!(
-                f,
-                "{head}: ‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected): the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?",
-                T_PERSIST * 1e3
-            ),
+            Failure::SlidingLost {
+                s_norm, band, how, ..
+            } => {
+                let what = match how {
+                    SlidingLoss::LeftBand => format!(
+                        "‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected)",
+                        T_PERSIST * 1e3
+                    ),
+                    SlidingLoss::GrewWhileReaching => format!(
+                        "before ‖s‖ was back in its band after the start, it grew instead of falling, for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected)",
+                        T_PERSIST * 1e3
+                    ),
+                    SlidingLoss::NeverReached => format!(
+                        "‖s‖ never came back into its band after the start (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² at the end)"
+                    ),
+                };
+                write!(
+                    f,
+                    "{head}: {what}: the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?"
+                )
+            }
             Failure::Effort {
                 joint,
                 tau,
@@ -354,6 +392,16 @@ pub struct Monitor {
     excursion: Option<f64>,
     watched: usize,
     sliding: Option<Failure>,
+    /// The first instant after t = 0 with ‖s‖ in its band: the end of the
+    /// reaching phase (None while reaching).
+    reached: Option<f64>,
+    /// While reaching: the lowest ‖s‖ since T_REACH (m/s²), the start of the
+    /// current rise above it by more than the band, its instants, and the
+    /// last instant's time, ‖s‖ and band (for a loss declared at the end).
+    reach_min: f64,
+    rise: Option<f64>,
+    rising: usize,
+    last_s: (f64, f64, f64),
     joint_names: Vec<String>,
     gamma_max: f64,
     band_max: f64,
@@ -382,6 +430,11 @@ impl Monitor {
             excursion: None,
             watched: 0,
             sliding: None,
+            reached: None,
+            reach_min: f64::INFINITY,
+            rise: None,
+            rising: 0,
+            last_s: (0.0, 0.0, 0.0),
             joint_names: links.iter().map(|l| l.joint.name.clone()).collect(),
             gamma_max: 0.0,
             band_max: 0.0,
@@ -400,22 +453,72 @@ impl Monitor {
             return;
         }
         // The detector of [`sliding_lost`].
-        if r.s.norm() > band.at(r.gamma) {
-            let first = *self.excursion.get_or_insert(r.t);
-            if r.t >= T_REACH - 1e-12 {
+        let (s_norm, b) = (r.s.norm(), band.at(r.gamma));
+        self.last_s = (r.t, s_norm, b);
+        let watched = r.t >= T_REACH - 1e-12;
+        if s_norm <= b {
+            self.excursion = None;
+            self.watched = 0;
+            if r.t > 0.0 {
+                self.reached.get_or_insert(r.t);
+            }
+            return;
+        }
+        let first = *self.excursion.get_or_insert(r.t);
+        if self.reached.is_some() {
+            // Sliding: out of the band for T_PERSIST is lost.
+            if watched {
                 self.watched += 1;
                 if self.watched == self.need {
                     self.sliding = Some(Failure::SlidingLost {
                         t: first,
-                        s_norm: r.s.norm(),
-                        band: band.at(r.gamma),
+                        s_norm,
+                        band: b,
+                        how: SlidingLoss::LeftBand,
                     });
                 }
             }
-        } else {
-            self.excursion = None;
-            self.watched = 0;
+        } else if watched {
+            // Reaching: ‖s‖ must fall; a rise above its lowest value since
+            // T_REACH by more than the band, for T_PERSIST, is lost.
+            self.reach_min = self.reach_min.min(s_norm);
+            if s_norm > self.reach_min + b {
+                let start = *self.rise.get_or_insert(r.t);
+                self.rising += 1;
+                if self.rising == self.need {
+                    self.sliding = Some(Failure::SlidingLost {
+                        t: start,
+                        s_norm,
+                        band: b,
+                        how: SlidingLoss::GrewWhileReaching,
+                    });
+                }
+            } else {
+                self.rise = None;
+                self.rising = 0;
+            }
         }
+    }
+
+    /// The sliding failure of the instants so far, as if the run ended at
+    /// the last one: a loss found online, or, if ‖s‖ never came back into
+    /// its band after the start (and was still out at T_REACH + T_PERSIST
+    /// or later), a loss at the start of that excursion.
+    fn sliding_failure(&self) -> Option<Failure> {
+        if self.sliding.is_some() {
+            return self.sliding.clone();
+        }
+        let first = self
+            .excursion
+            .filter(|_| self.reached.is_none() && self.band.is_some())?;
+        // As long as the online rule would have waited: out past T_REACH + T_PERSIST.
+        let (t_last, s_norm, band) = self.last_s;
+        (t_last >= T_REACH + T_PERSIST - 1e-12).then_some(Failure::SlidingLost {
+            t: first,
+            s_norm,
+            band,
+            how: SlidingLoss::NeverReached,
+        })
     }
 
     /// The metrics and the status; `stop` is the loop's divergence, if it
@@ -430,7 +533,7 @@ impl Monitor {
         let stopped = stop.is_some() || stops.iter().any(|c| c.run_stopped);
         let metrics = self.metrics.finish(stopped);
         let mut failures: Vec<Failure> = stop.into_iter().collect();
-        failures.extend(self.sliding.clone());
+        failures.extend(self.sliding_failure());
         // A NaN torque is beyond every limit in the metrics, but as a failure
         // it is the divergence already reported, not an actuator limit.
         if let Some(x) = self.metrics.effort_excess().filter(|x| !x.tau.is_nan()) {
@@ -517,9 +620,20 @@ impl Band {
 /// and **sliding is lost** when ‖s_i‖ > B_i for every control instant t_i of
 /// an interval [t_a, t_b] with t_b ≥ T_REACH + T_PERSIST and t_b − t_a ≥
 /// T_PERSIST counting only instants from T_REACH on (all of them, not on
-/// average): the first such excursion is reported at its start t_a, which
-/// may precede T_REACH when s never came back into its band after the start.
-/// A disturbance within its bound cannot do that; one that exceeds the
+/// average), once ‖s‖ has been in its band at some instant after t = 0: the
+/// first such excursion is reported at its start t_a ([`SlidingLoss::LeftBand`]).
+///
+/// **Reaching.** Until then — the first step's kick not yet brought back —
+/// the switching term must bring ‖s‖ down, which in discrete time means it
+/// may not rise above its lowest value since T_REACH by more than the band:
+/// a rise that lasts T_PERSIST is lost where it began
+/// ([`SlidingLoss::GrewWhileReaching`]), and a run that ends with ‖s‖ never
+/// back in its band is lost at the start of that excursion
+/// ([`SlidingLoss::NeverReached`]). A kick that takes longer than T_REACH to
+/// fall back (a joint carrying its weight under a model with the wrong mass)
+/// is thus a slow reaching phase, not a loss.
+///
+/// A disturbance within its bound cannot do either; one that exceeds the
 /// switching authority pushes s out and keeps it out. The converse does not
 /// hold: an understated bound that the conservative W of eq. (9) still
 /// covers goes unnoticed, as it should — sliding then did not fail.
@@ -528,5 +642,5 @@ pub fn sliding_lost(setup: &Setup, rows: &[LogRow]) -> Option<Failure> {
     for r in rows {
         m.push(r);
     }
-    m.sliding
+    m.sliding_failure()
 }
