@@ -118,8 +118,9 @@ fn persistence_and_reach_are_as_defined() {
     // Inside the reaching window only: ignored, however large.
     let reach = log(2000, |t| if t < T_REACH - 0.01 { 100.0 } else { 0.0 });
     assert_eq!(sliding_lost(&su, &reach.rows), None);
-    // Out since the start and never back in the band: lost at the start.
-    let never = log(2000, |_| out);
+    // Out since the start, falling faster than η but never back in the band
+    // by the end of the run: lost at the start.
+    let never = log(2000, |t| 1.0 - 0.1 * t);
     match sliding_lost(&su, &never.rows) {
         Some(Failure::SlidingLost { t, how, .. }) => {
             assert_eq!((t, how), (0.0, SlidingLoss::NeverReached))
@@ -151,20 +152,31 @@ fn persistence_and_reach_are_as_defined() {
     match sliding_lost(&su, &grows.rows) {
         Some(Failure::SlidingLost { t, how, .. }) => {
             assert!((t - 0.2).abs() < 1e-9, "at {t}");
-            assert_eq!(how, SlidingLoss::GrewWhileReaching);
+            assert_eq!(how, SlidingLoss::SlowReaching);
         }
         other => panic!("{other:?}"),
     }
     // A wobble of less than the band (0.02 of 0.025 m/s², peak to trough)
-    // while reaching is noise, not a loss.
+    // on a fall faster than η is noise, not a loss...
     let wobble = log(2000, |t| {
         if t > 0.0 && t < 1.0 {
-            1.0 + 0.01 * (60.0 * t).sin()
+            1.0 - 0.9 * t + 0.01 * (60.0 * t).sin()
         } else {
             0.0
         }
     });
     assert_eq!(sliding_lost(&su, &wobble.rows), None);
+    // ...but ‖s‖ held flat while reaching falls short of η (0.05 m/s³ here):
+    // lost once it lags the η line from T_REACH by more than the band, i.e.
+    // from T_REACH + 0.025/0.05 = 0.6 s, established 20 ms later.
+    let flat = log(2000, |t| if t > 0.0 && t < 1.5 { 1.0 } else { 0.0 });
+    match sliding_lost(&su, &flat.rows) {
+        Some(Failure::SlidingLost { t, how, .. }) => {
+            assert!((t - 0.6).abs() < 1.5e-3, "at {t}");
+            assert_eq!(how, SlidingLoss::SlowReaching);
+        }
+        other => panic!("{other:?}"),
+    }
     // Back in the band, then out for T_PERSIST: left the band.
     match sliding_lost(&su, &long.rows) {
         Some(Failure::SlidingLost { how, .. }) => assert_eq!(how, SlidingLoss::LeftBand),
@@ -410,5 +422,30 @@ fn effort_failure_of_a_law_without_gamma_blames_its_command() {
     assert!(
         law.contains("γ = 2.5000e3 m/s³") && law.contains("the bounds demand"),
         "{law}"
+    );
+}
+
+/// At the first instant the law's torque is its model's inverse dynamics
+/// (v(0)), so an effort failure there blames the model, not the bounds: a
+/// vertical arm whose controller believes it 10× heavier cannot even be held
+/// by its drives in the model's opinion.
+#[test]
+fn effort_failure_at_the_first_instant_blames_the_model() {
+    let text = std::fs::read_to_string("scenarios/generalization/vertical_circle_1x.toml").unwrap();
+    let sc = Scenario::parse(&text.replace("mass = 1.3", "mass = 10.0")).unwrap();
+    assert!(
+        sc.model.scale.mass == 10.0,
+        "vertical_circle_1x.toml has no `mass = 1.3`"
+    );
+    let (_, run) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
+    let first = run.status.failures.first().expect("fails");
+    match first {
+        Failure::Effort { t, .. } => assert_eq!(*t, 0.0, "{first}"),
+        other => panic!("expected an effort failure at t = 0, got {other}"),
+    }
+    let msg = first.to_string();
+    assert!(
+        msg.contains("the controller model's own inverse dynamics") && !msg.contains("the bounds demand"),
+        "{msg}"
     );
 }

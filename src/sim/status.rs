@@ -48,10 +48,10 @@ pub const CONVERGED: f64 = EPSILONS[0];
 pub enum SlidingLoss {
     /// ‖s‖ was in its band, then out of it for `T_PERSIST`.
     LeftBand,
-    /// Still reaching (not yet back in its band since the start), ‖s‖ rose
-    /// above its lowest value since `T_REACH` by more than the band, for
-    /// `T_PERSIST`: the switching term no longer brought it down.
-    GrewWhileReaching,
+    /// Still reaching (not yet back in its band since the start), ‖s‖ fell
+    /// slower than the rate η the law guarantees (or rose), by more than the
+    /// band, for `T_PERSIST`: the switching term no longer brought it down.
+    SlowReaching,
     /// ‖s‖ never came back into its band after the start, to the end of the run.
     NeverReached,
 }
@@ -223,8 +223,8 @@ impl fmt::Display for Failure {
                         "‖s‖ left its band and stayed out for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected)",
                         T_PERSIST * 1e3
                     ),
-                    SlidingLoss::GrewWhileReaching => format!(
-                        "before ‖s‖ was back in its band after the start, it grew instead of falling, for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected)",
+                    SlidingLoss::SlowReaching => format!(
+                        "before ‖s‖ was back in its band after the start, it stopped falling at the rate η the law guarantees, for over {:.0} ms (‖s‖ = {s_norm:.3e} m/s² against a band of {band:.3e} m/s² when detected)",
                         T_PERSIST * 1e3
                     ),
                     SlidingLoss::NeverReached => format!(
@@ -236,6 +236,19 @@ impl fmt::Display for Failure {
                     "{head}: {what}: the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?"
                 )
             }
+            // At t = 0 the torque is the law's v(0) — its model's inverse
+            // dynamics for the measured motion, eq. 8's initial value — plus
+            // one period of v̇: what the model believes the arm needs.
+            Failure::Effort {
+                t,
+                joint,
+                tau,
+                limit,
+                gamma,
+            } if *gamma > 0.0 && *t == 0.0 => write!(
+                f,
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} at the first instant, where the torque is the controller model's own inverse dynamics for the measured state (v(0) of eq. 8, plus one period of v̇): the model believes the arm needs more than its drive gives (a joint carrying weight, under [model.scale] or a model URDF heavier than the plant?)"
+            ),
             Failure::Effort {
                 joint,
                 tau,
@@ -395,9 +408,13 @@ pub struct Monitor {
     /// The first instant after t = 0 with ‖s‖ in its band: the end of the
     /// reaching phase (None while reaching).
     reached: Option<f64>,
-    /// While reaching: the lowest ‖s‖ since T_REACH (m/s²), the start of the
-    /// current rise above it by more than the band, its instants, and the
-    /// last instant's time, ‖s‖ and band (for a loss declared at the end).
+    /// The reaching rate the law guarantees outside the band, η (m/s³;
+    /// γ = (ρ‖p⃛_d + w‖ + W + η)/(1 − ρ), DESIGN §4); 0 if unknown.
+    reach_rate: f64,
+    /// While reaching: the lowest ‖s_j‖ + η t_j since T_REACH (m/s²), the
+    /// start of the current rise above that line by more than the band, its
+    /// instants, and the last instant's time, ‖s‖ and band (for a loss
+    /// declared at the end).
     reach_min: f64,
     rise: Option<f64>,
     rising: usize,
@@ -431,6 +448,7 @@ impl Monitor {
             watched: 0,
             sliding: None,
             reached: None,
+            reach_rate: setup.scenario.finite_time_config().map_or(0.0, |c| c.eta),
             reach_min: f64::INFINITY,
             rise: None,
             rising: 0,
@@ -479,10 +497,12 @@ impl Monitor {
                 }
             }
         } else if watched {
-            // Reaching: ‖s‖ must fall; a rise above its lowest value since
-            // T_REACH by more than the band, for T_PERSIST, is lost.
-            self.reach_min = self.reach_min.min(s_norm);
-            if s_norm > self.reach_min + b {
+            // Reaching: ‖s‖ must fall at the rate η from every earlier
+            // instant since T_REACH, to within the band; falling slower (or
+            // rising) for T_PERSIST is lost.
+            let level = s_norm + self.reach_rate * r.t;
+            self.reach_min = self.reach_min.min(level);
+            if level > self.reach_min + b {
                 let start = *self.rise.get_or_insert(r.t);
                 self.rising += 1;
                 if self.rising == self.need {
@@ -490,7 +510,7 @@ impl Monitor {
                         t: start,
                         s_norm,
                         band: b,
-                        how: SlidingLoss::GrewWhileReaching,
+                        how: SlidingLoss::SlowReaching,
                     });
                 }
             } else {
@@ -624,10 +644,11 @@ impl Band {
 /// first such excursion is reported at its start t_a ([`SlidingLoss::LeftBand`]).
 ///
 /// **Reaching.** Until then — the first step's kick not yet brought back —
-/// the switching term must bring ‖s‖ down, which in discrete time means it
-/// may not rise above its lowest value since T_REACH by more than the band:
-/// a rise that lasts T_PERSIST is lost where it began
-/// ([`SlidingLoss::GrewWhileReaching`]), and a run that ends with ‖s‖ never
+/// the switching term must bring ‖s‖ down at least at the rate η of γ's
+/// margin (DESIGN §4): from every instant t_j since T_REACH,
+/// ‖s(t)‖ ≤ ‖s(t_j)‖ − η (t − t_j) + B. Falling slower (or rising) for
+/// T_PERSIST is lost where it began ([`SlidingLoss::SlowReaching`]), and a
+/// run that ends with ‖s‖ never
 /// back in its band is lost at the start of that excursion
 /// ([`SlidingLoss::NeverReached`]). A kick that takes longer than T_REACH to
 /// fall back (a joint carrying its weight under a model with the wrong mass)
