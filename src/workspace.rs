@@ -12,14 +12,18 @@
 //! for a SCARA and for a 3-D task, x, z for an arm turning about y). Its 5th
 //! and 95th percentiles over seeded joint samples (each joint inside its
 //! limits, shrunk by [`LIMIT_MARGIN`] of its range on both sides) give the
-//! band; the circle's centre sits at (ρ_lo + ρ_hi)/2 and its radius is a
+//! band — of the widest run of reaches without a gap, where the reach is
+//! two bands with a hole between (an arm whose shoulder sits off its first
+//! axis reaches in front and back over its base: `widest_band`); the
+//! circle's centre sits at (ρ_lo + ρ_hi)/2 and its radius is a
 //! sixth of the band, so the circle stays a third of the band from either
 //! edge (robots/rrp.urdf: band 0.32…0.70 m, radius 6.3 cm about 0.51 m). For
 //! a 3-D task the third coordinate is held at the median tool height, and
 //! only samples near that height count for the band. The centre's direction is the median direction of the
-//! mid-reach samples, then directions turned from it by ±30°, ±60°, …; the
-//! first circle whose every point the IK reaches inside the joint limits is
-//! the path.
+//! mid-reach samples, then directions turned from it by ±30°, ±60°, …, at
+//! half the radius too, then centres at 60, 40, 70 and 30 % across the band;
+//! the first circle whose every point the IK reaches inside the joint limits
+//! (from one of the samples nearest its start) is the path.
 
 use crate::error::{Error, Result};
 use crate::model::{Model, ik, kinematics};
@@ -60,6 +64,38 @@ fn joint_box(model: &Model) -> Vec<(f64, f64)> {
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
+
+/// A gap between consecutive sorted reaches wider than this share of their
+/// whole range splits them into separate bands.
+const REACH_GAP: f64 = 0.03;
+
+/// The widest run of `sorted` reaches without a gap of more than
+/// [`REACH_GAP`] of their range: the annulus a circle can go round. One run
+/// for an arm whose reach is one annulus about its first joint (a SCARA,
+/// `rrp.urdf`); two for an arm whose shoulder sits off that axis with a
+/// forearm longer than its upper arm, which reaches a band in front and a
+/// band back over its base with a hole between (their common percentiles
+/// would put the circle in the hole).
+fn widest_band(sorted: &[f64]) -> &[f64] {
+    let n = sorted.len();
+    let gap = REACH_GAP * (sorted[n - 1] - sorted[0]);
+    let mut runs = Vec::new();
+    let mut start = 0;
+    for i in 1..=n {
+        if i == n || sorted[i] - sorted[i - 1] > gap {
+            runs.push((start, i));
+            start = i;
+        }
+    }
+    let width = |&(a, b): &(usize, usize)| sorted[b - 1] - sorted[a];
+    runs.into_iter()
+        .filter(|(a, b)| b - a >= MIN_BAND_SAMPLES)
+        .max_by(|x, y| width(x).total_cmp(&width(y)))
+        .map_or(sorted, |(a, b)| &sorted[a..b])
+}
+
+/// Samples a band needs to count (its percentiles are taken).
+const MIN_BAND_SAMPLES: usize = 20;
 
 /// The measured workspace: where the reach is measured from, the held
 /// height, the samples at that height, their reach band and the median
@@ -110,10 +146,11 @@ impl Reach {
         let reach = |p: &DVector<f64>| (p[0] - base[0]).hypot(p[1] - base[1]);
         let mut rho: Vec<f64> = near.iter().map(|(_, p)| reach(p)).collect();
         rho.sort_by(f64::total_cmp);
-        if rho.len() < 20 {
+        if rho.len() < MIN_BAND_SAMPLES {
             return Err("too few joint samples reach the held height to measure the workspace".into());
         }
-        let (lo, hi) = (percentile(&rho, 0.05), percentile(&rho, 0.95));
+        let rho = widest_band(&rho);
+        let (lo, hi) = (percentile(rho, 0.05), percentile(rho, 0.95));
         let (mid, radius) = (0.5 * (lo + hi), (hi - lo) / 6.0);
         let mut angles: Vec<f64> = near
             .iter()
@@ -163,64 +200,106 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
             "its {plane} spans only {lo:.4}…{hi:.4} m: no circle fits"
         )));
     }
-    // The median direction first, then turned by ±30°, ±60°, …
+    // The median direction first, then turned by ±30°, ±60°, …; at
+    // mid-reach first, then nearer either edge of the band: the band is
+    // measured from the first joint's axis, and an arm whose shoulder sits
+    // off that axis reaches the middle of it only with its elbow near a
+    // limit (a 3R arm reaching forward, or back over its base).
     let turns = [0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.0, -4.0, 5.0, -5.0, 6.0];
-    for r in [radius, 0.5 * radius] {
-        for k in turns {
-            let theta = w.heading + k * PI / 6.0;
-            let mut center = vec![w.base[0] + mid * theta.cos(), w.base[1] + mid * theta.sin()];
-            center.extend(w.z_hold);
-            let trajectory = Trajectory::Circle {
-                center: center.clone(),
-                radius: r,
-                period,
-                phase: 0.0,
-            };
-            let Some(q_seed) = reachable(model, &trajectory, period, &w.near) else {
-                continue;
-            };
-            let z_text = w
-                .z_hold
-                .map_or(String::new(), |z| format!(", z held at {z:.4} m"));
-            let centre: Vec<String> = center.iter().map(|c| format!("{c:.4}")).collect();
-            let description = format!(
-                "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at mid-reach {mid:.4} m of its {plane} {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
-                model.chain.name,
-                centre.join(", "),
-            );
-            return Ok(DefaultPath {
-                trajectory,
-                q_seed,
-                description,
-            });
+    for at in [0.5, 0.6, 0.4, 0.7, 0.3] {
+        let centre_reach = lo + at * (hi - lo);
+        for r in [radius, 0.5 * radius] {
+            if let Some(found) = circle_at(model, &w, centre_reach, r, period, &turns) {
+                let (trajectory, q_seed, center) = found;
+                let z_text = w
+                    .z_hold
+                    .map_or(String::new(), |z| format!(", z held at {z:.4} m"));
+                let centre: Vec<String> = center.iter().map(|c| format!("{c:.4}")).collect();
+                let position = if at == 0.5 {
+                    format!("mid-reach {mid:.4} m")
+                } else {
+                    format!(
+                        "reach {centre_reach:.4} m ({:.0} % across; mid-reach {mid:.4} m has none)",
+                        100.0 * at
+                    )
+                };
+                let description = format!(
+                    "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at {position} of its {plane} {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
+                    model.chain.name,
+                    centre.join(", "),
+                );
+                return Ok(DefaultPath {
+                    trajectory,
+                    q_seed,
+                    description,
+                });
+            }
         }
     }
     Err(unreachable(format!(
-        "no circle at mid-reach {mid:.4} m (radius {radius:.4} m or half of it) is reachable inside the joint limits in any of 12 directions"
+        "no circle of radius {radius:.4} m or half of it, centred at 30–70 % of its {plane} {lo:.4}…{hi:.4} m, is reachable inside the joint limits in any of 12 directions"
     )))
 }
 
+/// The first circle of radius `r` centred at reach `centre_reach` from the
+/// first joint's axis, in one of the directions `turns` × 30° from the
+/// workspace's heading, that the IK follows inside the limits: (the path,
+/// its IK seed at the start, its centre).
+fn circle_at(
+    model: &Model,
+    w: &Reach,
+    centre_reach: f64,
+    r: f64,
+    period: f64,
+    turns: &[f64],
+) -> Option<(Trajectory, Vec<f64>, Vec<f64>)> {
+    turns.iter().find_map(|&k| {
+        let theta = w.heading + k * PI / 6.0;
+        let mut center = vec![
+            w.base[0] + centre_reach * theta.cos(),
+            w.base[1] + centre_reach * theta.sin(),
+        ];
+        center.extend(w.z_hold);
+        let trajectory = Trajectory::Circle {
+            center: center.clone(),
+            radius: r,
+            period,
+            phase: 0.0,
+        };
+        let q_seed = reachable(model, &trajectory, period, &w.near)?;
+        Some((trajectory, q_seed, center))
+    })
+}
+
+/// Joint samples nearest the path's start tried as IK seeds, nearest first:
+/// an arm reaches most points on several branches (elbow up or down, a
+/// shoulder leaning back over the base), and the one the nearest sample is
+/// on may run into a limit along the circle where another does not.
+const SEEDS: usize = 8;
+
 /// The IK seed at the start if every checked point of `trajectory` over one
-/// `period` is reached, by continuation from the nearest sample, inside the
-/// limits shrunk by [`LIMIT_MARGIN`].
+/// `period` is reached, by continuation from one of the [`SEEDS`] samples
+/// nearest its start, inside the limits shrunk by [`LIMIT_MARGIN`].
 fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[Sample]) -> Option<Vec<f64>> {
     let start = trajectory.at(0.0).p;
-    let nearest = samples
-        .iter()
-        .min_by(|a, b| (&a.1 - &start).norm().total_cmp(&(&b.1 - &start).norm()))?;
+    let mut by_distance: Vec<(f64, &Sample)> = samples.iter().map(|s| ((&s.1 - &start).norm(), s)).collect();
+    by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
     let bx = joint_box(model);
-    let mut q = nearest.0.clone();
-    let mut first = None;
-    for i in 0..=CHECKS {
-        let t = period * i as f64 / CHECKS as f64;
-        let sol = ik::solve(model, &trajectory.at(t).p, &q, 1e-9).ok()?;
-        if sol.iter().zip(&bx).any(|(v, (lo, hi))| v < lo || v > hi) {
-            return None;
+    let follow = |seed: &[f64]| -> Option<Vec<f64>> {
+        let mut q = seed.to_vec();
+        let mut first = None;
+        for i in 0..=CHECKS {
+            let t = period * i as f64 / CHECKS as f64;
+            let sol = ik::solve(model, &trajectory.at(t).p, &q, 1e-9).ok()?;
+            if sol.iter().zip(&bx).any(|(v, (lo, hi))| v < lo || v > hi) {
+                return None;
+            }
+            q = sol.iter().copied().collect();
+            first.get_or_insert_with(|| q.clone());
         }
-        q = sol.iter().copied().collect();
-        first.get_or_insert_with(|| q.clone());
-    }
-    first
+        first
+    };
+    by_distance.iter().take(SEEDS).find_map(|(_, s)| follow(&s.0))
 }
 
 /// Turn `sc` (the default scenario) into its conditions on the robot of

@@ -226,3 +226,63 @@ fn scale_numbers(text: &str) -> String {
     }
     out + rest
 }
+
+/// A 3R arm the way industrial arms are built — a yaw joint, then shoulder
+/// and elbow pitch joints — with its shoulder 0.35 m off the yaw axis and a
+/// forearm (0.45 m) longer than its upper arm (0.22 m): it reaches a band in
+/// front of the shoulder and a band back over its base, with a hole between
+/// them where the mid-reach of both together falls. Random arms of this
+/// kind were refused ("no circle at mid-reach … is reachable") in 19 of 21
+/// cases. The circle now lies in the front band, every point of it at a
+/// shoulder-to-tool distance the elbow reaches inside its limits
+/// (|q3| ≤ 2.8 (1 − 2 × margin)), and it runs.
+#[test]
+fn an_arm_with_its_shoulder_off_the_yaw_axis_gets_a_circle_in_its_front_band() {
+    let (a, b, offset, lim) = (0.22f64, 0.45f64, 0.35f64, 2.8f64);
+    let inertial = |m: f64, l: f64| {
+        format!(
+            r#"<inertial><origin xyz="{} 0 0"/><mass value="{m}"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial>"#,
+            l / 2.0,
+            i = m * l * l / 12.0 + 0.001
+        )
+    };
+    let limit = format!(r#"<limit lower="-{lim}" upper="{lim}" effort="300" velocity="5"/>"#);
+    let urdf = format!(
+        r#"<robot name="offset_3r"><link name="base"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>
+  <link name="turret">{}</link>
+  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/><origin xyz="{offset} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>
+  <link name="upper">{}</link>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="{a} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>
+  <link name="fore">{}</link>
+  <joint name="tool_fix" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="{b} 0 0"/></joint><link name="tool"/>
+</robot>"#,
+        inertial(3.0, offset),
+        inertial(2.0, a),
+        inertial(1.0, b)
+    );
+    let dir = std::env::temp_dir().join(format!("tsm-offset-3r-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("offset_3r.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let (sc, choice) = run_scenario(None, Some(&path)).unwrap();
+    assert!(choice.contains("z held"), "{choice}");
+    let model = Model::from_urdf(&path, None).unwrap();
+    let q3_max = lim * (1.0 - 2.0 * LIMIT_MARGIN);
+    let d_min = (a * a + b * b + 2.0 * a * b * q3_max.cos()).sqrt();
+    let shoulder_z = 0.4;
+    for k in 0..40 {
+        let p = sc.trajectory.at(k as f64 * 0.1).p;
+        // Distance from the shoulder, which turns with the yaw towards p.
+        let horizontal = p[0].hypot(p[1]) - offset;
+        let d = horizontal.hypot(p[2] - shoulder_z);
+        assert!(
+            horizontal > 0.0 && d >= d_min && d <= a + b,
+            "point {p:?}: {horizontal} m in front of the shoulder, {d} m from it, outside [{d_min}, {}] m",
+            a + b
+        );
+    }
+    assert_eq!(model.dof(), 3);
+    runs(sc, PlantKind::Engine);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
