@@ -23,12 +23,14 @@
 //! mid-reach samples, then directions turned from it by ±30°, ±60°, …, at
 //! half the radius too, then centres at 60, 40, 70 and 30 % across the band;
 //! the first circle whose every point the IK reaches inside the joint limits
-//! (from one of the samples nearest its start) is the path.
+//! (from one of the samples nearest its start, by the run set-up's own
+//! continuation over the run) is the path.
 
 use crate::error::{Error, Result};
-use crate::model::{Model, ik, kinematics};
+use crate::model::{Model, kinematics};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
+use crate::sim::closed_loop::follow_path;
 use crate::trajectory::Trajectory;
 use nalgebra::{DVector, Vector3};
 use std::f64::consts::PI;
@@ -38,8 +40,6 @@ use std::path::Path;
 pub const LIMIT_MARGIN: f64 = 0.05;
 /// Joint-space samples of the workspace (seeded, so the path is reproducible).
 const SAMPLES: usize = 4000;
-/// IK points checked along a candidate circle.
-const CHECKS: usize = 120;
 
 /// A joint sample and the tool position there (task coordinates, m).
 type Sample = (Vec<f64>, DVector<f64>);
@@ -176,7 +176,7 @@ impl Reach {
 
 /// A circle of period `period` (s) at mid-reach of `model`'s workspace,
 /// every point of which is reachable inside the joint limits.
-pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
+pub fn default_circle(model: &Model, period: f64, duration: f64) -> Result<DefaultPath> {
     let unreachable = |why: String| {
         Error::new(
             "default path",
@@ -209,7 +209,7 @@ pub fn default_circle(model: &Model, period: f64) -> Result<DefaultPath> {
     for at in [0.5, 0.6, 0.4, 0.7, 0.3] {
         let centre_reach = lo + at * (hi - lo);
         for r in [radius, 0.5 * radius] {
-            if let Some(found) = circle_at(model, &w, centre_reach, r, period, &turns) {
+            if let Some(found) = circle_at(model, &w, centre_reach, r, period, duration, &turns) {
                 let (trajectory, q_seed, center) = found;
                 let z_text = w
                     .z_hold
@@ -251,6 +251,7 @@ fn circle_at(
     centre_reach: f64,
     r: f64,
     period: f64,
+    duration: f64,
     turns: &[f64],
 ) -> Option<(Trajectory, Vec<f64>, Vec<f64>)> {
     turns.iter().find_map(|&k| {
@@ -266,7 +267,7 @@ fn circle_at(
             period,
             phase: 0.0,
         };
-        let q_seed = reachable(model, &trajectory, period, &w.near)?;
+        let q_seed = reachable(model, &trajectory, duration, &w.near)?;
         Some((trajectory, q_seed, center))
     })
 }
@@ -277,29 +278,23 @@ fn circle_at(
 /// on may run into a limit along the circle where another does not.
 const SEEDS: usize = 8;
 
-/// The IK seed at the start if every checked point of `trajectory` over one
-/// `period` is reached, by continuation from one of the [`SEEDS`] samples
-/// nearest its start, inside the limits shrunk by [`LIMIT_MARGIN`].
-fn reachable(model: &Model, trajectory: &Trajectory, period: f64, samples: &[Sample]) -> Option<Vec<f64>> {
+/// The IK seed at the start if the set-up's own IK continuation of the
+/// path over the run (`closed_loop::follow_path`: the same times, each from
+/// the previous solution) stays inside the limits shrunk by
+/// [`LIMIT_MARGIN`], from one of the [`SEEDS`] samples nearest its start.
+/// The same continuation, so the path chosen here is one the run's set-up
+/// accepts (with a coarser one of its own, a circle passed here and was
+/// refused there on a branch the finer steps took).
+fn reachable(model: &Model, trajectory: &Trajectory, duration: f64, samples: &[Sample]) -> Option<Vec<f64>> {
     let start = trajectory.at(0.0).p;
     let mut by_distance: Vec<(f64, &Sample)> = samples.iter().map(|s| ((&s.1 - &start).norm(), s)).collect();
     by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
     let bx = joint_box(model);
-    let follow = |seed: &[f64]| -> Option<Vec<f64>> {
-        let mut q = seed.to_vec();
-        let mut first = None;
-        for i in 0..=CHECKS {
-            let t = period * i as f64 / CHECKS as f64;
-            let sol = ik::solve(model, &trajectory.at(t).p, &q, 1e-9).ok()?;
-            if sol.iter().zip(&bx).any(|(v, (lo, hi))| v < lo || v > hi) {
-                return None;
-            }
-            q = sol.iter().copied().collect();
-            first.get_or_insert_with(|| q.clone());
-        }
-        first
-    };
-    by_distance.iter().take(SEEDS).find_map(|(_, s)| follow(&s.0))
+    let inside = |q: &DVector<f64>| q.iter().zip(&bx).all(|(v, (lo, hi))| *v >= *lo && *v <= *hi);
+    by_distance.iter().take(SEEDS).find_map(|(_, s)| {
+        let path = follow_path(model, trajectory, duration, &s.0).ok()?;
+        path.iter().all(inside).then(|| path[0].iter().copied().collect())
+    })
 }
 
 /// Turn `sc` (the default scenario) into its conditions on the robot of
@@ -315,7 +310,7 @@ pub fn adapt_default(sc: &mut Scenario, urdf: &Path) -> Result<String> {
         Trajectory::Circle { period, radius, .. } => (period, radius),
         _ => (4.0, f64::INFINITY),
     };
-    let mut path = default_circle(&model, period)?;
+    let mut path = default_circle(&model, period, sc.duration)?;
     let m = model.task_dim();
     // The start offset is the default's where the robot's circle is at least
     // the default's size; on a smaller robot it shrinks with the circle, so

@@ -598,8 +598,9 @@ pub fn path_in_joint_space(
 const START_GRID: usize = 5;
 
 /// `path_in_joint_space` from `seed`: the joint path, or where it stalls
-/// (t, the target, the IK residual).
-fn follow_path(
+/// (t, the target, the IK residual). The default path of another robot is
+/// checked with it too (`workspace`), so the two agree.
+pub(crate) fn follow_path(
     model: &Model,
     traj: &Trajectory,
     duration: f64,
