@@ -541,3 +541,44 @@ fn a_controller_robot_that_cannot_move_in_the_plants_task_plane_is_refused() {
     let scara = Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap();
     assert!(scara.moves_tool_in(&[0, 1]) && !scara.moves_tool_in(&[0, 2]) && !scara.moves_tool_in(&[1, 2]));
 }
+
+/// A 3R arm whose last joint rolls about the forearm, with the tool on that
+/// roll axis: the roll never moves the tool, and the two yaw joints move it
+/// in the horizontal plane only. Its Jacobian column is rounding (≈ 1e-17),
+/// not 0, which the rank score once divided by its own length and counted
+/// as a direction (a random arm so got through to "ρ = 1 ≥ 1"); it is
+/// refused, naming the roll joint.
+#[test]
+fn a_tool_on_a_roll_axis_is_refused_though_its_column_is_only_rounding() {
+    let link = |name: &str| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#
+        )
+    };
+    let limit = r#"<limit lower="-2.5" upper="2.5" effort="50" velocity="5"/>"#;
+    let urdf = format!(
+        r#"<robot name="roll_tool"><link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.382"/><axis xyz="0 0 1"/>{limit}</joint>
+  {}
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.309 0 0"/><axis xyz="0 0 1"/>{limit}</joint>
+  {}
+  <joint name="roll" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.286 0 0"/><axis xyz="1 0 0"/>{limit}</joint>
+  {}
+  <joint name="tool_fix" type="fixed"><parent link="l3"/><child link="tool"/><origin xyz="0.315 0 0"/></joint><link name="tool"/>
+</robot>"#,
+        link("l1"),
+        link("l2"),
+        link("l3")
+    );
+    let model = Model::from_urdf_text(&urdf, None).unwrap();
+    // The roll's column is rounding, not exactly 0 (what made it slip through).
+    let j = model.task_jacobian(&[0.3, 0.5, 0.7]);
+    assert!(j.column(2).norm() < 1e-12, "{j}");
+    let err = model.check_task_rank().unwrap_err();
+    assert_eq!(err.field, "tool link");
+    assert!(
+        err.problem.contains("joint \"roll\" never moves it"),
+        "{}",
+        err.problem
+    );
+}

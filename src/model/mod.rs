@@ -185,9 +185,14 @@ impl AxisScores {
                 *m = m.max(*l);
             }
             let volume: f64 = lengths.iter().product();
+            // A column of rounding size (a tool point on a joint's axis: its
+            // z × (p − o) is 1e-17, not 0) is no direction: the ratio of two
+            // rounding errors below would score it as one.
+            let longest = lengths.iter().fold(0.0f64, |a, &b| a.max(b));
+            let degenerate = lengths.iter().any(|&l| l <= RANK_FLOOR * longest);
             for (c, rows) in candidates.iter().enumerate() {
                 let minor = nalgebra::DMatrix::from_fn(n, n, |r, k| jac[(rows[r], k)]);
-                let score = if volume > 0.0 {
+                let score = if volume > 0.0 && !degenerate {
                     minor.determinant().abs() / volume
                 } else {
                     0.0
