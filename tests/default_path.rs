@@ -286,3 +286,47 @@ fn an_arm_with_its_shoulder_off_the_yaw_axis_gets_a_circle_in_its_front_band() {
     runs(sc, PlantKind::Engine);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Arms nobody here wrote: seeded random yaw-pitch-pitch arms (shoulder
+/// 0.15–0.6 m off the yaw axis, links 0.15–0.6 m, 0.3–5 kg each, drives
+/// strong enough to hold them) all get a default path by `--urdf` alone,
+/// set up (the path's IK inside the limits, ρ < 1) and run. Before the reach
+/// band was split at its gaps, most of them were refused.
+#[test]
+fn random_yaw_pitch_pitch_arms_get_a_default_path_and_run() {
+    let mut rng = tsm_testbed::rng::Rng::new(2016);
+    let dir = std::env::temp_dir().join(format!("tsm-random-arms-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for arm in 0..6 {
+        let mut len = || rng.range(0.15, 0.6);
+        let (offset, a, b) = (len(), len(), len());
+        let mut mass = || rng.range(0.3, 5.0);
+        let masses = [mass(), mass(), mass()];
+        let limit = r#"<limit lower="-2.8" upper="2.8" effort="500" velocity="5"/>"#;
+        let link = |name: &str, m: f64, l: f64| {
+            format!(
+                r#"<link name="{name}"><inertial><origin xyz="{} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial></link>"#,
+                l / 2.0,
+                i = m * l * l / 12.0 + 0.002
+            )
+        };
+        let urdf = format!(
+            r#"<robot name="arm{arm}"><link name="base"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>{}
+  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="{offset} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
+  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="{a} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
+  <joint name="tool_fix" type="fixed"><parent link="l3"/><child link="tool"/><origin xyz="{b} 0 0"/></joint><link name="tool"/>
+</robot>"#,
+            link("l1", masses[0], offset),
+            link("l2", masses[1], a),
+            link("l3", masses[2], b)
+        );
+        let path = dir.join(format!("arm{arm}.urdf"));
+        std::fs::write(&path, &urdf).unwrap();
+        let (sc, choice) = run_scenario(None, Some(&path))
+            .unwrap_or_else(|e| panic!("arm {arm} (offset {offset:.3}, links {a:.3}, {b:.3} m): {e}"));
+        assert!(choice.contains("no --scenario"), "{choice}");
+        runs(sc, PlantKind::Engine);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
