@@ -393,6 +393,30 @@ impl RunStatus {
     }
 }
 
+/// A condition that has held since `since` (s), at `counted` of the
+/// instants that count: how long ‖s‖ has been out of its band, or falling
+/// too slowly ([`Monitor::push`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct Persisting {
+    since: Option<f64>,
+    counted: usize,
+}
+
+impl Persisting {
+    /// The condition holds at `t`; the instant counts if `count`. Returns the
+    /// start when the `need`-th counted instant is reached.
+    fn hold(&mut self, t: f64, count: bool, need: usize) -> Option<f64> {
+        let since = *self.since.get_or_insert(t);
+        if count {
+            self.counted += 1;
+            if self.counted == need {
+                return Some(since);
+            }
+        }
+        None
+    }
+}
+
 /// The online judge of a run: fed every control instant by the loop, it
 /// holds the [`MetricsMeter`] and the sliding-loss detector, and gives the
 /// run's metrics and its one [`RunStatus`] at the end.
@@ -401,9 +425,9 @@ pub struct Monitor {
     band: Option<Band>,
     /// Instants out of the band that make a loss (T_PERSIST at this period).
     need: usize,
-    /// Start of the current excursion of ‖s‖ out of its band (s), and its instants from T_REACH on.
-    excursion: Option<f64>,
-    watched: usize,
+    /// The current excursion of ‖s‖ out of its band: its start (s) and its
+    /// instants from T_REACH on.
+    excursion: Persisting,
     sliding: Option<Failure>,
     /// The first instant after t = 0 with ‖s‖ in its band: the end of the
     /// reaching phase (None while reaching).
@@ -412,12 +436,10 @@ pub struct Monitor {
     /// γ = (ρ‖p⃛_d + w‖ + W + η)/(1 − ρ), DESIGN §4); 0 if unknown.
     reach_rate: f64,
     /// While reaching: the lowest ‖s_j‖ + η t_j since T_REACH (m/s²), the
-    /// start of the current rise above that line by more than the band, its
-    /// instants, and the last instant's time, ‖s‖ and band (for a loss
-    /// declared at the end).
+    /// current rise above that line by more than the band, and the last
+    /// instant's time, ‖s‖ and band (for a loss declared at the end).
     reach_min: f64,
-    rise: Option<f64>,
-    rising: usize,
+    rise: Persisting,
     last_s: (f64, f64, f64),
     joint_names: Vec<String>,
     gamma_max: f64,
@@ -444,14 +466,12 @@ impl Monitor {
             band: Band::of(setup).filter(|_| holds_band),
             // Instants spanning T_PERSIST (the 1e-9 keeps 0.02/0.001 from rounding up to 21).
             need: (T_PERSIST / h - 1e-9).ceil() as usize + 1,
-            excursion: None,
-            watched: 0,
+            excursion: Persisting::default(),
             sliding: None,
             reached: None,
             reach_rate: setup.scenario.finite_time_config().map_or(0.0, |c| c.eta),
             reach_min: f64::INFINITY,
-            rise: None,
-            rising: 0,
+            rise: Persisting::default(),
             last_s: (0.0, 0.0, 0.0),
             joint_names: links.iter().map(|l| l.joint.name.clone()).collect(),
             gamma_max: 0.0,
@@ -475,47 +495,38 @@ impl Monitor {
         self.last_s = (r.t, s_norm, b);
         let watched = r.t >= T_REACH - 1e-12;
         if s_norm <= b {
-            self.excursion = None;
-            self.watched = 0;
+            self.excursion = Persisting::default();
             if r.t > 0.0 {
                 self.reached.get_or_insert(r.t);
             }
             return;
         }
-        let first = *self.excursion.get_or_insert(r.t);
+        let lost = |t, how| {
+            Some(Failure::SlidingLost {
+                t,
+                s_norm,
+                band: b,
+                how,
+            })
+        };
         if self.reached.is_some() {
             // Sliding: out of the band for T_PERSIST is lost.
-            if watched {
-                self.watched += 1;
-                if self.watched == self.need {
-                    self.sliding = Some(Failure::SlidingLost {
-                        t: first,
-                        s_norm,
-                        band: b,
-                        how: SlidingLoss::LeftBand,
-                    });
-                }
+            if let Some(t0) = self.excursion.hold(r.t, watched, self.need) {
+                self.sliding = lost(t0, SlidingLoss::LeftBand);
             }
-        } else if watched {
-            // Reaching: ‖s‖ must fall at the rate η from every earlier
-            // instant since T_REACH, to within the band; falling slower (or
-            // rising) for T_PERSIST is lost.
-            let level = s_norm + self.reach_rate * r.t;
-            self.reach_min = self.reach_min.min(level);
-            if level > self.reach_min + b {
-                let start = *self.rise.get_or_insert(r.t);
-                self.rising += 1;
-                if self.rising == self.need {
-                    self.sliding = Some(Failure::SlidingLost {
-                        t: start,
-                        s_norm,
-                        band: b,
-                        how: SlidingLoss::SlowReaching,
-                    });
+        } else {
+            self.excursion.hold(r.t, false, self.need);
+            if watched {
+                // Reaching: ‖s‖ must fall at the rate η from every earlier
+                // instant since T_REACH, to within the band; falling slower
+                // (or rising) for T_PERSIST is lost.
+                let level = s_norm + self.reach_rate * r.t;
+                self.reach_min = self.reach_min.min(level);
+                if level <= self.reach_min + b {
+                    self.rise = Persisting::default();
+                } else if let Some(t0) = self.rise.hold(r.t, true, self.need) {
+                    self.sliding = lost(t0, SlidingLoss::SlowReaching);
                 }
-            } else {
-                self.rise = None;
-                self.rising = 0;
             }
         }
     }
@@ -530,6 +541,7 @@ impl Monitor {
         }
         let first = self
             .excursion
+            .since
             .filter(|_| self.reached.is_none() && self.band.is_some())?;
         // As long as the online rule would have waited: out past T_REACH + T_PERSIST.
         let (t_last, s_norm, band) = self.last_s;
