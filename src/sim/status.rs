@@ -34,7 +34,8 @@ use std::fmt;
 /// A kick can take longer to bring back (a joint carrying its weight under a
 /// model that gets the mass wrong: v(0) is off by the mismatch of the
 /// gravity torque); until ‖s‖ is back in its band, the detector asks only
-/// that it falls ([`sliding_lost`], "reaching").
+/// that it falls at the rate η the law guarantees there ([`sliding_lost`],
+/// "Reaching").
 pub const T_REACH: f64 = 0.1;
 /// How long ‖s‖ must stay outside its band to count as lost (s): 20 periods
 /// at 1 kHz; measurement noise beyond 4 σ never lasts that long.
