@@ -105,8 +105,8 @@ pub enum Failure {
         /// The band ‖s‖ was held against (m/s²).
         band: f64,
         /// How: it left the band after being in it, or — before it was
-        /// back in its band after the start's kick — it grew instead of
-        /// falling, or it never came back by the end of the run.
+        /// back in its band after the start's kick — it fell slower than
+        /// the rate η, or it never came back by the end of the run.
         how: SlidingLoss,
     },
     /// |τ_k| of `joint` reached `tau` (N·m | N) at `t`, above its `limit`,
