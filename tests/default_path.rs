@@ -227,6 +227,40 @@ fn scale_numbers(text: &str) -> String {
     out + rest
 }
 
+/// A yaw-pitch-pitch arm: yaw about z at 0.4 m height, the shoulder (pitch
+/// about y) `offset` m out from the yaw axis, an upper arm of `a` m to the
+/// elbow (pitch about y) and a forearm of `b` m to the tool; link masses (kg),
+/// joint limits ±`lim` (rad) and drives of `effort` N·m.
+fn yaw_pitch_pitch(
+    name: &str,
+    offset: f64,
+    a: f64,
+    b: f64,
+    masses: [f64; 3],
+    lim: f64,
+    effort: f64,
+) -> String {
+    let link = |link: &str, m: f64, l: f64| {
+        format!(
+            r#"<link name="{link}"><inertial><origin xyz="{} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial></link>"#,
+            l / 2.0,
+            i = m * l * l / 12.0 + 0.002
+        )
+    };
+    let limit = format!(r#"<limit lower="-{lim}" upper="{lim}" effort="{effort}" velocity="5"/>"#);
+    format!(
+        r#"<robot name="{name}"><link name="base"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>{}
+  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/><origin xyz="{offset} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="{a} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
+  <joint name="tool_fix" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="{b} 0 0"/></joint><link name="tool"/>
+</robot>"#,
+        link("turret", masses[0], offset),
+        link("upper", masses[1], a),
+        link("fore", masses[2], b)
+    )
+}
+
 /// A 3R arm the way industrial arms are built — a yaw joint, then shoulder
 /// and elbow pitch joints — with its shoulder 0.35 m off the yaw axis and a
 /// forearm (0.45 m) longer than its upper arm (0.22 m): it reaches a band in
@@ -239,28 +273,7 @@ fn scale_numbers(text: &str) -> String {
 #[test]
 fn an_arm_with_its_shoulder_off_the_yaw_axis_gets_a_circle_in_its_front_band() {
     let (a, b, offset, lim) = (0.22f64, 0.45f64, 0.35f64, 2.8f64);
-    let inertial = |m: f64, l: f64| {
-        format!(
-            r#"<inertial><origin xyz="{} 0 0"/><mass value="{m}"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial>"#,
-            l / 2.0,
-            i = m * l * l / 12.0 + 0.001
-        )
-    };
-    let limit = format!(r#"<limit lower="-{lim}" upper="{lim}" effort="300" velocity="5"/>"#);
-    let urdf = format!(
-        r#"<robot name="offset_3r"><link name="base"/>
-  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>
-  <link name="turret">{}</link>
-  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/><origin xyz="{offset} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>
-  <link name="upper">{}</link>
-  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="{a} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>
-  <link name="fore">{}</link>
-  <joint name="tool_fix" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="{b} 0 0"/></joint><link name="tool"/>
-</robot>"#,
-        inertial(3.0, offset),
-        inertial(2.0, a),
-        inertial(1.0, b)
-    );
+    let urdf = yaw_pitch_pitch("offset_3r", offset, a, b, [3.0, 2.0, 1.0], lim, 300.0);
     let dir = std::env::temp_dir().join(format!("tsm-offset-3r-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("offset_3r.urdf");
@@ -302,25 +315,7 @@ fn random_yaw_pitch_pitch_arms_get_a_default_path_and_run() {
         let (offset, a, b) = (len(), len(), len());
         let mut mass = || rng.range(0.3, 5.0);
         let masses = [mass(), mass(), mass()];
-        let limit = r#"<limit lower="-2.8" upper="2.8" effort="500" velocity="5"/>"#;
-        let link = |name: &str, m: f64, l: f64| {
-            format!(
-                r#"<link name="{name}"><inertial><origin xyz="{} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial></link>"#,
-                l / 2.0,
-                i = m * l * l / 12.0 + 0.002
-            )
-        };
-        let urdf = format!(
-            r#"<robot name="arm{arm}"><link name="base"/>
-  <joint name="yaw" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>{}
-  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="{offset} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
-  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="{a} 0 0"/><axis xyz="0 1 0"/>{limit}</joint>{}
-  <joint name="tool_fix" type="fixed"><parent link="l3"/><child link="tool"/><origin xyz="{b} 0 0"/></joint><link name="tool"/>
-</robot>"#,
-            link("l1", masses[0], offset),
-            link("l2", masses[1], a),
-            link("l3", masses[2], b)
-        );
+        let urdf = yaw_pitch_pitch(&format!("arm{arm}"), offset, a, b, masses, 2.8, 500.0);
         let path = dir.join(format!("arm{arm}.urdf"));
         std::fs::write(&path, &urdf).unwrap();
         let (sc, choice) = run_scenario(None, Some(&path))
