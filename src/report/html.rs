@@ -18,6 +18,7 @@
 
 use super::output::write_file;
 use super::plot::{Figure, Series, grid};
+use super::readable;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::model::kinematics::body_poses;
@@ -557,7 +558,10 @@ fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> String {
 }
 
 fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
-    let num = |v: &Value, unit: &str| v.as_f64().map_or("—".to_string(), |x| format!("{x:.4} {unit}"));
+    let num = |v: &Value, unit: &str| {
+        v.as_f64()
+            .map_or("—".to_string(), |x| format!("{} {unit}", readable(x, 4)))
+    };
     let sci = |v: &Value, unit: &str| v.as_f64().map_or("—".to_string(), |x| format!("{x:.3e} {unit}"));
     let times = &summary["metrics"]["convergence_time"];
     let conv = LEVELS

@@ -16,3 +16,38 @@ pub mod run_plots;
 pub mod run_report;
 
 pub use model_report::ModelReport;
+
+/// `v` with `digits` decimals, or in e-notation when it is huge (a run that
+/// blew up) or so small that the decimals would keep less than two
+/// significant digits of it (a light robot's torques: 0.00123 N·m is not "0.001").
+pub(crate) fn readable(v: f64, digits: usize) -> String {
+    let tiny = v != 0.0 && v.abs() < 10f64.powi(1 - digits as i32);
+    if v.abs() >= 1e5 || tiny {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whatever its size, a printed figure read back is the value to within
+    /// one unit of its second significant digit (0.00123 N·m was "0.001").
+    #[test]
+    fn readable_keeps_two_significant_digits() {
+        for v in [0.00123, -0.00987, 0.0456, 1.5, 123.456, 98765.4, 3.2e7, 4.4e-9] {
+            for digits in [3, 4] {
+                let text = readable(v, digits);
+                let back: f64 = text.parse().unwrap_or_else(|_| panic!("{text} parses"));
+                let unit = 10f64.powf(v.abs().log10().floor() - 1.0);
+                assert!(
+                    (back - v).abs() <= unit,
+                    "{v} with {digits} decimals printed as {text}"
+                );
+            }
+        }
+        assert_eq!(readable(0.0, 3), "0.000");
+    }
+}

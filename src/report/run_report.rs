@@ -4,6 +4,7 @@
 use super::mismatch::Mismatch;
 use super::output::{CsvOut, write_file};
 use super::plant_limits::{PlantLimits, PlantLimitsMeter};
+use super::readable;
 use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
 use crate::control::bounds::BoundEstimate;
 use crate::error::{Error, Result};
@@ -304,15 +305,6 @@ fn fmt_time(t: &Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
-/// `v` with `digits` decimals, or in e-notation when it is huge (a run that blew up).
-fn readable(v: f64, digits: usize) -> String {
-    if v.abs() >= 1e5 {
-        format!("{v:.3e}")
-    } else {
-        format!("{v:.digits$}")
-    }
-}
-
 /// ρ above which a run is warned about: γ ∝ 1/(1 − ρ) is then at least 20×
 /// its ρ = 0 value, and the discrete-time band of ‖s‖ (of order γh) with it.
 pub const RHO_WARNING: f64 = 0.95;
@@ -424,7 +416,8 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
         s += &line(
             "max |τ_i| / effort limit",
             &format!(
-                "{r:.3}{}",
+                "{}{}",
+                readable(r, 3),
                 m.effort_exceeded_at.map_or(String::new(), |t| format!(
                     " — BEYOND the URDF effort limit from t = {t:.3} s"
                 ))
