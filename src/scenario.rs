@@ -995,6 +995,25 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         );
     }
     if let Some(k) = key("missing field `") {
+        if table.is_empty() {
+            // A top-level key: serde's span is the whole file, so no line.
+            return match REQUIRED_TABLES.iter().find(|(name, _)| *name == k) {
+                Some((_, example)) => Error::new(
+                    format!("[{k}]"),
+                    format!("the scenario has no [{k}] table, and it has no default"),
+                    format!(
+                        "add one, e.g. `[{k}]` followed by {example}; its keys are in README.md (\"Scenario fields\")"
+                    ),
+                ),
+                None => Error::new(
+                    k.clone(),
+                    format!("the scenario does not set {k}, and it has no default"),
+                    format!(
+                        "add {k} = … at the top of the file, before the first [table]; the top-level keys are in README.md (\"Scenario fields\")"
+                    ),
+                ),
+            };
+        }
         return Error::new(
             field(&k),
             format!("{msg}, in the table ending at {at}"),
@@ -1021,6 +1040,21 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
     )
 }
+
+/// The scenario's tables without a default, each with a minimal example of
+/// its keys for the error that finds one missing.
+const REQUIRED_TABLES: [(&str, &str); 4] = [
+    ("plant", "`urdf = \"robots/scara.urdf\"`"),
+    (
+        "trajectory",
+        "`kind = \"circle\"`, `center = [0.35, 0.25]`, `radius = 0.1`, `period = 4.0`",
+    ),
+    (
+        "initial",
+        "`task_offset = [0.0, 0.0]` (start on the path; one entry per task coordinate) or `q = […]` (one per joint)",
+    ),
+    ("controller", "`kind = \"finite_time\"`"),
+];
 
 /// The table holding line `l` (1-based): the index of its header line and
 /// its name, without brackets or a trailing comment.

@@ -232,6 +232,21 @@ fn bad_scenarios_get_clear_errors() {
             variant("mass = 1.3", "mass = -1.3"),
             vec!["model.scale.mass"],
         ),
+        // A required table left out: named as a table, with keys to write.
+        (
+            "no_initial.toml",
+            variant("[initial]", "[unused]")
+                .replacen("task_offset = [0.03, -0.02]", "", 1)
+                .replacen("q_seed = [0.0, 1.5]", "", 1)
+                .replacen("[unused]", "", 1),
+            vec!["[initial]", "has no [initial] table", "task_offset = [0.0, 0.0]"],
+        ),
+        // A required top-level key left out: where it goes.
+        (
+            "no_duration.toml",
+            variant("duration = 6.0", ""),
+            vec!["duration", "does not set duration", "before the first [table]"],
+        ),
     ];
     for (name, text, parts) in cases {
         let p = write_scenario(&dir, name, &text);
