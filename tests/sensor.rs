@@ -321,3 +321,28 @@ fn bad_sensor_tables_are_clear_errors() {
     let e = sensor_err("qdd_filter = \"kalman\"");
     assert!(e.problem.contains("kalman"), "{e}");
 }
+
+/// The chatter warning (report::run_report::chatter_warning): a noisy q̇
+/// differenced into q̈ unfiltered makes the torque jump by far more than
+/// 5 % of its peak per period (σ_q̈ = √2 σ_q̇/h = 1.4 rad/s² here), and the
+/// warning names that cause and the fix; low-passed, the same noise stays
+/// below it, as does the ideal sensor.
+#[test]
+fn a_chattering_torque_is_warned_with_its_cause() {
+    use tsm_testbed::report::run_report::{CHATTER_WARNING, chatter_warning};
+    let warned = |extra: &str| {
+        let mut sc = scenario(extra, 1.5);
+        sc.plant.kind = tsm_testbed::scenario::PlantKind::Analytic;
+        let (setup, run) = closed_loop::simulate(&sc).unwrap();
+        (run.metrics.dtau_ratio, chatter_warning(&setup, &run))
+    };
+    let (ratio, w) = warned("[sensor]\nqd_noise = 1e-3");
+    assert!(ratio > CHATTER_WARNING, "{ratio}");
+    let w = w.expect("warned");
+    assert!(w.contains(&format!("{:.1} %", 100.0 * ratio)), "{w}");
+    assert!(w.contains("qdd_filter = \"low_pass\""), "{w}");
+    let (ratio, w) = warned("[sensor]\nqd_noise = 1e-3\nqdd_filter = \"low_pass\"\nqdd_cutoff = 20");
+    assert!(ratio < CHATTER_WARNING && w.is_none(), "{ratio} {w:?}");
+    let (ratio, w) = warned("");
+    assert!(ratio < CHATTER_WARNING && w.is_none(), "{ratio} {w:?}");
+}

@@ -9,6 +9,7 @@ use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
 use crate::control::bounds::BoundEstimate;
 use crate::error::{Error, Result};
 use crate::model::numbered;
+use crate::scenario::sensor::QddFilter;
 use crate::scenario::{PlantKind, Scenario};
 use crate::sim::closed_loop::{self, LogRow, RowSink, Run, RunLog, Setup};
 use crate::sim::metrics::{DTAU_FROM, DisturbanceBounds, Metrics, STEADY_FROM, eps_label};
@@ -222,6 +223,7 @@ impl RunReport {
             status: &run.status,
             warnings: rho_warning(setup)
                 .into_iter()
+                .chain(chatter_warning(setup, run))
                 .chain(limits.warnings())
                 .chain(setup.geometry_warnings.iter().cloned())
                 .collect(),
@@ -257,7 +259,12 @@ impl RunReport {
         for (k, v) in limits.lines() {
             text += &line(&k, &v);
         }
-        for w in limits.warnings().iter().chain(&setup.geometry_warnings) {
+        let chatter = chatter_warning(setup, run);
+        for w in chatter
+            .iter()
+            .chain(&limits.warnings())
+            .chain(&setup.geometry_warnings)
+        {
             text += &format!("  WARNING: {w}\n");
         }
         Ok((text, self.traces))
@@ -303,6 +310,40 @@ pub fn run_into(
 
 fn fmt_time(t: &Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
+}
+
+/// max |Δτ| per step (after [`DTAU_FROM`]) over max |τ| above which a run
+/// is warned about: a torque that moves by more than 5 % of its largest value
+/// in one period is no longer the continuous torque the law is meant to give
+/// (the default run's is 0.25 %; the generalization targets ask ≤ 2 %).
+pub const CHATTER_WARNING: f64 = 0.05;
+
+/// A warning when the torque chatters (see [`CHATTER_WARNING`]), with the
+/// usual cause when the scenario has it: a noisy q̇ differenced into q̈ with
+/// no filter.
+pub fn chatter_warning(setup: &Setup, run: &Run) -> Option<String> {
+    let ratio = run.metrics.dtau_ratio;
+    // NaN (a run whose torque went non-finite) has no ratio to warn about.
+    if ratio.is_nan() || ratio <= CHATTER_WARNING {
+        return None;
+    }
+    let sensor = &setup.scenario.sensor;
+    let cause = if sensor.qd_noise > 0.0 && sensor.qdd_filter == QddFilter::None {
+        format!(
+            "; the sensor differences its noisy q̇ (σ = {}) into q̈ unfiltered (σ ≈ {:.3} rad/s² | m/s² on q̈): set qdd_filter = \"low_pass\" or \"regression\" in [sensor]",
+            sensor.qd_noise,
+            sensor.qdd_noise_std(setup.scenario.plant.dt)
+        )
+    } else if sensor.qd_noise > 0.0 || sensor.q_noise > 0.0 {
+        "; the sensor's noise reaches the torque through q, q̇ and q̈: a lower qdd_cutoff (low_pass) or a longer qdd_window (regression) smooths q̈, at the cost of delay".to_string()
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "the torque chatters: max |Δτ| per step after {DTAU_FROM} s is {:.1} % of max |τ| (above {} %){cause}",
+        100.0 * ratio,
+        100.0 * CHATTER_WARNING
+    ))
 }
 
 /// ρ above which a run is warned about: γ ∝ 1/(1 − ρ) is then at least 20×
