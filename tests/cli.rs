@@ -241,6 +241,11 @@ fn bad_scenarios_get_clear_errors() {
                 .replacen("[unused]", "", 1),
             vec!["[initial]", "has no [initial] table", "task_offset = [0.0, 0.0]"],
         ),
+        (
+            "empty.toml",
+            "# nothing yet\n\n".to_string(),
+            vec!["empty.toml", "the file is empty", "scenarios/default.toml"],
+        ),
         // A required top-level key left out: where it goes.
         (
             "no_duration.toml",
