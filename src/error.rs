@@ -97,3 +97,18 @@ pub fn count(n: usize, noun: &str) -> String {
         format!("{n} {noun}s")
     }
 }
+
+/// Refuse a TOML text with nothing in it but blank lines and comments, as
+/// `what` with `fix`: serde would otherwise name its first required key as
+/// missing, which reads as if the rest of the file were there.
+pub fn refuse_empty_toml(text: &str, what: &str, fix: &str) -> Result<()> {
+    let blank = |l: &str| l.trim().is_empty() || l.trim_start().starts_with('#');
+    if text.lines().all(blank) {
+        return Err(Error::new(
+            what,
+            "the file is empty (nothing but blank lines and comments)",
+            fix,
+        ));
+    }
+    Ok(())
+}

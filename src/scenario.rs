@@ -656,14 +656,11 @@ impl Scenario {
 
     /// Parse and check scenario TOML.
     pub fn parse(text: &str) -> Result<Scenario> {
-        let blank = |l: &str| l.trim().is_empty() || l.trim_start().starts_with('#');
-        if text.lines().all(blank) {
-            return Err(Error::new(
-                "scenario",
-                "the file is empty (nothing but blank lines and comments)",
-                "start from a copy of scenarios/default.toml; the keys are in README.md (\"Scenario fields\")",
-            ));
-        }
+        crate::error::refuse_empty_toml(
+            text,
+            "scenario",
+            "start from a copy of scenarios/default.toml; the keys are in README.md (\"Scenario fields\")",
+        )?;
         let s: Scenario = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
         s.validate()?;
         Ok(s)

@@ -258,6 +258,7 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
     let input = |body: &str| format!("{cases}[[inputs]]\n{body}\n");
     let bad: Vec<(String, &[&str])> = vec![
         (format!("{cases}casez = 3\n"), &["unknown field `casez`", "line"]),
+        ("# to do\n\n".to_string(), &["the file is empty", "sweeps/default_mass.toml"]),
         (input("path = \"duration\"\nunifrom = [1, 2]"), &["unknown field `unifrom`"]),
         (
             input("path = \"model.scale.mass\"\nuniform = [1.3, 0.7]"),

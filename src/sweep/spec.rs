@@ -257,6 +257,11 @@ impl SweepSpec {
 
     /// Parse and check spec TOML; `file` names it (default name, messages).
     pub fn parse(text: &str, file: &Path) -> Result<SweepSpec> {
+        crate::error::refuse_empty_toml(
+            text,
+            "sweep spec",
+            "start from a copy of sweeps/default_mass.toml; the format is in docs/sweep.md",
+        )?;
         let f: SpecFile = toml::from_str(text).map_err(|e| {
             let at = e
                 .span()
