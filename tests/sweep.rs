@@ -258,7 +258,6 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
     let input = |body: &str| format!("{cases}[[inputs]]\n{body}\n");
     let bad: Vec<(String, &[&str])> = vec![
         (format!("{cases}casez = 3\n"), &["unknown field `casez`", "line"]),
-        ("# to do\n\n".to_string(), &["the file is empty", "sweeps/default_mass.toml"]),
         (input("path = \"duration\"\nunifrom = [1, 2]"), &["unknown field `unifrom`"]),
         (
             input("path = \"model.scale.mass\"\nuniform = [1.3, 0.7]"),
@@ -335,6 +334,18 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         for w in *wanted {
             assert!(e.contains(w), "{body:?}: {e:?} lacks {w:?}");
         }
+    }
+    // A file with nothing in it yet.
+    let empty = dir.join("empty.toml");
+    std::fs::write(&empty, "# to do\n\n").unwrap();
+    let e = SweepSpec::load(&empty).expect_err("empty").to_string();
+    for w in [
+        "empty.toml",
+        "the file is empty",
+        "fix:",
+        "sweeps/default_mass.toml",
+    ] {
+        assert!(e.contains(w), "{e:?} lacks {w:?}");
     }
     // What may be created: an absent table and an absent optional key.
     spec(
