@@ -123,6 +123,27 @@ fn floating_and_planar_joints_are_unsupported() {
     }
 }
 
+/// A mimic joint is coupled to another, not a degree of freedom: taken as
+/// one, every model and plant here would be of another robot.
+#[test]
+fn mimic_joints_are_unsupported() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"<origin xyz="0.4 0 0"/>"#,
+        r#"<origin xyz="0.4 0 0"/><mimic joint="j1" multiplier="2"/>"#,
+        1,
+    );
+    assert!(text.contains("<mimic"));
+    assert_mentions(
+        &err(&text),
+        &[
+            "joint \"j2\" <mimic>",
+            "mimics joint \"j1\"",
+            "not supported",
+            "type=\"fixed\"",
+        ],
+    );
+}
+
 #[test]
 fn branching_tree_is_rejected() {
     let extra = r#"<joint name="j3" type="revolute"><parent link="l1"/><child link="l3"/>

@@ -3,7 +3,8 @@
 //! Accepted: one tree of links, a single path of revolute / continuous /
 //! prismatic joints from the root, with fixed joints anywhere (merged into the
 //! body they hang from). Rejected, each with an error naming the element and
-//! the fix: floating / planar / spherical joints, branching or looping trees,
+//! the fix: floating / planar / spherical joints, mimic (coupled) joints,
+//! branching or looping trees,
 //! joints naming missing links, zero or negative mass, inertia that is not
 //! positive definite or breaks the triangle inequality, non-finite numbers.
 
@@ -275,6 +276,18 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
 
 fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>> {
     use urdf_rs::JointType as T;
+    // A mimic joint is not a degree of freedom of its own (q = k q_other + c):
+    // taken as one, the model and both plants would simulate another robot.
+    if let (Some(m), false) = (&j.mimic, j.joint_type == T::Fixed) {
+        return Err(Error::new(
+            format!("joint \"{}\" <mimic>", j.name),
+            format!(
+                "the joint mimics joint \"{}\": coupled joints are not supported (each moving joint is an independent degree of freedom here)",
+                m.joint
+            ),
+            "in a copy of the URDF, make the joint type=\"fixed\" at the position you want, or remove <mimic> if it really moves on its own",
+        ));
+    }
     match j.joint_type {
         T::Fixed => Ok(None),
         T::Revolute | T::Continuous => Ok(Some(JointKind::Revolute)),
