@@ -123,6 +123,26 @@ fn floating_and_planar_joints_are_unsupported() {
     }
 }
 
+/// A xacro file is not URDF until expanded: the XML parser would drop its
+/// macros and report whatever is left.
+#[test]
+fn xacro_files_are_refused_with_how_to_expand_them() {
+    let text = arm(
+        "revolute",
+        GOOD_INERTIAL,
+        r#"<xacro:property name="len" value="0.3"/>"#,
+    )
+    .replacen(
+        "<robot name=\"t\">",
+        "<robot name=\"t\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">",
+        1,
+    );
+    assert_mentions(
+        &err(&text),
+        &["line 13", "<xacro:property", "xacro file", "expand it"],
+    );
+}
+
 /// A mimic joint is coupled to another, not a degree of freedom: taken as
 /// one, every model and plant here would be of another robot.
 #[test]

@@ -30,6 +30,15 @@ pub fn load_chain(path: &Path) -> Result<Chain> {
 
 /// Parse and validate URDF text.
 pub fn parse_chain(text: &str) -> Result<Chain> {
+    // The XML parser reads a xacro file's macros as unknown elements and
+    // drops them: the robot would come out with some of its links, or none.
+    if let Some(l) = text.lines().position(|l| l.contains("<xacro:")) {
+        return Err(Error::new(
+            format!("line {} (`{}`)", l + 1, text.lines().nth(l).unwrap_or("").trim()),
+            "this is a xacro file, not URDF: its macros and properties must be expanded first",
+            "expand it to plain URDF, e.g. `xacro arm.urdf.xacro > arm.urdf` (ROS's xacro, also `pip install xacro`), and pass the .urdf",
+        ));
+    }
     let robot = urdf_rs::read_from_string(text).map_err(|e| {
         let lines = text.lines().count();
         if text.trim().is_empty() {
