@@ -20,7 +20,7 @@ use tsm_testbed::geometry::ClearanceMonitor;
 use tsm_testbed::model::dynamics::DynamicsData;
 use tsm_testbed::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
 use tsm_testbed::scenario::{PlantKind, Scenario};
-use tsm_testbed::sim::closed_loop::{self, Setup};
+use tsm_testbed::sim::closed_loop::{self, RunLog, Setup};
 
 /// (median, min, max) seconds per call.
 type Timing = (f64, f64, f64);
@@ -65,6 +65,7 @@ fn machine() -> String {
 const CONTROLLER: &str = "controller step (finite-time law, default options)";
 const ENGINE: &str = "plant step (Engine, 4 substeps)";
 const BARE: &str = "bare Rapier step (same multibody, 4 substeps)";
+const REPLAY: &str = "plant step (Engine, 4 substeps), the default run's torques";
 const ANALYTIC4: &str = "plant step (Analytic, 4 substeps)";
 const ANALYTIC1: &str = "plant step (Analytic, 1 substep)";
 const LOOP_ENGINE: &str = "closed-loop step (Engine plant + controller)";
@@ -104,8 +105,7 @@ const RESET_EVERY: usize = 1000;
 /// cases below, sweeps, comparisons), against the instants it watches: the
 /// count behind the loop's clearance cost (`src/geometry.rs`, "Skipping far
 /// pairs"). The path is the default run's own, recorded once.
-fn clearance_queries(sc: &Scenario, setup: &Setup) {
-    let (_, _, log) = closed_loop::record(sc).expect("the default run runs");
+fn clearance_queries(sc: &Scenario, setup: &Setup, log: &RunLog) {
     let model = &setup.plant_model;
     let pairs = setup.scene.pair_count();
     let mut monitor = ClearanceMonitor::new(setup.scene.clone(), sc.plant.dt, model.dof());
@@ -140,8 +140,11 @@ fn main() {
         (1.0 / dt).round()
     );
     let wanted = |name: &str| filter.is_empty() || name.contains(&filter);
+    // The default run, recorded once: its path for the clearance count, its
+    // applied torques for the plant case that replays them.
+    let (_, _, log) = closed_loop::record(&sc).expect("the default run runs");
     if filter.is_empty() {
-        clearance_queries(&sc, &setup);
+        clearance_queries(&sc, &setup, &log);
     }
     let mut res = Results::default();
     let tau = DVector::from_vec(vec![0.01, -0.01]);
@@ -198,6 +201,27 @@ fn main() {
             taus.clone(),
             Box::new(|| {}),
         ));
+    }
+    if wanted(REPLAY) {
+        // The engine plant driven through the default run's own applied
+        // torques, from its initial state: the same motion, bit for bit, as
+        // the plant inside the closed loop (no disturbances, no payload), so
+        // closed loop / this is what the loop adds to its own plant's work.
+        // The case above, by contrast, keeps the arm near its start.
+        let torques: Vec<DVector<f64>> = log.rows.iter().map(|r| r.tau.clone()).collect();
+        let mut plant = engine();
+        let start = setup.initial.clone();
+        let steps = torques.len() - 1; // the last row's torque is never applied
+        let mut i = 0;
+        names.push(REPLAY.into());
+        per_call.push(1.0);
+        cases.push(Box::new(move || {
+            if i % steps == 0 {
+                plant.set_state(&start);
+            }
+            plant.step(black_box(&torques[i % steps]), &[]);
+            i += 1;
+        }));
     }
     if wanted(ALTERNATING) {
         // The controller and the engine plant called in turn, as the loop
@@ -377,6 +401,18 @@ fn main() {
         "(target ≤ 1.15)",
     );
     ratio("plant (Engine) / bare Rapier", ENGINE, BARE, "(target ≤ 1.10)");
+    ratio(
+        "closed-loop (Engine) / plant on the run's torques",
+        LOOP_ENGINE,
+        REPLAY,
+        "(the same motion)",
+    );
+    ratio(
+        "plant on the run's torques / plant (Engine)",
+        REPLAY,
+        ENGINE,
+        "(what the motion costs)",
+    );
     // Round by round: (alternating − the two alone) / plant.
     let interference = |label: &str, both: &str, other: &str, note: &str| {
         if let (Some(both), Some(c), Some(p)) = (of(both), of(other), of(ENGINE)) {
