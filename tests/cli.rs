@@ -628,3 +628,37 @@ fn interrupted_run_leaves_no_partial_file() {
     assert!(left.is_empty(), "{left:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run that ends before a metric's window starts (2 s for the error floor,
+/// 0.5 s for |Δτ|) says so in the table, rather than "NaN m" or "0.0000 N·m".
+#[test]
+fn a_run_shorter_than_the_metric_windows_says_so() {
+    let dir = tmp("short");
+    let out = dir.join("o");
+    let o = run(&[
+        "--duration",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--no-plots",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for (label, why) in [
+        ("max ‖e‖ after 2 s", "none: the run ends at 0.3 s, before 2 s"),
+        ("RMS ‖e‖ after 2 s", "none: the run ends at 0.3 s, before 2 s"),
+        (
+            "max |Δτ| per step after 0.5 s",
+            "none: the run ends at 0.3 s, before 0.5 s",
+        ),
+    ] {
+        let l = text
+            .lines()
+            .find(|l| l.contains(label))
+            .unwrap_or_else(|| panic!("no {label} in {text}"));
+        assert!(l.contains(why), "{l}");
+    }
+    assert!(!text.contains("NaN"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

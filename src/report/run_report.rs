@@ -435,22 +435,35 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     for (eps, t) in m.convergence_time.all() {
         s += &line(&format!("T(‖e‖ < {})", eps_label(eps)), &fmt_time(&t));
     }
+    // A run that ends before the window starts has no value there (NaN),
+    // which reads better as what it is.
+    let steady = |v: f64| {
+        if v.is_nan() && sc.duration < STEADY_FROM {
+            format!("none: the run ends at {} s, before {STEADY_FROM} s", sc.duration)
+        } else {
+            format!("{v:.3e} m")
+        }
+    };
     s += &line(
         &format!("max ‖e‖ after {STEADY_FROM} s"),
-        &format!("{:.3e} m", m.max_error_after_2s),
+        &steady(m.max_error_after_2s),
     );
     s += &line(
         &format!("RMS ‖e‖ after {STEADY_FROM} s"),
-        &format!("{:.3e} m", m.rms_error_after_2s),
+        &steady(m.rms_error_after_2s),
     );
     s += &line("max |τ|", &format!("{} N·m", readable(m.max_abs_tau, 3)));
     s += &line(
         &format!("max |Δτ| per step after {DTAU_FROM} s"),
-        &format!(
-            "{} N·m ({:.2} % of max |τ|)",
-            readable(m.max_abs_dtau_after_0_5s, 4),
-            100.0 * m.dtau_ratio
-        ),
+        &if sc.duration < DTAU_FROM {
+            format!("none: the run ends at {} s, before {DTAU_FROM} s", sc.duration)
+        } else {
+            format!(
+                "{} N·m ({:.2} % of max |τ|)",
+                readable(m.max_abs_dtau_after_0_5s, 4),
+                100.0 * m.dtau_ratio
+            )
+        },
     );
     s += &line("RMS ‖τ‖", &format!("{} N·m", readable(m.rms_tau, 3)));
     if let Some(r) = m.max_effort_ratio {
