@@ -212,6 +212,9 @@ enum Command {
     },
     /// Run many cases of a scenario with inputs drawn from distributions, or
     /// bisect one input for a failure boundary (docs/sweep.md).
+    #[command(
+        override_usage = "tsm-testbed sweep [OPTIONS] <SPEC>\n       tsm-testbed sweep <SPEC> --bisect\n       tsm-testbed sweep <SPEC> --merge <SHARD_CSV>..."
+    )]
     Sweep(SweepArgs),
 }
 
@@ -237,8 +240,10 @@ impl From<PlantArg> for PlantKind {
 /// The flags of `tsm-testbed sweep` (parsed into the library's `SweepRequest`).
 #[derive(clap::Args, Clone, Debug)]
 struct SweepArgs {
-    /// The sweep spec (TOML); see docs/sweep.md.
-    spec: PathBuf,
+    /// The sweep spec (TOML); see docs/sweep.md. With --merge it may also
+    /// come last, after the shards' CSVs.
+    #[arg(required_unless_present = "merge")]
+    spec: Option<PathBuf>,
     /// Complete an existing CSV: check its header against the spec, cut a torn
     /// last line, skip the cases already in it.
     #[arg(long, conflicts_with = "force")]
@@ -271,10 +276,39 @@ struct SweepArgs {
     quiet: bool,
 }
 
+impl SweepArgs {
+    /// The spec, once [`SweepArgs::settle_spec`] has run.
+    fn spec(&self) -> &PathBuf {
+        self.spec.as_ref().expect("settled in main")
+    }
+
+    /// `sweep --merge A.csv B.csv SPEC.toml`: clap gives every path after
+    /// --merge to it, the spec too; take the spec back from its end (a
+    /// `.toml` file), or say the spec is missing.
+    fn settle_spec(&mut self) -> Result<(), clap::Error> {
+        if self.spec.is_some() {
+            return Ok(());
+        }
+        match self.merge.last() {
+            Some(p) if p.extension().is_some_and(|e| e == "toml") => {
+                self.spec = self.merge.pop();
+                Ok(())
+            }
+            _ => Err(<Cli as clap::CommandFactory>::command()
+                .find_subcommand_mut("sweep")
+                .expect("the sweep subcommand")
+                .error(
+                clap::error::ErrorKind::MissingRequiredArgument,
+                "the sweep spec is missing: tsm-testbed sweep SPEC --merge SHARD_CSV… (e.g. sweeps/default_mass.toml --merge out/sweep/default_mass.shard0of2.csv out/sweep/default_mass.shard1of2.csv)",
+            )),
+        }
+    }
+}
+
 impl From<SweepArgs> for SweepRequest {
     fn from(a: SweepArgs) -> SweepRequest {
         SweepRequest {
-            spec: a.spec,
+            spec: a.spec.expect("settled in main"),
             resume: a.resume,
             force: a.force,
             shard: a.shard,
@@ -291,7 +325,7 @@ impl From<SweepArgs> for SweepRequest {
 /// The command that continues an interrupted sweep: the same spec, shard
 /// and CSV, with `--resume`.
 fn resume_command(a: &SweepArgs) -> String {
-    let mut cmd = format!("tsm-testbed sweep {} --resume", a.spec.display());
+    let mut cmd = format!("tsm-testbed sweep {} --resume", a.spec().display());
     if let Some(s) = &a.shard {
         cmd += &format!(" --shard {s}");
     }
@@ -306,7 +340,12 @@ fn resume_command(a: &SweepArgs) -> String {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let command = cli.command.unwrap_or(Command::Run(cli.run));
+    let mut command = cli.command.unwrap_or(Command::Run(cli.run));
+    if let Command::Sweep(a) = &mut command
+        && let Err(e) = a.settle_spec()
+    {
+        e.exit();
+    }
     match &command {
         Command::Sweep(a) if !a.bisect => commands::on_interrupt(Some(resume_command(a))),
         _ => commands::on_interrupt(None),

@@ -662,3 +662,43 @@ fn a_run_shorter_than_the_metric_windows_says_so() {
     assert!(!text.contains("NaN"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `sweep --merge`: the spec goes before the shards (`sweep SPEC --merge
+/// A B`, as docs/cluster.md writes it) or after them (as the usage line of
+/// clap's multi-value --merge reads); both merge to the same bytes, and
+/// without a spec the error says where it goes.
+#[test]
+fn sweep_merge_takes_its_spec_before_or_after_the_shards() {
+    let dir = tmp("merge");
+    let spec = dir.join("tiny.toml");
+    let csv = dir.join("tiny.csv");
+    std::fs::write(
+        &spec,
+        format!(
+            "name = \"tiny\"\nscenario = \"scenarios/default.toml\"\ncases = 2\nseed = 1\noutput = \"{}\"\n[set]\nduration = 0.05\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [0.9, 1.1]\n",
+            csv.display()
+        ),
+    )
+    .unwrap();
+    let spec_s = spec.to_str().unwrap();
+    for shard in ["0/2", "1/2"] {
+        let o = run(&["sweep", spec_s, "--shard", shard, "-q"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let shards: Vec<String> = (0..2)
+        .map(|i| dir.join(format!("tiny.shard{i}of2.csv")).display().to_string())
+        .collect();
+    let merged = |args: &[&str]| {
+        let _ = std::fs::remove_file(&csv);
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        std::fs::read(&csv).unwrap()
+    };
+    let before = merged(&["sweep", spec_s, "--merge", &shards[0], &shards[1]]);
+    let after = merged(&["sweep", "--merge", &shards[0], &shards[1], spec_s]);
+    assert_eq!(before, after);
+    let o = run(&["sweep", "--merge", &shards[0], &shards[1]]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("the sweep spec is missing"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
