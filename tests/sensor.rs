@@ -323,10 +323,12 @@ fn bad_sensor_tables_are_clear_errors() {
 }
 
 /// The chatter warning (report::run_report::chatter_warning): a noisy q̇
-/// differenced into q̈ unfiltered makes the torque jump by far more than
-/// 5 % of its peak per period (σ_q̈ = √2 σ_q̇/h = 1.4 rad/s² here), and the
+/// differenced into q̈ unfiltered (σ_q̈ = √2 σ_q̇/h = 1.4 rad/s² here) makes
+/// the torque jump back and forth by more than 5 % of its peak, and the
 /// warning names that cause and the fix; low-passed, the same noise stays
-/// below it, as does the ideal sensor.
+/// below it, as does the ideal sensor. A sharp pulse (10 N for 0.05 s)
+/// makes the torque step by more than 5 % too, but smoothly, in one
+/// direction for many steps: not chattering, and not warned about.
 #[test]
 fn a_chattering_torque_is_warned_with_its_cause() {
     use tsm_testbed::report::run_report::{CHATTER_WARNING, chatter_warning};
@@ -334,15 +336,27 @@ fn a_chattering_torque_is_warned_with_its_cause() {
         let mut sc = scenario(extra, 1.5);
         sc.plant.kind = tsm_testbed::scenario::PlantKind::Analytic;
         let (setup, run) = closed_loop::simulate(&sc).unwrap();
-        (run.metrics.dtau_ratio, chatter_warning(&setup, &run))
+        let m = &run.metrics;
+        let reversal = m.max_dtau_reversal_after_0_5s / m.max_abs_tau;
+        (m.dtau_ratio, reversal, chatter_warning(&setup, &run))
     };
-    let (ratio, w) = warned("[sensor]\nqd_noise = 1e-3");
-    assert!(ratio > CHATTER_WARNING, "{ratio}");
+    let (_, reversal, w) = warned("[sensor]\nqd_noise = 1e-3");
+    assert!(reversal > CHATTER_WARNING, "{reversal}");
     let w = w.expect("warned");
-    assert!(w.contains(&format!("{:.1} %", 100.0 * ratio)), "{w}");
+    assert!(w.contains(&format!("{:.1} %", 100.0 * reversal)), "{w}");
     assert!(w.contains("qdd_filter = \"low_pass\""), "{w}");
-    let (ratio, w) = warned("[sensor]\nqd_noise = 1e-3\nqdd_filter = \"low_pass\"\nqdd_cutoff = 20");
-    assert!(ratio < CHATTER_WARNING && w.is_none(), "{ratio} {w:?}");
-    let (ratio, w) = warned("");
-    assert!(ratio < CHATTER_WARNING && w.is_none(), "{ratio} {w:?}");
+    let (_, reversal, w) = warned("[sensor]\nqd_noise = 1e-3\nqdd_filter = \"low_pass\"\nqdd_cutoff = 20");
+    assert!(reversal < CHATTER_WARNING && w.is_none(), "{reversal} {w:?}");
+    let (_, reversal, w) = warned("");
+    assert!(reversal < CHATTER_WARNING && w.is_none(), "{reversal} {w:?}");
+    let pulse = "[[disturbances]]\nkind = \"pulse_force\"\npeak = 10.0\nstart = 1.0\nduration = 0.05\ndirection = [1, 0, 0]";
+    let (step, reversal, w) = warned(pulse);
+    assert!(
+        step > CHATTER_WARNING,
+        "the pulse's torque step {step} is not above the threshold"
+    );
+    assert!(
+        reversal < 0.1 * CHATTER_WARNING && w.is_none(),
+        "{reversal} {w:?}"
+    );
 }

@@ -312,17 +312,20 @@ fn fmt_time(t: &Option<f64>) -> String {
     t.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
-/// max |Δτ| per step (after [`DTAU_FROM`]) over max |τ| above which a run
-/// is warned about: a torque that moves by more than 5 % of its largest value
-/// in one period is no longer the continuous torque the law is meant to give
-/// (the default run's is 0.25 %; the generalization targets ask ≤ 2 %).
+/// The largest torque step taken back at the next step (after
+/// [`DTAU_FROM`], `Metrics::max_dtau_reversal_after_0_5s`) over max |τ|
+/// above which a run is warned about: a torque that jumps back and forth by
+/// more than 5 % of its largest value is no longer the continuous torque the
+/// law is meant to give (the default run's max |Δτ| is 0.25 % of it; the
+/// generalization targets ask ≤ 2 %). Reversals, not |Δτ| itself: a fast
+/// smooth answer to a sharp disturbance may step by more, in one direction.
 pub const CHATTER_WARNING: f64 = 0.05;
 
 /// A warning when the torque chatters (see [`CHATTER_WARNING`]), with the
 /// usual cause when the scenario has it: a noisy q̇ differenced into q̈ with
 /// no filter.
 pub fn chatter_warning(setup: &Setup, run: &Run) -> Option<String> {
-    let ratio = run.metrics.dtau_ratio;
+    let ratio = run.metrics.max_dtau_reversal_after_0_5s / run.metrics.max_abs_tau;
     // NaN (a run whose torque went non-finite) has no ratio to warn about.
     if ratio.is_nan() || ratio <= CHATTER_WARNING {
         return None;
@@ -340,7 +343,7 @@ pub fn chatter_warning(setup: &Setup, run: &Run) -> Option<String> {
         String::new()
     };
     Some(format!(
-        "the torque chatters: max |Δτ| per step after {DTAU_FROM} s is {:.1} % of max |τ| (above {} %){cause}",
+        "the torque chatters: after {DTAU_FROM} s it steps back and forth by up to {:.1} % of max |τ| from one period to the next (above {} %){cause}",
         100.0 * ratio,
         100.0 * CHATTER_WARNING
     ))

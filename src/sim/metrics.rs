@@ -143,6 +143,12 @@ pub struct Metrics {
     pub max_abs_dtau_after_0_5s: f64,
     /// max |Δτ| / max |τ|.
     pub dtau_ratio: f64,
+    /// The largest torque step taken back at the next step, after 0.5 s:
+    /// max over joints and steps of min(|Δτ_k|, |Δτ_{k+1}|) where Δτ_k and
+    /// Δτ_{k+1} have opposite signs (N·m | N). Chattering: a torque that
+    /// jumps back and forth. A fast but smooth response (one sign for many
+    /// steps) turns only where its step is small, so this stays small.
+    pub max_dtau_reversal_after_0_5s: f64,
     /// Σ_k ‖τ_{k+1} − τ_k‖₁ (N·m | N): total variation of the torque.
     pub torque_total_variation: f64,
     /// ∫ ‖τ‖² dt (N²·m²·s).
@@ -182,6 +188,9 @@ pub struct MetricsMeter {
     max_abs_tau: f64,
     prev_tau: Vec<f64>,
     max_dtau: f64,
+    /// Signed Δτ of the previous step, per joint (once there is one).
+    prev_dtau: Vec<f64>,
+    max_reversal: f64,
     tv: f64,
     control_effort: f64,
     tau_sq: f64,
@@ -205,6 +214,8 @@ impl MetricsMeter {
             max_abs_tau: 0.0,
             prev_tau: Vec::new(),
             max_dtau: 0.0,
+            prev_dtau: Vec::new(),
+            max_reversal: 0.0,
             tv: 0.0,
             control_effort: 0.0,
             tau_sq: 0.0,
@@ -242,10 +253,19 @@ impl MetricsMeter {
         }
         if self.rows > 0 {
             let (mut l1, mut amax) = (0.0, 0.0f64);
-            for (a, b) in r.tau.iter().zip(&self.prev_tau) {
-                let d = (a - b).abs();
+            let first_step = self.prev_dtau.is_empty();
+            if first_step {
+                self.prev_dtau.resize(r.tau.len(), 0.0);
+            }
+            for ((a, b), prev) in r.tau.iter().zip(&self.prev_tau).zip(&mut self.prev_dtau) {
+                let signed = a - b;
+                let d = signed.abs();
                 l1 += d;
                 amax = amax.max(d);
+                if !first_step && r.t >= DTAU_FROM && signed * *prev < 0.0 {
+                    self.max_reversal = self.max_reversal.max(d.min(prev.abs()));
+                }
+                *prev = signed;
             }
             self.tv += l1;
             if r.t >= DTAU_FROM {
@@ -320,6 +340,7 @@ impl MetricsMeter {
             max_abs_tau: self.max_abs_tau,
             max_abs_dtau_after_0_5s: self.max_dtau,
             dtau_ratio: self.max_dtau / self.max_abs_tau,
+            max_dtau_reversal_after_0_5s: self.max_reversal,
             torque_total_variation: self.tv,
             control_effort: self.control_effort,
             rms_tau: (self.tau_sq / self.rows as f64).sqrt(),
@@ -371,6 +392,22 @@ mod tests {
                 clearance: f64::INFINITY,
             })
             .collect()
+    }
+
+    /// The torque step taken back, by hand (rows 0.5 s apart, so every step
+    /// but the first is from 0.5 s on): a ramp never reverses; a torque
+    /// that alternates ±a steps 2a and reverses it at once; a reversal
+    /// counts the smaller of the two steps.
+    #[test]
+    fn torque_reversals_by_hand() {
+        let of =
+            |taus: &[[f64; 2]]| Metrics::of_rows(&rows(taus), 0.5, &[], false).max_dtau_reversal_after_0_5s;
+        assert_eq!(of(&[[0.0, 0.0], [1.0, -2.0], [2.0, -4.0], [3.0, -6.0]]), 0.0);
+        assert_eq!(of(&[[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [1.0, 0.0]]), 2.0);
+        // Joint 2 goes up 5 then down 3: reversed by 3. Joint 1 goes up 1, then 0.
+        assert_eq!(of(&[[0.0, 0.0], [1.0, 5.0], [1.0, 2.0]]), 3.0);
+        // A single step has nothing to reverse.
+        assert_eq!(of(&[[0.0, 0.0], [9.0, -9.0]]), 0.0);
     }
 
     /// RMS torque, total variation, torque steps and the effort check, by
