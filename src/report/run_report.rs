@@ -217,13 +217,14 @@ impl RunReport {
         self.log.commit()?;
         let mismatch = Mismatch::of(setup);
         let limits = self.limits.finish(run);
+        let chatter = chatter_warning(setup, run);
         let summary = Summary {
             scenario: &sc.name,
             description: &sc.description,
             status: &run.status,
             warnings: rho_warning(setup)
                 .into_iter()
-                .chain(chatter_warning(setup, run))
+                .chain(chatter.clone())
                 .chain(limits.warnings())
                 .chain(setup.geometry_warnings.iter().cloned())
                 .collect(),
@@ -259,7 +260,6 @@ impl RunReport {
         for (k, v) in limits.lines() {
             text += &line(&k, &v);
         }
-        let chatter = chatter_warning(setup, run);
         for w in chatter
             .iter()
             .chain(&limits.warnings())
@@ -438,11 +438,12 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     for (eps, t) in m.convergence_time.all() {
         s += &line(&format!("T(‖e‖ < {})", eps_label(eps)), &fmt_time(&t));
     }
-    // A run that ends before the window starts has no value there (NaN),
-    // which reads better as what it is.
+    // A run that ends before a metric's window starts has no value there
+    // (NaN, or 0 for |Δτ|), which reads better as what it is.
+    let ends_before = |from: f64| format!("none: the run ends at {} s, before {from} s", sc.duration);
     let steady = |v: f64| {
         if v.is_nan() && sc.duration < STEADY_FROM {
-            format!("none: the run ends at {} s, before {STEADY_FROM} s", sc.duration)
+            ends_before(STEADY_FROM)
         } else {
             format!("{v:.3e} m")
         }
@@ -459,7 +460,7 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     s += &line(
         &format!("max |Δτ| per step after {DTAU_FROM} s"),
         &if sc.duration < DTAU_FROM {
-            format!("none: the run ends at {} s, before {DTAU_FROM} s", sc.duration)
+            ends_before(DTAU_FROM)
         } else {
             format!(
                 "{} N·m ({:.2} % of max |τ|)",
