@@ -140,11 +140,13 @@ fn main() {
         (1.0 / dt).round()
     );
     let wanted = |name: &str| filter.is_empty() || name.contains(&filter);
-    // The default run, recorded once: its path for the clearance count, its
-    // applied torques for the plant case that replays them.
-    let (_, _, log) = closed_loop::record(&sc).expect("the default run runs");
-    if filter.is_empty() {
-        clearance_queries(&sc, &setup, &log);
+    // The default run, recorded once when something reads it: its path for
+    // the clearance count, its applied torques for the plant case that
+    // replays them.
+    let log = (filter.is_empty() || wanted(REPLAY))
+        .then(|| closed_loop::record(&sc).expect("the default run runs").2);
+    if let Some(log) = log.as_ref().filter(|_| filter.is_empty()) {
+        clearance_queries(&sc, &setup, log);
     }
     let mut res = Results::default();
     let tau = DVector::from_vec(vec![0.01, -0.01]);
@@ -202,7 +204,7 @@ fn main() {
             Box::new(|| {}),
         ));
     }
-    if wanted(REPLAY) {
+    if let Some(log) = log.as_ref().filter(|_| wanted(REPLAY)) {
         // The engine plant driven through the default run's own applied
         // torques, from its initial state: the same motion, bit for bit, as
         // the plant inside the closed loop (no disturbances, no payload), so
