@@ -386,3 +386,143 @@ fn a_nan_limit_is_named_as_such() {
         &["joint \"j1\" <limit>", "NaN is not a joint limit", "fix:"],
     );
 }
+
+/// A chain of 20 000 fixed links after the arm's last joint (a generated
+/// URDF): the moving-subtree test recursed once per link and overflowed the
+/// stack (a test thread has 2 MB; the main thread crashed at 50 000). It is
+/// read, and the tool point is where the offsets add up to (closed form).
+#[test]
+fn a_deep_chain_of_fixed_links_is_read_without_recursion() {
+    let links = 20_000;
+    let mut extra = String::new();
+    let mut parent = "l2".to_string();
+    for k in 0..links {
+        extra += &format!(
+            "<joint name=\"f{k}\" type=\"fixed\"><parent link=\"{parent}\"/><child link=\"c{k}\"/><origin xyz=\"1e-5 0 0\"/></joint><link name=\"c{k}\"/>\n"
+        );
+        parent = format!("c{k}");
+    }
+    let text = arm("revolute", GOOD_INERTIAL, &extra);
+    let model = Model::from_urdf_text(&text, None).expect("a deep chain is a valid robot");
+    assert_eq!(model.chain.frames.len(), 3 + links);
+    assert_eq!(model.tool.link, format!("c{}", links - 1));
+    // At q = 0: the elbow 0.4 m out along x, then 20 000 × 10 µm = 0.2 m.
+    let p = model.tool_point(&[0.0, 0.0]);
+    assert!(
+        (p.x - 0.6).abs() < 1e-9 && p.y.abs() < 1e-12 && p.z.abs() < 1e-12,
+        "{p:?}"
+    );
+}
+
+/// Two joints with one name made reports that cannot be read ("elbow 0.0 %
+/// …; elbow 99.8 %"); refused as two links with one name are.
+#[test]
+fn two_joints_with_one_name_are_refused() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen("name=\"j2\"", "name=\"j1\"", 1);
+    assert_mentions(
+        &err(&text),
+        &["joint \"j1\"", "two joints have this name", "unique"],
+    );
+}
+
+/// effort/velocity: 0 is "not given" (what a continuous joint without
+/// <limit> reads as), so no limit; negative or NaN was read as no limit
+/// too, in silence: refused.
+#[test]
+fn negative_or_nan_effort_and_velocity_are_refused_and_zero_is_no_limit() {
+    // j1's limit (the first) with `attr` = v.
+    let with = |attr: &str, v: &str| {
+        let from = if attr == "effort" {
+            "effort=\"10\""
+        } else {
+            "velocity=\"1\""
+        };
+        arm("revolute", GOOD_INERTIAL, "").replacen(from, &format!("{attr}=\"{v}\""), 1)
+    };
+    for attr in ["effort", "velocity"] {
+        for v in ["-30", "nan"] {
+            assert_mentions(
+                &err(&with(attr, v)),
+                &["joint \"j1\"", &format!("<limit {attr}>"), "≥ 0"],
+            );
+        }
+        let chain = parse_chain(&with(attr, "0")).expect("0 = no limit");
+        let j = &chain.links[0].joint;
+        assert_eq!(if attr == "effort" { j.effort } else { j.velocity }, None);
+        assert_eq!(
+            chain.links[1].joint.effort,
+            Some(10.0),
+            "the other joint keeps its limit"
+        );
+    }
+}
+
+/// Two ends of the tree on the last moving link (a camera and a tool):
+/// the default tool point was whichever came last in the file. Refused,
+/// naming both; naming one works, in either order of the file.
+#[test]
+fn an_ambiguous_default_tool_link_is_refused_naming_the_candidates() {
+    let leaf = |name: &str, x: f64| {
+        format!(
+            "<joint name=\"to_{name}\" type=\"fixed\"><parent link=\"l2\"/><child link=\"{name}\"/><origin xyz=\"{x} 0 0\"/></joint><link name=\"{name}\"/>"
+        )
+    };
+    for extra in [
+        format!("{}{}", leaf("camera", 0.1), leaf("tool", 0.3)),
+        format!("{}{}", leaf("tool", 0.3), leaf("camera", 0.1)),
+    ] {
+        let text = arm("revolute", GOOD_INERTIAL, &extra);
+        let e = Model::from_urdf_text(&text, None).unwrap_err().to_string();
+        assert_mentions(&e, &["ambiguous", "camera", "tool", "[plant] tool = "]);
+        let model = Model::from_urdf_text(&text, Some("tool")).unwrap();
+        let p = model.tool_point(&[0.0, 0.0]);
+        assert!((p.x - 0.7).abs() < 1e-12, "{p:?}");
+    }
+    // One fixed end after the last link is the default, as before.
+    let model = Model::from_urdf_text(&arm("revolute", GOOD_INERTIAL, &leaf("tool", 0.3)), None).unwrap();
+    assert_eq!(model.tool.link, "tool");
+}
+
+/// The URDF reader's "missing field `velocity`" / "duplicate field
+/// `inertial`" named no element (only "<robot>"), with a fix about joints:
+/// now the line and the element, and what to add or merge.
+#[test]
+fn missing_and_duplicate_urdf_fields_name_their_line_and_element() {
+    let good = arm("revolute", GOOD_INERTIAL, "");
+    let line_of = |text: &str, needle: &str| {
+        text.lines()
+            .position(|l| l.contains(needle))
+            .expect("in the text")
+            + 1
+    };
+    let no_velocity = good.replacen(" velocity=\"1\"", "", 1);
+    assert_mentions(
+        &err(&no_velocity),
+        &[
+            &format!("line {}: <limit>", line_of(&no_velocity, "<limit")),
+            "no velocity=",
+        ],
+    );
+    let partial = good.replacen(" ixy=\"0\"", "", 1);
+    assert_mentions(
+        &err(&partial),
+        &[
+            &format!("line {}: <inertia>", line_of(&partial, "ixx")),
+            "no ixy=",
+        ],
+    );
+    let two = arm("revolute", &format!("{GOOD_INERTIAL}\n{GOOD_INERTIAL}"), "");
+    assert_mentions(
+        &err(&two),
+        &[
+            &format!("line {}: <link>", line_of(&two, "<link name=\"l2\"")),
+            "<inertial> twice",
+        ],
+    );
+    let no_mass = arm(
+        "revolute",
+        r#"<inertial><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
+        "",
+    );
+    assert_mentions(&err(&no_mass), &["<inertial> has no <mass>"]);
+}

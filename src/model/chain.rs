@@ -135,6 +135,8 @@ pub struct LinkFrame {
     pub body: BodyId,
     /// Pose of the URDF link frame in the body frame.
     pub pose: Isometry3<f64>,
+    /// No joint of the URDF has this link as its parent: an end of the tree.
+    pub leaf: bool,
 }
 
 /// A fixed-base serial chain with n one-DoF joints.
@@ -211,16 +213,38 @@ impl Chain {
         })
     }
 
-    /// Name of the last URDF link of the chain in the tree (the default tool link):
-    /// the deepest frame attached to the last body, else the last moving link.
-    pub fn last_frame_name(&self) -> &str {
+    /// Name of the default tool link: the one end of the URDF tree (a link
+    /// no joint leaves) fixed to the last body — the last moving link
+    /// itself, or the fixed tool link after it. Two or more such ends (a
+    /// camera and a tool, both fixed to the last link) make the default
+    /// ambiguous: refused, naming them, rather than chosen by their order
+    /// in the file.
+    pub fn default_tool_link(&self) -> crate::error::Result<&str> {
         let n = self.dof();
-        self.frames
+        let ends: Vec<&str> = self
+            .frames
             .iter()
-            .rev()
-            .find(|f| f.body == n)
+            .filter(|f| f.body == n && f.leaf)
             .map(|f| f.name.as_str())
-            .unwrap_or(&self.links[n - 1].name)
+            .collect();
+        match ends.as_slice() {
+            [one] => Ok(one),
+            [] => Ok(&self.links[n - 1].name),
+            many => Err(crate::error::Error::new(
+                "tool link",
+                format!(
+                    "the last moving link \"{}\" ends in {} links ({}), so the default tool point (the chain's last link) is ambiguous",
+                    self.links[n - 1].name,
+                    many.len(),
+                    many.join(", ")
+                ),
+                format!(
+                    "name the link that is the tool, e.g. [plant] tool = \"{}\" in the scenario (--tool {} for `model`)",
+                    many[many.len() - 1],
+                    many[many.len() - 1]
+                ),
+            )),
+        }
     }
 }
 

@@ -61,7 +61,10 @@ impl Model {
     /// `task_axes`). Whether the joints can move the tool in m independent
     /// directions at all is [`Model::check_task_rank`].
     pub fn new(chain: Chain, tool_link: Option<&str>) -> Result<Model> {
-        let name = tool_link.unwrap_or(chain.last_frame_name()).to_string();
+        let name = match tool_link {
+            Some(t) => t.to_string(),
+            None => chain.default_tool_link()?.to_string(),
+        };
         let frame = chain.frame(&name).ok_or_else(|| {
             let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
             Error::new(

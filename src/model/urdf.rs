@@ -59,6 +59,8 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
         } else if let Some(bad) = bad_attribute(text) {
             // The XML parser's message names no element; this one does.
             bad
+        } else if let Some(bad) = missing_or_duplicate(text, &e.to_string()) {
+            bad
         } else {
             Error::new(
                 "<robot>",
@@ -167,6 +169,127 @@ fn bad_attribute(text: &str) -> Option<Error> {
                     ),
                 ));
             }
+        }
+    }
+    None
+}
+
+/// Attributes the URDF reader requires of an element.
+const REQUIRED_ATTRIBUTES: [(&str, &[&str]); 6] = [
+    ("limit", &["effort", "velocity"]),
+    ("inertia", &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]),
+    ("mass", &["value"]),
+    ("parent", &["link"]),
+    ("child", &["link"]),
+    ("joint", &["name", "type"]),
+];
+
+/// Child elements the URDF reader requires of an element.
+const REQUIRED_CHILDREN: [(&str, &[&str]); 2] = [
+    ("inertial", &["mass", "inertia"]),
+    ("joint", &["parent", "child"]),
+];
+
+/// Where the URDF reader's "missing field `x`" or "duplicate field `x`"
+/// (`message`) is: the first element that lacks the required attribute or
+/// child `x`, or holds child `x` twice, as an error naming its line and
+/// element; None when the scan finds none (the reader's message stands).
+/// A light scan of tags, like [`bad_attribute`].
+fn missing_or_duplicate(text: &str, message: &str) -> Option<Error> {
+    let field = |kind: &str| {
+        let (_, rest) = message.split_once(&format!("{kind} field `"))?;
+        rest.split_once('`').map(|(f, _)| f.to_string())
+    };
+    let (missing, duplicate) = (field("missing"), field("duplicate"));
+    if missing.is_none() && duplicate.is_none() {
+        return None;
+    }
+    // Open elements: (name, line, names of the children seen).
+    let mut open: Vec<(String, usize, Vec<String>)> = Vec::new();
+    let mut rest = text;
+    let mut offset = 0;
+    while let Some(at) = rest.find('<') {
+        let after = &rest[at + 1..];
+        let close = after.find('>')?;
+        let tag = &after[..close];
+        let line = text[..offset + at].matches('\n').count() + 1;
+        offset += at + 1 + close + 1;
+        rest = &after[close + 1..];
+        if tag.starts_with(['?', '!']) {
+            continue;
+        }
+        let ended = |(name, line, children): (String, usize, Vec<String>)| -> Option<Error> {
+            let required = REQUIRED_CHILDREN.iter().find(|(e, _)| *e == name);
+            if let (Some(m), Some((_, needs))) = (&missing, required)
+                && needs.contains(&m.as_str())
+                && !children.contains(m)
+            {
+                return Some(Error::new(
+                    format!("line {line}: <{name}>"),
+                    format!("<{name}> has no <{m}>"),
+                    format!(
+                        "add the <{m}> the URDF spec requires in every <{name}> (http://wiki.ros.org/urdf/XML)"
+                    ),
+                ));
+            }
+            if let Some(d) = &duplicate
+                && children.iter().filter(|c| *c == d).count() > 1
+            {
+                return Some(Error::new(
+                    format!("line {line}: <{name}>"),
+                    format!("<{name}> holds <{d}> twice"),
+                    format!(
+                        "keep one <{d}> in it (merge the two, e.g. one <inertial> for the link's whole mass)"
+                    ),
+                ));
+            }
+            None
+        };
+        if let Some(name) = tag.strip_prefix('/') {
+            let name = name.trim();
+            while let Some(top) = open.pop() {
+                let done = top.0 == name;
+                if let Some(e) = ended(top) {
+                    return Some(e);
+                }
+                if done {
+                    break;
+                }
+            }
+            continue;
+        }
+        let element = tag
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .trim_end_matches('/')
+            .to_string();
+        if let Some(parent) = open.last_mut() {
+            parent.2.push(element.clone());
+        }
+        if let Some(m) = &missing {
+            let names: Vec<&str> = attributes(tag).iter().map(|(a, _)| *a).collect();
+            let required = REQUIRED_ATTRIBUTES.iter().find(|(e, _)| *e == element);
+            if let Some((_, needs)) = required
+                && needs.contains(&m.as_str())
+                && !names.contains(&m.as_str())
+            {
+                return Some(Error::new(
+                    format!("line {line}: <{element}>"),
+                    format!("<{element}> has no {m}=\"…\" attribute"),
+                    format!(
+                        "add it: the URDF spec requires {} in <{element}>",
+                        needs
+                            .iter()
+                            .map(|a| format!("{a}=\"…\""))
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    ),
+                ));
+            }
+        }
+        if !tag.trim_end().ends_with('/') {
+            open.push((element, line, Vec::new()));
         }
     }
     None
@@ -329,6 +452,16 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             ));
         }
     }
+    let mut joint_names: HashMap<&str, usize> = HashMap::new();
+    for j in &robot.joints {
+        if joint_names.insert(j.name.as_str(), 0).is_some() {
+            return Err(Error::new(
+                format!("joint \"{}\"", j.name),
+                "two joints have this name",
+                "give every <joint> a unique name (reports, saturation and stop messages name joints)",
+            ));
+        }
+    }
     // children[link] = joints whose parent is that link; parent_joint[link] = the joint whose child it is.
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
@@ -383,18 +516,26 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             ));
         }
     };
-    // Does the subtree below link `l` contain a moving joint?
-    fn has_moving(
-        robot: &urdf_rs::Robot,
-        children: &[Vec<usize>],
-        idx: &HashMap<&str, usize>,
-        l: usize,
-    ) -> bool {
-        children[l].iter().any(|&j| {
+    // moving_below[l]: does the subtree below link `l` contain a moving
+    // joint? Bottom-up over the links in breadth-first order from the root,
+    // iteratively: a chain of 10⁵ fixed links must not overflow the stack.
+    let mut order = vec![root];
+    let mut k = 0;
+    while k < order.len() {
+        let l = order[k];
+        order.extend(
+            children[l]
+                .iter()
+                .map(|&j| link_index[robot.joints[j].child.link.as_str()]),
+        );
+        k += 1;
+    }
+    let mut moving_below = vec![false; robot.links.len()];
+    for &l in order.iter().rev() {
+        moving_below[l] = children[l].iter().any(|&j| {
             let jt = &robot.joints[j];
-            jt.joint_type != urdf_rs::JointType::Fixed
-                || has_moving(robot, children, idx, idx[jt.child.link.as_str()])
-        })
+            jt.joint_type != urdf_rs::JointType::Fixed || moving_below[link_index[jt.child.link.as_str()]]
+        });
     }
 
     let mut chain = Chain {
@@ -417,6 +558,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 name: link.name.clone(),
                 body,
                 pose: x,
+                leaf: children[l].is_empty(),
             });
             if let Some(inertia) = link_inertia(link)? {
                 let merged = inertia.transformed(&x);
@@ -433,7 +575,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 .filter(|&j| {
                     let jt = &robot.joints[j];
                     jt.joint_type != urdf_rs::JointType::Fixed
-                        || has_moving(robot, &children, &link_index, link_index[jt.child.link.as_str()])
+                        || moving_below[link_index[jt.child.link.as_str()]]
                 })
                 .collect();
             for &j in &children[l] {
@@ -478,7 +620,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             return Err(Error::new(
                 format!("joint \"{}\" <limit>", jt.name),
                 format!(
-                    "a {} joint needs <limit> with lower < upper (the URDF spec requires it; a missing <limit> reads as lower = upper = {lower})",
+                    "lower = upper = {lower}: a {} joint needs <limit> with lower < upper to move (the URDF spec requires the limit; a missing <limit> reads as lower = upper = 0)",
                     if jt.joint_type == urdf_rs::JointType::Prismatic {
                         "prismatic"
                     } else {
@@ -527,8 +669,22 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 "write a dry friction ≥ 0 (N·m for a revolute joint, N for a prismatic one), or remove the attribute",
             ));
         }
-        let effort = jt.limit.effort;
-        let velocity = jt.limit.velocity;
+        // 0 is what urdf-rs reads for a joint without <limit> (a continuous
+        // joint) and what URDFs write for "not given": no limit, as +inf.
+        // A negative or NaN limit is no limit anyone meant.
+        let (effort, velocity) = (jt.limit.effort, jt.limit.velocity);
+        for (attr, v, unit) in [
+            ("effort", effort, "N·m or N"),
+            ("velocity", velocity, "rad/s or m/s"),
+        ] {
+            if v.is_nan() || v < 0.0 {
+                return Err(Error::new(
+                    format!("joint \"{}\" <limit {attr}>", jt.name),
+                    format!("{attr} = {v} is not a limit ≥ 0"),
+                    format!("write the joint's {attr} limit in {unit} (0 = no limit)"),
+                ));
+            }
+        }
         chain.links.push(Link {
             name: jt.child.link.clone(),
             joint: Joint {
