@@ -153,7 +153,8 @@ pub struct ObstacleSpec {
 impl ObstacleSpec {
     /// The checked geometry of obstacle `i` (0-based; reported 1-based).
     pub fn geometry(&self, i: usize) -> Result<Geometry> {
-        let field = |f: &str| format!("obstacles[{}].{f}", i + 1);
+        // 0-based, as disturbances[i] and the sweep's paths count.
+        let field = |f: &str| format!("obstacles[{i}].{f}");
         let positive = |name: &str, v: Option<f64>| -> Result<f64> {
             match v {
                 Some(v) if v.is_finite() && v > 0.0 => Ok(v),
@@ -1009,7 +1010,7 @@ mod tests {
         let e = o("shape = \"box\"\nposition = [0, 0, 0]")
             .geometry(1)
             .unwrap_err();
-        assert_eq!(e.field, "obstacles[2].size");
+        assert_eq!(e.field, "obstacles[1].size");
         let e = o("shape = \"sphere\"\nradius = -1\nposition = [0, 0, 0]")
             .geometry(0)
             .unwrap_err();

@@ -143,7 +143,8 @@ pub struct InitialSpec {
     /// world frame (m, one per task coordinate), solved for q by the model's IK.
     #[serde(default)]
     pub task_offset: Option<Vec<f64>>,
-    /// IK start (picks the elbow branch); default: 0.3 rad on every revolute joint.
+    /// IK start on the path (picks the elbow branch); default: `q` when it is
+    /// given, else 0.3 rad on every revolute joint.
     #[serde(default)]
     pub q_seed: Option<Vec<f64>>,
     /// Initial joint velocities (default 0).
@@ -679,6 +680,16 @@ impl Scenario {
 
     /// Check every value that TOML's types alone do not.
     pub fn validate(&self) -> Result<()> {
+        if !is_output_name(&self.name) {
+            return Err(Error::new(
+                "name",
+                format!(
+                    "\"{}\" cannot name the output directory out/<name>/ (it must be one path component)",
+                    self.name.escape_debug()
+                ),
+                "use letters, digits, '_', '-' and '.', not starting with '.', e.g. name = \"my_scenario\"",
+            ));
+        }
         let pos = |field: &str, v: f64, unit: &str| -> Result<()> {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -765,8 +776,28 @@ impl Scenario {
                 "eq. (10) needs ρ < 1",
             ));
         }
+        if let Some(mu) = b.mu {
+            // M̂ = μ I with μ = 0 is no inertia: the law's torque vanishes.
+            if !(mu.is_finite() && mu > 0.0) {
+                return Err(Error::new(
+                    "bounds.mu",
+                    format!("μ = {mu} is not a finite number > 0"),
+                    "remove the override (μ = 2/(λ + Λ) is estimated) or give μ > 0 (kg)",
+                ));
+            }
+            // Only M̂ = μ I reads μ: an override under the damped task
+            // inertia would be ignored in silence.
+            if let Ok(cfg) = self.finite_time_config()
+                && !matches!(cfg.m_hat, MHat::ScaledIdentity)
+            {
+                return Err(Error::new(
+                    "bounds.mu",
+                    "is given, but the controller's M̂ is the damped task inertia, which does not use μ",
+                    "remove bounds.mu, or choose M̂ = μ I with controller.m_hat = \"scaled_identity\" (or preset = \"paper\")",
+                ));
+            }
+        }
         for (name, v) in [
-            ("mu", b.mu),
             ("lambda_max", b.lambda_max),
             ("c3", b.c3),
             ("c4", b.c4),
@@ -862,6 +893,44 @@ impl Scenario {
             .clone()
             .unwrap_or_else(|| Path::new("out").join(&self.name))
     }
+}
+
+/// Whether `name` is one safe path component for an output directory or
+/// file: not empty, no separator or control character, not starting with
+/// '.' (so neither `..` nor a hidden file), at most 200 bytes.
+pub fn is_output_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 200
+        && !name.starts_with('.')
+        && !name
+            .chars()
+            .any(|c| c == '/' || c == '\\' || c == ':' || c.is_control())
+}
+
+/// `name` made into one safe path component ([`is_output_name`]): every
+/// separator, control or ':' character becomes '_', leading dots become '_',
+/// and an empty name becomes "robot". For names that come from files the
+/// user did not write for this tool (a URDF's `<robot name>`).
+pub fn output_name_from(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c == '/' || c == '\\' || c == ':' || c.is_control() {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    let dots = s.len() - s.trim_start_matches('.').len();
+    s.replace_range(..dots, &"_".repeat(dots));
+    if s.is_empty() {
+        s = "robot".into();
+    }
+    while s.len() > 200 {
+        s.pop();
+    }
+    s
 }
 
 /// The key of a type error inside an internally tagged table (a

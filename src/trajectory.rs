@@ -335,7 +335,7 @@ impl Trajectory {
                 check_point("center", center)?;
                 check_positive("radius", *radius, "m", "the circle's radius, e.g. radius = 0.1")?;
                 check_period(*period)?;
-                check_finite("phase", *phase, "rad")
+                check_phase(*phase)
             }
             Trajectory::Lemniscate {
                 center,
@@ -351,7 +351,7 @@ impl Trajectory {
                     "half the figure eight's extent along task axis 0, e.g. half_width = 0.1",
                 )?;
                 check_period(*period)?;
-                check_finite("phase", *phase, "rad")
+                check_phase(*phase)
             }
             Trajectory::PointToPoint { p0, p1, duration } => {
                 check_points(p0, p1)?;
@@ -404,6 +404,26 @@ impl Trajectory {
 
 fn field(name: &str) -> String {
     format!("trajectory.{name}")
+}
+
+/// Largest |phase| (rad): beyond it φ = phase + ω t loses ω t to rounding
+/// (at 1e6 rad one ulp is 1.2e-10 rad; at 1e20, 16 000 rad: the path would
+/// stand still while its derivatives move).
+const MAX_PHASE: f64 = 1e6;
+
+fn check_phase(phase: f64) -> Result<()> {
+    check_finite("phase", phase, "rad")?;
+    if phase.abs() > MAX_PHASE {
+        return Err(Error::new(
+            field("phase"),
+            format!("{phase:e} rad is beyond ±{MAX_PHASE:e} rad, where the phase swallows ω t in rounding"),
+            format!(
+                "give the phase within one turn: phase = {} (the same point of the path)",
+                phase.rem_euclid(std::f64::consts::TAU)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn check_finite(name: &str, x: f64, unit: &str) -> Result<()> {

@@ -342,7 +342,13 @@ pub fn adapt_default(sc: &mut Scenario, urdf: &Path) -> Result<String> {
     sc.initial.qd = None;
     sc.bounds.region_lower = None;
     sc.bounds.region_upper = None;
-    sc.name = format!("{}_{}", sc.name, model.chain.name);
+    // The robot's name comes from its URDF, written for other tools: made
+    // into one path component, so the output directory stays in out/.
+    sc.name = format!(
+        "{}_{}",
+        sc.name,
+        crate::scenario::output_name_from(&model.chain.name)
+    );
     sc.description = format!("{} — on robot \"{}\"", path.description, model.chain.name);
     Ok(path.description)
 }

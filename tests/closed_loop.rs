@@ -195,3 +195,34 @@ poles = 8
         .expect("refused");
     assert!(err.problem.contains("leaves the workspace"), "{}", err.problem);
 }
+
+/// With `initial.q` given and no `q_seed`, the path's IK starts from that q
+/// (the arm's branch), not from the default seed 0.3 rad on the other
+/// elbow branch: a scenario that starts on the path with the elbow bent the
+/// other way was refused as "cannot follow the path from the configuration
+/// it starts in", and its bound region was the other branch's.
+#[test]
+fn the_path_is_followed_on_the_branch_of_the_given_initial_q() {
+    use nalgebra::DVector;
+    use tsm_testbed::model::{Model, ik};
+    let mut sc = load("default");
+    let model = Model::from_urdf(&sc.plant.urdf, None).unwrap();
+    let start = sc.trajectory.at(0.0).p;
+    // The elbow-down solution (q2 < 0) of the path's first point.
+    let q0 = ik::solve(&model, &start, &[1.0, -1.5], 1e-12).unwrap();
+    assert!(q0[1] < -0.1, "{q0}");
+    sc.initial.q = Some(q0.as_slice().to_vec());
+    sc.initial.task_offset = None;
+    sc.initial.q_seed = None;
+    sc.duration = 0.5;
+    let setup = closed_loop::Setup::new(&sc).expect("the path is reachable on the arm's branch");
+    let first: &DVector<f64> = &setup.path_joints[0];
+    assert!(
+        (first - &q0).norm() < 1e-9,
+        "path starts at {first}, the arm at {q0}"
+    );
+    assert!(
+        setup.path_joints.iter().all(|q| q[1] < 0.0),
+        "the path stays elbow-down"
+    );
+}

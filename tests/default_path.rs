@@ -325,3 +325,35 @@ fn random_yaw_pitch_pitch_arms_get_a_default_path_and_run() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A URDF's `<robot name>` was written for other tools, and it became part
+/// of the default output directory `out/default_<robot>/` as it was: the name
+/// "x/../../victim" wrote log.csv outside out/ and removed the old plots
+/// there. It is made one path component, which the scenario check accepts,
+/// and the output directory stays directly under out/.
+#[test]
+fn a_robot_name_with_path_separators_cannot_move_the_outputs_out_of_out() {
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        "<robot name=\"scara\"",
+        "<robot name=\"x/../../victim\"",
+        1,
+    );
+    assert!(text.contains("x/../../victim"));
+    let dir = std::env::temp_dir().join(format!("tsm-robot-name-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("victim.urdf");
+    std::fs::write(&urdf, text).unwrap();
+    let (sc, _) = run_scenario(None, Some(&urdf)).unwrap();
+    sc.validate().expect("the adapted name is a valid scenario name");
+    let out = sc.output_dir();
+    assert_eq!(out.components().count(), 2, "{}", out.display());
+    assert_eq!(out.parent(), Some(Path::new("out")), "{}", out.display());
+    for name in ["", ".", "..", "a\\b", "c:d", "tab\there"] {
+        let safe = tsm_testbed::scenario::output_name_from(name);
+        assert!(
+            tsm_testbed::scenario::is_output_name(&safe),
+            "{name:?} → {safe:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

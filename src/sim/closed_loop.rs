@@ -185,7 +185,14 @@ impl Setup {
                 other => Ok(other.clone()),
             }
         };
-        let seed = joint_vec("initial.q_seed", &sc.initial.q_seed)?.unwrap_or_else(|| {
+        // The IK's start on the path: q_seed, else the given initial q (the
+        // arm starts there, so its branch is the one to follow), else 0.3 rad
+        // on every revolute joint.
+        let seed = match joint_vec("initial.q_seed", &sc.initial.q_seed)? {
+            Some(seed) => Some(seed),
+            None => joint_vec("initial.q", &sc.initial.q)?,
+        };
+        let seed = seed.unwrap_or_else(|| {
             plant_model
                 .chain
                 .links
