@@ -411,6 +411,15 @@ pub fn finite_time(
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
+    // A NaN α fails the gains' check as "controller.gains", a field of the
+    // scenario file: it is the flag's.
+    if let Some(a) = alphas.iter().find(|a| !a.is_finite()) {
+        return Err(Error::new(
+            "--alphas",
+            format!("α = {a} is not a number in (0, 1]"),
+            "give exponents in (0, 1], e.g. --alphas 0.9,1",
+        ));
+    }
     check_writable(out)?;
     let mut fig = Figure::new(
         format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),
@@ -420,6 +429,10 @@ pub fn finite_time(
     .with_log_y();
     let mut s = format!("{choice}\n");
     let mut failed = false;
+    // Two markdown tables: each α's verdict (the run status, computed once
+    // by the loop) and floor, then the decades.
+    let mut status_md =
+        String::from("| α | status | floor: max ‖e‖ over the last quarter (m) |\n|---|---|---|\n");
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
     // Every α's scenario and set-up first, so a bad α or --dt is refused
     // before any run spends time.
@@ -484,20 +497,25 @@ pub fn finite_time(
                 format!(" (FAILED: {})", run.status.reason())
             }
         );
-        for d in &trace.decades.decades() {
+        let tag = if ok { "" } else { " (failed run)" };
+        let decades = trace.decades.decades();
+        for d in &decades {
             s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
             md += &format!(
-                "| {alpha}{} | {:.0e} → {:.0e} | {:.3} |\n",
-                if ok { "" } else { " (failed run)" },
-                d.from,
-                d.to,
-                d.duration
+                "| {alpha}{tag} | {:.0e} → {:.0e} | {:.3} |\n",
+                d.from, d.to, d.duration
             );
         }
+        if decades.is_empty() {
+            md += &format!("| {alpha}{tag} | none crossed | — |\n");
+        }
+        let status = run.status.text().replace('|', "\\|");
         if ok {
             s += &format!("  floor (max ‖e‖ over the last quarter): {:.2e} m\n", trace.floor);
+            status_md += &format!("| {alpha} | {status} | {:.2e} |\n", trace.floor);
         } else {
             s += "  floor: none (a failed run has no error floor)\n";
+            status_md += &format!("| {alpha} | {status} | none (a failed run has no floor) |\n");
         }
         // The envelope E(t), the quantity the decade argument rests on (the
         // trace keeps each column's maximum, so its envelope is exact there),
@@ -508,15 +526,17 @@ pub fn finite_time(
             .iter()
             .map(|d| format!("{:.3}", d.duration))
             .collect();
-        let mut envelope = trace
-            .error
-            .series(format!("E(t), α = {alpha}: decades {} s", times.join(", ")));
+        let mut envelope = trace.error.series(format!(
+            "E(t), α = {alpha}{}: decades {} s",
+            if ok { "" } else { " (FAILED)" },
+            times.join(", ")
+        ));
         envelope.y = crate::report::convergence::envelope(&envelope.y);
         fig.push(envelope);
     }
     let path = out.join("finite_time.svg");
     write_file(&path, fig.to_svg().as_bytes())?;
-    write_file(&out.join("decades.md"), md.as_bytes())?;
+    write_file(&out.join("decades.md"), format!("{status_md}\n{md}").as_bytes())?;
     crate::report::html::write_files_page(out, "finite time", &["decades.md"], &["finite_time.svg"])?;
     s += &format!(
         "wrote {} and {}\n",
@@ -693,10 +713,11 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     ))
 }
 
-/// On Ctrl-C (SIGINT): remove the output files still being written (they
-/// would be half-written: `report::output`), say what is left — or, with
-/// `then`, how to continue — and end the process with exit code 130
-/// (128 + SIGINT), as shells expect. For sweeps: every finished case is
+/// On Ctrl-C (SIGINT), SIGTERM or SIGHUP (a job scheduler's or `timeout`'s
+/// stop): remove the output files still being written (they would be
+/// half-written: `report::output`), say what is left — or, with `then`, how
+/// to continue — and end the process with exit code 130 (128 + SIGINT, as
+/// shells expect; the handler cannot tell the three signals apart). For sweeps: every finished case is
 /// already flushed to the CSV, and `--resume` cuts a torn last line, so
 /// stopping mid-row loses only the cases still running.
 pub fn on_interrupt(then: Option<String>) {

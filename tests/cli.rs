@@ -246,6 +246,35 @@ fn bad_scenarios_get_clear_errors() {
             "# nothing yet\n\n".to_string(),
             vec!["empty.toml", "the file is empty", "scenarios/default.toml"],
         ),
+        // A name is a path component of out/<name>/: "../../x" would write
+        // (and delete old plots) outside out/.
+        (
+            "traversal.toml",
+            variant("name = \"default\"", "name = \"../../evil\""),
+            vec!["name", "../../evil", "one path component"],
+        ),
+        (
+            "empty_name.toml",
+            variant("name = \"default\"", "name = \"\""),
+            vec!["name", "one path component"],
+        ),
+        // φ = 1e20 + ω t is 1e20: the path would stand still.
+        (
+            "huge_phase.toml",
+            variant("period = 4.0", "period = 4.0\nphase = 1e20"),
+            vec!["trajectory.phase", "within one turn"],
+        ),
+        // μ = 0 is M̂ = 0; and the default M̂ (damped task inertia) reads no μ.
+        (
+            "mu_zero.toml",
+            variant("margin = 0.1", "margin = 0.1\nmu = 0.0"),
+            vec!["bounds.mu", "> 0"],
+        ),
+        (
+            "mu_unused.toml",
+            variant("margin = 0.1", "margin = 0.1\nmu = 5.0"),
+            vec!["bounds.mu", "does not use μ", "scaled_identity"],
+        ),
         // A required top-level key left out: where it goes.
         (
             "no_duration.toml",
@@ -523,6 +552,40 @@ fn finite_time_runs_the_urdf_it_is_given() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// A failed α run of `finite-time` is failed in every output: the exit
+/// code, the terminal, decades.md (its status table) and report.html —
+/// not only on the terminal (decades.md had only the decades, none of
+/// which a run that diverges at once crosses).
+#[test]
+fn finite_time_reports_a_failed_run_in_every_output() {
+    let dir = tmp("finite-time-failed");
+    // A 10⁵ N push on the tool: the arm leaves the path at once.
+    let text = variant(
+        "",
+        "[[disturbances]]\nkind = \"constant_force\"\nlink = \"tool\"\nforce = [1e5, 0.0, 0.0]",
+    )
+    .replacen("duration = 6.0", "duration = 0.5", 1);
+    let sc = write_scenario(&dir, "pushed.toml", &text);
+    let out = dir.join("out");
+    let o = run(&[
+        "finite-time",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--alphas",
+        "0.9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("FAILED"));
+    let md = std::fs::read_to_string(out.join("decades.md")).unwrap();
+    assert!(md.contains("| 0.9 | failed: "), "decades.md: {md}");
+    assert!(!md.contains("| ok |"), "decades.md: {md}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<td>failed: "), "report.html has the failed status");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A bad value given to `finite-time` by a flag is that flag's error, not
 /// the scenario file's (it was reported as `scenarios/default.toml:
 /// controller.alpha`, a field the file does not set), and it is refused
@@ -534,6 +597,15 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
     assert_user_error(&o, &["--alphas", "α = 2", "outside (0, 1]"]);
     assert!(!stderr(&o).contains("default.toml"), "{}", stderr(&o));
     assert!(!out.join("decades.md").exists(), "no α ran");
+    let o = run(&[
+        "finite-time",
+        "--alphas",
+        "0.9,nan",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&o, &["--alphas", "α = NaN"]);
+    assert!(!stderr(&o).contains("default.toml"), "{}", stderr(&o));
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -438,11 +438,14 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     for (eps, t) in m.convergence_time.all() {
         s += &line(&format!("T(‖e‖ < {})", eps_label(eps)), &fmt_time(&t));
     }
-    // A run that ends before a metric's window starts has no value there
-    // (NaN, or 0 for |Δτ|), which reads better as what it is.
-    let ends_before = |from: f64| format!("none: the run ends at {} s, before {from} s", sc.duration);
+    // A run that ends before a metric's window starts (a short scenario, or
+    // a failed run stopped early) has no value there (NaN, or 0 for |Δτ|),
+    // which reads better as what it is. The end in µs: the last instant's
+    // time carries the sum of the periods' rounding.
+    let ended = (m.final_time * 1e6).round() / 1e6;
+    let ends_before = |from: f64| format!("none: the run ends at {ended} s, before {from} s");
     let steady = |v: f64| {
-        if v.is_nan() && sc.duration < STEADY_FROM {
+        if v.is_nan() && m.final_time < STEADY_FROM {
             ends_before(STEADY_FROM)
         } else {
             format!("{v:.3e} m")
@@ -456,20 +459,32 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
         &format!("RMS ‖e‖ after {STEADY_FROM} s"),
         &steady(m.rms_error_after_2s),
     );
-    s += &line("max |τ|", &format!("{} N·m", readable(m.max_abs_tau, 3)));
+    // τ holds torques (N·m) of revolute joints and forces (N) of prismatic ones.
+    let unit = if setup
+        .plant_model
+        .chain
+        .links
+        .iter()
+        .any(|l| l.joint.kind == crate::model::chain::JointKind::Prismatic)
+    {
+        "N·m | N"
+    } else {
+        "N·m"
+    };
+    s += &line("max |τ|", &format!("{} {unit}", readable(m.max_abs_tau, 3)));
     s += &line(
         &format!("max |Δτ| per step after {DTAU_FROM} s"),
-        &if sc.duration < DTAU_FROM {
+        &if m.final_time < DTAU_FROM {
             ends_before(DTAU_FROM)
         } else {
             format!(
-                "{} N·m ({:.2} % of max |τ|)",
+                "{} {unit} ({:.2} % of max |τ|)",
                 readable(m.max_abs_dtau_after_0_5s, 4),
                 100.0 * m.dtau_ratio
             )
         },
     );
-    s += &line("RMS ‖τ‖", &format!("{} N·m", readable(m.rms_tau, 3)));
+    s += &line("RMS ‖τ‖", &format!("{} {unit}", readable(m.rms_tau, 3)));
     if let Some(r) = m.max_effort_ratio {
         s += &line(
             "max |τ_i| / effort limit",
