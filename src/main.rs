@@ -199,7 +199,7 @@ enum Command {
         /// Simulated time (s); default 2 s open loop, 10 s free motion, the scenario's closed loop.
         #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
-        /// Initial joint positions (default: half of each joint's upper limit) (open loop, free motion).
+        /// Initial joint positions (default: half of each joint's upper limit, or the middle of a range that does not hold it) (open loop, free motion).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
         q0: Option<Vec<f64>>,
         /// Initial joint velocities (default 0 open loop; ±1.5 free motion).

@@ -1044,7 +1044,20 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     if let Some(k) = key("unknown field `") {
         // serde points at the table's header: name the key's own line when
         // the table is a plain one ([[…]] arrays keep the header's line).
-        let at = match key_line(text, &format!("[{table}]"), 0, &k) {
+        // In an array of tables ([[disturbances]]) the span is the entry's
+        // header: the key's line is in that entry (counted from its header).
+        let array_header = format!("[[{table}]]");
+        let entry = text
+            .lines()
+            .take(l - 1)
+            .filter(|x| x.trim() == array_header)
+            .count();
+        let own_line = key_line(text, &format!("[{table}]"), 0, &k).or_else(|| {
+            (line == array_header)
+                .then(|| key_line(text, &array_header, entry, &k))
+                .flatten()
+        });
+        let at = match own_line {
             Some(l) => format!(
                 "line {l} in [{table}] (`{}`)",
                 text.lines().nth(l - 1).unwrap_or("").trim()
@@ -1106,6 +1119,32 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
             key,
             format!("{msg}, at {at}"),
             "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
+        );
+    }
+    // serde's type names, said in TOML's words with the TOML fix.
+    if let Some((before, _)) = msg.split_once("expected struct ") {
+        let k = line.split('=').next().unwrap_or("").trim();
+        let sub = if table.is_empty() {
+            k.to_string()
+        } else {
+            format!("{table}.{k}")
+        };
+        return Error::new(
+            at,
+            format!("{before}expected a table of keys"),
+            format!(
+                "{k} is a table: write [{sub}] on a line of its own, then its keys; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+        );
+    }
+    if msg.contains("invalid type: map, expected a sequence")
+        && line.starts_with('[')
+        && !line.starts_with("[[")
+    {
+        return Error::new(
+            at,
+            format!("{msg}: [{table}] is a list of tables"),
+            format!("write [[{table}]] (double brackets) above each entry"),
         );
     }
     Error::new(

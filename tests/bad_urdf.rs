@@ -58,6 +58,9 @@ fn malformed_xml() {
         &err("<robot name='x'><link name='a'></robot>"),
         &["not valid URDF", "fix:"],
     );
+    // A scenario passed as --urdf was "truncated … restore the rest up to </robot>".
+    let scenario = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    assert_mentions(&err(&scenario), &["not a URDF", "--scenario"]);
 }
 
 /// Issue 8: a truncated URDF said only "No elements found", with no line.

@@ -275,6 +275,37 @@ fn bad_scenarios_get_clear_errors() {
             variant("margin = 0.1", "margin = 0.1\nmu = 5.0"),
             vec!["bounds.mu", "does not use μ", "scaled_identity"],
         ),
+        // serde's words ("expected struct ParameterScales", "expected a
+        // sequence") in TOML's, with the TOML fix; a bad key of a
+        // [[disturbances]] entry on its own line, not the entry's header.
+        (
+            "scale_value.toml",
+            variant("[model.scale]", "[model]\nscale = 1.3\n#")
+                .replacen("mass = 1.3\n", "", 1)
+                .replacen("inertia = 1.3\n", "", 1),
+            vec!["expected a table of keys", "write [model.scale]"],
+        ),
+        (
+            "single_brackets.toml",
+            variant("", "[disturbances]\nkind = \"drag\"\ncoefficient = 1.0"),
+            vec![
+                "[disturbances] is a list of tables",
+                "[[disturbances]] (double brackets)",
+            ],
+        ),
+        (
+            "entry_key.toml",
+            variant(
+                "",
+                "[[disturbances]]\nkind = \"drag\"\ncoefficient = 1.0\ncoeficient = 2",
+            ),
+            vec!["disturbances.coeficient", "(`coeficient = 2`)"],
+        ),
+        (
+            "seed_beyond_limits.toml",
+            variant("q_seed = [0.0, 1.5]", "q_seed = [100.0, -100.0]"),
+            vec!["initial.q_seed", "shoulder", "outside its URDF limits"],
+        ),
         // A required top-level key left out: where it goes.
         (
             "no_duration.toml",

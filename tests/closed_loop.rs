@@ -226,3 +226,26 @@ fn the_path_is_followed_on_the_branch_of_the_given_initial_q() {
         "the path stays elbow-down"
     );
 }
+
+/// An explicit bound region that the desired path leaves is warned about
+/// (the bounds are estimated inside it only), naming where the path leaves
+/// it; the swept region (no explicit box) always holds the path.
+#[test]
+fn an_explicit_bound_region_the_path_leaves_is_warned_about() {
+    let mut sc = load("default");
+    sc.duration = 0.5;
+    let quiet = closed_loop::Setup::new(&sc).unwrap();
+    assert!(!quiet.setup_warnings.iter().any(|w| w.contains("bounds.region")));
+    // A box around the start only: the circle leaves it within 0.5 s.
+    let q0 = quiet.initial.q.clone();
+    sc.bounds.region_lower = Some(q0.iter().map(|q| q - 0.01).collect());
+    sc.bounds.region_upper = Some(q0.iter().map(|q| q + 0.01).collect());
+    let setup = closed_loop::Setup::new(&sc).unwrap();
+    let w: Vec<&String> = setup
+        .setup_warnings
+        .iter()
+        .filter(|w| w.contains("bounds.region"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", setup.setup_warnings);
+    assert!(w[0].contains("the desired path at t = "), "{}", w[0]);
+}

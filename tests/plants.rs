@@ -102,3 +102,22 @@ fn torque_csv_is_read_with_zero_order_hold_and_checked() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The open-loop default start is half of each upper limit (the SCARA's
+/// (1.4, 1.3) rad); a range that does not hold that point — an elbow
+/// limited to [2.7, 3.6] rad, whose half-upper 1.8 rad is outside it — gets
+/// the middle of its range instead of a start beyond its stop.
+#[test]
+fn the_open_loop_default_start_lies_inside_every_joint_range() {
+    assert_eq!(open_loop::default_start(&scara()), vec![1.4, 1.3]);
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        "lower=\"-2.6\" upper=\"2.6\"",
+        "lower=\"2.7\" upper=\"3.6\"",
+        1,
+    );
+    assert!(text.contains("lower=\"2.7\""), "the elbow's limit is edited");
+    let model = Model::from_urdf_text(&text, None).unwrap();
+    let q0 = open_loop::default_start(&model);
+    assert_eq!(q0[0], 1.4);
+    assert!((q0[1] - 3.15).abs() < 1e-12, "{q0:?}");
+}

@@ -410,3 +410,22 @@ fn undamped_task_inertia_from_a_singular_start_is_refused() {
     assert_eq!(e.field, "controller.m_hat.damped_task_inertia.eps_d", "{e}");
     assert!(e.problem.contains("q = [0.0, 0.0]"), "{e}");
 }
+
+/// `robustness --dir` reads every TOML file of the directory, whatever the
+/// case of its extension (`B.TOML` was skipped in silence), and nothing else.
+#[test]
+fn the_suite_reads_toml_files_of_any_case_and_only_files() {
+    let dir = std::env::temp_dir().join(format!("tsm-suite-files-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("d.toml")).unwrap();
+    for f in ["a.toml", "B.TOML", "c.txt", "e.toml.bak"] {
+        std::fs::write(dir.join(f), "").unwrap();
+    }
+    let files = tsm_testbed::report::robustness::scenario_files(&dir).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["B.TOML", "a.toml"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -47,6 +47,13 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
                 "the file is empty",
                 "give a URDF robot description, e.g. robots/scara.urdf",
             )
+        } else if !text.contains("<robot") {
+            // Not cut off: another kind of file (a scenario passed as --urdf).
+            Error::new(
+                "<robot>",
+                "the file has no <robot> element: it is not a URDF robot description",
+                "pass a URDF file (e.g. --urdf robots/scara.urdf); a scenario goes to --scenario",
+            )
         } else if !text.contains("</robot>") {
             // The XML parser only says "No elements found" for a cut-off file.
             Error::new(

@@ -32,7 +32,7 @@ impl Row {
     }
 }
 
-/// The `*.toml` files of `dir`, sorted by name.
+/// The `*.toml` files of `dir` (any case: `A.TOML` too), sorted by name.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).map_err(|e| {
         Error::new(
@@ -43,7 +43,7 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("toml")) && p.is_file())
         .collect();
     files.sort();
     if files.is_empty() {

@@ -226,7 +226,7 @@ impl RunReport {
                 .into_iter()
                 .chain(chatter.clone())
                 .chain(limits.warnings())
-                .chain(setup.geometry_warnings.iter().cloned())
+                .chain(setup.setup_warnings.iter().cloned())
                 .collect(),
             error_floor: run.status.is_ok().then_some(run.metrics.max_error_after_2s),
             plant: run.plant,
@@ -263,7 +263,7 @@ impl RunReport {
         for w in chatter
             .iter()
             .chain(&limits.warnings())
-            .chain(&setup.geometry_warnings)
+            .chain(&setup.setup_warnings)
         {
             text += &format!("  WARNING: {w}\n");
         }
@@ -353,20 +353,31 @@ pub fn chatter_warning(setup: &Setup, run: &Run) -> Option<String> {
 /// its ρ = 0 value, and the discrete-time band of ‖s‖ (of order γh) with it.
 pub const RHO_WARNING: f64 = 0.95;
 
-/// A warning when ρ (eq. 10) is close to 1; a ρ as the bound estimate has it.
-pub fn rho_warning_for(rho: f64) -> Option<String> {
+/// A warning when ρ (eq. 10) is close to 1; a ρ as the bound estimate has
+/// it. `damped`: M̂ is already the damped task inertia, so the advice is
+/// not to switch to it.
+pub fn rho_warning_for(rho: f64, damped: bool) -> Option<String> {
     (rho > RHO_WARNING).then(|| {
         format!(
-            "ρ = {} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\"",
+            "ρ = {} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; {}",
             round4(rho),
-            1.0 / (1.0 - rho)
+            1.0 / (1.0 - rho),
+            if damped {
+                "keep the joint region away from det J = 0, or lower bounds.safety if the model is closer to the plant than it allows"
+            } else {
+                "keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\""
+            }
         )
     })
 }
 
 /// The run's ρ warning (finite-time law only; baselines have no ρ).
 pub fn rho_warning(setup: &Setup) -> Option<String> {
-    rho_warning_for(setup.bounds.as_ref()?.rho)
+    let damped = setup
+        .scenario
+        .finite_time_config()
+        .is_ok_and(|c| matches!(c.m_hat, crate::control::bounds::MHat::DampedTaskInertia { .. }));
+    rho_warning_for(setup.bounds.as_ref()?.rho, damped)
 }
 
 /// `v` rounded to 4 decimals, for messages (0.45, not 0.44999999999999996).
@@ -506,11 +517,18 @@ mod tests {
 
     #[test]
     fn rho_close_to_one_is_warned_with_a_rounded_rho() {
-        assert_eq!(rho_warning_for(0.95), None);
-        let w = rho_warning_for(0.99).expect("warned");
+        assert_eq!(rho_warning_for(0.95, false), None);
+        let w = rho_warning_for(0.99, false).expect("warned");
         assert!(w.contains("ρ = 0.99 ") && w.contains("100×"), "{w}");
-        let w = rho_warning_for(0.96 + 1e-13).expect("warned");
+        let w = rho_warning_for(0.96 + 1e-13, false).expect("warned");
         assert!(w.contains("ρ = 0.96 "), "{w}");
+        // The damped task inertia is not advised to a run that has it.
+        assert!(w.contains("damped_task_inertia"), "{w}");
+        let w = rho_warning_for(0.99, true).expect("warned");
+        assert!(
+            !w.contains("damped_task_inertia") && w.contains("bounds.safety"),
+            "{w}"
+        );
     }
 
     /// log.csv streamed with log_every = 4: rows 0, 4, 8 and the last one

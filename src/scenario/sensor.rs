@@ -162,7 +162,12 @@ impl SensorSpec {
                 Err(Error::new(
                     format!("sensor.{key}"),
                     format!(
-                        "{key} is only used with qdd_filter = \"{belongs}\", but qdd_filter is {filter:?}"
+                        "{key} is only used with qdd_filter = \"{belongs}\", but qdd_filter is \"{}\"",
+                        match filter {
+                            QddFilter::None => "none",
+                            QddFilter::LowPass => "low_pass",
+                            QddFilter::Regression => "regression",
+                        }
                     ),
                     format!("remove {key}, or set qdd_filter = \"{belongs}\""),
                 ))

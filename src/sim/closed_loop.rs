@@ -45,8 +45,9 @@ pub struct Setup {
     pub disturbances: Disturbances,
     /// The plant's collision shapes and the obstacles (`geometry`).
     pub scene: Scene,
-    /// Set-up warnings about the geometry (meshes that cannot be read).
-    pub geometry_warnings: Vec<String>,
+    /// Set-up warnings: meshes that cannot be read, an explicit bound
+    /// region that the start or the path leaves.
+    pub setup_warnings: Vec<String>,
 }
 
 /// Sample the path densely enough for IK continuation and the bound region.
@@ -189,7 +190,9 @@ impl Setup {
         // arm starts there, so its branch is the one to follow), else 0.3 rad
         // on every revolute joint.
         let seed = match joint_vec("initial.q_seed", &sc.initial.q_seed)? {
-            Some(seed) => Some(seed),
+            // The IK clamps to the limits: a seed beyond them would be
+            // another seed, chosen in silence.
+            Some(seed) => check_limits(&plant_model, &seed, "initial.q_seed").map(|()| Some(seed))?,
             None => joint_vec("initial.q", &sc.initial.q)?,
         };
         let seed = seed.unwrap_or_else(|| {
@@ -265,7 +268,9 @@ impl Setup {
             q: q0.clone(),
             qd: qd0,
         };
+        let mut setup_warnings = geometry_warnings;
         let bounds = if sc.controller.kind() == ControllerKind::FiniteTime {
+            setup_warnings.extend(region_left(&sc, &path_joints, &q0));
             Some(finite_time_bounds(&sc, &controller_model, &path_joints, &q0)?)
         } else {
             None
@@ -279,7 +284,7 @@ impl Setup {
             path_joints,
             disturbances,
             scene,
-            geometry_warnings,
+            setup_warnings,
         })
     }
 
@@ -317,6 +322,31 @@ impl Setup {
         plant.set_state(&self.initial);
         Ok(plant)
     }
+}
+
+/// A warning when the scenario's explicit `bounds.region_*` box does not
+/// hold the start or the whole desired path (the swept box always does):
+/// the bounds (ρ, c3–c6, DESIGN §3) are estimated inside it only.
+fn region_left(sc: &Scenario, path_joints: &[DVector<f64>], q0: &DVector<f64>) -> Option<String> {
+    let (Some(lo), Some(up)) = (&sc.bounds.region_lower, &sc.bounds.region_upper) else {
+        return None;
+    };
+    let outside = |q: &DVector<f64>| q.iter().zip(lo.iter().zip(up)).any(|(v, (l, u))| v < l || v > u);
+    let at = if outside(q0) {
+        "the start configuration".to_string()
+    } else {
+        let i = path_joints.iter().position(outside)?;
+        let t = sc.duration * i as f64 / (path_joints.len().max(2) - 1) as f64;
+        format!(
+            "the desired path at t = {t:.3} s (q = {})",
+            joints(path_joints[i].as_slice())
+        )
+    };
+    Some(format!(
+        "{at} lies outside bounds.region_lower/region_upper ({} to {}): the bounds ρ, c3–c6 are estimated inside that box only, so the law's guarantee does not cover the run beyond it; widen the box, or remove it to sweep the path's own",
+        joints(lo),
+        joints(up)
+    ))
 }
 
 /// The bound estimate of the finite-time law over the joint region (DESIGN

@@ -14,17 +14,21 @@ use std::path::Path;
 
 /// The default start of an open-loop comparison: half way to each joint's
 /// upper limit (0 for a continuous joint), at rest — away from the SCARA's
-/// stretched singularity at q = 0 (rad | m).
+/// stretched singularity at q = 0 (rad | m); for a joint whose range does
+/// not hold that point (e.g. [2.7, 3.6] rad), the middle of its range.
 pub fn default_start(model: &Model) -> Vec<f64> {
     model
         .chain
         .links
         .iter()
         .map(|l| {
-            if l.joint.upper.is_finite() {
-                0.5 * l.joint.upper
-            } else {
+            let (lo, hi) = (l.joint.lower, l.joint.upper);
+            if !hi.is_finite() {
                 0.0
+            } else if (lo..=hi).contains(&(0.5 * hi)) {
+                0.5 * hi
+            } else {
+                0.5 * (lo + hi)
             }
         })
         .collect()
