@@ -671,11 +671,25 @@ impl Scenario {
     /// sentences for the user: today the disturbances' notes
     /// ([`DisturbanceSpec::notes`]). Empty when nothing; never an error.
     pub fn notes(&self) -> Vec<String> {
-        self.disturbances
+        let mut notes: Vec<String> = self
+            .disturbances
             .iter()
             .enumerate()
             .flat_map(|(i, d)| d.notes(i, self.duration, self.plant.dt))
-            .collect()
+            .collect();
+        // A move over fewer than 10 periods is sampled as a step: its jerk
+        // p⃛_d (∝ 1/D³) is what the law feeds forward.
+        let dt = self.plant.dt;
+        if let Trajectory::PointToPoint { duration, .. } | Trajectory::StretchLine { duration, .. } =
+            self.trajectory
+            && duration < 10.0 * dt
+        {
+            notes.push(format!(
+                "trajectory.duration = {duration} s is less than 10 control periods (dt = {dt} s): the law samples the move {} time(s), so it meets it as a step",
+                (duration / dt).floor()
+            ));
+        }
+        notes
     }
 
     /// Check every value that TOML's types alone do not.

@@ -598,3 +598,22 @@ fn shipped_scenarios_have_no_notes() {
     }
     assert!(checked > 40, "{checked} scenarios");
 }
+
+/// A point-to-point move shorter than 10 control periods is sampled as a
+/// step (the law sees it a few times at most): noted; a 1 s move is not.
+#[test]
+fn a_move_shorter_than_ten_periods_is_noted() {
+    let base = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let with = |d: f64| {
+        let text = base.replacen(
+            "kind = \"circle\"\ncenter = [0.35, 0.25]\nradius = 0.1\nperiod = 4.0",
+            &format!("kind = \"point_to_point\"\np0 = [0.45, 0.25]\np1 = [0.40, 0.30]\nduration = {d}"),
+            1,
+        );
+        assert!(text.contains("point_to_point"), "the circle is replaced");
+        Scenario::parse(&text).unwrap()
+    };
+    let notes = with(1e-4).notes();
+    assert!(notes.len() == 1 && notes[0].contains("as a step"), "{notes:?}");
+    assert!(with(1.0).notes().is_empty());
+}
