@@ -148,7 +148,9 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
             "e.g. --substeps 1,2,4,8,16",
         ));
     }
-    let model = Model::from_urdf(&o.urdf, None)?;
+    // Joint space only: the plants are compared on any number of joints
+    // (the task-space law needs 2 or 3).
+    let model = Model::joint_space(crate::model::urdf::load_chain(&o.urdf)?);
     let n = model.dof();
     let default_q0 = crate::sim::open_loop::default_start(&model);
     let initial = JointState {

@@ -121,3 +121,47 @@ fn the_open_loop_default_start_lies_inside_every_joint_range() {
     assert_eq!(q0[0], 1.4);
     assert!((q0[1] - 3.15).abs() < 1e-12, "{q0:?}");
 }
+
+/// The plants are compared in joint space, so on any number of joints
+/// (`compare --open-loop` refused a 4R or a 1-joint arm with the task-space
+/// law's "m = n" message): on a planar 4R arm in a vertical plane (gravity
+/// acting), the engine's difference from the RK4 reference is first order
+/// in dt/substeps, as on the SCARA.
+#[test]
+fn the_plants_are_compared_on_a_four_joint_arm() {
+    use tsm_testbed::model::urdf::parse_chain;
+    let mut text = String::from("<robot name=\"planar_4r\"><link name=\"l0\"/>");
+    for k in 1..=4 {
+        text += &format!(
+            "<joint name=\"j{k}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{k}\"/><origin xyz=\"{} 0 0\"/><axis xyz=\"0 1 0\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"5\"/></joint>\
+             <link name=\"l{k}\"><inertial><origin xyz=\"0.1 0 0\"/><mass value=\"{}\"/><inertia ixx=\"0.001\" ixy=\"0\" ixz=\"0\" iyy=\"0.005\" iyz=\"0\" izz=\"0.005\"/></inertial></link>",
+            k - 1,
+            if k == 1 { 0.0 } else { 0.2 },
+            1.0 / k as f64
+        );
+    }
+    text += "</robot>";
+    let model = Model::joint_space(parse_chain(&text).unwrap());
+    assert_eq!(model.dof(), 4);
+    let q0 = open_loop::default_start(&model);
+    let program = TorqueProgram::multi_sine(&model, &q0);
+    let diffs: Vec<f64> = [2, 4, 8]
+        .iter()
+        .map(|&substeps| {
+            let spec = OpenLoopSpec {
+                dt: 1e-3,
+                substeps,
+                duration: 0.5,
+                initial: JointState {
+                    q: DVector::from_vec(q0.clone()),
+                    qd: DVector::zeros(4),
+                },
+            };
+            open_loop::run(&model, &program, &spec).unwrap().max_q_diff
+        })
+        .collect();
+    assert!(diffs[0] > 1e-6, "the arm moves and the plants differ: {diffs:?}");
+    for w in diffs.windows(2) {
+        assert!((1.7..2.3).contains(&(w[0] / w[1])), "not first order: {diffs:?}");
+    }
+}

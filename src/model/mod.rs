@@ -104,6 +104,25 @@ impl Model {
         })
     }
 
+    /// The model of `chain` for joint-space use only (the open-loop and
+    /// free-motion comparisons of the plants): any number of joints, no task
+    /// (m = 0), the tool point at the last moving link's origin. The
+    /// task-space law needs [`Model::new`].
+    pub fn joint_space(chain: Chain) -> Model {
+        let n = chain.dof();
+        let tool = ToolPoint {
+            link: chain.links[n - 1].name.clone(),
+            body: n,
+            offset: Vector3::zeros(),
+        };
+        Model {
+            chain,
+            tool,
+            task_axes: Vec::new(),
+            gravity: GRAVITY,
+        }
+    }
+
     /// The task coordinates' world axes by name, e.g. `["x", "z"]`.
     pub fn task_axis_names(&self) -> Vec<&'static str> {
         self.task_axes.iter().map(|&a| ["x", "y", "z"][a]).collect()
