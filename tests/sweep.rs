@@ -194,9 +194,16 @@ fn the_same_sweep_gives_identical_csvs_with_one_and_two_threads() {
     // The inputs do vary, and so do the results.
     let rows: Vec<&str> = csvs[0].lines().skip(1).collect();
     assert!(rows.iter().any(|r| r.contains("model_free")) && rows.iter().any(|r| r.contains("model_based")));
+    let tau = csvs[0]
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "max_abs_tau")
+        .unwrap();
     assert_ne!(
-        rows[0].split(',').nth(10),
-        rows[1].split(',').nth(10),
+        rows[0].split(',').nth(tau),
+        rows[1].split(',').nth(tau),
         "max |τ| differs"
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -248,6 +255,102 @@ fn resume_refuses_a_csv_of_another_spec() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("not in shard 1/2"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: `--resume` and `--merge` took rows run from another base scenario or
+/// another `[set]` (same header, seed and inputs, other results). Each row
+/// carries the fingerprints of the effective scenario and of the URDF bytes;
+/// a changed base scenario, `[set]` or URDF is refused, naming the file, what
+/// changed and the fix, while raising `cases` (not in the fingerprint)
+/// still extends the sweep.
+#[test]
+fn resume_and_merge_refuse_rows_of_another_scenario_set_or_urdf() {
+    let dir = workdir("fingerprint");
+    let robot = dir.join("robot.urdf");
+    std::fs::copy("robots/scara.urdf", &robot).unwrap();
+    let tiny = dir.join("tiny.toml");
+    let scenario = SCENARIO.replace("robots/scara.urdf", &robot.display().to_string());
+    std::fs::write(&tiny, &scenario).unwrap();
+    let body = INPUTS.replace("cases = 8", "cases = 2");
+    let s = spec(&dir, &body).unwrap();
+    let partial = SweepOptions {
+        max_cases: Some(1),
+        ..opts(1)
+    };
+    sweep::run(&s, &partial).unwrap();
+    let written = read(&dir.join("out.csv"));
+    let resume = SweepOptions {
+        resume: true,
+        ..opts(1)
+    };
+    let refused = |s: &SweepSpec, wanted: &[&str]| {
+        let e = sweep::run(s, &resume).unwrap_err().to_string();
+        for w in wanted.iter().chain(&["out.csv", "--out", "--force"]) {
+            assert!(e.contains(w), "{e:?} lacks {w:?}");
+        }
+        assert_eq!(
+            read(&dir.join("out.csv")),
+            written,
+            "a refused resume leaves the CSV"
+        );
+    };
+    let scenario_changed = ["scenario_hash", "the base scenario", "[set] changed"];
+    // Another [set].
+    let set = spec(&dir, &format!("{body}[set]\nduration = 2.2\n")).unwrap();
+    refused(&set, &scenario_changed);
+    // Another base scenario (its file edited; the spec unchanged).
+    std::fs::write(&tiny, scenario.replace("poles = 8", "poles = 9")).unwrap();
+    refused(&spec(&dir, &body).unwrap(), &scenario_changed);
+    std::fs::write(&tiny, &scenario).unwrap();
+    // Another URDF: the same path, other bytes.
+    let urdf = read(&robot);
+    std::fs::write(&robot, format!("{urdf}<!-- edited -->\n")).unwrap();
+    refused(
+        &spec(&dir, &body).unwrap(),
+        &["urdf_hash", "URDF changed", "robot.urdf"],
+    );
+    std::fs::write(&robot, &urdf).unwrap();
+    // As it was, with more cases: the sweep is extended.
+    let more = spec(&dir, &body.replace("cases = 2", "cases = 3")).unwrap();
+    let r = sweep::run(&more, &resume).unwrap();
+    assert!(r.complete() && r.ran == 2, "{}", r.text);
+
+    // --merge: the shards of `s`, merged under the [set] of another spec.
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let o = SweepOptions {
+                shard: Shard { index: i, count: 2 },
+                out: Some(dir.join(format!("shard{i}.csv"))),
+                ..opts(1)
+            };
+            sweep::run(&s, &o).unwrap().csv
+        })
+        .collect();
+    let out = dir.join("merged.csv");
+    let e = sweep::merge(&set, &shards, Some(&out), false)
+        .unwrap_err()
+        .to_string();
+    for w in scenario_changed.iter().chain(&["shard0.csv", "--shard"]) {
+        assert!(e.contains(w), "{e:?} lacks {w:?}");
+    }
+    assert!(!out.exists(), "nothing is written when the merge is refused");
+    sweep::merge(&s, &shards, Some(&out), false).unwrap();
+
+    // URDFs a choice can name are fingerprinted too.
+    let robot2 = dir.join("robot2.urdf");
+    std::fs::copy(&robot, &robot2).unwrap();
+    let choose = format!(
+        "cases = 2\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"{}\", \"{}\"]\n",
+        robot.display(),
+        robot2.display()
+    );
+    let before = spec(&dir, &choose).unwrap().fingerprint;
+    assert_eq!(before.urdf_files, [robot.clone(), robot2.clone()]);
+    std::fs::write(&robot2, format!("{urdf}<!-- edited -->\n")).unwrap();
+    let after = spec(&dir, &choose).unwrap().fingerprint;
+    assert_ne!(before.urdf, after.urdf);
+    assert_eq!(before.scenario, after.scenario);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -2,7 +2,7 @@
 //! (no files), and keep only its summary metrics.
 
 use super::outcome::Outcome;
-use super::spec::{Case, SweepSpec, cell};
+use super::spec::{Case, SweepSpec};
 use crate::error::Error;
 use crate::scenario::Scenario;
 use crate::sim::closed_loop;
@@ -41,13 +41,13 @@ pub fn run_scenario(sc: Result<Scenario, Error>) -> Outcome {
 pub fn run_case(spec: &SweepSpec, index: u64) -> Vec<String> {
     let case = spec.case(index);
     let outcome = run_scenario(spec.scenario(&case));
-    row_cells(&case, &outcome)
+    row_cells(spec, &case, &outcome)
 }
 
-/// The CSV cells of a case: index, scenario seed, inputs, metrics, status, reason.
-pub fn row_cells(case: &Case, o: &Outcome) -> Vec<String> {
-    let mut cells = vec![case.index.to_string(), case.scenario_seed.to_string()];
-    cells.extend(case.values.iter().map(cell));
+/// The CSV cells of a case: index, scenario seed, the fingerprints, inputs
+/// ([`SweepSpec::identity_cells`]), metrics, status, reason.
+pub fn row_cells(spec: &SweepSpec, case: &Case, o: &Outcome) -> Vec<String> {
+    let mut cells = spec.identity_cells(case);
     cells.extend(
         o.metrics
             .iter()

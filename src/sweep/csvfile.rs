@@ -13,7 +13,34 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Checks a row read back (its index and cells) against the spec: Err(why not).
-pub type RowCheck<'a> = dyn Fn(u64, &[String]) -> std::result::Result<(), String> + 'a;
+pub type RowCheck<'a> = dyn Fn(u64, &[String]) -> std::result::Result<(), RowProblem> + 'a;
+
+/// Why a row read back is refused, and what to do about it.
+#[derive(Debug, Clone)]
+pub struct RowProblem {
+    /// What is wrong with the row.
+    pub problem: String,
+    /// None: the row alone is bad (remove it and the case runs again);
+    /// Some(fix): the CSV is another run's, and this is what to do.
+    pub fix: Option<String>,
+}
+
+impl RowProblem {
+    /// A problem of the whole file (another run's), with its fix.
+    pub fn of_file(problem: String, fix: &str) -> RowProblem {
+        RowProblem {
+            problem,
+            fix: Some(fix.to_string()),
+        }
+    }
+}
+
+impl From<String> for RowProblem {
+    /// A problem of this row alone.
+    fn from(problem: String) -> RowProblem {
+        RowProblem { problem, fix: None }
+    }
+}
 
 /// An open sweep CSV.
 pub struct SweepCsv {
@@ -173,16 +200,23 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     let (_, first) = lines.next().expect("non-empty");
     let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
     if found != header {
+        let why = if header.iter().any(|h| h == "scenario_hash")
+            && !found.iter().any(|h| h == "scenario_hash")
+        {
+            "the CSV has no scenario_hash column (an earlier tsm-testbed wrote it, without recording the scenario it ran)"
+        } else {
+            "the spec's inputs changed since the CSV was written"
+        };
         return Err(Error::new(
-                "header",
-                format!(
-                    "the CSV's columns do not match the spec's:\n    CSV:  {}\n    spec: {}",
-                    found.join(","),
-                    header.join(",")
-                ),
-                "the spec's inputs changed since the CSV was written: write to another --out, or start over with --force",
-            )
-            .in_file(path));
+            "header",
+            format!(
+                "the CSV's columns do not match the spec's:\n    CSV:  {}\n    spec: {}",
+                found.join(","),
+                header.join(",")
+            ),
+            format!("{why}: write to another --out, or start over with --force"),
+        )
+        .in_file(path));
     }
     let mut rows = BTreeMap::new();
     for (k, l) in lines {
@@ -215,13 +249,11 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
             .in_file(path)
         })?;
         check(index, &cells).map_err(|p| {
-                Error::new(
-                    at.clone(),
-                    p,
-                    "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force",
-                )
-                .in_file(path)
-            })?;
+            let fix = p.fix.unwrap_or_else(|| {
+                "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force".into()
+            });
+            Error::new(at.clone(), p.problem, fix).in_file(path)
+        })?;
         if rows.insert(index, l.to_string()).is_some() {
             return Err(Error::new(
                 at,

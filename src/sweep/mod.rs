@@ -19,6 +19,7 @@ pub mod bisect;
 pub mod case;
 pub mod criterion;
 pub mod csvfile;
+pub mod fingerprint;
 pub mod outcome;
 pub mod spec;
 pub mod summary;
@@ -203,7 +204,12 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         ));
     }
     let csv = if path.exists() && o.resume {
-        let check = row_check(spec, cases, o.shard);
+        let check = row_check(
+            spec,
+            cases,
+            o.shard,
+            "write to another --out, or start over with --force (one CSV holds the cases of one base scenario, [set] and URDF)",
+        );
         let (csv, note) = SweepCsv::resume(&path, &header, &check)?;
         notes.extend(note);
         csv
@@ -339,33 +345,66 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
 }
 
 /// The check of a row read back from a CSV of `spec` (its `cases` cases,
-/// `shard` of them): the index is one of the shard's, the seed and inputs are
-/// what the spec draws for it, the metrics are numbers and the status is one
-/// the sweep writes. Used by `--resume` and by `--merge`.
-fn row_check(
-    spec: &SweepSpec,
+/// `shard` of them): the index is one of the shard's; the row was run from
+/// the spec's effective base scenario and URDFs (its fingerprints, refused
+/// with `other_run_fix`: the whole CSV is then another run's); the seed and
+/// inputs are what the spec draws for it; the metrics are numbers and the
+/// status is one the sweep writes. Used by `--resume` and by `--merge`.
+fn row_check<'a>(
+    spec: &'a SweepSpec,
     cases: u64,
     shard: Shard,
-) -> impl Fn(u64, &[String]) -> std::result::Result<(), String> + '_ {
-    move |index: u64, cells: &[String]| -> std::result::Result<(), String> {
+    other_run_fix: &'a str,
+) -> impl Fn(u64, &[String]) -> std::result::Result<(), csvfile::RowProblem> + 'a {
+    move |index: u64, cells: &[String]| -> std::result::Result<(), csvfile::RowProblem> {
         if index >= cases {
-            return Err(format!("case {index} is beyond the spec's {cases} cases"));
+            return Err(format!("case {index} is beyond the spec's {cases} cases").into());
         }
         if !shard.owns(index) {
-            return Err(format!(
-                "case {index} is not in shard {}/{}",
-                shard.index, shard.count
-            ));
+            return Err(format!("case {index} is not in shard {}/{}", shard.index, shard.count).into());
         }
         let case = spec.case(index);
-        let mut want = vec![case.index.to_string(), case.scenario_seed.to_string()];
-        want.extend(case.values.iter().map(spec::cell));
+        let want = spec.identity_cells(&case);
+        let (scenario_hash, urdf_hash) = (&want[2], &want[3]);
+        if &cells[2] != scenario_hash {
+            return Err(csvfile::RowProblem::of_file(
+                format!(
+                    "case {index} was run from another effective scenario (scenario_hash {} in the CSV, {scenario_hash} for {} now): the base scenario {} or [set] changed since the CSV was written",
+                    cells[2],
+                    spec.file.display(),
+                    spec.scenario_file.display()
+                ),
+                other_run_fix,
+            ));
+        }
+        if &cells[3] != urdf_hash {
+            let files: Vec<String> = spec
+                .fingerprint
+                .urdf_files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            return Err(csvfile::RowProblem::of_file(
+                format!(
+                    "case {index} was run with other URDF files (urdf_hash {} in the CSV, {urdf_hash} for {} now): the URDF changed since the CSV was written",
+                    cells[3],
+                    files.join(", ")
+                ),
+                other_run_fix,
+            ));
+        }
         if cells[..want.len()] != want[..] {
+            let drawn = |c: &[String]| {
+                let mut d = vec![c[1].clone()];
+                d.extend_from_slice(&c[spec::INDEX_COLUMNS.len()..want.len()]);
+                d.join(",")
+            };
             return Err(format!(
                 "case {index}'s seed and inputs ({}) are not what the spec draws for it ({}): the seed or the distributions changed",
-                cells[1..want.len()].join(","),
-                want[1..].join(",")
-            ));
+                drawn(cells),
+                drawn(&want)
+            )
+            .into());
         }
         // The metrics and the status must read back as this sweep wrote them.
         let metrics = outcome::metric_columns();
@@ -373,14 +412,16 @@ fn row_check(
             if !(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite)) {
                 return Err(format!(
                     "case {index}: {name} = \"{cell}\" is not a finite number (the sweep writes numbers, or nothing for none): the CSV is corrupt"
-                ));
+                )
+                .into());
             }
         }
         let status = &cells[want.len() + metrics.len()];
         if status != "ok" && status != "failed" {
             return Err(format!(
                 "case {index}: status = \"{status}\" is neither ok nor failed: the CSV is corrupt"
-            ));
+            )
+            .into());
         }
         Ok(())
     }
@@ -415,7 +456,12 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
         .in_file(&path));
     }
     let header = spec.header();
-    let check = row_check(spec, cases, Shard::ALL);
+    let check = row_check(
+        spec,
+        cases,
+        Shard::ALL,
+        "merge only shards run from this spec as it is now, or run that shard again (`sweep SPEC --shard I/N --force`)",
+    );
     let mut rows = std::collections::BTreeMap::new();
     let mut source: std::collections::BTreeMap<u64, &Path> = std::collections::BTreeMap::new();
     for shard in shards {

@@ -8,6 +8,7 @@
 //! wrong type is refused before any case runs.
 
 use super::criterion::Criterion;
+use super::fingerprint::{self, Fingerprint};
 use super::outcome::metric_columns;
 use super::tpath::{TomlPath, type_name};
 use crate::error::{Error, Result};
@@ -188,10 +189,14 @@ pub struct SweepSpec {
     pub inputs: Vec<Input>,
     /// The `[bisect]` search, if the spec has one.
     pub bisect: Option<BisectSpec>,
+    /// What every case's result depends on besides its seed and inputs:
+    /// `base` and the URDFs the cases can name (see [`fingerprint`]).
+    pub fingerprint: Fingerprint,
 }
 
-/// The columns before the inputs, and the reserved names.
-pub const INDEX_COLUMNS: [&str; 2] = ["index", "scenario_seed"];
+/// The columns before the inputs, and the reserved names: the case's
+/// number and seed, and the fingerprints of what it was run from.
+pub const INDEX_COLUMNS: [&str; 4] = ["index", "scenario_seed", "scenario_hash", "urdf_hash"];
 /// The columns after the metrics.
 pub const STATUS_COLUMNS: [&str; 2] = ["status", "reason"];
 
@@ -410,6 +415,16 @@ impl SweepSpec {
                 })
             }
         };
+        let fingerprint = Fingerprint::of(
+            &base,
+            &inputs
+                .iter()
+                .filter_map(|i| match &i.distribution {
+                    Distribution::Choices(c) => Some((i.paths.clone(), c.clone())),
+                    _ => None,
+                })
+                .collect::<Vec<_>>(),
+        );
         let output = f
             .output
             .unwrap_or_else(|| Path::new("out").join("sweep").join(format!("{name}.csv")));
@@ -424,6 +439,7 @@ impl SweepSpec {
             output,
             inputs,
             bisect,
+            fingerprint,
         })
     }
 
@@ -445,6 +461,20 @@ impl SweepSpec {
         }
     }
 
+    /// The cells of the [`INDEX_COLUMNS`] and the inputs of a case: what a
+    /// row says it was run from (written with its metrics, compared when a
+    /// CSV is resumed or merged).
+    pub fn identity_cells(&self, case: &Case) -> Vec<String> {
+        let mut cells = vec![
+            case.index.to_string(),
+            case.scenario_seed.to_string(),
+            fingerprint::hex(self.fingerprint.scenario),
+            fingerprint::hex(self.fingerprint.urdf),
+        ];
+        cells.extend(case.values.iter().map(cell));
+        cells
+    }
+
     /// The scenario of a case (checked; an error is the case's failure).
     pub fn scenario(&self, case: &Case) -> Result<Scenario> {
         let mut t = self.base.clone();
@@ -463,7 +493,8 @@ impl SweepSpec {
         scenario_from(&t)
     }
 
-    /// The CSV header: index, scenario_seed, the inputs, the metrics, status, reason.
+    /// The CSV header: index, scenario_seed, scenario_hash, urdf_hash, the
+    /// inputs, the metrics, status, reason.
     pub fn header(&self) -> Vec<String> {
         INDEX_COLUMNS
             .iter()

@@ -447,7 +447,12 @@ mod tests {
         let rows = (0..23)
             .map(|i| {
                 let ok = i < 20;
-                let mut r = vec![i.to_string(), "7".into()];
+                let mut r = vec![
+                    i.to_string(),
+                    "7".into(),
+                    "0123456789abcdef".into(),
+                    "fedcba9876543210".into(),
+                ];
                 // Inputs: the failed cases lie beyond every ok case in the first.
                 r.push(format!("{}", 0.7 + 0.02 * i as f64));
                 r.push(format!("{}", 0.001 * i as f64));
