@@ -101,7 +101,13 @@ fn main() {
             1e3 * t / cases as f64
         );
     }
-    for suffix in ["", "_summary.md", "_histograms.svg", "_scatter.svg"] {
+    for suffix in [
+        "",
+        "_summary.md",
+        "_histograms.svg",
+        "_scatter.svg",
+        "_report.html",
+    ] {
         let stem = out.file_stem().unwrap().to_string_lossy().into_owned();
         let p = if suffix.is_empty() {
             out.clone()

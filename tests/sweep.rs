@@ -101,7 +101,12 @@ fn interrupted_resumed_and_sharded_sweeps_equal_one_uninterrupted_run() {
         reference.lines().skip(1).all(|l| l.contains(",ok,")),
         "{reference}"
     );
-    for f in ["out_summary.md", "out_histograms.svg", "out_scatter.svg"] {
+    for f in [
+        "out_summary.md",
+        "out_histograms.svg",
+        "out_scatter.svg",
+        "out_report.html",
+    ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
 
@@ -354,6 +359,40 @@ fn resume_and_merge_refuse_rows_of_another_scenario_set_or_urdf() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: every sweep wrote its page to `report.html` beside its CSV, so two
+/// sweeps (or shards, or a merge) in one directory — by default out/sweep/ —
+/// overwrote each other's. The page is `<csv stem>_report.html`, like the
+/// summary, and each shows its own sweep's summary.
+#[test]
+fn two_sweeps_in_one_directory_keep_their_own_report_pages() {
+    let dir = workdir("pages");
+    let one = spec(&dir, &INPUTS.replace("cases = 8", "cases = 1")).unwrap();
+    let two = spec(
+        &dir,
+        &INPUTS
+            .replace("cases = 8", "cases = 2")
+            .replace("seed = 42", "seed = 7"),
+    )
+    .unwrap();
+    for (s, stem) in [(&one, "a"), (&two, "b")] {
+        let o = SweepOptions {
+            out: Some(dir.join(format!("{stem}.csv"))),
+            ..opts(1)
+        };
+        let r = sweep::run(s, &o).unwrap();
+        let files = r.summary.expect("complete");
+        assert_eq!(files.report, dir.join(format!("{stem}_report.html")));
+        assert!(r.text.contains(&format!("{stem}_report.html")), "{}", r.text);
+    }
+    for (stem, cases) in [("a", 1), ("b", 2)] {
+        let page = read(&dir.join(format!("{stem}_report.html")));
+        assert!(page.contains(&format!("{cases} cases of")), "{stem}: {page}");
+        assert!(page.contains(&format!("{stem}_histograms.svg")), "{stem}");
+    }
+    assert!(!dir.join("report.html").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn bad_specs_are_refused_with_the_field_and_the_fix() {
     let dir = workdir("bad");
@@ -591,6 +630,7 @@ fn merged_shards_equal_a_single_machine_sweep_byte_for_byte() {
         "out_summary.md",
         "out_histograms.svg",
         "out_scatter.svg",
+        "out_report.html",
     ] {
         assert_eq!(
             std::fs::read(merged.join(f)).unwrap(),

@@ -872,6 +872,17 @@ const SCRIPT: &str = r##"
 /// `markdown` and the SVG files `svgs` of `dir`, as written, inline in one
 /// page (files that are absent are skipped: e.g. plots turned off).
 pub fn write_files_page(dir: &Path, title: &str, markdown: &[&str], svgs: &[&str]) -> Result<()> {
+    write_files_page_at(&dir.join("report.html"), title, markdown, svgs)
+}
+
+/// [`write_files_page`] to the file `page` (e.g. a sweep's
+/// `<csv stem>_report.html`, so two sweeps in one directory keep their own),
+/// with `markdown` and `svgs` read from `page`'s directory.
+pub fn write_files_page_at(page: &Path, title: &str, markdown: &[&str], svgs: &[&str]) -> Result<()> {
+    let dir = page
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let mut body = String::new();
     for name in markdown {
         let path = dir.join(name);
@@ -910,7 +921,7 @@ figure {{ display: inline-block; margin: .5em; }} figcaption {{ color: #555; fon
         title = esc(title),
         body = body
     );
-    write_file(&dir.join("report.html"), html.as_bytes())
+    write_file(page, html.as_bytes())
 }
 
 /// The cells of one markdown table row (`| a | b \| c |` → ["a", "b | c"]).

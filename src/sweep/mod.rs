@@ -552,16 +552,17 @@ pub fn command(a: &SweepRequest) -> Result<String> {
     Ok(run(&spec, &o)?.text)
 }
 
-/// "wrote SUMMARY.md, HISTOGRAMS.svg[, SCATTER.svg]" for the command's text.
+/// "wrote SUMMARY.md, HISTOGRAMS.svg[, SCATTER.svg], REPORT.html" for the command's text.
 fn wrote_line(files: &summary::SummaryFiles) -> String {
     format!(
-        "wrote {}, {}{}\n",
+        "wrote {}, {}{}, {}\n",
         files.markdown.display(),
         files.histograms.display(),
         files
             .scatter
             .as_ref()
             .map(|p| format!(", {}", p.display()))
-            .unwrap_or_default()
+            .unwrap_or_default(),
+        files.report.display()
     )
 }

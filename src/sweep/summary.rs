@@ -1,7 +1,8 @@
 //! The end of a sweep: percentiles of each metric (table on stdout and in
 //! `<csv stem>_summary.md`), a histogram per metric
 //! (`<csv stem>_histograms.svg`) and each metric against each input
-//! (`<csv stem>_scatter.svg`), all computed from the finished CSV's rows.
+//! (`<csv stem>_scatter.svg`), all computed from the finished CSV's rows,
+//! and the three in one page (`<csv stem>_report.html`).
 
 use super::outcome::{is_time_column, metric_columns};
 use super::spec::{Distribution, INDEX_COLUMNS, SweepSpec, cell};
@@ -127,6 +128,8 @@ pub struct SummaryFiles {
     pub histograms: PathBuf,
     /// `<csv stem>_scatter.svg`: each metric against each input; `None` without inputs.
     pub scatter: Option<PathBuf>,
+    /// `<csv stem>_report.html`: the summary and the plots in one page.
+    pub report: PathBuf,
 }
 
 fn sibling(csv: &Path, suffix: &str) -> PathBuf {
@@ -377,6 +380,7 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         markdown: sibling(csv, "_summary.md"),
         histograms: sibling(csv, "_histograms.svg"),
         scatter: (!spec.inputs.is_empty()).then(|| sibling(csv, "_scatter.svg")),
+        report: sibling(csv, "_report.html"),
     };
     let name = |p: &Path| {
         p.file_name()
@@ -408,15 +412,16 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         write_file(p, grid(&figs, spec.inputs.len()).as_bytes())?;
     }
     {
-        let dir = csv
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
         let md = name(&files.markdown);
         let mut svgs = vec![name(&files.histograms)];
         svgs.extend(files.scatter.as_deref().map(name));
         let svgs: Vec<&str> = svgs.iter().map(String::as_str).collect();
-        crate::report::html::write_files_page(dir, &format!("sweep {}", spec.name), &[&md], &svgs)?;
+        crate::report::html::write_files_page_at(
+            &files.report,
+            &format!("sweep {}", spec.name),
+            &[&md],
+            &svgs,
+        )?;
     }
     Ok((text, files))
 }
