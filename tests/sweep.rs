@@ -468,6 +468,23 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             "[bisect]\npath = \"duration\"\ninterval = [1, 1]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
             &["bisect.interval"],
         ),
+        // QA: a third value was ignored (`[f64; 2]` took the first two).
+        (
+            "[bisect]\npath = \"duration\"\ninterval = [1.0, 0.5, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
+            &["bisect.interval", "[1, 0.5, 0.2] gives 3 values", "exactly two", "interval = [start, end]"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, 1.3, 2.0]"),
+            &["inputs[0].uniform", "gives 3 values", "uniform = [lo, hi]", "choices"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7]"),
+            &["inputs[0].uniform", "[0.7] gives 1 value;", "uniform = [lo, hi]"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [0.7, 1.3, 2] }"),
+            &["inputs[0].normal.clamp", "gives 3 values", "clamp = [lo, hi]"],
+        ),
     ];
     for (body, wanted) in &bad {
         let e = spec(&dir, body).expect_err(body).to_string();

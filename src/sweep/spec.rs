@@ -49,8 +49,9 @@ struct InputFile {
     paths: Option<Vec<String>>,
     #[serde(default)]
     name: Option<String>,
+    /// Two numbers; a list, so that another length is a named error.
     #[serde(default)]
-    uniform: Option<[f64; 2]>,
+    uniform: Option<Vec<f64>>,
     #[serde(default)]
     normal: Option<NormalFile>,
     #[serde(default)]
@@ -62,8 +63,9 @@ struct InputFile {
 struct NormalFile {
     mean: f64,
     sd: f64,
+    /// Two numbers; a list, so that another length is a named error.
     #[serde(default)]
-    clamp: Option<[f64; 2]>,
+    clamp: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -75,7 +77,8 @@ struct BisectFile {
     paths: Option<Vec<String>>,
     #[serde(default)]
     name: Option<String>,
-    interval: [f64; 2],
+    /// Two numbers; a list, so that another length is a named error.
+    interval: Vec<f64>,
     criterion: String,
     tolerance: f64,
 }
@@ -377,7 +380,11 @@ impl SweepSpec {
             Some(b) => {
                 let paths = parse_paths("bisect", b.path, b.paths)?;
                 let name = column_name("bisect", b.name, &paths, &[])?;
-                let [start, end] = b.interval;
+                let (start, end) = two_numbers(
+                    "bisect.interval",
+                    &b.interval,
+                    "give the two ends, interval = [start, end], with the criterion holding at start and failing at end, e.g. interval = [1.0, 0.2] (a bisection searches one interval; to try several values, sweep them with choices = [ … ])",
+                )?;
                 if !(start.is_finite() && end.is_finite() && start != end) {
                     return Err(Error::new(
                         "bisect.interval",
@@ -550,7 +557,7 @@ fn parse_paths(field: &str, path: Option<String>, paths: Option<Vec<String>>) ->
 
 fn distribution(
     field: &str,
-    uniform: Option<[f64; 2]>,
+    uniform: Option<Vec<f64>>,
     normal: Option<NormalFile>,
     choices: Option<Vec<Value>>,
 ) -> Result<Distribution> {
@@ -563,7 +570,12 @@ fn distribution(
             "give exactly one of uniform = [lo, hi], normal = { mean = …, sd = …, clamp = [lo, hi] }, choices = [ … ]",
         ));
     }
-    if let Some([lo, hi]) = uniform {
+    if let Some(u) = uniform {
+        let (lo, hi) = two_numbers(
+            &format!("{field}.uniform"),
+            &u,
+            "give the two bounds, uniform = [lo, hi] (for a few fixed values, use choices = [ … ] instead)",
+        )?;
         if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
             return Err(Error::new(
                 format!("{field}.uniform"),
@@ -585,17 +597,25 @@ fn distribution(
                 "e.g. normal = { mean = 1.0, sd = 0.1 }",
             ));
         }
-        let clamp = match n.clamp {
-            Some([lo, hi]) if !(lo.is_finite() && hi.is_finite() && lo <= hi) => {
-                return Err(Error::new(
-                    format!("{field}.normal.clamp"),
-                    format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
-                    "write the smaller bound first",
-                ));
-            }
-            Some([lo, hi]) => Some((lo, hi)),
-            None => None,
-        };
+        let clamp = n
+            .clamp
+            .map(|c| {
+                two_numbers(
+                    &format!("{field}.normal.clamp"),
+                    &c,
+                    "give the two bounds, clamp = [lo, hi]",
+                )
+            })
+            .transpose()?;
+        if let Some((lo, hi)) = clamp
+            && !(lo.is_finite() && hi.is_finite() && lo <= hi)
+        {
+            return Err(Error::new(
+                format!("{field}.normal.clamp"),
+                format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
+                "write the smaller bound first",
+            ));
+        }
         return Ok(Distribution::Normal {
             mean: n.mean,
             sd: n.sd,
@@ -618,6 +638,27 @@ fn distribution(
         ));
     }
     Ok(Distribution::Choices(c))
+}
+
+/// A field of two numbers (`uniform`, `clamp`, `interval`): exactly two
+/// values, else a named error (a third value would otherwise be ignored).
+fn two_numbers(field: &str, values: &[f64], fix: &str) -> Result<(f64, f64)> {
+    match values {
+        [a, b] => Ok((*a, *b)),
+        _ => {
+            let shown: Vec<String> = values.iter().map(f64::to_string).collect();
+            Err(Error::new(
+                field,
+                format!(
+                    "[{}] gives {} value{}; it takes exactly two",
+                    shown.join(", "),
+                    values.len(),
+                    if values.len() == 1 { "" } else { "s" }
+                ),
+                fix,
+            ))
+        }
+    }
 }
 
 /// The CSV column of an input: given or derived, CSV-safe and unique.
