@@ -405,6 +405,24 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"model.scale.mass\"\nuniform = [1.3, 0.7]"),
             &["inputs[0].uniform", "lo ≤ hi", "uniform = [0.7, 1.3]"],
         ),
+        // QA: non-finite bounds got "write the smaller bound first:
+        // uniform = [0.7, inf]" (and [NaN, 1] got "uniform = [1, 1]").
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, inf]"),
+            &["inputs[0].uniform", "upper bound inf is not a finite number", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [nan, 1.0]"),
+            &["inputs[0].uniform", "lower bound NaN", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [-inf, 1.3] }"),
+            &["inputs[0].normal.clamp", "lower bound -inf", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [1.3, 0.7] }"),
+            &["inputs[0].normal.clamp", "clamp = [0.7, 1.3]"],
+        ),
         (
             input("path = \"model.scale.mas\"\nuniform = [0.7, 1.3]"),
             &["inputs[0].path \"model.scale.mas\"", "unknown field `mas`", "tiny.toml"],

@@ -576,17 +576,7 @@ fn distribution(
             &u,
             "give the two bounds, uniform = [lo, hi] (for a few fixed values, use choices = [ … ] instead)",
         )?;
-        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-            return Err(Error::new(
-                format!("{field}.uniform"),
-                format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
-                format!(
-                    "write the smaller bound first: uniform = [{}, {}]",
-                    lo.min(hi),
-                    lo.max(hi)
-                ),
-            ));
-        }
+        check_bounds(field, "uniform", lo, hi)?;
         return Ok(Distribution::Uniform { lo, hi });
     }
     if let Some(n) = normal {
@@ -607,14 +597,8 @@ fn distribution(
                 )
             })
             .transpose()?;
-        if let Some((lo, hi)) = clamp
-            && !(lo.is_finite() && hi.is_finite() && lo <= hi)
-        {
-            return Err(Error::new(
-                format!("{field}.normal.clamp"),
-                format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
-                "write the smaller bound first",
-            ));
+        if let Some((lo, hi)) = clamp {
+            check_bounds(field, "normal.clamp", lo, hi)?;
         }
         return Ok(Distribution::Normal {
             mean: n.mean,
@@ -638,6 +622,36 @@ fn distribution(
         ));
     }
     Ok(Distribution::Choices(c))
+}
+
+/// The bounds `[lo, hi]` of `{field}.{key}` (`uniform`, `normal.clamp`):
+/// finite numbers (their own error: no reordering makes `[0.7, inf]` or
+/// `[NaN, 1]` right), then the smaller first.
+fn check_bounds(field: &str, key: &str, lo: f64, hi: f64) -> Result<()> {
+    let at = format!("{field}.{key}");
+    let last = key.rsplit('.').next().unwrap_or(key);
+    if !(lo.is_finite() && hi.is_finite()) {
+        let which = match (lo.is_finite(), hi.is_finite()) {
+            (false, true) => format!("the lower bound {lo} is not a finite number"),
+            (true, false) => format!("the upper bound {hi} is not a finite number"),
+            _ => format!("neither {lo} nor {hi} is a finite number"),
+        };
+        return Err(Error::new(
+            at,
+            format!("[{lo}, {hi}]: {which}"),
+            format!(
+                "bounds must be finite numbers: give the smallest and the largest value the input may take, {last} = [lo, hi]"
+            ),
+        ));
+    }
+    if lo > hi {
+        return Err(Error::new(
+            at,
+            format!("[{lo}, {hi}] is not an interval lo ≤ hi"),
+            format!("write the smaller bound first: {last} = [{hi}, {lo}]"),
+        ));
+    }
+    Ok(())
 }
 
 /// A field of two numbers (`uniform`, `clamp`, `interval`): exactly two
