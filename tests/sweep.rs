@@ -471,6 +471,21 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"duration\"\nnormal = { mean = 1, sd = -1 }"),
             &["inputs[0].normal", "sd ≥ 0"],
         ),
+        // QA: the same path in two inputs was refused only for the column
+        // name ("give this input its own name"), and a new name made the
+        // second input overwrite the first.
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, 1.3]\n[[inputs]]\nname = \"m2\"\npath = \"model.scale.mass\"\nuniform = [0.9, 1.1]"),
+            &["inputs[1].path \"model.scale.mass\"", "inputs[0] sets this path too", "overwrite", "one input only"],
+        ),
+        (
+            input("path = \"initial.task_offset[0]\"\nuniform = [0, 0.01]\n[[inputs]]\npath = \"initial\"\nchoices = [{ task_offset = [0.0, 0.0] }]"),
+            &["inputs[1].path \"initial\"", "overlaps \"initial.task_offset[0]\" of inputs[0]"],
+        ),
+        (
+            input("paths = [\"model.scale.mass\", \"model.scale.mass\"]\nuniform = [0.7, 1.3]"),
+            &["inputs[0].path \"model.scale.mass\"", "inputs[0] sets this path too"],
+        ),
         (
             input("name = \"status\"\npath = \"duration\"\nuniform = [1, 2]"),
             &["\"status\" is already taken"],

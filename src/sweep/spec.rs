@@ -362,6 +362,7 @@ impl SweepSpec {
         for (k, inp) in f.inputs.into_iter().enumerate() {
             let field = format!("inputs[{k}]");
             let paths = parse_paths(&field, inp.path, inp.paths)?;
+            refuse_overlaps(&field, &paths, &inputs)?;
             let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
             let name = column_name(&field, inp.name, &paths, &names)?;
             for v in distribution.representatives() {
@@ -673,6 +674,37 @@ fn two_numbers(field: &str, values: &[f64], fix: &str) -> Result<(f64, f64)> {
             ))
         }
     }
+}
+
+/// Each path is set by one input only: two inputs (or one input's `paths`)
+/// at one path, or at a path inside another, would have the later value
+/// overwrite the earlier, and the earlier's column would not be what the
+/// case ran with.
+fn refuse_overlaps(field: &str, paths: &[TomlPath], earlier: &[Input]) -> Result<()> {
+    for (k, p) in paths.iter().enumerate() {
+        let before = earlier
+            .iter()
+            .enumerate()
+            .flat_map(|(j, i)| i.paths.iter().map(move |q| (format!("inputs[{j}]"), q)))
+            .chain(paths[..k].iter().map(|q| (field.to_string(), q)));
+        for (owner, q) in before {
+            if p.overlaps(q) {
+                let how = if p == q {
+                    format!("{owner} sets this path too")
+                } else {
+                    format!("it overlaps \"{q}\" of {owner} (one lies inside the other)")
+                };
+                return Err(Error::new(
+                    format!("{field}.path \"{p}\""),
+                    format!(
+                        "{how}: the later value would overwrite the earlier, whose column would then not be what the case ran with"
+                    ),
+                    "sweep each path in one input only: remove one of the two (for one value at several paths, list them once in one input's paths = [ … ])",
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The CSV column of an input: given or derived, CSV-safe and unique.

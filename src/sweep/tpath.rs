@@ -107,6 +107,14 @@ impl TomlPath {
         &self.text
     }
 
+    /// True when one path is the other or lies inside it
+    /// (`model.scale` and `model.scale.mass`): setting both, the later
+    /// overwrites (part of) the earlier's value.
+    pub fn overlaps(&self, other: &TomlPath) -> bool {
+        let n = self.steps.len().min(other.steps.len());
+        self.steps[..n] == other.steps[..n]
+    }
+
     /// The first key (e.g. `seed` for the path `seed`).
     pub fn first_key(&self) -> &str {
         match &self.steps[0] {
@@ -219,6 +227,17 @@ fn replace(old: &mut Value, value: Value, path: &str) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_overlap_when_one_is_inside_the_other() {
+        let p = |t: &str| TomlPath::parse(t).unwrap();
+        assert!(p("model.scale.mass").overlaps(&p("model.scale.mass")));
+        assert!(p("model.scale").overlaps(&p("model.scale.mass")));
+        assert!(p("initial.task_offset[0]").overlaps(&p("initial.task_offset")));
+        assert!(!p("model.scale.mass").overlaps(&p("model.scale.inertia")));
+        assert!(!p("initial.task_offset[0]").overlaps(&p("initial.task_offset[1]")));
+        assert!(!p("model.scale.mass").overlaps(&p("model.scale.mass_x")));
+    }
 
     fn table(s: &str) -> Table {
         s.parse().unwrap()
