@@ -445,7 +445,7 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ),
         (
             input("path = \"bounds.samples\"\nuniform = [50, 60]"),
-            &["bounds.samples", "invalid type"],
+            &["bounds.samples", "invalid type", "takes integers", "choices = ["],
         ),
         (input("path = \"model..mass\"\nuniform = [0, 1]"), &["inputs[0].path", "unexpected '.'"]),
         (input("path = \"seed\"\nuniform = [0, 1]"), &["scenario seed is not an input"]),
@@ -500,6 +500,11 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         (
             "[bisect]\npath = \"duration\"\ninterval = [1, 1]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
             &["bisect.interval"],
+        ),
+        // QA: an integer field was "setting it to 400 (a float) … check the path's spelling".
+        (
+            "[bisect]\npath = \"bounds.samples\"\ninterval = [400, 10]\ncriterion = \"status == ok\"\ntolerance = 1\n".into(),
+            &["bisect.path \"bounds.samples\"", "takes integers", "searches real numbers", "choices = ["],
         ),
         // QA: a third value was ignored (`[f64; 2]` took the first two).
         (

@@ -410,6 +410,7 @@ impl SweepSpec {
                         ),
                     )
                 })?;
+                refuse_integer_fields(&base, &paths, start)?;
                 for v in [start, end] {
                     check_fits(&base, &paths, &Value::Float(v), "bisect", &scen)?;
                 }
@@ -743,6 +744,11 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
             )
         })?;
         schema_check(&t).map_err(|m| {
+            let fix = if integer_field(base, p, v) {
+                "this field takes integers, and a uniform or a normal draws real numbers: give the integers to try as choices = [ … ]"
+            } else {
+                "check the path's spelling against the scenario's fields and the value's type"
+            };
             Error::new(
                 at.clone(),
                 format!(
@@ -750,7 +756,7 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
                     cell(v),
                     type_name(v)
                 ),
-                "check the path's spelling against the scenario's fields and the value's type",
+                fix,
             )
         })?;
         // The shape was checked above, so this is the values' check.
@@ -772,6 +778,36 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
         }
     }
     Ok(())
+}
+
+/// A bisection tries real numbers (every midpoint): a path whose field the
+/// scenario reads as an integer (`bounds.samples`) cannot be bisected. Told
+/// apart from a misspelt path or a wrong type by the scenario taking the
+/// value as an integer where it refuses it as a float.
+fn refuse_integer_fields(base: &Table, paths: &[TomlPath], start: f64) -> Result<()> {
+    for p in paths {
+        if integer_field(base, p, &Value::Float(start)) {
+            return Err(Error::new(
+                format!("bisect.path \"{p}\""),
+                "this field takes integers, and a bisection searches real numbers (it tries the midpoints of its bracket)",
+                format!(
+                    "bisect a field that takes real numbers; to try integer values of {p}, sweep them instead: cases = N and an [[inputs]] with path = \"{p}\" and choices = [ … ] (the integers)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// True when `v` is a float the scenario refuses at `p` and takes as an
+/// integer (rounded): the field is an integer one (`bounds.samples`).
+fn integer_field(base: &Table, p: &TomlPath, v: &Value) -> bool {
+    let Value::Float(x) = v else { return false };
+    let fits = |v: Value| {
+        let mut t = base.clone();
+        p.set(&mut t, v).is_ok() && schema_check(&t).is_ok()
+    };
+    !fits(Value::Float(*x)) && fits(Value::Integer(x.round() as i64))
 }
 
 /// Apply `[set]`: nested tables merge into the base's tables; a key that is a
