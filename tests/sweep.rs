@@ -493,6 +493,16 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ("cases = 0\n".into(), &["cases", "outside"]),
         ("seed = 1\n".into(), &["neither cases", "[bisect]"]),
         (format!("{cases}[set]\nduration = \"long\"\n"), &["set.duration", "holds a float"]),
+        // QA: a key the base scenario does not have, given a table: the
+        // schema's "invalid type: map, expected f64" named no field.
+        (
+            format!("{cases}[set]\nduration = 2.1\n\"controller.eta\" = {{ x = 1 }}\n"),
+            &["set.controller.eta", "invalid type: map", "(f64)"],
+        ),
+        (
+            format!("{cases}[set.controller]\neta = {{ x = 1 }}\n"),
+            &["set.controller.eta", "invalid type: map"],
+        ),
         (
             "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"max_err <= 1\"\ntolerance = 0.1\n".into(),
             &["bisect.criterion", "\"max_err\" is not a metric", "max_error_after_2s"],

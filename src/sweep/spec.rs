@@ -337,6 +337,7 @@ impl SweepSpec {
             Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(&f.scenario)
         })?;
         let scen = f.scenario.display().to_string();
+        let scenario_alone = base.clone();
         merge_set(&mut base, &f.set, "").map_err(|(key, problem)| {
             Error::new(
                 format!("set.{key}"),
@@ -344,13 +345,7 @@ impl SweepSpec {
                 format!("give a value that the base scenario {scen} accepts at that path"),
             )
         })?;
-        schema_check(&base).map_err(|m| {
-            Error::new(
-                "set",
-                format!("the base scenario {scen} with [set] applied is not a valid scenario: {m}"),
-                "check the keys and types in [set] against the scenario's fields",
-            )
-        })?;
+        schema_check(&base).map_err(|m| set_error(&scenario_alone, &f.set, &scen, &m))?;
 
         let mut inputs = Vec::with_capacity(f.inputs.len());
         let mut names: Vec<String> = INDEX_COLUMNS
@@ -808,6 +803,60 @@ fn integer_field(base: &Table, p: &TomlPath, v: &Value) -> bool {
         p.set(&mut t, v).is_ok() && schema_check(&t).is_ok()
     };
     !fits(Value::Float(*x)) && fits(Value::Integer(x.round() as i64))
+}
+
+/// The entries of `[set]` one by one, as [`merge_set`] applies them: each
+/// entry's name (`controller.eta`, `plant.dt`) and a `[set]` holding only it.
+fn set_entries(base: &Table, set: &Table, prefix: &str) -> Vec<(String, Table)> {
+    let mut out = Vec::new();
+    for (key, value) in set {
+        let full = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        let alone = |v: Value| Table::from_iter([(key.clone(), v)]);
+        match (value, base.get(key)) {
+            (Value::Table(sub), Some(Value::Table(bt))) => out.extend(
+                set_entries(bt, sub, &full)
+                    .into_iter()
+                    .map(|(name, one)| (name, alone(Value::Table(one)))),
+            ),
+            _ => out.push((full, alone(value.clone()))),
+        }
+    }
+    out
+}
+
+/// The error of a `[set]` whose result the scenario's schema refuses
+/// (`message`): the schema's message names no key, so the entry is found
+/// by applying each alone to the base scenario; named `set.<entry>` when
+/// one is refused alone, else the whole `[set]`.
+fn set_error(base: &Table, set: &Table, scen: &str, message: &str) -> Error {
+    let refused_alone = set_entries(base, set, "").into_iter().find(|(_, one)| {
+        let mut t = base.clone();
+        merge_set(&mut t, one, "").is_ok() && schema_check(&t).is_err()
+    });
+    match refused_alone {
+        Some((name, _)) => {
+            let expected = message
+                .split_once("expected ")
+                .map(|(_, e)| format!(" ({e})"))
+                .unwrap_or_default();
+            Error::new(
+                format!("set.{name}"),
+                format!("with this value the base scenario {scen} is not a valid scenario: {message}"),
+                format!(
+                    "give {name} a value of the type the scenario takes there{expected}, or check the key's spelling against the scenario's fields"
+                ),
+            )
+        }
+        None => Error::new(
+            "set",
+            format!("the base scenario {scen} with [set] applied is not a valid scenario: {message}"),
+            "check the keys and types in [set] against the scenario's fields",
+        ),
+    }
 }
 
 /// Apply `[set]`: nested tables merge into the base's tables; a key that is a
