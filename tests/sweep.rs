@@ -607,6 +607,55 @@ fn bisection_brackets_the_boundary_within_the_tolerance() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: a spec with only `[bisect]`, run without `--bisect`, silently
+/// ignored `--out` (and every other flag of a sweep's cases), while
+/// `--bisect --out` was refused. Both refuse now, naming the flag.
+#[test]
+fn a_bisect_search_refuses_the_flags_of_a_sweeps_cases() {
+    let dir = workdir("bisect_flags");
+    let body = "[bisect]\npath = \"model.scale.mass\"\ninterval = [1.0, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.05\n";
+    spec(&dir, body).unwrap();
+    let out = dir.join("b.csv");
+    for bisect in [false, true] {
+        for (flag, request) in [
+            (
+                "--out",
+                sweep::SweepRequest {
+                    out: Some(out.clone()),
+                    ..Default::default()
+                },
+            ),
+            (
+                "--resume",
+                sweep::SweepRequest {
+                    resume: true,
+                    ..Default::default()
+                },
+            ),
+            (
+                "--shard",
+                sweep::SweepRequest {
+                    shard: Some("0/2".into()),
+                    ..Default::default()
+                },
+            ),
+        ] {
+            let request = sweep::SweepRequest {
+                spec: dir.join("spec.toml"),
+                bisect,
+                quiet: true,
+                ..request
+            };
+            let e = sweep::command(&request).unwrap_err().to_string();
+            for w in [flag, "writes no file", "does not apply", "fix:"] {
+                assert!(e.contains(w), "bisect {bisect}, {flag}: {e:?} lacks {w:?}");
+            }
+        }
+    }
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Every shipped spec, and every shipped scenario, loads: a renamed field or
 /// disturbance kind cannot leave an example behind.
 #[test]

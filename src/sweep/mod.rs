@@ -521,6 +521,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
 pub fn command(a: &SweepRequest) -> Result<String> {
     let spec = SweepSpec::load(&a.spec)?;
     if a.bisect || spec.cases.is_none() {
+        refuse_case_flags(a, &spec)?;
         let Some(b) = &spec.bisect else {
             return Err(Error::new(
                 "bisect",
@@ -550,6 +551,42 @@ pub fn command(a: &SweepRequest) -> Result<String> {
         quiet: a.quiet,
     };
     Ok(run(&spec, &o)?.text)
+}
+
+/// A `[bisect]` search — asked for with `--bisect`, or the only thing a
+/// spec without `cases` does — runs no cases and writes no file, so the
+/// flags of a sweep's cases and CSV are refused (the command line refuses
+/// them with `--bisect` too), never silently ignored.
+fn refuse_case_flags(a: &SweepRequest, spec: &SweepSpec) -> Result<()> {
+    let given = [
+        ("--out", a.out.is_some()),
+        ("--resume", a.resume),
+        ("--force", a.force),
+        ("--shard", a.shard.is_some()),
+        ("--threads", a.threads.is_some()),
+        ("--max-cases", a.max_cases.is_some()),
+        ("--merge", !a.merge.is_empty()),
+    ];
+    let Some((flag, _)) = given.iter().find(|(_, on)| *on) else {
+        return Ok(());
+    };
+    let why = if a.bisect {
+        "with --bisect the sweep runs its [bisect] search".to_string()
+    } else {
+        format!(
+            "{} has no cases = N, so the sweep runs its [bisect] search",
+            spec.file.display()
+        )
+    };
+    Err(Error::new(
+        *flag,
+        format!(
+            "{why}, which runs no cases and writes no file (it prints its runs and the bracket): {flag} does not apply"
+        ),
+        format!(
+            "drop {flag} (to keep the report, redirect it: > FILE); to run cases, give the spec cases = N and [[inputs]]"
+        ),
+    ))
 }
 
 /// "wrote SUMMARY.md, HISTOGRAMS.svg[, SCATTER.svg], REPORT.html" for the command's text.
