@@ -13,7 +13,10 @@
 //! Determinism: case i's inputs and scenario seed depend only on (seed, i),
 //! never on the thread or shard that runs it, and a run is deterministic, so
 //! a finished CSV — rewritten in index order — is byte-identical for any
-//! number of threads, shards or interruptions. See docs/sweep.md.
+//! number of threads, shards or interruptions. Each row also carries the
+//! fingerprints of what every case shares — the effective base scenario and
+//! the URDF files ([`fingerprint`]) — so `--resume` and `--merge` refuse
+//! rows run from another scenario, `[set]` or URDF. See docs/sweep.md.
 
 pub mod bisect;
 pub mod case;
