@@ -385,7 +385,11 @@ fn row_check<'a>(
                 .fingerprint
                 .urdf_files
                 .iter()
-                .map(|p| p.display().to_string())
+                .map(|p| match std::fs::metadata(p) {
+                    Ok(_) => p.display().to_string(),
+                    // A relative path read from another working directory, say.
+                    Err(e) => format!("{} (unreadable here: {e})", p.display()),
+                })
                 .collect();
             return Err(csvfile::RowProblem::of_file(
                 format!(
