@@ -324,101 +324,10 @@ impl SweepSpec {
             ));
         }
 
-        // The base scenario: read with its own checks (line numbers), then as a tree.
-        let scenario_text = std::fs::read_to_string(&f.scenario).map_err(|e| {
-            Error::new(
-                "scenario",
-                format!("cannot read the base scenario {}: {e}", f.scenario.display()),
-                "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
-            )
-        })?;
-        Scenario::parse(&scenario_text).map_err(|e| e.in_file(&f.scenario))?;
-        let mut base: Table = scenario_text.parse().map_err(|e: toml::de::Error| {
-            Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(&f.scenario)
-        })?;
         let scen = f.scenario.display().to_string();
-        let scenario_alone = base.clone();
-        merge_set(&mut base, &f.set, "").map_err(|(key, problem)| {
-            Error::new(
-                format!("set.{key}"),
-                problem,
-                format!("give a value that the base scenario {scen} accepts at that path"),
-            )
-        })?;
-        schema_check(&base).map_err(|m| set_error(&scenario_alone, &f.set, &scen, &m))?;
-
-        let mut inputs = Vec::with_capacity(f.inputs.len());
-        let mut names: Vec<String> = INDEX_COLUMNS
-            .iter()
-            .chain(STATUS_COLUMNS.iter())
-            .map(|s| s.to_string())
-            .chain(metric_columns())
-            .collect();
-        for (k, inp) in f.inputs.into_iter().enumerate() {
-            let field = format!("inputs[{k}]");
-            let paths = parse_paths(&field, inp.path, inp.paths)?;
-            refuse_overlaps(&field, &paths, &inputs)?;
-            let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
-            let name = column_name(&field, inp.name, &paths, &names)?;
-            for v in distribution.representatives() {
-                check_fits(&base, &paths, &v, &field, &scen)?;
-            }
-            names.push(name.clone());
-            inputs.push(Input {
-                name,
-                paths,
-                distribution,
-            });
-        }
-
-        let bisect = match f.bisect {
-            None => None,
-            Some(b) => {
-                let paths = parse_paths("bisect", b.path, b.paths)?;
-                let name = column_name("bisect", b.name, &paths, &[])?;
-                let (start, end) = two_numbers(
-                    "bisect.interval",
-                    &b.interval,
-                    "give the two ends, interval = [start, end], with the criterion holding at start and failing at end, e.g. interval = [1.0, 0.2] (a bisection searches one interval; to try several values, sweep them with choices = [ … ])",
-                )?;
-                if !(start.is_finite() && end.is_finite() && start != end) {
-                    return Err(Error::new(
-                        "bisect.interval",
-                        format!("[{start}, {end}] is not an interval of two different finite numbers"),
-                        "give [start, end] with the criterion holding at start and failing at end, e.g. [1.0, 4.0] (or [1.0, 0.1] to search downwards)",
-                    ));
-                }
-                if !(b.tolerance.is_finite() && b.tolerance > 0.0) {
-                    return Err(Error::new(
-                        "bisect.tolerance",
-                        format!("{} is not > 0", b.tolerance),
-                        "give the width at which to stop, e.g. tolerance = 0.01",
-                    ));
-                }
-                let criterion = Criterion::parse(&b.criterion).map_err(|p| {
-                    Error::new(
-                        "bisect.criterion",
-                        p,
-                        format!(
-                            "write METRIC OP NUMBER or status == ok; metrics: {}",
-                            metric_columns().join(", ")
-                        ),
-                    )
-                })?;
-                refuse_integer_fields(&base, &paths, start)?;
-                for v in [start, end] {
-                    check_fits(&base, &paths, &Value::Float(v), "bisect", &scen)?;
-                }
-                Some(BisectSpec {
-                    name,
-                    paths,
-                    start,
-                    end,
-                    criterion,
-                    tolerance: b.tolerance,
-                })
-            }
-        };
+        let base = effective_base(&f.scenario, &f.set)?;
+        let inputs = parse_inputs(f.inputs, &base, &scen)?;
+        let bisect = f.bisect.map(|b| parse_bisect(b, &base, &scen)).transpose()?;
         let fingerprint = Fingerprint::of(
             &base,
             &inputs
@@ -508,6 +417,111 @@ impl SweepSpec {
             .chain(STATUS_COLUMNS.iter().map(|s| s.to_string()))
             .collect()
     }
+}
+
+/// The effective base scenario: the base scenario file read with its own
+/// checks (line numbers), then as a TOML tree with `[set]` applied, its
+/// shape checked by the scenario's schema.
+fn effective_base(scenario: &Path, set: &Table) -> Result<Table> {
+    let scen = scenario.display().to_string();
+    let scenario_text = std::fs::read_to_string(scenario).map_err(|e| {
+        Error::new(
+            "scenario",
+            format!("cannot read the base scenario {}: {e}", scenario.display()),
+            "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
+        )
+    })?;
+    Scenario::parse(&scenario_text).map_err(|e| e.in_file(scenario))?;
+    let mut base: Table = scenario_text.parse().map_err(|e: toml::de::Error| {
+        Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(scenario)
+    })?;
+    let scenario_alone = base.clone();
+    merge_set(&mut base, set, "").map_err(|(key, problem)| {
+        Error::new(
+            format!("set.{key}"),
+            problem,
+            format!("give a value that the base scenario {scen} accepts at that path"),
+        )
+    })?;
+    schema_check(&base).map_err(|m| set_error(&scenario_alone, set, &scen, &m))?;
+    Ok(base)
+}
+
+/// The `[[inputs]]`: each path, distribution and column checked, and the
+/// values a draw can reach at its extremes tried on `base`.
+fn parse_inputs(given: Vec<InputFile>, base: &Table, scen: &str) -> Result<Vec<Input>> {
+    let mut inputs = Vec::with_capacity(given.len());
+    let mut names: Vec<String> = INDEX_COLUMNS
+        .iter()
+        .chain(STATUS_COLUMNS.iter())
+        .map(|s| s.to_string())
+        .chain(metric_columns())
+        .collect();
+    for (k, inp) in given.into_iter().enumerate() {
+        let field = format!("inputs[{k}]");
+        let paths = parse_paths(&field, inp.path, inp.paths)?;
+        refuse_overlaps(&field, &paths, &inputs)?;
+        let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
+        let name = column_name(&field, inp.name, &paths, &names)?;
+        for v in distribution.representatives() {
+            check_fits(base, &paths, &v, &field, scen)?;
+        }
+        names.push(name.clone());
+        inputs.push(Input {
+            name,
+            paths,
+            distribution,
+        });
+    }
+    Ok(inputs)
+}
+
+/// The `[bisect]` search: its path(s), interval, tolerance and criterion
+/// checked, and both ends of the interval tried on `base`.
+fn parse_bisect(b: BisectFile, base: &Table, scen: &str) -> Result<BisectSpec> {
+    let paths = parse_paths("bisect", b.path, b.paths)?;
+    let name = column_name("bisect", b.name, &paths, &[])?;
+    let (start, end) = two_numbers(
+        "bisect.interval",
+        &b.interval,
+        "give the two ends, interval = [start, end], with the criterion holding at start and failing at end, e.g. interval = [1.0, 0.2] (a bisection searches one interval; to try several values, sweep them with choices = [ … ])",
+    )?;
+    if !(start.is_finite() && end.is_finite() && start != end) {
+        return Err(Error::new(
+            "bisect.interval",
+            format!("[{start}, {end}] is not an interval of two different finite numbers"),
+            "give [start, end] with the criterion holding at start and failing at end, e.g. [1.0, 4.0] (or [1.0, 0.1] to search downwards)",
+        ));
+    }
+    if !(b.tolerance.is_finite() && b.tolerance > 0.0) {
+        return Err(Error::new(
+            "bisect.tolerance",
+            format!("{} is not > 0", b.tolerance),
+            "give the width at which to stop, e.g. tolerance = 0.01",
+        ));
+    }
+    let criterion = Criterion::parse(&b.criterion).map_err(|p| {
+        Error::new(
+            "bisect.criterion",
+            p,
+            format!(
+                "write METRIC OP NUMBER or status == ok; metrics: {}",
+                metric_columns().join(", ")
+            ),
+        )
+    })?;
+    refuse_integer_fields(base, &paths, start)?;
+    for v in [start, end] {
+        check_fits(base, &paths, &Value::Float(v), "bisect", scen)?;
+    }
+    Ok(BisectSpec {
+        name,
+        paths,
+        start,
+        end,
+        criterion,
+        tolerance: b.tolerance,
+    })
 }
 
 fn set_all(t: &mut Table, paths: &[TomlPath], v: &Value) -> std::result::Result<(), String> {
