@@ -493,6 +493,16 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ("cases = 0\n".into(), &["cases", "outside"]),
         ("seed = 1\n".into(), &["neither cases", "[bisect]"]),
         (format!("{cases}[set]\nduration = \"long\"\n"), &["set.duration", "holds a float"]),
+        // A [set] value the scenario refuses was blamed on the first input
+        // ("inputs[0].path \"model.scale.mass\": at 0.7 … duration: -1 …").
+        (
+            format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [0.7, 1.3]\n"),
+            &["set: with [set] applied", "whatever the inputs", "duration: -1 is not a positive number", "change duration in [set]"],
+        ),
+        (
+            format!("{cases}[set]\nduration = -1.0\n"),
+            &["set: with [set] applied", "duration: -1 is not a positive number"],
+        ),
         // QA: a key the base scenario does not have, given a table: the
         // schema's "invalid type: map, expected f64" named no field.
         (
@@ -558,6 +568,12 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
     spec(
         &dir,
         &input("path = \"model.scale.com\"\nuniform = [0.9, 1.1]\n[[inputs]]\npath = \"bounds.rho\"\nuniform = [0.3, 0.5]"),
+    )
+    .unwrap();
+    // A [set] value the inputs replace is not the spec's error.
+    spec(
+        &dir,
+        &format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"duration\"\nuniform = [2.0, 2.2]\n"),
     )
     .unwrap();
     // Flags.

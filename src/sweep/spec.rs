@@ -327,6 +327,13 @@ impl SweepSpec {
         let scen = f.scenario.display().to_string();
         let base = effective_base(&f.scenario, &f.set)?;
         let inputs = parse_inputs(f.inputs, &base, &scen)?;
+        if inputs.is_empty()
+            && f.cases.is_some()
+            && let Some(e) = refused_without_inputs(&base, &scen, None)
+        {
+            // Every case would run this scenario, and fail the same way.
+            return Err(e);
+        }
         let bisect = f.bisect.map(|b| parse_bisect(b, &base, &scen)).transpose()?;
         let fingerprint = Fingerprint::of(
             &base,
@@ -771,6 +778,9 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
         // The shape was checked above, so this is the values' check.
         let sc: Scenario = Value::Table(t).try_into().expect("schema_check passed");
         if let Err(e) = sc.validate() {
+            if let Some(set_error) = refused_without_inputs(base, scen, Some(&e.field)) {
+                return Err(set_error);
+            }
             return Err(Error::new(
                 at,
                 format!(
@@ -787,6 +797,26 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
         }
     }
     Ok(())
+}
+
+/// The error of a `[set]` whose values the scenario refuses (its value
+/// checks, `Scenario::validate`) whatever the inputs: the effective base
+/// scenario itself is refused — at `field` when given (the field an input's
+/// value was refused at; else an input's own value is to blame). The base
+/// file passed those checks alone, so it is the `[set]`.
+fn refused_without_inputs(base: &Table, scen: &str, field: Option<&str>) -> Option<Error> {
+    let e = scenario_from(base).err()?;
+    if field.is_some_and(|f| f != e.field) {
+        return None;
+    }
+    Some(Error::new(
+        "set",
+        format!(
+            "with [set] applied the base scenario {scen} is refused, whatever the inputs: {}: {}",
+            e.field, e.problem
+        ),
+        format!("change {} in [set]: {}", e.field, e.fix),
+    ))
 }
 
 /// A bisection tries real numbers (every midpoint): a path whose field the
