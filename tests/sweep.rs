@@ -514,6 +514,10 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             &["set.controller.eta", "invalid type: map"],
         ),
         (
+            format!("{cases}[set]\nfoo = 1\n"),
+            &["set.foo", "unknown field `foo`", "correct the key's spelling, or remove foo from [set]"],
+        ),
+        (
             "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"max_err <= 1\"\ntolerance = 0.1\n".into(),
             &["bisect.criterion", "\"max_err\" is not a metric", "max_error_after_2s"],
         ),

@@ -883,16 +883,24 @@ fn set_error(base: &Table, set: &Table, scen: &str, message: &str) -> Error {
     });
     match refused_alone {
         Some((name, _)) => {
-            let expected = message
-                .split_once("expected ")
-                .map(|(_, e)| format!(" ({e})"))
-                .unwrap_or_default();
+            let expected = message.split_once("expected ").map(|(_, e)| e);
+            let fix = if message.starts_with("unknown field") {
+                format!(
+                    "correct the key's spelling, or remove {name} from [set]{}",
+                    expected
+                        .map(|e| format!(" (the keys there: {e})"))
+                        .unwrap_or_default()
+                )
+            } else {
+                format!(
+                    "give {name} a value of the type the scenario takes there{}",
+                    expected.map(|e| format!(" ({e})")).unwrap_or_default()
+                )
+            };
             Error::new(
                 format!("set.{name}"),
-                format!("with this value the base scenario {scen} is not a valid scenario: {message}"),
-                format!(
-                    "give {name} a value of the type the scenario takes there{expected}, or check the key's spelling against the scenario's fields"
-                ),
+                format!("with this entry the base scenario {scen} is not a valid scenario: {message}"),
+                fix,
             )
         }
         None => Error::new(
