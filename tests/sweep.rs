@@ -101,7 +101,12 @@ fn interrupted_resumed_and_sharded_sweeps_equal_one_uninterrupted_run() {
         reference.lines().skip(1).all(|l| l.contains(",ok,")),
         "{reference}"
     );
-    for f in ["out_summary.md", "out_histograms.svg", "out_scatter.svg"] {
+    for f in [
+        "out_summary.md",
+        "out_histograms.svg",
+        "out_scatter.svg",
+        "out_report.html",
+    ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
 
@@ -194,9 +199,16 @@ fn the_same_sweep_gives_identical_csvs_with_one_and_two_threads() {
     // The inputs do vary, and so do the results.
     let rows: Vec<&str> = csvs[0].lines().skip(1).collect();
     assert!(rows.iter().any(|r| r.contains("model_free")) && rows.iter().any(|r| r.contains("model_based")));
+    let tau = csvs[0]
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "max_abs_tau")
+        .unwrap();
     assert_ne!(
-        rows[0].split(',').nth(10),
-        rows[1].split(',').nth(10),
+        rows[0].split(',').nth(tau),
+        rows[1].split(',').nth(tau),
         "max |τ| differs"
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -251,6 +263,136 @@ fn resume_refuses_a_csv_of_another_spec() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: `--resume` and `--merge` took rows run from another base scenario or
+/// another `[set]` (same header, seed and inputs, other results). Each row
+/// carries the fingerprints of the effective scenario and of the URDF bytes;
+/// a changed base scenario, `[set]` or URDF is refused, naming the file, what
+/// changed and the fix, while raising `cases` (not in the fingerprint)
+/// still extends the sweep.
+#[test]
+fn resume_and_merge_refuse_rows_of_another_scenario_set_or_urdf() {
+    let dir = workdir("fingerprint");
+    let robot = dir.join("robot.urdf");
+    std::fs::copy("robots/scara.urdf", &robot).unwrap();
+    let tiny = dir.join("tiny.toml");
+    let scenario = SCENARIO.replace("robots/scara.urdf", &robot.display().to_string());
+    std::fs::write(&tiny, &scenario).unwrap();
+    let body = INPUTS.replace("cases = 8", "cases = 2");
+    let s = spec(&dir, &body).unwrap();
+    let partial = SweepOptions {
+        max_cases: Some(1),
+        ..opts(1)
+    };
+    sweep::run(&s, &partial).unwrap();
+    let written = read(&dir.join("out.csv"));
+    let resume = SweepOptions {
+        resume: true,
+        ..opts(1)
+    };
+    let refused = |s: &SweepSpec, wanted: &[&str]| {
+        let e = sweep::run(s, &resume).unwrap_err().to_string();
+        for w in wanted.iter().chain(&["out.csv", "--out", "--force"]) {
+            assert!(e.contains(w), "{e:?} lacks {w:?}");
+        }
+        assert_eq!(
+            read(&dir.join("out.csv")),
+            written,
+            "a refused resume leaves the CSV"
+        );
+    };
+    let scenario_changed = ["scenario_hash", "the base scenario", "[set] changed"];
+    // Another [set].
+    let set = spec(&dir, &format!("{body}[set]\nduration = 2.2\n")).unwrap();
+    refused(&set, &scenario_changed);
+    // Another base scenario (its file edited; the spec unchanged).
+    std::fs::write(&tiny, scenario.replace("poles = 8", "poles = 9")).unwrap();
+    refused(&spec(&dir, &body).unwrap(), &scenario_changed);
+    std::fs::write(&tiny, &scenario).unwrap();
+    // Another URDF: the same path, other bytes.
+    let urdf = read(&robot);
+    std::fs::write(&robot, format!("{urdf}<!-- edited -->\n")).unwrap();
+    refused(
+        &spec(&dir, &body).unwrap(),
+        &["urdf_hash", "URDF changed", "robot.urdf"],
+    );
+    std::fs::write(&robot, &urdf).unwrap();
+    // As it was, with more cases: the sweep is extended.
+    let more = spec(&dir, &body.replace("cases = 2", "cases = 3")).unwrap();
+    let r = sweep::run(&more, &resume).unwrap();
+    assert!(r.complete() && r.ran == 2, "{}", r.text);
+
+    // --merge: the shards of `s`, merged under the [set] of another spec.
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let o = SweepOptions {
+                shard: Shard { index: i, count: 2 },
+                out: Some(dir.join(format!("shard{i}.csv"))),
+                ..opts(1)
+            };
+            sweep::run(&s, &o).unwrap().csv
+        })
+        .collect();
+    let out = dir.join("merged.csv");
+    let e = sweep::merge(&set, &shards, Some(&out), false)
+        .unwrap_err()
+        .to_string();
+    for w in scenario_changed.iter().chain(&["shard0.csv", "--shard"]) {
+        assert!(e.contains(w), "{e:?} lacks {w:?}");
+    }
+    assert!(!out.exists(), "nothing is written when the merge is refused");
+    sweep::merge(&s, &shards, Some(&out), false).unwrap();
+
+    // URDFs a choice can name are fingerprinted too.
+    let robot2 = dir.join("robot2.urdf");
+    std::fs::copy(&robot, &robot2).unwrap();
+    let choose = format!(
+        "cases = 2\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"{}\", \"{}\"]\n",
+        robot.display(),
+        robot2.display()
+    );
+    let before = spec(&dir, &choose).unwrap().fingerprint;
+    assert_eq!(before.urdf_files, [robot.clone(), robot2.clone()]);
+    std::fs::write(&robot2, format!("{urdf}<!-- edited -->\n")).unwrap();
+    let after = spec(&dir, &choose).unwrap().fingerprint;
+    assert_ne!(before.urdf, after.urdf);
+    assert_eq!(before.scenario, after.scenario);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: every sweep wrote its page to `report.html` beside its CSV, so two
+/// sweeps (or shards, or a merge) in one directory — by default out/sweep/ —
+/// overwrote each other's. The page is `<csv stem>_report.html`, like the
+/// summary, and each shows its own sweep's summary.
+#[test]
+fn two_sweeps_in_one_directory_keep_their_own_report_pages() {
+    let dir = workdir("pages");
+    let one = spec(&dir, &INPUTS.replace("cases = 8", "cases = 1")).unwrap();
+    let two = spec(
+        &dir,
+        &INPUTS
+            .replace("cases = 8", "cases = 2")
+            .replace("seed = 42", "seed = 7"),
+    )
+    .unwrap();
+    for (s, stem) in [(&one, "a"), (&two, "b")] {
+        let o = SweepOptions {
+            out: Some(dir.join(format!("{stem}.csv"))),
+            ..opts(1)
+        };
+        let r = sweep::run(s, &o).unwrap();
+        let files = r.summary.expect("complete");
+        assert_eq!(files.report, dir.join(format!("{stem}_report.html")));
+        assert!(r.text.contains(&format!("{stem}_report.html")), "{}", r.text);
+    }
+    for (stem, cases) in [("a", 1), ("b", 2)] {
+        let page = read(&dir.join(format!("{stem}_report.html")));
+        assert!(page.contains(&format!("{cases} cases of")), "{stem}: {page}");
+        assert!(page.contains(&format!("{stem}_histograms.svg")), "{stem}");
+    }
+    assert!(!dir.join("report.html").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn bad_specs_are_refused_with_the_field_and_the_fix() {
     let dir = workdir("bad");
@@ -262,6 +404,24 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         (
             input("path = \"model.scale.mass\"\nuniform = [1.3, 0.7]"),
             &["inputs[0].uniform", "lo ≤ hi", "uniform = [0.7, 1.3]"],
+        ),
+        // QA: non-finite bounds got "write the smaller bound first:
+        // uniform = [0.7, inf]" (and [NaN, 1] got "uniform = [1, 1]").
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, inf]"),
+            &["inputs[0].uniform", "upper bound inf is not a finite number", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [nan, 1.0]"),
+            &["inputs[0].uniform", "lower bound NaN", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [-inf, 1.3] }"),
+            &["inputs[0].normal.clamp", "lower bound -inf", "bounds must be finite numbers"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [1.3, 0.7] }"),
+            &["inputs[0].normal.clamp", "clamp = [0.7, 1.3]"],
         ),
         (
             input("path = \"model.scale.mas\"\nuniform = [0.7, 1.3]"),
@@ -285,7 +445,7 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ),
         (
             input("path = \"bounds.samples\"\nuniform = [50, 60]"),
-            &["bounds.samples", "invalid type"],
+            &["bounds.samples", "invalid type", "takes integers", "choices = ["],
         ),
         (input("path = \"model..mass\"\nuniform = [0, 1]"), &["inputs[0].path", "unexpected '.'"]),
         (input("path = \"seed\"\nuniform = [0, 1]"), &["scenario seed is not an input"]),
@@ -311,6 +471,21 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"duration\"\nnormal = { mean = 1, sd = -1 }"),
             &["inputs[0].normal", "sd ≥ 0"],
         ),
+        // QA: the same path in two inputs was refused only for the column
+        // name ("give this input its own name"), and a new name made the
+        // second input overwrite the first.
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, 1.3]\n[[inputs]]\nname = \"m2\"\npath = \"model.scale.mass\"\nuniform = [0.9, 1.1]"),
+            &["inputs[1].path \"model.scale.mass\"", "inputs[0] sets this path too", "overwrite", "one input only"],
+        ),
+        (
+            input("path = \"initial.task_offset[0]\"\nuniform = [0, 0.01]\n[[inputs]]\npath = \"initial\"\nchoices = [{ task_offset = [0.0, 0.0] }]"),
+            &["inputs[1].path \"initial\"", "overlaps \"initial.task_offset[0]\" of inputs[0]"],
+        ),
+        (
+            input("paths = [\"model.scale.mass\", \"model.scale.mass\"]\nuniform = [0.7, 1.3]"),
+            &["inputs[0].path \"model.scale.mass\"", "inputs[0] sets this path too"],
+        ),
         (
             input("name = \"status\"\npath = \"duration\"\nuniform = [1, 2]"),
             &["\"status\" is already taken"],
@@ -318,6 +493,30 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         ("cases = 0\n".into(), &["cases", "outside"]),
         ("seed = 1\n".into(), &["neither cases", "[bisect]"]),
         (format!("{cases}[set]\nduration = \"long\"\n"), &["set.duration", "holds a float"]),
+        // A [set] value the scenario refuses was blamed on the first input
+        // ("inputs[0].path \"model.scale.mass\": at 0.7 … duration: -1 …").
+        (
+            format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [0.7, 1.3]\n"),
+            &["set: with [set] applied", "whatever the inputs", "duration: -1 is not a positive number", "change duration in [set]"],
+        ),
+        (
+            format!("{cases}[set]\nduration = -1.0\n"),
+            &["set: with [set] applied", "duration: -1 is not a positive number"],
+        ),
+        // QA: a key the base scenario does not have, given a table: the
+        // schema's "invalid type: map, expected f64" named no field.
+        (
+            format!("{cases}[set]\nduration = 2.1\n\"controller.eta\" = {{ x = 1 }}\n"),
+            &["set.controller.eta", "invalid type: map", "(f64)"],
+        ),
+        (
+            format!("{cases}[set.controller]\neta = {{ x = 1 }}\n"),
+            &["set.controller.eta", "invalid type: map"],
+        ),
+        (
+            format!("{cases}[set]\nfoo = 1\n"),
+            &["set.foo", "unknown field `foo`", "correct the key's spelling, or remove foo from [set]"],
+        ),
         (
             "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"max_err <= 1\"\ntolerance = 0.1\n".into(),
             &["bisect.criterion", "\"max_err\" is not a metric", "max_error_after_2s"],
@@ -325,6 +524,28 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         (
             "[bisect]\npath = \"duration\"\ninterval = [1, 1]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
             &["bisect.interval"],
+        ),
+        // QA: an integer field was "setting it to 400 (a float) … check the path's spelling".
+        (
+            "[bisect]\npath = \"bounds.samples\"\ninterval = [400, 10]\ncriterion = \"status == ok\"\ntolerance = 1\n".into(),
+            &["bisect.path \"bounds.samples\"", "takes integers", "searches real numbers", "choices = ["],
+        ),
+        // QA: a third value was ignored (`[f64; 2]` took the first two).
+        (
+            "[bisect]\npath = \"duration\"\ninterval = [1.0, 0.5, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
+            &["bisect.interval", "[1, 0.5, 0.2] gives 3 values", "exactly two", "interval = [start, end]"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7, 1.3, 2.0]"),
+            &["inputs[0].uniform", "gives 3 values", "uniform = [lo, hi]", "choices"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nuniform = [0.7]"),
+            &["inputs[0].uniform", "[0.7] gives 1 value;", "uniform = [lo, hi]"],
+        ),
+        (
+            input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [0.7, 1.3, 2] }"),
+            &["inputs[0].normal.clamp", "gives 3 values", "clamp = [lo, hi]"],
         ),
     ];
     for (body, wanted) in &bad {
@@ -351,6 +572,12 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
     spec(
         &dir,
         &input("path = \"model.scale.com\"\nuniform = [0.9, 1.1]\n[[inputs]]\npath = \"bounds.rho\"\nuniform = [0.3, 0.5]"),
+    )
+    .unwrap();
+    // A [set] value the inputs replace is not the spec's error.
+    spec(
+        &dir,
+        &format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"duration\"\nuniform = [2.0, 2.2]\n"),
     )
     .unwrap();
     // Flags.
@@ -397,6 +624,55 @@ fn bisection_brackets_the_boundary_within_the_tolerance() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("still holds at the end"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: a spec with only `[bisect]`, run without `--bisect`, silently
+/// ignored `--out` (and every other flag of a sweep's cases), while
+/// `--bisect --out` was refused. Both refuse now, naming the flag.
+#[test]
+fn a_bisect_search_refuses_the_flags_of_a_sweeps_cases() {
+    let dir = workdir("bisect_flags");
+    let body = "[bisect]\npath = \"model.scale.mass\"\ninterval = [1.0, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.05\n";
+    spec(&dir, body).unwrap();
+    let out = dir.join("b.csv");
+    for bisect in [false, true] {
+        for (flag, request) in [
+            (
+                "--out",
+                sweep::SweepRequest {
+                    out: Some(out.clone()),
+                    ..Default::default()
+                },
+            ),
+            (
+                "--resume",
+                sweep::SweepRequest {
+                    resume: true,
+                    ..Default::default()
+                },
+            ),
+            (
+                "--shard",
+                sweep::SweepRequest {
+                    shard: Some("0/2".into()),
+                    ..Default::default()
+                },
+            ),
+        ] {
+            let request = sweep::SweepRequest {
+                spec: dir.join("spec.toml"),
+                bisect,
+                quiet: true,
+                ..request
+            };
+            let e = sweep::command(&request).unwrap_err().to_string();
+            for w in [flag, "writes no file", "does not apply", "fix:"] {
+                assert!(e.contains(w), "bisect {bisect}, {flag}: {e:?} lacks {w:?}");
+            }
+        }
+    }
+    assert!(!out.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -488,6 +764,7 @@ fn merged_shards_equal_a_single_machine_sweep_byte_for_byte() {
         "out_summary.md",
         "out_histograms.svg",
         "out_scatter.svg",
+        "out_report.html",
     ] {
         assert_eq!(
             std::fs::read(merged.join(f)).unwrap(),

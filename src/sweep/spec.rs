@@ -8,6 +8,7 @@
 //! wrong type is refused before any case runs.
 
 use super::criterion::Criterion;
+use super::fingerprint::{self, Fingerprint};
 use super::outcome::metric_columns;
 use super::tpath::{TomlPath, type_name};
 use crate::error::{Error, Result};
@@ -48,8 +49,9 @@ struct InputFile {
     paths: Option<Vec<String>>,
     #[serde(default)]
     name: Option<String>,
+    /// Two numbers; a list, so that another length is a named error.
     #[serde(default)]
-    uniform: Option<[f64; 2]>,
+    uniform: Option<Vec<f64>>,
     #[serde(default)]
     normal: Option<NormalFile>,
     #[serde(default)]
@@ -61,8 +63,9 @@ struct InputFile {
 struct NormalFile {
     mean: f64,
     sd: f64,
+    /// Two numbers; a list, so that another length is a named error.
     #[serde(default)]
-    clamp: Option<[f64; 2]>,
+    clamp: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -74,7 +77,8 @@ struct BisectFile {
     paths: Option<Vec<String>>,
     #[serde(default)]
     name: Option<String>,
-    interval: [f64; 2],
+    /// Two numbers; a list, so that another length is a named error.
+    interval: Vec<f64>,
     criterion: String,
     tolerance: f64,
 }
@@ -188,10 +192,14 @@ pub struct SweepSpec {
     pub inputs: Vec<Input>,
     /// The `[bisect]` search, if the spec has one.
     pub bisect: Option<BisectSpec>,
+    /// What every case's result depends on besides its seed and inputs:
+    /// `base` and the URDFs the cases can name (see [`fingerprint`]).
+    pub fingerprint: Fingerprint,
 }
 
-/// The columns before the inputs, and the reserved names.
-pub const INDEX_COLUMNS: [&str; 2] = ["index", "scenario_seed"];
+/// The columns before the inputs, and the reserved names: the case's
+/// number and seed, and the fingerprints of what it was run from.
+pub const INDEX_COLUMNS: [&str; 4] = ["index", "scenario_seed", "scenario_hash", "urdf_hash"];
 /// The columns after the metrics.
 pub const STATUS_COLUMNS: [&str; 2] = ["status", "reason"];
 
@@ -316,100 +324,27 @@ impl SweepSpec {
             ));
         }
 
-        // The base scenario: read with its own checks (line numbers), then as a tree.
-        let scenario_text = std::fs::read_to_string(&f.scenario).map_err(|e| {
-            Error::new(
-                "scenario",
-                format!("cannot read the base scenario {}: {e}", f.scenario.display()),
-                "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
-            )
-        })?;
-        Scenario::parse(&scenario_text).map_err(|e| e.in_file(&f.scenario))?;
-        let mut base: Table = scenario_text.parse().map_err(|e: toml::de::Error| {
-            Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(&f.scenario)
-        })?;
         let scen = f.scenario.display().to_string();
-        merge_set(&mut base, &f.set, "").map_err(|(key, problem)| {
-            Error::new(
-                format!("set.{key}"),
-                problem,
-                format!("give a value that the base scenario {scen} accepts at that path"),
-            )
-        })?;
-        schema_check(&base).map_err(|m| {
-            Error::new(
-                "set",
-                format!("the base scenario {scen} with [set] applied is not a valid scenario: {m}"),
-                "check the keys and types in [set] against the scenario's fields",
-            )
-        })?;
-
-        let mut inputs = Vec::with_capacity(f.inputs.len());
-        let mut names: Vec<String> = INDEX_COLUMNS
-            .iter()
-            .chain(STATUS_COLUMNS.iter())
-            .map(|s| s.to_string())
-            .chain(metric_columns())
-            .collect();
-        for (k, inp) in f.inputs.into_iter().enumerate() {
-            let field = format!("inputs[{k}]");
-            let paths = parse_paths(&field, inp.path, inp.paths)?;
-            let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
-            let name = column_name(&field, inp.name, &paths, &names)?;
-            for v in distribution.representatives() {
-                check_fits(&base, &paths, &v, &field, &scen)?;
-            }
-            names.push(name.clone());
-            inputs.push(Input {
-                name,
-                paths,
-                distribution,
-            });
+        let base = effective_base(&f.scenario, &f.set)?;
+        let inputs = parse_inputs(f.inputs, &base, &scen)?;
+        if inputs.is_empty()
+            && f.cases.is_some()
+            && let Some(e) = refused_without_inputs(&base, &scen, None)
+        {
+            // Every case would run this scenario, and fail the same way.
+            return Err(e);
         }
-
-        let bisect = match f.bisect {
-            None => None,
-            Some(b) => {
-                let paths = parse_paths("bisect", b.path, b.paths)?;
-                let name = column_name("bisect", b.name, &paths, &[])?;
-                let [start, end] = b.interval;
-                if !(start.is_finite() && end.is_finite() && start != end) {
-                    return Err(Error::new(
-                        "bisect.interval",
-                        format!("[{start}, {end}] is not an interval of two different finite numbers"),
-                        "give [start, end] with the criterion holding at start and failing at end, e.g. [1.0, 4.0] (or [1.0, 0.1] to search downwards)",
-                    ));
-                }
-                if !(b.tolerance.is_finite() && b.tolerance > 0.0) {
-                    return Err(Error::new(
-                        "bisect.tolerance",
-                        format!("{} is not > 0", b.tolerance),
-                        "give the width at which to stop, e.g. tolerance = 0.01",
-                    ));
-                }
-                let criterion = Criterion::parse(&b.criterion).map_err(|p| {
-                    Error::new(
-                        "bisect.criterion",
-                        p,
-                        format!(
-                            "write METRIC OP NUMBER or status == ok; metrics: {}",
-                            metric_columns().join(", ")
-                        ),
-                    )
-                })?;
-                for v in [start, end] {
-                    check_fits(&base, &paths, &Value::Float(v), "bisect", &scen)?;
-                }
-                Some(BisectSpec {
-                    name,
-                    paths,
-                    start,
-                    end,
-                    criterion,
-                    tolerance: b.tolerance,
+        let bisect = f.bisect.map(|b| parse_bisect(b, &base, &scen)).transpose()?;
+        let fingerprint = Fingerprint::of(
+            &base,
+            &inputs
+                .iter()
+                .filter_map(|i| match &i.distribution {
+                    Distribution::Choices(c) => Some((i.paths.clone(), c.clone())),
+                    _ => None,
                 })
-            }
-        };
+                .collect::<Vec<_>>(),
+        );
         let output = f
             .output
             .unwrap_or_else(|| Path::new("out").join("sweep").join(format!("{name}.csv")));
@@ -424,6 +359,7 @@ impl SweepSpec {
             output,
             inputs,
             bisect,
+            fingerprint,
         })
     }
 
@@ -445,6 +381,20 @@ impl SweepSpec {
         }
     }
 
+    /// The cells of the [`INDEX_COLUMNS`] and the inputs of a case: what a
+    /// row says it was run from (written with its metrics, compared when a
+    /// CSV is resumed or merged).
+    pub fn identity_cells(&self, case: &Case) -> Vec<String> {
+        let mut cells = vec![
+            case.index.to_string(),
+            case.scenario_seed.to_string(),
+            fingerprint::hex(self.fingerprint.scenario),
+            fingerprint::hex(self.fingerprint.urdf),
+        ];
+        cells.extend(case.values.iter().map(cell));
+        cells
+    }
+
     /// The scenario of a case (checked; an error is the case's failure).
     pub fn scenario(&self, case: &Case) -> Result<Scenario> {
         let mut t = self.base.clone();
@@ -463,7 +413,8 @@ impl SweepSpec {
         scenario_from(&t)
     }
 
-    /// The CSV header: index, scenario_seed, the inputs, the metrics, status, reason.
+    /// The CSV header: index, scenario_seed, scenario_hash, urdf_hash, the
+    /// inputs, the metrics, status, reason.
     pub fn header(&self) -> Vec<String> {
         INDEX_COLUMNS
             .iter()
@@ -473,6 +424,111 @@ impl SweepSpec {
             .chain(STATUS_COLUMNS.iter().map(|s| s.to_string()))
             .collect()
     }
+}
+
+/// The effective base scenario: the base scenario file read with its own
+/// checks (line numbers), then as a TOML tree with `[set]` applied, its
+/// shape checked by the scenario's schema.
+fn effective_base(scenario: &Path, set: &Table) -> Result<Table> {
+    let scen = scenario.display().to_string();
+    let scenario_text = std::fs::read_to_string(scenario).map_err(|e| {
+        Error::new(
+            "scenario",
+            format!("cannot read the base scenario {}: {e}", scenario.display()),
+            "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
+        )
+    })?;
+    Scenario::parse(&scenario_text).map_err(|e| e.in_file(scenario))?;
+    let mut base: Table = scenario_text.parse().map_err(|e: toml::de::Error| {
+        Error::new("scenario", e.message().to_string(), "fix the scenario's TOML").in_file(scenario)
+    })?;
+    let scenario_alone = base.clone();
+    merge_set(&mut base, set, "").map_err(|(key, problem)| {
+        Error::new(
+            format!("set.{key}"),
+            problem,
+            format!("give a value that the base scenario {scen} accepts at that path"),
+        )
+    })?;
+    schema_check(&base).map_err(|m| set_error(&scenario_alone, set, &scen, &m))?;
+    Ok(base)
+}
+
+/// The `[[inputs]]`: each path, distribution and column checked, and the
+/// values a draw can reach at its extremes tried on `base`.
+fn parse_inputs(given: Vec<InputFile>, base: &Table, scen: &str) -> Result<Vec<Input>> {
+    let mut inputs = Vec::with_capacity(given.len());
+    let mut names: Vec<String> = INDEX_COLUMNS
+        .iter()
+        .chain(STATUS_COLUMNS.iter())
+        .map(|s| s.to_string())
+        .chain(metric_columns())
+        .collect();
+    for (k, inp) in given.into_iter().enumerate() {
+        let field = format!("inputs[{k}]");
+        let paths = parse_paths(&field, inp.path, inp.paths)?;
+        refuse_overlaps(&field, &paths, &inputs)?;
+        let distribution = distribution(&field, inp.uniform, inp.normal, inp.choices)?;
+        let name = column_name(&field, inp.name, &paths, &names)?;
+        for v in distribution.representatives() {
+            check_fits(base, &paths, &v, &field, scen)?;
+        }
+        names.push(name.clone());
+        inputs.push(Input {
+            name,
+            paths,
+            distribution,
+        });
+    }
+    Ok(inputs)
+}
+
+/// The `[bisect]` search: its path(s), interval, tolerance and criterion
+/// checked, and both ends of the interval tried on `base`.
+fn parse_bisect(b: BisectFile, base: &Table, scen: &str) -> Result<BisectSpec> {
+    let paths = parse_paths("bisect", b.path, b.paths)?;
+    let name = column_name("bisect", b.name, &paths, &[])?;
+    let (start, end) = two_numbers(
+        "bisect.interval",
+        &b.interval,
+        "give the two ends, interval = [start, end], with the criterion holding at start and failing at end, e.g. interval = [1.0, 0.2] (a bisection searches one interval; to try several values, sweep them with choices = [ … ])",
+    )?;
+    if !(start.is_finite() && end.is_finite() && start != end) {
+        return Err(Error::new(
+            "bisect.interval",
+            format!("[{start}, {end}] is not an interval of two different finite numbers"),
+            "give [start, end] with the criterion holding at start and failing at end, e.g. [1.0, 4.0] (or [1.0, 0.1] to search downwards)",
+        ));
+    }
+    if !(b.tolerance.is_finite() && b.tolerance > 0.0) {
+        return Err(Error::new(
+            "bisect.tolerance",
+            format!("{} is not > 0", b.tolerance),
+            "give the width at which to stop, e.g. tolerance = 0.01",
+        ));
+    }
+    let criterion = Criterion::parse(&b.criterion).map_err(|p| {
+        Error::new(
+            "bisect.criterion",
+            p,
+            format!(
+                "write METRIC OP NUMBER or status == ok; metrics: {}",
+                metric_columns().join(", ")
+            ),
+        )
+    })?;
+    refuse_integer_fields(base, &paths, start)?;
+    for v in [start, end] {
+        check_fits(base, &paths, &Value::Float(v), "bisect", scen)?;
+    }
+    Ok(BisectSpec {
+        name,
+        paths,
+        start,
+        end,
+        criterion,
+        tolerance: b.tolerance,
+    })
 }
 
 fn set_all(t: &mut Table, paths: &[TomlPath], v: &Value) -> std::result::Result<(), String> {
@@ -519,7 +575,7 @@ fn parse_paths(field: &str, path: Option<String>, paths: Option<Vec<String>>) ->
 
 fn distribution(
     field: &str,
-    uniform: Option<[f64; 2]>,
+    uniform: Option<Vec<f64>>,
     normal: Option<NormalFile>,
     choices: Option<Vec<Value>>,
 ) -> Result<Distribution> {
@@ -532,18 +588,13 @@ fn distribution(
             "give exactly one of uniform = [lo, hi], normal = { mean = …, sd = …, clamp = [lo, hi] }, choices = [ … ]",
         ));
     }
-    if let Some([lo, hi]) = uniform {
-        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-            return Err(Error::new(
-                format!("{field}.uniform"),
-                format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
-                format!(
-                    "write the smaller bound first: uniform = [{}, {}]",
-                    lo.min(hi),
-                    lo.max(hi)
-                ),
-            ));
-        }
+    if let Some(u) = uniform {
+        let (lo, hi) = two_numbers(
+            &format!("{field}.uniform"),
+            &u,
+            "give the two bounds, uniform = [lo, hi] (for a few fixed values, use choices = [ … ] instead)",
+        )?;
+        check_bounds(field, "uniform", lo, hi)?;
         return Ok(Distribution::Uniform { lo, hi });
     }
     if let Some(n) = normal {
@@ -554,17 +605,19 @@ fn distribution(
                 "e.g. normal = { mean = 1.0, sd = 0.1 }",
             ));
         }
-        let clamp = match n.clamp {
-            Some([lo, hi]) if !(lo.is_finite() && hi.is_finite() && lo <= hi) => {
-                return Err(Error::new(
-                    format!("{field}.normal.clamp"),
-                    format!("[{lo}, {hi}] is not an interval lo ≤ hi of finite numbers"),
-                    "write the smaller bound first",
-                ));
-            }
-            Some([lo, hi]) => Some((lo, hi)),
-            None => None,
-        };
+        let clamp = n
+            .clamp
+            .map(|c| {
+                two_numbers(
+                    &format!("{field}.normal.clamp"),
+                    &c,
+                    "give the two bounds, clamp = [lo, hi]",
+                )
+            })
+            .transpose()?;
+        if let Some((lo, hi)) = clamp {
+            check_bounds(field, "normal.clamp", lo, hi)?;
+        }
         return Ok(Distribution::Normal {
             mean: n.mean,
             sd: n.sd,
@@ -587,6 +640,88 @@ fn distribution(
         ));
     }
     Ok(Distribution::Choices(c))
+}
+
+/// The bounds `[lo, hi]` of `{field}.{key}` (`uniform`, `normal.clamp`):
+/// finite numbers (their own error: no reordering makes `[0.7, inf]` or
+/// `[NaN, 1]` right), then the smaller first.
+fn check_bounds(field: &str, key: &str, lo: f64, hi: f64) -> Result<()> {
+    let at = format!("{field}.{key}");
+    let last = key.rsplit('.').next().unwrap_or(key);
+    if !(lo.is_finite() && hi.is_finite()) {
+        let which = match (lo.is_finite(), hi.is_finite()) {
+            (false, true) => format!("the lower bound {lo} is not a finite number"),
+            (true, false) => format!("the upper bound {hi} is not a finite number"),
+            _ => format!("neither {lo} nor {hi} is a finite number"),
+        };
+        return Err(Error::new(
+            at,
+            format!("[{lo}, {hi}]: {which}"),
+            format!(
+                "bounds must be finite numbers: give the smallest and the largest value the input may take, {last} = [lo, hi]"
+            ),
+        ));
+    }
+    if lo > hi {
+        return Err(Error::new(
+            at,
+            format!("[{lo}, {hi}] is not an interval lo ≤ hi"),
+            format!("write the smaller bound first: {last} = [{hi}, {lo}]"),
+        ));
+    }
+    Ok(())
+}
+
+/// A field of two numbers (`uniform`, `clamp`, `interval`): exactly two
+/// values, else a named error (a third value would otherwise be ignored).
+fn two_numbers(field: &str, values: &[f64], fix: &str) -> Result<(f64, f64)> {
+    match values {
+        [a, b] => Ok((*a, *b)),
+        _ => {
+            let shown: Vec<String> = values.iter().map(f64::to_string).collect();
+            Err(Error::new(
+                field,
+                format!(
+                    "[{}] gives {} value{}; it takes exactly two",
+                    shown.join(", "),
+                    values.len(),
+                    if values.len() == 1 { "" } else { "s" }
+                ),
+                fix,
+            ))
+        }
+    }
+}
+
+/// Each path is set by one input only: two inputs (or one input's `paths`)
+/// at one path, or at a path inside another, would have the later value
+/// overwrite the earlier, and the earlier's column would not be what the
+/// case ran with.
+fn refuse_overlaps(field: &str, paths: &[TomlPath], earlier: &[Input]) -> Result<()> {
+    for (k, p) in paths.iter().enumerate() {
+        let before = earlier
+            .iter()
+            .enumerate()
+            .flat_map(|(j, i)| i.paths.iter().map(move |q| (format!("inputs[{j}]"), q)))
+            .chain(paths[..k].iter().map(|q| (field.to_string(), q)));
+        for (owner, q) in before {
+            if p.overlaps(q) {
+                let how = if p == q {
+                    format!("{owner} sets this path too")
+                } else {
+                    format!("it overlaps \"{q}\" of {owner} (one lies inside the other)")
+                };
+                return Err(Error::new(
+                    format!("{field}.path \"{p}\""),
+                    format!(
+                        "{how}: the later value would overwrite the earlier, whose column would then not be what the case ran with"
+                    ),
+                    "sweep each path in one input only: remove one of the two (for one value at several paths, list them once in one input's paths = [ … ])",
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The CSV column of an input: given or derived, CSV-safe and unique.
@@ -625,6 +760,11 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
             )
         })?;
         schema_check(&t).map_err(|m| {
+            let fix = if integer_field(base, p, v) {
+                "this field takes integers, and a uniform or a normal draws real numbers: give the integers to try as choices = [ … ]"
+            } else {
+                "check the path's spelling against the scenario's fields and the value's type"
+            };
             Error::new(
                 at.clone(),
                 format!(
@@ -632,12 +772,15 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
                     cell(v),
                     type_name(v)
                 ),
-                "check the path's spelling against the scenario's fields and the value's type",
+                fix,
             )
         })?;
         // The shape was checked above, so this is the values' check.
         let sc: Scenario = Value::Table(t).try_into().expect("schema_check passed");
         if let Err(e) = sc.validate() {
+            if let Some(set_error) = refused_without_inputs(base, scen, Some(&e.field)) {
+                return Err(set_error);
+            }
             return Err(Error::new(
                 at,
                 format!(
@@ -654,6 +797,118 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
         }
     }
     Ok(())
+}
+
+/// The error of a `[set]` whose values the scenario refuses (its value
+/// checks, `Scenario::validate`) whatever the inputs: the effective base
+/// scenario itself is refused — at `field` when given (the field an input's
+/// value was refused at; else an input's own value is to blame). The base
+/// file passed those checks alone, so it is the `[set]`.
+fn refused_without_inputs(base: &Table, scen: &str, field: Option<&str>) -> Option<Error> {
+    let e = scenario_from(base).err()?;
+    if field.is_some_and(|f| f != e.field) {
+        return None;
+    }
+    Some(Error::new(
+        "set",
+        format!(
+            "with [set] applied the base scenario {scen} is refused, whatever the inputs: {}: {}",
+            e.field, e.problem
+        ),
+        format!("change {} in [set]: {}", e.field, e.fix),
+    ))
+}
+
+/// A bisection tries real numbers (every midpoint): a path whose field the
+/// scenario reads as an integer (`bounds.samples`) cannot be bisected. Told
+/// apart from a misspelt path or a wrong type by the scenario taking the
+/// value as an integer where it refuses it as a float.
+fn refuse_integer_fields(base: &Table, paths: &[TomlPath], start: f64) -> Result<()> {
+    for p in paths {
+        if integer_field(base, p, &Value::Float(start)) {
+            return Err(Error::new(
+                format!("bisect.path \"{p}\""),
+                "this field takes integers, and a bisection searches real numbers (it tries the midpoints of its bracket)",
+                format!(
+                    "bisect a field that takes real numbers; to try integer values of {p}, sweep them instead: cases = N and an [[inputs]] with path = \"{p}\" and choices = [ … ] (the integers)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// True when `v` is a float the scenario refuses at `p` and takes as an
+/// integer (rounded): the field is an integer one (`bounds.samples`).
+fn integer_field(base: &Table, p: &TomlPath, v: &Value) -> bool {
+    let Value::Float(x) = v else { return false };
+    let fits = |v: Value| {
+        let mut t = base.clone();
+        p.set(&mut t, v).is_ok() && schema_check(&t).is_ok()
+    };
+    !fits(Value::Float(*x)) && fits(Value::Integer(x.round() as i64))
+}
+
+/// The entries of `[set]` one by one, as [`merge_set`] applies them: each
+/// entry's name (`controller.eta`, `plant.dt`) and a `[set]` holding only it.
+fn set_entries(base: &Table, set: &Table, prefix: &str) -> Vec<(String, Table)> {
+    let mut out = Vec::new();
+    for (key, value) in set {
+        let full = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        let alone = |v: Value| Table::from_iter([(key.clone(), v)]);
+        match (value, base.get(key)) {
+            (Value::Table(sub), Some(Value::Table(bt))) => out.extend(
+                set_entries(bt, sub, &full)
+                    .into_iter()
+                    .map(|(name, one)| (name, alone(Value::Table(one)))),
+            ),
+            _ => out.push((full, alone(value.clone()))),
+        }
+    }
+    out
+}
+
+/// The error of a `[set]` whose result the scenario's schema refuses
+/// (`message`): the schema's message names no key, so the entry is found
+/// by applying each alone to the base scenario; named `set.<entry>` when
+/// one is refused alone, else the whole `[set]`.
+fn set_error(base: &Table, set: &Table, scen: &str, message: &str) -> Error {
+    let refused_alone = set_entries(base, set, "").into_iter().find(|(_, one)| {
+        let mut t = base.clone();
+        merge_set(&mut t, one, "").is_ok() && schema_check(&t).is_err()
+    });
+    match refused_alone {
+        Some((name, _)) => {
+            let expected = message.split_once("expected ").map(|(_, e)| e);
+            let fix = if message.starts_with("unknown field") {
+                format!(
+                    "correct the key's spelling, or remove {name} from [set]{}",
+                    expected
+                        .map(|e| format!(" (the keys there: {e})"))
+                        .unwrap_or_default()
+                )
+            } else {
+                format!(
+                    "give {name} a value of the type the scenario takes there{}",
+                    expected.map(|e| format!(" ({e})")).unwrap_or_default()
+                )
+            };
+            Error::new(
+                format!("set.{name}"),
+                format!("with this entry the base scenario {scen} is not a valid scenario: {message}"),
+                fix,
+            )
+        }
+        None => Error::new(
+            "set",
+            format!("the base scenario {scen} with [set] applied is not a valid scenario: {message}"),
+            "check the keys and types in [set] against the scenario's fields",
+        ),
+    }
 }
 
 /// Apply `[set]`: nested tables merge into the base's tables; a key that is a
