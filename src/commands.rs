@@ -578,6 +578,8 @@ pub struct CompareOptions {
     pub duration: Option<f64>,
     /// Write no SVG plots.
     pub no_plots: bool,
+    /// No progress bar.
+    pub quiet: bool,
 }
 
 /// `compare --controllers` / `compare --plants`: run the presets on one
@@ -655,7 +657,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             if p.spec.kind() == ControllerKind::FiniteTime {
                 continue;
             }
-            let search = compare::tune(&sc, p.spec.kind(), budget);
+            let search = compare::tune(&sc, p.spec.kind(), budget, o.quiet);
             runs += search.candidates.len();
             notes += &comparison::search_table(&search);
             notes += "\n";
@@ -668,7 +670,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         }
     }
     let plots = !o.no_plots && sc.output.plots;
-    let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots)?;
+    let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet)?;
     runs += entries.len();
     let command = format!(
         "tsm-testbed compare {}--controllers {}{}{}{}{}",

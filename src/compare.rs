@@ -12,6 +12,7 @@
 
 use crate::control::BaselineGains;
 use crate::error::{Error, Result};
+use crate::report::progress::Progress;
 use crate::report::run_plots::RunTraces;
 use crate::report::run_report::RunReport;
 use crate::scenario::{ControllerKind, ControllerSpec, FiniteTimeSpec, LawPreset, PlantKind, Scenario};
@@ -105,23 +106,23 @@ pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
             )
         }
         "computed_torque" => (
-            "task-space computed torque (inverse J), tuned gains".to_string(),
+            "task-space computed torque (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
             ControllerSpec::baseline(TUNED_COMPUTED_TORQUE),
         ),
         "transpose_pd" => (
-            "Jacobian-transpose PD + ĥ, tuned gains".to_string(),
+            "Jacobian-transpose PD + ĥ, gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
             ControllerSpec::baseline(TUNED_TRANSPOSE_PD),
         ),
         "sliding_mode" => (
-            "boundary-layer sliding mode (inverse J), tuned gains".to_string(),
+            "boundary-layer sliding mode (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
             ControllerSpec::baseline(TUNED_SLIDING_MODE),
         ),
         "pid_computed_torque" => (
-            "task-space PID computed torque with anti-windup (inverse J), tuned gains".to_string(),
+            "task-space PID computed torque with anti-windup (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
             ControllerSpec::baseline(TUNED_PID_COMPUTED_TORQUE),
         ),
         "super_twisting" => (
-            "super-twisting second-order sliding mode (inverse J), tuned gains".to_string(),
+            "super-twisting second-order sliding mode (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
             ControllerSpec::baseline(TUNED_SUPER_TWISTING),
         ),
         other => {
@@ -266,12 +267,16 @@ pub fn run_all(
     plants: bool,
     dir: &Path,
     plots: bool,
+    quiet: bool,
 ) -> Result<Vec<Entry>> {
     let kinds: Vec<PlantKind> = if plants {
         vec![PlantKind::Analytic, PlantKind::Engine]
     } else {
         vec![sc.plant.kind]
     };
+    let total = presets.len() * kinds.len();
+    let mut bar = Progress::new(&format!("compare: {total} runs"), quiet);
+    bar.update(0.0);
     let mut out = Vec::new();
     for p in presets {
         for &kind in &kinds {
@@ -287,8 +292,10 @@ pub fn run_all(
                 plant: kind,
                 outcome,
             });
+            bar.update(out.len() as f64 / total as f64);
         }
     }
+    bar.finish();
     Ok(out)
 }
 
@@ -393,9 +400,13 @@ impl Search {
 /// Grid-search `kind`'s gains on `sc` (its own plant): keep the least error
 /// floor (max ‖e‖ after 2 s) among runs that did not fail and whose peak
 /// |τ| ≤ `budget`.
-pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64) -> Search {
+pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64, quiet: bool) -> Search {
     let mut candidates = Vec::new();
-    for gains in grid(kind) {
+    let points = grid(kind);
+    let n = points.len() as f64;
+    let mut bar = Progress::new(&format!("tune {}: {n} gains", kind.name()), quiet);
+    bar.update(0.0);
+    for gains in points {
         let spec = ControllerSpec::baseline(gains);
         let (metrics, rejected) = match run_spec(sc, &spec, sc.plant.kind) {
             Err(e) => (None, Some(format!("refused: {}", e.problem))),
@@ -416,7 +427,9 @@ pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64) -> Search {
             metrics,
             rejected,
         });
+        bar.update(candidates.len() as f64 / n);
     }
+    bar.finish();
     let winner = candidates
         .iter()
         .enumerate()

@@ -209,6 +209,9 @@ enum Command {
         /// out/compare-<scenario name> or out/compare-plants-<scenario name> closed loop).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// No progress bar (--controllers / --plants, and the gain search of --tune).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run many cases of a scenario with inputs drawn from distributions, or
     /// bisect one input for a failure boundary (docs/sweep.md).
@@ -403,6 +406,7 @@ fn main() -> ExitCode {
             no_plots,
             duration,
             out,
+            quiet,
             ..
         } if controllers.is_some() || plants => commands::compare_controllers(&commands::CompareOptions {
             scenario,
@@ -413,6 +417,7 @@ fn main() -> ExitCode {
             out,
             duration,
             no_plots,
+            quiet,
         })
         .map(Outcome::report),
         Command::Robustness { dir, out, quiet } => {

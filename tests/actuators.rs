@@ -208,3 +208,24 @@ fn anti_windup_with_a_baseline_is_an_error() {
     let e = Setup::new(&sc).err().expect("refused");
     assert_eq!(e.field, "plant.actuator.anti_windup_time");
 }
+
+/// Ideal drives (`actuator_limits = false`) are named on the mismatch line
+/// (terminal, report.html, summary.json `mismatch.summary`): the applied
+/// torque then passes the URDF effort, and a reader must see why.
+#[test]
+fn ideal_drives_are_named_on_the_mismatch_line() {
+    let mut sc =
+        tsm_testbed::scenario::Scenario::load(std::path::Path::new("scenarios/saturation.toml")).unwrap();
+    sc.duration = 0.2;
+    let line = |sc: &tsm_testbed::scenario::Scenario| {
+        let setup = tsm_testbed::sim::closed_loop::Setup::new(sc).unwrap();
+        tsm_testbed::report::mismatch::Mismatch::of(&setup).summary
+    };
+    assert!(!line(&sc).contains("ideal drives"), "{}", line(&sc));
+    sc.plant.actuator_limits = false;
+    assert!(
+        line(&sc).contains("ideal drives (actuator_limits = false"),
+        "{}",
+        line(&sc)
+    );
+}

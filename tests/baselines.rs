@@ -417,6 +417,7 @@ fn compare_plants_writes_the_comparison() {
         out: Some(out.clone()),
         duration: Some(2.2),
         no_plots: false,
+        quiet: true,
     })
     .unwrap();
     let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
@@ -466,9 +467,12 @@ fn compare_plants_runs_the_urdf_it_is_given() {
         out: Some(out.clone()),
         duration: Some(0.3),
         no_plots: true,
+        quiet: true,
     })
     .unwrap();
     assert!(text.contains("robot \"rrp\""), "{text}");
+    // The quill's τ is a force: the table's unit says so (escaped in Markdown).
+    assert!(text.contains("max \\|τ\\| (N·m \\| N)"), "{text}");
     assert!(
         text.contains("--urdf robots/rrp.urdf"),
         "the reproducing command: {text}"
@@ -479,6 +483,50 @@ fn compare_plants_runs_the_urdf_it_is_given() {
                 .unwrap();
         assert_eq!(summary["plant_urdf"].as_str(), Some("robots/rrp.urdf"), "{label}");
     }
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// A failed run has no error floor in the comparison table, as in the
+/// robustness table and summary.json (`RunStatus::error_floor`): on the
+/// parked singular start the paper-pure law loses sliding at t = 0.03 s and
+/// runs on, and its max ‖e‖ after 2 s (0.25 m) stood in the floor column;
+/// the transpose PD, ok, keeps its number. The CSV keeps both, beside the
+/// status; the legend says what the columns hold.
+#[test]
+fn a_failed_run_shows_no_floor_in_the_comparison_table() {
+    let out = std::env::temp_dir().join(format!("tsm-compare-floor-{}", std::process::id()));
+    let text = compare_controllers(&CompareOptions {
+        scenario: Some("scenarios/singular_parked.toml".into()),
+        urdf: None,
+        controllers: Some(vec!["paper".into(), "transpose_pd".into()]),
+        plants: false,
+        tune: false,
+        out: Some(out.clone()),
+        duration: Some(2.3),
+        no_plots: true,
+        quiet: true,
+    })
+    .unwrap();
+    let row = |label: &str| {
+        text.lines()
+            .find(|l| l.starts_with(&format!("| {label} |")))
+            .unwrap_or_else(|| panic!("no row {label}: {text}"))
+            .split(" | ")
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let (paper, pd) = (row("paper"), row("transpose_pd"));
+    assert!(paper.last().unwrap().contains("sliding lost"), "{paper:?}");
+    assert_eq!((paper[2].as_str(), paper[3].as_str()), ("–", "–"), "{paper:?}");
+    assert!(
+        pd[2].parse::<f64>().is_ok() && pd[3].parse::<f64>().is_ok(),
+        "{pd:?}"
+    );
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("shown for ok runs only"), "the legend");
+    let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
+    let paper_csv = csv.lines().find(|l| l.starts_with("paper,")).unwrap();
+    assert!(paper_csv.contains(",failed,"), "{paper_csv}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -429,3 +429,43 @@ fn the_suite_reads_toml_files_of_any_case_and_only_files() {
     assert_eq!(names, ["B.TOML", "a.toml"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run that ends before 2 s has no floor and one that ends before 0.5 s
+/// no |Δτ| after 0.5 s: the table says "—" for both (it printed "NaN m" for
+/// an ok 1.5 s run, and "0.00 %"), as `run` says "none" and compare "–".
+#[test]
+fn the_table_says_none_where_a_short_run_has_no_metric() {
+    let row = |duration: f64| {
+        let mut sc =
+            tsm_testbed::scenario::Scenario::load(std::path::Path::new("scenarios/default.toml")).unwrap();
+        sc.duration = duration;
+        let (_, run) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
+        tsm_testbed::report::robustness::Row {
+            scenario: format!("short{duration}"),
+            description: String::new(),
+            floor: run.error_floor(),
+            metrics: run.metrics.clone(),
+            status: run.status.clone(),
+        }
+    };
+    let (ok, cut) = (row(1.5), row(0.3));
+    assert!(
+        ok.status.is_ok() && !cut.status.is_ok(),
+        "{} / {}",
+        ok.status.text(),
+        cut.status.text()
+    );
+    let table = tsm_testbed::report::robustness::markdown(&[ok, cut]);
+    assert!(!table.contains("NaN"), "{table}");
+    let lines: Vec<&str> = table.lines().collect();
+    assert!(
+        lines[2].starts_with("| short1.5 | — |") && lines[2].ends_with("% | ok |"),
+        "{}",
+        lines[2]
+    );
+    assert!(
+        lines[3].starts_with("| short0.3 | — |") && lines[3].contains("| — | no convergence"),
+        "{}",
+        lines[3]
+    );
+}

@@ -74,6 +74,23 @@ const MD_HEADER: [&str; 15] = [
     "",
 ];
 
+/// The unit of τ in the tables: N·m, or "N·m | N" when the robot has a
+/// prismatic joint (its τ is a force).
+fn torque_unit(entries: &[Entry]) -> &'static str {
+    let prismatic = entries.iter().filter_map(|e| e.outcome.as_ref().ok()).any(|r| {
+        r.setup
+            .plant_model
+            .chain
+            .links
+            .iter()
+            .any(|l| l.joint.kind == crate::model::chain::JointKind::Prismatic)
+    });
+    if prismatic { "N·m | N" } else { "N·m" }
+}
+
+/// What the columns hold, under the table.
+const LEGEND: &str = "Columns: max and RMS ‖e‖ after 2 s are the error floor over [2 s, end], shown for ok runs only (a failed run has no floor: its error describes the failure; the CSV keeps its numbers beside its status); T(ε) the time after which ‖e‖ stays below ε (never: it does not, or the run ended); max |τ| and RMS ‖τ‖ of the applied torque; max |Δτ|/step the largest change of τ between two control periods after 0.5 s (– when the run ended before); TV(τ) = Σ |Δτ| over the run (total variation: the chattering); ∫‖τ‖² dt the control effort; max |τ_i|/effort the largest commanded torque over its URDF effort limit; failed? no, or the run's failures (its status).";
+
 fn md_row(e: &Entry) -> Vec<String> {
     let plant = crate::compare::plant_name(e.plant).to_string();
     match &e.outcome {
@@ -86,11 +103,13 @@ fn md_row(e: &Entry) -> Vec<String> {
         Ok(run) => {
             let m = &run.metrics;
             let [t3, t4, t5] = m.convergence_time.all().map(|(_, t)| time(t));
+            // The floor columns for an ok run only (`RunStatus::error_floor`).
+            let floor = run.status.error_floor(m);
             vec![
                 e.label.clone(),
                 plant,
-                sci(m.max_error_after_2s),
-                sci(m.rms_error_after_2s),
+                floor.map_or("–".into(), sci),
+                floor.map_or("–".into(), |_| sci(m.rms_error_after_2s)),
                 t3,
                 t4,
                 t5,
@@ -108,7 +127,20 @@ fn md_row(e: &Entry) -> Vec<String> {
 
 /// The comparison as a Markdown table (also what the terminal shows).
 pub fn markdown_table(entries: &[Entry]) -> String {
-    let header = &MD_HEADER[..14];
+    let unit = torque_unit(entries);
+    let header: Vec<String> = MD_HEADER[..14]
+        .iter()
+        .map(|h| {
+            if unit == "N·m" {
+                h.to_string()
+            } else {
+                // `|` escaped: the header is a Markdown table row.
+                let unit = unit.replace('|', "\\|");
+                h.replace("N²·m²·s", &format!("({unit})²·s"))
+                    .replace("(N·m)", &format!("({unit})"))
+            }
+        })
+        .collect();
     let mut s = format!("| {} |\n", header.join(" | "));
     s += &format!("|{}\n", "---|".repeat(header.len()));
     for e in entries {
@@ -247,7 +279,10 @@ pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: b
     remove_stale_plots(dir, plots)?;
     write_csv(&dir.join("comparison.csv"), entries)?;
     let table = markdown_table(entries);
-    let md = format!("{heading}\n\n{}\n{table}\n{notes}", preset_lines(entries));
+    let md = format!(
+        "{heading}\n\n{}\n{table}\n{LEGEND}\n\n{notes}",
+        preset_lines(entries)
+    );
     write_file(&dir.join("comparison.md"), md.as_bytes())?;
     if plots {
         let title = entries

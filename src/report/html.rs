@@ -575,7 +575,11 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
         })
         .collect::<Vec<_>>()
         .join(", ");
-    let gamma = if log.gamma_range.0.is_finite() {
+    // Only the finite-time law has a switching gain (and bounds): a
+    // baseline's γ column is 0 throughout, which is no range.
+    let gamma = if summary["bounds"].is_null() {
+        "— (no switching gain: not the finite-time law)".into()
+    } else if log.gamma_range.0.is_finite() {
         format!("{:.4e} … {:.4e} m/s³", log.gamma_range.0, log.gamma_range.1)
     } else {
         "—".into()

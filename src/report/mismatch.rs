@@ -195,9 +195,17 @@ impl Mismatch {
         } else {
             parts.join("; ")
         };
+        // Ideal drives are a property of the plant a reader must not miss:
+        // the torque is then never saturated, whatever the URDF efforts.
         let summary = format!(
-            "{model_part}; plant {:?} × {} substeps",
-            sc.plant.kind, sc.plant.substeps
+            "{model_part}; plant {:?} × {} substeps{}",
+            sc.plant.kind,
+            sc.plant.substeps,
+            if sc.plant.actuator_limits {
+                ""
+            } else {
+                ", ideal drives (actuator_limits = false: no saturation at the URDF effort)"
+            }
         );
         Mismatch {
             summary,

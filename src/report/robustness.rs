@@ -23,13 +23,9 @@ pub struct Row {
     pub metrics: Metrics,
     /// The run's one status.
     pub status: RunStatus,
-}
-
-impl Row {
-    /// max ‖e‖ over [2 s, end] (m) if the run is ok.
-    pub fn floor(&self) -> Option<f64> {
-        self.status.is_ok().then_some(self.metrics.max_error_after_2s)
-    }
+    /// Its error floor ([`crate::sim::closed_loop::Run::error_floor`]):
+    /// None for a failed run, or one that ends before 2 s.
+    pub floor: Option<f64>,
 }
 
 /// The `*.toml` files of `dir` (any case: `A.TOML` too), sorted by name.
@@ -72,6 +68,7 @@ fn run_set_up(path: &Path, setup: &Setup, out: &Path) -> Result<Row> {
     Ok(Row {
         scenario: stem,
         description: setup.scenario.description.clone(),
+        floor: run.error_floor(),
         metrics: run.metrics,
         status: run.status,
     })
@@ -109,7 +106,13 @@ pub fn markdown(rows: &[Row]) -> String {
          |---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let floor = r.floor().map_or("—".into(), |f| format!("{f:.2e} m"));
+        let floor = r.floor.map_or("—".into(), |f| format!("{f:.2e} m"));
+        // No torque step after 0.5 s (a run that ended before): none, not 0 %.
+        let dtau = if r.metrics.dtau_ratio.is_finite() {
+            format!("{:.2} %", 100.0 * r.metrics.dtau_ratio)
+        } else {
+            "—".into()
+        };
         let status = if r.status.is_ok() {
             "ok".to_string()
         } else {
@@ -125,12 +128,8 @@ pub fn markdown(rows: &[Row]) -> String {
             .map(|&(_, t)| time(t))
             .collect();
         s += &format!(
-            "| {} | {floor} | {} | {} | {} | {:.2} % | {status} |\n",
-            r.scenario,
-            ts[0],
-            ts[1],
-            ts[2],
-            100.0 * r.metrics.dtau_ratio
+            "| {} | {floor} | {} | {} | {} | {dtau} | {status} |\n",
+            r.scenario, ts[0], ts[1], ts[2],
         );
     }
     s

@@ -228,7 +228,7 @@ impl RunReport {
                 .chain(limits.warnings())
                 .chain(setup.setup_warnings.iter().cloned())
                 .collect(),
-            error_floor: run.status.is_ok().then_some(run.metrics.max_error_after_2s),
+            error_floor: run.error_floor(),
             plant: run.plant,
             plant_urdf: sc.plant.urdf.display().to_string(),
             dt: sc.plant.dt,

@@ -815,6 +815,13 @@ pub struct Run {
     pub rows: usize,
 }
 
+impl Run {
+    /// The run's error floor ([`RunStatus::error_floor`]).
+    pub fn error_floor(&self) -> Option<f64> {
+        self.status.error_floor(&self.metrics)
+    }
+}
+
 /// A recorded run (tests, hand-made logs): its rows and why the loop
 /// stopped early, if it did.
 #[derive(Debug, Clone, Default)]

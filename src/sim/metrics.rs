@@ -188,6 +188,8 @@ pub struct MetricsMeter {
     max_abs_tau: f64,
     prev_tau: Vec<f64>,
     max_dtau: f64,
+    /// Torque steps taken at or after 0.5 s.
+    dtau_steps: usize,
     /// Signed Δτ of the previous step, per joint (once there is one).
     prev_dtau: Vec<f64>,
     max_reversal: f64,
@@ -214,6 +216,7 @@ impl MetricsMeter {
             max_abs_tau: 0.0,
             prev_tau: Vec::new(),
             max_dtau: 0.0,
+            dtau_steps: 0,
             prev_dtau: Vec::new(),
             max_reversal: 0.0,
             tv: 0.0,
@@ -270,6 +273,7 @@ impl MetricsMeter {
             self.tv += l1;
             if r.t >= DTAU_FROM {
                 self.max_dtau = self.max_dtau.max(amax);
+                self.dtau_steps += 1;
             }
         }
         self.prev_tau.clear();
@@ -281,9 +285,12 @@ impl MetricsMeter {
         // the command (a saturating drive never applies more than its limit).
         for (i, (tau, limit)) in r.tau_cmd.iter().zip(&self.effort).enumerate() {
             if let Some(limit) = *limit {
+                // A NaN command is the run's divergence (the status says
+                // so), not a torque beyond the limit: it is not counted.
                 let ratio = tau.abs() / limit;
-                // NaN torques count as beyond the limit.
-                let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
+                if ratio.is_nan() {
+                    continue;
+                }
                 self.max_effort_ratio = Some(self.max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
                 if ratio > 1.0 && self.excess.is_none() {
                     self.excess = Some(EffortExcess {
@@ -325,6 +332,11 @@ impl MetricsMeter {
         self.disturbance
     }
 
+    /// `v`, or NaN when no torque step was taken at or after 0.5 s.
+    fn after_dtau_from(&self, v: f64) -> f64 {
+        if self.dtau_steps > 0 { v } else { f64::NAN }
+    }
+
     /// The metrics; `stopped` = the loop ended early (then no T(ε): the error
     /// did not stay anywhere, the run ended).
     pub fn finish(&self, stopped: bool) -> Metrics {
@@ -338,9 +350,11 @@ impl MetricsMeter {
             max_error_after_2s: self.steady_max,
             rms_error_after_2s: (self.steady_sq / self.steady_n as f64).sqrt(),
             max_abs_tau: self.max_abs_tau,
-            max_abs_dtau_after_0_5s: self.max_dtau,
-            dtau_ratio: self.max_dtau / self.max_abs_tau,
-            max_dtau_reversal_after_0_5s: self.max_reversal,
+            // A run with no step from 0.5 s on has no |Δτ| there (NaN, null in
+            // summary.json), not a perfectly smooth 0.
+            max_abs_dtau_after_0_5s: self.after_dtau_from(self.max_dtau),
+            dtau_ratio: self.after_dtau_from(self.max_dtau / self.max_abs_tau),
+            max_dtau_reversal_after_0_5s: self.after_dtau_from(self.max_reversal),
             torque_total_variation: self.tv,
             control_effort: self.control_effort,
             rms_tau: (self.tau_sq / self.rows as f64).sqrt(),
@@ -410,6 +424,32 @@ mod tests {
         assert_eq!(of(&[[0.0, 0.0], [9.0, -9.0]]), 0.0);
     }
 
+    /// A run with no torque step from 0.5 s on (it ended before) has no
+    /// |Δτ| metrics there: NaN (null in summary.json, "—" in the tables),
+    /// not a perfectly smooth 0; one step at 0.5 s has them.
+    #[test]
+    fn no_step_after_half_a_second_means_no_dtau_metrics() {
+        let m = Metrics::of_rows(&rows(&[[1.0, 2.0]]), 0.5, &[], false);
+        assert!(m.max_abs_dtau_after_0_5s.is_nan() && m.dtau_ratio.is_nan());
+        assert!(m.max_dtau_reversal_after_0_5s.is_nan());
+        let m = Metrics::of_rows(&rows(&[[1.0, 2.0], [1.0, 5.0]]), 0.5, &[], false);
+        assert_eq!((m.max_abs_dtau_after_0_5s, m.dtau_ratio), (3.0, 3.0 / 5.0));
+    }
+
+    /// A NaN command is the run's divergence, not a torque beyond the
+    /// effort limit: the ratio and the first excess skip it (it read "inf —
+    /// BEYOND the URDF effort limit from t = 0" while the status said
+    /// "diverged"); a finite excess after it is still found.
+    #[test]
+    fn a_nan_command_is_no_effort_excess() {
+        let limits = [Some(60.0), Some(30.0)];
+        let m = Metrics::of_rows(&rows(&[[f64::NAN, 3.0]]), 0.5, &limits, false);
+        assert_eq!(m.max_effort_ratio, Some(0.1));
+        assert_eq!(m.effort_exceeded_at, None);
+        let m = Metrics::of_rows(&rows(&[[f64::NAN, 3.0], [0.0, 45.0]]), 0.5, &limits, false);
+        assert_eq!((m.max_effort_ratio, m.effort_exceeded_at), (Some(1.5), Some(0.5)));
+    }
+
     /// RMS torque, total variation, torque steps and the effort check, by
     /// hand: limits 60 and 30 N·m, rows 0.5 s apart.
     #[test]
@@ -429,9 +469,9 @@ mod tests {
             (ok.max_effort_ratio, ok.effort_exceeded_at),
             (Some(59.0 / 60.0), None)
         );
-        // A NaN torque is beyond any limit; no limits known: no ratio.
+        // A NaN torque has no max |τ| (the NaN command and the effort:
+        // `a_nan_command_is_no_effort_excess`); no limits known: no ratio.
         let nan = Metrics::of_rows(&rows(&[[f64::NAN, 0.0]]), 0.5, &limits, false);
-        assert_eq!(nan.effort_exceeded_at, Some(0.0));
         assert!(nan.max_abs_tau.is_nan());
         assert_eq!(Metrics::of_rows(&r, 0.5, &[], false).max_effort_ratio, None);
     }

@@ -356,6 +356,16 @@ impl RunStatus {
         m.finish(log.stop.clone(), &log.stops, &log.contacts).1
     }
 
+    /// The error floor of a run with this status and `metrics`: max ‖e‖
+    /// over [2 s, end] (m), for an ok run that reaches 2 s; None for a failed
+    /// run (its error describes the failure) or a shorter one. The one rule
+    /// behind summary.json `error_floor` and the floor columns of the
+    /// robustness and comparison tables.
+    pub fn error_floor(&self, metrics: &Metrics) -> Option<f64> {
+        let e = metrics.max_error_after_2s;
+        (self.is_ok() && e.is_finite()).then_some(e)
+    }
+
     /// True when the run has no failure: the one "ok" every report prints.
     pub fn is_ok(&self) -> bool {
         self.failures.is_empty()
