@@ -689,6 +689,15 @@ impl Scenario {
                 (duration / dt).floor()
             ));
         }
+        // log.csv is streamed (constant memory), but its size is the user's
+        // disk: ≈ 550 bytes a row for a 2-joint arm.
+        let rows = (self.duration / dt / self.output.log_every as f64).floor() + 1.0;
+        if rows > LARGE_LOG_ROWS {
+            notes.push(format!(
+                "log.csv will hold {rows:.0} rows (duration / plant.dt / output.log_every), about {:.1} GB for a 2-joint arm: raise output.log_every to keep every k-th step",
+                rows * 550.0 / 1e9
+            ));
+        }
         notes
     }
 
@@ -908,6 +917,9 @@ impl Scenario {
             .unwrap_or_else(|| Path::new("out").join(&self.name))
     }
 }
+
+/// Rows of log.csv above which a scenario is noted (≈ 0.5 GB for a 2R arm).
+const LARGE_LOG_ROWS: f64 = 1e6;
 
 /// Whether `name` is one safe path component for an output directory or
 /// file: not empty, no separator or control character, not starting with

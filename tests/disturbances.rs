@@ -617,3 +617,22 @@ fn a_move_shorter_than_ten_periods_is_noted() {
     assert!(notes.len() == 1 && notes[0].contains("as a step"), "{notes:?}");
     assert!(with(1.0).notes().is_empty());
 }
+
+/// A run whose log.csv would hold millions of rows (dt = 1e-6 s for 2 s:
+/// about a gigabyte) is noted with the fix; every tenth step kept is not.
+#[test]
+fn a_log_of_millions_of_rows_is_noted() {
+    let base = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let text = base
+        .replacen("substeps = 4 ", "dt = 1e-6\nsubsteps = 4 ", 1)
+        .replacen("duration = 6.0", "duration = 2.0", 1);
+    assert!(text.contains("dt = 1e-6"));
+    let mut sc = Scenario::parse(&text).unwrap();
+    let notes = sc.notes();
+    assert!(
+        notes.len() == 1 && notes[0].contains("2000001 rows") && notes[0].contains("log_every"),
+        "{notes:?}"
+    );
+    sc.output.log_every = 10;
+    assert!(sc.notes().is_empty(), "{:?}", sc.notes());
+}
