@@ -122,20 +122,11 @@ const JOINT_TYPES: [&str; 7] = [
 /// gives it a number. A light scan of tags, not an XML parser: it runs only
 /// once the URDF reader has refused the file, to say where.
 fn bad_attribute(text: &str) -> Option<Error> {
-    let mut rest = text;
-    let mut offset = 0;
-    while let Some(open) = rest.find('<') {
-        let after = &rest[open + 1..];
-        let close = after.find('>')?;
-        let tag = &after[..close];
-        let start = offset + open;
-        offset += open + 1 + close + 1;
-        rest = &after[close + 1..];
+    for (line, tag) in tags(text) {
         if tag.starts_with(['/', '?', '!']) {
             continue;
         }
         let element = tag.split_whitespace().next().unwrap_or("").trim_end_matches('/');
-        let line = text[..start].matches('\n').count() + 1;
         for (attr, value) in attributes(tag) {
             let at = || format!("line {line}: <{element} {attr}=\"{value}\">");
             let numeric = NUMERIC_ATTRIBUTES
@@ -213,15 +204,7 @@ fn missing_or_duplicate(text: &str, message: &str) -> Option<Error> {
     }
     // Open elements: (name, line, names of the children seen).
     let mut open: Vec<(String, usize, Vec<String>)> = Vec::new();
-    let mut rest = text;
-    let mut offset = 0;
-    while let Some(at) = rest.find('<') {
-        let after = &rest[at + 1..];
-        let close = after.find('>')?;
-        let tag = &after[..close];
-        let line = text[..offset + at].matches('\n').count() + 1;
-        offset += at + 1 + close + 1;
-        rest = &after[close + 1..];
+    for (line, tag) in tags(text) {
         if tag.starts_with(['?', '!']) {
             continue;
         }
@@ -300,6 +283,25 @@ fn missing_or_duplicate(text: &str, message: &str) -> Option<Error> {
         }
     }
     None
+}
+
+/// The tags of `text` in order, each as (its 1-based line, the text between
+/// `<` and `>`), up to the first `<` that is never closed. A light scan, not
+/// an XML parser (comments and CDATA are not special): for the messages of
+/// a file the URDF reader has already refused.
+fn tags(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let (mut rest, mut offset, mut line, mut counted) = (text, 0, 1, 0);
+    std::iter::from_fn(move || {
+        let open = rest.find('<')?;
+        let after = &rest[open + 1..];
+        let close = after.find('>')?;
+        let start = offset + open;
+        line += text[counted..start].matches('\n').count();
+        counted = start;
+        offset += open + 1 + close + 1;
+        rest = &after[close + 1..];
+        Some((line, &after[..close]))
+    })
 }
 
 /// "1 number", "3 numbers".
