@@ -304,10 +304,11 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
 
     // High-gain sliding mode demands torque beyond the drives near the
     // stretch. With ideal drives and no joint stops its state used to go
-    // non-finite at t ≈ 1.95 s; now the saturating drives keep it finite (no
-    // stop is reached), and with ideal drives the engine's stops hold the arm
-    // (measured: the elbow at its stop from t = 2.079 s to the end), so the
-    // run ends failed, not diverged, either way.
+    // non-finite at t ≈ 1.95 s; the saturating drives keep it finite (no
+    // stop is reached) and the run fails on effort. (With ideal drives,
+    // `actuator_limits = false`, the command grows without bound, pushes the
+    // joints through their stops from t = 2.060 s and the run diverges at
+    // t = 2.078 s: docs/comparison.md.)
     let sc = load("singular_through");
     let smc = ControllerSpec::baseline(BaselineGains::SlidingMode {
         lambda: 10.0,
