@@ -260,6 +260,31 @@ fn resume_refuses_a_csv_of_another_spec() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("not in shard 1/2"), "{e}");
+    // A refused resume leaves the file as it was: the torn-line cut waited
+    // for every check (a refused resume of a torn CSV cut its last line).
+    let csv = dir.join("out.csv");
+    let mut torn = std::fs::read_to_string(&csv).unwrap();
+    torn.push_str("2,123,0.9");
+    std::fs::write(&csv, &torn).unwrap();
+    let e = sweep::run(&other, &resume).unwrap_err().to_string();
+    assert!(e.contains("not what the spec draws"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        torn,
+        "refused: the file is unchanged"
+    );
+    // A file that is not a sweep CSV is said to be none, and left alone —
+    // also one line without a newline, which the cut would have emptied
+    // and the sweep then replaced.
+    for text in ["notes line 1\nline 2 without newline", "one line without newline"] {
+        std::fs::write(&csv, text).unwrap();
+        let e = sweep::run(&s, &resume).unwrap_err().to_string();
+        assert!(
+            e.contains("not a sweep CSV") || e.contains("holds no whole line"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -66,11 +66,16 @@ spec:
         - name: merge
           image: tsm-testbed:latest
           workingDir: /work
+          env:             # keep both equal to the shard Job's SPEC and SHARDS
+            - name: SPEC
+              value: sweeps/default_mass.toml
+            - name: SHARDS
+              value: "32"
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              exec tsm-testbed sweep sweeps/default_mass.toml --quiet
-              --merge out/sweep/shards/default_mass.shard*of32.csv
+              exec tsm-testbed sweep "$SPEC" --quiet
+              --merge out/sweep/shards/$(basename "$SPEC" .toml).shard*of${SHARDS}.csv
           volumeMounts:
             - {name: sweep-out, mountPath: /work/out}
       volumes:

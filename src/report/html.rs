@@ -625,7 +625,10 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
                 summary["substeps"]
             ),
         ),
-        ("max |τ|".into(), num(&summary["metrics"]["max_abs_tau"], "")),
+        (
+            "max |τ|".into(),
+            num(&summary["metrics"]["max_abs_tau"], "N·m | N"),
+        ),
         (
             "max |Δτ| per step after 0.5 s / max |τ|".into(),
             summary["metrics"]["dtau_ratio"]
@@ -994,16 +997,48 @@ fn markdown_to_html(md: &str) -> String {
                 }
                 out += "<tr>";
                 for c in &cells {
-                    let _ = write!(out, "<td>{}</td>", esc(c));
+                    let _ = write!(out, "<td>{}</td>", inline(c));
                 }
                 out += "</tr>\n";
             }
             out += "</table>\n";
+        } else if let Some(item) = trimmed.strip_prefix("* ").or_else(|| trimmed.strip_prefix("- ")) {
+            out += "<ul>\n";
+            let _ = writeln!(out, "<li>{}</li>", inline(item));
+            while let Some(next) = lines.peek() {
+                let next = next.trim();
+                let Some(item) = next.strip_prefix("* ").or_else(|| next.strip_prefix("- ")) else {
+                    break;
+                };
+                let _ = writeln!(out, "<li>{}</li>", inline(item));
+                lines.next();
+            }
+            out += "</ul>\n";
         } else {
-            let _ = writeln!(out, "<p>{}</p>", esc(trimmed));
+            let _ = writeln!(out, "<p>{}</p>", inline(trimmed));
         }
     }
     out
+}
+
+/// Markdown inline text as HTML: escaped, with `code` spans as `<code>`
+/// (an unpaired backtick stays as it is).
+fn inline(text: &str) -> String {
+    let parts: Vec<&str> = text.split('`').collect();
+    if parts.len().is_multiple_of(2) {
+        return esc(text);
+    }
+    parts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            if k % 2 == 1 {
+                format!("<code>{}</code>", esc(p))
+            } else {
+                esc(p)
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -1013,6 +1048,16 @@ mod tests {
     #[test]
     fn table_cells_keep_escaped_pipes_inside_a_cell() {
         assert_eq!(table_cells("| a | b \\| c | d |"), vec!["a", "b | c", "d"]);
+    }
+
+    /// Lists and code spans (the sweep page's "* case 1: …" and "Spec
+    /// `x.toml`" showed as raw Markdown); an unpaired backtick is left alone.
+    #[test]
+    fn markdown_lists_and_code_spans_become_html() {
+        assert_eq!(
+            markdown_to_html("Spec `a<b>.toml`, rows.\n* one `x`\n- two\nafter `odd\n"),
+            "<p>Spec <code>a&lt;b&gt;.toml</code>, rows.</p>\n<ul>\n<li>one <code>x</code></li>\n<li>two</li>\n</ul>\n<p>after `odd</p>\n"
+        );
     }
 
     #[test]

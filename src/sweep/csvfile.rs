@@ -106,29 +106,44 @@ impl SweepCsv {
             )
             .in_file(path)
         })?;
-        let mut note = None;
-        if !text.is_empty() && !text.ends_with('\n') {
-            // Torn last line: keep everything up to the last newline.
-            let keep = text.rfind('\n').map_or(0, |k| k + 1);
-            let torn = text.len() - keep;
+        // A torn last line (no newline) is cut, but only once the rest has
+        // passed every check: a refused resume leaves the file as it was.
+        let keep = if text.ends_with('\n') {
+            text.len()
+        } else {
+            text.rfind('\n').map_or(0, |k| k + 1)
+        };
+        let torn = text.len() - keep;
+        if keep == 0 && torn > 0 && !line(header).starts_with(&text) {
+            // No whole line, and not the start of this sweep's header: some
+            // other file, which a resume must not replace.
+            return Err(Error::new(
+                "sweep CSV",
+                "holds no whole line, and its text is not the start of this sweep's header",
+                "give the CSV this sweep wrote, or another --out (or --force to replace the file)",
+            )
+            .in_file(path));
+        }
+        text.truncate(keep);
+        let rows = if text.is_empty() {
+            None
+        } else {
+            Some(parse_rows(path, &text, header, check)?)
+        };
+        let note = (torn > 0).then(|| format!("cut a torn last line ({torn} bytes) from {}", path.display()));
+        if torn > 0 {
             let f = OpenOptions::new()
                 .write(true)
                 .open(path)
                 .map_err(|e| Error::io(path, "sweep CSV", e))?;
             f.set_len(keep as u64)
                 .map_err(|e| Error::io(path, "sweep CSV (cutting a torn last line)", e))?;
-            text.truncate(keep);
-            note = Some(format!(
-                "cut a torn last line ({torn} bytes) from {}",
-                path.display()
-            ));
         }
-        if text.is_empty() {
+        let Some(rows) = rows else {
             // Nothing whole was written, not even the header.
             let csv = SweepCsv::create(path, header)?;
             return Ok((csv, note));
-        }
-        let rows = parse_rows(path, &text, header, check)?;
+        };
         let file = OpenOptions::new()
             .append(true)
             .open(path)
@@ -200,9 +215,10 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     let (_, first) = lines.next().expect("non-empty");
     let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
     if found != header {
-        let why = if header.iter().any(|h| h == "scenario_hash")
-            && !found.iter().any(|h| h == "scenario_hash")
-        {
+        let ours = found.first().is_some_and(|c| c == "index") && found.iter().any(|h| h == "status");
+        let why = if !ours {
+            "the file is not a sweep CSV (its first line is no sweep header)"
+        } else if header.iter().any(|h| h == "scenario_hash") && !found.iter().any(|h| h == "scenario_hash") {
             "the CSV has no scenario_hash column (an earlier tsm-testbed wrote it, without recording the scenario it ran)"
         } else {
             "the spec's inputs changed since the CSV was written"

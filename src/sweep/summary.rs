@@ -314,8 +314,11 @@ fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figur
             .collect();
         let log = wide(&finite);
         for (k, inp) in spec.inputs.iter().enumerate() {
+            // Only what can be drawn (a "never" convergence time is no
+            // point): the legend counts the points it shows.
             let points = |vals: &[(usize, f64)]| -> (Vec<f64>, Vec<f64>) {
                 vals.iter()
+                    .filter(|&&(_, v)| v.is_finite())
                     .filter_map(|&(i, v)| x_of(k, i).map(|x| (x, v)))
                     .unzip()
             };
@@ -334,8 +337,10 @@ fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figur
             };
             let failed_note = if c.failed.is_empty() {
                 String::new()
-            } else {
+            } else if fx.len() == c.failed.len() {
                 format!(" ({} failed)", c.failed.len())
+            } else {
+                format!(" ({} failed, {} with a value to plot)", c.failed.len(), fx.len())
             };
             let mut f = Figure::new(
                 format!("{} vs {}{failed_note}", c.name, inp.name),
