@@ -6,7 +6,6 @@
 //!
 //!     cargo run --example custom_controller
 
-use nalgebra::DVector;
 use std::path::Path;
 use tsm_testbed::control::{ControlOutput, Controller, Measurement};
 use tsm_testbed::model::Model;
@@ -35,13 +34,10 @@ impl Controller for TransposePdWithBias {
         let ed = &j * &m.qd - &r.v;
         let force = -(&e * self.kp) - &ed * self.kd;
         let tau = j.transpose() * force + self.model.bias(q, m.qd.as_slice());
-        *out = ControlOutput {
-            tau,
-            s: DVector::zeros(e.len()),
-            gamma: 0.0,
-            e,
-            p,
-        };
+        // In place: the loop keeps `out` sized for this robot (n torques).
+        out.tau.copy_from(&tau);
+        out.e.copy_from(&e);
+        out.p.copy_from(&p);
     }
 
     fn describe(&self) -> Vec<(String, String)> {

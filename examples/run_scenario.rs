@@ -27,12 +27,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // What a tool reads: summary.json (status, reason, metrics, bounds, …).
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    // JSON numbers are f64 in shortest round-trip form (0.8200000000000001):
+    // rounded for the reader, "none" where the field is null.
+    let shown = |v: &serde_json::Value, f: fn(f64) -> String| v.as_f64().map_or("none".to_string(), f);
     println!(
         "summary.json: status {}, floor {} m, T(1e-4) = {} s, ρ = {}",
         summary["status"],
-        summary["error_floor"],
-        summary["metrics"]["convergence_time"]["1e-4"],
-        summary["bounds"]["rho"]
+        shown(&summary["error_floor"], |x| format!("{x:.3e}")),
+        shown(&summary["metrics"]["convergence_time"]["1e-4"], |x| format!(
+            "{x:.3}"
+        )),
+        shown(&summary["bounds"]["rho"], |x| format!("{x:.4}"))
     );
     // The same verdict, typed, from the run itself.
     assert_eq!(summary["status"], run.status.word());

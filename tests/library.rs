@@ -91,3 +91,63 @@ fn a_controller_of_ones_own_is_judged_by_its_own_promises() {
     let (_, own) = closed_loop::simulate(&sc).unwrap();
     assert!(own.status.is_ok(), "{}", own.status.text());
 }
+
+/// A scenario changed in code is checked as its file was: `Setup::new`
+/// refuses `duration = -1` naming the field (it ran one instant and failed
+/// "too short"), and a set-up whose plant fields are changed afterwards
+/// gets an error from `plant()`, not the analytic plant's assertion.
+#[test]
+fn a_scenario_changed_in_code_is_checked_by_the_setup() {
+    let mut sc = short_default();
+    sc.duration = -1.0;
+    let e = Setup::new(&sc).err().expect("refused");
+    assert_eq!(e.field, "duration", "{e}");
+    let mut sc = short_default();
+    sc.model.scale.mass = -1.0;
+    let e = Setup::new(&sc).err().expect("refused");
+    assert!(e.field.starts_with("model.scale"), "{e}");
+    let mut setup = Setup::new(&short_default()).unwrap();
+    setup.scenario.plant.substeps = 0;
+    for kind in [PlantKind::Analytic, PlantKind::Engine] {
+        let e = setup.plant(kind).err().expect("refused, not a panic");
+        assert!(e.field.contains("plant.substeps"), "{e}");
+    }
+}
+
+/// A controller of one's own that replaces `out.tau` by a vector of the
+/// wrong length: the run is refused with an error naming the controller
+/// and both sizes (it panicked inside the drives with nalgebra's message).
+#[test]
+fn a_torque_of_the_wrong_length_is_an_error_naming_the_controller() {
+    struct ThreeTorques;
+    impl Controller for ThreeTorques {
+        fn name(&self) -> String {
+            "three torques".into()
+        }
+        fn update_into(&mut self, _: f64, _: &Measurement, _: &TaskReference, out: &mut ControlOutput) {
+            out.tau = DVector::zeros(3);
+        }
+        fn describe(&self) -> Vec<(String, String)> {
+            Vec::new()
+        }
+    }
+    let setup = Setup::new(&short_default()).unwrap();
+    let mut plant = setup.plant(PlantKind::Engine).unwrap();
+    let Err(e) = closed_loop::run(
+        &setup,
+        plant.as_mut(),
+        &mut ThreeTorques,
+        PlantKind::Engine,
+        &mut Discard,
+        &mut |_| {},
+    ) else {
+        panic!("a τ of 3 entries on a 2-joint arm must be refused");
+    };
+    assert_eq!(e.field, "controller");
+    assert!(
+        e.problem.contains("three torques")
+            && e.problem.contains("3 entries")
+            && e.problem.contains("2 joints"),
+        "{e}"
+    );
+}

@@ -80,10 +80,21 @@ pub trait Controller {
     fn name(&self) -> String;
     /// The torque to hold over [t, t + h), given the measurement at t and the
     /// reference at t, written into `out` (sized by [`ControlOutput::zeros`]
-    /// for n = `m.q.len()` joints and the task dimension `r.p.len()`). The
-    /// first call initialises internal state (s(0) = 0). The shipped laws
-    /// write in place and allocate nothing in steady state; a controller of
-    /// your own may simply assign `*out = ControlOutput { … }`.
+    /// for n = `m.q.len()` joints and the task dimension `r.p.len()`); h is
+    /// the scenario's `plant.dt` (the loop calls this at t = 0, h, 2h, …, and
+    /// the first call is where a law initialises its state: the finite-time
+    /// law sets s(0) = 0 there).
+    ///
+    /// What the loop reads: `out.tau` (N·m | N; it must keep its n entries,
+    /// or the run is refused with an error naming the controller; a
+    /// non-finite entry ends the run as diverged, like the shipped laws'),
+    /// and `out.s`, `out.gamma` for the log and the verdict of a law that
+    /// [holds a sliding band](Controller::holds_sliding_band). `out.e` and
+    /// `out.p` are the controller's own view (through the sensor and its
+    /// model), for its use: the loop computes the true error from the
+    /// plant's state. The shipped laws write in place and allocate nothing
+    /// in steady state; a controller of your own may simply assign
+    /// `out.tau.copy_from(&tau)`.
     fn update_into(&mut self, t: f64, m: &Measurement, r: &TaskReference, out: &mut ControlOutput);
     /// [`Controller::update_into`] into a new output (allocates; for tests
     /// and one-off calls — the loop uses `update_into`).
@@ -110,7 +121,7 @@ pub trait Controller {
     }
     /// The torque the drives actually applied over the period just commanded
     /// (`applied` = `commanded` for ideal, unsaturated drives; see
-    /// `plant::actuator`). Called after every `update`. Default: ignored; the
+    /// `plant::actuator`). Called after every `update_into`. Default: ignored; the
     /// finite-time law can use it for back-calculation anti-windup on v.
     fn applied_torque(&mut self, commanded: &DVector<f64>, applied: &DVector<f64>) {
         let _ = (commanded, applied);

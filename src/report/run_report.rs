@@ -489,9 +489,9 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
             ends_before(DTAU_FROM)
         } else {
             format!(
-                "{} {unit} ({:.2} % of max |τ|)",
+                "{} {unit} ({} % of max |τ|)",
                 readable(m.max_abs_dtau_after_0_5s, 4),
-                100.0 * m.dtau_ratio
+                readable(100.0 * m.dtau_ratio, 2)
             )
         },
     );

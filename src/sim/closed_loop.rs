@@ -81,6 +81,9 @@ impl Setup {
     }
 
     fn build(scenario: &Scenario, source: PlantUrdf) -> Result<Setup> {
+        // A scenario changed in code (`sc.duration = -1.0`) has not passed
+        // the checks its file did: the same ones, here, name its field.
+        scenario.validate()?;
         let sc = scenario.clone();
         let tool = sc.plant.tool.as_deref();
         // A tool link the scenario names (`plant.tool`) that the URDF lacks
@@ -315,6 +318,15 @@ impl Setup {
     /// The plant of the scenario (or of `kind`), at the initial state.
     pub fn plant(&self, kind: PlantKind) -> Result<Box<dyn Plant>> {
         let p = &self.scenario.plant;
+        // `scenario` is public: checked again for a set-up changed after
+        // it was built (the analytic plant asserts these).
+        if !(p.dt.is_finite() && p.dt > 0.0) || p.substeps == 0 {
+            return Err(Error::new(
+                "plant.dt / plant.substeps",
+                format!("dt = {} s, substeps = {}", p.dt, p.substeps),
+                "give dt > 0 and substeps ≥ 1 (re-build the set-up with Setup::new after changing them)",
+            ));
+        }
         let mut plant: Box<dyn Plant> = match kind {
             PlantKind::Engine => Box::new(EnginePlant::new(&self.plant_model, p.dt, p.substeps)?),
             PlantKind::Analytic => Box::new(AnalyticPlant::new(self.plant_model.clone(), p.dt, p.substeps)),
@@ -968,6 +980,19 @@ pub fn run(
         sensor.measure_into(plant, &state, &mut meas);
         sc.trajectory.at_into(t, &mut reference);
         controller.update_into(t, &meas, &reference, &mut out);
+        // A controller of the user's (the `Controller` trait) that resized
+        // τ would panic in the drives with nalgebra's shape message.
+        if out.tau.len() != n {
+            return Err(Error::new(
+                "controller",
+                format!(
+                    "\"{}\" gave τ with {} entries at t = {t} s; the robot has {n} joints",
+                    controller.name(),
+                    out.tau.len()
+                ),
+                "write the torque into out.tau in place (it is sized by ControlOutput::zeros); do not replace the vector",
+            ));
+        }
         drives.apply_into(&out.tau, &mut tau_applied);
         controller.applied_torque(&out.tau, &tau_applied);
         // The true task position and error, from the plant's own kinematics and

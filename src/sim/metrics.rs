@@ -285,10 +285,11 @@ impl MetricsMeter {
         // the command (a saturating drive never applies more than its limit).
         for (i, (tau, limit)) in r.tau_cmd.iter().zip(&self.effort).enumerate() {
             if let Some(limit) = *limit {
-                // A NaN command is the run's divergence (the status says
-                // so), not a torque beyond the limit: it is not counted.
+                // A non-finite command (NaN or ±∞) is the run's divergence
+                // (the status says so), not a torque beyond the limit: it is
+                // not counted.
                 let ratio = tau.abs() / limit;
-                if ratio.is_nan() {
+                if !ratio.is_finite() {
                     continue;
                 }
                 self.max_effort_ratio = Some(self.max_effort_ratio.map_or(ratio, |m| m.max(ratio)));
@@ -443,9 +444,11 @@ mod tests {
     #[test]
     fn a_nan_command_is_no_effort_excess() {
         let limits = [Some(60.0), Some(30.0)];
-        let m = Metrics::of_rows(&rows(&[[f64::NAN, 3.0]]), 0.5, &limits, false);
-        assert_eq!(m.max_effort_ratio, Some(0.1));
-        assert_eq!(m.effort_exceeded_at, None);
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let m = Metrics::of_rows(&rows(&[[bad, 3.0]]), 0.5, &limits, false);
+            assert_eq!(m.max_effort_ratio, Some(0.1), "{bad}");
+            assert_eq!(m.effort_exceeded_at, None, "{bad}");
+        }
         let m = Metrics::of_rows(&rows(&[[f64::NAN, 3.0], [0.0, 45.0]]), 0.5, &limits, false);
         assert_eq!((m.max_effort_ratio, m.effort_exceeded_at), (Some(1.5), Some(0.5)));
     }
