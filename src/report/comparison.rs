@@ -74,18 +74,12 @@ const MD_HEADER: [&str; 15] = [
     "",
 ];
 
-/// The unit of τ in the tables: N·m, or "N·m | N" when the robot has a
-/// prismatic joint (its τ is a force).
+/// The unit of τ in the tables ([`super::torque_unit`] of the compared robot).
 fn torque_unit(entries: &[Entry]) -> &'static str {
-    let prismatic = entries.iter().filter_map(|e| e.outcome.as_ref().ok()).any(|r| {
-        r.setup
-            .plant_model
-            .chain
-            .links
-            .iter()
-            .any(|l| l.joint.kind == crate::model::chain::JointKind::Prismatic)
-    });
-    if prismatic { "N·m | N" } else { "N·m" }
+    entries
+        .iter()
+        .find_map(|e| e.outcome.as_ref().ok())
+        .map_or("N·m", |r| super::torque_unit(&r.setup.plant_model))
 }
 
 /// What the columns hold, under the table.

@@ -29,6 +29,17 @@ pub(crate) fn readable(v: f64, digits: usize) -> String {
     }
 }
 
+/// The unit of τ for `model`'s robot: N·m, or "N·m | N" when it has a
+/// prismatic joint (whose τ is a force).
+pub(crate) fn torque_unit(model: &crate::model::Model) -> &'static str {
+    let prismatic = model
+        .chain
+        .links
+        .iter()
+        .any(|l| l.joint.kind == crate::model::chain::JointKind::Prismatic);
+    if prismatic { "N·m | N" } else { "N·m" }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -470,18 +470,7 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
         &format!("RMS ‖e‖ after {STEADY_FROM} s"),
         &steady(m.rms_error_after_2s),
     );
-    // τ holds torques (N·m) of revolute joints and forces (N) of prismatic ones.
-    let unit = if setup
-        .plant_model
-        .chain
-        .links
-        .iter()
-        .any(|l| l.joint.kind == crate::model::chain::JointKind::Prismatic)
-    {
-        "N·m | N"
-    } else {
-        "N·m"
-    };
+    let unit = super::torque_unit(&setup.plant_model);
     s += &line("max |τ|", &format!("{} {unit}", readable(m.max_abs_tau, 3)));
     s += &line(
         &format!("max |Δτ| per step after {DTAU_FROM} s"),
