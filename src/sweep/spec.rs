@@ -293,7 +293,7 @@ impl SweepSpec {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "sweep".into()),
         };
-        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+        if !crate::scenario::is_output_name(&name) {
             return Err(Error::new(
                 "name",
                 format!("\"{name}\" cannot name an output file"),
