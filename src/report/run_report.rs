@@ -353,6 +353,16 @@ pub fn chatter_warning(setup: &Setup, run: &Run) -> Option<String> {
 /// its ρ = 0 value, and the discrete-time band of ‖s‖ (of order γh) with it.
 pub const RHO_WARNING: f64 = 0.95;
 
+/// A percentage with two decimals, or in e-notation below 0.005 % (which
+/// two decimals would print as "0.00", a light robot's torque steps).
+fn percent(p: f64) -> String {
+    if p != 0.0 && p.abs() < 0.005 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.2}")
+    }
+}
+
 /// A warning when ρ (eq. 10) is close to 1; a ρ as the bound estimate has
 /// it. `damped`: M̂ is already the damped task inertia, so the advice is
 /// not to switch to it.
@@ -480,7 +490,7 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
             format!(
                 "{} {unit} ({} % of max |τ|)",
                 readable(m.max_abs_dtau_after_0_5s, 4),
-                readable(100.0 * m.dtau_ratio, 2)
+                percent(100.0 * m.dtau_ratio)
             )
         },
     );
