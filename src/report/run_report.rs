@@ -514,6 +514,16 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
 mod tests {
     use super::*;
 
+    /// Two decimals while they say something (0.25 %, 0.05 %), e-notation
+    /// below 0.005 % (a torque step of 9e-4 % read "0.00 %").
+    #[test]
+    fn percentages_keep_a_digit_that_is_not_zero() {
+        assert_eq!(percent(0.25), "0.25");
+        assert_eq!(percent(0.04995), "0.05");
+        assert_eq!(percent(0.0009124), "9.1e-4");
+        assert_eq!(percent(0.0), "0.00");
+    }
+
     #[test]
     fn rho_close_to_one_is_warned_with_a_rounded_rho() {
         assert_eq!(rho_warning_for(0.95, false), None);
