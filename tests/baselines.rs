@@ -450,6 +450,14 @@ fn compare_plants_writes_the_comparison() {
         assert!(out.join(f).exists(), "{f}");
     }
     assert!(text.contains("| scenario_engine | engine |"), "{text}");
+    // A baseline has no switching gain: its page says so instead of "γ range 0 … 0".
+    let page = std::fs::read_to_string(out.join("computed_torque_engine").join("report.html")).unwrap();
+    assert!(page.contains("no switching gain"), "the baseline's γ line");
+    let law = std::fs::read_to_string(out.join("scenario_engine").join("report.html")).unwrap();
+    assert!(
+        !law.contains("no switching gain") && law.contains("m/s³"),
+        "the law's γ range"
+    );
     std::fs::remove_dir_all(&out).unwrap();
 }
 

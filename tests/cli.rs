@@ -583,6 +583,28 @@ fn finite_time_runs_the_urdf_it_is_given() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// `compare --controllers` takes `-q` as `run` and `robustness` do (it was
+/// "unexpected argument '-q'"; the progress bar it silences shows only on a
+/// terminal).
+#[test]
+fn compare_takes_quiet() {
+    let out = tmp("compare-quiet");
+    let o = run(&[
+        "compare",
+        "--controllers",
+        "computed_torque",
+        "--duration",
+        "0.3",
+        "--no-plots",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!stderr(&o).contains("unexpected argument"), "{}", stderr(&o));
+    assert!(out.join("comparison.md").exists(), "stderr: {}", stderr(&o));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 /// A failed α run of `finite-time` is failed in every output: the exit
 /// code, the terminal, decades.md (its status table) and report.html —
 /// not only on the terminal (decades.md had only the decades, none of
