@@ -582,3 +582,51 @@ fn a_tool_on_a_roll_axis_is_refused_though_its_column_is_only_rounding() {
         err.problem
     );
 }
+
+/// A joint-space vector of the wrong length is refused by name, whichever
+/// algorithm it reaches first: a longer q used to be read short without a
+/// word, a shorter one panicked on a bare index.
+#[test]
+fn wrong_length_joint_vectors_are_refused_by_name() {
+    let model = scara();
+    let message = |f: &dyn Fn()| -> String {
+        let err = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).expect_err("refused");
+        err.downcast_ref::<String>().cloned().unwrap_or_default()
+    };
+    let (two, three, one) = ([0.1, 0.2], [0.1, 0.2, 0.3], [0.1]);
+    type Call<'a> = Box<dyn Fn() + 'a>;
+    let cases: Vec<(&str, Call)> = vec![
+        (
+            "q has 3 entries",
+            Box::new(|| drop(model.inverse_dynamics(&three, &two, &two))),
+        ),
+        (
+            "q̇ has 1 entry",
+            Box::new(|| drop(model.inverse_dynamics(&two, &one, &two))),
+        ),
+        (
+            "q̈ has 3 entries",
+            Box::new(|| drop(model.f_model(&two, &two, &three))),
+        ),
+        ("q has 1 entry", Box::new(|| drop(model.task_position(&one)))),
+        ("q has 3 entries", Box::new(|| drop(model.task_jacobian(&three)))),
+        (
+            "q̈ has 1 entry",
+            Box::new(|| drop(model.task_motion(&two, &two, &one))),
+        ),
+        ("q has 3 entries", Box::new(|| drop(model.mass_matrix(&three)))),
+        (
+            "q̇ has 3 entries",
+            Box::new(|| {
+                let _ = model.kinetic_energy(&two, &three);
+            }),
+        ),
+    ];
+    for (expected, f) in cases {
+        let m = message(&*f);
+        assert!(
+            m.contains(expected) && m.contains("the chain has 2 joints"),
+            "expected \"{expected}\": {m}"
+        );
+    }
+}

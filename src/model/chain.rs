@@ -160,6 +160,20 @@ impl Chain {
         self.links.len()
     }
 
+    /// Panics unless a joint-space vector (`what`: q, q̇, q̈, τ) of `len`
+    /// entries has one per joint. The algorithms index these by joint: a
+    /// shorter slice would panic deep inside with a bare index message, a
+    /// longer one would be read short without a word.
+    #[track_caller]
+    pub fn assert_joint_vector(&self, what: &str, len: usize) {
+        assert!(
+            len == self.dof(),
+            "{what} has {len} {}, but the chain has {} joints: give one entry per joint, in the model's joint order",
+            if len == 1 { "entry" } else { "entries" },
+            self.dof()
+        );
+    }
+
     /// The frame of the URDF link called `name`.
     pub fn frame(&self, name: &str) -> Option<&LinkFrame> {
         self.frames.iter().find(|f| f.name == name)

@@ -127,6 +127,8 @@ impl Model {
     pub fn rnea_into<T: Real>(&self, data: &mut DynamicsData<T>, q: &[T], qd: &[T], qdd: &[T]) {
         let chain = &self.chain;
         let n = chain.dof();
+        chain.assert_joint_vector("q̇", qd.len());
+        chain.assert_joint_vector("q̈", qdd.len());
         body_poses_into(chain, q, &mut data.poses);
         let DynamicsData {
             poses,
@@ -285,6 +287,9 @@ impl Model {
 
     /// [`Model::f_model`] into `data.f`, allocation-free.
     pub fn f_model_into(&self, data: &mut FModelData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        for (what, x) in [("q", q), ("q̇", qd), ("q̈", qdd)] {
+            self.chain.assert_joint_vector(what, x.len());
+        }
         for i in 0..q.len() {
             data.q[i] = Dual::var(q[i], qd[i]);
             data.qd[i] = Dual::var(qd[i], qdd[i]);
@@ -354,6 +359,7 @@ impl Model {
     /// Non-finite inputs (a diverged simulation) give a NaN q̈, which the loop
     /// reports with its time, rather than a panic.
     pub fn forward_dynamics(&self, q: &[f64], qd: &[f64], tau: &DVector<f64>) -> DVector<f64> {
+        self.chain.assert_joint_vector("τ", tau.len());
         let m = self.mass_matrix(q);
         let rhs = tau - self.bias(q, qd);
         match m.cholesky() {
@@ -364,6 +370,7 @@ impl Model {
 
     /// Kinetic energy ½ q̇ᵀ M q̇ (J).
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
+        self.chain.assert_joint_vector("q̇", qd.len());
         let v = DVector::from_column_slice(qd);
         0.5 * (v.transpose() * self.mass_matrix(q) * &v)[(0, 0)]
     }

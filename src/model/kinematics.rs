@@ -90,7 +90,11 @@ pub fn body_poses<T: Real>(chain: &Chain, q: &[T]) -> BodyPoses<T> {
 }
 
 /// [`body_poses`] into preallocated `poses` (n + 1 each): no allocation.
+///
+/// # Panics
+/// If `q` does not have one entry per joint ([`Chain::assert_joint_vector`]).
 pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>) {
+    chain.assert_joint_vector("q", q.len());
     let BodyPoses { rot, pos } = poses;
     rot[0] = Matrix3::identity();
     pos[0] = Vector3::zeros();
@@ -290,6 +294,7 @@ impl Model {
     /// no body rotations composed (the cheap path for one point; the
     /// Jacobian and the dynamics need every body's pose, [`body_poses`]).
     pub fn tool_point<T: Real>(&self, q: &[T]) -> Vector3<T> {
+        self.chain.assert_joint_vector("q", q.len());
         let mut x = lift3::<T>(&self.tool.offset);
         for k in (1..=self.tool.body).rev() {
             let j = &self.chain.links[k - 1].joint;
@@ -358,6 +363,8 @@ impl Model {
     /// derivatives at t = 0, exactly; with q⃛ = 0 the third is the known
     /// jerk 2 J̇ q̈ + J̈ q̇. Allocation-free.
     pub fn task_motion_into(&self, data: &mut KinematicsData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        self.chain.assert_joint_vector("q̇", qd.len());
+        self.chain.assert_joint_vector("q̈", qdd.len());
         for (i, x) in data.q_curve.iter_mut().enumerate() {
             *x = Taylor3::new([q[i], qd[i], 0.5 * qdd[i], 0.0]);
         }

@@ -6,6 +6,12 @@
 //! `qdd` = q̈; p = f(q) ∈ ℝᵐ the task coordinates of the tool point (m);
 //! J = ∂f/∂q (m × n); τ joint torques/forces (N·m | N). Vectors are in the
 //! world frame unless a name or comment says otherwise.
+//!
+//! Every algorithm takes its joint-space vectors (q, q̇, q̈, τ) with one entry
+//! per joint and panics, naming the vector and both lengths, when one has
+//! another length ([`Chain::assert_joint_vector`]): a caller's bug, not input
+//! to recover from (the CLI validates every file it reads before a model
+//! algorithm sees it).
 
 pub mod chain;
 pub mod dynamics;
