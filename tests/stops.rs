@@ -126,9 +126,22 @@ fn hold_scenario_started_toward_the_stop_is_stopped_and_says_so() {
         ("elbow", StopSide::Upper, 2.6)
     );
     assert!(stop.duration > 0.0 && !stop.run_stopped);
-    // The contact's duration is the time q2 spent within 1e-6 of the limit.
+    // The contact's duration is the time q2 spent within 1e-6 of the limit
+    // at the control instants, plus at most the step of arrival and the
+    // step of departure: a substep inside each can be at the stop while the
+    // instant that ends (or starts) it is not.
     let at = log.rows.iter().filter(|r| r.q[1] >= 2.6 - 1e-6).count() as f64 * 1e-3;
-    assert!((stop.duration - at).abs() < 1e-9, "{} vs {at}", stop.duration);
+    let first = log.rows.iter().find(|r| r.q[1] >= 2.6 - 1e-6).unwrap().t;
+    assert!(
+        stop.duration >= at - 1e-9 && stop.duration <= at + 2e-3 + 1e-9,
+        "{} vs {at}",
+        stop.duration
+    );
+    assert!(
+        stop.t <= first && stop.t >= first - 1e-3 - 1e-12,
+        "{} vs {first}",
+        stop.t
+    );
     assert!(
         status.text().contains("joint elbow reached its stop at t = "),
         "{}",
@@ -149,6 +162,54 @@ fn hold_scenario_started_toward_the_stop_is_stopped_and_says_so() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// A stop reached and left between two control instants is a contact: the
+/// computed-torque baseline on the hold scenario brakes the elbow onto its
+/// stop at ≈ 1 rad/s, the stop takes the speed within a substep and the law
+/// has the elbow 3·10⁻⁶ rad short of the limit by the next instant. The
+/// sampled q never reaches the stop; the range over the step's substeps
+/// does. The analytic plant, with no stop, passes the limit at the same
+/// time; both runs fail with the elbow's contact. (The stop monitor once
+/// read q at the instants only, and the engine run passed as ok.)
+#[test]
+fn a_stop_touched_between_two_instants_is_a_contact() {
+    let text = std::fs::read_to_string("scenarios/stop_hold.toml")
+        .unwrap()
+        .replace(
+            "kind = \"finite_time\"\npoles = 8",
+            "kind = \"computed_torque\"\nkp = 36.0\nkd = 12.0",
+        )
+        .replace("duration = 2.0", "duration = 0.3");
+    let sc = Scenario::parse(&text).unwrap();
+    let mut runs = Vec::new();
+    for kind in [PlantKind::Engine, PlantKind::Analytic] {
+        let mut sc = sc.clone();
+        sc.plant.kind = kind;
+        let (setup, _, log) = closed_loop::record(&sc).unwrap();
+        let status = RunStatus::of(&setup, &log);
+        let stop = status
+            .failures
+            .iter()
+            .find_map(|f| match f {
+                Failure::JointStop(c) => Some(c.clone()),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("{kind:?}: the contact is a failure: {}", status.text()));
+        assert_eq!((stop.joint.as_str(), stop.side), ("elbow", StopSide::Upper));
+        runs.push((log, stop));
+    }
+    let (engine_log, engine_stop) = &runs[0];
+    // The engine's sampled q2 stays short of the stop (the case this test is for).
+    let q2_max = engine_log.rows.iter().map(|r| r.q[1]).fold(f64::MIN, f64::max);
+    assert!(q2_max < 2.6 - 1e-6, "sampled q2 reached {q2_max}");
+    // Both plants meet the stop in the same period (±1 for the integrators' difference).
+    assert!(
+        (engine_stop.t - runs[1].1.t).abs() <= 1e-3 + 1e-12,
+        "{} vs {}",
+        engine_stop.t,
+        runs[1].1.t
+    );
 }
 
 /// A path that needs a joint at its stop (the RRP line down to z = 0.15 m

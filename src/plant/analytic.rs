@@ -16,7 +16,7 @@
 //! in h, like the engine, so the two plants still agree to first order in
 //! the substeps (`compare --open-loop`); without friction the plant is RK4.
 
-use super::{JointState, LinkForce, Plant};
+use super::{JointRange, JointState, LinkForce, Plant};
 use crate::model::dynamics::DynamicsData;
 use crate::model::{BodyId, Inertia, Model};
 use nalgebra::{DMatrix, DVector};
@@ -33,6 +33,8 @@ pub struct AnalyticPlant {
     q: DVector<f64>,
     qd: DVector<f64>,
     qdd_measured: DVector<f64>,
+    /// The range of q over the last step's substeps ([`Plant::joint_range_into`]).
+    range: JointRange,
     /// Preallocated scratch of [`Plant::step`]: a step allocates nothing
     /// (without dry friction; `tests/allocations.rs`).
     ws: Rk4Workspace,
@@ -128,6 +130,7 @@ impl AnalyticPlant {
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
+            range: JointRange::at(&vec![0.0; n]),
             ws: Rk4Workspace::new(n),
         }
     }
@@ -187,6 +190,7 @@ impl Plant for AnalyticPlant {
         self.q = state.q.clone();
         self.qd = state.qd.clone();
         self.qdd_measured = DVector::zeros(self.model.dof());
+        self.range = JointRange::at(state.q.as_slice());
     }
 
     fn state(&self) -> JointState {
@@ -205,7 +209,7 @@ impl Plant for AnalyticPlant {
         let h = self.dt / self.substeps as f64;
         let n = self.model.dof();
         self.ws.qd_before.copy_from(&self.qd);
-        for _ in 0..self.substeps {
+        for substep in 0..self.substeps {
             let ws = &mut self.ws;
             let (model, q, v) = (&self.model, &self.q, &self.qd);
             let (data, gf) = (&mut ws.data, &mut ws.generalized_force);
@@ -233,6 +237,13 @@ impl Plant for AnalyticPlant {
                 self.qd[i] += (ws.k1v[i] + ws.k2v[i] * 2.0 + ws.k3v[i] * 2.0 + ws.k4v[i]) * (h / 6.0);
             }
             self.dry_friction(h);
+            for i in 0..n {
+                if substep == 0 {
+                    (self.range.low[i], self.range.high[i]) = (self.q[i], self.q[i]);
+                } else {
+                    self.range.include(i, self.q[i]);
+                }
+            }
         }
         for i in 0..n {
             self.qdd_measured[i] = (self.qd[i] - self.ws.qd_before[i]) / self.dt;
@@ -249,6 +260,11 @@ impl Plant for AnalyticPlant {
 
     fn measured_qdd_into(&self, out: &mut DVector<f64>) {
         out.copy_from(&self.qdd_measured);
+    }
+
+    fn joint_range_into(&self, out: &mut JointRange) {
+        out.low.copy_from(&self.range.low);
+        out.high.copy_from(&self.range.high);
     }
 
     /// The model's link inertia is replaced: M, H and G follow at once.

@@ -81,7 +81,7 @@
 //! `generalized_velocity()`), never from the link bodies, whose velocities lag
 //! one substep behind (DESIGN §6).
 
-use super::{JointState, LinkForce, Plant};
+use super::{JointRange, JointState, LinkForce, Plant};
 use crate::error::{Error, Result};
 use crate::model::kinematics::body_poses;
 use crate::model::{BodyId, Inertia, JointKind, Model};
@@ -129,6 +129,8 @@ pub struct EnginePlant {
     qd_before: DVector<f64>,
     /// q̈ measured over the last step (zeros before the first), n.
     qdd_measured: DVector<f64>,
+    /// The range of q over the last step's substeps ([`Plant::joint_range_into`]).
+    range: JointRange,
     /// Whether the URDF joint stops are enforced (module docs, "Joint stops").
     stops: bool,
 }
@@ -275,6 +277,7 @@ impl EnginePlant {
             disp: vec![0.0; n],
             qd_before: DVector::zeros(n),
             qdd_measured: DVector::zeros(n),
+            range: JointRange::at(&vec![0.0; n]),
             stops,
         };
         plant.set_state(&JointState {
@@ -511,6 +514,7 @@ impl Plant for EnginePlant {
             rb.reset_torques(false);
         }
         self.qdd_measured.fill(0.0);
+        self.range.reset_to(state.q.as_slice());
     }
 
     fn state(&self) -> JointState {
@@ -556,9 +560,17 @@ impl Plant for EnginePlant {
         }
         let mut qd_before = std::mem::take(&mut self.qd_before);
         self.read_qd(&mut qd_before);
-        for _ in 0..self.substeps {
+        for substep in 0..self.substeps {
             self.apply_loads(tau, forces);
             self.world.step();
+            for k in 1..=n {
+                let qk = self.joint_coord(k);
+                if substep == 0 {
+                    (self.range.low[k - 1], self.range.high[k - 1]) = (qk, qk);
+                } else {
+                    self.range.include(k - 1, qk);
+                }
+            }
         }
         let mut qd_after = std::mem::take(&mut self.qdd_measured);
         self.read_qd(&mut qd_after);
@@ -605,6 +617,11 @@ impl Plant for EnginePlant {
 
     fn has_joint_stops(&self) -> bool {
         self.stops
+    }
+
+    fn joint_range_into(&self, out: &mut JointRange) {
+        out.low.copy_from(&self.range.low);
+        out.high.copy_from(&self.range.high);
     }
 }
 

@@ -22,6 +22,43 @@ pub struct JointState {
     pub qd: DVector<f64>,
 }
 
+/// The smallest and largest q of each joint over a plant step: its
+/// substeps' end states, the step's end included (n each; rad | m). The loop's
+/// stop monitor checks these rather than q at the control instant alone
+/// (`sim::stops`): the engine's stop catches a joint within a substep and a
+/// law pulling back can have it off the stop again by the next instant, a
+/// contact the sampled q never shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointRange {
+    /// Smallest q of each joint over the step.
+    pub low: DVector<f64>,
+    /// Largest q of each joint over the step.
+    pub high: DVector<f64>,
+}
+
+impl JointRange {
+    /// The range of a plant standing at `q`: low = high = q.
+    pub fn at(q: &[f64]) -> JointRange {
+        let q = DVector::from_column_slice(q);
+        JointRange {
+            low: q.clone(),
+            high: q,
+        }
+    }
+
+    /// Restart at `q` (the first substep's end, or a state set).
+    pub fn reset_to(&mut self, q: &[f64]) {
+        self.low.copy_from_slice(q);
+        self.high.copy_from_slice(q);
+    }
+
+    /// Widen joint `i`'s range (0-based) to include `q_i`.
+    pub fn include(&mut self, i: usize, q_i: f64) {
+        self.low[i] = self.low[i].min(q_i);
+        self.high[i] = self.high[i].max(q_i);
+    }
+}
+
 /// External link forces are the model's concept (its `generalized_force`
 /// maps them to joint space); plants apply them afresh every step.
 pub use crate::model::LinkForce;
@@ -49,6 +86,12 @@ pub trait Plant {
     /// [`Plant::measured_qdd`] into `out` (sized n), allocation-free.
     fn measured_qdd_into(&self, out: &mut DVector<f64>) {
         out.copy_from(&self.measured_qdd());
+    }
+    /// The [`JointRange`] of the last step into `out` (sized n); after a
+    /// state is set and before any step, that state's q. The default, for a
+    /// plant that keeps no substep states, is the current q.
+    fn joint_range_into(&self, out: &mut JointRange) {
+        out.reset_to(self.state().q.as_slice());
     }
     /// Replace the mass properties of moving body `body` (1…n) — mass, centre of
     /// mass and tensor about it, in the body's frame — from the next step on: a

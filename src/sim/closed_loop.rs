@@ -21,7 +21,7 @@ use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
 use crate::model::kinematics::body_poses;
 use crate::model::{Model, ik};
 use crate::plant::actuator::Actuators;
-use crate::plant::{AnalyticPlant, EnginePlant, JointState, LinkForce, Plant};
+use crate::plant::{AnalyticPlant, EnginePlant, JointRange, JointState, LinkForce, Plant};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::trajectory::{TaskReference, Trajectory};
 use nalgebra::DVector;
@@ -946,6 +946,7 @@ pub fn run(
     let mut d_total = DVector::zeros(n);
     let mut tau_plant = DVector::zeros(n);
     let mut payloads = Vec::new();
+    let mut range = JointRange::at(state.q.as_slice());
     let mut poses = body_poses(&model.chain, state.q.as_slice());
     let mut row = LogRow {
         t: 0.0,
@@ -1021,9 +1022,8 @@ pub fn run(
         // Joint stops: every contact is recorded; a plant without stops
         // (analytic) ends the run at the first crossing, once this instant
         // is logged (`sim::stops`).
-        let crossed = stops
-            .observe(t, state.q.as_slice())
-            .filter(|_| !plant.has_joint_stops());
+        plant.joint_range_into(&mut range);
+        let crossed = stops.observe(t, &range).filter(|_| !plant.has_joint_stops());
         // ── end of the physical-limit checks ──
         row.t = t;
         row.q.copy_from(&state.q);

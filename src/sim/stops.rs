@@ -1,4 +1,8 @@
-//! Joint-stop contacts, watched in the loop on the plant's true q.
+//! Joint-stop contacts, watched in the loop on the plant's true q: at each
+//! control instant, over the range q took during the step that led to it
+//! ([`JointRange`]: every substep's end), so that a stop the engine caught
+//! within a substep is seen even when the law has pulled the joint off it
+//! again by the next instant.
 //!
 //! The engine plant has rigid, inelastic stops at the URDF `<limit>` (see
 //! `plant::engine`, "Joint stops"); the analytic plant is the ideal reference
@@ -8,6 +12,7 @@
 //! arm cannot pass, so nothing after it is comparable.
 
 use crate::model::Model;
+use crate::plant::JointRange;
 use serde::Serialize;
 
 /// A joint is "at its stop" when q is within this distance of the limit or
@@ -37,18 +42,19 @@ pub struct StopContact {
     pub side: StopSide,
     /// The limit (rad | m).
     pub limit: f64,
-    /// The first control instant at the stop (s).
+    /// The first control instant at the stop (s): the end of the first
+    /// step during which the joint reached it.
     pub t: f64,
-    /// How long the joint stayed at the stop (s): control instants at the
+    /// How long the joint stayed at the stop (s): steps that reached the
     /// stop × the period; 0 when the run stopped at the contact.
     pub duration: f64,
-    /// The largest excursion beyond the limit seen at a control instant (rad | m).
+    /// The largest excursion beyond the limit at a substep's end (rad | m).
     pub overshoot: f64,
     /// True when the plant has no stops (analytic) and the run ended here.
     pub run_stopped: bool,
 }
 
-/// Watches q at each control instant (see the module docs).
+/// Watches q over each step (see the module docs).
 #[derive(Debug, Clone)]
 pub struct StopMonitor {
     /// Joint name and stop [lower, upper] of each joint with one.
@@ -79,16 +85,17 @@ impl StopMonitor {
         }
     }
 
-    /// Record the true q at control instant `t`. Returns the first joint found
+    /// Record the range of the true q over the step ending at control
+    /// instant `t` (at t = 0, the initial q). Returns the first joint found
     /// *beyond* one of its stops (not merely at it), for a plant without stops.
-    pub fn observe(&mut self, t: f64, q: &[f64]) -> Option<String> {
+    pub fn observe(&mut self, t: f64, range: &JointRange) -> Option<String> {
         let mut crossed = None;
         for (i, (k, name, [lower, upper])) in self.joints.iter().enumerate() {
-            let qk = q[*k];
-            let at = if qk >= upper - AT_STOP {
-                Some((StopSide::Upper, *upper, qk - upper))
-            } else if qk <= lower + AT_STOP {
-                Some((StopSide::Lower, *lower, lower - qk))
+            let (low, high) = (range.low[*k], range.high[*k]);
+            let at = if high >= upper - AT_STOP {
+                Some((StopSide::Upper, *upper, high - upper))
+            } else if low <= lower + AT_STOP {
+                Some((StopSide::Lower, *lower, lower - low))
             } else {
                 None
             };
@@ -169,7 +176,7 @@ mod tests {
         ];
         let mut crossed = Vec::new();
         for (i, q) in qs.iter().enumerate() {
-            crossed.push(s.observe(i as f64 * 0.001, q));
+            crossed.push(s.observe(i as f64 * 0.001, &JointRange::at(q)));
         }
         assert_eq!(crossed[2].as_deref(), Some("elbow"));
         assert_eq!(crossed[1], None, "at, not beyond");
