@@ -341,8 +341,8 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     for note in sc.notes() {
         println!("note: {note}");
     }
-    let setup = Setup::new(&sc).map_err(|e| e.in_file(scenario_path))?;
     let dir = sc.output_dir();
+    let setup = Setup::new(&sc).map_err(|e| earlier_outputs_noted(e.in_file(scenario_path), &dir))?;
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
     // The report and the bar both watch the rows as the loop goes.
@@ -366,6 +366,25 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         text,
         failed: !run.status.is_ok(),
     })
+}
+
+/// `e`, with a note when the output directory `dir` still holds an earlier
+/// run's outputs: a run refused at set-up writes nothing, and the files
+/// left there — a summary.json with its status among them — are not this
+/// scenario's.
+fn earlier_outputs_noted(mut e: Error, dir: &Path) -> Error {
+    if dir.join("summary.json").is_file() {
+        let note = format!(
+            "note: nothing was written; {}/ still holds the outputs of an earlier run (its summary.json and status), not this scenario's",
+            dir.display()
+        );
+        e.fix = if e.fix.is_empty() {
+            note
+        } else {
+            format!("{}\n  {note}", e.fix)
+        };
+    }
+    e
 }
 
 /// The online data of one α run of `finite-time`: the decades of the error

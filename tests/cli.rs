@@ -827,3 +827,58 @@ fn sweep_merge_takes_its_spec_before_or_after_the_shards() {
     assert!(stderr(&o).contains("the sweep spec is missing"), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run refused at set-up writes nothing; when its output directory holds
+/// an earlier run's outputs (an ok summary.json among them) the error says
+/// so, so the old status is not read as this scenario's. Without a summary
+/// there, no note.
+#[test]
+fn a_refused_run_says_the_directory_holds_an_earlier_run() {
+    let dir = tmp("stale");
+    let out = dir.join("out");
+    let ok = write_scenario(&dir, "ok.toml", &variant("duration = 6.0", "duration = 0.05"));
+    let refused = write_scenario(&dir, "outside.toml", &variant("radius = 0.1", "radius = 0.5"));
+    let first = run(&[
+        "run",
+        "-q",
+        "--no-plots",
+        "--scenario",
+        ok.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    // 50 ms is too short to judge (status failed, exit 3): its outputs are whole all the same.
+    assert_eq!(first.status.code(), Some(3), "{}", stderr(&first));
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    let second = run(&[
+        "run",
+        "-q",
+        "--scenario",
+        refused.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &second,
+        &[
+            "leaves the workspace",
+            "still holds the outputs of an earlier run",
+        ],
+    );
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).unwrap(),
+        before,
+        "nothing written"
+    );
+    let fresh = dir.join("fresh");
+    let third = run(&[
+        "run",
+        "-q",
+        "--scenario",
+        refused.to_str().unwrap(),
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
+    assert_user_error(&third, &["leaves the workspace"]);
+    assert!(!stderr(&third).contains("earlier run"), "{}", stderr(&third));
+}
