@@ -87,8 +87,9 @@ impl FiniteTimeGains {
     /// s) and report whether it converged (|e|, |ė|, |ë| all below 1e-9·(1 + e0))
     /// without the successive peaks of |e| growing. Returns the outcome.
     pub fn check_chain(&self, e0: f64, horizon: f64) -> ChainCheck {
-        let h = 1e-4;
-        let steps = (horizon / h).round() as usize;
+        // 80 000 RK4 steps over the horizon (h = 1e-4 s over the 8 s of poles = 8).
+        let steps = 80_000;
+        let h = horizon / steps as f64;
         let f = |x: [f64; 3]| [x[1], x[2], self.w(x[0], x[1], x[2])];
         let mut x = [e0, 0.0, 0.0];
         let mut peaks: Vec<f64> = Vec::new();
@@ -134,6 +135,25 @@ impl FiniteTimeGains {
 }
 
 impl FiniteTimeGains {
+    /// The rate (1/s) of the linear chain's slowest pole: min |Re λ| over the
+    /// roots of s³ + k3 s² + k2 s + k1 (p for a triple pole −p).
+    pub fn slowest_rate(&self) -> f64 {
+        let companion = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -self.k1, -self.k2, -self.k3);
+        companion
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.re.abs())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The horizon (s) over which [`FiniteTimeGains::check_chain`] decides
+    /// convergence: 64 time constants of the slowest pole (8 s for
+    /// `poles = 8`). A fixed horizon would refuse slow gains that converge:
+    /// `poles = 1` needs about 30 s to come within 10⁻⁹ of rest.
+    pub fn chain_horizon(&self) -> f64 {
+        64.0 / self.slowest_rate()
+    }
+
     /// [`FiniteTimeGains::check_chain`], remembered per (gains, e0, horizon)
     /// for the life of the process: a sweep sets up hundreds of runs with the
     /// same gains, and the check (80 000 RK4 steps) would otherwise be a sixth
@@ -217,6 +237,33 @@ mod tests {
     /// DESIGN §4: poles at −8, α = 0.9 and 0.8 converge; α = 0.7 oscillates
     /// with growing amplitude. α = 1 converges only exponentially: it does not
     /// reach 1e-9 relative in 2 s (e⁻⁸ᵗ·t² ≈ 4e-7 at 2 s).
+    /// The convergence check scales with the poles: over 64 of the slowest
+    /// pole's time constants, α close to 1 converges at every pole (with the
+    /// fixed 8 s horizon every α < 1 was refused for poles ≤ 1.6 as "does not
+    /// converge", while α = 1 was accepted). The window's lower edge moves
+    /// with p (the chain of another pole is not a dilation of this one for
+    /// α < 1), so only α ≥ 0.9 is asserted here; 0.7 at p = 8 is refused below.
+    #[test]
+    fn alpha_near_one_converges_at_every_pole() {
+        for p in [0.5, 1.0, 1.6, 8.0, 40.0] {
+            let rate = FiniteTimeGains::triple_pole(p, 0.9).slowest_rate();
+            assert!((rate - p).abs() < 1e-4 * p, "p = {p}: slowest rate {rate}");
+            for alpha in [0.999, 0.99, 0.95, 0.9] {
+                let g = FiniteTimeGains::triple_pole(p, alpha);
+                let c = g.check_chain(0.05, g.chain_horizon());
+                assert!(c.converged, "p = {p}, α = {alpha}: {c:?}");
+            }
+        }
+        // Distinct poles: the slowest one sets the rate ((s+1)(s+2)(s+3)).
+        let g = FiniteTimeGains {
+            k1: 6.0,
+            k2: 11.0,
+            k3: 6.0,
+            alpha: 0.9,
+        };
+        assert!((g.slowest_rate() - 1.0).abs() < 1e-9, "{}", g.slowest_rate());
+    }
+
     #[test]
     fn bare_chain_alpha_window_matches_design() {
         for (alpha, ok) in [(0.9, true), (0.8, true), (0.7, false)] {

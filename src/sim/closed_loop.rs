@@ -439,7 +439,7 @@ fn finite_time_bounds(
     if gains.alpha < 1.0 {
         // The chain is homogeneous: whether it converges does not depend on the
         // size of the initial error, so one start (5 cm) decides.
-        let check = gains.check_chain_memo(0.05, 8.0);
+        let check = gains.check_chain_memo(0.05, gains.chain_horizon());
         if !check.converged {
             return Err(Error::new(
                 "controller.alpha",
