@@ -710,7 +710,19 @@ impl Scenario {
                     "\"{}\" cannot name the output directory out/<name>/ (it must be one path component)",
                     self.name.escape_debug()
                 ),
-                "use letters, digits, '_', '-' and '.', not starting with '.', e.g. name = \"my_scenario\"",
+                "use letters, digits, '_', '-' and '.', not starting with '.' nor with or after a space, e.g. name = \"my_scenario\"",
+            ));
+        }
+        if self
+            .output
+            .dir
+            .as_ref()
+            .is_some_and(|d| d.as_os_str().to_string_lossy().trim().is_empty())
+        {
+            return Err(Error::new(
+                "output.dir",
+                "is empty: every output would be written into the working directory",
+                "name a directory, e.g. dir = \"out/my_run\", or leave the key out for out/<name>/",
             ));
         }
         let pos = |field: &str, v: f64, unit: &str| -> Result<()> {
@@ -731,6 +743,24 @@ impl Scenario {
                 "duration",
                 "more than 10⁸ steps",
                 "shorten duration or raise plant.dt",
+            ));
+        }
+        // The run steps t = 0, dt, …, duration: a duration that is not a
+        // whole number of periods would be rounded to one without a word
+        // (2 s at dt = 0.7 ms ends at 1.9999 s, before its floor is measured).
+        let periods = self.duration / self.plant.dt;
+        if periods.round() < 1.0 || (periods - periods.round()).abs() > 1e-6 * periods.max(1.0) {
+            let whole = periods.round().max(1.0);
+            return Err(Error::new(
+                "duration",
+                format!(
+                    "{} s is not a whole number of control periods plant.dt = {} s ({periods:.4} periods)",
+                    self.duration, self.plant.dt
+                ),
+                format!(
+                    "give a duration of k·dt (e.g. {} s), or a plant.dt that divides it",
+                    whole * self.plant.dt
+                ),
             ));
         }
         if self.plant.substeps == 0 || self.plant.substeps > 1000 {
@@ -923,9 +953,11 @@ const LARGE_LOG_ROWS: f64 = 1e6;
 
 /// Whether `name` is one safe path component for an output directory or
 /// file: not empty, no separator or control character, not starting with
-/// '.' (so neither `..` nor a hidden file), at most 200 bytes.
+/// '.' (so neither `..` nor a hidden file), no leading or trailing
+/// whitespace (a directory `out/  /` no one can tell apart), at most 200 bytes.
 pub fn is_output_name(name: &str) -> bool {
     !name.is_empty()
+        && name.trim() == name
         && name.len() <= 200
         && !name.starts_with('.')
         && !name
@@ -948,6 +980,7 @@ pub fn output_name_from(name: &str) -> String {
             }
         })
         .collect();
+    s = s.trim().to_string();
     let dots = s.len() - s.trim_start_matches('.').len();
     s.replace_range(..dots, &"_".repeat(dots));
     if s.is_empty() {

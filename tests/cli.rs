@@ -203,6 +203,30 @@ fn bad_scenarios_get_clear_errors() {
             vec!["controller.alpha", "does not converge"],
         ),
         (
+            "fractional_periods.toml",
+            variant("substeps = 4", "dt = 0.0007\nsubsteps = 4"),
+            vec![
+                "duration",
+                "not a whole number of control periods",
+                "8571.4286 periods",
+            ],
+        ),
+        (
+            "shorter_than_a_period.toml",
+            variant("duration = 6.0", "duration = 0.0004"),
+            vec!["duration", "not a whole number of control periods"],
+        ),
+        (
+            "blank_name.toml",
+            variant("name = \"default\"", "name = \"  \""),
+            vec!["name", "one path component"],
+        ),
+        (
+            "empty_output_dir.toml",
+            variant("", "[output]\ndir = \"\""),
+            vec!["output.dir", "working directory"],
+        ),
+        (
             "outside.toml",
             variant("radius = 0.1", "radius = 0.5"),
             vec!["trajectory", "leaves the workspace", "t = "],
