@@ -529,3 +529,26 @@ fn missing_and_duplicate_urdf_fields_name_their_line_and_element() {
     );
     assert_mentions(&err(&no_mass), &["<inertial> has no <mass>"]);
 }
+
+/// Text after the closing </robot> was dropped by the XML reader without a
+/// word: two URDFs concatenated loaded as the first robot. It is refused,
+/// naming its line; trailing comments and blank lines stay accepted.
+#[test]
+fn content_after_the_robot_is_refused_by_line() {
+    let scara = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let rrp = std::fs::read_to_string("robots/rrp.urdf").unwrap();
+    let both = format!("{scara}{rrp}");
+    let line = scara.lines().count() + 1;
+    assert_mentions(
+        &err(&both),
+        &[
+            &format!("line {line} "),
+            "more after the closing </robot>",
+            "fix:",
+        ],
+    );
+    let junk = arm("revolute", GOOD_INERTIAL, "") + "\ngarbage <<< not xml\n";
+    assert_mentions(&err(&junk), &["`garbage <<< not xml`", "</robot>"]);
+    let fine = arm("revolute", GOOD_INERTIAL, "") + "\n  <!-- generated -->\n\n<!-- twice -->\n";
+    assert_eq!(parse_chain(&fine).unwrap().dof(), 2);
+}

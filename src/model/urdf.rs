@@ -39,6 +39,9 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
             "expand it to plain URDF, e.g. `xacro arm.urdf.xacro > arm.urdf` (ROS's xacro, also `pip install xacro`), and pass the .urdf",
         ));
     }
+    if let Some(bad) = content_after_robot(text) {
+        return Err(bad);
+    }
     let robot = urdf_rs::read_from_string(text).map_err(|e| {
         let lines = text.lines().count();
         if text.trim().is_empty() {
@@ -77,6 +80,47 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
         }
     })?;
     build_chain(&robot)
+}
+
+/// Anything but whitespace and comments after the first `</robot>`: the XML
+/// reader stops at the closing tag and drops the rest without a word, so
+/// two URDFs concatenated load as the first robot alone.
+fn content_after_robot(text: &str) -> Option<Error> {
+    let end = text.find("</robot>")? + "</robot>".len();
+    let mut rest = &text[end..];
+    let mut offset = end;
+    loop {
+        let trimmed = rest.trim_start();
+        offset += rest.len() - trimmed.len();
+        rest = trimmed;
+        match rest
+            .strip_prefix("<!--")
+            .and_then(|r| r.find("-->").map(|i| (r, i)))
+        {
+            Some((r, i)) => {
+                offset += 4 + i + 3;
+                rest = &r[i + 3..];
+            }
+            None => break,
+        }
+    }
+    if rest.is_empty() {
+        return None;
+    }
+    let line = text[..offset].lines().count() + usize::from(text[..offset].ends_with('\n'));
+    let shown: String = rest
+        .lines()
+        .next()
+        .unwrap_or("")
+        .trim()
+        .chars()
+        .take(60)
+        .collect();
+    Some(Error::new(
+        format!("line {line} (`{shown}`)"),
+        "there is more after the closing </robot>: a URDF file describes one robot, and the XML reader would drop the rest without a word",
+        "remove what follows </robot> (two URDFs concatenated? pass one file)",
+    ))
 }
 
 /// URDF attributes that hold numbers: (attribute, how many numbers, an
