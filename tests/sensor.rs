@@ -360,3 +360,23 @@ fn a_chattering_torque_is_warned_with_its_cause() {
         "{reversal} {w:?}"
     );
 }
+
+/// An encoder resolution for a joint kind the robot lacks quantized nothing
+/// while the summary named the encoder: `counts_per_metre` on the all-
+/// revolute SCARA is refused at set-up, naming the key and the robot.
+#[test]
+fn an_encoder_for_a_joint_kind_the_robot_lacks_is_refused() {
+    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let sc = Scenario::parse(&format!("{text}\n[sensor]\ncounts_per_metre = 1e5\n")).unwrap();
+    let e = tsm_testbed::sim::closed_loop::Setup::new(&sc)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("sensor.counts_per_metre") && e.contains("has no prismatic joint"),
+        "{e}"
+    );
+    // The revolute resolution on the same robot stays accepted.
+    let sc = Scenario::parse(&format!("{text}\n[sensor]\ncounts_per_revolution = 131072\n")).unwrap();
+    assert!(tsm_testbed::sim::closed_loop::Setup::new(&sc).is_ok());
+}

@@ -111,6 +111,7 @@ impl Setup {
             PlantUrdf::Text(_) => e,
         })?;
         set_armature(&mut plant_model, &sc.plant.armature)?;
+        check_encoders(&sc.sensor, &plant_model)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let base = match (&sc.model.urdf, source) {
             (Some(file), _) => Model::from_urdf(file, tool)?,
@@ -460,6 +461,42 @@ fn finite_time_bounds(
         }
     }
     Ok(est)
+}
+
+/// Refuse an encoder resolution for a joint kind the robot does not have:
+/// `counts_per_metre` on an arm of revolute joints alone would quantize
+/// nothing while the run's summary names the encoder.
+fn check_encoders(sensor: &crate::scenario::sensor::SensorSpec, model: &Model) -> Result<()> {
+    use crate::model::JointKind;
+    let has = |kind: JointKind| model.chain.links.iter().any(|l| l.joint.kind == kind);
+    for (key, set, kind, noun, other) in [
+        (
+            "counts_per_metre",
+            sensor.counts_per_metre.is_some(),
+            JointKind::Prismatic,
+            "prismatic",
+            "counts_per_revolution",
+        ),
+        (
+            "counts_per_revolution",
+            sensor.counts_per_revolution.is_some(),
+            JointKind::Revolute,
+            "revolute",
+            "counts_per_metre",
+        ),
+    ] {
+        if set && !has(kind) {
+            return Err(Error::new(
+                format!("sensor.{key}"),
+                format!(
+                    "robot \"{}\" has no {noun} joint: this resolution would quantize nothing",
+                    model.chain.name
+                ),
+                format!("remove the key (its joints take sensor.{other})"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Condition number of M(q) beyond which double precision leaves too few
