@@ -970,12 +970,51 @@ pub fn read_stl(path: &Path, scale: [f64; 3]) -> std::result::Result<Vec<[f64; 3
     if pts.is_empty() {
         return Err("no vertices".into());
     }
+    // A vertex that is not finite or farther than any link offset the URDF
+    // reader accepts would make a hull parry cannot build (reported as
+    // "degenerate") or one that swallows the scene.
+    let limit = crate::model::urdf::MAX_OFFSET;
+    if let Some((i, p)) = pts
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !p.iter().all(|c| c.is_finite() && c.abs() <= limit))
+    {
+        return Err(format!(
+            "vertex {i} is ({}, {}, {}) m after scaling: every coordinate must be finite and within ±{limit} m",
+            p[0], p[1], p[2]
+        ));
+    }
     Ok(pts)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A mesh vertex that is not finite (or absurdly far) is refused by
+    /// index: it used to reach parry and come back as a "degenerate" hull.
+    #[test]
+    fn a_non_finite_mesh_vertex_is_named() {
+        let dir = std::env::temp_dir().join(format!("tsm-stl-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let tet = |bad: &str| {
+            format!(
+                "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nfacet normal 0 0 1\nouter loop\nvertex 0 0 1\nvertex {bad}\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n"
+            )
+        };
+        for (name, bad) in [("nan", "NaN 0 0"), ("inf", "inf 0 0"), ("far", "1e300 0 0")] {
+            let path = dir.join(format!("{name}.stl"));
+            std::fs::write(&path, tet(bad)).unwrap();
+            let why = read_stl(&path, [1.0; 3]).unwrap_err();
+            assert!(
+                why.contains("vertex 4") && why.contains("finite"),
+                "{name}: {why}"
+            );
+        }
+        let path = dir.join("good.stl");
+        std::fs::write(&path, tet("1 1 1")).unwrap();
+        assert_eq!(read_stl(&path, [1.0; 3]).unwrap().len(), 6);
+    }
 
     /// parry's sphere–box distance against hand geometry: a unit-radius
     /// sphere at (3, 0.5, 0) and the box [−1, 1]³ are 3 − 1 − 1 = 1 m apart

@@ -906,3 +906,28 @@ fn a_refused_run_says_the_directory_holds_an_earlier_run() {
     assert_user_error(&third, &["leaves the workspace"]);
     assert!(!stderr(&third).contains("earlier run"), "{}", stderr(&third));
 }
+
+/// The plant's URDF is read once: from a pipe (`--urdf <(xacro …)`, here
+/// /dev/stdin) the second read of the same file used to find it empty
+/// ("the file is empty").
+#[test]
+fn a_urdf_that_can_be_read_once_runs() {
+    let dir = tmp("pipe");
+    let sc = write_scenario(&dir, "short.toml", &variant("duration = 6.0", "duration = 0.05"));
+    let o = bin()
+        .args([
+            "run",
+            "-q",
+            "--no-plots",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--urdf",
+            "/dev/stdin",
+        ])
+        .args(["--out", dir.join("o").to_str().unwrap()])
+        .stdin(std::fs::File::open("robots/scara.urdf").unwrap())
+        .output()
+        .unwrap();
+    // 50 ms: a whole run, too short to judge (exit 3), not a refusal (exit 2).
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+}

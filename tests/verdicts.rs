@@ -309,8 +309,10 @@ fn errors_blame_the_right_thing() {
     let p = default_with(&dir, "poles.toml", &[("poles = 8", "poles = 1e6")]);
     let o = run(&["--scenario", p.to_str().unwrap(), "-q"]);
     assert_refused(&o, &["controller.poles", "1/h = 1000"], &["controller.alpha"]);
-    // duration = 0.0005 was diagnosed as a disturbance bound too large.
-    let p = default_with(&dir, "short.toml", &[("duration = 6.0", "duration = 0.0005")]);
+    // duration = 0.0005 was diagnosed as a disturbance bound too large (half
+    // a period is now refused as not a whole number of periods; five periods
+    // are a run too short to judge).
+    let p = default_with(&dir, "short.toml", &[("duration = 6.0", "duration = 0.005")]);
     let o = run(&[
         "--scenario",
         p.to_str().unwrap(),

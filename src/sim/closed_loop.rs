@@ -99,24 +99,41 @@ impl Setup {
                 e
             }
         };
-        let mut plant_model = match source {
-            PlantUrdf::File => Model::from_urdf(&sc.plant.urdf, tool),
-            PlantUrdf::Text(text) => Model::from_urdf_text(text, tool),
-        }
-        .map_err(scenario_tool)?;
+        // The plant's URDF is read once: the plant model, the controller's
+        // (unless model.urdf names another file) and the collision geometry
+        // all come from this text, so a file that can be read only once (a
+        // pipe, `--urdf <(xacro …)`) works, and all three see the same robot.
+        let file_text;
+        let (text, urdf_file) = match source {
+            PlantUrdf::File => {
+                let path = &sc.plant.urdf;
+                file_text = std::fs::read_to_string(path).map_err(|e| {
+                    Error::unreadable(
+                        path,
+                        "URDF file",
+                        &e,
+                        "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
+                    )
+                })?;
+                (file_text.as_str(), Some(path.as_path()))
+            }
+            PlantUrdf::Text(text) => (text, None),
+        };
+        let in_urdf = |e: Error| match urdf_file {
+            Some(path) => e.in_file(path),
+            None => e,
+        };
+        let urdf_model = Model::from_urdf_text(text, tool).map_err(|e| scenario_tool(in_urdf(e)))?;
+        let mut plant_model = urdf_model.clone();
         // A task-space law needs J regular somewhere: refuse a tool point
         // that some joint can never move, naming the URDF and the joint.
-        plant_model.check_task_rank().map_err(|e| match source {
-            PlantUrdf::File => e.in_file(&sc.plant.urdf),
-            PlantUrdf::Text(_) => e,
-        })?;
+        plant_model.check_task_rank().map_err(in_urdf)?;
         set_armature(&mut plant_model, &sc.plant.armature)?;
         check_encoders(&sc.sensor, &plant_model)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
-        let base = match (&sc.model.urdf, source) {
-            (Some(file), _) => Model::from_urdf(file, tool)?,
-            (None, PlantUrdf::File) => Model::from_urdf(&sc.plant.urdf, tool)?,
-            (None, PlantUrdf::Text(text)) => Model::from_urdf_text(text, tool)?,
+        let base = match &sc.model.urdf {
+            Some(file) => Model::from_urdf(file, tool)?,
+            None => urdf_model,
         };
         let mut controller_model = base.clone();
         controller_model.chain = base.chain.scaled(&sc.model.scale);
@@ -244,16 +261,30 @@ impl Setup {
         check_limits(&plant_model, q0.as_slice(), "initial state")?;
         // Collision geometry: the desired path's IK poses and the initial
         // pose must clear the obstacles and the arm itself (`geometry`).
-        let (collisions, geometry_warnings) = match source {
-            PlantUrdf::File => crate::model::urdf::load_collisions(&sc.plant.urdf, &plant_model.chain)?,
-            PlantUrdf::Text(text) => crate::model::urdf::parse_collisions(
+        let (collisions, geometry_warnings) = match urdf_file {
+            Some(path) => crate::model::urdf::parse_collisions(
+                text,
+                path.parent().unwrap_or(std::path::Path::new(".")),
+                &path.display().to_string(),
+                &plant_model.chain,
+            ),
+            None => crate::model::urdf::parse_collisions(
                 text,
                 std::path::Path::new("."),
                 "URDF text",
                 &plant_model.chain,
-            )?,
-        };
-        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles)?;
+            ),
+        }
+        .map_err(in_urdf)?;
+        // A link's collision shape that cannot be built (a degenerate mesh)
+        // is the URDF's error; an obstacle's is the scenario's.
+        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles).map_err(|e| {
+            if e.field.starts_with("link ") {
+                in_urdf(e)
+            } else {
+                e
+            }
+        })?;
         let times: Vec<f64> = (0..path_joints.len())
             .map(|i| sc.duration * i as f64 / (path_joints.len() - 1).max(1) as f64)
             .collect();
