@@ -323,8 +323,31 @@ impl Trajectory {
     }
 
     /// Check every parameter; the error names the scenario field
-    /// (`trajectory.radius`, `trajectory.p1[0]`, ...) and the fix.
+    /// (`trajectory.radius`, `trajectory.p1[0]`, ...) and the fix. Then the
+    /// motion itself: p_d and its first three derivatives must be finite
+    /// (a period of 1e-300 s is positive, but its p̈_d overflows).
     pub fn validate(&self) -> Result<()> {
+        self.validate_parameters()?;
+        let mut times = vec![0.0, 1e-3];
+        times.extend(self.motion_end().filter(|&t| t > 0.0).map(|t| 0.5 * t));
+        for t in times {
+            let r = self.at(t);
+            let parts = [("p_d", &r.p), ("ṗ_d", &r.v), ("p̈_d", &r.a), ("p⃛_d", &r.j)];
+            if let Some((name, _)) = parts.iter().find(|(_, x)| !x.iter().all(|c| c.is_finite())) {
+                return Err(Error::new(
+                    "trajectory",
+                    format!(
+                        "the desired motion is not finite: {name} at t = {t} s overflows double precision ({} with its parameters as given)",
+                        self.kind()
+                    ),
+                    "give a period or duration of at least a few control periods and coordinates of a real workspace (metres)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_parameters(&self) -> Result<()> {
         match self {
             Trajectory::Circle {
                 center,

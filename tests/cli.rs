@@ -217,6 +217,11 @@ fn bad_scenarios_get_clear_errors() {
             vec!["duration", "not a whole number of control periods"],
         ),
         (
+            "overflowing_period.toml",
+            variant("period = 4.0", "period = 1e-300"),
+            vec!["trajectory", "desired motion is not finite", "p̈_d at t = 0 s"],
+        ),
+        (
             "blank_name.toml",
             variant("name = \"default\"", "name = \"  \""),
             vec!["name", "one path component"],
