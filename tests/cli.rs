@@ -222,6 +222,11 @@ fn bad_scenarios_get_clear_errors() {
             vec!["trajectory", "desired motion is not finite", "p̈_d at t = 0 s"],
         ),
         (
+            "overflowing_poles.toml",
+            variant("poles = 8 ", "poles = 1e300 "),
+            vec!["controller.poles / k1, k2, k3", "not all finite"],
+        ),
+        (
             "blank_name.toml",
             variant("name = \"default\"", "name = \"  \""),
             vec!["name", "one path component"],

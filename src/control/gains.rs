@@ -58,11 +58,19 @@ impl FiniteTimeGains {
     /// Refuse gains that cannot work: non-finite, not Hurwitz, α outside (0, 1].
     pub fn validate(&self) -> Result<()> {
         let FiniteTimeGains { k1, k2, k3, alpha } = *self;
-        if ![k1, k2, k3, alpha].iter().all(|v| v.is_finite()) {
+        if !alpha.is_finite() {
             return Err(Error::new(
-                "controller.gains",
-                "a gain or α is not a finite number",
-                "write finite numbers",
+                "controller.alpha",
+                format!("α = {alpha} is not a finite number"),
+                "use α in (0, 1): 0.9 is the default for finite time; α = 1 is the exponential baseline",
+            ));
+        }
+        if ![k1, k2, k3].iter().all(|v| v.is_finite()) {
+            // From `poles` (k1 = p³ overflows for p beyond ≈ 5.6e102) or given.
+            return Err(Error::new(
+                "controller.poles / k1, k2, k3",
+                format!("the gains k1 = {k1}, k2 = {k2}, k3 = {k3} are not all finite numbers"),
+                "choose a triple pole p well below 1/plant.dt (e.g. poles = 8), or finite k1, k2, k3",
             ));
         }
         if !(alpha > 0.0 && alpha <= 1.0) {
