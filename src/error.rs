@@ -65,12 +65,17 @@ impl Error {
 
     /// An I/O failure on `file` while doing `what`.
     pub fn io(file: impl AsRef<Path>, what: &str, err: std::io::Error) -> Self {
-        Error::new(
-            what,
-            err.to_string(),
-            "check that the path exists and is readable/writable",
-        )
-        .in_file(file)
+        use std::io::ErrorKind as K;
+        let fix = match err.kind() {
+            K::StorageFull | K::QuotaExceeded => {
+                "free space on that device, or write elsewhere (--out); the outputs this command had finished are whole, the rest are absent or an earlier run's"
+            }
+            K::PermissionDenied | K::ReadOnlyFilesystem => "make the path writable, or write elsewhere (--out)",
+            K::IsADirectory => "a directory stands where this file goes: remove or rename it, or write elsewhere (--out)",
+            K::NotFound => "check that the path exists",
+            _ => "check that the path exists and is readable/writable",
+        };
+        Error::new(what, err.to_string(), fix).in_file(file)
     }
 }
 
