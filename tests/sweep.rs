@@ -384,6 +384,31 @@ fn resume_and_merge_refuse_rows_of_another_scenario_set_or_urdf() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: a case's reason dropped the path of the file its error came from
+/// ("URDF file: cannot read it: No such file or directory"). A URDF gone
+/// between the spec's load and the case is named in the row.
+#[test]
+fn a_cases_file_error_names_the_file_in_its_reason() {
+    let dir = workdir("reason");
+    let robot = dir.join("robot.urdf");
+    std::fs::copy("robots/scara.urdf", &robot).unwrap();
+    let body = format!(
+        "cases = 1\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"{}\"]\n",
+        robot.display()
+    );
+    let s = spec(&dir, &body).unwrap();
+    std::fs::remove_file(&robot).unwrap();
+    let r = sweep::run(&s, &opts(1)).unwrap();
+    let row = read(&r.csv).lines().nth(1).unwrap().to_string();
+    assert!(row.contains(",failed,"), "{row}");
+    let reason = row.split(",failed,").nth(1).unwrap();
+    assert!(
+        reason.contains(&robot.display().to_string()) && reason.contains("cannot read it"),
+        "{reason}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// QA: every sweep wrote its page to `report.html` beside its CSV, so two
 /// sweeps (or shards, or a merge) in one directory — by default out/sweep/ —
 /// overwrote each other's. The page is `<csv stem>_report.html`, like the
@@ -571,6 +596,20 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
         (
             input("path = \"model.scale.mass\"\nnormal = { mean = 1, sd = 0.1, clamp = [0.7, 1.3, 2] }"),
             &["inputs[0].normal.clamp", "gives 3 values", "clamp = [lo, hi]"],
+        ),
+        // QA: a missing URDF among the choices passed the load; its cases
+        // failed one by one, their reason without the path.
+        (
+            input("path = \"plant.urdf\"\nchoices = [\"robots/scara.urdf\", \"/nonexistent/nope.urdf\"]"),
+            &["inputs[0].path \"plant.urdf\"", "the URDF /nonexistent/nope.urdf, which does not load", "cannot read it"],
+        ),
+        (
+            input("path = \"model.urdf\"\nchoices = [\"Cargo.toml\"]"),
+            &["inputs[0].path \"model.urdf\"", "the URDF Cargo.toml, which does not load", "no <robot> element"],
+        ),
+        (
+            format!("{cases}[set]\n\"plant.urdf\" = \"/nonexistent/nope.urdf\"\n"),
+            &["with [set] applied", "names the URDF /nonexistent/nope.urdf", "cannot read it"],
         ),
     ];
     for (body, wanted) in &bad {

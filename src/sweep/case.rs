@@ -7,9 +7,13 @@ use crate::error::Error;
 use crate::scenario::Scenario;
 use crate::sim::closed_loop;
 
-/// An error as one line of text (for the CSV's reason column).
+/// An error as one line of text (for the CSV's reason column), with the
+/// file it names first: a URDF's read or parse error is the file's.
 pub fn one_line(e: &Error) -> String {
-    let mut s = format!("{}: {}", e.field, e.problem);
+    let mut s = match &e.file {
+        Some(file) => format!("{}: {}: {}", file.display(), e.field, e.problem),
+        None => format!("{}: {}", e.field, e.problem),
+    };
     if !e.fix.is_empty() {
         s += &format!(" (fix: {})", e.fix);
     }

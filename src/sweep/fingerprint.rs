@@ -145,7 +145,7 @@ pub fn urdf_hash(paths: &BTreeSet<PathBuf>) -> u64 {
 }
 
 /// The URDF files a scenario tree names: `plant.urdf` and `model.urdf`.
-fn named_urdfs(t: &Table, into: &mut BTreeSet<PathBuf>) {
+pub(super) fn named_urdfs(t: &Table, into: &mut BTreeSet<PathBuf>) {
     for table in ["plant", "model"] {
         if let Some(Value::String(p)) = t.get(table).and_then(|v| v.get("urdf")) {
             into.insert(Path::new(p).to_path_buf());

@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 use serde::Deserialize;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
@@ -451,7 +452,34 @@ fn effective_base(scenario: &Path, set: &Table) -> Result<Table> {
         )
     })?;
     schema_check(&base).map_err(|m| set_error(&scenario_alone, set, &scen, &m))?;
+    if let Some((urdf, e)) = unloadable_urdf(&base, &BTreeSet::new()) {
+        // Every case would fail on it, the same way.
+        return Err(Error::new(
+            "scenario",
+            format!(
+                "the base scenario {scen} (with [set] applied) names the URDF {}, which does not load: {}: {}",
+                urdf.display(),
+                e.field,
+                e.problem
+            ),
+            format!(
+                "correct plant.urdf or model.urdf in {scen} or in [set], or the URDF file itself (relative paths are read from the working directory)"
+            ),
+        ));
+    }
     Ok(base)
+}
+
+/// The first URDF file `t` names (`plant.urdf`, `model.urdf`), other than
+/// those in `checked`, that does not load as every run loads it (read,
+/// parsed and checked as a chain), with its error (which names the file).
+fn unloadable_urdf(t: &Table, checked: &BTreeSet<PathBuf>) -> Option<(PathBuf, Error)> {
+    let mut named = BTreeSet::new();
+    super::fingerprint::named_urdfs(t, &mut named);
+    named
+        .into_iter()
+        .filter(|p| !checked.contains(p))
+        .find_map(|p| crate::model::urdf::load_chain(&p).err().map(|e| (p, e)))
 }
 
 /// The `[[inputs]]`: each path, distribution and column checked, and the
@@ -775,6 +803,27 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
                 fix,
             )
         })?;
+        // A URDF the value names (a choice for `plant.urdf`, or a whole
+        // `plant` table) must load: every case drawing it would fail. The
+        // base's own URDFs were checked with the base.
+        let mut base_urdfs = BTreeSet::new();
+        super::fingerprint::named_urdfs(base, &mut base_urdfs);
+        if let Some((urdf, e)) = unloadable_urdf(&t, &base_urdfs) {
+            let shown = urdf.display().to_string();
+            let value = if cell(v) == shown {
+                "the value".to_string()
+            } else {
+                format!("at {}, the value", cell(v))
+            };
+            return Err(Error::new(
+                at,
+                format!(
+                    "{value} names the URDF {shown}, which does not load: {}: {}",
+                    e.field, e.problem
+                ),
+                "give only values whose URDF files exist and load (relative paths are read from the working directory, as by the runs): correct the file or its path, or remove this value",
+            ));
+        }
         // The shape was checked above, so this is the values' check.
         let sc: Scenario = Value::Table(t).try_into().expect("schema_check passed");
         if let Err(e) = sc.validate() {
