@@ -409,6 +409,69 @@ fn a_cases_file_error_names_the_file_in_its_reason() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: `sweep SPEC --force --out SPEC` replaced the spec with the CSV, and
+/// `--out` at the base scenario replaced the scenario. No output of a sweep
+/// or a merge may be a file it reads — the spec, the base scenario, a URDF
+/// — however the path is spelt; nothing is written.
+#[test]
+fn a_sweep_never_writes_over_its_own_inputs() {
+    let dir = workdir("inputs");
+    let robot = dir.join("robot.urdf");
+    std::fs::copy("robots/scara.urdf", &robot).unwrap();
+    let body = format!(
+        "cases = 1\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"{}\"]\n",
+        robot.display()
+    );
+    let s = spec(&dir, &body).unwrap();
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let files = ["spec.toml", "tiny.toml", "robot.urdf"].map(|f| (dir.join(f), read(&dir.join(f))));
+    for (file, what) in [
+        ("spec.toml", "the sweep spec"),
+        ("sub/../tiny.toml", "base scenario"),
+        ("robot.urdf", "a URDF file"),
+    ] {
+        let out = dir.join(file);
+        let o = SweepOptions {
+            force: true,
+            out: Some(out.clone()),
+            ..opts(1)
+        };
+        let ran = sweep::run(&s, &o).unwrap_err().to_string();
+        let merged = sweep::merge(&s, &[], Some(&out), true).unwrap_err().to_string();
+        for e in [ran, merged] {
+            for w in ["--out", what, file, "fix: give --out a CSV path of its own"] {
+                assert!(e.contains(w), "{e:?} lacks {w:?}");
+            }
+        }
+    }
+    // The spec's own `output`, at its base scenario.
+    let own = dir.join("own.toml");
+    let tiny = dir.join("tiny.toml");
+    std::fs::write(
+        &own,
+        format!("scenario = \"{0}\"\noutput = \"{0}\"\n{body}", tiny.display()),
+    )
+    .unwrap();
+    let force = SweepOptions {
+        force: true,
+        ..opts(1)
+    };
+    let e = sweep::run(&SweepSpec::load(&own).unwrap(), &force)
+        .unwrap_err()
+        .to_string();
+    for w in [
+        "own.toml: output:",
+        "base scenario",
+        "fix: give the spec an output path of its own",
+    ] {
+        assert!(e.contains(w), "{e:?} lacks {w:?}");
+    }
+    for (file, text) in &files {
+        assert_eq!(&read(file), text, "{} was written", file.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// QA: every sweep wrote its page to `report.html` beside its CSV, so two
 /// sweeps (or shards, or a merge) in one directory — by default out/sweep/ —
 /// overwrote each other's. The page is `<csv stem>_report.html`, like the

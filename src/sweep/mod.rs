@@ -194,6 +194,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         return Err(Error::new("--threads", "must be ≥ 1", "e.g. --threads 2"));
     }
     let path = csv_path(spec, o);
+    refuse_outputs_that_are_inputs(spec, &path, o.out.is_some())?;
     let header = spec.header();
     let mut notes = Vec::new();
     if path.is_dir() {
@@ -347,6 +348,73 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     })
 }
 
+/// A sweep's outputs — the CSV at `csv` and the summary files beside it —
+/// are never a file the sweep reads: its spec, its base scenario or a URDF
+/// its cases can name (`--force` replaced them with a CSV). Paths are
+/// compared canonicalized (`./spec.toml`, `a/../spec.toml` and a symlink
+/// are the spec too); an output that does not exist yet replaces nothing.
+/// `from_flag`: the CSV path was given with `--out`, else it is the spec's
+/// `output`. Checked before anything is written.
+fn refuse_outputs_that_are_inputs(spec: &SweepSpec, csv: &Path, from_flag: bool) -> Result<()> {
+    let summary = summary::SummaryFiles::beside(csv, !spec.inputs.is_empty());
+    let outputs =
+        std::iter::once(("CSV", csv)).chain(summary.paths().into_iter().map(|p| ("summary file", p)));
+    let inputs = [
+        ("the sweep spec", spec.file.as_path()),
+        ("the sweep's base scenario", spec.scenario_file.as_path()),
+    ]
+    .into_iter()
+    .chain(
+        spec.fingerprint
+            .urdf_files
+            .iter()
+            .map(|u| ("a URDF file the sweep's cases read", u.as_path())),
+    );
+    let inputs: Vec<(&str, &Path, PathBuf)> = inputs
+        .filter_map(|(what, p)| p.canonicalize().ok().map(|c| (what, p, c)))
+        .collect();
+    for (kind, out) in outputs {
+        let Ok(out_canonical) = out.canonicalize() else {
+            continue;
+        };
+        let Some((what, input, _)) = inputs.iter().find(|(_, _, c)| *c == out_canonical) else {
+            continue;
+        };
+        let (field, fix) = if from_flag {
+            (
+                "--out",
+                format!(
+                    "give --out a CSV path of its own, e.g. --out out/sweep/{}.csv (the summary files are written beside it)",
+                    spec.name
+                ),
+            )
+        } else {
+            (
+                "output",
+                format!(
+                    "give the spec an output path of its own, e.g. output = \"out/sweep/{}.csv\" (the summary files are written beside it)",
+                    spec.name
+                ),
+            )
+        };
+        let error = Error::new(
+            field,
+            format!(
+                "the sweep's {kind} would be written to {}, which is {what} ({}): it would replace a file the sweep reads",
+                out.display(),
+                input.display()
+            ),
+            fix,
+        );
+        return Err(if from_flag {
+            error
+        } else {
+            error.in_file(&spec.file)
+        });
+    }
+    Ok(())
+}
+
 /// The check of a row read back from a CSV of `spec` (its `cases` cases,
 /// `shard` of them): the index is one of the shard's; the row was run from
 /// the spec's effective base scenario and URDFs (its fingerprints, refused
@@ -454,6 +522,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
         .in_file(&spec.file));
     };
     let path = out.map_or_else(|| spec.output.clone(), Path::to_path_buf);
+    refuse_outputs_that_are_inputs(spec, &path, out.is_some())?;
     if path.exists() && !force && !shards.contains(&path) {
         return Err(Error::new(
             "sweep CSV",

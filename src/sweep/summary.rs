@@ -132,6 +132,27 @@ pub struct SummaryFiles {
     pub report: PathBuf,
 }
 
+impl SummaryFiles {
+    /// The summary files of the CSV at `csv` (a scatter plot only when the
+    /// sweep has inputs).
+    pub fn beside(csv: &Path, has_inputs: bool) -> SummaryFiles {
+        SummaryFiles {
+            markdown: sibling(csv, "_summary.md"),
+            histograms: sibling(csv, "_histograms.svg"),
+            scatter: has_inputs.then(|| sibling(csv, "_scatter.svg")),
+            report: sibling(csv, "_report.html"),
+        }
+    }
+
+    /// Every file, in the order above.
+    pub fn paths(&self) -> Vec<&Path> {
+        let mut p = vec![self.markdown.as_path(), self.histograms.as_path()];
+        p.extend(self.scatter.as_deref());
+        p.push(&self.report);
+        p
+    }
+}
+
 fn sibling(csv: &Path, suffix: &str) -> PathBuf {
     let stem = csv
         .file_stem()
@@ -381,12 +402,7 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         metrics: metric_columns(),
     };
     let text = table(spec, rows);
-    let files = SummaryFiles {
-        markdown: sibling(csv, "_summary.md"),
-        histograms: sibling(csv, "_histograms.svg"),
-        scatter: (!spec.inputs.is_empty()).then(|| sibling(csv, "_scatter.svg")),
-        report: sibling(csv, "_report.html"),
-    };
+    let files = SummaryFiles::beside(csv, !spec.inputs.is_empty());
     let name = |p: &Path| {
         p.file_name()
             .map(|n| n.to_string_lossy().into_owned())
