@@ -257,7 +257,8 @@ struct SweepArgs {
     /// Run only the cases with index % N == I (written "I/N"); CSVs of all shards concatenate.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores); at most 256, or the number of
+    /// cores if more, and never more than the cases to run.
     #[arg(long)]
     threads: Option<usize>,
     /// Stop after this many cases (the rest later with --resume).

@@ -828,6 +828,40 @@ fn sweep_merge_takes_its_spec_before_or_after_the_shards() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: `sweep --threads 5000` spent 28.6 s on 8 cases (0.37 s on the
+/// default) starting and waking idle threads, 100000 ran past a minute.
+/// Beyond the documented bound (`sweep --help`) it is refused by name,
+/// with the fix, and nothing is written.
+#[test]
+fn sweep_refuses_more_threads_than_it_takes() {
+    let dir = tmp("threads");
+    let csv = dir.join("x.csv");
+    let limit = tsm_testbed::sweep::thread_limit();
+    let too_many = (limit + 1).to_string();
+    let o = run(&[
+        "sweep",
+        "sweeps/default_mass.toml",
+        "--threads",
+        &too_many,
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &o,
+        &[
+            "--threads",
+            &format!("{too_many} is more than {limit}"),
+            "fix: give 1 …",
+        ],
+    );
+    assert!(!csv.exists());
+    let help = run(&["sweep", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    let bound = format!("at most {}", tsm_testbed::sweep::MAX_THREADS);
+    assert!(help.contains(&bound), "sweep --help should say {bound:?}: {help}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A run refused at set-up writes nothing; when its output directory holds
 /// an earlier run's outputs (an ok summary.json among them) the error says
 /// so, so the old status is not read as this scenario's. Without a summary

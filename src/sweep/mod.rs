@@ -50,7 +50,7 @@ pub struct SweepRequest {
     pub force: bool,
     /// Run only the cases with index % N == I (written "I/N"); CSVs of all shards concatenate.
     pub shard: Option<String>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; at most [`thread_limit`]).
     pub threads: Option<usize>,
     /// Stop after this many cases (the rest later with --resume).
     pub max_cases: Option<u64>,
@@ -105,6 +105,42 @@ impl Shard {
     }
 }
 
+/// The most worker threads a sweep takes (`--threads`) on a machine of up
+/// to this many cores; on a larger one, its number of cores
+/// ([`thread_limit`]). A case is CPU-bound, so threads beyond the cores
+/// gain nothing, and each thread of the pool costs its start and its
+/// wake-ups: QA's `--threads 5000` made an 8-case sweep about 80× slower.
+pub const MAX_THREADS: usize = 256;
+
+/// The most `--threads` a sweep takes here: [`MAX_THREADS`], or the
+/// machine's cores if there are more (`--threads $(nproc)` always works).
+pub fn thread_limit() -> usize {
+    MAX_THREADS.max(std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// `--threads N`: at least 1, at most [`thread_limit`].
+fn check_threads(n: usize) -> Result<()> {
+    let limit = thread_limit();
+    if (1..=limit).contains(&n) {
+        return Ok(());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let problem = if n == 0 {
+        "must be ≥ 1".to_string()
+    } else {
+        format!(
+            "{n} is more than {limit}, the most worker threads a sweep takes (threads beyond the cores only slow it down)"
+        )
+    };
+    Err(Error::new(
+        "--threads",
+        problem,
+        format!(
+            "give 1 … {limit}: one per core is fastest, the default (this machine has {cores}: --threads {cores})"
+        ),
+    ))
+}
+
 /// How to run a sweep.
 #[derive(Debug, Clone)]
 pub struct SweepOptions {
@@ -115,7 +151,8 @@ pub struct SweepOptions {
     pub force: bool,
     /// The cases this run takes ([`Shard::ALL`]: every case).
     pub shard: Shard,
-    /// A pool of this many threads; None = the current rayon pool (all cores by default).
+    /// A pool of this many threads (1 … [`thread_limit`]; never more than
+    /// the cases to run); None = the current rayon pool (all cores by default).
     pub threads: Option<usize>,
     /// Stop after this many cases (the rest later with `resume`).
     pub max_cases: Option<u64>,
@@ -190,8 +227,8 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         )
         .in_file(&spec.file));
     };
-    if let Some(0) = o.threads {
-        return Err(Error::new("--threads", "must be ≥ 1", "e.g. --threads 2"));
+    if let Some(n) = o.threads {
+        check_threads(n)?;
     }
     let path = csv_path(spec, o);
     refuse_outputs_that_are_inputs(spec, &path, o.out.is_some())?;
@@ -240,7 +277,9 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     if let Some(m) = o.max_cases {
         pending.truncate(m.min(pending.len() as u64) as usize);
     }
-    let threads = o.threads.unwrap_or_else(rayon::current_num_threads);
+    // No more threads than cases to run: the others would only idle.
+    let pool = o.threads.map(|n| n.min(pending.len().max(1)));
+    let threads = pool.unwrap_or_else(rayon::current_num_threads);
     let mut bar = Progress::new(
         &format!(
             "sweep {}: {} case{} on {threads} thread{}",
@@ -283,7 +322,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
             s.bar.update(f);
         })
     };
-    match o.threads {
+    match pool {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
