@@ -441,6 +441,15 @@ pub fn finite_time(
             "give exponents in (0, 1], e.g. --alphas 0.9,1",
         ));
     }
+    // Each α is one run, one curve and one row of the tables: a repeated α
+    // would run the same law twice (as `compare` refuses a repeated name).
+    if let Some((_, a)) = alphas.iter().enumerate().find(|(k, a)| alphas[..*k].contains(a)) {
+        return Err(Error::new(
+            "--alphas",
+            format!("α = {a} is given more than once: each α is one run and one row of the tables"),
+            "give each α once, e.g. --alphas 0.9,1",
+        ));
+    }
     check_writable(out)?;
     let mut fig = Figure::new(
         format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),

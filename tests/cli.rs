@@ -659,6 +659,20 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
     ]);
     assert_user_error(&o, &["--alphas", "α = NaN"]);
     assert!(!stderr(&o).contains("default.toml"), "{}", stderr(&o));
+    // QA: a repeated α ran the same law twice (compare refuses a repeated
+    // name); 1 and 1.0 are one α.
+    let o = run(&[
+        "finite-time",
+        "--alphas",
+        "0.9,1,1.0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &o,
+        &["--alphas", "α = 1 is given more than once", "give each α once"],
+    );
+    assert!(!out.join("decades.md").exists(), "no α ran");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
