@@ -77,6 +77,7 @@ pub fn model(
     let qd = joint_vector("--qd", qd, n)?;
     let qdd = joint_vector("--qdd", qdd, n)?;
     let r = ModelReport::at(&model, &q, &qd, &qdd);
+    refuse_non_finite(&r, &model, &q, &qd)?;
     Ok(if json {
         r.to_json()
     } else {
@@ -90,6 +91,51 @@ pub fn model(
         }
         text
     })
+}
+
+/// Finite inputs can still overflow the model's f64 arithmetic (the bias
+/// grows as q̇², eq. 1): a non-finite quantity is an error naming the flag
+/// that produced it, never a NaN in the text or a null in the JSON. The
+/// flag is found by evaluating again with the later inputs at zero: p, J, M
+/// depend on q alone, h on q and q̇, τ and F on all three.
+fn refuse_non_finite(r: &ModelReport, model: &Model, q: &[f64], qd: &[f64]) -> Result<()> {
+    let non_finite = |r: &ModelReport| -> Vec<&'static str> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        [
+            ("p", finite(&r.p)),
+            ("J", r.j.iter().all(|row| finite(row))),
+            ("M", r.m.iter().all(|row| finite(row))),
+            ("h", finite(&r.h)),
+            ("tau", finite(&r.tau)),
+            ("F", finite(&r.f)),
+        ]
+        .into_iter()
+        .filter_map(|(name, ok)| (!ok).then_some(name))
+        .collect()
+    };
+    let bad = non_finite(r);
+    if bad.is_empty() {
+        return Ok(());
+    }
+    let zeros = vec![0.0; q.len()];
+    let flag = if !non_finite(&ModelReport::at(model, q, &zeros, &zeros)).is_empty() {
+        "--q"
+    } else if !non_finite(&ModelReport::at(model, q, qd, &zeros)).is_empty() {
+        "--qd"
+    } else {
+        "--qdd"
+    };
+    Err(Error::new(
+        flag,
+        format!(
+            "its values are too large for the model's arithmetic: the result is not finite (in {}: beyond the range of 64-bit floats)",
+            bad.join(", ")
+        ),
+        format!(
+            "give {flag} values of a physical size, e.g. {flag} {}",
+            vec!["0.1"; q.len()].join(",")
+        ),
+    ))
 }
 
 /// Positive finite number check for flags.

@@ -85,13 +85,13 @@ enum Command {
         /// Link whose origin is the tool point (default: the chain's last link).
         #[arg(long)]
         tool: Option<String>,
-        /// Joint positions (rad | m), comma-separated, one per joint.
+        /// Joint positions (rad | m), comma-separated, one per joint; default: all zeros.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         q: Option<Vec<f64>>,
-        /// Joint velocities (rad/s | m/s); default 0.
+        /// Joint velocities (rad/s | m/s), one per joint; default: all zeros.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qd: Option<Vec<f64>>,
-        /// Joint accelerations (rad/s² | m/s²); default 0.
+        /// Joint accelerations (rad/s² | m/s²), one per joint; default: all zeros.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qdd: Option<Vec<f64>>,
         /// One JSON object with exactly the keys p, J, M, h, tau, F (matrices as arrays of rows).

@@ -94,6 +94,34 @@ fn model_rejects_a_wrong_joint_vector() {
     );
 }
 
+/// QA: `model --qd 1e308,1e308 --json` printed `"h": [null,null]` (NaN in
+/// the text) and exit 0. Finite inputs whose result overflows are refused,
+/// naming the input that overflowed, in both modes; `--help` says what a
+/// missing --q is.
+#[test]
+fn model_refuses_a_result_that_is_not_finite() {
+    let model = |extra: &[&str]| {
+        let mut args = vec!["model", "--urdf", "robots/scara.urdf", "--q", "0.3,0.7"];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    for (extra, flag) in [
+        (&["--qd", "1e308,1e308", "--json"][..], "--qd"),
+        (&["--qd", "1e308,1e308"][..], "--qd"),
+        (&["--qdd", "1e308,1e308", "--json"][..], "--qdd"),
+    ] {
+        let o = model(extra);
+        assert_user_error(&o, &[flag, "too large", "not finite", "fix:"]);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(!out.contains("null") && !out.contains("NaN"), "{extra:?}: {out}");
+    }
+    // Large but representable: printed.
+    let o = model(&["--qd", "1e100,1e100", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let help = String::from_utf8_lossy(&run(&["model", "--help"]).stdout).into_owned();
+    assert!(help.contains("default: all zeros"), "{help}");
+}
+
 /// A robot whose tool point (its last link's origin) lies on its last
 /// joint's axis: `model` still prints it, with a note that no closed loop
 /// runs on it and why; `run` refuses it, naming the URDF and the joint.
