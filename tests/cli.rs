@@ -94,6 +94,34 @@ fn model_rejects_a_wrong_joint_vector() {
     );
 }
 
+/// QA: `model --qd 1e308,1e308 --json` printed `"h": [null,null]` (NaN in
+/// the text) and exit 0. Finite inputs whose result overflows are refused,
+/// naming the input that overflowed, in both modes; `--help` says what a
+/// missing --q is.
+#[test]
+fn model_refuses_a_result_that_is_not_finite() {
+    let model = |extra: &[&str]| {
+        let mut args = vec!["model", "--urdf", "robots/scara.urdf", "--q", "0.3,0.7"];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    for (extra, flag) in [
+        (&["--qd", "1e308,1e308", "--json"][..], "--qd"),
+        (&["--qd", "1e308,1e308"][..], "--qd"),
+        (&["--qdd", "1e308,1e308", "--json"][..], "--qdd"),
+    ] {
+        let o = model(extra);
+        assert_user_error(&o, &[flag, "too large", "not finite", "fix:"]);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(!out.contains("null") && !out.contains("NaN"), "{extra:?}: {out}");
+    }
+    // Large but representable: printed.
+    let o = model(&["--qd", "1e100,1e100", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let help = String::from_utf8_lossy(&run(&["model", "--help"]).stdout).into_owned();
+    assert!(help.contains("default: all zeros"), "{help}");
+}
+
 /// A robot whose tool point (its last link's origin) lies on its last
 /// joint's axis: `model` still prints it, with a note that no closed loop
 /// runs on it and why; `run` refuses it, naming the URDF and the joint.
@@ -693,6 +721,20 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
     ]);
     assert_user_error(&o, &["--alphas", "α = NaN"]);
     assert!(!stderr(&o).contains("default.toml"), "{}", stderr(&o));
+    // QA: a repeated α ran the same law twice (compare refuses a repeated
+    // name); 1 and 1.0 are one α.
+    let o = run(&[
+        "finite-time",
+        "--alphas",
+        "0.9,1,1.0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &o,
+        &["--alphas", "α = 1 is given more than once", "give each α once"],
+    );
+    assert!(!out.join("decades.md").exists(), "no α ran");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
@@ -859,6 +901,40 @@ fn sweep_merge_takes_its_spec_before_or_after_the_shards() {
     let o = run(&["sweep", "--merge", &shards[0], &shards[1]]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("the sweep spec is missing"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: `sweep --threads 5000` spent 28.6 s on 8 cases (0.37 s on the
+/// default) starting and waking idle threads, 100000 ran past a minute.
+/// Beyond the documented bound (`sweep --help`) it is refused by name,
+/// with the fix, and nothing is written.
+#[test]
+fn sweep_refuses_more_threads_than_it_takes() {
+    let dir = tmp("threads");
+    let csv = dir.join("x.csv");
+    let limit = tsm_testbed::sweep::thread_limit();
+    let too_many = (limit + 1).to_string();
+    let o = run(&[
+        "sweep",
+        "sweeps/default_mass.toml",
+        "--threads",
+        &too_many,
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &o,
+        &[
+            "--threads",
+            &format!("{too_many} is more than {limit}"),
+            "fix: give 1 …",
+        ],
+    );
+    assert!(!csv.exists());
+    let help = run(&["sweep", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    let bound = format!("at most {}", tsm_testbed::sweep::MAX_THREADS);
+    assert!(help.contains(&bound), "sweep --help should say {bound:?}: {help}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
