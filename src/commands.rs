@@ -478,8 +478,8 @@ pub fn finite_time(
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
-    // A NaN α fails the gains' check as "controller.gains", a field of the
-    // scenario file: it is the flag's.
+    // A NaN α would fail the gains' check as "controller.alpha", a field of
+    // the scenario file: it is the flag's.
     if let Some(a) = alphas.iter().find(|a| !a.is_finite()) {
         return Err(Error::new(
             "--alphas",
