@@ -163,10 +163,22 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     Ok((model, initial))
 }
 
+/// The closing lines of `compare --open-loop` / `--free-motion` when a plant
+/// diverged: the comparison failed, as a failed run does (exit code
+/// [`EXIT_FAILED_RUN`]).
+fn diverged_note(count: usize) -> String {
+    format!(
+        "\n{} diverged (above): nothing is measured on a plant whose state is not finite; the comparison failed (exit code {EXIT_FAILED_RUN})\n",
+        crate::error::count(count, "plant run")
+    )
+}
+
 /// `compare --open-loop`: both plants under one torque sequence, for each
 /// substep count; writes `OUT/open_loop.csv` for the last one and returns the
-/// printed table.
-pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
+/// printed table. A substep count at which a plant's state became
+/// non-finite shows that divergence instead of numbers, and the outcome is
+/// failed.
+pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<Outcome> {
     let (model, initial) = validate_open_loop(o)?;
     let program = match &o.torque_csv {
         Some(p) => TorqueProgram::from_csv(p, model.dof())?,
@@ -195,6 +207,7 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
         quarter(1.0)
     );
     let mut last = None;
+    let mut diverged = 0;
     for &sub in &o.substeps {
         let spec = OpenLoopSpec {
             dt: o.dt,
@@ -203,28 +216,49 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
             initial: initial.clone(),
         };
         let r = open_loop::run(&model, &program, &spec)?;
-        s += &format!(
-            "{:>9} {:>14.4e} {:>10.4e} |                                 {}\n",
-            sub,
-            r.max_q_diff,
-            r.max_q_diff * sub as f64,
-            r.growth
-                .iter()
-                .map(|(_, d)| format!("{d:>10.3e}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
+        s += &match &r.diverged {
+            Some(d) => {
+                diverged += 1;
+                format!("{sub:>9} {d}\n")
+            }
+            None => format!(
+                "{:>9} {:>14.4e} {:>10.4e} |                                 {}\n",
+                sub,
+                r.max_q_diff,
+                r.max_q_diff * sub as f64,
+                r.growth
+                    .iter()
+                    .map(|(_, d)| format!("{d:>10.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+        };
         last = Some(r);
     }
     let r = last.expect("at least one substep count");
     let path = o.out.join("open_loop.csv");
     crate::report::open_loop_csv::write_csv(&r, model.dof(), &path)?;
-    s += &format!("\nwrote {} (substeps = {})\n", path.display(), r.substeps);
-    Ok(s)
+    s += &format!("\nwrote {} (substeps = {}", path.display(), r.substeps);
+    s += &match &r.diverged {
+        Some(d) => format!(
+            "; its rows end at t = {:.4} s, the last sample before it: the {d})\n",
+            r.t.last().copied().unwrap_or(0.0)
+        ),
+        None => ")\n".to_string(),
+    };
+    if diverged > 0 {
+        s += &diverged_note(diverged);
+    }
+    Ok(Outcome {
+        text: s,
+        failed: diverged > 0,
+    })
 }
 
-/// `compare --free-motion`: energy drift of τ = 0 motion on both plants.
-pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
+/// `compare --free-motion`: energy drift of τ = 0 motion on both plants. A
+/// plant whose state became non-finite shows that divergence instead of a
+/// drift, and the outcome is failed.
+pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<Outcome> {
     let (model, mut initial) = validate_open_loop(o)?;
     if o.qd0.is_none() {
         // Default: a brisk free motion, 1.5 rad/s (or m/s) on every joint, alternating sign.
@@ -243,18 +277,29 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
         "(E(T)−E0)/K0",
         "max |ΔE|/K0"
     );
+    let mut diverged = 0;
     for &sub in &o.substeps {
         for d in open_loop::free_motion_drift(&model, &initial, o.dt, sub, o.duration)? {
             if d.plant == "analytic" && sub != o.substeps[0] {
                 continue; // the analytic plant does not depend on the engine's substeps
             }
-            s += &format!(
-                "{:>9} {:>9} {:>14.6} {:>16.4e} {:>16.4e}\n",
-                d.plant, d.substeps, d.initial_kinetic, d.final_relative, d.max_relative
-            );
+            s += &format!("{:>9} {:>9} {:>14.6} ", d.plant, d.substeps, d.initial_kinetic);
+            s += &match &d.diverged {
+                Some(why) => {
+                    diverged += 1;
+                    format!("{}\n", why.failure.headline())
+                }
+                None => format!("{:>16.4e} {:>16.4e}\n", d.final_relative, d.max_relative),
+            };
         }
     }
-    Ok(s)
+    if diverged > 0 {
+        s += &diverged_note(diverged);
+    }
+    Ok(Outcome {
+        text: s,
+        failed: diverged > 0,
+    })
 }
 
 /// Flags of a run that override scenario fields.

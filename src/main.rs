@@ -27,8 +27,8 @@ Failure boundary:       tsm-testbed sweep --bisect sweeps/boundary_mass.toml\n\n
 Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md",
     after_help = "Exit codes: 0 the command finished and every run it judged is ok; 2 bad input or usage (the error names \
 the file, the field and the fix); 3 a run (`run`, `finite-time`) finished, its outputs are written, and its status is failed \
-(summary.json says how); 130 interrupted (Ctrl-C: unfinished output files are removed, a sweep says how to resume). compare, \
-robustness and sweep report each run's status in their tables and exit 0 when they finish."
+(summary.json says how), or a plant of `compare --open-loop` / `--free-motion` diverged (its row says which and when); 130 interrupted (Ctrl-C: unfinished output files are removed, a sweep says how to resume). compare --controllers / \
+--plants, robustness and sweep report each run's status in their tables and exit 0 when they finish."
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -460,7 +460,6 @@ fn main() -> ExitCode {
             } else {
                 commands::compare_free_motion(&o)
             }
-            .map(Outcome::report)
         }
         Command::Sweep(a) => tsm_testbed::sweep::command(&SweepRequest::from(a)).map(Outcome::report),
     };

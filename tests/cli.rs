@@ -882,3 +882,76 @@ fn a_refused_run_says_the_directory_holds_an_earlier_run() {
     assert_user_error(&third, &["leaves the workspace"]);
     assert!(!stderr(&third).contains("earlier run"), "{}", stderr(&third));
 }
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A plant whose state goes NaN in `compare --open-loop` / `--free-motion`
+/// is a diverged run (exit 3, its row names the plant and the time), never
+/// agreement: NaN drops out of a max, and the table printed 0 (or the max
+/// before the NaN), exit 0. open_loop.csv stops at the last finite sample.
+/// The same command from a gentle start stays finite and exits 0.
+#[test]
+fn compare_plants_report_a_diverged_plant() {
+    let dir = tmp("open-loop-nan");
+    let out = dir.to_str().unwrap();
+    let base = ["compare", "--duration", "0.02", "--substeps", "2", "--out", out];
+    let o = run(&[&base[..], &["--open-loop", "--qd0", "1e4,0"]].concat());
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{text}{}", stderr(&o));
+    let row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("2 "))
+        .unwrap_or_else(|| panic!("no row in {text}"));
+    assert!(row.contains("analytic plant diverged at t = "), "{row}");
+    assert!(!text.contains("NaN") && !row.contains("e0"), "{text}");
+    let t_div: f64 = row
+        .split("t = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let csv = std::fs::read_to_string(dir.join("open_loop.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.iter().flatten().all(|v| v.is_finite()), "{csv}");
+    let last_t = rows.last().unwrap()[0];
+    assert!(
+        (t_div - 1e-3 - last_t).abs() < 1e-9,
+        "CSV ends at {last_t}, divergence at {t_div}"
+    );
+    // A huge torque table: the row was the max before the NaN (1.3e3).
+    let torque = dir.join("tau.csv");
+    std::fs::write(&torque, "t,tau1,tau2\n0,1e6,0\n").unwrap();
+    let o = run(&[
+        &base[..],
+        &["--open-loop", "--torque-csv", torque.to_str().unwrap()],
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    assert!(stdout(&o).contains("analytic plant diverged"), "{}", stdout(&o));
+    let o = run(&[&base[..], &["--free-motion", "--qd0", "1e4,0"]].concat());
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{text}{}", stderr(&o));
+    let analytic = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("analytic"))
+        .unwrap();
+    assert!(
+        analytic.contains("diverged at t = ") && !text.contains("NaN"),
+        "{text}"
+    );
+    for mode in ["--open-loop", "--free-motion"] {
+        let o = run(&[&base[..], &[mode, "--qd0", "1,0"]].concat());
+        assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+        assert!(!stdout(&o).contains("diverged"), "{}", stdout(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::model::numbered;
 use crate::model::{JointKind, Model};
 use crate::plant::{AnalyticPlant, EnginePlant, JointState, Plant};
+use crate::sim::status::{Divergence, Failure};
 use nalgebra::DVector;
 use std::path::Path;
 
@@ -221,26 +222,87 @@ pub struct OpenLoopSpec {
     pub initial: JointState,
 }
 
+/// A plant of an open-loop comparison whose state became NaN or infinite:
+/// which plant and when. The comparison stops there and measures nothing
+/// (a NaN drops out of every max, so a number computed on it would read as
+/// agreement); the reports show this instead, and the command exits as a
+/// failed run (DESIGN §5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantDiverged {
+    /// `engine`, `analytic`, or both.
+    pub plant: String,
+    /// The failure, in the one vocabulary of run statuses
+    /// ([`Failure::Diverged`] with a non-finite state, at the first sample
+    /// whose state is non-finite).
+    pub failure: Failure,
+}
+
+impl PlantDiverged {
+    /// `None` if every listed plant's state (q, q̇) is finite at `t` (s), else
+    /// the divergence of those that are not.
+    fn check(t: f64, states: &[(&str, &JointState)]) -> Option<PlantDiverged> {
+        let bad: Vec<&str> = states
+            .iter()
+            .filter(|(_, s)| !s.q.iter().chain(s.qd.iter()).all(|v| v.is_finite()))
+            .map(|(name, _)| *name)
+            .collect();
+        (!bad.is_empty()).then(|| PlantDiverged {
+            plant: bad.join(" and "),
+            failure: Failure::Diverged {
+                t,
+                cause: Divergence::NonFiniteState,
+            },
+        })
+    }
+
+    /// Time of the first non-finite sample (s).
+    pub fn t(&self) -> f64 {
+        self.failure.time()
+    }
+}
+
+impl std::fmt::Display for PlantDiverged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let plants = if self.plant.contains(" and ") {
+            "plants"
+        } else {
+            "plant"
+        };
+        write!(f, "{} {plants} {}", self.plant, self.failure.headline())
+    }
+}
+
+/// Steps of a comparison of `duration` at `dt` (s): the sample count less one.
+pub fn steps(duration: f64, dt: f64) -> usize {
+    (duration / dt).round() as usize
+}
+
 /// What one comparison measured.
 #[derive(Debug, Clone)]
 pub struct OpenLoopResult {
     /// The engine substeps of this comparison.
     pub substeps: usize,
-    /// Times of the samples (s), one per step, starting at 0.
+    /// Times of the samples (s), one per step, starting at 0; up to the last
+    /// sample at which both plants were finite.
     pub t: Vec<f64>,
     /// Engine plant state at each sample.
     pub engine: Vec<JointState>,
     /// Analytic plant state at each sample.
     pub analytic: Vec<JointState>,
-    /// max over joints and time of |q_engine − q_analytic| (rad | m).
+    /// max over joints and time of |q_engine − q_analytic| (rad | m); only a
+    /// result when [`diverged`](Self::diverged) is `None`.
     pub max_q_diff: f64,
-    /// (t, max |Δq| over [0, t]) at 1/8, 1/4, 1/2 and all of the duration.
+    /// (t, max |Δq| over [0, t]) at 1/8, 1/4, 1/2 and all of the duration;
+    /// empty when a plant diverged.
     pub growth: Vec<(f64, f64)>,
+    /// The plant whose state became non-finite, which stopped the comparison.
+    pub diverged: Option<PlantDiverged>,
 }
 
-/// Run both plants from `spec.initial` under `program`.
+/// Run both plants from `spec.initial` under `program`; a plant whose state
+/// becomes non-finite stops the comparison ([`OpenLoopResult::diverged`]).
 pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Result<OpenLoopResult> {
-    let steps = (spec.duration / spec.dt).round() as usize;
+    let steps = steps(spec.duration, spec.dt);
     let mut engine = EnginePlant::without_stops(model, spec.dt, spec.substeps)?;
     let mut analytic = AnalyticPlant::new(model.clone(), spec.dt, ANALYTIC_SUBSTEPS);
     engine.set_state(&spec.initial);
@@ -252,17 +314,15 @@ pub fn run(model: &Model, program: &TorqueProgram, spec: &OpenLoopSpec) -> Resul
         analytic: Vec::with_capacity(steps + 1),
         max_q_diff: 0.0,
         growth: Vec::new(),
+        diverged: None,
     };
     let mut running_max = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
         let t = k as f64 * spec.dt;
         let (se, sa) = (engine.state(), analytic.state());
-        if !se.q.iter().chain(se.qd.iter()).all(|v| v.is_finite()) {
-            return Err(Error::new(
-                "engine plant",
-                format!("the state became non-finite at t = {t:.4} s"),
-                "lower the torque amplitude or dt, or raise --substeps",
-            ));
+        res.diverged = PlantDiverged::check(t, &[("engine", &se), ("analytic", &sa)]);
+        if res.diverged.is_some() {
+            return Ok(res);
         }
         res.max_q_diff = res.max_q_diff.max((&se.q - &sa.q).amax());
         running_max.push(res.max_q_diff);
@@ -297,6 +357,9 @@ pub struct EnergyDrift {
     pub final_relative: f64,
     /// max over t of |E(t) − E(0)| / K(0).
     pub max_relative: f64,
+    /// The plant's state became non-finite: the motion stopped there and the
+    /// two drifts above are not results.
+    pub diverged: Option<PlantDiverged>,
 }
 
 /// Free motion from `initial` with zero torque for `duration` on both plants;
@@ -309,7 +372,7 @@ pub fn free_motion_drift(
     substeps: usize,
     duration: f64,
 ) -> Result<Vec<EnergyDrift>> {
-    let steps = (duration / dt).round() as usize;
+    let steps = steps(duration, dt);
     let energy = |s: &JointState| {
         model.kinetic_energy(s.q.as_slice(), s.qd.as_slice()) + model.potential_energy(s.q.as_slice())
     };
@@ -331,17 +394,24 @@ pub fn free_motion_drift(
         plant.set_state(initial);
         let e0 = energy(initial);
         let k0 = model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice());
-        let mut max_rel: f64 = 0.0;
-        for _ in 0..steps {
+        let (mut max_rel, mut final_rel, mut diverged): (f64, f64, _) = (0.0, 0.0, None);
+        for k in 1..=steps {
             plant.step(&tau, &[]);
-            max_rel = max_rel.max(((energy(&plant.state()) - e0) / k0).abs());
+            let state = plant.state();
+            diverged = PlantDiverged::check(k as f64 * dt, &[(name, &state)]);
+            if diverged.is_some() {
+                break;
+            }
+            final_rel = (energy(&state) - e0) / k0;
+            max_rel = max_rel.max(final_rel.abs());
         }
         out.push(EnergyDrift {
             plant: name,
             substeps: *sub,
             initial_kinetic: k0,
-            final_relative: (energy(&plant.state()) - e0) / k0,
+            final_relative: final_rel,
             max_relative: max_rel,
+            diverged,
         });
     }
     Ok(out)
