@@ -661,6 +661,20 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         sc.duration = positive("--duration", d, "seconds")?;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    // The gain search ranks by the error floor after STEADY_FROM: a run
+    // that ends by then has none, and every grid row would tie.
+    let steady_from = crate::sim::metrics::STEADY_FROM;
+    if o.tune && sc.duration <= steady_from {
+        let problem = format!(
+            "{} s is too short to tune: the gain search ranks gains by max ‖e‖ after {steady_from} s",
+            sc.duration
+        );
+        let fix = format!("run longer than {steady_from} s with --tune, e.g. --duration 4");
+        return Err(match o.duration {
+            Some(_) => Error::new("--duration", problem, fix),
+            None => Error::new("duration", problem, fix).in_file(scenario_path),
+        });
+    }
     let names = match (&o.controllers, o.plants) {
         (Some(list), _) => list.clone(),
         (None, true) => vec!["scenario".to_string()],

@@ -413,6 +413,11 @@ pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64, quiet: bool) -> Se
             Ok(run) => {
                 let rejected = match run.status.is_ok() {
                     false => Some(run.status.text()),
+                    // No floor to rank by (a run that ends before 2 s):
+                    // `compare_controllers` refuses such a run up front.
+                    true if !run.metrics.max_error_after_2s.is_finite() => {
+                        Some("no max ‖e‖ after 2 s to rank by".to_string())
+                    }
                     true if run.metrics.max_abs_tau > budget => Some(format!(
                         "peak |τ| {:.3} > budget {budget:.3} N·m",
                         run.metrics.max_abs_tau

@@ -955,3 +955,26 @@ fn compare_plants_report_a_diverged_plant() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `compare --tune` ranks gains by max ‖e‖ after 2 s: on a run that ends by
+/// then every row had "–" and the first was the winner. Refused up front,
+/// naming the flag (or the scenario's field) that set the duration.
+#[test]
+fn tune_refuses_a_run_too_short_for_its_criterion() {
+    let dir = tmp("tune-short");
+    let args = [
+        "compare",
+        "-q",
+        "--controllers",
+        "default,computed_torque",
+        "--tune",
+        "--no-plots",
+    ];
+    let o = run(&[&args[..], &["--duration", "1", "--out", dir.to_str().unwrap()]].concat());
+    assert_user_error(&o, &["--duration", "after 2 s", "longer than 2 s"]);
+    assert!(!dir.join("comparison.md").exists());
+    let short = write_scenario(&dir, "short.toml", &variant("duration = 6.0", "duration = 2.0"));
+    let o = run(&[&args[..], &["--scenario", short.to_str().unwrap()]].concat());
+    assert_user_error(&o, &["short.toml", "duration", "after 2 s"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
