@@ -141,12 +141,26 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
             "shorten --duration or raise --dt",
         ));
     }
-    if o.substeps.is_empty() || o.substeps.contains(&0) {
+    // Fewer than one step would compare nothing and print zeros.
+    if o.duration < o.dt {
+        return Err(Error::new(
+            "--duration",
+            format!(
+                "{} s is shorter than one step (--dt {} s): the plants would not be stepped",
+                o.duration, o.dt
+            ),
+            "give a --duration of at least --dt, e.g. --duration 2, or a shorter --dt",
+        ));
+    }
+    if o.substeps.is_empty() {
         return Err(Error::new(
             "--substeps",
-            "every substep count must be ≥ 1",
+            "no substep count given",
             "e.g. --substeps 1,2,4,8,16",
         ));
+    }
+    for &sub in &o.substeps {
+        crate::scenario::check_substeps("--substeps", sub, "e.g. --substeps 1,2,4,8,16")?;
     }
     // Joint space only: the plants are compared on any number of joints
     // (the task-space law needs 2 or 3).
@@ -263,6 +277,14 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<Outcome> {
     if o.qd0.is_none() {
         // Default: a brisk free motion, 1.5 rad/s (or m/s) on every joint, alternating sign.
         initial.qd = DVector::from_fn(model.dof(), |i, _| if i % 2 == 0 { 1.5 } else { -1.5 });
+    }
+    // The drift is relative to K(0) (see EnergyDrift): at rest it is undefined.
+    if model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice()) <= 0.0 {
+        return Err(Error::new(
+            "--qd0",
+            "the arm starts at rest: the energy drift is relative to the initial kinetic energy K(0), which is 0",
+            "give a nonzero --qd0, e.g. --qd0 1.5,-1.5 (the default)",
+        ));
     }
     let mut s = format!(
         "free motion (τ = 0) of robot \"{}\" from q0 = {:?}, q̇0 = {:?}, dt = {} s, {} s; energy = kinetic + potential\n\n{:>9} {:>9} {:>14} {:>16} {:>16}\n",

@@ -166,7 +166,7 @@ enum Command {
         /// With --controllers: first grid-search each baseline's gains for the least error
         /// floor at peak |τ| ≤ 1.5 × the first finite-time preset's, print the search, and
         /// compare at the winners.
-        #[arg(long, requires = "controllers", conflicts_with = "plants")]
+        #[arg(long, requires = "controllers", conflicts_with_all = ["plants", "open_loop", "free_motion"])]
         tune: bool,
         /// Scenario of --controllers / --plants; default scenarios/default.toml, or with
         /// --urdf of another robot its conditions on that robot's default circle (as `run`).
@@ -180,8 +180,8 @@ enum Command {
         #[arg(long)]
         urdf: Option<PathBuf>,
         /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
-        /// default: a built-in multi-sine (open loop).
-        #[arg(long, conflicts_with_all = ["controllers", "plants"])]
+        /// default: a built-in multi-sine (open loop only: free motion is τ = 0).
+        #[arg(long, conflicts_with_all = ["free_motion", "controllers", "plants"])]
         torque_csv: Option<PathBuf>,
         /// Step of both plants (s) (open loop, free motion; a closed-loop scenario has its own).
         #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]

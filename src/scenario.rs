@@ -117,6 +117,23 @@ fn default_substeps() -> usize {
     4
 }
 
+/// The most plant substeps per step any run takes (`plant.substeps`, and
+/// every `--substeps` flag): beyond it a run only spends time.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+/// Check a substep count is within 1…[`MAX_SUBSTEPS`]; `field` (a scenario
+/// field or a flag) names it in the error, `fix` says what to give.
+pub fn check_substeps(field: &str, substeps: usize, fix: &str) -> Result<()> {
+    if (1..=MAX_SUBSTEPS).contains(&substeps) {
+        return Ok(());
+    }
+    Err(Error::new(
+        field,
+        format!("{substeps} is outside 1…{MAX_SUBSTEPS}"),
+        fix,
+    ))
+}
+
 /// What the controller believes: its URDF (default: the plant's) and scale factors.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -733,13 +750,7 @@ impl Scenario {
                 "shorten duration or raise plant.dt",
             ));
         }
-        if self.plant.substeps == 0 || self.plant.substeps > 1000 {
-            return Err(Error::new(
-                "plant.substeps",
-                format!("{} is outside 1…1000", self.plant.substeps),
-                "use e.g. substeps = 4",
-            ));
-        }
+        check_substeps("plant.substeps", self.plant.substeps, "use e.g. substeps = 4")?;
         self.model.scale.validate("model.scale")?;
         self.trajectory.validate()?;
         self.controller.validate()?;

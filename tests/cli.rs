@@ -978,3 +978,46 @@ fn tune_refuses_a_run_too_short_for_its_criterion() {
     assert_user_error(&o, &["short.toml", "duration", "after 2 s"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The plant comparisons refuse what they would not do: a substep count
+/// beyond the bound `run` has (they hung), a duration shorter than one step
+/// (they printed zeros, exit 0), a start at rest for the drift relative to
+/// K(0) (0/0 printed NaN), and flags the mode ignores.
+#[test]
+fn compare_plants_refuse_what_they_would_not_do() {
+    let cases: [(&[&str], &[&str]); 7] = [
+        // One step each, so that the code before (no bound) finished, not hung.
+        (
+            &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
+            &["--substeps", "1…1000"],
+        ),
+        (
+            &["--free-motion", "--substeps", "2000", "--duration", "0.001"],
+            &["--substeps", "1…1000"],
+        ),
+        (
+            &["--free-motion", "--duration", "0.0004"],
+            &["--duration", "--dt", "one step"],
+        ),
+        (
+            &["--open-loop", "--dt", "10", "--duration", "0.2"],
+            &["--duration", "--dt", "one step"],
+        ),
+        (&["--free-motion", "--qd0", "0,0"], &["--qd0", "rest"]),
+        (
+            &["--free-motion", "--torque-csv", "tau.csv"],
+            &["--free-motion", "--torque-csv"],
+        ),
+        (&["--open-loop", "--tune"], &["--open-loop", "--tune"]),
+    ];
+    let dir = tmp("compare-refused");
+    for (args, parts) in cases {
+        let o = run(&[&["compare", "--out", dir.to_str().unwrap()][..], args].concat());
+        assert_user_error(&o, parts);
+        assert!(!dir.join("open_loop.csv").exists(), "{args:?}");
+    }
+    // The bound is the scenario's: `run` refuses the same count.
+    let o = run(&["run", "--substeps", "1001", "--out", dir.to_str().unwrap()]);
+    assert_user_error(&o, &["substeps", "1…1000"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
