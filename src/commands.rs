@@ -278,12 +278,19 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<Outcome> {
         // Default: a brisk free motion, 1.5 rad/s (or m/s) on every joint, alternating sign.
         initial.qd = DVector::from_fn(model.dof(), |i, _| if i % 2 == 0 { 1.5 } else { -1.5 });
     }
-    // The drift is relative to K(0) (see EnergyDrift): at rest it is undefined.
-    if model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice()) <= 0.0 {
+    // The drift is relative to K(0) (see EnergyDrift): at rest, or where
+    // K(0) overflows, it is undefined.
+    let k0 = model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice());
+    if !(k0.is_finite() && k0 > 0.0) {
+        let problem = if k0 == 0.0 {
+            "the arm starts at rest".to_string()
+        } else {
+            format!("the initial kinetic energy K(0) = {k0} J is not a finite positive number")
+        };
         return Err(Error::new(
             "--qd0",
-            "the arm starts at rest: the energy drift is relative to the initial kinetic energy K(0), which is 0",
-            "give a nonzero --qd0, e.g. --qd0 1.5,-1.5 (the default)",
+            format!("{problem}: the energy drift is relative to K(0), so it is undefined"),
+            "give a moderate nonzero --qd0, e.g. --qd0 1.5,-1.5 (the default)",
         ));
     }
     let mut s = format!(

@@ -981,11 +981,11 @@ fn tune_refuses_a_run_too_short_for_its_criterion() {
 
 /// The plant comparisons refuse what they would not do: a substep count
 /// beyond the bound `run` has (they hung), a duration shorter than one step
-/// (they printed zeros, exit 0), a start at rest for the drift relative to
-/// K(0) (0/0 printed NaN), and flags the mode ignores.
+/// (they printed zeros, exit 0), a start at rest (or with K(0) beyond f64)
+/// for the drift relative to K(0) (it printed NaN), and flags the mode ignores.
 #[test]
 fn compare_plants_refuse_what_they_would_not_do() {
-    let cases: [(&[&str], &[&str]); 7] = [
+    let cases: [(&[&str], &[&str]); 8] = [
         // One step each, so that the code before (no bound) finished, not hung.
         (
             &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
@@ -1004,6 +1004,7 @@ fn compare_plants_refuse_what_they_would_not_do() {
             &["--duration", "--dt", "one step"],
         ),
         (&["--free-motion", "--qd0", "0,0"], &["--qd0", "rest"]),
+        (&["--free-motion", "--qd0", "1e200,0"], &["--qd0", "K(0) = inf"]),
         (
             &["--free-motion", "--torque-csv", "tau.csv"],
             &["--free-motion", "--torque-csv"],
