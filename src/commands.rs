@@ -187,12 +187,26 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
             "shorten --duration or raise --dt",
         ));
     }
-    if o.substeps.is_empty() || o.substeps.contains(&0) {
+    // Fewer than one step would compare nothing and print zeros.
+    if o.duration < o.dt {
+        return Err(Error::new(
+            "--duration",
+            format!(
+                "{} s is shorter than one step (--dt {} s): the plants would not be stepped",
+                o.duration, o.dt
+            ),
+            "give a --duration of at least --dt, e.g. --duration 2, or a shorter --dt",
+        ));
+    }
+    if o.substeps.is_empty() {
         return Err(Error::new(
             "--substeps",
-            "every substep count must be ≥ 1",
+            "no substep count given",
             "e.g. --substeps 1,2,4,8,16",
         ));
+    }
+    for &sub in &o.substeps {
+        crate::scenario::check_substeps("--substeps", sub, "e.g. --substeps 1,2,4,8,16")?;
     }
     // Joint space only: the plants are compared on any number of joints
     // (the task-space law needs 2 or 3).
@@ -209,10 +223,22 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     Ok((model, initial))
 }
 
+/// The closing lines of `compare --open-loop` / `--free-motion` when a plant
+/// diverged: the comparison failed, as a failed run does (exit code
+/// [`EXIT_FAILED_RUN`]).
+fn diverged_note(count: usize) -> String {
+    format!(
+        "\n{} diverged (above): nothing is measured on a plant whose state is not finite; the comparison failed (exit code {EXIT_FAILED_RUN})\n",
+        crate::error::count(count, "plant run")
+    )
+}
+
 /// `compare --open-loop`: both plants under one torque sequence, for each
 /// substep count; writes `OUT/open_loop.csv` for the last one and returns the
-/// printed table.
-pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
+/// printed table. A substep count at which a plant's state became
+/// non-finite shows that divergence instead of numbers, and the outcome is
+/// failed.
+pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<Outcome> {
     let (model, initial) = validate_open_loop(o)?;
     let program = match &o.torque_csv {
         Some(p) => TorqueProgram::from_csv(p, model.dof())?,
@@ -241,6 +267,7 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
         quarter(1.0)
     );
     let mut last = None;
+    let mut diverged = 0;
     for &sub in &o.substeps {
         let spec = OpenLoopSpec {
             dt: o.dt,
@@ -249,32 +276,68 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<String> {
             initial: initial.clone(),
         };
         let r = open_loop::run(&model, &program, &spec)?;
-        s += &format!(
-            "{:>9} {:>14.4e} {:>10.4e} |                                 {}\n",
-            sub,
-            r.max_q_diff,
-            r.max_q_diff * sub as f64,
-            r.growth
-                .iter()
-                .map(|(_, d)| format!("{d:>10.3e}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
+        s += &match &r.diverged {
+            Some(d) => {
+                diverged += 1;
+                format!("{sub:>9} {d}\n")
+            }
+            None => format!(
+                "{:>9} {:>14.4e} {:>10.4e} |                                 {}\n",
+                sub,
+                r.max_q_diff,
+                r.max_q_diff * sub as f64,
+                r.growth
+                    .iter()
+                    .map(|(_, d)| format!("{d:>10.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+        };
         last = Some(r);
     }
     let r = last.expect("at least one substep count");
     let path = o.out.join("open_loop.csv");
     crate::report::open_loop_csv::write_csv(&r, model.dof(), &path)?;
-    s += &format!("\nwrote {} (substeps = {})\n", path.display(), r.substeps);
-    Ok(s)
+    s += &format!("\nwrote {} (substeps = {}", path.display(), r.substeps);
+    s += &match &r.diverged {
+        Some(d) => format!(
+            "; its rows end at t = {:.4} s, the last sample before it: the {d})\n",
+            r.t.last().copied().unwrap_or(0.0)
+        ),
+        None => ")\n".to_string(),
+    };
+    if diverged > 0 {
+        s += &diverged_note(diverged);
+    }
+    Ok(Outcome {
+        text: s,
+        failed: diverged > 0,
+    })
 }
 
-/// `compare --free-motion`: energy drift of τ = 0 motion on both plants.
-pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
+/// `compare --free-motion`: energy drift of τ = 0 motion on both plants. A
+/// plant whose state became non-finite shows that divergence instead of a
+/// drift, and the outcome is failed.
+pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<Outcome> {
     let (model, mut initial) = validate_open_loop(o)?;
     if o.qd0.is_none() {
         // Default: a brisk free motion, 1.5 rad/s (or m/s) on every joint, alternating sign.
         initial.qd = DVector::from_fn(model.dof(), |i, _| if i % 2 == 0 { 1.5 } else { -1.5 });
+    }
+    // The drift is relative to K(0) (see EnergyDrift): at rest, or where
+    // K(0) overflows, it is undefined.
+    let k0 = model.kinetic_energy(initial.q.as_slice(), initial.qd.as_slice());
+    if !(k0.is_finite() && k0 > 0.0) {
+        let problem = if k0 == 0.0 {
+            "the arm starts at rest".to_string()
+        } else {
+            format!("the initial kinetic energy K(0) = {k0} J is not a finite positive number")
+        };
+        return Err(Error::new(
+            "--qd0",
+            format!("{problem}: the energy drift is relative to K(0), so it is undefined"),
+            "give a moderate nonzero --qd0, e.g. --qd0 1.5,-1.5 (the default)",
+        ));
     }
     let mut s = format!(
         "free motion (τ = 0) of robot \"{}\" from q0 = {:?}, q̇0 = {:?}, dt = {} s, {} s; energy = kinetic + potential\n\n{:>9} {:>9} {:>14} {:>16} {:>16}\n",
@@ -289,18 +352,29 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<String> {
         "(E(T)−E0)/K0",
         "max |ΔE|/K0"
     );
+    let mut diverged = 0;
     for &sub in &o.substeps {
         for d in open_loop::free_motion_drift(&model, &initial, o.dt, sub, o.duration)? {
             if d.plant == "analytic" && sub != o.substeps[0] {
                 continue; // the analytic plant does not depend on the engine's substeps
             }
-            s += &format!(
-                "{:>9} {:>9} {:>14.6} {:>16.4e} {:>16.4e}\n",
-                d.plant, d.substeps, d.initial_kinetic, d.final_relative, d.max_relative
-            );
+            s += &format!("{:>9} {:>9} {:>14.6} ", d.plant, d.substeps, d.initial_kinetic);
+            s += &match &d.diverged {
+                Some(why) => {
+                    diverged += 1;
+                    format!("{}\n", why.failure.headline())
+                }
+                None => format!("{:>16.4e} {:>16.4e}\n", d.final_relative, d.max_relative),
+            };
         }
     }
-    Ok(s)
+    if diverged > 0 {
+        s += &diverged_note(diverged);
+    }
+    Ok(Outcome {
+        text: s,
+        failed: diverged > 0,
+    })
 }
 
 /// Flags of a run that override scenario fields.
@@ -372,9 +446,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         sc.seed = s;
     }
     if let Some(s) = o.substeps {
-        if s == 0 {
-            return Err(Error::new("--substeps", "must be ≥ 1", "e.g. --substeps 4"));
-        }
+        crate::scenario::check_substeps("--substeps", s, "e.g. --substeps 4")?;
         sc.plant.substeps = s;
     }
     if let Some(out) = &o.out {
@@ -671,6 +743,20 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         sc.duration = positive("--duration", d, "seconds")?;
     }
     sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    // The gain search ranks by the error floor after STEADY_FROM: a run
+    // that ends by then has none, and every grid row would tie.
+    let steady_from = crate::sim::metrics::STEADY_FROM;
+    if o.tune && sc.duration <= steady_from {
+        let problem = format!(
+            "{} s is too short to tune: the gain search ranks gains by max ‖e‖ after {steady_from} s",
+            sc.duration
+        );
+        let fix = format!("run longer than {steady_from} s with --tune, e.g. --duration 4");
+        return Err(match o.duration {
+            Some(_) => Error::new("--duration", problem, fix),
+            None => Error::new("duration", problem, fix).in_file(scenario_path),
+        });
+    }
     let names = match (&o.controllers, o.plants) {
         (Some(list), _) => list.clone(),
         (None, true) => vec!["scenario".to_string()],

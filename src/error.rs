@@ -70,8 +70,12 @@ impl Error {
             K::StorageFull | K::QuotaExceeded => {
                 "free space on that device, or write elsewhere (--out); the outputs this command had finished are whole, the rest are absent or an earlier run's"
             }
-            K::PermissionDenied | K::ReadOnlyFilesystem => "make the path writable, or write elsewhere (--out)",
-            K::IsADirectory => "a directory stands where this file goes: remove or rename it, or write elsewhere (--out)",
+            K::PermissionDenied | K::ReadOnlyFilesystem => {
+                "make the path writable, or write elsewhere (--out)"
+            }
+            K::IsADirectory => {
+                "a directory stands where this file goes: remove or rename it, or write elsewhere (--out)"
+            }
             K::NotFound => "check that the path exists",
             _ => "check that the path exists and is readable/writable",
         };

@@ -27,8 +27,8 @@ Failure boundary:       tsm-testbed sweep --bisect sweeps/boundary_mass.toml\n\n
 Scenario fields, the controller (what follows the paper, what is reconstructed) and measured results: README.md",
     after_help = "Exit codes: 0 the command finished and every run it judged is ok; 2 bad input or usage (the error names \
 the file, the field and the fix); 3 a run (`run`, `finite-time`) finished, its outputs are written, and its status is failed \
-(summary.json says how); 130 interrupted (Ctrl-C: unfinished output files are removed, a sweep says how to resume). compare, \
-robustness and sweep report each run's status in their tables and exit 0 when they finish."
+(summary.json says how), or a plant of `compare --open-loop` / `--free-motion` diverged (its row says which and when); 130 interrupted (Ctrl-C: unfinished output files are removed, a sweep says how to resume). compare --controllers / \
+--plants, robustness and sweep report each run's status in their tables and exit 0 when they finish."
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -166,7 +166,7 @@ enum Command {
         /// With --controllers: first grid-search each baseline's gains for the least error
         /// floor at peak |τ| ≤ 1.5 × the first finite-time preset's, print the search, and
         /// compare at the winners.
-        #[arg(long, requires = "controllers", conflicts_with = "plants")]
+        #[arg(long, requires = "controllers", conflicts_with_all = ["plants", "open_loop", "free_motion"])]
         tune: bool,
         /// Scenario of --controllers / --plants; default scenarios/default.toml, or with
         /// --urdf of another robot its conditions on that robot's default circle (as `run`).
@@ -180,8 +180,8 @@ enum Command {
         #[arg(long)]
         urdf: Option<PathBuf>,
         /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
-        /// default: a built-in multi-sine (open loop).
-        #[arg(long, conflicts_with_all = ["controllers", "plants"])]
+        /// default: a built-in multi-sine (open loop only: free motion is τ = 0).
+        #[arg(long, conflicts_with_all = ["free_motion", "controllers", "plants"])]
         torque_csv: Option<PathBuf>,
         /// Step of both plants (s) (open loop, free motion; a closed-loop scenario has its own).
         #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
@@ -461,7 +461,6 @@ fn main() -> ExitCode {
             } else {
                 commands::compare_free_motion(&o)
             }
-            .map(Outcome::report)
         }
         Command::Sweep(a) => tsm_testbed::sweep::command(&SweepRequest::from(a)).map(Outcome::report),
     };

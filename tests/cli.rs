@@ -1017,3 +1017,148 @@ fn a_urdf_that_can_be_read_once_runs() {
     // 50 ms: a whole run, too short to judge (exit 3), not a refusal (exit 2).
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
 }
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A plant whose state goes NaN in `compare --open-loop` / `--free-motion`
+/// is a diverged run (exit 3, its row names the plant and the time), never
+/// agreement: NaN drops out of a max, and the table printed 0 (or the max
+/// before the NaN), exit 0. open_loop.csv stops at the last finite sample.
+/// The same command from a gentle start stays finite and exits 0.
+#[test]
+fn compare_plants_report_a_diverged_plant() {
+    let dir = tmp("open-loop-nan");
+    let out = dir.to_str().unwrap();
+    let base = ["compare", "--duration", "0.02", "--substeps", "2", "--out", out];
+    let o = run(&[&base[..], &["--open-loop", "--qd0", "1e4,0"]].concat());
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{text}{}", stderr(&o));
+    let row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("2 "))
+        .unwrap_or_else(|| panic!("no row in {text}"));
+    assert!(row.contains("analytic plant diverged at t = "), "{row}");
+    assert!(!text.contains("NaN") && !row.contains("e0"), "{text}");
+    let t_div: f64 = row
+        .split("t = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let csv = std::fs::read_to_string(dir.join("open_loop.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.iter().flatten().all(|v| v.is_finite()), "{csv}");
+    let last_t = rows.last().unwrap()[0];
+    assert!(
+        (t_div - 1e-3 - last_t).abs() < 1e-9,
+        "CSV ends at {last_t}, divergence at {t_div}"
+    );
+    // A huge torque table: the row was the max before the NaN (1.3e3).
+    let torque = dir.join("tau.csv");
+    std::fs::write(&torque, "t,tau1,tau2\n0,1e6,0\n").unwrap();
+    let o = run(&[
+        &base[..],
+        &["--open-loop", "--torque-csv", torque.to_str().unwrap()],
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    assert!(stdout(&o).contains("analytic plant diverged"), "{}", stdout(&o));
+    let o = run(&[&base[..], &["--free-motion", "--qd0", "1e4,0"]].concat());
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{text}{}", stderr(&o));
+    let analytic = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("analytic"))
+        .unwrap();
+    assert!(
+        analytic.contains("diverged at t = ") && !text.contains("NaN"),
+        "{text}"
+    );
+    for mode in ["--open-loop", "--free-motion"] {
+        let o = run(&[&base[..], &[mode, "--qd0", "1,0"]].concat());
+        assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+        assert!(!stdout(&o).contains("diverged"), "{}", stdout(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `compare --tune` ranks gains by max ‖e‖ after 2 s: on a run that ends by
+/// then every row had "–" and the first was the winner. Refused up front,
+/// naming the flag (or the scenario's field) that set the duration.
+#[test]
+fn tune_refuses_a_run_too_short_for_its_criterion() {
+    let dir = tmp("tune-short");
+    let args = [
+        "compare",
+        "-q",
+        "--controllers",
+        "default,computed_torque",
+        "--tune",
+        "--no-plots",
+    ];
+    let o = run(&[&args[..], &["--duration", "1", "--out", dir.to_str().unwrap()]].concat());
+    assert_user_error(&o, &["--duration", "after 2 s", "longer than 2 s"]);
+    assert!(!dir.join("comparison.md").exists());
+    let short = write_scenario(&dir, "short.toml", &variant("duration = 6.0", "duration = 2.0"));
+    let o = run(&[&args[..], &["--scenario", short.to_str().unwrap()]].concat());
+    assert_user_error(&o, &["short.toml", "duration", "after 2 s"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The plant comparisons refuse what they would not do: a substep count
+/// beyond the bound `run` has (they hung), a duration shorter than one step
+/// (they printed zeros, exit 0), a start at rest (or with K(0) beyond f64)
+/// for the drift relative to K(0) (it printed NaN), and flags the mode ignores.
+#[test]
+fn compare_plants_refuse_what_they_would_not_do() {
+    let cases: [(&[&str], &[&str]); 8] = [
+        // One step each, so that the code before (no bound) finished, not hung.
+        (
+            &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
+            &["--substeps", "1…1000"],
+        ),
+        (
+            &["--free-motion", "--substeps", "2000", "--duration", "0.001"],
+            &["--substeps", "1…1000"],
+        ),
+        (
+            &["--free-motion", "--duration", "0.0004"],
+            &["--duration", "--dt", "one step"],
+        ),
+        (
+            &["--open-loop", "--dt", "10", "--duration", "0.2"],
+            &["--duration", "--dt", "one step"],
+        ),
+        (&["--free-motion", "--qd0", "0,0"], &["--qd0", "rest"]),
+        (&["--free-motion", "--qd0", "1e200,0"], &["--qd0", "K(0) = inf"]),
+        (
+            &["--free-motion", "--torque-csv", "tau.csv"],
+            &["--free-motion", "--torque-csv"],
+        ),
+        (&["--open-loop", "--tune"], &["--open-loop", "--tune"]),
+    ];
+    let dir = tmp("compare-refused");
+    for (args, parts) in cases {
+        let o = run(&[&["compare", "--out", dir.to_str().unwrap()][..], args].concat());
+        assert_user_error(&o, parts);
+        assert!(!dir.join("open_loop.csv").exists(), "{args:?}");
+    }
+    // The bound is the scenario's: `run` refuses the same count.
+    let o = run(&["run", "--substeps", "1001", "--out", dir.to_str().unwrap()]);
+    assert_user_error(&o, &["--substeps", "1…1000"]);
+    assert!(
+        !stderr(&o).contains("default.toml"),
+        "the flag's value, not the file's: {}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
