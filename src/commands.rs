@@ -888,14 +888,19 @@ pub fn on_interrupt(then: Option<String>) {
     // Without a handler (it cannot be installed twice) Ctrl-C still stops
     // the process; only the clean-up and the hint are lost.
     let _ = ctrlc::set_handler(move || {
+        use std::io::Write;
         let removed = crate::report::output::remove_partials();
-        match &then {
-            Some(then) => eprintln!("\ninterrupted; to continue: {then}"),
-            None => eprintln!(
+        // Not eprintln!: it panics when stderr is gone (a closed pipe, a
+        // parent that died), and a panic here would end this handler's
+        // thread before the exit below: the process would ignore the signal.
+        let _ = match &then {
+            Some(then) => writeln!(std::io::stderr(), "\ninterrupted; to continue: {then}"),
+            None => writeln!(
+                std::io::stderr(),
                 "\ninterrupted: {} removed; every output file in place is whole (files this command had not finished are absent, or still those of an earlier run)",
                 crate::error::count(removed, "unfinished output file")
             ),
-        }
+        };
         std::process::exit(130);
     });
 }

@@ -1162,3 +1162,52 @@ fn compare_plants_refuse_what_they_would_not_do() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// SIGTERM ends a run even when nothing reads its stderr (a parent that
+/// died, a closed pipe): the handler's message used to panic on the closed
+/// stream, ending the handler's thread before its exit, and the process
+/// ignored the signal.
+#[test]
+fn a_signal_ends_a_run_whose_stderr_is_closed() {
+    let dir = tmp("closed-stderr");
+    let sc = write_scenario(&dir, "long.toml", &variant("duration = 6.0", "duration = 600.0"));
+    let out = dir.join("o");
+    let mut child = bin()
+        .args([
+            "run",
+            "-q",
+            "--no-plots",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take()); // nobody reads it: the pipe is closed
+    // Running once its log is being written.
+    let start = std::time::Instant::now();
+    while !std::fs::read_dir(&out).is_ok_and(|d| d.count() > 0) {
+        assert!(start.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed().as_secs() >= 20 {
+            child.kill().unwrap();
+            panic!("SIGTERM ignored: still running 20 s after it");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(130));
+}
