@@ -1211,3 +1211,25 @@ fn a_signal_ends_a_run_whose_stderr_is_closed() {
     };
     assert_eq!(status.code(), Some(130));
 }
+
+/// A stated disturbance bound that overflows (a constant force of 1e300 N)
+/// made the torque non-finite at t = 0 and the status said only "the
+/// controller's torque became non-finite"; it now says why: γ and the α1
+/// behind it.
+#[test]
+fn an_overflowing_disturbance_bound_is_named_in_the_status() {
+    let dir = tmp("overflow");
+    let text = variant("duration = 6.0", "duration = 0.01")
+        + "\n[[disturbances]]\nkind = \"constant_force\"\nforce = [1e300, 0, 0]\n";
+    let sc = write_scenario(&dir, "big.toml", &text);
+    let o = run(&[
+        "run",
+        "-q",
+        "--no-plots",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_failed_run(&o, &["non-finite torque", "switching gain γ", "α1"]);
+}

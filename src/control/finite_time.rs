@@ -619,9 +619,20 @@ impl Controller for FiniteTimeController {
                 ws.feed[i] -= ws.kin.motion.known_jerk[i];
             }
         }
-        let big_w = self.q_bound(&self.ws.m, &self.ws.f_hat, (self.alpha1)(t, &self.ws.m));
+        let alpha1 = (self.alpha1)(t, &self.ws.m);
+        let big_w = self.q_bound(&self.ws.m, &self.ws.f_hat, alpha1);
         let rho = self.bounds.rho;
         let gamma = (rho * self.ws.feed.norm() + big_w + self.config.eta) / (1.0 - rho);
+        if !gamma.is_finite() {
+            // The torque follows γ: say why it overflowed (the loop reports
+            // this fault with the non-finite torque it causes).
+            self.fault.get_or_insert_with(|| {
+                format!(
+                    "the switching gain γ = {gamma:e} is not finite at t = {t} s: W = {big_w:e} (eq. 9, with the disturbances' stated rate bound α1 = {alpha1:e}) and ‖p⃛_d + w‖ = {:e}; a stated disturbance bound, a measured state or a path this large overflows double precision",
+                    self.ws.feed.norm()
+                )
+            });
+        }
         self.switching_term(gamma);
         let ws = &mut self.ws;
         for i in 0..ws.u.len() {
