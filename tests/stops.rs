@@ -98,6 +98,14 @@ fn continuous_joint_has_no_stop() {
     assert!(engine.state().q[1] > 2.5 + 0.5, "{}", engine.state().q[1]);
 }
 
+/// The status's first joint-stop failure, if any.
+fn first_stop(status: &RunStatus) -> Option<tsm_testbed::sim::stops::StopContact> {
+    status.failures.iter().find_map(|f| match f {
+        Failure::JointStop(c) => Some(c.clone()),
+        _ => None,
+    })
+}
+
 /// The repro: the hold scenario started toward the elbow stop at 3 rad/s.
 /// Engine: q2 never passes 2.62 rad, and the status says the elbow reached its
 /// stop (with a duration). Analytic: the run ends at the first control instant
@@ -113,14 +121,7 @@ fn hold_scenario_started_toward_the_stop_is_stopped_and_says_so() {
         "the arm must actually reach the stop: {q2_max}"
     );
     let status = RunStatus::of(&setup, &log);
-    let stop = status
-        .failures
-        .iter()
-        .find_map(|f| match f {
-            Failure::JointStop(c) => Some(c.clone()),
-            _ => None,
-        })
-        .expect("the stop contact is a failure");
+    let stop = first_stop(&status).expect("the stop contact is a failure");
     assert_eq!(
         (stop.joint.as_str(), stop.side, stop.limit),
         ("elbow", StopSide::Upper, 2.6)
@@ -188,13 +189,7 @@ fn a_stop_touched_between_two_instants_is_a_contact() {
         sc.plant.kind = kind;
         let (setup, _, log) = closed_loop::record(&sc).unwrap();
         let status = RunStatus::of(&setup, &log);
-        let stop = status
-            .failures
-            .iter()
-            .find_map(|f| match f {
-                Failure::JointStop(c) => Some(c.clone()),
-                _ => None,
-            })
+        let stop = first_stop(&status)
             .unwrap_or_else(|| panic!("{kind:?}: the contact is a failure: {}", status.text()));
         assert_eq!((stop.joint.as_str(), stop.side), ("elbow", StopSide::Upper));
         runs.push((log, stop));

@@ -17,15 +17,19 @@ use std::path::Path;
 
 /// Read and validate the URDF file at `path`.
 pub fn load_chain(path: &Path) -> Result<Chain> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    parse_chain(&read_text(path)?).map_err(|e| e.in_file(path))
+}
+
+/// The text of the URDF file at `path`, or an error naming it and the fix.
+pub fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
         Error::unreadable(
             path,
             "URDF file",
             &e,
             "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
         )
-    })?;
-    parse_chain(&text).map_err(|e| e.in_file(path))
+    })
 }
 
 /// Parse and validate URDF text.

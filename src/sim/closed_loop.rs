@@ -107,14 +107,7 @@ impl Setup {
         let (text, urdf_file) = match source {
             PlantUrdf::File => {
                 let path = &sc.plant.urdf;
-                file_text = std::fs::read_to_string(path).map_err(|e| {
-                    Error::unreadable(
-                        path,
-                        "URDF file",
-                        &e,
-                        "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
-                    )
-                })?;
+                file_text = crate::model::urdf::read_text(path)?;
                 (file_text.as_str(), Some(path.as_path()))
             }
             PlantUrdf::Text(text) => (text, None),
