@@ -1233,3 +1233,42 @@ fn an_overflowing_disturbance_bound_is_named_in_the_status() {
     ]);
     assert_failed_run(&o, &["non-finite torque", "switching gain γ", "α1"]);
 }
+
+/// A suite with several refused files names every one of them in one error
+/// (it stopped at the first), and runs none.
+#[test]
+fn robustness_names_every_refused_file_at_once() {
+    let dir = tmp("suite");
+    let suite = dir.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    write_scenario(&suite, "a_far.toml", &variant("radius = 0.1", "radius = 0.5"));
+    write_scenario(&suite, "b_ok.toml", &variant("duration = 6.0", "duration = 0.01"));
+    write_scenario(
+        &suite,
+        "c_negative.toml",
+        &variant("duration = 6.0", "duration = -1.0"),
+    );
+    let out = dir.join("out");
+    let o = run(&[
+        "robustness",
+        "-q",
+        "--dir",
+        suite.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(
+        &o,
+        &[
+            "2 of the 3 scenarios",
+            "a_far.toml",
+            "leaves the workspace",
+            "c_negative.toml",
+            "duration",
+        ],
+    );
+    assert!(
+        !out.join("robustness.md").exists() && !out.join("b_ok").exists(),
+        "nothing run"
+    );
+}

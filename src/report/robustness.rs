@@ -76,13 +76,38 @@ fn run_set_up(path: &Path, setup: &Setup, out: &Path) -> Result<Row> {
 
 /// Run every scenario of `dir`, writing each report under `out` and the
 /// table to `out/robustness.md`; `progress` gets each finished row. Every
-/// file is loaded and set up first, so a bad one is reported before any
-/// runs (not after the ones before it in the directory have).
+/// file is loaded and set up first, so bad ones are reported before any
+/// runs (not after the ones before them in the directory have), all of them
+/// in one error: a suite is fixed in one pass, not one file per attempt.
 pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result<(Vec<Row>, String)> {
-    let set: Vec<(PathBuf, Setup)> = scenario_files(dir)?
-        .into_iter()
-        .map(|f| set_up(&f).map(|setup| (f, setup)))
-        .collect::<Result<_>>()?;
+    let mut set: Vec<(PathBuf, Setup)> = Vec::new();
+    let mut refused: Vec<Error> = Vec::new();
+    for f in scenario_files(dir)? {
+        match set_up(&f) {
+            Ok(setup) => set.push((f, setup)),
+            Err(e) => refused.push(e),
+        }
+    }
+    match refused.len() {
+        0 => {}
+        1 => return Err(refused.remove(0)),
+        n => {
+            let each: Vec<String> = refused
+                .iter()
+                .map(|e| format!("  {e}").replace('\n', "\n  "))
+                .collect();
+            return Err(Error::new(
+                "--dir",
+                format!(
+                    "{n} of the {} scenarios of {} are refused, so none was run:\n{}",
+                    n + set.len(),
+                    dir.display(),
+                    each.join("\n")
+                ),
+                "fix each file as its message says (or move it out of the directory), then run the suite again",
+            ));
+        }
+    }
     let mut rows = Vec::new();
     for (f, setup) in &set {
         let row = run_set_up(f, setup, out)?;
