@@ -630,3 +630,20 @@ fn wrong_length_joint_vectors_are_refused_by_name() {
         );
     }
 }
+
+/// A tool link on a body before the last moving joint: that joint cannot
+/// move it, and the error says so (it said the point lay on every joint's
+/// axis, and advised moving it off the last one's).
+#[test]
+fn a_tool_before_the_last_joint_is_refused_for_what_it_is() {
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let model = Model::from_urdf_text(&text, Some("link1")).unwrap();
+    let err = model.check_task_rank().unwrap_err();
+    assert!(
+        err.problem.contains("before joint \"elbow\"") && err.problem.contains("cannot move it"),
+        "{}",
+        err.problem
+    );
+    assert!(!err.problem.contains("axis"), "{}", err.problem);
+    assert!(err.fix.contains("last moving joint"), "{}", err.fix);
+}

@@ -294,6 +294,28 @@ impl Model {
             return Ok(());
         }
         let n = self.dof();
+        if self.tool.body < n {
+            // Joints after the tool's body cannot move it, whatever its position.
+            let after: Vec<String> = self.chain.links[self.tool.body..]
+                .iter()
+                .map(|l| format!("\"{}\"", l.joint.name))
+                .collect();
+            return Err(Error::new(
+                "tool link",
+                format!(
+                    "robot \"{}\": the tool point (origin of link \"{}\") is on a body before joint {} in the chain, so {} cannot move it",
+                    self.chain.name,
+                    self.tool.link,
+                    after.join(", "),
+                    if after.len() == 1 {
+                        "that joint"
+                    } else {
+                        "those joints"
+                    }
+                ),
+                "name a link carried by the last moving joint (its flange or a fixed tool link after it) as [plant] tool",
+            ));
+        }
         let scale = moves.iter().fold(0.0f64, |a, &b| a.max(b)).max(1e-3);
         let still: Vec<String> = self
             .chain

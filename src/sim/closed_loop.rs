@@ -120,7 +120,9 @@ impl Setup {
         let mut plant_model = urdf_model.clone();
         // A task-space law needs J regular somewhere: refuse a tool point
         // that some joint can never move, naming the URDF and the joint.
-        plant_model.check_task_rank().map_err(in_urdf)?;
+        plant_model
+            .check_task_rank()
+            .map_err(|e| scenario_tool(in_urdf(e)))?;
         set_armature(&mut plant_model, &sc.plant.armature)?;
         check_encoders(&sc.sensor, &plant_model)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
