@@ -383,6 +383,9 @@ pub struct RunOverrides {
     /// `--urdf`: another robot than the scenario's, on its default circle
     /// (see [`run_scenario`]).
     pub urdf: Option<PathBuf>,
+    /// `--tool`: the link whose origin is the tool point (replaces plant.tool,
+    /// before the default circle of `--urdf` is chosen).
+    pub tool: Option<String>,
     /// `--plant`: replaces the scenario's plant kind (DESIGN §6).
     pub plant: Option<crate::scenario::PlantKind>,
     /// `--duration`: simulated time (s).
@@ -408,10 +411,14 @@ pub const DEFAULT_SCENARIO: &str = "scenarios/default.toml";
 pub fn run_scenario(
     scenario: Option<&Path>,
     urdf: Option<&Path>,
+    tool: Option<&str>,
 ) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
     let path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
     let mut sc = Scenario::load(path)?;
+    if let Some(t) = tool {
+        sc.plant.tool = Some(t.to_string());
+    }
     let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
         (Ok(a), Ok(b)) => a == b,
         _ => a == b,
@@ -433,7 +440,7 @@ pub fn run_scenario(
 /// run goes; `failed` when the run's status is failed.
 pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Outcome> {
     use crate::sim::closed_loop::Setup;
-    let (mut sc, choice) = run_scenario(scenario, o.urdf.as_deref())?;
+    let (mut sc, choice) = run_scenario(scenario, o.urdf.as_deref(), o.tool.as_deref())?;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
     println!("{choice}");
     if let Some(p) = o.plant {
@@ -546,7 +553,7 @@ pub fn finite_time(
     use crate::report::plot::Figure;
     use crate::sim::closed_loop;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let (base, choice) = run_scenario(scenario, urdf)?;
+    let (base, choice) = run_scenario(scenario, urdf, None)?;
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
@@ -737,7 +744,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let start = std::time::Instant::now();
     // `run`'s choice of scenario; its line is not printed: an adapted
     // default's description, in the heading below, already says the same.
-    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
+    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref(), None)?;
     let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;

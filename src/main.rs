@@ -49,6 +49,10 @@ struct RunArgs {
     /// The plant's URDF (overrides plant.urdf; the controller uses it too unless model.urdf is set).
     #[arg(long)]
     urdf: Option<PathBuf>,
+    /// The URDF link whose origin is the tool point (overrides plant.tool; needed
+    /// when the robot's last moving joint carries several links, e.g. tool0 and a camera).
+    #[arg(long)]
+    tool: Option<String>,
     /// Plant: engine (Rapier multibody) or analytic (eq. 1 by RK4).
     #[arg(long, value_enum)]
     plant: Option<PlantArg>,
@@ -358,6 +362,7 @@ fn main() -> ExitCode {
         Command::Run(a) => {
             let o = commands::RunOverrides {
                 urdf: a.urdf,
+                tool: a.tool,
                 plant: a.plant.map(PlantKind::from),
                 duration: a.duration,
                 out: a.out,

@@ -1272,3 +1272,49 @@ fn robustness_names_every_refused_file_at_once() {
         "nothing run"
     );
 }
+
+/// `run --tool` names the tool link of a robot whose last joint carries
+/// several links (tool0 and a camera): the default conditions of `--urdf`
+/// then run on it, which the refusal's fix now says.
+#[test]
+fn run_tool_picks_the_tool_link_for_the_default_conditions() {
+    let dir = tmp("tool-flag");
+    let urdf = std::fs::read_to_string("robots/scara.urdf")
+        .unwrap()
+        .replace(
+            "</robot>",
+            "  <joint name=\"cam\" type=\"fixed\"><parent link=\"link2\"/><child link=\"camera\"/><origin xyz=\"0.1 0.05 0\"/></joint>\n  <link name=\"camera\"/>\n</robot>",
+        )
+        .replace("name=\"scara\"", "name=\"scara_cam\"");
+    let path = dir.join("cam.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let out = dir.join("o");
+    let refused = run(&[
+        "run",
+        "-q",
+        "--no-plots",
+        "--urdf",
+        path.to_str().unwrap(),
+        "--duration",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&refused, &["--tool tool for `run`"]);
+    let o = run(&[
+        "run",
+        "-q",
+        "--no-plots",
+        "--urdf",
+        path.to_str().unwrap(),
+        "--tool",
+        "tool",
+        "--duration",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    // 50 ms is too short to judge (exit 3), but the run ran on its circle.
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("default conditions on a circle"));
+}

@@ -253,7 +253,7 @@ impl Chain {
                     many.join(", ")
                 ),
                 format!(
-                    "name the link that is the tool, e.g. [plant] tool = \"{}\" in the scenario (--tool {} for `model`)",
+                    "name the link that is the tool: [plant] tool = \"{}\" in the scenario, or --tool {} for `run` and `model`",
                     many[many.len() - 1],
                     many[many.len() - 1]
                 ),
