@@ -464,15 +464,18 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
     // The report and the bar both watch the rows as the loop goes.
-    let report = crate::report::run_report::RunReport::start(&dir, &setup, sc.output.plots)?;
+    // Whatever fails from here on (a full disk, an unwritable file), the
+    // report's files move into place together or not at all.
+    let kept = |e: Error| earlier_outputs_noted(e, &dir);
+    let report = crate::report::run_report::RunReport::start(&dir, &setup, sc.output.plots).map_err(kept)?;
     let progress = crate::report::progress::RunProgress {
         bar: &mut bar,
         duration: sc.duration,
     };
     let mut sinks = (report, progress);
-    let run = crate::sim::closed_loop::run_setup(&setup, &mut sinks, &mut |_| {})?;
+    let run = crate::sim::closed_loop::run_setup(&setup, &mut sinks, &mut |_| {}).map_err(kept)?;
     let (report, _) = sinks;
-    let (table, _) = report.finish(&setup, &run)?;
+    let (table, _) = report.finish(&setup, &run).map_err(kept)?;
     bar.finish();
     let mut text = format!("{table}  outputs in {}/\n", dir.display());
     if !run.status.is_ok() {
@@ -487,13 +490,14 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
 }
 
 /// `e`, with a note when the output directory `dir` still holds an earlier
-/// run's outputs: a run refused at set-up writes nothing, and the files
-/// left there — a summary.json with its status among them — are not this
-/// scenario's.
+/// run's outputs: a run refused at set-up, or whose outputs could not all
+/// be written, leaves nothing of its own (`report::output::OutputSet`), and
+/// the files left there — a summary.json with its status among them — are
+/// not this run's.
 fn earlier_outputs_noted(mut e: Error, dir: &Path) -> Error {
     if dir.join("summary.json").is_file() {
         let note = format!(
-            "note: nothing was written; {}/ still holds the outputs of an earlier run (its summary.json and status), not this scenario's",
+            "note: nothing of this run was written; {}/ still holds the outputs of an earlier run, untouched and consistent among themselves (its summary.json and status), not this run's",
             dir.display()
         );
         e.fix = if e.fix.is_empty() {
@@ -542,7 +546,7 @@ pub fn finite_time(
     dt: Option<f64>,
     out: &Path,
 ) -> Result<Outcome> {
-    use crate::report::output::write_file;
+    use crate::report::output::OutputSet;
     use crate::report::plot::Figure;
     use crate::sim::closed_loop;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
@@ -682,10 +686,19 @@ pub fn finite_time(
         envelope.y = crate::report::convergence::envelope(&envelope.y);
         fig.push(envelope);
     }
+    // The plot, the table and their page move into place together.
     let path = out.join("finite_time.svg");
-    write_file(&path, fig.to_svg().as_bytes())?;
-    write_file(&out.join("decades.md"), format!("{status_md}\n{md}").as_bytes())?;
-    crate::report::html::write_files_page(out, "finite time", &["decades.md"], &["finite_time.svg"])?;
+    let mut set = OutputSet::new();
+    set.write(&path, fig.to_svg().as_bytes())?;
+    set.write(&out.join("decades.md"), format!("{status_md}\n{md}").as_bytes())?;
+    crate::report::html::write_files_page(
+        &mut set,
+        out,
+        "finite time",
+        &["decades.md"],
+        &["finite_time.svg"],
+    )?;
+    set.commit()?;
     s += &format!(
         "wrote {} and {}\n",
         path.display(),

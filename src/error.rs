@@ -68,7 +68,7 @@ impl Error {
         use std::io::ErrorKind as K;
         let fix = match err.kind() {
             K::StorageFull | K::QuotaExceeded => {
-                "free space on that device, or write elsewhere (--out); the outputs this command had finished are whole, the rest are absent or an earlier run's"
+                "free space on that device, or write elsewhere (--out); the files being written were removed and nothing they would have replaced was touched (a run's outputs move into place all together or not at all)"
             }
             K::PermissionDenied | K::ReadOnlyFilesystem => {
                 "make the path writable, or write elsewhere (--out)"

@@ -803,6 +803,18 @@ fn a_bad_plant_tool_names_the_scenario_field() {
 fn interrupted_run_leaves_no_partial_file() {
     let dir = tmp("sigint_run");
     let partial = dir.join(".log.csv.partial");
+    // An earlier run's outputs, which the interrupted run must leave as they are.
+    let earlier = run(&[
+        "--urdf",
+        "robots/scara.urdf",
+        "--duration",
+        "0.05",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(earlier.status.code(), Some(3), "{}", stderr(&earlier));
+    let before = snapshot(&dir);
     // Once the log is being written.
     let out = interrupt_when(
         &[
@@ -822,11 +834,97 @@ fn interrupted_run_leaves_no_partial_file() {
         err.contains("interrupted: 1 unfinished output file removed"),
         "{err}"
     );
-    let left: Vec<String> = std::fs::read_dir(&dir)
+    // No partial file, and the earlier run's set whole: no file of the
+    // interrupted run beside the earlier ones.
+    assert_eq!(snapshot(&dir), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every entry of `dir` (hidden ones too), sorted: its name and its bytes
+/// (None for a directory).
+fn snapshot(dir: &Path) -> Vec<(String, Option<Vec<u8>>)> {
+    let mut entries: Vec<(String, Option<Vec<u8>>)> = std::fs::read_dir(dir)
         .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .map(|e| {
+            let e = e.unwrap();
+            let bytes = e
+                .file_type()
+                .unwrap()
+                .is_file()
+                .then(|| std::fs::read(e.path()).unwrap());
+            (e.file_name().to_string_lossy().into_owned(), bytes)
+        })
         .collect();
-    assert!(left.is_empty(), "{left:?}");
+    entries.sort();
+    entries
+}
+
+/// A run's outputs move into place together or not at all: when the last
+/// file of the set (report.html) cannot be put in place (a directory stands
+/// there), the run fails with exit code 2, saying the earlier outputs are
+/// untouched, and the directory is byte for byte what it was — the earlier
+/// run's log.csv, summary.json and plots, no partial file, no file of this
+/// run. Without plots the same: the earlier plots are removed only when the
+/// new set goes in.
+#[test]
+fn a_run_whose_last_output_cannot_be_written_leaves_the_directory_as_it_was() {
+    let dir = tmp("set");
+    let out = dir.join("out");
+    let first = run(&[
+        "--urdf",
+        "robots/scara.urdf",
+        "--duration",
+        "0.05",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(first.status.code(), Some(3), "{}", stderr(&first));
+    let duration = |d: &Path| -> f64 {
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("summary.json")).unwrap()).unwrap();
+        s["duration"].as_f64().unwrap()
+    };
+    assert_eq!(duration(&out), 0.05);
+    std::fs::remove_file(out.join("report.html")).unwrap();
+    std::fs::create_dir(out.join("report.html")).unwrap();
+    std::fs::write(out.join("report.html").join("keep"), b"not ours").unwrap();
+    let before = snapshot(&out);
+    assert!(before.iter().any(|(n, _)| n == "dashboard.svg"), "{before:?}");
+    for plots in [&[][..], &["--no-plots"][..]] {
+        let mut args = vec![
+            "--urdf",
+            "robots/scara.urdf",
+            "--duration",
+            "0.15",
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(plots);
+        let second = run(&args);
+        assert_user_error(&second, &["report.html", "is a directory", "untouched"]);
+        assert_eq!(snapshot(&out), before, "{plots:?}");
+        assert_eq!(duration(&out), 0.05);
+    }
+    // Once the way is clear, the same run writes its whole set.
+    std::fs::remove_dir_all(out.join("report.html")).unwrap();
+    let third = run(&[
+        "--urdf",
+        "robots/scara.urdf",
+        "--duration",
+        "0.15",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(third.status.code(), Some(3), "{}", stderr(&third));
+    assert_eq!(duration(&out), 0.15);
+    let names: Vec<String> = snapshot(&out).into_iter().map(|(n, _)| n).collect();
+    let mut expected = vec!["log.csv", "report.html", "summary.json"];
+    expected.extend(tsm_testbed::report::run_plots::PLOT_FILES);
+    expected.sort();
+    assert_eq!(names, expected);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

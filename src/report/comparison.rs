@@ -3,7 +3,7 @@
 //! one table of the same metrics for all (`comparison.csv`, `comparison.md`),
 //! and plots overlaying log ‖e‖ and the torques of every run.
 
-use super::output::write_file;
+use super::output::OutputSet;
 use super::plot::{Figure, grid};
 use crate::compare::{Entry, Search, gains_text};
 use crate::error::{Error, Result};
@@ -166,7 +166,7 @@ pub fn preset_lines(entries: &[Entry]) -> String {
 
 /// comparison.csv: one row per run, the metrics of comparison.md as numbers
 /// (shortest round-trip form; empty = none, e.g. a T(ε) never reached).
-fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
+fn write_csv(set: &mut OutputSet, path: &Path, entries: &[Entry]) -> Result<()> {
     let header = [
         "controller",
         "plant",
@@ -228,7 +228,7 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
     let bytes = w
         .into_inner()
         .map_err(|e| Error::new("comparison.csv", e.to_string(), "").in_file(path))?;
-    write_file(path, &bytes)
+    set.write(path, &bytes)
 }
 
 /// Overlays of every run: log ‖e‖(t) and each joint's torque.
@@ -270,35 +270,44 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
 /// the plots of an earlier comparison in `dir` are removed. `heading` opens comparison.md; `notes` (e.g. the
 /// gain search) follow the table. Returns the Markdown table.
 pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: bool) -> Result<String> {
-    remove_stale_plots(dir, plots)?;
-    write_csv(&dir.join("comparison.csv"), entries)?;
+    // The directory's own files move into place together (or not at all).
+    let mut set = OutputSet::new();
+    mark_stale_plots(&mut set, dir, plots);
+    write_csv(&mut set, &dir.join("comparison.csv"), entries)?;
     let table = markdown_table(entries);
     let md = format!(
         "{heading}\n\n{}\n{table}\n{LEGEND}\n\n{notes}",
         preset_lines(entries)
     );
-    write_file(&dir.join("comparison.md"), md.as_bytes())?;
+    set.write(&dir.join("comparison.md"), md.as_bytes())?;
     if plots {
         let title = entries
             .iter()
             .find_map(|e| e.outcome.as_ref().ok())
             .map_or("comparison".to_string(), |r| r.setup.scenario.name.clone());
         let figs = figures(&title, entries);
-        write_file(&dir.join("error.svg"), figs[0].to_svg().as_bytes())?;
+        set.write(&dir.join("error.svg"), figs[0].to_svg().as_bytes())?;
         for (i, f) in figs.iter().enumerate().skip(1) {
-            write_file(&dir.join(format!("torques_{i}.svg")), f.to_svg().as_bytes())?;
+            set.write(&dir.join(format!("torques_{i}.svg")), f.to_svg().as_bytes())?;
         }
-        write_file(&dir.join("dashboard.svg"), grid(&figs, 2).as_bytes())?;
+        set.write(&dir.join("dashboard.svg"), grid(&figs, 2).as_bytes())?;
     }
-    super::html::write_files_page(dir, "comparison", &["comparison.md"], &["dashboard.svg"])?;
+    super::html::write_files_page(
+        &mut set,
+        dir,
+        "comparison",
+        &["comparison.md"],
+        &["dashboard.svg"],
+    )?;
+    set.commit()?;
     Ok(table)
 }
 
-/// Without plots, remove the overlay plots an earlier comparison left in
-/// `dir` (with plots they are rewritten, each replaced atomically).
-fn remove_stale_plots(dir: &Path, plots: bool) -> Result<()> {
+/// Without plots, mark the overlay plots an earlier comparison left in
+/// `dir` for removal with `set`'s commit (with plots they are rewritten).
+fn mark_stale_plots(set: &mut OutputSet, dir: &Path, plots: bool) {
     let Ok(list) = std::fs::read_dir(dir) else {
-        return Ok(());
+        return;
     };
     for f in list.filter_map(|f| f.ok()) {
         let name = f.file_name().to_string_lossy().into_owned();
@@ -306,11 +315,9 @@ fn remove_stale_plots(dir: &Path, plots: bool) -> Result<()> {
             || name == "dashboard.svg"
             || (name.starts_with("torques_") && name.ends_with(".svg"));
         if overlay && !plots {
-            std::fs::remove_file(f.path())
-                .map_err(|e| Error::io(f.path(), "stale plot of an earlier comparison", e))?;
+            set.remove_on_commit(&f.path());
         }
     }
-    Ok(())
 }
 
 /// A gain search as Markdown: every candidate, its floor, peak and verdict.

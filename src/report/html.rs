@@ -16,7 +16,7 @@
 //! URL fragment `#t=SECONDS` moves the scrub there on load (so a headless
 //! browser can check that the pose follows the scrub).
 
-use super::output::write_file;
+use super::output::OutputSet;
 use super::plot::{Figure, Series, grid};
 use super::readable;
 use crate::error::{Error, Result};
@@ -34,13 +34,14 @@ pub const PLOT_BUCKETS: usize = 1000;
 /// Convergence levels drawn on the error plot (m).
 const LEVELS: [f64; 3] = [1e-3, 1e-4, 1e-5];
 
-/// Write `dir/report.html` from `dir/log.csv` and `dir/summary.json`;
+/// Write `dir/report.html` into the run's `set` from `dir/log.csv` and
+/// `dir/summary.json` as the set holds them (written, not yet in place);
 /// `model` is the plant's model (it draws the arm).
-pub fn write_run_html(dir: &Path, model: &Model) -> Result<()> {
-    let summary = read_summary(&dir.join("summary.json"))?;
-    let log = RunColumns::read(&dir.join("log.csv"), model)?;
+pub fn write_run_html(set: &mut OutputSet, dir: &Path, model: &Model) -> Result<()> {
+    let summary = read_summary(&set.current(&dir.join("summary.json")))?;
+    let log = RunColumns::read(&set.current(&dir.join("log.csv")), model)?;
     let html = render(&summary, &log, model);
-    write_file(&dir.join("report.html"), html.as_bytes())
+    set.write(&dir.join("report.html"), html.as_bytes())
 }
 
 fn read_summary(path: &Path) -> Result<Value> {
@@ -878,27 +879,40 @@ const SCRIPT: &str = r##"
 /// (`compare`, `robustness`, `sweep`, `finite-time`): the markdown files
 /// `markdown` and the SVG files `svgs` of `dir`, as written, inline in one
 /// page (files that are absent are skipped: e.g. plots turned off).
-pub fn write_files_page(dir: &Path, title: &str, markdown: &[&str], svgs: &[&str]) -> Result<()> {
-    write_files_page_at(&dir.join("report.html"), title, markdown, svgs)
+/// The page goes into `set`, with the files it shows read as `set` holds them.
+pub fn write_files_page(
+    set: &mut OutputSet,
+    dir: &Path,
+    title: &str,
+    markdown: &[&str],
+    svgs: &[&str],
+) -> Result<()> {
+    write_files_page_at(set, &dir.join("report.html"), title, markdown, svgs)
 }
 
 /// [`write_files_page`] to the file `page` (e.g. a sweep's
 /// `<csv stem>_report.html`, so two sweeps in one directory keep their own),
 /// with `markdown` and `svgs` read from `page`'s directory.
-pub fn write_files_page_at(page: &Path, title: &str, markdown: &[&str], svgs: &[&str]) -> Result<()> {
+pub fn write_files_page_at(
+    set: &mut OutputSet,
+    page: &Path,
+    title: &str,
+    markdown: &[&str],
+    svgs: &[&str],
+) -> Result<()> {
     let dir = page
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let mut body = String::new();
     for name in markdown {
-        let path = dir.join(name);
+        let path = set.current(&dir.join(name));
         if let Ok(text) = std::fs::read_to_string(&path) {
             body += &markdown_to_html(&text);
         }
     }
     for name in svgs {
-        let path = dir.join(name);
+        let path = set.current(&dir.join(name));
         if let Ok(svg) = std::fs::read_to_string(&path) {
             let _ = writeln!(
                 body,
@@ -928,7 +942,7 @@ figure {{ display: inline-block; margin: .5em; }} figcaption {{ color: #555; fon
         title = esc(title),
         body = body
     );
-    write_file(page, html.as_bytes())
+    set.write(page, html.as_bytes())
 }
 
 /// The cells of one markdown table row (`| a | b \| c |` → ["a", "b | c"]).

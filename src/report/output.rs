@@ -1,7 +1,9 @@
 //! Output files that are either whole or absent: each is written to a hidden
 //! `.NAME.partial` beside its final path and renamed into place only once
 //! complete, so a crash or an error never leaves a half-written file passing
-//! for a whole one.
+//! for a whole one. The files of one output (a run's directory) are written
+//! as an [`OutputSet`]: all partials first, then all renamed, so the
+//! directory shows this output whole or the earlier one untouched.
 
 use crate::error::{Error, Result};
 use std::fs::File;
@@ -36,7 +38,8 @@ pub fn remove_partials() -> usize {
     n
 }
 
-/// A file being written; becomes visible at its path on [`AtomicFile::commit`].
+/// A file being written; becomes visible at its path on [`AtomicFile::commit`]
+/// (alone) or [`OutputSet::commit`] (with the rest of its set).
 pub struct AtomicFile {
     path: PathBuf,
     partial: PathBuf,
@@ -78,22 +81,29 @@ impl AtomicFile {
         self.writer.as_mut().expect("not yet committed")
     }
 
-    /// Flush, sync and move the file into place.
-    pub fn commit(mut self) -> Result<()> {
-        let w = self.writer.take().expect("commit once");
+    /// Flush and sync the partial file: its content is then on the device
+    /// (a full disk shows here, not at the rename), still under its hidden
+    /// name.
+    fn close(mut self) -> Result<Written> {
+        let w = self.writer.take().expect("close once");
+        let written = Written {
+            path: std::mem::take(&mut self.path),
+            partial: std::mem::take(&mut self.partial),
+            in_place: false,
+        };
         let file = w
             .into_inner()
-            .map_err(|e| Error::io(&self.partial, "output file", e.into_error()))?;
+            .map_err(|e| Error::io(&written.partial, "output file", e.into_error()))?;
         file.sync_all()
-            .map_err(|e| Error::io(&self.partial, "output file", e))?;
-        let moved =
-            std::fs::rename(&self.partial, &self.path).map_err(|e| Error::io(&self.path, "output file", e));
-        if moved.is_err() {
-            // Not moved into place: do not leave the partial file behind.
-            let _ = std::fs::remove_file(&self.partial);
-        }
-        forget(&self.partial);
-        moved
+            .map_err(|e| Error::io(&written.partial, "output file", e))?;
+        Ok(written)
+    }
+
+    /// Flush, sync and move the file into place.
+    pub fn commit(self) -> Result<()> {
+        let mut set = OutputSet::new();
+        set.add(self)?;
+        set.commit()
     }
 }
 
@@ -108,13 +118,161 @@ impl Drop for AtomicFile {
     }
 }
 
+/// A partial file written whole and synced, waiting for its set's commit;
+/// dropped before it, it removes the partial.
+struct Written {
+    path: PathBuf,
+    partial: PathBuf,
+    in_place: bool,
+}
+
+impl Drop for Written {
+    fn drop(&mut self) {
+        if !self.in_place {
+            let _ = std::fs::remove_file(&self.partial);
+            forget(&self.partial);
+        }
+    }
+}
+
+/// Output files that become visible together or not at all, so that one
+/// directory never holds some files of this command beside others of an
+/// earlier one (a run's log.csv, summary.json, plots and report.html: one
+/// run). Every file is written whole to its hidden partial first
+/// ([`OutputSet::write`], [`OutputSet::add`]); [`OutputSet::commit`] then
+/// only renames, which needs no space. Dropped without a commit (an error,
+/// a full disk), the set removes its partials and the directory is as it
+/// was; an interrupt removes them too ([`remove_partials`]).
+#[derive(Default)]
+pub struct OutputSet {
+    files: Vec<Written>,
+    /// Files of an earlier command to remove on commit (e.g. the plots of
+    /// an earlier run, when this one writes none).
+    stale: Vec<PathBuf>,
+}
+
+/// The hidden name an earlier file at `path` has while a commit replaces
+/// it, so that a failed commit can put it back.
+fn aside(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.previous"))
+}
+
+impl OutputSet {
+    /// An empty set.
+    pub fn new() -> OutputSet {
+        OutputSet::default()
+    }
+
+    /// Finish writing `file` (flush and sync its partial) and keep it for the commit.
+    pub fn add(&mut self, file: AtomicFile) -> Result<()> {
+        self.files.push(file.close()?);
+        Ok(())
+    }
+
+    /// Write `contents` as the partial of `path`, kept for the commit.
+    pub fn write(&mut self, path: &Path, contents: &[u8]) -> Result<()> {
+        let mut f = AtomicFile::create(path)?;
+        f.writer()
+            .write_all(contents)
+            .map_err(|e| Error::io(path, "output file", e))?;
+        self.add(f)
+    }
+
+    /// Where the content `path` will have is now: its partial if this set
+    /// wrote it, else `path` itself (for a file built from files of the
+    /// same set, as report.html from log.csv and summary.json).
+    pub fn current(&self, path: &Path) -> PathBuf {
+        self.files
+            .iter()
+            .find(|w| w.path == path)
+            .map_or_else(|| path.to_path_buf(), |w| w.partial.clone())
+    }
+
+    /// Remove `path` on commit (if it exists then), with the rest of the set.
+    pub fn remove_on_commit(&mut self, path: &Path) {
+        self.stale.push(path.to_path_buf());
+    }
+
+    /// Move every file of the set into place and remove the stale ones, or,
+    /// if any step fails, put every earlier file back and remove the
+    /// partials: all or nothing. Holds the partials' lock throughout, so
+    /// an interrupt waits for the renames to end rather than see half of
+    /// them.
+    pub fn commit(mut self) -> Result<()> {
+        let result = {
+            let mut list = partials();
+            let result = self.rename_all();
+            if result.is_ok() {
+                list.retain(|p| !self.files.iter().any(|w| &w.partial == p));
+            }
+            result
+        };
+        // On failure the files' drops (after the lock is released) remove the partials.
+        result
+    }
+
+    fn rename_all(&mut self) -> Result<()> {
+        // 1. Move each earlier file this set replaces or removes aside.
+        let mut moved_aside: Vec<PathBuf> = Vec::new();
+        let mut moved_in = 0;
+        let outcome = (|| {
+            for path in self.files.iter().map(|w| &w.path).chain(&self.stale) {
+                let Ok(meta) = std::fs::symlink_metadata(path) else {
+                    continue;
+                };
+                if meta.is_dir() {
+                    if self.stale.contains(path) {
+                        continue; // not a file this command wrote
+                    }
+                    return Err(Error::io(
+                        path,
+                        "output file",
+                        std::io::Error::from(std::io::ErrorKind::IsADirectory),
+                    ));
+                }
+                if moved_aside.contains(path) {
+                    continue;
+                }
+                std::fs::rename(path, aside(path)).map_err(|e| Error::io(path, "output file", e))?;
+                moved_aside.push(path.clone());
+            }
+            // 2. Move the new files into place.
+            for w in &self.files {
+                std::fs::rename(&w.partial, &w.path).map_err(|e| Error::io(&w.path, "output file", e))?;
+                moved_in += 1;
+            }
+            Ok(())
+        })();
+        if outcome.is_err() {
+            // Undo: the new files back to their partials, the earlier ones back in place.
+            for w in &self.files[..moved_in] {
+                let _ = std::fs::rename(&w.path, &w.partial);
+            }
+            for path in &moved_aside {
+                let _ = std::fs::rename(aside(path), path);
+            }
+            return outcome;
+        }
+        // 3. Done: the earlier files go.
+        for w in &mut self.files {
+            w.in_place = true;
+        }
+        for path in &moved_aside {
+            let _ = std::fs::remove_file(aside(path));
+        }
+        Ok(())
+    }
+}
+
 /// Write `contents` to `path` atomically.
 pub fn write_file(path: &Path, contents: &[u8]) -> Result<()> {
-    let mut f = AtomicFile::create(path)?;
-    f.writer()
-        .write_all(contents)
-        .map_err(|e| Error::io(path, "output file", e))?;
-    f.commit()
+    let mut set = OutputSet::new();
+    set.write(path, contents)?;
+    set.commit()
 }
 
 /// A CSV file written atomically: header first, then rows of numbers.
@@ -157,6 +315,11 @@ impl CsvOut {
     pub fn commit(self) -> Result<()> {
         self.file.commit()
     }
+
+    /// Finish the CSV and keep it in `set`, to be moved into place with the rest.
+    pub fn finish_into(self, set: &mut OutputSet) -> Result<()> {
+        set.add(self.file)
+    }
 }
 
 #[cfg(test)]
@@ -182,6 +345,59 @@ mod tests {
         c.row(&[1.0, 0.1]).unwrap();
         c.commit().unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n1,0.1\n");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn listing(dir: &Path) -> Vec<(String, String)> {
+        let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                let text = std::fs::read_to_string(e.path()).unwrap();
+                (e.file_name().to_string_lossy().into_owned(), text)
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// A set whose second rename fails (its partial vanished) after the
+    /// first file went into place puts the earlier files back, stale ones
+    /// included, and leaves no partial or set-aside file; a set that
+    /// commits replaces, adds and removes all at once.
+    #[test]
+    fn a_set_goes_in_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("tsm-set-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, text) in [("a", "old a"), ("b", "old b"), ("stale", "old stale")] {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+        let before = listing(&dir);
+        let mut set = OutputSet::new();
+        set.write(&dir.join("a"), b"new a").unwrap();
+        set.write(&dir.join("b"), b"new b").unwrap();
+        set.write(&dir.join("c"), b"new c").unwrap();
+        set.remove_on_commit(&dir.join("stale"));
+        assert_eq!(
+            std::fs::read_to_string(set.current(&dir.join("b"))).unwrap(),
+            "new b",
+            "the set's own content is readable before the commit"
+        );
+        std::fs::remove_file(set.current(&dir.join("b"))).unwrap();
+        assert!(set.commit().is_err());
+        assert_eq!(listing(&dir), before, "no partial or set-aside file either");
+
+        let mut set = OutputSet::new();
+        set.write(&dir.join("a"), b"new a").unwrap();
+        set.write(&dir.join("c"), b"new c").unwrap();
+        set.remove_on_commit(&dir.join("stale"));
+        set.commit().unwrap();
+        let after: Vec<(String, String)> = [("a", "new a"), ("b", "old b"), ("c", "new c")]
+            .iter()
+            .map(|(n, t)| (n.to_string(), t.to_string()))
+            .collect();
+        assert_eq!(listing(&dir), after);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

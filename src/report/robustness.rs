@@ -90,8 +90,11 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
         rows.push(row);
     }
     let table = markdown(&rows);
-    super::output::write_file(&out.join("robustness.md"), table.as_bytes())?;
-    super::html::write_files_page(out, "robustness", &["robustness.md"], &[])?;
+    // The table and its page move into place together.
+    let mut page = super::output::OutputSet::new();
+    page.write(&out.join("robustness.md"), table.as_bytes())?;
+    super::html::write_files_page(&mut page, out, "robustness", &["robustness.md"], &[])?;
+    page.commit()?;
     Ok((rows, table))
 }
 

@@ -6,7 +6,7 @@
 //! decimated copy of each plotted series while the run goes (see [`Trace`]),
 //! so a long run's plots cost no more memory than a short one's.
 
-use super::output::write_file;
+use super::output::OutputSet;
 use super::plot::{Figure, Series, VLine, grid};
 use crate::error::Result;
 use crate::sim::closed_loop::{LogRow, RowSink, Setup};
@@ -228,13 +228,19 @@ pub const PLOT_FILES: [&str; 5] = [
 ];
 
 /// Write path.svg, error.svg, torques.svg, sliding.svg and dashboard.svg into
-/// `dir`, marked with the run's `status` ([`mark_status`]).
-pub fn write_plots(dir: &Path, setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Result<()> {
+/// `dir` as members of the run's `set`, marked with the run's `status` ([`mark_status`]).
+pub fn write_plots(
+    set: &mut OutputSet,
+    dir: &Path,
+    setup: &Setup,
+    traces: &RunTraces,
+    status: &RunStatus,
+) -> Result<()> {
     let figs = figures(setup, traces, status);
     for (fig, file) in figs.iter().zip(PLOT_FILES) {
-        write_file(&dir.join(file), fig.to_svg().as_bytes())?;
+        set.write(&dir.join(file), fig.to_svg().as_bytes())?;
     }
-    write_file(&dir.join(PLOT_FILES[4]), grid(&figs, 2).as_bytes())
+    set.write(&dir.join(PLOT_FILES[4]), grid(&figs, 2).as_bytes())
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! (log.csv), plots, and the terminal table.
 
 use super::mismatch::Mismatch;
-use super::output::{CsvOut, write_file};
+use super::output::{CsvOut, OutputSet};
 use super::plant_limits::{PlantLimits, PlantLimitsMeter};
 use super::readable;
 use super::run_plots::{PLOT_FILES, RunTraces, write_plots};
@@ -116,8 +116,8 @@ pub fn log_header(n: usize, m: usize) -> Vec<String> {
 }
 
 /// log.csv, streamed: every `every`-th row and the last one are written as
-/// the run goes, to the hidden partial file that [`LogWriter::commit`]
-/// renames into place.
+/// the run goes, to the hidden partial file that [`LogWriter::finish_into`]
+/// hands to the run's [`OutputSet`].
 pub struct LogWriter {
     csv: CsvOut,
     every: usize,
@@ -141,13 +141,14 @@ impl LogWriter {
         })
     }
 
-    /// Write the last row if it was skipped and rename the file into place;
-    /// until this, no log.csv exists (a failed write leaves no half file).
-    pub fn commit(mut self) -> Result<()> {
+    /// Write the last row if it was skipped and keep the finished file in
+    /// `set`, renamed into place with the rest of the run's files; until
+    /// then no log.csv exists (a failed write leaves no half file).
+    pub fn finish_into(mut self, set: &mut OutputSet) -> Result<()> {
         if self.pending {
             self.csv.row(&self.values)?;
         }
-        self.csv.commit()
+        self.csv.finish_into(set)
     }
 }
 
@@ -168,20 +169,24 @@ impl RowSink for LogWriter {
 }
 
 /// The report of one run, written while it runs: log.csv streamed, plot
-/// traces kept bounded; [`RunReport::finish`] adds summary.json and the plots.
-/// Created before the run, so an unwritable directory is refused before any
-/// time is spent.
+/// traces kept bounded; [`RunReport::finish`] adds summary.json, the plots
+/// and report.html, and moves them all into place together (an
+/// [`OutputSet`]: the directory holds this run's files or the earlier ones,
+/// never a mix). Created before the run, so an unwritable directory is
+/// refused before any time is spent.
 pub struct RunReport {
     dir: PathBuf,
     log: LogWriter,
+    outputs: OutputSet,
     traces: Option<RunTraces>,
     limits: PlantLimitsMeter,
 }
 
 impl RunReport {
     /// Start the report of `setup`'s run in `dir`: create it (or check it is
-    /// writable), open log.csv, and remove the plots of an earlier run when
-    /// this one writes none, so the directory describes this run only.
+    /// writable), open log.csv, and mark the plots of an earlier run for
+    /// removal when this one writes none (at the commit, so the directory
+    /// describes this run only, or the earlier one if this one fails).
     pub fn start(dir: &Path, setup: &Setup, plots: bool) -> Result<RunReport> {
         if dir.is_file() {
             return Err(Error::new(
@@ -193,28 +198,30 @@ impl RunReport {
         let n = setup.plant_model.dof();
         let m = setup.plant_model.task_dim();
         let log = LogWriter::create(&dir.join("log.csv"), n, m, setup.scenario.output.log_every)?;
+        let mut outputs = OutputSet::new();
         if !plots {
             for f in PLOT_FILES {
-                let p = dir.join(f);
-                if p.exists() {
-                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, "stale plot of an earlier run", e))?;
-                }
+                outputs.remove_on_commit(&dir.join(f));
             }
         }
         let rows = closed_loop::instants(&setup.scenario);
         Ok(RunReport {
             dir: dir.to_path_buf(),
             log,
+            outputs,
             traces: plots.then(|| RunTraces::new(rows, n)),
             limits: PlantLimitsMeter::new(setup),
         })
     }
 
-    /// Commit log.csv, write summary.json and the plots; return the terminal
-    /// table and the plot traces (if plots were asked for).
+    /// Finish log.csv, write summary.json, the plots and report.html, and
+    /// move them into place together; return the terminal table and the
+    /// plot traces (if plots were asked for). On an error nothing of this
+    /// run is in place: the directory is as it was before.
     pub fn finish(self, setup: &Setup, run: &Run) -> Result<(String, Option<RunTraces>)> {
         let sc: &Scenario = &setup.scenario;
-        self.log.commit()?;
+        let mut outputs = self.outputs;
+        self.log.finish_into(&mut outputs)?;
         let mismatch = Mismatch::of(setup);
         let limits = self.limits.finish(run);
         let chatter = chatter_warning(setup, run);
@@ -245,17 +252,18 @@ impl RunReport {
             plant_limits: limits.clone(),
             metrics: &run.metrics,
         };
-        write_file(
+        outputs.write(
             &self.dir.join("summary.json"),
             serde_json::to_string_pretty(&summary)
                 .expect("plain data")
                 .as_bytes(),
         )?;
         if let Some(t) = &self.traces {
-            write_plots(&self.dir, setup, t, &run.status)?;
+            write_plots(&mut outputs, &self.dir, setup, t, &run.status)?;
         }
         // The page a person opens, built from the files just written.
-        super::html::write_run_html(&self.dir, &setup.plant_model)?;
+        super::html::write_run_html(&mut outputs, &self.dir, &setup.plant_model)?;
+        outputs.commit()?;
         let mut text = table(setup, run, &mismatch);
         for (k, v) in limits.lines() {
             text += &line(&k, &v);
@@ -574,7 +582,10 @@ mod tests {
             w.row(&r).unwrap();
         }
         assert!(!path.exists(), "not visible before the commit");
-        w.commit().unwrap();
+        let mut set = OutputSet::new();
+        w.finish_into(&mut set).unwrap();
+        assert!(!path.exists(), "not visible before the set's commit");
+        set.commit().unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines[0].split(',').count(), log_header(2, 2).len());

@@ -7,7 +7,7 @@
 use super::outcome::{is_time_column, metric_columns};
 use super::spec::{Distribution, INDEX_COLUMNS, SweepSpec, cell};
 use crate::error::Result;
-use crate::report::output::write_file;
+use crate::report::output::OutputSet;
 use crate::report::plot::{Figure, Series, grid};
 use std::path::{Path, PathBuf};
 
@@ -422,15 +422,17 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         md += &format!(", `{}`", name(s));
     }
     md += ".\n";
-    write_file(&files.markdown, md.as_bytes())?;
+    // The summary, its plots and its page move into place together.
+    let mut set = OutputSet::new();
+    set.write(&files.markdown, md.as_bytes())?;
     let cols = columns(&layout, rows);
     let failed = rows.iter().filter(|r| r[layout.status_col()] != "ok").count();
     let hists: Vec<Figure> = cols.iter().map(|c| histogram(c, failed)).collect();
-    write_file(&files.histograms, grid(&hists, 3).as_bytes())?;
+    set.write(&files.histograms, grid(&hists, 3).as_bytes())?;
     if let Some(p) = &files.scatter {
         let figs = scatter(spec, &cols, rows);
         // One row per metric, one column per input.
-        write_file(p, grid(&figs, spec.inputs.len()).as_bytes())?;
+        set.write(p, grid(&figs, spec.inputs.len()).as_bytes())?;
     }
     {
         let md = name(&files.markdown);
@@ -438,12 +440,14 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
         svgs.extend(files.scatter.as_deref().map(name));
         let svgs: Vec<&str> = svgs.iter().map(String::as_str).collect();
         crate::report::html::write_files_page_at(
+            &mut set,
             &files.report,
             &format!("sweep {}", spec.name),
             &[&md],
             &svgs,
         )?;
     }
+    set.commit()?;
     Ok((text, files))
 }
 
