@@ -216,7 +216,16 @@ impl OutputSet {
     }
 
     fn rename_all(&mut self) -> Result<()> {
-        // 1. Move each earlier file this set replaces or removes aside.
+        if let ([w], []) = (&mut self.files[..], &self.stale[..]) {
+            // One file: a rename replaces the earlier one atomically, with
+            // nothing to undo (and no moment without a file at the path).
+            std::fs::rename(&w.partial, &w.path).map_err(|e| Error::io(&w.path, "output file", e))?;
+            w.in_place = true;
+            return Ok(());
+        }
+        // 1. Move each earlier file this set replaces or removes aside (a
+        // process killed outright in steps 1–2, which no handler sees, can
+        // leave it as a hidden `.NAME.previous`).
         let mut moved_aside: Vec<PathBuf> = Vec::new();
         let mut moved_in = 0;
         let outcome = (|| {
