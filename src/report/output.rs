@@ -169,7 +169,14 @@ impl OutputSet {
 
     /// Finish writing `file` (flush and sync its partial) and keep it for the commit.
     pub fn add(&mut self, file: AtomicFile) -> Result<()> {
-        self.files.push(file.close()?);
+        let written = file.close()?;
+        // Two files of one set at one path would share one partial.
+        debug_assert!(
+            self.files.iter().all(|w| w.path != written.path),
+            "{} twice in one output set",
+            written.path.display()
+        );
+        self.files.push(written);
         Ok(())
     }
 
