@@ -411,6 +411,15 @@ pub const DEFAULT_SCENARIO: &str = "scenarios/default.toml";
 pub fn run_scenario(
     scenario: Option<&Path>,
     urdf: Option<&Path>,
+) -> Result<(crate::scenario::Scenario, String)> {
+    run_scenario_with_tool(scenario, urdf, None)
+}
+
+/// [`run_scenario`] with `tool` (`--tool`) as the scenario's `plant.tool`,
+/// set before `--urdf`'s default circle is chosen on that tool point.
+pub fn run_scenario_with_tool(
+    scenario: Option<&Path>,
+    urdf: Option<&Path>,
     tool: Option<&str>,
 ) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
@@ -440,7 +449,7 @@ pub fn run_scenario(
 /// run goes; `failed` when the run's status is failed.
 pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Outcome> {
     use crate::sim::closed_loop::Setup;
-    let (mut sc, choice) = run_scenario(scenario, o.urdf.as_deref(), o.tool.as_deref())?;
+    let (mut sc, choice) = run_scenario_with_tool(scenario, o.urdf.as_deref(), o.tool.as_deref())?;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
     println!("{choice}");
     if let Some(p) = o.plant {
@@ -557,7 +566,7 @@ pub fn finite_time(
     use crate::report::plot::Figure;
     use crate::sim::closed_loop;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let (base, choice) = run_scenario(scenario, urdf, None)?;
+    let (base, choice) = run_scenario(scenario, urdf)?;
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
@@ -757,7 +766,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let start = std::time::Instant::now();
     // `run`'s choice of scenario; its line is not printed: an adapted
     // default's description, in the heading below, already says the same.
-    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref(), None)?;
+    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
     let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;
