@@ -368,3 +368,36 @@ fn obstacles_beside_a_robot_without_shapes_are_refused() {
     assert!(err.problem.contains("no <collision> shape"), "{}", err.problem);
     assert!(err.fix.contains("<collision>"), "{}", err.fix);
 }
+
+/// `package://PKG/…` resolves as in a ROS package without ROS: the URDF in
+/// PKG/urdf/ finds PKG/meshes/ (it was joined onto the URDF's own
+/// directory, PKG/urdf/PKG/meshes/, which no layout has, and every mesh was
+/// dropped with a warning).
+#[test]
+fn package_mesh_paths_resolve_in_a_ros_package_layout() {
+    let ws = std::env::temp_dir().join(format!("tsm-ros-{}", std::process::id()));
+    let pkg = ws.join("src/my_arm_description");
+    std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+    std::fs::create_dir_all(pkg.join("meshes")).unwrap();
+    let stl = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.02 0 0\nvertex 0 0.02 0\nendloop\nendfacet\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0.02\nvertex 0.02 0 0\nvertex 0 0.02 0\nendloop\nendfacet\nendsolid t\n";
+    std::fs::write(pkg.join("meshes/box.stl"), stl).unwrap();
+    let urdf_dir = pkg.join("urdf");
+    let found = tsm_testbed::model::urdf::mesh_path(&urdf_dir, "package://my_arm_description/meshes/box.stl");
+    assert_eq!(found, pkg.join("meshes/box.stl"));
+    // From a workspace directory, src/PKG is found too.
+    let from_ws =
+        tsm_testbed::model::urdf::mesh_path(&ws.join("src"), "package://my_arm_description/meshes/box.stl");
+    assert_eq!(from_ws, pkg.join("meshes/box.stl"));
+    // The whole load: the mesh is a collision shape, no warning.
+    let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        "<box size=\"0.3 0.05 0.04\"/>",
+        "<mesh filename=\"package://my_arm_description/meshes/box.stl\"/>",
+        1,
+    );
+    let path = urdf_dir.join("arm.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let m = Model::from_urdf(&path, None).unwrap();
+    let (_, warnings) = load_collisions(&path, &m.chain).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    std::fs::remove_dir_all(&ws).unwrap();
+}

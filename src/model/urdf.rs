@@ -809,6 +809,39 @@ pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>
     parse_collisions(&text, dir, &path.display().to_string(), chain).map_err(|e| e.in_file(path))
 }
 
+/// The file a URDF mesh `filename` names, for a URDF in `dir`. `file://`
+/// paths are taken as they are, plain ones relative to `dir`. A
+/// `package://PKG/REST` path is resolved as ROS resolves it without ROS:
+/// REST inside the package directory PKG, found as `dir` itself or an
+/// ancestor named PKG (a URDF in PKG/urdf/), a directory PKG beside one of
+/// those (a workspace's src/), or PKG in a directory of $ROS_PACKAGE_PATH;
+/// the first that holds the file. If none does, the first candidate, for
+/// the warning.
+pub fn mesh_path(dir: &Path, filename: &str) -> std::path::PathBuf {
+    if let Some(path) = filename.strip_prefix("file://") {
+        return dir.join(path);
+    }
+    let Some(rest) = filename.strip_prefix("package://") else {
+        return dir.join(filename);
+    };
+    let (pkg, inner) = rest.split_once('/').unwrap_or((rest, ""));
+    let mut candidates = Vec::new();
+    for a in dir.ancestors() {
+        if a.file_name().is_some_and(|n| n == pkg) {
+            candidates.push(a.join(inner));
+        }
+        candidates.push(a.join(pkg).join(inner));
+    }
+    if let Some(paths) = std::env::var_os("ROS_PACKAGE_PATH") {
+        candidates.extend(std::env::split_paths(&paths).map(|p| p.join(pkg).join(inner)));
+    }
+    candidates
+        .iter()
+        .find(|c| c.is_file())
+        .cloned()
+        .unwrap_or_else(|| dir.join(rest))
+}
+
 /// [`load_collisions`] of URDF text: mesh files relative to `dir`; `source`
 /// names the description in warnings (a file name, or "URDF text").
 pub fn parse_collisions(
@@ -861,16 +894,18 @@ pub fn parse_collisions(
                     continue;
                 }
                 G::Mesh { filename, scale } => {
-                    let rel = filename
-                        .trim_start_matches("package://")
-                        .trim_start_matches("file://");
-                    let file = dir.join(rel);
+                    let file = mesh_path(dir, filename);
                     let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
                     match crate::geometry::read_stl(&file, scale) {
                         Ok(points) => Geometry::ConvexHull { points },
                         Err(why) => {
+                            let hint = if filename.starts_with("package://") {
+                                " (a package:// path is looked up in a directory of the package's name above the URDF, or in $ROS_PACKAGE_PATH: keep the URDF inside its package, e.g. PKG/urdf/, or set ROS_PACKAGE_PATH)"
+                            } else {
+                                ""
+                            };
                             warnings.push(format!(
-                                "{source}: {what}: mesh \"{filename}\" ({}) cannot be read ({why}); the link has no collision shape there",
+                                "{source}: {what}: mesh \"{filename}\" ({}) cannot be read ({why}); the link has no collision shape there{hint}",
                                 file.display()
                             ));
                             continue;
