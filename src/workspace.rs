@@ -278,10 +278,30 @@ fn circle_at(
 /// on may run into a limit along the circle where another does not.
 const SEEDS: usize = 8;
 
+/// Smallest ratio σ_min(J) / σ_max(J) of the task Jacobian accepted along
+/// a default circle. A circle that passes near a singular configuration (the
+/// first joint's axis of a wall-mounted arm, 1 mm away) is reachable, but
+/// its bounds degenerate (ρ → 1) and the run tracks to millimetres where
+/// the next candidate tracks to micrometres: the chooser moves on.
+pub const MIN_CONDITIONING: f64 = 0.02;
+
+/// Whether J at every configuration of `path` has σ_min / σ_max of at least
+/// [`MIN_CONDITIONING`].
+fn well_conditioned(model: &Model, path: &[DVector<f64>]) -> bool {
+    path.iter().all(|q| {
+        let sv = model.task_jacobian(q.as_slice()).singular_values();
+        let (lo, hi) = sv
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        hi > 0.0 && lo / hi >= MIN_CONDITIONING
+    })
+}
+
 /// The IK seed at the start if the set-up's own IK continuation of the
 /// path over the run (`closed_loop::follow_path`: the same times, each from
 /// the previous solution) stays inside the limits shrunk by
-/// [`LIMIT_MARGIN`], from one of the [`SEEDS`] samples nearest its start.
+/// [`LIMIT_MARGIN`], from one of the [`SEEDS`] samples nearest its start,
+/// and J stays away from singular along it ([`MIN_CONDITIONING`]).
 /// The same continuation, so the path chosen here is one the run's set-up
 /// accepts (with a coarser one of its own, a circle passed here and was
 /// refused there on a branch the finer steps took).
@@ -293,7 +313,7 @@ fn reachable(model: &Model, trajectory: &Trajectory, duration: f64, samples: &[S
     let inside = |q: &DVector<f64>| q.iter().zip(&bx).all(|(v, (lo, hi))| *v >= *lo && *v <= *hi);
     by_distance.iter().take(SEEDS).find_map(|(_, s)| {
         let path = follow_path(model, trajectory, duration, &s.0).ok()?;
-        path.iter().all(inside).then(|| path[0].iter().copied().collect())
+        (path.iter().all(inside) && well_conditioned(model, &path)).then(|| path[0].iter().copied().collect())
     })
 }
 

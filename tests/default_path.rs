@@ -357,3 +357,19 @@ fn a_robot_name_with_path_separators_cannot_move_the_outputs_out_of_out() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A wall-mounted 3R arm (its first joint's axis horizontal): the default
+/// circle passed 1 mm from that axis, J nearly singular along it, ρ =
+/// 0.99999917 and a floor of 2.3e-3 m, reported ok. The chooser now skips
+/// circles along which σ_min(J)/σ_max(J) < workspace::MIN_CONDITIONING: the
+/// bounds of the circle it takes are sound (ρ well below 1) and the run
+/// sets up and runs.
+#[test]
+fn a_wall_mounted_arm_gets_a_circle_away_from_its_singularity() {
+    let (sc, choice) = run_scenario(None, Some(Path::new("tests/data/wall_arm.urdf"))).unwrap();
+    assert!(choice.contains("wall_arm"), "{choice}");
+    let setup = closed_loop::Setup::new(&sc).unwrap();
+    let rho = setup.bounds.as_ref().expect("the finite-time law's bounds").rho;
+    assert!(rho < 0.9, "ρ = {rho}");
+    runs(sc, PlantKind::Engine);
+}
