@@ -486,7 +486,7 @@ fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>> {
             format!(
                 "type {other:?} is not supported: tsm-testbed simulates fixed-base serial arms with one-DoF joints"
             ),
-            "use revolute, continuous, prismatic or fixed joints (a multi-DoF joint can be written as a series of one-DoF joints with massless links between them)",
+            "use revolute, continuous, prismatic or fixed joints (a multi-DoF joint can be written as a series of one-DoF joints with small links between them: every link a joint moves needs a mass and an inertia > 0 here)",
         )),
     }
 }
