@@ -44,10 +44,13 @@ pub const ANALYTIC_SUBSTEPS: usize = 4;
 pub enum TorqueProgram {
     /// τ_i(t) = G_i(q0) + a_i [cos(2π f_i t + φ_i) + ½ cos(2π g_i t + ψ_i)] with
     /// a_i = M_ii(q0) · 4 rad/s² (revolute) or · 0.5 m/s² (prismatic), so every
-    /// joint moves by a few tenths of a radian (centimetres) at a few rad/s;
+    /// joint is driven at a few rad/s² (tenths of m/s²); with the coupling
+    /// the SCARA's joints travel up to ≈ 2.9 rad from q0 over the default 2 s;
     /// f_i = 0.5 + 0.2 i Hz, g_i = 1.3 + 0.6 i Hz, φ_i = 0.15 i, ψ_i = 0.1 i:
     /// smooth, several frequencies per joint, about the gravity torque of the
-    /// start so a vertical prismatic joint does not simply fall. Cosines with
+    /// start so a vertical prismatic joint does not simply fall (it holds
+    /// gravity at q0 only: an arm that gravity pulls away from q0 falls, and
+    /// a light one can spin; `--torque-csv` gives a motion of one's own). Cosines with
     /// small phases start from the peak, so the velocity they integrate to has
     /// (nearly) zero mean and the arm oscillates instead of drifting away.
     MultiSine {
