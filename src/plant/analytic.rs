@@ -238,11 +238,7 @@ impl Plant for AnalyticPlant {
             }
             self.dry_friction(h);
             for i in 0..n {
-                if substep == 0 {
-                    (self.range.low[i], self.range.high[i]) = (self.q[i], self.q[i]);
-                } else {
-                    self.range.include(i, self.q[i]);
-                }
+                self.range.record(substep, i, self.q[i]);
             }
         }
         for i in 0..n {
@@ -263,8 +259,7 @@ impl Plant for AnalyticPlant {
     }
 
     fn joint_range_into(&self, out: &mut JointRange) {
-        out.low.copy_from(&self.range.low);
-        out.high.copy_from(&self.range.high);
+        self.range.copy_into(out);
     }
 
     /// The model's link inertia is replaced: M, H and G follow at once.

@@ -565,11 +565,7 @@ impl Plant for EnginePlant {
             self.world.step();
             for k in 1..=n {
                 let qk = self.joint_coord(k);
-                if substep == 0 {
-                    (self.range.low[k - 1], self.range.high[k - 1]) = (qk, qk);
-                } else {
-                    self.range.include(k - 1, qk);
-                }
+                self.range.record(substep, k - 1, qk);
             }
         }
         let mut qd_after = std::mem::take(&mut self.qdd_measured);
@@ -620,8 +616,7 @@ impl Plant for EnginePlant {
     }
 
     fn joint_range_into(&self, out: &mut JointRange) {
-        out.low.copy_from(&self.range.low);
-        out.high.copy_from(&self.range.high);
+        self.range.copy_into(out);
     }
 }
 

@@ -57,6 +57,22 @@ impl JointRange {
         self.low[i] = self.low[i].min(q_i);
         self.high[i] = self.high[i].max(q_i);
     }
+
+    /// Record joint `i`'s q at the end of substep `substep` of a step: the
+    /// first substep restarts its range there, the later ones widen it.
+    pub fn record(&mut self, substep: usize, i: usize, q_i: f64) {
+        if substep == 0 {
+            (self.low[i], self.high[i]) = (q_i, q_i);
+        } else {
+            self.include(i, q_i);
+        }
+    }
+
+    /// This range into `out` (same n), allocation-free.
+    pub fn copy_into(&self, out: &mut JointRange) {
+        out.low.copy_from(&self.low);
+        out.high.copy_from(&self.high);
+    }
 }
 
 /// External link forces are the model's concept (its `generalized_force`
