@@ -180,24 +180,7 @@ pub struct OpenLoopOptions {
 fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     positive("--dt", o.dt, "seconds")?;
     positive("--duration", o.duration, "seconds")?;
-    if o.duration / o.dt > 1e8 {
-        return Err(Error::new(
-            "--duration",
-            "more than 10⁸ steps",
-            "shorten --duration or raise --dt",
-        ));
-    }
-    // Fewer than one step would compare nothing and print zeros.
-    if o.duration < o.dt {
-        return Err(Error::new(
-            "--duration",
-            format!(
-                "{} s is shorter than one step (--dt {} s): the plants would not be stepped",
-                o.duration, o.dt
-            ),
-            "give a --duration of at least --dt, e.g. --duration 2, or a shorter --dt",
-        ));
-    }
+    crate::scenario::check_duration(("--duration", o.duration), ("--dt", o.dt))?;
     if o.substeps.is_empty() {
         return Err(Error::new(
             "--substeps",
@@ -471,7 +454,12 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     if o.no_plots {
         sc.output.plots = false;
     }
-    sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    let given = [
+        ("duration", "--duration", o.duration.is_some()),
+        ("output.dir", "--out", o.out.is_some()),
+    ];
+    sc.validate()
+        .map_err(|e| flag_or_file(e, &given, scenario_path))?;
     for note in sc.notes() {
         println!("note: {note}");
     }
@@ -503,6 +491,15 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         text,
         failed: !run.status.is_ok(),
     })
+}
+
+/// A scenario's error at a field that a flag set is the flag's error, not
+/// the file's: `given` pairs each field with its flag and whether it was given.
+fn flag_or_file(e: Error, given: &[(&str, &str, bool)], file: &Path) -> Error {
+    match given.iter().find(|(field, _, set)| *set && e.field == *field) {
+        Some((_, flag, _)) => Error::new(*flag, e.problem, e.fix),
+        None => e.in_file(file),
+    }
 }
 
 /// `e`, with a note when the output directory `dir` still holds an earlier
@@ -771,7 +768,9 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;
     }
-    sc.validate().map_err(|e| e.in_file(scenario_path))?;
+    let given = [("duration", "--duration", o.duration.is_some())];
+    sc.validate()
+        .map_err(|e| flag_or_file(e, &given, scenario_path))?;
     // The gain search ranks by the error floor after STEADY_FROM: a run
     // that ends by then has none, and every grid row would tie.
     let steady_from = crate::sim::metrics::STEADY_FROM;

@@ -121,6 +121,56 @@ fn default_substeps() -> usize {
 /// every `--substeps` flag): beyond it a run only spends time.
 pub const MAX_SUBSTEPS: usize = 1000;
 
+/// Check that a run of `duration` s steps at `dt` s (each a (field, value)
+/// pair, the field naming it in the error: a scenario field or a flag; both
+/// already checked positive) is at most 10⁸ steps and a whole number of them.
+/// The run steps t = 0, dt, …, duration: a duration that is not a whole
+/// number of periods would be rounded to one without a word (2 s at dt =
+/// 0.7 ms ends at 1.9999 s, before its floor is measured). The tolerance is
+/// 1e-9 of the count: the quotient's own rounding error is ~1e-16 of it, and
+/// 1e-6 let 10000.1234 s at dt = 2 ms (0.3 of a period over) through.
+pub fn check_duration((field, duration): (&str, f64), (dt_field, dt): (&str, f64)) -> Result<()> {
+    let periods = duration / dt;
+    if periods > 1e8 {
+        return Err(Error::new(
+            field,
+            format!("{duration} s at {dt_field} = {dt} s is more than 10⁸ steps"),
+            format!("shorten {field} or raise {dt_field}"),
+        ));
+    }
+    if periods.round() < 1.0 {
+        return Err(Error::new(
+            field,
+            format!("{duration} s is shorter than one step of {dt_field} = {dt} s: nothing would be stepped"),
+            format!("give a {field} of at least {dt_field} (e.g. {dt} s), or a shorter {dt_field}"),
+        ));
+    }
+    if (periods - periods.round()).abs() > 1e-9 * periods {
+        return Err(Error::new(
+            field,
+            format!(
+                "{duration} s is not a whole number of steps of {dt_field} = {dt} s ({periods:.4} steps)"
+            ),
+            format!(
+                "give a {field} that is a whole number of steps (e.g. {} s), or a {dt_field} that divides it",
+                twelve_digits(periods.round() * dt)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `x` rounded to 12 significant digits, for a value suggested in a fix: a
+/// product such as 1011 × 0.001 s prints as 1.011, not 1.0110000000000001.
+fn twelve_digits(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(11 - x.abs().log10().floor() as i32);
+    let rounded = (x * scale).round() / scale;
+    if rounded.is_finite() { rounded } else { x }
+}
+
 /// Check a substep count is within 1…[`MAX_SUBSTEPS`]; `field` (a scenario
 /// field or a flag) names it in the error, `fix` says what to give.
 pub fn check_substeps(field: &str, substeps: usize, fix: &str) -> Result<()> {
@@ -755,31 +805,7 @@ impl Scenario {
         };
         pos("duration", self.duration, "s")?;
         pos("plant.dt", self.plant.dt, "s")?;
-        if self.duration / self.plant.dt > 1e8 {
-            return Err(Error::new(
-                "duration",
-                "more than 10⁸ steps",
-                "shorten duration or raise plant.dt",
-            ));
-        }
-        // The run steps t = 0, dt, …, duration: a duration that is not a
-        // whole number of periods would be rounded to one without a word
-        // (2 s at dt = 0.7 ms ends at 1.9999 s, before its floor is measured).
-        let periods = self.duration / self.plant.dt;
-        if periods.round() < 1.0 || (periods - periods.round()).abs() > 1e-6 * periods.max(1.0) {
-            let whole = periods.round().max(1.0);
-            return Err(Error::new(
-                "duration",
-                format!(
-                    "{} s is not a whole number of control periods plant.dt = {} s ({periods:.4} periods)",
-                    self.duration, self.plant.dt
-                ),
-                format!(
-                    "give a duration of k·dt (e.g. {} s), or a plant.dt that divides it",
-                    whole * self.plant.dt
-                ),
-            ));
-        }
+        check_duration(("duration", self.duration), ("plant.dt", self.plant.dt))?;
         check_substeps("plant.substeps", self.plant.substeps, "use e.g. substeps = 4")?;
         self.model.scale.validate("model.scale")?;
         self.trajectory.validate()?;
@@ -1272,4 +1298,45 @@ fn variant_line(text: &str, header: usize, value: &str) -> Option<(String, usize
 
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The duration a refused duration's fix suggests is itself accepted,
+    /// and is printed in at most 12 significant digits (1011 × 0.001 s
+    /// read "e.g. 1.0110000000000001 s").
+    #[test]
+    fn suggested_duration_is_accepted_and_short() {
+        let base = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+        for (duration, dt) in [
+            (1.0114608979958268, 0.001),
+            (2.0, 0.0007),
+            (0.3333, 2.5e-4),
+            (1e4 + 0.1234, 0.002),
+        ] {
+            let mut sc = base.clone();
+            (sc.duration, sc.plant.dt) = (duration, dt);
+            let e = sc.validate().expect_err("not a whole number of periods");
+            assert_eq!(e.field, "duration");
+            let suggested = e
+                .fix
+                .split("e.g. ")
+                .nth(1)
+                .and_then(|r| r.split(" s)").next())
+                .unwrap();
+            let digits = suggested.chars().filter(char::is_ascii_digit).collect::<String>();
+            assert!(
+                digits.trim_start_matches('0').len() <= 12,
+                "{suggested} in {}",
+                e.fix
+            );
+            sc.duration = suggested.parse().unwrap();
+            assert!(
+                sc.validate().is_ok(),
+                "the suggested {suggested} s at dt = {dt} s is refused"
+            );
+        }
+    }
 }

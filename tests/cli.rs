@@ -235,14 +235,15 @@ fn bad_scenarios_get_clear_errors() {
             variant("substeps = 4", "dt = 0.0007\nsubsteps = 4"),
             vec![
                 "duration",
-                "not a whole number of control periods",
-                "8571.4286 periods",
+                "not a whole number of steps of plant.dt = 0.0007 s",
+                "8571.4286 steps",
+                "e.g. 5.9997 s",
             ],
         ),
         (
             "shorter_than_a_period.toml",
             variant("duration = 6.0", "duration = 0.0004"),
-            vec!["duration", "not a whole number of control periods"],
+            vec!["duration", "shorter than one step of plant.dt = 0.001 s"],
         ),
         (
             "overflowing_period.toml",
