@@ -572,6 +572,16 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"duration\"\nnormal = { mean = 1, sd = 1, clamp = [-1, 2] }"),
             &["at -1 the scenario is refused", "duration"],
         ),
+        // QA: a uniform duration passed at its two whole ends, and every
+        // case between them was refused, one failed row after another.
+        (
+            input("path = \"duration\"\nuniform = [1.0, 2.0]"),
+            &["inputs[0].path \"duration\"", "at 1.618", "not a whole number of steps", "choices = ["],
+        ),
+        (
+            input("path = \"duration\"\nnormal = { mean = 1, sd = 0.1, clamp = [0.5, 1.5] }"),
+            &["inputs[0].path \"duration\"", "at 1.0618", "accepts the interval's ends but not this value"],
+        ),
         (
             input("path = \"controller.alpha\"\nchoices = [0.9, 1.5]"),
             &["at 1.5 the scenario is refused", "controller.alpha"],
@@ -643,6 +653,10 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             "[bisect]\npath = \"bounds.samples\"\ninterval = [400, 10]\ncriterion = \"status == ok\"\ntolerance = 1\n".into(),
             &["bisect.path \"bounds.samples\"", "takes integers", "searches real numbers", "choices = ["],
         ),
+        (
+            "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
+            &["bisect.path \"duration\"", "at 1.618", "not a whole number of steps", "choices = ["],
+        ),
         // QA: a third value was ignored (`[f64; 2]` took the first two).
         (
             "[bisect]\npath = \"duration\"\ninterval = [1.0, 0.5, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
@@ -704,7 +718,7 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
     // A [set] value the inputs replace is not the spec's error.
     spec(
         &dir,
-        &format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"duration\"\nuniform = [2.0, 2.2]\n"),
+        &format!("{cases}[set]\nduration = -1.0\n[[inputs]]\npath = \"duration\"\nchoices = [2.0, 2.2]\n"),
     )
     .unwrap();
     // Flags.

@@ -140,6 +140,43 @@ impl Distribution {
             Distribution::Choices(c) => c.clone(),
         }
     }
+
+    /// For a distribution over an interval, a value strictly inside it and
+    /// away from round numbers (its golden-section point): a field the
+    /// scenario accepts only at some values (a duration must be a whole
+    /// number of periods) passes at a uniform's two ends while almost every
+    /// draw between them is refused.
+    fn interior(&self) -> Option<f64> {
+        match *self {
+            Distribution::Uniform { lo, hi } if hi > lo => Some(golden_point(lo, hi)),
+            Distribution::Normal { mean, sd, clamp } if sd > 0.0 => {
+                let v = mean + GOLDEN_SECTION * sd;
+                Some(clamp.map_or(v, |(lo, hi)| v.clamp(lo, hi)))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// (√5 − 1)/2: the fraction of an interval at which [`Distribution::interior`]
+/// and the bisection's check try a value that no round number is near.
+const GOLDEN_SECTION: f64 = 0.618_033_988_749_894_9;
+
+/// The point a [`GOLDEN_SECTION`] of the way from `a` to `b`.
+fn golden_point(a: f64, b: f64) -> f64 {
+    a + GOLDEN_SECTION * (b - a)
+}
+
+/// The error of a value strictly inside the interval of `field` (an input
+/// or the bisection) that the scenario refuses although both ends passed;
+/// an error that is not the value's own (a `[set]` refused) is left as it is.
+fn refused_inside(field: &str) -> impl Fn(Error) -> Error + '_ {
+    move |mut e| {
+        if e.field.starts_with(field) {
+            e.fix = "the scenario accepts the interval's ends but not this value between them: the field takes only some values (a duration, whole numbers of plant.dt steps); give the values to try as choices = [ … ]".into();
+        }
+        e
+    }
 }
 
 /// One swept input: a column of the CSV, the value written at every path.
@@ -501,6 +538,9 @@ fn parse_inputs(given: Vec<InputFile>, base: &Table, scen: &str) -> Result<Vec<I
         for v in distribution.representatives() {
             check_fits(base, &paths, &v, &field, scen)?;
         }
+        if let Some(v) = distribution.interior() {
+            check_fits(base, &paths, &Value::Float(v), &field, scen).map_err(refused_inside(&field))?;
+        }
         names.push(name.clone());
         inputs.push(Input {
             name,
@@ -549,6 +589,15 @@ fn parse_bisect(b: BisectFile, base: &Table, scen: &str) -> Result<BisectSpec> {
     for v in [start, end] {
         check_fits(base, &paths, &Value::Float(v), "bisect", scen)?;
     }
+    // The search runs at midpoints: the field must accept values between the ends.
+    check_fits(
+        base,
+        &paths,
+        &Value::Float(golden_point(start, end)),
+        "bisect",
+        scen,
+    )
+    .map_err(refused_inside("bisect"))?;
     Ok(BisectSpec {
         name,
         paths,
