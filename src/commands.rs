@@ -83,6 +83,15 @@ pub fn model(
     } else {
         // The model prints at any state; say when no closed loop can run on it.
         let mut text = r.to_text(&model);
+        for (link, &qi) in model.chain.links.iter().zip(&q) {
+            let j = &link.joint;
+            if !(j.lower..=j.upper).contains(&qi) {
+                text += &format!(
+                    "note: --q puts joint \"{}\" at {qi}, beyond its URDF limits [{}, {}], where the arm cannot go (its stops); the model is evaluated there anyway\n",
+                    j.name, j.lower, j.upper
+                );
+            }
+        }
         if let Err(e) = model.check_task_rank() {
             text += &format!(
                 "note: no closed loop runs on this robot: {}\n  fix: {}\n",

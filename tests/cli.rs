@@ -94,6 +94,26 @@ fn model_rejects_a_wrong_joint_vector() {
     );
 }
 
+/// QA: `model --q 9,9` printed the model at a configuration beyond the
+/// SCARA's stops (±2.8, ±2.6 rad in its URDF) without a word. It is still
+/// evaluated there, with a note naming each joint beyond its limits.
+#[test]
+fn model_notes_a_configuration_beyond_the_limits() {
+    let o = run(&["model", "--urdf", "robots/scara.urdf", "--q", "9,0.5"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("M   ="), "the model is printed: {text}");
+    let notes: Vec<&str> = text.lines().filter(|l| l.starts_with("note:")).collect();
+    assert_eq!(notes.len(), 1, "{text}");
+    assert!(
+        notes[0].contains("joint \"shoulder\" at 9, beyond its URDF limits [-2.8, 2.8]"),
+        "{}",
+        notes[0]
+    );
+    let at_limit = run(&["model", "--urdf", "robots/scara.urdf", "--q", "2.8,-2.6"]);
+    assert!(!String::from_utf8_lossy(&at_limit.stdout).contains("note:"));
+}
+
 /// QA: `model --qd 1e308,1e308 --json` printed `"h": [null,null]` (NaN in
 /// the text) and exit 0. Finite inputs whose result overflows are refused,
 /// naming the input that overflowed, in both modes; `--help` says what a
