@@ -489,6 +489,12 @@ fn bad_disturbances_are_clear_errors() {
             "disturbances[0].point",
             "non-finite",
         ),
+        // QA: a point 1000 km out ran, and failed on a γ of 6e10.
+        (
+            "kind = \"constant_force\"\nforce = [1.0, 0.0, 0.0]\npoint = [1e6, 0.0, 0.0]",
+            "disturbances[0].point",
+            "more than 100 m from the link's origin",
+        ),
         (
             "kind = \"drag\"\ncoefficient = 5.0\nlink = \"forearm\"",
             "disturbances[0].link",

@@ -297,6 +297,19 @@ impl DisturbanceSpec {
         check.nonneg("bound_scale", self.bound_scale(), "1 = the true bound")?;
         if let Some((_, Some(p))) = self.site() {
             check.finite3("point", &p)?;
+            // The URDF's own bound on offsets: no arm's link is this large,
+            // and a force there only overflows the law's bounds.
+            let limit = crate::model::urdf::MAX_OFFSET;
+            let far = p.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if far > limit {
+                return Err(Error::new(
+                    field("point"),
+                    format!(
+                        "{p:?} has a component of {far:.3e} m, more than {limit} m from the link's origin"
+                    ),
+                    "give the point in metres in the link's frame (e.g. point = [0.1, 0, 0]), or leave it out for the link's origin",
+                ));
+            }
         }
         match self {
             DisturbanceSpec::ViscousFriction { coefficient, .. } => {
