@@ -567,6 +567,7 @@ pub fn finite_time(
     plant: crate::scenario::PlantKind,
     dt: Option<f64>,
     out: &Path,
+    quiet: bool,
 ) -> Result<Outcome> {
     use crate::report::output::OutputSet;
     use crate::report::plot::Figure;
@@ -652,15 +653,23 @@ pub fn finite_time(
     for (alpha, setup) in &setups {
         let (alpha, sc) = (*alpha, &setup.scenario);
         let rows = closed_loop::instants(sc);
-        let mut trace = FiniteTimeTrace {
+        let trace = FiniteTimeTrace {
             decades: crate::report::convergence::DecadeClocks::new(1e-2),
             error: crate::report::run_plots::Trace::new(rows),
             quarter_from: rows - rows / 4,
             seen: 0,
             floor: 0.0,
         };
+        let mut bar = crate::report::progress::Progress::new(&format!("α = {alpha}"), quiet);
+        let progress = crate::report::progress::RunProgress {
+            bar: &mut bar,
+            duration: sc.duration,
+        };
+        let mut sinks = (trace, progress);
         let run =
-            closed_loop::run_setup(setup, &mut trace, &mut |_| {}).map_err(|e| e.in_file(scenario_path))?;
+            closed_loop::run_setup(setup, &mut sinks, &mut |_| {}).map_err(|e| e.in_file(scenario_path))?;
+        let (trace, _) = sinks;
+        bar.finish();
         let ok = run.status.is_ok();
         failed |= !ok;
         s += &format!(

@@ -132,6 +132,9 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/finite_time")]
         out: PathBuf,
+        /// No progress bar
+        #[arg(short, long)]
+        quiet: bool,
     },
     /// Run every scenario of a directory and print (and write OUT/robustness.md)
     /// the markdown table: floor, T(1e-3/1e-4/1e-5), max |Δτ| per step, status.
@@ -395,6 +398,7 @@ fn main() -> ExitCode {
             plant,
             dt,
             out,
+            quiet,
         } => commands::finite_time(
             scenario.as_deref(),
             urdf.as_deref(),
@@ -402,6 +406,7 @@ fn main() -> ExitCode {
             plant.into(),
             dt,
             &out,
+            quiet,
         ),
         Command::Compare {
             controllers,
