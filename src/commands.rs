@@ -741,7 +741,9 @@ pub fn finite_time(
 /// Create `dir` if needed and check a file can be written in it, before any
 /// run spends time on outputs it could not keep.
 pub fn check_writable(dir: &Path) -> Result<()> {
-    let probe = dir.join(".write-check.partial");
+    // Named by the process, as the output files' partials are: two runs
+    // checking one directory at once must not remove each other's probe.
+    let probe = dir.join(format!(".write-check.{}.partial", std::process::id()));
     crate::report::output::write_file(&probe, b"")?;
     std::fs::remove_file(&probe).map_err(|e| Error::io(&probe, "output directory", e))
 }

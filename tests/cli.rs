@@ -817,13 +817,22 @@ fn a_bad_plant_tool_names_the_scenario_field() {
     }
 }
 
+/// The partial of `dir/log.csv` being streamed by some process
+/// (`.log.csv.PID.partial`), if one is there and holds data.
+fn log_partial_with_data(dir: &Path) -> bool {
+    std::fs::read_dir(dir).unwrap().any(|e| {
+        let e = e.unwrap();
+        let name = e.file_name().to_string_lossy().into_owned();
+        name.starts_with(".log.csv.") && name.ends_with(".partial") && e.metadata().is_ok_and(|m| m.len() > 0)
+    })
+}
+
 /// Ctrl-C during a run stops it with exit code 130 and leaves no
-/// half-written file: the log being streamed (`.log.csv.partial`) is
+/// half-written file: the log being streamed (`.log.csv.PID.partial`) is
 /// removed, and the message says so.
 #[test]
 fn interrupted_run_leaves_no_partial_file() {
     let dir = tmp("sigint_run");
-    let partial = dir.join(".log.csv.partial");
     // An earlier run's outputs, which the interrupted run must leave as they are.
     let earlier = run(&[
         "--urdf",
@@ -847,7 +856,7 @@ fn interrupted_run_leaves_no_partial_file() {
             "--out",
             dir.to_str().unwrap(),
         ],
-        || std::fs::metadata(&partial).is_ok_and(|m| m.len() > 0),
+        || log_partial_with_data(&dir),
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
@@ -858,6 +867,67 @@ fn interrupted_run_leaves_no_partial_file() {
     // No partial file, and the earlier run's set whole: no file of the
     // interrupted run beside the earlier ones.
     assert_eq!(snapshot(&dir), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: two runs started at once into one directory wrote the same hidden
+/// `.log.csv.partial` (one truncating the other's) and the second rename
+/// failed with exit code 2. Now each process has its own partials and the
+/// renames of a set are locked per directory: both runs finish, and the
+/// directory holds one run whole — its log.csv as long as its summary.json
+/// says, every row complete — and no hidden file.
+#[test]
+fn two_runs_into_one_directory_leave_one_whole_run() {
+    let dir = tmp("two_at_once");
+    let spawn = |duration: &str| {
+        bin()
+            .args([
+                "--urdf",
+                "robots/scara.urdf",
+                "--duration",
+                duration,
+                "-q",
+                "--no-plots",
+                "--out",
+            ])
+            .arg(&dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    for _ in 0..3 {
+        let (a, b) = (spawn("0.4"), spawn("0.5"));
+        for child in [a, b] {
+            let o = child.wait_with_output().unwrap();
+            // 0 or 3 (a run this short may fail its verdict), never an error.
+            assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+        }
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+        let mut lines = log.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        let rows: Vec<&str> = lines.collect();
+        assert!(
+            rows.iter().all(|r| r.split(',').count() == columns),
+            "a torn or mixed row"
+        );
+        let last_t: f64 = rows.last().unwrap().split(',').next().unwrap().parse().unwrap();
+        let duration = summary["duration"]
+            .as_f64()
+            .expect("summary.json has the duration");
+        assert!(
+            (last_t - duration).abs() < 1e-9,
+            "log.csv ends at {last_t} s, summary.json says {duration} s"
+        );
+        let hidden: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(hidden.is_empty(), "{hidden:?}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -1,9 +1,17 @@
 //! Output files that are either whole or absent: each is written to a hidden
-//! `.NAME.partial` beside its final path and renamed into place only once
+//! `.NAME.PID.partial` beside its final path and renamed into place only once
 //! complete, so a crash or an error never leaves a half-written file passing
 //! for a whole one. The files of one output (a run's directory) are written
 //! as an [`OutputSet`]: all partials first, then all renamed, so the
 //! directory shows this output whole or the earlier one untouched.
+//!
+//! Two processes may write into one directory at once (two runs of one
+//! scenario, started in two terminals): each names its hidden files with
+//! its process id, `.NAME.PID.partial` and `.NAME.PID.previous`, so neither
+//! writes into the other's, and a set's renames hold an exclusive lock on
+//! each of its directories (`flock`, advisory: these processes take it), so
+//! two sets do not interleave and the directory holds one whole output —
+//! the last committed.
 
 use crate::error::{Error, Result};
 use std::fs::File;
@@ -66,7 +74,7 @@ impl AtomicFile {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let partial = dir.join(format!(".{name}.partial"));
+        let partial = dir.join(format!(".{name}.{}.partial", std::process::id()));
         let file = File::create(&partial).map_err(|e| Error::io(&partial, "output file", e))?;
         partials().push(partial.clone());
         Ok(AtomicFile {
@@ -158,7 +166,7 @@ fn aside(path: &Path) -> PathBuf {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.previous"))
+    path.with_file_name(format!(".{name}.{}.previous", std::process::id()))
 }
 
 impl OutputSet {
@@ -211,6 +219,7 @@ impl OutputSet {
     /// them.
     pub fn commit(mut self) -> Result<()> {
         let result = {
+            let _locks = self.lock_directories();
             let mut list = partials();
             let result = self.rename_all();
             if result.is_ok() {
@@ -220,6 +229,35 @@ impl OutputSet {
         };
         // On failure the files' drops (after the lock is released) remove the partials.
         result
+    }
+
+    /// An exclusive lock on each directory the set writes into, in path
+    /// order (so two sets never wait on each other crosswise), held while
+    /// the returned handles live. Best effort: a directory that cannot be
+    /// opened or locked (a file system without `flock`) is committed
+    /// unlocked, as before the lock existed.
+    fn lock_directories(&self) -> Vec<File> {
+        let dirs: std::collections::BTreeSet<&Path> = self
+            .files
+            .iter()
+            .map(|w| w.path.as_path())
+            .chain(self.stale.iter().map(PathBuf::as_path))
+            .filter_map(Path::parent)
+            .map(|d| {
+                if d.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    d
+                }
+            })
+            .collect();
+        dirs.into_iter()
+            .filter_map(|d| {
+                let handle = File::open(d).ok()?;
+                handle.lock().ok()?;
+                Some(handle)
+            })
+            .collect()
     }
 
     fn rename_all(&mut self) -> Result<()> {
@@ -232,7 +270,7 @@ impl OutputSet {
         }
         // 1. Move each earlier file this set replaces or removes aside (a
         // process killed outright in steps 1–2, which no handler sees, can
-        // leave it as a hidden `.NAME.previous`).
+        // leave it as a hidden `.NAME.PID.previous`).
         let mut moved_aside: Vec<PathBuf> = Vec::new();
         let mut moved_in = 0;
         let outcome = (|| {
