@@ -329,10 +329,17 @@ impl Scene {
         let mut pairs = Vec::new();
         for a in 0..shapes.len() {
             for b in a + 1..shapes.len() {
+                // Pairs that can change: non-adjacent links, and a moving
+                // link against an obstacle. Neither the base (body 0, with
+                // the links fixed to it) nor an obstacle moves, so their
+                // distance is the same all run: a table the robot stands on,
+                // touching its base, is neither a collision of the path nor
+                // the run's closest approach.
                 let watched = match (&shapes[a].owner, &shapes[b].owner) {
                     (Owner::Link { body: ba, .. }, Owner::Link { body: bb, .. }) => ba.abs_diff(*bb) >= 2,
                     (Owner::Obstacle { .. }, Owner::Obstacle { .. }) => false,
-                    _ => true,
+                    (Owner::Link { body, .. }, Owner::Obstacle { .. })
+                    | (Owner::Obstacle { .. }, Owner::Link { body, .. }) => *body >= 1,
                 };
                 if watched {
                     let name = format!("{} vs {}", shapes[a].owner.name(), shapes[b].owner.name());

@@ -58,6 +58,44 @@ fn clear_obstacle_matches_hand_geometry() {
     assert!(alone.clearance(&m, &[0.0, 2.6]).unwrap().distance > 0.0);
 }
 
+/// QA: a table under the SCARA, its top face at z = 0 where the base column
+/// starts, made every scenario "collide at t = 0.000 s: base_link vs
+/// obstacle 1", and a table 0.1 mm lower was the run's "min clearance
+/// 0.0001 m (base_link vs obstacle 1)". Neither the base nor an obstacle
+/// moves, so that pair is not watched: the table adds no pair, and the
+/// moving links are still watched against an obstacle (a sphere in reach).
+#[test]
+fn the_fixed_base_is_not_watched_against_obstacles() {
+    let m = scara();
+    let table = ObstacleSpec {
+        shape: "box".into(),
+        size: Some([1.0, 1.0, 0.05]),
+        radius: None,
+        length: None,
+        position: [0.0, 0.0, -0.025],
+        rpy: None,
+    };
+    let without = scene(&m, &[]);
+    let alone = without.pair_count();
+    let with_table = scene(&m, std::slice::from_ref(&table));
+    assert_eq!(
+        with_table.pair_count(),
+        alone + 2,
+        "link1 and link2 against the table, not the column"
+    );
+    // The links are ≈ 0.45 m above the table: the closest pair is still the
+    // column and link 2, as without it.
+    let c = with_table.clearance(&m, &[0.0, 0.0]).unwrap();
+    assert_eq!(Some(c), without.clearance(&m, &[0.0, 0.0]));
+    let mut sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    sc.obstacles = vec![table.clone()];
+    let (_, run) = closed_loop::simulate(&sc).expect("not refused as a collision of the path");
+    assert!(run.status.is_ok(), "{}", run.status.text());
+    // A moving link against an obstacle is still a pair (both links: the sphere is in reach).
+    let s = scene(&m, &[table, sphere(0.05, [0.55, 0.2, 0.5])]);
+    assert_eq!(s.pair_count(), alone + 4);
+}
+
 /// The shoulder turns at ω = 1 rad/s (q1 = ω t, elbow straight) towards a
 /// 5 cm sphere at radius 0.55 m, angle θ0 = 0.5 rad: link 2's side face
 /// (|y| = 0.025 in the link frame) touches it when 0.55 sin(θ0 − q1) = 0.075,
