@@ -341,6 +341,33 @@ fn errors_blame_the_right_thing() {
         dir.to_str().unwrap(),
     ]);
     assert_refused(&o, &["--out", "is a directory", "sweep.csv"], &["--resume"]);
+    // A device was "exists already: pass --resume …, --force …" (sweep),
+    // and "/dev/null: File exists (os error 17)" as a run's directory.
+    if Path::new("/dev/full").exists() {
+        for args in [
+            &["sweep", "sweeps/default_mass.toml", "--out", "/dev/full"][..],
+            &[
+                "sweep",
+                "sweeps/default_mass.toml",
+                "--merge",
+                "x.csv",
+                "--out",
+                "/dev/full",
+            ][..],
+        ] {
+            assert_refused(
+                &run(args),
+                &["--out", "/dev/full is not a regular file"],
+                &["--resume", "--force"],
+            );
+        }
+        let o = run(&["--urdf", "robots/scara.urdf", "-q", "--out", "/dev/full"]);
+        assert_refused(
+            &o,
+            &["/dev/full is a device or a pipe, not a directory"],
+            &["remove the file"],
+        );
+    }
     // An unreachable start printed 0.44999999999999996-style coordinates.
     let p = default_with(
         &dir,

@@ -61,11 +61,24 @@ impl AtomicFile {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+        // The nearest existing ancestor must be a directory (a file or a
+        // device such as /dev/null there cannot hold the outputs).
+        if let Some(file) = dir.ancestors().find(|a| a.exists() && !a.is_dir()) {
+            let (what, fix) = if file.is_file() {
+                (
+                    "a file",
+                    "give a directory path for the outputs (--out), or remove the file",
+                )
+            } else {
+                (
+                    "a device or a pipe",
+                    "give a directory path for the outputs (--out)",
+                )
+            };
             return Err(Error::new(
                 "output directory",
-                format!("{} is a file, not a directory", file.display()),
-                "give a directory path for the outputs (--out), or remove the file",
+                format!("{} is {what}, not a directory", file.display()),
+                fix,
             )
             .in_file(dir));
         }

@@ -234,16 +234,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     refuse_outputs_that_are_inputs(spec, &path, o.out.is_some())?;
     let header = spec.header();
     let mut notes = Vec::new();
-    if path.is_dir() {
-        return Err(Error::new(
-            "--out",
-            format!("{} is a directory", path.display()),
-            format!(
-                "give the path of the CSV file to write, e.g. --out {}",
-                path.join("sweep.csv").display()
-            ),
-        ));
-    }
+    refuse_non_file_output(&path)?;
     let csv = if path.exists() && o.resume {
         let check = row_check(
             spec,
@@ -394,6 +385,35 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
 /// are the spec too); an output that does not exist yet replaces nothing.
 /// `from_flag`: the CSV path was given with `--out`, else it is the spec's
 /// `output`. Checked before anything is written.
+/// The sweep's CSV path must be a file or nothing yet: a directory there,
+/// or a device such as /dev/full, is not a CSV to resume or replace.
+fn refuse_non_file_output(path: &Path) -> Result<()> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if meta.is_file() {
+        return Ok(());
+    }
+    let what = if meta.is_dir() {
+        "a directory"
+    } else {
+        "not a regular file (a device or a pipe)"
+    };
+    let example = if meta.is_dir() {
+        path.join("sweep.csv")
+    } else {
+        PathBuf::from("out/sweep/sweep.csv")
+    };
+    Err(Error::new(
+        "--out",
+        format!("{} is {what}", path.display()),
+        format!(
+            "give the path of the CSV file to write, e.g. --out {}",
+            example.display()
+        ),
+    ))
+}
+
 fn refuse_outputs_that_are_inputs(spec: &SweepSpec, csv: &Path, from_flag: bool) -> Result<()> {
     let summary = summary::SummaryFiles::beside(csv, !spec.inputs.is_empty());
     let outputs =
@@ -562,6 +582,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
     };
     let path = out.map_or_else(|| spec.output.clone(), Path::to_path_buf);
     refuse_outputs_that_are_inputs(spec, &path, out.is_some())?;
+    refuse_non_file_output(&path)?;
     if path.exists() && !force && !shards.contains(&path) {
         return Err(Error::new(
             "sweep CSV",
