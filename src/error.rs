@@ -98,6 +98,46 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// Largest text input read (URDF, scenario, sweep spec): no such file comes
+/// near it, and a read of /dev/zero or a runaway pipe stops here instead of
+/// filling the memory.
+pub const MAX_TEXT_INPUT_BYTES: u64 = 64 << 20;
+
+/// Largest mesh file read (STL): 256 MiB, about five million triangles.
+pub const MAX_MESH_BYTES: u64 = 256 << 20;
+
+/// The bytes of the input file `path`, at most `limit` of them: a longer
+/// one is an error (of kind `FileTooLarge`) that says so, not an endless
+/// read (a device such as /dev/zero never ends). Pipes and process
+/// substitutions are read like files.
+pub fn read_input(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::FileTooLarge,
+            format!(
+                "it is longer than {} MiB, more than any such input (a device such as /dev/zero never ends)",
+                limit >> 20
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input`] as UTF-8 text, at most [`MAX_TEXT_INPUT_BYTES`].
+pub fn read_input_text(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_input(path, MAX_TEXT_INPUT_BYTES)?).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )
+    })
+}
+
 /// "1 joint", "2 joints": a count with its noun, for messages.
 pub fn count(n: usize, noun: &str) -> String {
     if n == 1 {

@@ -936,7 +936,7 @@ impl ClearanceMonitor {
 
 /// Vertices of an STL mesh (binary or ASCII), scaled, or why not.
 pub fn read_stl(path: &Path, scale: [f64; 3]) -> std::result::Result<Vec<[f64; 3]>, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let bytes = crate::error::read_input(path, crate::error::MAX_MESH_BYTES).map_err(|e| e.to_string())?;
     let mut pts = Vec::new();
     let ascii =
         bytes.starts_with(b"solid") && std::str::from_utf8(&bytes).is_ok_and(|s| s.contains("vertex"));

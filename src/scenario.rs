@@ -711,7 +711,7 @@ impl Default for OutputSpec {
 impl Scenario {
     /// Read and check a scenario file.
     pub fn load(path: &Path) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::error::read_input_text(path).map_err(|e| {
             Error::unreadable(
                 path,
                 "scenario file",

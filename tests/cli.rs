@@ -817,6 +817,23 @@ fn a_bad_plant_tool_names_the_scenario_field() {
     }
 }
 
+/// QA: `--urdf /dev/zero` (or a scenario, a sweep spec) read without end,
+/// filling the memory. An input is read up to 64 MiB and refused beyond,
+/// naming the file.
+#[test]
+fn an_endless_input_is_refused_not_read_forever() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    for (args, what) in [
+        (&["--urdf", "/dev/zero", "-q"][..], "URDF file"),
+        (&["--scenario", "/dev/zero", "-q"][..], "scenario file"),
+        (&["sweep", "/dev/zero", "-q"][..], "sweep spec"),
+    ] {
+        assert_user_error(&run(args), &["/dev/zero", what, "longer than 64 MiB"]);
+    }
+}
+
 /// The partial of `dir/log.csv` being streamed by some process
 /// (`.log.csv.PID.partial`), if one is there and holds data.
 fn log_partial_with_data(dir: &Path) -> bool {

@@ -22,7 +22,7 @@ pub fn load_chain(path: &Path) -> Result<Chain> {
 
 /// The text of the URDF file at `path`, or an error naming it and the fix.
 pub fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| {
+    crate::error::read_input_text(path).map_err(|e| {
         Error::unreadable(
             path,
             "URDF file",
@@ -804,7 +804,7 @@ fn branch_error(robot: &urdf_rs::Robot, l: usize, joints: &[usize]) -> Error {
 /// files are STL (binary or ASCII), read as their convex hull, relative to
 /// the URDF's directory (`package://` and `file://` prefixes stripped).
 pub fn load_collisions(path: &Path, chain: &Chain) -> Result<(Vec<LinkCollision>, Vec<String>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "URDF file", e))?;
+    let text = read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     parse_collisions(&text, dir, &path.display().to_string(), chain).map_err(|e| e.in_file(path))
 }

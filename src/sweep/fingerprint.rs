@@ -130,7 +130,7 @@ pub fn urdf_hash(paths: &BTreeSet<PathBuf>) -> u64 {
     let mut h = Fnv1a::new();
     for p in paths {
         h.chunk(p.as_os_str().as_encoded_bytes());
-        match std::fs::read(p) {
+        match crate::error::read_input(p, crate::error::MAX_TEXT_INPUT_BYTES) {
             Ok(bytes) => {
                 h.bytes(b"+");
                 h.chunk(&bytes);

@@ -290,7 +290,7 @@ fn schema_check(table: &Table) -> std::result::Result<(), String> {
 impl SweepSpec {
     /// Read and check a spec file.
     pub fn load(path: &Path) -> Result<SweepSpec> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::error::read_input_text(path).map_err(|e| {
             Error::unreadable(
                 path,
                 "sweep spec",
@@ -469,7 +469,7 @@ impl SweepSpec {
 /// shape checked by the scenario's schema.
 fn effective_base(scenario: &Path, set: &Table) -> Result<Table> {
     let scen = scenario.display().to_string();
-    let scenario_text = std::fs::read_to_string(scenario).map_err(|e| {
+    let scenario_text = crate::error::read_input_text(scenario).map_err(|e| {
         Error::new(
             "scenario",
             format!("cannot read the base scenario {}: {e}", scenario.display()),
