@@ -358,7 +358,10 @@ fn main() -> ExitCode {
         e.exit();
     }
     match &command {
-        Command::Sweep(a) if !a.bisect => commands::on_interrupt(Some(resume_command(a))),
+        // A merge runs no case: there is nothing to resume, only files to remove.
+        Command::Sweep(a) if !a.bisect && a.merge.is_empty() => {
+            commands::on_interrupt(Some(resume_command(a)))
+        }
         _ => commands::on_interrupt(None),
     }
     let result = match command {

@@ -832,6 +832,17 @@ fn an_endless_input_is_refused_not_read_forever() {
     ] {
         assert_user_error(&run(args), &["/dev/zero", what, "longer than 64 MiB"]);
     }
+    // A sweep's own CSVs (a shard to merge, a CSV to resume) are regular files.
+    let out = tmp("endless_merge").join("merged.csv");
+    let o = run(&[
+        "sweep",
+        "sweeps/default_mass.toml",
+        "--merge",
+        "/dev/zero",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&o, &["/dev/zero", "shard CSV", "not a regular file"]);
 }
 
 /// The partial of `dir/log.csv` being streamed by some process

@@ -97,7 +97,7 @@ impl SweepCsv {
     /// lines repeating the header (concatenated shards) are skipped; every
     /// row must parse, have a unique index, and pass `check(index, cells)`.
     pub fn resume(path: &Path, header: &[String], check: &RowCheck) -> Result<(SweepCsv, Option<String>)> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "sweep CSV", e))?;
+        let bytes = read_csv_file(path, "sweep CSV")?;
         let mut text = String::from_utf8(bytes).map_err(|_| {
             Error::new(
                 "sweep CSV",
@@ -282,11 +282,27 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     Ok(rows)
 }
 
+/// The bytes of the CSV a sweep wrote at `path` (the `what` of the error):
+/// a regular file, since a sweep writes and appends to nothing else — a
+/// device such as /dev/zero would be read without end.
+fn read_csv_file(path: &Path, what: &str) -> Result<Vec<u8>> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, what, e))?;
+    if !meta.is_file() {
+        return Err(Error::new(
+            what,
+            "is not a regular file (a directory, a device or a pipe)",
+            "give the CSV file a sweep wrote",
+        )
+        .in_file(path));
+    }
+    std::fs::read(path).map_err(|e| Error::io(path, what, e))
+}
+
 /// The rows of a finished shard CSV at `path`, read-only (see
 /// [`SweepCsv::resume`] for the checks); a torn last line is refused, since
 /// that shard is not finished.
 pub fn read_rows(path: &Path, header: &[String], check: &RowCheck) -> Result<BTreeMap<u64, String>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "shard CSV", e))?;
+    let bytes = read_csv_file(path, "shard CSV")?;
     let text = String::from_utf8(bytes).map_err(|_| {
         Error::new(
             "shard CSV",
