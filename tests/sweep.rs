@@ -572,6 +572,20 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"duration\"\nnormal = { mean = 1, sd = 1, clamp = [-1, 2] }"),
             &["at -1 the scenario is refused", "duration"],
         ),
+        // QA: values `run` refuses only at set-up (the robot, the path by
+        // IK) passed the load, and every case drawing one was refused.
+        (
+            format!("{cases}[set]\n\"initial.task_offset\" = [0.01, 0.0, 0.0]\n[[inputs]]\npath = \"controller.eta\"\nuniform = [0.01, 0.1]\n"),
+            &["set", "refused at set-up, whatever the inputs", "initial.task_offset", "the task has 2", "change initial.task_offset in [set]"],
+        ),
+        (
+            input("path = \"initial.task_offset\"\nchoices = [[0.0, 0.0], [0.01, 0.0, 0.0]]"),
+            &["inputs[0].path \"initial.task_offset\"", "at [0.01, 0.0, 0.0] the scenario is refused at set-up", "the task has 2"],
+        ),
+        (
+            input("path = \"trajectory\"\nchoices = [{ kind = \"hold\", point = [5.0, 5.0] }]"),
+            &["inputs[0].path \"trajectory\"", "refused at set-up", "out of reach"],
+        ),
         // QA: a uniform duration passed at its two whole ends, and every
         // case between them was refused, one failed row after another.
         (

@@ -548,7 +548,71 @@ fn parse_inputs(given: Vec<InputFile>, base: &Table, scen: &str) -> Result<Vec<I
             distribution,
         });
     }
+    check_inputs_set_up(&inputs, base, scen)?;
     Ok(inputs)
+}
+
+/// What `run` refuses only when it sets a scenario up — the robot against
+/// the scenario (a task offset of the wrong length), the path by IK (out of
+/// reach), the bounds (ρ < 1) — tried at the same values as the value
+/// checks (each input's extremes, its interior point, every choice; the
+/// others at the base's values): every case drawing such a value would be
+/// refused one by one. A `[set]` (or base) refused at set-up whatever the
+/// inputs is blamed on itself. A bisection is not tried here: its failing
+/// end may well be a scenario that cannot be set up.
+fn check_inputs_set_up(inputs: &[Input], base: &Table, scen: &str) -> Result<()> {
+    use crate::sim::closed_loop::Setup;
+    let mut base_refusal: Option<Option<Error>> = None;
+    for (k, input) in inputs.iter().enumerate() {
+        let values = input
+            .distribution
+            .representatives()
+            .into_iter()
+            .chain(input.distribution.interior().map(Value::Float));
+        for v in values {
+            let mut t = base.clone();
+            set_all(&mut t, &input.paths, &v).map_err(|p| Error::new(input.name.clone(), p, ""))?;
+            let Err(e) = scenario_from(&t).and_then(|sc| Setup::new(&sc).map(|_| ())) else {
+                continue;
+            };
+            let set_inputs_field = inputs.iter().flat_map(|i| &i.paths).any(|p| {
+                let p = p.to_string();
+                p.starts_with(&e.field) || e.field.starts_with(&p)
+            });
+            let base_error = base_refusal.get_or_insert_with(|| {
+                scenario_from(base)
+                    .and_then(|sc| Setup::new(&sc).map(|_| ()))
+                    .err()
+            });
+            if let Some(b) = base_error
+                .as_ref()
+                .filter(|b| b.field == e.field && !set_inputs_field)
+            {
+                return Err(Error::new(
+                    "set",
+                    format!(
+                        "with [set] applied the base scenario {scen} is refused at set-up, whatever the inputs: {}: {}",
+                        b.field, b.problem
+                    ),
+                    format!("change {} in [set] or in {scen}: {}", b.field, b.fix),
+                ));
+            }
+            return Err(Error::new(
+                format!("inputs[{k}].path \"{}\"", input.paths[0]),
+                format!(
+                    "at {} the scenario is refused at set-up: {}: {}",
+                    cell(&v),
+                    e.field,
+                    e.problem
+                ),
+                format!(
+                    "keep the input's values (a uniform's ends, a normal's clamp, every choice) inside what the scenario accepts: {}",
+                    e.fix
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The `[bisect]` search: its path(s), interval, tolerance and criterion
