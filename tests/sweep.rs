@@ -932,6 +932,22 @@ fn merged_shards_equal_a_single_machine_sweep_byte_for_byte() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("exists already") && e.contains("--force"), "{e}");
+    // QA: an output that is one of the shards replaced it, --force or not.
+    let shard0 = std::fs::read(&shards[0]).unwrap();
+    for force in [false, true] {
+        let e = sweep::merge(&s, &order, Some(&shards[0]), force)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a shard CSV being merged") && e.contains("would replace a file the sweep reads"),
+            "{e}"
+        );
+    }
+    assert_eq!(
+        std::fs::read(&shards[0]).unwrap(),
+        shard0,
+        "the shard is untouched"
+    );
 
     // A gap: shard 1 missing; case 1 is the first case in none of the files.
     let out = dir.join("gap.csv");

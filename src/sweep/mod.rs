@@ -231,7 +231,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         check_threads(n)?;
     }
     let path = csv_path(spec, o);
-    refuse_outputs_that_are_inputs(spec, &path, o.out.is_some())?;
+    refuse_outputs_that_are_inputs(spec, &path, o.out.is_some(), &[])?;
     let header = spec.header();
     let mut notes = Vec::new();
     refuse_non_file_output(&path)?;
@@ -414,7 +414,12 @@ fn refuse_non_file_output(path: &Path) -> Result<()> {
     ))
 }
 
-fn refuse_outputs_that_are_inputs(spec: &SweepSpec, csv: &Path, from_flag: bool) -> Result<()> {
+fn refuse_outputs_that_are_inputs(
+    spec: &SweepSpec,
+    csv: &Path,
+    from_flag: bool,
+    shards: &[PathBuf],
+) -> Result<()> {
     let summary = summary::SummaryFiles::beside(csv, !spec.inputs.is_empty());
     let outputs =
         std::iter::once(("CSV", csv)).chain(summary.paths().into_iter().map(|p| ("summary file", p)));
@@ -428,7 +433,8 @@ fn refuse_outputs_that_are_inputs(spec: &SweepSpec, csv: &Path, from_flag: bool)
             .urdf_files
             .iter()
             .map(|u| ("a URDF file the sweep's cases read", u.as_path())),
-    );
+    )
+    .chain(shards.iter().map(|p| ("a shard CSV being merged", p.as_path())));
     let inputs: Vec<(&str, &Path, PathBuf)> = inputs
         .filter_map(|(what, p)| p.canonicalize().ok().map(|c| (what, p, c)))
         .collect();
@@ -581,9 +587,9 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
         .in_file(&spec.file));
     };
     let path = out.map_or_else(|| spec.output.clone(), Path::to_path_buf);
-    refuse_outputs_that_are_inputs(spec, &path, out.is_some())?;
+    refuse_outputs_that_are_inputs(spec, &path, out.is_some(), shards)?;
     refuse_non_file_output(&path)?;
-    if path.exists() && !force && !shards.contains(&path) {
+    if path.exists() && !force {
         return Err(Error::new(
             "sweep CSV",
             "exists already",
