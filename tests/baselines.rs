@@ -555,6 +555,7 @@ fn singular_path_without_explicit_bounds_is_refused_for_the_finite_time_law() {
         .expect("refused");
     assert_eq!(e.field, "bounds.rho", "{e}");
     assert!(e.problem.contains("λ = 0"), "{e}");
+    assert!(e.fix.contains("bounds.margin around it"), "{e}");
     // The baselines need no bounds: the same scenario sets up for them.
     let mut ct = sc.clone();
     ct.controller = ControllerSpec::baseline(compare::TUNED_COMPUTED_TORQUE);

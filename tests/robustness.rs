@@ -194,7 +194,19 @@ fn near_singular_meets_targets() {
     let e = closed_loop::Setup::new(&through)
         .err()
         .expect("ρ = 1 must be refused");
-    assert_eq!(e.field, "bounds.rho", "{e}");
+    // QA: the error named bounds.rho, which the scenario does not set, and
+    // suggested a smaller safety factor and the damped task inertia — both
+    // already no help at λ = 0 (the second already chosen). It names the
+    // region, and the one fix that helps.
+    assert_eq!(e.field, "bounds.region_lower/region_upper", "{e}");
+    assert!(
+        e.fix.contains("leave out the configurations where J loses rank"),
+        "{e}"
+    );
+    assert!(
+        !e.fix.contains("safety") && !e.fix.contains("damped_task_inertia"),
+        "{e}"
+    );
 }
 
 // --- Sensor noise: the noise's floor ------------------------------------------

@@ -434,13 +434,42 @@ fn finite_time_bounds(
         // A model that double precision cannot invert is the URDF's fault,
         // not the bounds': say so before blaming the region.
         check_conditioning(controller_model, q0.as_slice(), sc)?;
+        // Only the fixes that can help here: with J singular somewhere in
+        // the region (λ = 0) neither the damping nor a smaller safety factor
+        // brings ρ under 1, only a region that leaves the singularity out.
+        let explicit_region = b.region_lower.is_some();
+        let singular = est.lambda <= 0.0 || est.lambda.is_nan();
+        let mut fixes = Vec::new();
+        if singular {
+            fixes.push(if explicit_region {
+                "choose bounds.region_lower/region_upper that leave out the configurations where J loses rank (λ = 0 there)"
+            } else {
+                "keep the path, and bounds.margin around it, away from the configurations where J loses rank (λ = 0 there)"
+            });
+        } else {
+            if b.safety > 1.0 {
+                fixes.push("lower bounds.safety (the mismatch the bounds cover)");
+            }
+            if matches!(config.m_hat, MHat::ScaledIdentity) {
+                fixes.push("choose m_hat = { damped_task_inertia = { eps_d = 0.01 } }");
+            }
+            fixes.push(if explicit_region {
+                "shrink bounds.region_lower/region_upper away from the configurations where J loses rank"
+            } else {
+                "keep the path away from the configurations where J loses rank"
+            });
+        }
         return Err(Error::new(
-            "bounds.rho",
+            if explicit_region {
+                "bounds.region_lower/region_upper"
+            } else {
+                "bounds.rho"
+            },
             format!(
                 "ρ = {:.4} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
                 est.rho, est.lambda, est.lambda_cap, b.safety
             ),
-            "the region comes too close to a singularity or the mismatch (bounds.safety) is too large: keep the path away from det J = 0, lower bounds.safety, or choose m_hat = { damped_task_inertia = { eps_d = 0.01 } }",
+            fixes.join("; or "),
         ));
     }
     let gains = config.gains;
