@@ -542,6 +542,55 @@ fn a_controller_robot_that_cannot_move_in_the_plants_task_plane_is_refused() {
     assert!(scara.moves_tool_in(&[0, 1]) && !scara.moves_tool_in(&[0, 2]) && !scara.moves_tool_in(&[1, 2]));
 }
 
+/// QA: a controller URDF whose joints are prismatic where the plant's are
+/// revolute (a gantry for the SCARA, radians read as metres) set up and ran,
+/// the mismatch line naming only the mass; and a missing `model.urdf` was
+/// an error of that URDF with the fix "pass --urdf", which sets the plant's.
+#[test]
+fn a_controller_robot_of_other_joint_kinds_or_missing_is_refused_naming_model_urdf() {
+    use tsm_testbed::scenario::Scenario;
+    use tsm_testbed::sim::closed_loop::Setup;
+    let dir = std::env::temp_dir().join(format!("tsm-model-kinds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = |name: &str, mass: f64| {
+        format!(
+            r#"<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#
+        )
+    };
+    let gantry = format!(
+        r#"<robot name="gantry"><link name="base"/>{}{}<link name="tool"/>
+<joint name="x" type="prismatic"><parent link="base"/><child link="cx"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="100" velocity="1"/></joint>
+<joint name="y" type="prismatic"><parent link="cx"/><child link="cy"/><axis xyz="0 1 0"/><limit lower="-0.5" upper="0.5" effort="100" velocity="1"/></joint>
+<joint name="t" type="fixed"><parent link="cy"/><child link="tool"/></joint></robot>"#,
+        link("cx", 5.0),
+        link("cy", 2.0)
+    );
+    let file = dir.join("gantry.urdf");
+    std::fs::write(&file, gantry).unwrap();
+    let mut sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    sc.model.urdf = Some(file);
+    let err = Setup::new(&sc).err().expect("refused");
+    assert_eq!(err.field, "model.urdf", "{err}");
+    assert!(
+        err.problem.contains(
+            r#"joint 1 is revolute in the plant ("shoulder") but prismatic in the controller's robot ("x")"#
+        ),
+        "{err}"
+    );
+    sc.model.urdf = Some(dir.join("missing.urdf"));
+    let err = Setup::new(&sc).err().expect("refused");
+    assert_eq!(
+        (err.field.as_str(), err.file.as_ref()),
+        ("model.urdf", None),
+        "the scenario's field, its file named by the caller: {err}"
+    );
+    assert!(
+        err.problem.contains("missing.urdf") && err.fix.contains("correct model.urdf"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A 3R arm whose last joint rolls about the forearm, with the tool on that
 /// roll axis: the roll never moves the tool, and the two yaw joints move it
 /// in the horizontal plane only. Its Jacobian column is rounding (≈ 1e-17),

@@ -127,7 +127,19 @@ impl Setup {
         check_encoders(&sc.sensor, &plant_model)?;
         let disturbances = Disturbances::new(&sc.disturbances, &plant_model, sc.seed)?;
         let base = match &sc.model.urdf {
-            Some(file) => Model::from_urdf(file, tool)?,
+            Some(file) => {
+                // Unreadable, it is the scenario's field that is wrong (the
+                // caller names the scenario file); a URDF that reads but does
+                // not parse is that file's error, named by it.
+                let text = crate::model::urdf::read_text(file).map_err(|e| {
+                    Error::new(
+                        "model.urdf",
+                        format!("{}: {}", file.display(), e.problem),
+                        "correct model.urdf (the controller's robot; relative paths are read from the working directory), or remove it for the controller to use the plant's URDF",
+                    )
+                })?;
+                Model::from_urdf_text(&text, tool).map_err(|e| scenario_tool(e.in_file(file)))?
+            }
             None => urdf_model,
         };
         let mut controller_model = base.clone();
@@ -160,6 +172,27 @@ impl Setup {
                     crate::error::count(controller_model.dof(), "joint")
                 ),
                 "use a controller URDF of the same robot",
+            ));
+        }
+        // Joint by joint the same kind: a revolute joint modelled as
+        // prismatic reads radians as metres.
+        let kinds = plant_model.chain.links.iter().zip(&controller_model.chain.links);
+        if let Some((k, (p, c))) = kinds.enumerate().find(|(_, (p, c))| p.joint.kind != c.joint.kind) {
+            let kind = |l: &crate::model::chain::Link| match l.joint.kind {
+                crate::model::chain::JointKind::Revolute => "revolute",
+                crate::model::chain::JointKind::Prismatic => "prismatic",
+            };
+            return Err(Error::new(
+                "model.urdf",
+                format!(
+                    "joint {} is {} in the plant (\"{}\") but {} in the controller's robot (\"{}\")",
+                    k + 1,
+                    kind(p),
+                    p.joint.name,
+                    kind(c),
+                    c.joint.name
+                ),
+                "use a controller URDF of the same robot: its masses, inertias and lengths may differ, its joints' kinds not",
             ));
         }
         sc.plant.actuator.validate(n)?;
