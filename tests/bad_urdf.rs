@@ -552,3 +552,31 @@ fn content_after_the_robot_is_refused_by_line() {
     let fine = arm("revolute", GOOD_INERTIAL, "") + "\n  <!-- generated -->\n\n<!-- twice -->\n";
     assert_eq!(parse_chain(&fine).unwrap().dof(), 2);
 }
+
+/// QA: joints whose links loop among themselves, cut off from the base (a
+/// mistyped parent name), were "the robot has no revolute, continuous or
+/// prismatic joint" with the fix "add at least one moving joint". The loop
+/// and the cut-off links are named, and the base.
+#[test]
+fn a_loop_cut_off_from_the_base_is_named() {
+    let inertial = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+    let text = format!(
+        r#"<robot name="cyc">
+  <link name="world"/>
+  <link name="a">{inertial}</link>
+  <link name="b">{inertial}</link>
+  <joint name="j1" type="revolute"><parent link="b"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#
+    );
+    let msg = err(&text);
+    assert_mentions(
+        &msg,
+        &[
+            "2 links are not connected to the base link \"world\"",
+            "j2 → j1 form a loop",
+            "cut off: a, b",
+        ],
+    );
+    assert!(!msg.contains("no revolute"), "{msg}");
+}

@@ -587,6 +587,57 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
         );
         k += 1;
     }
+    // Every link but the root has a parent joint, so a link the walk from
+    // the root did not reach hangs off a loop of joints cut off from it.
+    if order.len() < robot.links.len() {
+        let mut reached = vec![false; robot.links.len()];
+        for &l in &order {
+            reached[l] = true;
+        }
+        let cut_off: Vec<&str> = (0..robot.links.len())
+            .filter(|&l| !reached[l])
+            .map(|l| robot.links[l].name.as_str())
+            .collect();
+        // The loop itself: up the parent joints from a cut-off link until a
+        // link repeats.
+        let mut seen = vec![false; robot.links.len()];
+        let mut l = (0..robot.links.len())
+            .find(|&l| !reached[l])
+            .expect("one is cut off");
+        while !seen[l] {
+            seen[l] = true;
+            l = link_index[robot.joints[parent_joint[l].expect("not the root")]
+                .parent
+                .link
+                .as_str()];
+        }
+        let mut cycle = Vec::new();
+        let start = l;
+        loop {
+            let j = &robot.joints[parent_joint[l].expect("not the root")];
+            cycle.push(j.name.as_str());
+            l = link_index[j.parent.link.as_str()];
+            if l == start {
+                break;
+            }
+        }
+        cycle.reverse();
+        return Err(Error::new(
+            "<joint> tree",
+            format!(
+                "{} {} not connected to the base link \"{}\": the joints {} form a loop",
+                crate::error::count(cut_off.len(), "link"),
+                if cut_off.len() == 1 { "is" } else { "are" },
+                robot.links[root].name,
+                cycle.join(" → ")
+            ),
+            format!(
+                "give the chain's first joint the base link \"{}\" as its <parent> (a mistyped parent name closes such a loop), and remove the joint that closes it; cut off: {}",
+                robot.links[root].name,
+                cut_off.join(", ")
+            ),
+        ));
+    }
     let mut moving_below = vec![false; robot.links.len()];
     for &l in order.iter().rev() {
         moving_below[l] = children[l].iter().any(|&j| {
