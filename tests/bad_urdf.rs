@@ -237,7 +237,50 @@ fn inertia_not_positive_definite_is_rejected() {
     let bad = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
     assert_mentions(
         &err(&arm("revolute", bad, "")),
-        &["link \"l2\"", "not positive definite"],
+        &["link \"l2\"", "not positive semi-definite", "-1.000000e-2"],
+    );
+}
+
+/// QA: a point-mass flange or payload link (mass, inertia all zero) or a
+/// slender rod (one principal moment zero) fixed to a moving link was
+/// refused as "not positive definite", though the body it joins is a rigid
+/// body. It is accepted there, its mass merged into the body (the mass
+/// matrix is that of the arm with the point mass added: checked against
+/// the same arm with the mass folded into l2 by hand); alone on a moving
+/// body it is refused, naming the body's links.
+#[test]
+fn point_mass_and_rod_links_are_accepted_fixed_to_a_rigid_body_only() {
+    let point = r#"<link name="flange"><inertial><origin xyz="0.2 0 0"/><mass value="0.5"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="f" type="fixed"><parent link="l2"/><child link="flange"/></joint>"#;
+    let with_point =
+        parse_chain(&arm("revolute", GOOD_INERTIAL, point)).expect("a point mass on a rigid body");
+    // The same mass as part of l2's own inertial: m = 1.5 at x = 0.5·0.2/1.5,
+    // the inertia about the new centre by the parallel-axis theorem.
+    let (m, x) = (1.5, 0.2 * 0.5 / 1.5);
+    let izz = 0.01 + 1.0 * x * x + 0.5 * (0.2 - x) * (0.2 - x);
+    let iyy = izz;
+    let folded = format!(
+        r#"<inertial><origin xyz="{x} 0 0"/><mass value="{m}"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>"#
+    );
+    let by_hand = parse_chain(&arm("revolute", &folded, "")).unwrap();
+    let (a, b) = (Model::joint_space(with_point), Model::joint_space(by_hand));
+    for q in [[0.0, 0.0], [0.3, -0.7], [-1.0, 0.9]] {
+        let (ma, mb) = (a.mass_matrix(&q), b.mass_matrix(&q));
+        assert!((&ma - &mb).abs().max() < 1e-12, "{ma} vs {mb}");
+    }
+    let rod = r#"<link name="rod"><inertial><mass value="0.2"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="r" type="fixed"><parent link="l2"/><child link="rod"/></joint>"#;
+    assert!(parse_chain(&arm("revolute", GOOD_INERTIAL, rod)).is_ok());
+    // Alone on a moving body: refused, the body's links named.
+    let alone =
+        r#"<inertial><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#;
+    assert_mentions(
+        &err(&arm("revolute", alone, "")),
+        &[
+            "joint \"j2\" (links l2)",
+            "point mass or a slender rod alone",
+            "real shape",
+        ],
     );
 }
 

@@ -434,16 +434,20 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
     let eig = tensor.symmetric_eigen().eigenvalues;
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     let scale = a.abs().max(b.abs()).max(c.abs()).max(1e-300);
-    if a <= 0.0 || b <= 0.0 || c <= 0.0 {
+    let tol = 1e-12 * scale;
+    // A zero principal moment is a point mass (all three) or a slender rod
+    // (one): real URDFs give flange and payload links so. Such a link is
+    // fine fixed to one with a real inertia; a moving body must still have
+    // a positive definite one in all (checked once the links are merged).
+    if a < -tol || b < -tol || c < -tol {
         return Err(Error::new(
             format!("{what} <inertia>"),
             format!(
-                "the inertia tensor is not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²)"
+                "the inertia tensor is not positive semi-definite (principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²)"
             ),
-            "use the inertia about the link's centre of mass: ixx, iyy, izz > 0 and the off-diagonal terms small enough that every principal moment is positive",
+            "use the inertia about the link's centre of mass: ixx, iyy, izz ≥ 0 and the off-diagonal terms small enough that no principal moment is negative",
         ));
     }
-    let tol = 1e-12 * scale;
     if a > b + c + tol || b > a + c + tol || c > a + b + tol {
         return Err(Error::new(
             format!("{what} <inertia>"),
@@ -823,7 +827,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             "add at least one moving joint",
         ));
     }
-    for link in &chain.links {
+    for (k, link) in chain.links.iter().enumerate() {
         if link.inertia.mass <= 0.0 {
             return Err(Error::new(
                 format!("link \"{}\" <inertial>", link.name),
@@ -832,6 +836,28 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                     link.joint.name
                 ),
                 "give the link an <inertial> with its mass (kg) and inertia (kg·m²)",
+            ));
+        }
+        let eig = link.inertia.inertia.symmetric_eigen().eigenvalues;
+        let largest = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if eig.iter().any(|&v| v <= 1e-12 * largest) || largest == 0.0 {
+            let links: Vec<&str> = chain
+                .frames
+                .iter()
+                .filter(|f| f.body == k + 1)
+                .map(|f| f.name.as_str())
+                .collect();
+            return Err(Error::new(
+                format!("link \"{}\" <inertial> <inertia>", link.name),
+                format!(
+                    "the body moved by joint \"{}\" (links {}) has principal moments {:.6e}, {:.6e}, {:.6e} kg·m² about its centre of mass: a point mass or a slender rod alone is not a rigid body either plant can move",
+                    link.joint.name,
+                    links.join(", "),
+                    eig[0],
+                    eig[1],
+                    eig[2]
+                ),
+                "give one of its links the inertia of its real shape (e.g. a solid box or cylinder formula); point-mass and rod links may be fixed to it",
             ));
         }
     }
