@@ -234,7 +234,7 @@ impl fmt::Display for Failure {
                 };
                 write!(
                     f,
-                    "{head}: {what}: the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the period is too coarse for the gains?"
+                    "{head}: {what}: the disturbance exceeded its stated bound α1, or the model mismatch what ρ covers (bounds.safety), or the plant has effects the controller is not told of (the mismatch line: joint friction, armature, drive lag), or the period is too coarse for the gains?"
                 )
             }
             // At t = 0 the torque is the law's v(0) — its model's inverse
