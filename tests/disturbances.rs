@@ -565,6 +565,17 @@ fn scenario_notes_say_what_the_run_does() {
     let early = default_with(&[&pulse(0.2)], seconds);
     assert!(early.notes().is_empty());
     assert_ne!(errors(&early), errors(&bare), "a pulse within the run acts");
+    // QA: a pulse between two control instants never acted, without a note.
+    let between = default_with(
+        &["kind = \"pulse_force\"\npeak = 500.0\nstart = 0.2005\nduration = 0.0001\ndirection = [1, 0, 0]"],
+        seconds,
+    );
+    let notes = between.notes();
+    assert!(
+        notes.len() == 1 && notes[0].contains("no control instant") && notes[0].contains("never acts"),
+        "{notes:?}"
+    );
+    assert_eq!(errors(&between), errors(&bare), "and indeed it changes nothing");
 
     let sine = |f: f64| {
         format!("kind = \"sinusoid_force\"\namplitude = 5.0\nfrequency = {f}\ndirection = [1, 0, 0]")

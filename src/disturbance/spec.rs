@@ -249,6 +249,26 @@ impl DisturbanceSpec {
                     "disturbances[{i}] (pulse_force) starts at {start} s, at or after the run's end ({duration} s): it never acts"
                 ));
             }
+            // Shorter than two periods: the force, evaluated once per
+            // period, is felt at one instant as a one-period step, or not
+            // at all when no instant falls inside it.
+            DisturbanceSpec::PulseForce {
+                start,
+                duration: length,
+                ..
+            } if length < 2.0 * dt => {
+                let first = (start / dt - 1e-9).ceil().max(0.0);
+                let instants = ((start + length) / dt - 1e-9).ceil() - first;
+                notes.push(if instants < 1.0 {
+                    format!(
+                        "disturbances[{i}] (pulse_force) lasts {length} s from {start} s and no control instant (every dt = {dt} s) falls inside it: the force is evaluated once per period, so it never acts"
+                    )
+                } else {
+                    format!(
+                        "disturbances[{i}] (pulse_force) lasts {length} s, less than two control periods (dt = {dt} s): the force is evaluated once per period, so the plant feels it at {instants:.0} instant(s), as a one-period step"
+                    )
+                });
+            }
             DisturbanceSpec::PayloadRamp { start, mass_from, .. } if start >= duration => {
                 notes.push(if mass_from == 0.0 {
                     format!(
