@@ -560,6 +560,11 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             input("path = \"bounds.samples\"\nuniform = [50, 60]"),
             &["bounds.samples", "invalid type", "takes integers", "choices = ["],
         ),
+        // QA: the fix said "a uniform or a normal draws real numbers" to a choices list.
+        (
+            input("path = \"bounds.samples\"\nchoices = [100, 200.5]"),
+            &["bounds.samples", "takes integers", "whole numbers", "a choice such as 2.5 is none"],
+        ),
         (input("path = \"model..mass\"\nuniform = [0, 1]"), &["inputs[0].path", "unexpected '.'"]),
         (input("path = \"seed\"\nuniform = [0, 1]"), &["scenario seed is not an input"]),
         // A value the scenario refuses at a reachable extreme: a uniform's

@@ -902,7 +902,7 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
         })?;
         schema_check(&t).map_err(|m| {
             let fix = if integer_field(base, p, v) {
-                "this field takes integers, and a uniform or a normal draws real numbers: give the integers to try as choices = [ … ]"
+                "this field takes integers: give the whole numbers to try as choices = [ … ] (a uniform or a normal draws real numbers, and a choice such as 2.5 is none)"
             } else {
                 "check the path's spelling against the scenario's fields and the value's type"
             };
