@@ -433,7 +433,13 @@ fn rho_at_least_one_is_refused() {
             "--out",
             dir.join("o").to_str().unwrap(),
         ]),
-        &["ρ", "≥ 1", "singularity"],
+        &[
+            "bounds.region_lower/region_upper",
+            "ρ",
+            "≥ 1",
+            "λ = 0",
+            "where J loses rank",
+        ],
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
