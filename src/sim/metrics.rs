@@ -151,7 +151,9 @@ pub struct Metrics {
     pub max_dtau_reversal_after_0_5s: f64,
     /// Σ_k ‖τ_{k+1} − τ_k‖₁ (N·m | N): total variation of the torque.
     pub torque_total_variation: f64,
-    /// ∫ ‖τ‖² dt (N²·m²·s).
+    /// ∫ ‖τ‖² dt over the run (N²·m²·s): each instant's applied torque held
+    /// over its period, so the last instant's, which is never applied, is
+    /// not counted (Σ_{k < K} ‖τ_k‖² h).
     pub control_effort: f64,
     /// RMS torque √(mean over time of ‖τ‖²) (N·m | N).
     pub rms_tau: f64,
@@ -195,6 +197,9 @@ pub struct MetricsMeter {
     max_reversal: f64,
     tv: f64,
     control_effort: f64,
+    /// ‖τ‖² h of the latest instant: counted once a later instant shows
+    /// its torque was held over a period.
+    effort_pending: f64,
     tau_sq: f64,
     rows: usize,
     max_effort_ratio: Option<f64>,
@@ -221,6 +226,7 @@ impl MetricsMeter {
             max_reversal: 0.0,
             tv: 0.0,
             control_effort: 0.0,
+            effort_pending: 0.0,
             tau_sq: 0.0,
             rows: 0,
             max_effort_ratio: None,
@@ -279,7 +285,8 @@ impl MetricsMeter {
         self.prev_tau.clear();
         self.prev_tau.extend(r.tau.iter());
         let sq = r.tau.norm_squared();
-        self.control_effort += sq * self.dt;
+        self.control_effort += self.effort_pending;
+        self.effort_pending = sq * self.dt;
         self.tau_sq += sq;
         // The effort ratio is the controller's demand against the actuator:
         // the command (a saturating drive never applies more than its limit).
@@ -461,7 +468,8 @@ mod tests {
         let r = rows(&[[3.0, 4.0], [0.0, 0.0], [30.0, 31.0]]);
         let m = Metrics::of_rows(&r, 0.5, &limits, false);
         assert!((m.rms_tau - ((25.0 + 0.0 + 900.0 + 961.0) / 3.0f64).sqrt()).abs() < 1e-12);
-        assert!((m.control_effort - 0.5 * (25.0 + 1861.0)).abs() < 1e-12);
+        // Held over [0, 0.5) and [0.5, 1.0); the torque at t = 1.0 is never applied.
+        assert!((m.control_effort - 0.5 * (25.0 + 0.0)).abs() < 1e-12);
         assert_eq!(m.torque_total_variation, 7.0 + 61.0);
         // Steps at t = 0.5 (|Δτ| = 4) and t = 1.0 (31) are both from 0.5 s on.
         assert_eq!(m.max_abs_dtau_after_0_5s, 31.0);
