@@ -212,8 +212,10 @@ enum Command {
         /// Initial joint velocities (default 0 open loop; ±1.5 free motion).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with_all = ["controllers", "plants"])]
         qd0: Option<Vec<f64>>,
-        /// Output directory (default out/compare open loop and free motion;
-        /// out/compare-<scenario name> or out/compare-plants-<scenario name> closed loop).
+        /// Output directory (default out/compare for the open loop's
+        /// open_loop.csv; out/compare-<scenario name> or
+        /// out/compare-plants-<scenario name> closed loop). Free motion only
+        /// prints its table and writes no file.
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress bar (--controllers / --plants, and the gain search of --tune).

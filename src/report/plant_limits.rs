@@ -46,8 +46,11 @@ impl std::fmt::Display for VelocityExceeded {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "joint {} exceeded its URDF velocity limit {} at t = {:.3} s (up to {:.3}; reported, not enforced)",
-            self.joint, self.limit, self.t, self.max_speed
+            "joint {} exceeded its URDF velocity limit {} at t = {:.3} s (up to {}; reported, not enforced)",
+            self.joint,
+            self.limit,
+            self.t,
+            super::readable(self.max_speed, 3)
         )
     }
 }
