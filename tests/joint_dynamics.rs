@@ -114,6 +114,41 @@ fn joint_coasts_down_under_dry_friction() {
     }
 }
 
+/// QA: stiction on coupled joints. The SCARA with 2 N·m of dry friction on
+/// both joints, at rest, under joint torques within ±2 N·m: at rest q̈ = 0
+/// needs friction torques equal to the applied ones, which the friction can
+/// give, so neither joint may move. With one PGS pass (engine) or 8 sweeps
+/// (analytic) the shoulder crept at 7e-4 and 6e-6 rad/s under (0, 1.5) N·m:
+/// the joints' friction impulses are coupled through M12.
+#[test]
+fn stiction_holds_coupled_joints_at_rest() {
+    let mut model = Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap();
+    for l in &mut model.chain.links {
+        l.joint.friction = 2.0;
+    }
+    for tau in [[0.0, 1.5], [1.9, 1.9], [-1.0, -0.5], [-1.2855, -0.667]] {
+        let tau = DVector::from_column_slice(&tau);
+        for (name, mut p) in [
+            (
+                "engine",
+                Box::new(EnginePlant::new(&model, 1e-3, 4).unwrap()) as Box<dyn Plant>,
+            ),
+            ("analytic", Box::new(AnalyticPlant::new(model.clone(), 1e-3, 4))),
+        ] {
+            let start = JointState {
+                q: DVector::from_column_slice(&[0.3, 0.7]),
+                qd: DVector::zeros(2),
+            };
+            p.set_state(&start);
+            for _ in 0..1000 {
+                p.step(&tau, &[]);
+            }
+            let moved = (p.state().q - &start.q).amax();
+            assert!(moved < 1e-8, "{name}, τ = {tau:?}: moved {moved:e} rad in 1 s");
+        }
+    }
+}
+
 /// Armature a adds to the joint's inertia: τ = 1 N·m from rest gives
 /// q̈ = τ/(I + a) on both plants, and the controller's model does not know it.
 #[test]

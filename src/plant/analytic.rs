@@ -21,8 +21,13 @@ use crate::model::dynamics::DynamicsData;
 use crate::model::{BodyId, Inertia, Model};
 use nalgebra::{DMatrix, DVector};
 
-/// Projected Gauss–Seidel sweeps of the dry-friction impulse per substep.
-pub const FRICTION_SWEEPS: usize = 8;
+/// Projected Gauss–Seidel sweeps of the dry-friction impulse per substep
+/// (the engine plant's PGS passes too, for a robot with friction). The
+/// joints' friction impulses are coupled through the mass matrix, and the
+/// sweeps converge linearly: 8 left a joint held by stiction on the SCARA
+/// creeping at 6e-6 rad/s (the engine, with one pass, at 7e-4); 32 bring
+/// both to the rounding (`tests/joint_dynamics.rs`).
+pub const FRICTION_SWEEPS: usize = 32;
 
 /// Eq. (1) of a [`Model`] integrated by RK4.
 #[derive(Debug, Clone)]

@@ -25,7 +25,9 @@
 //!   `[plant] armature`, added to the mass matrix's diagonal) and its URDF
 //!   `<dynamics friction>` (a velocity constraint per DoF whose impulse is
 //!   bounded by friction × h, i.e. Coulomb friction with stiction: a joint
-//!   whose other loads stay below the friction stops and stays stopped). The
+//!   whose other loads stay below the friction stops and stays stopped; the
+//!   constraints are coupled through the mass matrix, so a robot with
+//!   friction gets `FRICTION_SWEEPS` PGS passes per substep, not one). The
 //!   controller's model knows neither. No joint springs are set (default 0).
 //! * joint motors: none (`motor_axes` empty). Joint limits: see "Joint stops".
 //! * sleeping: disabled on every body (`can_sleep(false)`).
@@ -174,7 +176,17 @@ impl EnginePlant {
         let params = &mut world.integration_parameters;
         params.dt = dt / substeps as f64;
         params.num_solver_iterations = 1;
-        params.num_internal_pgs_iterations = 1;
+        // Dry friction couples the joints' velocity constraints through the
+        // mass matrix: one PGS pass per substep leaves a stuck joint creeping
+        // (the SCARA, 2 N·m on both joints, 1.5 N·m on the elbow: 7e-4 rad/s
+        // on the shoulder; the analytic plant, `FRICTION_SWEEPS`, does the
+        // same sweeps). Without friction one pass, as before.
+        let dry_friction = chain.links.iter().any(|l| l.joint.friction > 0.0);
+        params.num_internal_pgs_iterations = if dry_friction {
+            super::analytic::FRICTION_SWEEPS
+        } else {
+            1
+        };
         params.max_ccd_substeps = 0;
         params.normalized_max_linear_velocity = f64::MAX;
 
