@@ -597,18 +597,11 @@ fn check_inputs_set_up(inputs: &[Input], base: &Table, scen: &str) -> Result<()>
                     format!("change {} in [set] or in {scen}: {}", b.field, b.fix),
                 ));
             }
-            return Err(Error::new(
+            return Err(value_refused(
                 format!("inputs[{k}].path \"{}\"", input.paths[0]),
-                format!(
-                    "at {} the scenario is refused at set-up: {}: {}",
-                    cell(&v),
-                    e.field,
-                    e.problem
-                ),
-                format!(
-                    "keep the input's values (a uniform's ends, a normal's clamp, every choice) inside what the scenario accepts: {}",
-                    e.fix
-                ),
+                &v,
+                " at set-up",
+                &e,
             ));
         }
     }
@@ -943,22 +936,29 @@ fn check_fits(base: &Table, paths: &[TomlPath], v: &Value, field: &str, scen: &s
             if let Some(set_error) = refused_without_inputs(base, scen, Some(&e.field)) {
                 return Err(set_error);
             }
-            return Err(Error::new(
-                at,
-                format!(
-                    "at {} the scenario is refused: {}: {}",
-                    cell(v),
-                    e.field,
-                    e.problem
-                ),
-                format!(
-                    "keep the input's values (a uniform's ends, a normal's clamp, every choice) inside what the scenario accepts: {}",
-                    e.fix
-                ),
-            ));
+            return Err(value_refused(at, v, "", &e));
         }
     }
     Ok(())
+}
+
+/// The spec's error at `at` (an input's or the bisection's path) for a value
+/// `v` the scenario refuses with `e` (`stage`: "" for its value checks,
+/// " at set-up" for what setting it up refuses).
+fn value_refused(at: String, v: &Value, stage: &str, e: &Error) -> Error {
+    Error::new(
+        at,
+        format!(
+            "at {} the scenario is refused{stage}: {}: {}",
+            cell(v),
+            e.field,
+            e.problem
+        ),
+        format!(
+            "keep the input's values (a uniform's ends, a normal's clamp, every choice) inside what the scenario accepts: {}",
+            e.fix
+        ),
+    )
 }
 
 /// The error of a `[set]` whose values the scenario refuses (its value
