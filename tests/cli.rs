@@ -851,6 +851,56 @@ fn an_endless_input_is_refused_not_read_forever() {
     assert_user_error(&o, &["/dev/zero", "shard CSV", "not a regular file"]);
 }
 
+/// QA: a signal while the plots and the report were being written left a
+/// hidden `.NAME.PID.partial` behind in about one run in ten: the handler
+/// removed the partials it knew of, and the main thread created the next
+/// before the handler's exit. Creating a partial and interrupting are now
+/// ordered by one lock. Signalled as soon as a plot's partial appears, the
+/// moment of the race, runs leave no partial file.
+#[test]
+fn a_signal_while_the_report_is_written_leaves_no_partial_file() {
+    let dir = tmp("sigint_plots");
+    for round in 0..8 {
+        let out = dir.join(format!("r{round}"));
+        let child = bin()
+            .args(["--urdf", "robots/scara.urdf", "--duration", "0.3", "-q", "--out"])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        let plot_partial = || {
+            std::fs::read_dir(&out).is_ok_and(|d| {
+                d.flatten().any(|e| {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    n.ends_with(".partial") && n.contains(".svg.")
+                })
+            })
+        };
+        while !plot_partial() && start.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        let _ = std::process::Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            matches!(o.status.code(), Some(0 | 3 | 130)),
+            "round {round}: {:?}",
+            o.status
+        );
+        let left: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".partial") || n.ends_with(".previous"))
+            .collect();
+        assert!(left.is_empty(), "round {round}: left {left:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The partial of `dir/log.csv` being streamed by some process
 /// (`.log.csv.PID.partial`), if one is there and holds data.
 fn log_partial_with_data(dir: &Path) -> bool {

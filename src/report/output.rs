@@ -24,9 +24,21 @@ use std::sync::Mutex;
 /// [`remove_partials`].
 static PARTIALS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// Set, under the [`PARTIALS`] lock, by [`remove_partials`]: the process is
+/// ending, and no partial file may be created after the list was emptied
+/// (the main thread goes on writing until the handler's exit ends it).
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn partials() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     // A panic while the lock was held leaves the list itself intact.
     PARTIALS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Wait for the interrupt handler's exit, which ends the process.
+fn park_forever() -> ! {
+    loop {
+        std::thread::park();
+    }
 }
 
 fn forget(partial: &Path) {
@@ -38,6 +50,7 @@ fn forget(partial: &Path) {
 /// already moved into place are whole and stay.
 pub fn remove_partials() -> usize {
     let mut list = partials();
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
     for p in list.iter() {
         let _ = std::fs::remove_file(p);
     }
@@ -88,8 +101,18 @@ impl AtomicFile {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let partial = dir.join(format!(".{name}.{}.partial", std::process::id()));
+        // Created and listed under the lock, so an interrupt either removes
+        // it or finds the process past creating any (a file created between
+        // the handler's removal and its exit was left behind).
+        let mut list = partials();
+        if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+            // The handler is ending the process: create nothing, and wait.
+            drop(list);
+            park_forever();
+        }
         let file = File::create(&partial).map_err(|e| Error::io(&partial, "output file", e))?;
-        partials().push(partial.clone());
+        list.push(partial.clone());
+        drop(list);
         Ok(AtomicFile {
             path: path.to_path_buf(),
             partial,
@@ -234,6 +257,12 @@ impl OutputSet {
         let result = {
             let _locks = self.lock_directories();
             let mut list = partials();
+            if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+                // The handler removed the partials and is ending the
+                // process: rename nothing (and report no error of it).
+                drop(list);
+                park_forever();
+            }
             let result = self.rename_all();
             if result.is_ok() {
                 list.retain(|p| !self.files.iter().any(|w| &w.partial == p));
