@@ -201,6 +201,16 @@ fn effort_beyond_the_urdf_limit_fails() {
         }
         other => panic!("{other:?}"),
     }
+    // A command just past the limit reads as past it: the reason gives the
+    // excess, which three significant digits of |τ| alone would round away
+    // ("|τ| = 3.000e1 … exceeds its URDF effort limit 30").
+    l.rows[700].tau_cmd[1] = -30.004;
+    let status = RunStatus::of(&su, &l);
+    let reason = status.reason();
+    assert!(
+        reason.contains("exceeds its URDF effort limit 30 by 4.00e-3"),
+        "{reason}"
+    );
 }
 
 /// A run that never settles below 1e-3 m while s holds is "no convergence";

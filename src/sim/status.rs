@@ -248,7 +248,8 @@ impl fmt::Display for Failure {
                 gamma,
             } if *gamma > 0.0 && *t == 0.0 => write!(
                 f,
-                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} at the first instant, where the torque is the controller model's own inverse dynamics for the measured state (v(0) of eq. 8, plus one period of v̇): the model believes the arm needs more than its drive gives (a joint carrying weight, under [model.scale] or a model URDF heavier than the plant?)"
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} by {:.2e} at the first instant, where the torque is the controller model's own inverse dynamics for the measured state (v(0) of eq. 8, plus one period of v̇): the model believes the arm needs more than its drive gives (a joint carrying weight, under [model.scale] or a model URDF heavier than the plant?)",
+                tau - limit
             ),
             Failure::Effort {
                 joint,
@@ -258,14 +259,16 @@ impl fmt::Display for Failure {
                 ..
             } if *gamma > 0.0 => write!(
                 f,
-                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives"
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} by {:.2e} (switching gain γ = {gamma:.4e} m/s³ then): the bounds demand more than the robot gives",
+                tau - limit
             ),
             // A law without a switching gain (a baseline): its own command.
             Failure::Effort {
                 joint, tau, limit, ..
             } => write!(
                 f,
-                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit}: the controller demands more than the robot gives"
+                "{head}: the command |τ| = {tau:.3e} on joint \"{joint}\" exceeds its URDF effort limit {limit} by {:.2e}: the controller demands more than the robot gives",
+                tau - limit
             ),
             Failure::NoConvergence {
                 t_end, final_error, ..
