@@ -894,14 +894,19 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         if o.tune { " --tune" } else { "" }
     );
     let heading = format!(
-        "# {} on scenario \"{}\"\n\n{}\n\n`{command}` — plant: {}, {} s at dt = {} s × {} substeps; disturbances: {}.",
+        "# {} on scenario \"{}\"\n\n{}`{command}` — plant: {}, {} s at dt = {} s × {} substeps; disturbances: {}.",
         if o.plants {
             "Plants compared"
         } else {
             "Controllers compared"
         },
         sc.name,
-        sc.description,
+        // A scenario without a description gets no empty paragraph.
+        if sc.description.is_empty() {
+            String::new()
+        } else {
+            format!("{}\n\n", sc.description)
+        },
         if o.plants {
             "analytic and engine".to_string()
         } else {
