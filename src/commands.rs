@@ -856,7 +856,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         }
         let budget = compare::BUDGET_FACTOR * run.metrics.max_abs_tau;
         notes += &format!(
-            "## Gain search\n\nEach baseline's grid is run on this scenario; the winner is the least max ‖e‖ after 2 s among runs that did not fail (no NaN, no divergence, no torque beyond the URDF effort limits) and whose peak |τ| ≤ {} × the peak of `{}` ({:.3} N·m) = {budget:.3} N·m.\n\n",
+            "## Gain search\n\nEach baseline's grid is run on this scenario; the winner is the least max ‖e‖ after 2 s among runs that did not fail (no NaN, no divergence, no torque beyond the URDF effort limits, not off the path) and whose peak |τ| ≤ {} × the peak of `{}` ({:.3} N·m) = {budget:.3} N·m.\n\n",
             compare::BUDGET_FACTOR,
             reference.name,
             run.metrics.max_abs_tau

@@ -497,15 +497,15 @@ fn compare_plants_runs_the_urdf_it_is_given() {
 
 /// A failed run has no error floor in the comparison table, as in the
 /// robustness table and summary.json (`RunStatus::error_floor`): on the
-/// parked singular start the paper-pure law loses sliding at t = 0.03 s and
-/// runs on, and its max ‖e‖ after 2 s (0.25 m) stood in the floor column;
-/// the transpose PD, ok, keeps its number. The CSV keeps both, beside the
-/// status; the legend says what the columns hold.
+/// path to 2 mm short of full stretch the paper-pure law loses sliding at
+/// t = 1.883 s and runs on, and its max ‖e‖ after 2 s stood in the floor
+/// column; the transpose PD, ok, keeps its number. The CSV keeps both,
+/// beside the status; the legend says what the columns hold.
 #[test]
 fn a_failed_run_shows_no_floor_in_the_comparison_table() {
     let out = std::env::temp_dir().join(format!("tsm-compare-floor-{}", std::process::id()));
     let text = compare_controllers(&CompareOptions {
-        scenario: Some("scenarios/singular_parked.toml".into()),
+        scenario: Some("scenarios/singular_near.toml".into()),
         urdf: None,
         controllers: Some(vec!["paper".into(), "transpose_pd".into()]),
         plants: false,

@@ -459,3 +459,66 @@ fn effort_failure_at_the_first_instant_blames_the_model() {
         "{msg}"
     );
 }
+
+/// A baseline promises no convergence, so its floor is its result however
+/// large — unless it is off the path: after 2 s farther from the path than
+/// half the path's span (here a 10 cm circle's radius), than it started
+/// (3 cm) and than 1 mm.
+#[test]
+fn a_baseline_fails_only_off_the_path() {
+    let text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replacen(
+            "kind = \"finite_time\"",
+            "kind = \"computed_torque\"\nkp = 25\nkd = 10",
+            1,
+        );
+    let text: Vec<&str> = text.lines().filter(|l| !l.starts_with("poles")).collect();
+    let su = Setup::new(&Scenario::parse(&text.join("\n")).unwrap()).unwrap();
+    assert!(su.bounds.is_none(), "computed torque is a baseline");
+    // Three quarters of a 10 cm circle in 4 s as p_d: 0.2 m from its start
+    // at the farthest (t = 2 s).
+    let with_error = |e_after_2s: f64| {
+        let mut l = log(3001, |_| 0.0);
+        for r in &mut l.rows {
+            let th = std::f64::consts::TAU * r.t / 4.0;
+            r.pd = DVector::from_column_slice(&[0.35 + 0.1 * th.cos(), 0.25 + 0.1 * th.sin()]);
+            r.e[0] = if r.t >= 2.0 { e_after_2s } else { 0.03 };
+        }
+        RunStatus::of(&su, &l)
+    };
+    // 9 cm off a 10 cm circle: a poor floor, but the baseline's result.
+    assert!(with_error(0.09).is_ok(), "{}", with_error(0.09).text());
+    // Holding a point (no span), started 3 cm off: 2.9 cm is the
+    // baseline's result, 3.1 cm is off the path.
+    let hold = |e_after_2s: f64| {
+        let mut l = log(3001, |_| 0.0);
+        for r in &mut l.rows {
+            r.e[0] = if r.t >= 2.0 { e_after_2s } else { 0.03 };
+        }
+        RunStatus::of(&su, &l)
+    };
+    assert!(hold(0.029).is_ok());
+    assert_eq!(hold(0.031).label(), "off the path");
+    match with_error(0.11).failures.as_slice() {
+        [
+            Failure::OffPath {
+                error,
+                path_span,
+                initial_error,
+                allowed,
+            },
+        ] => {
+            assert_eq!((*error, *initial_error), (0.11, 0.03));
+            assert!((path_span - 0.2).abs() < 1e-9, "{path_span}");
+            assert!((allowed - 0.1).abs() < 1e-9, "{allowed}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The finite-time law is judged by convergence instead: 9 cm fails it.
+    let mut l = log(3001, |_| 0.0);
+    for r in &mut l.rows {
+        r.e[0] = 0.09;
+    }
+    assert_eq!(RunStatus::of(&setup(""), &l).label(), "no convergence");
+}

@@ -13,7 +13,11 @@
 //! * **no convergence** — ‖e‖ never stayed below 1e-3 m although sliding held:
 //!   the band of s (of order γh) is too wide for the gains, i.e. a disturbance
 //!   bound too large for the gains at this period (or, for a run shorter than
-//!   2 s, a run too short to judge).
+//!   2 s, a run too short to judge);
+//! * **off the path** — a baseline, which promises no convergence (its floor
+//!   is its result), stayed farther from the path after 2 s than half the
+//!   path's own span (a circle's radius) and than it started: it did not
+//!   track at all.
 //!
 //! The status is computed once, online, by the [`Monitor`] the loop feeds
 //! with every control instant; summary.json, the tables, comparison.csv, the
@@ -140,6 +144,25 @@ pub enum Failure {
         /// time since which it was (s). None when it ended above.
         below_since: Option<f64>,
     },
+    /// A controller without the finite-time promise (a baseline: its floor
+    /// is its result, so [`Failure::NoConvergence`] does not apply) whose
+    /// error after [`STEADY_FROM`] reached `error` (m), beyond `allowed` (m):
+    /// the largest of half the path's own span (how far it moves from its
+    /// start: a circle's radius), the error it started with, and
+    /// [`CONVERGED`]. An arm farther from the path than that, and farther
+    /// than it began, is not following it at all (a 3R arm sagging 0.5 m
+    /// under its weight beside a 7 cm circle, a PD too weak to move the arm
+    /// round a 10 cm one).
+    OffPath {
+        /// The largest ‖e‖ over [2 s, end] (m).
+        error: f64,
+        /// The largest distance of the desired path from its start p_d(0) (m).
+        path_span: f64,
+        /// ‖e(0)‖ (m).
+        initial_error: f64,
+        /// max(path_span / 2, initial_error, CONVERGED) (m).
+        allowed: f64,
+    },
     /// A joint reached one of its URDF stops: the law's promise is about an
     /// arm moving freely, and an arm held by a stop is not tracking what was
     /// asked (the URDF range is the robot's, so a path that needs more is not
@@ -158,18 +181,19 @@ impl Failure {
             Failure::SlidingLost { .. } => "sliding lost",
             Failure::Effort { .. } => "effort limit",
             Failure::NoConvergence { .. } => "no convergence",
+            Failure::OffPath { .. } => "off the path",
             Failure::JointStop(_) => "joint stop",
             Failure::Contact(_) => "contact",
         }
     }
 
-    /// When it happened (s); +∞ for no convergence, a verdict on the whole run.
+    /// When it happened (s); +∞ for no convergence and off the path, verdicts on the whole run.
     pub fn time(&self) -> f64 {
         match self {
             Failure::Diverged { t, .. } | Failure::SlidingLost { t, .. } | Failure::Effort { t, .. } => *t,
             Failure::JointStop(c) => c.t,
             Failure::Contact(c) => c.t,
-            Failure::NoConvergence { .. } => f64::INFINITY,
+            Failure::NoConvergence { .. } | Failure::OffPath { .. } => f64::INFINITY,
         }
     }
 
@@ -190,6 +214,7 @@ impl Failure {
             Failure::SlidingLost { t, .. } => format!("sliding lost at t = {t:.3} s"),
             Failure::Effort { t, .. } => format!("torque beyond the actuator at t = {t:.3} s"),
             Failure::NoConvergence { .. } => "no convergence".into(),
+            Failure::OffPath { .. } => "off the path".into(),
             Failure::JointStop(c) => format!("joint {} reached its stop at t = {:.3} s", c.joint, c.t),
             Failure::Contact(c) => format!("contact at t = {:.3} s ({})", c.t, c.pair),
         }
@@ -304,6 +329,15 @@ impl fmt::Display for Failure {
                 f,
                 "contact at t = {:.3} s ({}) for {:.3} s",
                 c.t, c.pair, c.duration
+            ),
+            Failure::OffPath {
+                error,
+                path_span,
+                initial_error,
+                ..
+            } => write!(
+                f,
+                "{head}: after {STEADY_FROM} s ‖e‖ reached {error:.3e} m, more than half the path's span ({path_span:.3e} m from its start at the farthest), than the error it started with ({initial_error:.3e} m) and than {CONVERGED:e} m: the controller is not following the path (gains too weak for the load or the speed, or a model too far off?)"
             ),
             Failure::NoConvergence {
                 t_end,
@@ -459,6 +493,10 @@ pub struct Monitor {
     gamma_max: f64,
     band_max: f64,
     final_error: f64,
+    /// p_d(0) and ‖e(0)‖, from the first instant (for [`Failure::OffPath`]).
+    path_start: Option<(Vec<f64>, f64)>,
+    /// The largest ‖p_d(t) − p_d(0)‖ so far (m).
+    path_span: f64,
 }
 
 impl Monitor {
@@ -491,6 +529,8 @@ impl Monitor {
             gamma_max: 0.0,
             band_max: 0.0,
             final_error: f64::NAN,
+            path_start: None,
+            path_span: 0.0,
         }
     }
 
@@ -499,6 +539,13 @@ impl Monitor {
         self.metrics.push(r);
         self.final_error = r.e.norm();
         self.gamma_max = self.gamma_max.max(r.gamma);
+        match &self.path_start {
+            None => self.path_start = Some((r.pd.iter().copied().collect(), self.final_error)),
+            Some((p0, _)) => {
+                let d2: f64 = p0.iter().zip(r.pd.iter()).map(|(a, b)| (b - a) * (b - a)).sum();
+                self.path_span = self.path_span.max(d2.sqrt());
+            }
+        }
         let Some(band) = self.band else { return };
         self.band_max = self.band_max.max(band.at(r.gamma));
         if self.sliding.is_some() {
@@ -604,6 +651,21 @@ impl Monitor {
                 band_max: self.band_max,
                 below_since: self.metrics.clocks()[0].since(),
             });
+        }
+        // A baseline's floor is its result, unless it is off the path
+        // altogether: farther from it than half of how far the path moves,
+        // and than it began.
+        if failures.is_empty() && self.band.is_none() && metrics.max_error_after_2s.is_finite() {
+            let initial_error = self.path_start.as_ref().map_or(0.0, |(_, e0)| *e0);
+            let allowed = (0.5 * self.path_span).max(initial_error).max(CONVERGED);
+            if metrics.max_error_after_2s > allowed {
+                failures.push(Failure::OffPath {
+                    error: metrics.max_error_after_2s,
+                    path_span: self.path_span,
+                    initial_error,
+                    allowed,
+                });
+            }
         }
         // In the order they happened: the first is the cause, the rest its consequences.
         failures.sort_by(|a, b| a.time().total_cmp(&b.time()));
