@@ -367,8 +367,11 @@ fn undamped_task_inertia_at_a_singular_j_is_a_fault_not_a_panic() {
 
 /// Issue 8 §2: a bound region through det J = 0 is not accepted on the
 /// strength of samples that miss q2 = 0 (det J changes sign in it): μ I gets
-/// λ = 0, ρ = 1; the undamped task inertia is refused naming ε_d. And a
-/// non-finite value at a sample is an error naming that sample.
+/// λ = 0, ρ = 1; the undamped task inertia is refused naming ε_d; the
+/// damped one gets ρ = 1 as well (at the singular point R = c a/(a + ε_d)
+/// = 0, so ‖R − I‖ = 1), at any sample count — the samples near q2 = 0 alone
+/// gave 0.9897 at 50 and 0.9999992 at 4000. And a non-finite value at a
+/// sample is an error naming that sample.
 #[test]
 fn bound_estimate_sees_a_singular_region_and_names_a_nan_sample() {
     let model = scara();
@@ -381,16 +384,22 @@ fn bound_estimate_sees_a_singular_region_and_names_a_nan_sample() {
     assert!(est.rho >= 1.0, "ρ = {}", est.rho);
     let e = bounds::estimate(&model, &through, 400, 1.4, MHat::DampedTaskInertia { eps_d: 0.0 }).unwrap_err();
     assert!(e.field.contains("eps_d") && e.problem.contains("det J"), "{e}");
-    assert!(
-        bounds::estimate(
+    for samples in [50, 400, 4000] {
+        let damped = bounds::estimate(
             &model,
             &through,
-            400,
+            samples,
             1.4,
-            MHat::DampedTaskInertia { eps_d: 0.01 }
+            MHat::DampedTaskInertia { eps_d: 0.01 },
         )
-        .is_ok()
-    );
+        .unwrap();
+        assert_eq!(damped.rho, 1.0, "{samples} samples");
+    }
+    // The closed form at q2 = 0 itself, with the scalar mismatch s = 1.4:
+    // the eigenvalue a = 0 of J M⁻¹ Jᵀ gives |s·0 − 1| = 1.
+    // (a is 0 to rounding: |a| ~ 1e-15 there.)
+    let at_singular = bounds::damped_rho_at(&model, &[0.1, 0.0], 0.01, 1.4);
+    assert!((at_singular - 1.0).abs() < 1e-12, "{at_singular}");
     let nan = JointRegion {
         lower: vec![0.0, f64::NAN],
         upper: vec![0.2, 1.0],

@@ -211,6 +211,17 @@ impl BoundEstimate {
     }
 }
 
+/// ρ for messages and tables: four decimals, or "1 − 8.0e-7" where four
+/// decimals would print an accepted ρ < 1 as 1.0000.
+pub fn rho_text(rho: f64) -> String {
+    let four = format!("{rho:.4}");
+    if rho < 1.0 && four == "1.0000" {
+        format!("1 − {:.1e}", 1.0 - rho)
+    } else {
+        four
+    }
+}
+
 /// Sample `model` over `region` (`count` points, seeded) and build the bounds.
 /// A sample where any quantity is not finite (a singular J with the undamped
 /// task inertia, a mass matrix that is not positive definite) is an error
@@ -282,8 +293,11 @@ pub fn estimate(
     }
     if det_signs.0 && det_signs.1 {
         // λ = 0 inside the region: μ I gets ρ = 1 (refused by the caller);
-        // the undamped task inertia does not exist there.
+        // the undamped task inertia does not exist there, and the damped one
+        // gets ρ = 1 too: at a = 0, R = c a/(a + ε_d) = 0 and ‖R − I‖ = 1,
+        // however close to 1 the samples that miss the singular point came.
         agg.eig_min = 0.0;
+        damped_rho = damped_rho.max(1.0);
         if let MHat::DampedTaskInertia { eps_d } = mhat
             && eps_d <= 0.0
         {

@@ -773,7 +773,7 @@ impl Controller for FiniteTimeController {
                 "λ, Λ of J M⁻¹ Jᵀ".into(),
                 format!("{:.6}, {:.6}", b.lambda, b.lambda_cap),
             ),
-            ("ρ".into(), format!("{:.4}", b.rho)),
+            ("ρ".into(), super::bounds::rho_text(b.rho)),
             ("Λmax".into(), format!("{:.4}", b.lambda_max)),
             (
                 "c3, c4, c5, c6".into(),

@@ -372,30 +372,44 @@ fn percent(p: f64) -> String {
 }
 
 /// A warning when ρ (eq. 10) is close to 1; a ρ as the bound estimate has
-/// it. `damped`: M̂ is already the damped task inertia, so the advice is
-/// not to switch to it.
-pub fn rho_warning_for(rho: f64, damped: bool) -> Option<String> {
+/// it. `damped`: M̂ is the damped task inertia, with the least eigenvalue
+/// of the model's J M⁻¹ Jᵀ over the region (1/kg) and its ε_d (1/kg): where
+/// that eigenvalue is small against ε_d, R = J M⁻¹ Jᵀ M̂ loses that
+/// direction (a/(a + ε_d) → 0) and ρ nears 1 — near det J = 0, or on an
+/// arm so heavy that every eigenvalue is small; otherwise it is the
+/// mismatch `bounds.safety` allows.
+pub fn rho_warning_for(rho: f64, damped: Option<(f64, f64)>) -> Option<String> {
     (rho > RHO_WARNING).then(|| {
+        let rho_text = if rho < 1.0 && round4(rho) == 1.0 {
+            crate::control::bounds::rho_text(rho)
+        } else {
+            round4(rho).to_string()
+        };
+        let advice = match damped {
+            None => "keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\"".to_string(),
+            Some((least, eps_d)) if least < eps_d => format!(
+                "the least eigenvalue of J M⁻¹ Jᵀ over the joint region is {least:.3e} 1/kg against ε_d = {eps_d} 1/kg, so M̂ damps that direction away: near det J = 0 keep the joint region away from it; on an arm this heavy (M large everywhere) give controller.m_hat = {{ damped_task_inertia = {{ eps_d = {:.1e} }} }}, well below that eigenvalue",
+                least / 10.0
+            ),
+            Some(_) => "lower bounds.safety if the model is closer to the plant than it allows".to_string(),
+        };
         format!(
-            "ρ = {} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; {}",
-            round4(rho),
+            "ρ = {rho_text} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; {advice}",
             1.0 / (1.0 - rho),
-            if damped {
-                "keep the joint region away from det J = 0, or lower bounds.safety if the model is closer to the plant than it allows"
-            } else {
-                "keep the joint region away from det J = 0, or use m_hat = \"damped_task_inertia\""
-            }
         )
     })
 }
 
 /// The run's ρ warning (finite-time law only; baselines have no ρ).
 pub fn rho_warning(setup: &Setup) -> Option<String> {
-    let damped = setup
-        .scenario
-        .finite_time_config()
-        .is_ok_and(|c| matches!(c.m_hat, crate::control::bounds::MHat::DampedTaskInertia { .. }));
-    rho_warning_for(setup.bounds.as_ref()?.rho, damped)
+    let bounds = setup.bounds.as_ref()?;
+    let damped = match setup.scenario.finite_time_config().map(|c| c.m_hat) {
+        Ok(crate::control::bounds::MHat::DampedTaskInertia { eps_d }) => {
+            Some((bounds.lambda * bounds.safety, eps_d))
+        }
+        _ => None,
+    };
+    rho_warning_for(bounds.rho, damped)
 }
 
 /// `v` rounded to 4 decimals, for messages (0.45, not 0.44999999999999996).
@@ -534,18 +548,25 @@ mod tests {
 
     #[test]
     fn rho_close_to_one_is_warned_with_a_rounded_rho() {
-        assert_eq!(rho_warning_for(0.95, false), None);
-        let w = rho_warning_for(0.99, false).expect("warned");
+        assert_eq!(rho_warning_for(0.95, None), None);
+        let w = rho_warning_for(0.99, None).expect("warned");
         assert!(w.contains("ρ = 0.99 ") && w.contains("100×"), "{w}");
-        let w = rho_warning_for(0.96 + 1e-13, false).expect("warned");
+        let w = rho_warning_for(0.96 + 1e-13, None).expect("warned");
         assert!(w.contains("ρ = 0.96 "), "{w}");
-        // The damped task inertia is not advised to a run that has it.
+        // The damped task inertia is not advised to a run that has it: its ρ
+        // nears 1 where an eigenvalue of J M⁻¹ Jᵀ is small against ε_d (a
+        // heavy arm: a smaller ε_d is the fix), else it is the mismatch.
         assert!(w.contains("damped_task_inertia"), "{w}");
-        let w = rho_warning_for(0.99, true).expect("warned");
+        let w = rho_warning_for(0.99, Some((0.5, 0.01))).expect("warned");
         assert!(
             !w.contains("damped_task_inertia") && w.contains("bounds.safety"),
             "{w}"
         );
+        let w = rho_warning_for(0.99, Some((2e-6, 0.01))).expect("warned");
+        assert!(w.contains("2.000e-6 1/kg") && w.contains("eps_d = 2.0e-7"), "{w}");
+        // An accepted ρ that four decimals would print as 1.
+        let w = rho_warning_for(1.0 - 8e-7, None).expect("warned");
+        assert!(w.contains("ρ = 1 − 8.0e-7 "), "{w}");
     }
 
     /// log.csv streamed with log_every = 4: rows 0, 4, 8 and the last one
