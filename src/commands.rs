@@ -488,7 +488,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     let mut sinks = (report, progress);
     let run = crate::sim::closed_loop::run_setup(&setup, &mut sinks, &mut |_| {}).map_err(kept)?;
     let (report, _) = sinks;
-    let (table, _) = report.finish(&setup, &run).map_err(kept)?;
+    let table = report.finish(&setup, &run).map_err(kept)?.table;
     bar.finish();
     let mut text = format!("{table}  outputs in {}/\n", dir.display());
     if !run.status.is_ok() {

@@ -190,6 +190,9 @@ pub struct Run {
     pub status: RunStatus,
     /// The plotted series, when the run wrote its report with plots.
     pub traces: Option<RunTraces>,
+    /// Its summary.json warnings (ρ near 1, limits, chattering, set-up);
+    /// empty for a run that wrote no report ([`run_spec`]: a gain search's).
+    pub warnings: Vec<String>,
 }
 
 /// The scenario `sc` with the controller `spec` on the plant `plant`, checked.
@@ -209,6 +212,7 @@ pub fn run_spec(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Resul
         metrics: run.metrics,
         status: run.status,
         traces: None,
+        warnings: Vec::new(),
     })
 }
 
@@ -248,12 +252,13 @@ pub fn run_spec_into(
         &mut report,
         &mut |_| {},
     )?;
-    let (_, traces) = report.finish(&setup, &run)?;
+    let finished = report.finish(&setup, &run)?;
     Ok(Ok(Run {
         setup,
         metrics: run.metrics,
         status: run.status,
-        traces,
+        traces: finished.traces,
+        warnings: finished.warnings,
     }))
 }
 

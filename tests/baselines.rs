@@ -835,3 +835,33 @@ bound_scale = 1.0"#;
         floor(&sign)
     );
 }
+
+/// `compare` prints each run's summary.json warnings under its table, in
+/// comparison.md too, as `run` does under its own (it printed none:
+/// singular_near's region that its path leaves went unsaid).
+#[test]
+fn compare_prints_each_runs_warnings_under_the_table() {
+    let out = std::env::temp_dir().join(format!("tsm-compare-warnings-{}", std::process::id()));
+    let text = compare_controllers(&CompareOptions {
+        scenario: Some("scenarios/singular_near.toml".into()),
+        urdf: None,
+        controllers: Some(vec!["scenario".into()]),
+        plants: false,
+        tune: false,
+        out: Some(out.clone()),
+        duration: None,
+        no_plots: true,
+        quiet: true,
+    })
+    .unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("scenario/summary.json")).unwrap()).unwrap();
+    let warnings = json["warnings"].as_array().unwrap();
+    assert!(!warnings.is_empty(), "singular_near's region warning");
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    for w in warnings {
+        let line = format!("WARNING (scenario): {}", w.as_str().unwrap());
+        assert!(text.contains(&line) && md.contains(&line), "{line}\n{text}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -522,3 +522,38 @@ fn a_baseline_fails_only_off_the_path() {
     }
     assert_eq!(RunStatus::of(&setup(""), &l).label(), "no convergence");
 }
+
+/// report.html lists every warning summary.json holds, as the terminal
+/// does (it showed none: a chattering torque read as a plain "ok" there).
+#[test]
+fn report_html_lists_every_warning() {
+    let su = setup("");
+    let mut l = log(1000, |_| 0.0);
+    // A torque stepping back and forth by 2 N·m every period: chattering.
+    for (k, r) in l.rows.iter_mut().enumerate() {
+        let x = if k % 2 == 0 { 1.0 } else { -1.0 };
+        r.tau[0] = x;
+        r.tau_cmd[0] = x;
+    }
+    let dir = std::env::temp_dir().join(format!("tsm-status-warnings-{}", std::process::id()));
+    run_report::write_recorded(&dir, &su, &l, false).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let warnings: Vec<&str> = json["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(warnings.iter().any(|w| w.contains("chatter")), "{warnings:?}");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for w in warnings {
+        let escaped = w
+            .replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+            .replace('"', "&quot;");
+        assert!(html.contains(&escaped), "report.html lacks the warning {w}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

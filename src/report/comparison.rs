@@ -144,6 +144,18 @@ pub fn markdown_table(entries: &[Entry]) -> String {
     s
 }
 
+/// Each run's warnings under the table, as `run` prints its own under its
+/// table ("" when there are none).
+pub fn warning_lines(entries: &[Entry]) -> String {
+    let mut s = String::new();
+    for e in entries {
+        for w in e.outcome.iter().flat_map(|r| &r.warnings) {
+            s += &format!("\nWARNING ({}): {w}\n", e.label);
+        }
+    }
+    s
+}
+
 /// The presets of the comparison, one line each (their gains and options are
 /// in each run's summary.json).
 pub fn preset_lines(entries: &[Entry]) -> String {
@@ -274,7 +286,7 @@ pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: b
     let mut set = OutputSet::new();
     mark_stale_plots(&mut set, dir, plots);
     write_csv(&mut set, &dir.join("comparison.csv"), entries)?;
-    let table = markdown_table(entries);
+    let table = markdown_table(entries) + &warning_lines(entries);
     let md = format!(
         "{heading}\n\n{}\n{table}\n{LEGEND}\n\n{notes}",
         preset_lines(entries)

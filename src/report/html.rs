@@ -591,14 +591,30 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
         .as_array()
         .map(|a| a.iter().filter_map(|d| d["kind"].as_str()).collect())
         .unwrap_or_default();
-    vec![
-        ("status".into(), status_text(summary)),
+    let mut rows = vec![("status".to_string(), status_text(summary))];
+    // Every warning of summary.json, as the terminal prints them under its
+    // table: ρ near 1, a velocity limit exceeded, chattering, a region the
+    // path leaves, an unreadable collision mesh.
+    rows.extend(
+        summary["warnings"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_str)
+            .map(|w| ("WARNING".to_string(), w.to_string())),
+    );
+    rows.extend([
         (
             "floor: max ‖e‖ over [2 s, end]".into(),
             sci(&summary["error_floor"], "m"),
         ),
         ("convergence".into(), conv),
-        ("ρ (eq. 10)".into(), num(&summary["bounds"]["rho"], "")),
+        (
+            "ρ (eq. 10)".into(),
+            summary["bounds"]["rho"]
+                .as_f64()
+                .map_or("—".to_string(), crate::control::bounds::rho_text),
+        ),
         ("γ range".into(), gamma),
         (
             "controller".into(),
@@ -636,7 +652,8 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
                 .as_f64()
                 .map_or("—".into(), |r| format!("{:.2} %", 100.0 * r)),
         ),
-    ]
+    ]);
+    rows
 }
 
 /// The world axes of the replay's main view (see `replay_json`).

@@ -218,23 +218,24 @@ impl RunReport {
     /// move them into place together; return the terminal table and the
     /// plot traces (if plots were asked for). On an error nothing of this
     /// run is in place: the directory is as it was before.
-    pub fn finish(self, setup: &Setup, run: &Run) -> Result<(String, Option<RunTraces>)> {
+    pub fn finish(self, setup: &Setup, run: &Run) -> Result<Finished> {
         let sc: &Scenario = &setup.scenario;
         let mut outputs = self.outputs;
         self.log.finish_into(&mut outputs)?;
         let mismatch = Mismatch::of(setup);
         let limits = self.limits.finish(run);
         let chatter = chatter_warning(setup, run);
+        let warnings: Vec<String> = rho_warning(setup)
+            .into_iter()
+            .chain(chatter.clone())
+            .chain(limits.warnings())
+            .chain(setup.setup_warnings.iter().cloned())
+            .collect();
         let summary = Summary {
             scenario: &sc.name,
             description: &sc.description,
             status: &run.status,
-            warnings: rho_warning(setup)
-                .into_iter()
-                .chain(chatter.clone())
-                .chain(limits.warnings())
-                .chain(setup.setup_warnings.iter().cloned())
-                .collect(),
+            warnings: warnings.clone(),
             error_floor: run.error_floor(),
             plant: run.plant,
             plant_urdf: sc.plant.urdf.display().to_string(),
@@ -275,8 +276,22 @@ impl RunReport {
         {
             text += &format!("  WARNING: {w}\n");
         }
-        Ok((text, self.traces))
+        Ok(Finished {
+            table: text,
+            traces: self.traces,
+            warnings,
+        })
     }
+}
+
+/// What [`RunReport::finish`] gives back once the files are in place.
+pub struct Finished {
+    /// The terminal table, its warnings under it.
+    pub table: String,
+    /// The plotted series, when the report had plots.
+    pub traces: Option<RunTraces>,
+    /// Every warning of summary.json, in its order.
+    pub warnings: Vec<String>,
 }
 
 impl RowSink for RunReport {
@@ -298,7 +313,7 @@ pub fn write_recorded(dir: &Path, setup: &Setup, log: &RunLog, plots: bool) -> R
         report.row(r)?;
     }
     let run = Run::replay(setup, log)?;
-    let (table, _) = report.finish(setup, &run)?;
+    let table = report.finish(setup, &run)?.table;
     Ok((run, table))
 }
 
@@ -312,7 +327,7 @@ pub fn run_into(
 ) -> Result<(Run, String, Option<RunTraces>)> {
     let mut report = RunReport::start(dir, setup, plots)?;
     let run = closed_loop::run_setup(setup, &mut report, progress)?;
-    let (table, traces) = report.finish(setup, &run)?;
+    let Finished { table, traces, .. } = report.finish(setup, &run)?;
     Ok((run, table, traces))
 }
 
