@@ -7,7 +7,11 @@
 //! ```
 //!
 //! * **lag**: τ_lag ← τ_lag + (1 − e^{−2π f h}) (τ_cmd − τ_lag), the exact
-//!   zero-order-hold discretisation of a first-order lag of bandwidth f (Hz);
+//!   zero-order-hold discretisation of a first-order lag of bandwidth f (Hz).
+//!   τ_lag is the torque the drive produces, so it saturates too: it never
+//!   leaves ±effort, and a command that swings back is followed from the
+//!   limit at once (a lag state wound up to −27 N·m on a 1.5 N·m drive held
+//!   the joint at −1.5 N·m for 29 periods after the command turned positive);
 //! * **rate limit**: the applied torque changes by at most r·h per period
 //!   (r in N·m/s | N/s);
 //! * **saturation** at the URDF `effort` of the joint (`[plant]
@@ -142,12 +146,17 @@ impl Actuators {
         if !self.started {
             self.lagged.copy_from(cmd);
             self.applied.copy_from(cmd);
+            saturate(&mut self.lagged, &self.effort);
             self.started = true;
         } else {
             for k in 0..cmd.len() {
                 let mut tau = cmd[k];
                 if let Some(g) = self.lag_gain[k] {
-                    self.lagged[k] += g * (cmd[k] - self.lagged[k]);
+                    let lagged = self.lagged[k] + g * (cmd[k] - self.lagged[k]);
+                    self.lagged[k] = match self.effort[k] {
+                        Some(e) => lagged.clamp(-e, e),
+                        None => lagged,
+                    };
                     tau = self.lagged[k];
                 }
                 if let Some(d) = self.max_step[k] {
@@ -158,7 +167,7 @@ impl Actuators {
                 self.applied[k] = tau;
             }
         }
-        self.saturate_applied();
+        saturate(&mut self.applied, &self.effort);
         out.copy_from(&self.applied);
     }
 
@@ -166,14 +175,14 @@ impl Actuators {
     pub fn saturated(&self, k: usize) -> bool {
         self.effort[k].is_some_and(|e| self.applied[k].abs() >= e)
     }
+}
 
-    /// Clip the applied torque at the joints' effort limits, in place.
-    fn saturate_applied(&mut self) {
-        for (t, e) in self.applied.iter_mut().zip(&self.effort) {
-            if let Some(e) = e {
-                // NaN stays NaN: the loop reports a non-finite torque itself.
-                *t = t.clamp(-e, *e);
-            }
+/// Clip `torque` at the joints' effort limits, in place.
+fn saturate(torque: &mut DVector<f64>, effort: &[Option<f64>]) {
+    for (t, e) in torque.iter_mut().zip(effort) {
+        if let Some(e) = e {
+            // NaN stays NaN: the loop reports a non-finite torque itself.
+            *t = t.clamp(-e, *e);
         }
     }
 }
@@ -242,6 +251,43 @@ mod tests {
             assert!((out[0] - (k as f64).min(10.0)).abs() < 1e-9, "{out}");
             assert!((out[1] - (0.2 * k as f64).min(30.0)).abs() < 1e-9, "{out}");
         }
+    }
+
+    /// The lag's state is the drive's torque, so it saturates too: after a
+    /// long command far beyond the effort, a command that turns back is
+    /// followed from the limit at once, exactly as a lag started there —
+    /// not after unwinding a state that ran on past the limit.
+    #[test]
+    fn the_lag_state_saturates_at_the_effort() {
+        let h = 1e-3;
+        let spec = ActuatorSpec {
+            bandwidth: Some(vec![5.0, 5.0]),
+            ..Default::default()
+        };
+        let g = -(-std::f64::consts::TAU * 5.0 * h).exp_m1();
+        let mut a = Actuators::new(&scara(), true, &spec, h);
+        a.apply(&v(&[0.0, 0.0]));
+        for _ in 0..2000 {
+            // Elbow: 300 N·m against its 30 N·m effort for 2 s.
+            a.apply(&v(&[0.0, -300.0]));
+        }
+        assert!(a.saturated(1));
+        // The command turns to +10 N·m: the closed form of a lag from −30.
+        let mut expected = -30.0;
+        for k in 1..=50 {
+            let out = a.apply(&v(&[0.0, 10.0]));
+            expected += g * (10.0 - expected);
+            assert!(
+                (out[1] - expected).abs() < 1e-12,
+                "k = {k}: {} vs {expected}",
+                out[1]
+            );
+        }
+        // The first period already moves off the limit (the wound-up state of
+        // −300 would have held −30 for about 40 ms).
+        let mut b = Actuators::new(&scara(), true, &spec, h);
+        b.apply(&v(&[0.0, -300.0]));
+        assert!(b.apply(&v(&[0.0, 10.0]))[1] > -30.0);
     }
 
     #[test]
