@@ -473,7 +473,9 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         println!("note: {note}");
     }
     let dir = sc.output_dir();
-    let setup = Setup::new(&sc).map_err(|e| earlier_outputs_noted(e.in_file(scenario_path), &dir))?;
+    let tool_flag = [("plant.tool", "--tool", o.tool.is_some())];
+    let setup = Setup::new(&sc)
+        .map_err(|e| earlier_outputs_noted(flag_or_file(e, &tool_flag, scenario_path), &dir))?;
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
     // The report and the bar both watch the rows as the loop goes.
@@ -506,7 +508,12 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
 /// the file's: `given` pairs each field with its flag and whether it was given.
 fn flag_or_file(e: Error, given: &[(&str, &str, bool)], file: &Path) -> Error {
     match given.iter().find(|(field, _, set)| *set && e.field == *field) {
-        Some((_, flag, _)) => Error::new(*flag, e.problem, e.fix),
+        // The fix names the flag too ("name a link … as --tool", not "as
+        // [plant] tool": the flag overrides whatever the file says).
+        Some((field, flag, _)) => {
+            let in_file = format!("[{}] {}", field.split('.').next().unwrap_or(field), field.rsplit('.').next().unwrap_or(field));
+            Error::new(*flag, e.problem, e.fix.replace(&in_file, flag))
+        }
         None => e.in_file(file),
     }
 }
@@ -563,6 +570,7 @@ impl crate::sim::closed_loop::RowSink for FiniteTimeTrace {
 pub fn finite_time(
     scenario: Option<&Path>,
     urdf: Option<&Path>,
+    tool: Option<&str>,
     alphas: &[f64],
     plant: crate::scenario::PlantKind,
     dt: Option<f64>,
@@ -573,7 +581,7 @@ pub fn finite_time(
     use crate::report::plot::Figure;
     use crate::sim::closed_loop;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let (base, choice) = run_scenario(scenario, urdf)?;
+    let (base, choice) = run_scenario_with_tool(scenario, urdf, tool)?;
     if let Some(dt) = dt {
         positive("--dt", dt, "seconds")?;
     }
@@ -645,7 +653,7 @@ pub fn finite_time(
                 }
                 e.problem += &format!(" (at --dt {dt})");
             }
-            e.in_file(scenario_path)
+            flag_or_file(e, &[("plant.tool", "--tool", tool.is_some())], scenario_path)
         };
         sc.validate().map_err(attribute)?;
         setups.push((alpha, closed_loop::Setup::new(&sc).map_err(attribute)?));
@@ -757,6 +765,8 @@ pub struct CompareOptions {
     pub scenario: Option<PathBuf>,
     /// The plant's URDF, as `run --urdf` (overrides the scenario's plant.urdf).
     pub urdf: Option<PathBuf>,
+    /// The tool link, as `run --tool` (overrides the scenario's plant.tool).
+    pub tool: Option<String>,
     /// Preset names ([`crate::compare::PRESET_NAMES`]); `--plants` defaults to `scenario`.
     pub controllers: Option<Vec<String>>,
     /// Each controller on the analytic and on the engine plant.
@@ -783,7 +793,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let start = std::time::Instant::now();
     // `run`'s choice of scenario; its line is not printed: an adapted
     // default's description, in the heading below, already says the same.
-    let (mut sc, _) = run_scenario(o.scenario.as_deref(), o.urdf.as_deref())?;
+    let (mut sc, _) = run_scenario_with_tool(o.scenario.as_deref(), o.urdf.as_deref(), o.tool.as_deref())?;
     let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;
@@ -881,7 +891,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet)?;
     runs += entries.len();
     let command = format!(
-        "tsm-testbed compare {}--controllers {}{}{}{}{}",
+        "tsm-testbed compare {}--controllers {}{}{}{}{}{}",
         if o.plants { "--plants " } else { "" },
         names.join(","),
         o.scenario
@@ -890,6 +900,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         o.urdf
             .as_ref()
             .map_or(String::new(), |u| format!(" --urdf {}", u.display())),
+        o.tool.as_ref().map_or(String::new(), |t| format!(" --tool {t}")),
         o.duration.map_or(String::new(), |d| format!(" --duration {d}")),
         if o.tune { " --tune" } else { "" }
     );

@@ -114,6 +114,10 @@ enum Command {
         /// unless model.urdf is set).
         #[arg(long)]
         urdf: Option<PathBuf>,
+        /// The URDF link whose origin is the tool point (overrides plant.tool, as
+        /// for `run`; needed when the last moving joint carries several links).
+        #[arg(long)]
+        tool: Option<String>,
         /// Values of α to run (α = 1 is the exponential baseline).
         #[arg(
             long,
@@ -186,6 +190,10 @@ enum Command {
         /// default robots/scara.urdf), or of --controllers / --plants as `run --urdf`.
         #[arg(long)]
         urdf: Option<PathBuf>,
+        /// The URDF link whose origin is the tool point (overrides plant.tool, as
+        /// for `run`; needed when the last moving joint carries several links).
+        #[arg(long, conflicts_with_all = ["open_loop", "free_motion"])]
+        tool: Option<String>,
         /// Torque CSV with header t,tau1,…,taun (zero-order hold, first row at t = 0);
         /// default: a built-in multi-sine (open loop only: free motion is τ = 0).
         #[arg(long, conflicts_with_all = ["free_motion", "controllers", "plants"])]
@@ -399,6 +407,7 @@ fn main() -> ExitCode {
         Command::FiniteTime {
             scenario,
             urdf,
+            tool,
             alphas,
             plant,
             dt,
@@ -407,6 +416,7 @@ fn main() -> ExitCode {
         } => commands::finite_time(
             scenario.as_deref(),
             urdf.as_deref(),
+            tool.as_deref(),
             &alphas,
             plant.into(),
             dt,
@@ -419,6 +429,7 @@ fn main() -> ExitCode {
             tune,
             scenario,
             urdf,
+            tool,
             no_plots,
             duration,
             out,
@@ -427,6 +438,7 @@ fn main() -> ExitCode {
         } if controllers.is_some() || plants => commands::compare_controllers(&commands::CompareOptions {
             scenario,
             urdf,
+            tool,
             controllers,
             plants,
             tune,

@@ -191,6 +191,10 @@ pub struct ModelSpec {
     /// URDF of the controller's model; `None` uses the plant's.
     #[serde(default)]
     pub urdf: Option<PathBuf>,
+    /// The tool link in `urdf`, where that file names it otherwise than the
+    /// plant's (`tool0` against `tool`); default `plant.tool`. Only with `urdf`.
+    #[serde(default)]
+    pub tool: Option<String>,
     /// Scale factors applied to the model's masses, inertias, centres of mass
     /// and lengths (1 = the URDF's values).
     #[serde(default)]
@@ -808,6 +812,13 @@ impl Scenario {
         check_duration(("duration", self.duration), ("plant.dt", self.plant.dt))?;
         check_substeps("plant.substeps", self.plant.substeps, "use e.g. substeps = 4")?;
         self.model.scale.validate("model.scale")?;
+        if self.model.tool.is_some() && self.model.urdf.is_none() {
+            return Err(Error::new(
+                "model.tool",
+                "model.tool names the tool link of model.urdf, and there is no model.urdf: the controller uses the plant's URDF and its tool",
+                "remove model.tool ([plant] tool sets the tool of both), or give the controller's own URDF as model.urdf",
+            ));
+        }
         self.trajectory.validate()?;
         self.controller.validate()?;
         let b = &self.bounds;

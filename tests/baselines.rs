@@ -412,6 +412,7 @@ fn compare_plants_writes_the_comparison() {
     let text = compare_controllers(&CompareOptions {
         scenario: Some("scenarios/default.toml".into()),
         urdf: None,
+        tool: None,
         controllers: Some(vec!["scenario".into(), "computed_torque".into()]),
         plants: true,
         tune: false,
@@ -470,6 +471,7 @@ fn compare_plants_runs_the_urdf_it_is_given() {
     let text = compare_controllers(&CompareOptions {
         scenario: None,
         urdf: Some("robots/rrp.urdf".into()),
+        tool: None,
         controllers: None,
         plants: true,
         tune: false,
@@ -507,6 +509,7 @@ fn a_failed_run_shows_no_floor_in_the_comparison_table() {
     let text = compare_controllers(&CompareOptions {
         scenario: Some("scenarios/singular_near.toml".into()),
         urdf: None,
+        tool: None,
         controllers: Some(vec!["paper".into(), "transpose_pd".into()]),
         plants: false,
         tune: false,
@@ -845,6 +848,7 @@ fn compare_prints_each_runs_warnings_under_the_table() {
     let text = compare_controllers(&CompareOptions {
         scenario: Some("scenarios/singular_near.toml".into()),
         urdf: None,
+        tool: None,
         controllers: Some(vec!["scenario".into()]),
         plants: false,
         tune: false,

@@ -1573,7 +1573,7 @@ fn run_tool_picks_the_tool_link_for_the_default_conditions() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_user_error(&refused, &["--tool tool for `run`"]);
+    assert_user_error(&refused, &["--tool tool (run, model, compare, finite-time)"]);
     let o = run(&[
         "run",
         "-q",
@@ -1590,4 +1590,76 @@ fn run_tool_picks_the_tool_link_for_the_default_conditions() {
     // 50 ms is too short to judge (exit 3), but the run ran on its circle.
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("default conditions on a circle"));
+}
+
+/// The tool link, named where it is needed: a plant URDF with two links on
+/// its last joint (tool and camera) needs `--tool` or `[plant] tool`; a
+/// controller URDF that calls the tool `tool0` takes `[model] tool`; the
+/// flag's errors are the flag's, and compare and finite-time take it too.
+#[test]
+fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
+    let dir = tmp("tool-names");
+    let scara = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let two = scara.replace(
+        "  <link name=\"tool\"/>\n</robot>",
+        "  <link name=\"tool\"/>\n  <joint name=\"camera_mount\" type=\"fixed\">\n    <parent link=\"link2\"/>\n    <child link=\"camera\"/>\n    <origin xyz=\"0.2 0 0.05\" rpy=\"0 0 0\"/>\n  </joint>\n  <link name=\"camera\"/>\n</robot>",
+    );
+    assert_ne!(two, scara, "scara.urdf ends with the tool link");
+    let vendor = scara
+        .replace("<child link=\"tool\"/>", "<child link=\"tool0\"/>")
+        .replace("<link name=\"tool\"/>", "<link name=\"tool0\"/>");
+    let (two_path, vendor_path) = (dir.join("two.urdf"), dir.join("vendor.urdf"));
+    std::fs::write(&two_path, two).unwrap();
+    std::fs::write(&vendor_path, vendor).unwrap();
+    let scenario = |model_tool: &str| {
+        let text = std::fs::read_to_string("scenarios/default.toml")
+            .unwrap()
+            .replacen("duration = 6.0", "duration = 0.05", 1)
+            .replacen(
+                "urdf = \"robots/scara.urdf\"",
+                &format!("urdf = \"{}\"\ntool = \"tool\"", two_path.display()),
+                1,
+            )
+            .replacen(
+                "[model.scale]",
+                &format!("[model]\nurdf = \"{}\"\n{model_tool}\n[model.scale]", vendor_path.display()),
+                1,
+            );
+        let p = dir.join(format!("s{}.toml", model_tool.len()));
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    // The plant's "tool" is not the model URDF's: the fix is [model] tool.
+    let without = scenario("");
+    let o = run(&["-q", "--scenario", without.to_str().unwrap(), "--out", out]);
+    assert_user_error(&o, &["plant.tool", "no link \"tool\"", "[model] tool", "tool0"]);
+    // With it, the run sets up (0.05 s is too short to judge: exit 3).
+    let with = scenario("tool = \"tool0\"");
+    let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--out", out]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    // A bad --tool is the flag's error, with a fix that names the flag.
+    let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--tool", "link1", "--out", out]);
+    assert_user_error(&o, &["--tool:", "as --tool"]);
+    assert!(!stderr(&o).contains(".toml"), "{}", stderr(&o));
+    // compare and finite-time take --tool for a URDF's default conditions.
+    let urdf = two_path.to_str().unwrap();
+    let o = run(&["compare", "--plants", "--urdf", urdf, "--duration", "0.05", "-q", "--no-plots", "--out", out]);
+    assert_user_error(&o, &["ambiguous", "--tool tool"]);
+    let o = run(&[
+        "compare", "--plants", "--urdf", urdf, "--tool", "tool", "--duration", "0.05", "-q", "--no-plots", "--out", out,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run(&["finite-time", "--urdf", urdf, "--tool", "camera", "--alphas", "1", "-q", "--out", out]);
+    assert!(o.status.code() != Some(2), "{}", stderr(&o));
+    // [model] tool without model.urdf names nothing.
+    let lone = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replacen("[model.scale]", "[model]\ntool = \"tool\"\n[model.scale]", 1);
+    let lone_path = dir.join("lone.toml");
+    std::fs::write(&lone_path, lone).unwrap();
+    let o = run(&["-q", "--scenario", lone_path.to_str().unwrap(), "--out", out]);
+    assert_user_error(&o, &["model.tool", "model.urdf"]);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -253,7 +253,7 @@ impl Chain {
                     many.join(", ")
                 ),
                 format!(
-                    "name the link that is the tool: [plant] tool = \"{}\" in the scenario, or --tool {} for `run` and `model`",
+                    "name the link that is the tool: [plant] tool = \"{}\" in the scenario, or --tool {} (run, model, compare, finite-time)",
                     many[many.len() - 1],
                     many[many.len() - 1]
                 ),

@@ -138,7 +138,8 @@ impl Setup {
                         "correct model.urdf (the controller's robot; relative paths are read from the working directory), or remove it for the controller to use the plant's URDF",
                     )
                 })?;
-                Model::from_urdf_text(&text, tool).map_err(|e| scenario_tool(e.in_file(file)))?
+                let model_tool = sc.model.tool.as_deref().or(tool);
+                Model::from_urdf_text(&text, model_tool).map_err(|e| model_tool_error(&sc, file, e))?
             }
             None => urdf_model,
         };
@@ -1016,6 +1017,37 @@ impl RunLog {
 
 /// ‖e‖ beyond which a run is declared diverged (m): no arm here is 10 m long.
 pub const DIVERGED_ERROR: f64 = 10.0;
+
+/// A tool-link error of the controller's URDF (`model.urdf`) as the
+/// scenario's: `model.tool` when it is given; else the plant's tool that the
+/// model was read with (`plant.tool`), or the model's own ambiguous default,
+/// with the fix that works for that file — naming its link as `[model] tool`
+/// (the plant's URDF may call it `tool`, a vendor's `tool0`).
+fn model_tool_error(sc: &Scenario, file: &std::path::Path, e: Error) -> Error {
+    if e.field != "tool link" {
+        return e.in_file(file);
+    }
+    let (field, fix) = match (&sc.model.tool, &sc.plant.tool) {
+        (Some(_), _) => ("model.tool", e.fix.clone()),
+        (None, Some(_)) => (
+            "plant.tool",
+            format!(
+                "where model.urdf names its tool link otherwise than the plant's URDF, give that name as [model] tool ({})",
+                e.fix
+            ),
+        ),
+        (None, None) => (
+            "model.tool",
+            "name the tool link of model.urdf as [model] tool = \"…\" (one of the links above)".to_string(),
+        ),
+    };
+    Error {
+        file: None,
+        field: field.into(),
+        problem: format!("model.urdf {}: {}", file.display(), e.problem),
+        fix,
+    }
+}
 
 /// Control instants of a run of `sc` (t = 0, h, …, duration).
 pub fn instants(sc: &Scenario) -> usize {
