@@ -511,7 +511,11 @@ fn flag_or_file(e: Error, given: &[(&str, &str, bool)], file: &Path) -> Error {
         // The fix names the flag too ("name a link … as --tool", not "as
         // [plant] tool": the flag overrides whatever the file says).
         Some((field, flag, _)) => {
-            let in_file = format!("[{}] {}", field.split('.').next().unwrap_or(field), field.rsplit('.').next().unwrap_or(field));
+            let in_file = format!(
+                "[{}] {}",
+                field.split('.').next().unwrap_or(field),
+                field.rsplit('.').next().unwrap_or(field)
+            );
             Error::new(*flag, e.problem, e.fix.replace(&in_file, flag))
         }
         None => e.in_file(file),
@@ -562,15 +566,26 @@ impl crate::sim::closed_loop::RowSink for FiniteTimeTrace {
     }
 }
 
+/// Which scenario a command runs: `scenario`, or without it the default
+/// scenario — on `urdf`'s own default conditions when that names another
+/// robot — with `tool` as its tool link ([`run_scenario_with_tool`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioChoice<'a> {
+    /// `--scenario`.
+    pub scenario: Option<&'a Path>,
+    /// `--urdf`.
+    pub urdf: Option<&'a Path>,
+    /// `--tool`.
+    pub tool: Option<&'a str>,
+}
+
 /// `tsm-testbed finite-time`: the scenario (chosen as [`run_scenario`]
 /// chooses it) once per α on one plant; prints the time the error envelope
 /// spends in each decade and writes an overlay of log ‖e‖ (DESIGN §5: finite
 /// time shown, not claimed). A failed run shows its failure and no floor;
 /// `failed` if any run failed.
 pub fn finite_time(
-    scenario: Option<&Path>,
-    urdf: Option<&Path>,
-    tool: Option<&str>,
+    choice: ScenarioChoice<'_>,
     alphas: &[f64],
     plant: crate::scenario::PlantKind,
     dt: Option<f64>,
@@ -580,6 +595,7 @@ pub fn finite_time(
     use crate::report::output::OutputSet;
     use crate::report::plot::Figure;
     use crate::sim::closed_loop;
+    let ScenarioChoice { scenario, urdf, tool } = choice;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
     let (base, choice) = run_scenario_with_tool(scenario, urdf, tool)?;
     if let Some(dt) = dt {

@@ -414,9 +414,11 @@ fn main() -> ExitCode {
             out,
             quiet,
         } => commands::finite_time(
-            scenario.as_deref(),
-            urdf.as_deref(),
-            tool.as_deref(),
+            commands::ScenarioChoice {
+                scenario: scenario.as_deref(),
+                urdf: urdf.as_deref(),
+                tool: tool.as_deref(),
+            },
             &alphas,
             plant.into(),
             dt,

@@ -1622,7 +1622,10 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
             )
             .replacen(
                 "[model.scale]",
-                &format!("[model]\nurdf = \"{}\"\n{model_tool}\n[model.scale]", vendor_path.display()),
+                &format!(
+                    "[model]\nurdf = \"{}\"\n{model_tool}\n[model.scale]",
+                    vendor_path.display()
+                ),
                 1,
             );
         let p = dir.join(format!("s{}.toml", model_tool.len()));
@@ -1640,18 +1643,59 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--out", out]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     // A bad --tool is the flag's error, with a fix that names the flag.
-    let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--tool", "link1", "--out", out]);
+    let o = run(&[
+        "-q",
+        "--scenario",
+        with.to_str().unwrap(),
+        "--tool",
+        "link1",
+        "--out",
+        out,
+    ]);
     assert_user_error(&o, &["--tool:", "as --tool"]);
     assert!(!stderr(&o).contains(".toml"), "{}", stderr(&o));
     // compare and finite-time take --tool for a URDF's default conditions.
     let urdf = two_path.to_str().unwrap();
-    let o = run(&["compare", "--plants", "--urdf", urdf, "--duration", "0.05", "-q", "--no-plots", "--out", out]);
+    let o = run(&[
+        "compare",
+        "--plants",
+        "--urdf",
+        urdf,
+        "--duration",
+        "0.05",
+        "-q",
+        "--no-plots",
+        "--out",
+        out,
+    ]);
     assert_user_error(&o, &["ambiguous", "--tool tool"]);
     let o = run(&[
-        "compare", "--plants", "--urdf", urdf, "--tool", "tool", "--duration", "0.05", "-q", "--no-plots", "--out", out,
+        "compare",
+        "--plants",
+        "--urdf",
+        urdf,
+        "--tool",
+        "tool",
+        "--duration",
+        "0.05",
+        "-q",
+        "--no-plots",
+        "--out",
+        out,
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let o = run(&["finite-time", "--urdf", urdf, "--tool", "camera", "--alphas", "1", "-q", "--out", out]);
+    let o = run(&[
+        "finite-time",
+        "--urdf",
+        urdf,
+        "--tool",
+        "camera",
+        "--alphas",
+        "1",
+        "-q",
+        "--out",
+        out,
+    ]);
     assert!(o.status.code() != Some(2), "{}", stderr(&o));
     // [model] tool without model.urdf names nothing.
     let lone = std::fs::read_to_string("scenarios/default.toml")
