@@ -407,6 +407,44 @@ fn obstacles_beside_a_robot_without_shapes_are_refused() {
     assert!(err.fix.contains("<collision>"), "{}", err.fix);
 }
 
+/// The same refusal where the moving links' shapes are meshes that cannot be
+/// read names those meshes as the cause (it said only "no <collision>
+/// shape" and "add <collision> elements", to a URDF that had them).
+#[test]
+fn obstacles_beside_unreadable_meshes_name_the_meshes() {
+    let dir = std::env::temp_dir().join(format!("tsm-unreadable-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = std::fs::read_to_string("robots/scara.urdf")
+        .unwrap()
+        .replace(
+            "<box size=\"0.3 0.05 0.04\"/>",
+            "<mesh filename=\"missing.stl\"/>",
+        )
+        .replace(
+            "<box size=\"0.4 0.06 0.05\"/>",
+            "<mesh filename=\"missing.stl\"/>",
+        );
+    assert_eq!(
+        urdf.matches("missing.stl").count(),
+        2,
+        "both links' boxes became meshes"
+    );
+    let path = dir.join("scara_meshes.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let mut sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    sc.plant.urdf = path;
+    sc.obstacles.push(sphere(0.05, [0.6, -0.3, 0.0]));
+    let err = Setup::new(&sc).err().expect("refused");
+    assert_eq!(err.field, "obstacles");
+    assert!(
+        err.problem.contains("missing.stl") && err.problem.contains("cannot be read"),
+        "{}",
+        err.problem
+    );
+    assert!(err.fix.contains("make the meshes readable"), "{}", err.fix);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `package://PKG/…` resolves as in a ROS package without ROS: the URDF in
 /// PKG/urdf/ finds PKG/meshes/ (it was joined onto the URDF's own
 /// directory, PKG/urdf/PKG/meshes/, which no layout has, and every mesh was

@@ -307,10 +307,20 @@ impl Setup {
         .map_err(in_urdf)?;
         // A link's collision shape that cannot be built (a degenerate mesh)
         // is the URDF's error; an obstacle's is the scenario's.
-        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles).map_err(|e| {
+        let scene = Scene::new(&plant_model, &collisions, &sc.obstacles).map_err(|mut e| {
             if e.field.starts_with("link ") {
                 in_urdf(e)
             } else {
+                // Obstacles beside links without a shape: where the shapes
+                // are meshes that could not be read, that is the cause.
+                if e.field == "obstacles" && !geometry_warnings.is_empty() {
+                    e.problem = format!(
+                        "{}; the URDF's <collision> meshes were skipped: {}",
+                        e.problem,
+                        geometry_warnings.join("; ")
+                    );
+                    e.fix = "make the meshes readable (STL, binary or ASCII; a path relative to the URDF's directory, or package://), give the links box, cylinder or sphere shapes, or remove [[obstacles]]".into();
+                }
                 e
             }
         })?;
