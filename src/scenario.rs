@@ -1088,6 +1088,12 @@ fn culprit_key(text: &str, message: &str) -> Option<(String, Option<usize>)> {
     None
 }
 
+/// A table header line without its trailing comment: `[controller]` of
+/// `[controller]   # the law`.
+fn table_header(line: &str) -> &str {
+    line.split('#').next().unwrap_or(line).trim()
+}
+
 /// The line (1-based) of `key = …` in the `index`-th table headed `header`.
 fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> {
     let mut seen = 0;
@@ -1095,7 +1101,7 @@ fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> 
     for (k, l) in text.lines().enumerate() {
         let t = l.trim();
         if t.starts_with('[') {
-            inside = t == header && {
+            inside = table_header(t) == header && {
                 seen += 1;
                 seen == index + 1
             };
@@ -1157,10 +1163,10 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         let entry = text
             .lines()
             .take(l - 1)
-            .filter(|x| x.trim() == array_header)
+            .filter(|x| table_header(x) == array_header)
             .count();
         let own_line = key_line(text, &format!("[{table}]"), 0, &k).or_else(|| {
-            (line == array_header)
+            (table_header(line) == array_header)
                 .then(|| key_line(text, &array_header, entry, &k))
                 .flatten()
         });
@@ -1210,7 +1216,7 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         }
         return Error::new(
             field(&k),
-            format!("{msg}, in the table ending at {at}"),
+            format!("{msg}, in the table headed at {at}"),
             format!("add {k} = … to [{table}]; every table's keys are in README.md (\"Scenario fields\")"),
         );
     }

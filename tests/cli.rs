@@ -1707,3 +1707,32 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     assert_user_error(&o, &["model.tool", "model.urdf"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// An error in a table whose header carries a comment (`[controller]  # …`,
+/// as in default.toml) names the key's own line, not the header's.
+#[test]
+fn errors_name_the_keys_line_under_a_commented_header() {
+    let dir = tmp("commented-header");
+    for (bad, needle) in [
+        ("kp = 36.0", "unknown field `kp`"),
+        ("compensate_kinematics = \"yes\"", "expected a boolean"),
+    ] {
+        let text = variant("poles = 8 ", &format!("{bad}\npoles = 8 "));
+        assert!(
+            text.lines()
+                .any(|l| l.starts_with("[controller]") && l.contains('#')),
+            "default.toml's [controller] header has a comment"
+        );
+        let line = text.lines().position(|l| l == bad).unwrap() + 1;
+        let path = write_scenario(&dir, "s.toml", &text);
+        let o = run(&[
+            "-q",
+            "--scenario",
+            path.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]);
+        assert_user_error(&o, &[needle, &format!("line {line} "), bad]);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
