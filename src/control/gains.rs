@@ -182,6 +182,43 @@ impl FiniteTimeGains {
     }
 }
 
+impl FiniteTimeGains {
+    /// Where the chain does not converge with these gains: the largest time
+    /// scale s ≤ 1 (to 2 %) at which the gains k1 s³, k2 s², k3 s — the
+    /// poles times s — converge at the same α, from the same start `e0`;
+    /// `None` if none down to s = 2⁻¹⁰. The chain is not invariant under a
+    /// change of time scale (the exponents < 1 weigh each term's scale
+    /// differently), so fast poles can fail at an α that slow ones pass.
+    pub fn convergent_scale(&self, e0: f64) -> Option<f64> {
+        let at = |s: f64| {
+            let g = FiniteTimeGains {
+                k1: self.k1 * s * s * s,
+                k2: self.k2 * s * s,
+                k3: self.k3 * s,
+                ..*self
+            };
+            g.check_chain_memo(e0, g.chain_horizon()).converged
+        };
+        let mut hi = 1.0;
+        let mut lo = (1..=10).map(|k| 0.5f64.powi(k)).find(|&s| {
+            let ok = at(s);
+            if !ok {
+                hi = s;
+            }
+            ok
+        })?;
+        while hi / lo > 1.02 {
+            let mid = (lo * hi).sqrt();
+            if at(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(lo)
+    }
+}
+
 /// Outcome of [`FiniteTimeGains::check_chain`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainCheck {
@@ -197,6 +234,23 @@ pub struct ChainCheck {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Poles of 500 at α = 0.9 do not converge from 5 cm, poles of 8 do:
+    /// the bisection's scale s lands between a pole that converges (500 s)
+    /// and one 3 % faster that does not.
+    #[test]
+    fn convergent_scale_brackets_the_fastest_converging_poles() {
+        let fast = FiniteTimeGains::triple_pole(500.0, 0.9);
+        let conv = |p: f64| {
+            let g = FiniteTimeGains::triple_pole(p, 0.9);
+            g.check_chain(0.05, g.chain_horizon()).converged
+        };
+        assert!(!conv(500.0) && conv(8.0));
+        let s = fast.convergent_scale(0.05).expect("some slower poles converge");
+        assert!(s < 1.0);
+        assert!(conv(500.0 * s), "poles {}", 500.0 * s);
+        assert!(!conv(500.0 * s * 1.03), "poles {}", 500.0 * s * 1.03);
+    }
 
     #[test]
     fn exponent_chain_from_alpha() {

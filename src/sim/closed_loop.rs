@@ -555,7 +555,18 @@ fn finite_time_bounds(
                         ""
                     }
                 ),
-                "raise α towards 1 (0.9 works with a triple pole)",
+                match gains.convergent_scale(0.05) {
+                    Some(s) if (gains.k1 - (gains.k3 / 3.0).powi(3)).abs() <= 1e-9 * gains.k1 => format!(
+                        "raise α towards 1, or use slower poles: at α = {} this chain converges up to poles ≈ {:.0} (it is not invariant under the pole scale; poles = 8 works with 0.9)",
+                        gains.alpha,
+                        s * gains.k3 / 3.0
+                    ),
+                    Some(s) => format!(
+                        "raise α towards 1, or slow the gains: at α = {} this chain converges with k1 s³, k2 s², k3 s for s up to {s:.3} (it is not invariant under that scale)",
+                        gains.alpha
+                    ),
+                    None => "raise α towards 1 (0.9 works with a triple pole of 8)".to_string(),
+                },
             ));
         }
     }
