@@ -784,6 +784,18 @@ fn bisection_brackets_the_boundary_within_the_tolerance() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("still holds at the end"), "{e}");
+    // A criterion on a metric measured from 2 s on, over runs of 1.5 s:
+    // refused before any run, with the duration as the fix (it said the
+    // start fails and to move the interval, which no value could mend).
+    let short = format!(
+        "[set]\nduration = 1.5\n{}",
+        body(1.0).replace("max_abs_tau <= 1", "max_error_after_2s <= 2e-5")
+    );
+    let s = spec(&dir, &short).unwrap();
+    let e = bisect::search(&s, s.bisect.as_ref().unwrap(), true).unwrap_err();
+    assert_eq!(e.field, "bisect.criterion");
+    assert!(e.problem.contains("undefined in every run"), "{e}");
+    assert!(e.fix.contains("duration"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

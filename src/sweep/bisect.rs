@@ -57,6 +57,27 @@ fn probe(spec: &SweepSpec, b: &BisectSpec, value: f64) -> Probe {
 /// Run the search of `spec`'s `[bisect]`.
 pub fn search(spec: &SweepSpec, b: &BisectSpec, quiet: bool) -> Result<Boundary> {
     let expected = 2 + ((b.end - b.start).abs() / b.tolerance).log2().ceil().max(0.0) as usize;
+    // A metric measured from 2 s on does not exist in a run that ends by
+    // then: no value of the input could meet the criterion.
+    if let (Some(m), Ok(sc)) = (b.criterion.metric(), spec.bisect_scenario(b, b.start))
+        && m.ends_with("_after_2s")
+        && sc.duration < crate::sim::metrics::STEADY_FROM
+    {
+        return Err(Error::new(
+            "bisect.criterion",
+            format!(
+                "{m} is measured from {} s on, and the runs last {} s: it is undefined in every run, so {} can hold for no value",
+                crate::sim::metrics::STEADY_FROM,
+                sc.duration,
+                b.criterion
+            ),
+            format!(
+                "lengthen duration to {} s or more ([set] duration = 4.0, or the scenario's), or judge a metric the runs have (e.g. convergence_time_1e-3)",
+                crate::sim::metrics::STEADY_FROM
+            ),
+        )
+        .in_file(&spec.file));
+    }
     let mut bar = Progress::new(&format!("bisect {} ({expected} runs)", b.name), quiet);
     bar.update(0.0);
     // The two ends at once (one per core).
