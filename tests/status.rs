@@ -557,3 +557,20 @@ fn report_html_lists_every_warning() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A short run whose error came below 1e-3 m too late to count says so
+/// (it said "before the error settled below 1e-3 m" of an error below it).
+#[test]
+fn a_short_run_below_the_level_too_late_says_since_when() {
+    let mut l = log(601, |_| 0.0);
+    for r in &mut l.rows {
+        r.e[0] = if r.t < 0.57 - 1e-9 { 2e-3 } else { 6e-4 };
+    }
+    let status = RunStatus::of(&setup(""), &l);
+    assert_eq!(status.label(), "no convergence");
+    let reason = status.reason();
+    assert!(
+        reason.contains("below 1e-3 m only since t = 0.570 s") && reason.contains("too short to judge"),
+        "{reason}"
+    );
+}

@@ -296,11 +296,24 @@ impl fmt::Display for Failure {
                 tau - limit
             ),
             Failure::NoConvergence {
-                t_end, final_error, ..
-            } if *t_end < STEADY_FROM => write!(
-                f,
-                "{head}: the run ended at t = {t_end} s with ‖e‖ = {final_error:.3e} m, before the error settled below {CONVERGED:e} m: the run is too short to judge; lengthen duration (error floors are measured from {STEADY_FROM} s on)"
-            ),
+                t_end,
+                final_error,
+                below_since,
+                ..
+            } if *t_end < STEADY_FROM => {
+                // Below the level at the end, but too late to count as settled.
+                let settled = match below_since {
+                    Some(t0) => format!(
+                        "below {CONVERGED:e} m only since t = {t0:.3} s, less than the last {:.0} % of the run that settling takes",
+                        100.0 * super::metrics::MIN_HOLD
+                    ),
+                    None => format!("before the error settled below {CONVERGED:e} m"),
+                };
+                write!(
+                    f,
+                    "{head}: the run ended at t = {t_end} s with ‖e‖ = {final_error:.3e} m, {settled}: the run is too short to judge; lengthen duration (error floors are measured from {STEADY_FROM} s on)"
+                )
+            }
             Failure::JointStop(c) => {
                 let side = match c.side {
                     StopSide::Lower => "lower",
