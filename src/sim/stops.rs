@@ -45,8 +45,11 @@ pub struct StopContact {
     /// The first control instant at the stop (s): the end of the first
     /// step during which the joint reached it.
     pub t: f64,
-    /// How long the joint stayed at the stop (s): steps that reached the
-    /// stop × the period; 0 when the run stopped at the contact.
+    /// How long the joint stayed at the stop (s): from `t` to the last
+    /// control instant at it, so `t + duration` never passes the run's end
+    /// (a step count × the period counted the instant of arrival as a whole
+    /// period: 0.051 s in a run of 0.05 s that started at the stop); 0 for a
+    /// touch seen at one instant, and when the run stopped at the contact.
     pub duration: f64,
     /// The largest excursion beyond the limit at a substep's end (rad | m).
     pub overshoot: f64,
@@ -113,7 +116,7 @@ impl StopMonitor {
                         side,
                         limit,
                         t,
-                        duration: self.period,
+                        duration: 0.0,
                         overshoot: beyond.max(0.0),
                         run_stopped: false,
                     });
@@ -187,12 +190,17 @@ mod tests {
             (c[0].joint.as_str(), c[0].side, c[0].t),
             ("elbow", StopSide::Upper, 0.001)
         );
-        assert!((c[0].duration - 0.003).abs() < 1e-15);
+        // From the first to the last instant at the stop: 1 ms to 3 ms.
+        assert!((c[0].duration - 0.002).abs() < 1e-15);
         assert!((c[0].overshoot - 1e-4).abs() < 1e-12);
         assert_eq!(
             (c[1].joint.as_str(), c[1].side, c[1].limit),
             ("shoulder", StopSide::Lower, -2.8)
         );
-        assert!((c[1].duration - 0.002).abs() < 1e-15);
+        assert!((c[1].duration - 0.001).abs() < 1e-15);
+        assert!(
+            c.iter().all(|c| c.t + c.duration <= 0.006 + 1e-15),
+            "not past the last instant"
+        );
     }
 }
