@@ -55,7 +55,7 @@ pub fn joint_vector(flag: &str, values: Option<&[f64]>, n: usize) -> Result<Vec<
     if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
         return Err(Error::new(
             flag,
-            format!("{bad} is not a finite number"),
+            format!("{} is not a finite number", crate::report::number(bad)),
             "give finite numbers",
         ));
     }
@@ -87,8 +87,11 @@ pub fn model(
             let j = &link.joint;
             if !(j.lower..=j.upper).contains(&qi) {
                 text += &format!(
-                    "note: --q puts joint \"{}\" at {qi}, beyond its URDF limits [{}, {}], where the arm cannot go (its stops); the model is evaluated there anyway\n",
-                    j.name, j.lower, j.upper
+                    "note: --q puts joint \"{}\" at {}, beyond its URDF limits [{}, {}], where the arm cannot go (its stops); the model is evaluated there anyway\n",
+                    j.name,
+                    crate::report::number(qi),
+                    j.lower,
+                    j.upper
                 );
             }
         }
@@ -154,7 +157,7 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64> {
     } else {
         Err(Error::new(
             flag,
-            format!("{v} is not a positive number of {unit}"),
+            format!("{} is not a positive number of {unit}", crate::report::number(v)),
             format!("give a positive {flag} in {unit}"),
         ))
     }

@@ -160,7 +160,7 @@ impl ObstacleSpec {
                 Some(v) if v.is_finite() && v > 0.0 => Ok(v),
                 Some(v) => Err(Error::new(
                     field(name),
-                    format!("{v} is not a positive length"),
+                    format!("{} is not a positive length", crate::report::number(v)),
                     "give a length > 0 in m",
                 )),
                 None => Err(Error::new(

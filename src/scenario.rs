@@ -134,7 +134,10 @@ pub fn check_duration((field, duration): (&str, f64), (dt_field, dt): (&str, f64
     if periods > 1e8 {
         return Err(Error::new(
             field,
-            format!("{duration} s at {dt_field} = {dt} s is more than 10⁸ steps"),
+            format!(
+                "{} s at {dt_field} = {dt} s is more than 10⁸ steps",
+                crate::report::number(duration)
+            ),
             format!("shorten {field} or raise {dt_field}"),
         ));
     }
@@ -499,7 +502,7 @@ fn positive(field: &str, v: f64, unit: &str) -> Result<()> {
     } else {
         Err(Error::new(
             field,
-            format!("{v} is not a positive number ({unit})"),
+            format!("{} is not a positive number ({unit})", crate::report::number(v)),
             format!("give {field} > 0 in {unit}"),
         ))
     }
@@ -802,7 +805,7 @@ impl Scenario {
             } else {
                 Err(Error::new(
                     field,
-                    format!("{v} is not a positive number ({unit})"),
+                    format!("{} is not a positive number ({unit})", crate::report::number(v)),
                     format!("give {field} > 0 in {unit}"),
                 ))
             }
@@ -910,7 +913,7 @@ impl Scenario {
             {
                 return Err(Error::new(
                     format!("bounds.{name}"),
-                    format!("{v} is not a finite number ≥ 0"),
+                    format!("{} is not a finite number ≥ 0", crate::report::number(v)),
                     "remove the override or give a value ≥ 0",
                 ));
             }

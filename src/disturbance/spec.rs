@@ -434,7 +434,7 @@ impl Checker<'_> {
         } else {
             Err(Error::new(
                 (self.field)(name),
-                format!("{v} is not a finite number"),
+                format!("{} is not a finite number", crate::report::number(v)),
                 format!("give a finite value ({unit})"),
             ))
         }
@@ -446,7 +446,7 @@ impl Checker<'_> {
         } else {
             Err(Error::new(
                 (self.field)(name),
-                format!("{v} is not a finite number ≥ 0"),
+                format!("{} is not a finite number ≥ 0", crate::report::number(v)),
                 format!("give a value ≥ 0 ({hint})"),
             ))
         }
@@ -458,7 +458,7 @@ impl Checker<'_> {
         } else {
             Err(Error::new(
                 (self.field)(name),
-                format!("{v} is not a finite number > 0"),
+                format!("{} is not a finite number > 0", crate::report::number(v)),
                 format!("give a value > 0 ({hint})"),
             ))
         }

@@ -944,7 +944,7 @@ pub fn parse_collisions(
                 } else {
                     Err(Error::new(
                         format!("{what} <geometry> {name}"),
-                        format!("{v} is not a positive length"),
+                        format!("{} is not a positive length", crate::report::number(v)),
                         "give lengths > 0 in m",
                     ))
                 }

@@ -69,7 +69,7 @@ impl ActuatorSpec {
                 if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
                     return Err(Error::new(
                         name,
-                        format!("{bad} is not a positive number"),
+                        format!("{} is not a positive number", crate::report::number(bad)),
                         format!("give positive values in {unit}, or remove the field"),
                     ));
                 }

@@ -29,6 +29,17 @@ pub(crate) fn readable(v: f64, digits: usize) -> String {
     }
 }
 
+/// `v` as Rust prints it, or in e-notation from 10⁶ on and below 10⁻⁶: a
+/// value echoed back in a message (`1e300` is not 301 digits).
+pub fn number(v: impl std::borrow::Borrow<f64>) -> String {
+    let v = *v.borrow();
+    if v.abs() >= 1e6 || (v != 0.0 && v.abs() < 1e-6) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// The unit of τ for `model`'s robot: N·m, or "N·m | N" when it has a
 /// prismatic joint (whose τ is a force).
 pub(crate) fn torque_unit(model: &crate::model::Model) -> &'static str {
@@ -43,6 +54,17 @@ pub(crate) fn torque_unit(model: &crate::model::Model) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Values echoed back in messages stay short at any size and read back
+    /// exactly (`duration = 1e300` was echoed as 301 digits).
+    #[test]
+    fn numbers_in_messages_stay_short_and_exact() {
+        for v in [1e300, -2.5e17, 1e6, 999_999.5, 0.1, -3.0, 1e-300] {
+            let text = number(v);
+            assert!(text.len() <= 24, "{text}");
+            assert_eq!(text.parse::<f64>().unwrap(), v, "{text}");
+        }
+    }
 
     /// Whatever its size, a printed figure read back is the value to within
     /// one unit of its second significant digit (0.00123 N·m was "0.001").

@@ -67,7 +67,15 @@ impl ModelReport {
         );
         let v = |x: &[f64]| {
             x.iter()
-                .map(|v| format!("{v:>14.8}"))
+                // Fixed point while it fits the column, e-notation beyond
+                // (a 1e300 kg link's M was 300 digits wide).
+                .map(|v| {
+                    if v.abs() >= 1e5 {
+                        format!("{v:>14.6e}")
+                    } else {
+                        format!("{v:>14.8}")
+                    }
+                })
                 .collect::<Vec<_>>()
                 .join(" ")
         };

@@ -686,7 +686,7 @@ fn set_armature(plant_model: &mut Model, armature: &Option<Vec<f64>>) -> Result<
     if let Some(bad) = a.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
         return Err(Error::new(
             "plant.armature",
-            format!("{bad} is not a finite number ≥ 0"),
+            format!("{} is not a finite number ≥ 0", crate::report::number(bad)),
             "give the reflected rotor inertia, ≥ 0 (0 = none)",
         ));
     }
