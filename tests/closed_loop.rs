@@ -247,5 +247,19 @@ fn an_explicit_bound_region_the_path_leaves_is_warned_about() {
         .filter(|w| w.contains("bounds.region"))
         .collect();
     assert_eq!(w.len(), 1, "{:?}", setup.setup_warnings);
-    assert!(w[0].contains("the desired path at t = "), "{}", w[0]);
+    assert!(w[0].contains("the desired path (first at t = "), "{}", w[0]);
+    assert!(!w[0].contains("start"), "the start is inside: {}", w[0]);
+    // A box beside both the start and the path names both (it named only
+    // the start).
+    sc.bounds.region_lower = Some(q0.iter().map(|q| q + 1.0).collect());
+    sc.bounds.region_upper = Some(q0.iter().map(|q| q + 1.1).collect());
+    let w = closed_loop::Setup::new(&sc).unwrap().setup_warnings;
+    let w: Vec<&String> = w.iter().filter(|w| w.contains("bounds.region")).collect();
+    assert_eq!(w.len(), 1);
+    assert!(
+        w[0].contains("the start configuration and the desired path (first at t = 0.000 s")
+            && w[0].contains(" lie outside"),
+        "{}",
+        w[0]
+    );
 }

@@ -415,18 +415,22 @@ fn region_left(sc: &Scenario, path_joints: &[DVector<f64>], q0: &DVector<f64>) -
         return None;
     };
     let outside = |q: &DVector<f64>| q.iter().zip(lo.iter().zip(up)).any(|(v, (l, u))| v < l || v > u);
-    let at = if outside(q0) {
-        "the start configuration".to_string()
-    } else {
-        let i = path_joints.iter().position(outside)?;
+    // The start and the path's first point outside, each where it applies.
+    let start = outside(q0).then(|| "the start configuration".to_string());
+    let path = path_joints.iter().position(outside).map(|i| {
         let t = sc.duration * i as f64 / (path_joints.len().max(2) - 1) as f64;
         format!(
-            "the desired path at t = {t:.3} s (q = {})",
+            "the desired path (first at t = {t:.3} s, q = {})",
             joints(path_joints[i].as_slice())
         )
+    });
+    let at = match (start, path) {
+        (Some(s), Some(p)) => format!("{s} and {p} lie"),
+        (Some(one), None) | (None, Some(one)) => format!("{one} lies"),
+        (None, None) => return None,
     };
     Some(format!(
-        "{at} lies outside bounds.region_lower/region_upper ({} to {}): the bounds ρ, c3–c6 are estimated inside that box only, so the law's guarantee does not cover the run beyond it; widen the box, or remove it to sweep the path's own",
+        "{at} outside bounds.region_lower/region_upper ({} to {}): the bounds ρ, c3–c6 are estimated inside that box only, so the law's guarantee does not cover the run beyond it; widen the box, or remove it to sweep the path's own",
         joints(lo),
         joints(up)
     ))
