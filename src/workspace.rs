@@ -347,16 +347,19 @@ pub fn adapt_default(sc: &mut Scenario, urdf: &Path) -> Result<String> {
     sc.initial.q_seed = Some(path.q_seed.clone());
     if let Some(off) = &mut sc.initial.task_offset {
         off.resize(m, 0.0);
-        if shrink < 1.0 {
-            for x in off.iter_mut() {
-                *x *= shrink;
-            }
-            let shown: Vec<String> = off.iter().map(|x| format!("{x:.4}")).collect();
-            path.description += &format!(
+        for x in off.iter_mut() {
+            *x *= shrink;
+        }
+        let shown: Vec<String> = off.iter().map(|x| format!("{x:.4}")).collect();
+        // Every robot's description says where its run starts.
+        path.description += &if shrink < 1.0 {
+            format!(
                 ", start offset ({}) m (the default's, scaled by {shrink:.3} with the circle)",
                 shown.join(", ")
-            );
-        }
+            )
+        } else {
+            format!(", start offset ({}) m (the default's)", shown.join(", "))
+        };
     }
     sc.initial.q = None;
     sc.initial.qd = None;
