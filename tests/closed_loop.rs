@@ -149,9 +149,13 @@ const ELBOW3: &str = r#"<?xml version="1.0"?>
 /// IK continuation stalls at a joint limit before the axis: the set-up
 /// refuses the path saying it is out of reach *on that branch* and names a
 /// start configuration from which all of it is reachable. With that
-/// `initial.q_seed` the run is ok through the singular point (the law never
-/// inverts J), which checks the suggestion, not just its wording. A path out
-/// of every branch's reach keeps "leaves the workspace".
+/// `initial.q_seed` the whole path is reached, and the set-up goes on to the
+/// bounds, which checks the suggestion, not just its wording: the joint
+/// region around a path through the singular point holds det J = 0, where
+/// ρ = 1 (eq. 10 cannot hold), and is refused with the fixes; a bound box
+/// that leaves the singular point out runs, ok, through it (the law never
+/// inverts J), with the warning that the path leaves the box. A path out of
+/// every branch's reach keeps "leaves the workspace".
 #[test]
 fn a_path_out_of_reach_on_its_start_branch_names_a_start_that_reaches_it() {
     let text = r#"
@@ -185,7 +189,24 @@ poles = 8
     let q_seed: Vec<f64> = err.fix[at..end].split(", ").map(|v| v.parse().unwrap()).collect();
     assert_eq!(q_seed.len(), 3);
     sc.initial.q_seed = Some(q_seed);
-    let setup = closed_loop::Setup::from_urdf_text(&sc, ELBOW3).expect("the suggested start sets up");
+    let err = closed_loop::Setup::from_urdf_text(&sc, ELBOW3)
+        .err()
+        .expect("the region holds the singular point");
+    assert_eq!(err.field, "bounds.rho", "{err}");
+    assert!(err.problem.contains("ρ = 1.0000 ≥ 1"), "{}", err.problem);
+    assert!(err.fix.contains("bounds.region_lower"), "{}", err.fix);
+    // A box around the start, clear of the axis: the path leaves it (a
+    // warning), the bounds hold inside it, and the run is ok through x = y = 0.
+    let mut probe = sc.clone();
+    probe.bounds.rho = Some(0.5); // an override skips the estimate: only for the start's q
+    let q0 = closed_loop::Setup::from_urdf_text(&probe, ELBOW3)
+        .unwrap()
+        .initial
+        .q;
+    sc.bounds.region_lower = Some(q0.iter().map(|q| q - 0.2).collect());
+    sc.bounds.region_upper = Some(q0.iter().map(|q| q + 0.2).collect());
+    let setup = closed_loop::Setup::from_urdf_text(&sc, ELBOW3).expect("the box sets up");
+    assert!(setup.setup_warnings.iter().any(|w| w.contains("bounds.region")));
     let run = closed_loop::run_setup(&setup, &mut closed_loop::Discard, &mut |_| {}).unwrap();
     assert!(run.status.is_ok(), "{}", run.status.text());
 

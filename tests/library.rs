@@ -65,7 +65,9 @@ impl Controller for Limp {
 /// run in a finite-time scenario, was failed with "no convergence … γ = 0",
 /// a promise only the finite-time law makes. A limp arm on the engine plant
 /// (SCARA, vertical axes: gravity does nothing) stays where it starts, 3.6 cm
-/// off the path: its error is large, and its status is ok.
+/// off the path: it is judged as a baseline is, and a baseline that stays
+/// behind while the path moves 0.2 m away is off the path — that failure
+/// alone, none of the law's.
 #[test]
 fn a_controller_of_ones_own_is_judged_by_its_own_promises() {
     let sc = short_default();
@@ -81,7 +83,8 @@ fn a_controller_of_ones_own_is_judged_by_its_own_promises() {
         &mut |_| {},
     )
     .unwrap();
-    assert!(run.status.is_ok(), "{}", run.status.text());
+    assert_eq!(run.status.failures.len(), 1, "{}", run.status.text());
+    assert_eq!(run.status.label(), "off the path", "{}", run.status.text());
     assert!(
         run.metrics.max_error_after_2s > 0.01,
         "{}",

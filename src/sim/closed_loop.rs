@@ -492,7 +492,7 @@ fn finite_time_bounds(
             fixes.push(if explicit_region {
                 "choose bounds.region_lower/region_upper that leave out the configurations where J loses rank (λ = 0 there)"
             } else {
-                "keep the path, and bounds.margin around it, away from the configurations where J loses rank (λ = 0 there)"
+                "keep the path, and bounds.margin around it, away from the configurations where J loses rank (λ = 0 there); or, for a path through them, give bounds.region_lower/region_upper, a joint box that leaves them out: the run is then warned that the path leaves the box, where the law's guarantee does not reach (scenarios/singular_through.toml)"
             });
         } else {
             if b.safety > 1.0 {
