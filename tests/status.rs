@@ -500,9 +500,30 @@ fn a_baseline_fails_only_off_the_path() {
     };
     assert!(hold(0.029).is_ok());
     assert_eq!(hold(0.031).label(), "off the path");
+    // Started on the point with a velocity: the kick takes the error to
+    // 2 cm within the first 0.1 s (T_REACH), and that is the error it
+    // started with. Brought back to 1.8 mm after 2 s: ok; left at 3 cm: off.
+    let kicked = |e_after: f64| {
+        let mut l = log(3001, |_| 0.0);
+        for r in &mut l.rows {
+            r.e[0] = if r.t == 0.0 {
+                0.0
+            } else if r.t <= 0.1 {
+                0.02
+            } else if r.t < 2.0 {
+                0.01
+            } else {
+                e_after
+            };
+        }
+        RunStatus::of(&su, &l)
+    };
+    assert!(kicked(1.8e-3).is_ok(), "{}", kicked(1.8e-3).text());
+    assert_eq!(kicked(0.03).label(), "off the path");
     match with_error(0.11).failures.as_slice() {
         [
             Failure::OffPath {
+                t,
                 error,
                 path_span,
                 initial_error,
@@ -510,6 +531,8 @@ fn a_baseline_fails_only_off_the_path() {
             },
         ] => {
             assert_eq!((*error, *initial_error), (0.11, 0.03));
+            // The first instant of the largest error after 2 s.
+            assert!((t - 2.0).abs() < 1e-9, "{t}");
             assert!((path_span - 0.2).abs() < 1e-9, "{path_span}");
             assert!((allowed - 0.1).abs() < 1e-9, "{allowed}");
         }

@@ -16,8 +16,8 @@
 //!   2 s, a run too short to judge);
 //! * **off the path** — a baseline, which promises no convergence (its floor
 //!   is its result), stayed farther from the path after 2 s than half the
-//!   path's own span (a circle's radius) and than it started: it did not
-//!   track at all.
+//!   path's own span (a circle's radius) and than it started (over the
+//!   first T_REACH): it did not track at all.
 //!
 //! The status is computed once, online, by the [`Monitor`] the loop feeds
 //! with every control instant; summary.json, the tables, comparison.csv, the
@@ -146,19 +146,23 @@ pub enum Failure {
     },
     /// A controller without the finite-time promise (a baseline: its floor
     /// is its result, so [`Failure::NoConvergence`] does not apply) whose
-    /// error after [`STEADY_FROM`] reached `error` (m), beyond `allowed` (m):
-    /// the largest of half the path's own span (how far it moves from its
-    /// start: a circle's radius), the error it started with, and
-    /// [`CONVERGED`]. An arm farther from the path than that, and farther
-    /// than it began, is not following it at all (a 3R arm sagging 0.5 m
-    /// under its weight beside a 7 cm circle, a PD too weak to move the arm
-    /// round a 10 cm one).
+    /// error after [`STEADY_FROM`] reached `error` (m) at `t`, beyond
+    /// `allowed` (m): the largest of half the path's own span (how far it
+    /// moves from its start: a circle's radius), the error it started with
+    /// (the largest over the first [`T_REACH`], a kick from the start's
+    /// velocity included), and [`CONVERGED`]. An arm farther from the path
+    /// than that is not following it at all (a 3R arm sagging 0.5 m under its
+    /// weight beside a 7 cm circle, a PD too weak to move the arm round a
+    /// 10 cm one, an arm that never moves while the path goes 0.25 m away
+    /// and comes back).
     OffPath {
+        /// When ‖e‖ reached `error` (s).
+        t: f64,
         /// The largest ‖e‖ over [2 s, end] (m).
         error: f64,
         /// The largest distance of the desired path from its start p_d(0) (m).
         path_span: f64,
-        /// ‖e(0)‖ (m).
+        /// The largest ‖e‖ over [0, T_REACH] (m).
         initial_error: f64,
         /// max(path_span / 2, initial_error, CONVERGED) (m).
         allowed: f64,
@@ -187,13 +191,14 @@ impl Failure {
         }
     }
 
-    /// When it happened (s); +∞ for no convergence and off the path, verdicts on the whole run.
+    /// When it happened (s); +∞ for no convergence, a verdict on the whole run.
     pub fn time(&self) -> f64 {
         match self {
             Failure::Diverged { t, .. } | Failure::SlidingLost { t, .. } | Failure::Effort { t, .. } => *t,
             Failure::JointStop(c) => c.t,
             Failure::Contact(c) => c.t,
-            Failure::NoConvergence { .. } | Failure::OffPath { .. } => f64::INFINITY,
+            Failure::OffPath { t, .. } => *t,
+            Failure::NoConvergence { .. } => f64::INFINITY,
         }
     }
 
@@ -344,13 +349,14 @@ impl fmt::Display for Failure {
                 c.t, c.pair, c.duration
             ),
             Failure::OffPath {
+                t,
                 error,
                 path_span,
                 initial_error,
-                ..
+                allowed,
             } => write!(
                 f,
-                "{head}: after {STEADY_FROM} s ‖e‖ reached {error:.3e} m, more than half the path's span ({path_span:.3e} m from its start at the farthest), than the error it started with ({initial_error:.3e} m) and than {CONVERGED:e} m: the controller is not following the path (gains too weak for the load or the speed, or a model too far off?)"
+                "{head}: after {STEADY_FROM} s ‖e‖ reached {error:.3e} m (t = {t:.3} s), beyond the {allowed:.3e} m allowed — the largest of half the path's span ({path_span:.3e} m from its start at the farthest), the error it started with ({initial_error:.3e} m, the most over the first {T_REACH} s) and {CONVERGED:e} m: the controller is not following the path (gains too weak for the load or the speed, or a model too far off?)"
             ),
             Failure::NoConvergence {
                 t_end,
@@ -506,10 +512,13 @@ pub struct Monitor {
     gamma_max: f64,
     band_max: f64,
     final_error: f64,
-    /// p_d(0) and ‖e(0)‖, from the first instant (for [`Failure::OffPath`]).
+    /// p_d(0), from the first instant, and the largest ‖e‖ over [0, T_REACH]
+    /// (for [`Failure::OffPath`]).
     path_start: Option<(Vec<f64>, f64)>,
     /// The largest ‖p_d(t) − p_d(0)‖ so far (m).
     path_span: f64,
+    /// The largest ‖e‖ after STEADY_FROM and its time (s).
+    end_max: Option<(f64, f64)>,
 }
 
 impl Monitor {
@@ -544,6 +553,7 @@ impl Monitor {
             final_error: f64::NAN,
             path_start: None,
             path_span: 0.0,
+            end_max: None,
         }
     }
 
@@ -552,9 +562,16 @@ impl Monitor {
         self.metrics.push(r);
         self.final_error = r.e.norm();
         self.gamma_max = self.gamma_max.max(r.gamma);
-        match &self.path_start {
-            None => self.path_start = Some((r.pd.iter().copied().collect(), self.final_error)),
-            Some((p0, _)) => {
+        if r.t >= STEADY_FROM - 1e-12 && self.end_max.is_none_or(|(e, _)| self.final_error > e) {
+            self.end_max = Some((self.final_error, r.t));
+        }
+        let error = self.final_error;
+        match &mut self.path_start {
+            None => self.path_start = Some((r.pd.iter().copied().collect(), error)),
+            Some((p0, start_error)) => {
+                if r.t <= T_REACH + 1e-12 {
+                    *start_error = start_error.max(error);
+                }
                 let d2: f64 = p0.iter().zip(r.pd.iter()).map(|(a, b)| (b - a) * (b - a)).sum();
                 self.path_span = self.path_span.max(d2.sqrt());
             }
@@ -666,14 +683,18 @@ impl Monitor {
             });
         }
         // A baseline's floor is its result, unless it is off the path
-        // altogether: farther from it than half of how far the path moves,
-        // and than it began.
-        if failures.is_empty() && self.band.is_none() && metrics.max_error_after_2s.is_finite() {
+        // altogether: farther from it after 2 s than half of how far the path
+        // moves, and than it began.
+        if failures.is_empty()
+            && self.band.is_none()
+            && let Some((error, t)) = self.end_max
+        {
             let initial_error = self.path_start.as_ref().map_or(0.0, |(_, e0)| *e0);
             let allowed = (0.5 * self.path_span).max(initial_error).max(CONVERGED);
-            if metrics.max_error_after_2s > allowed {
+            if error > allowed {
                 failures.push(Failure::OffPath {
-                    error: metrics.max_error_after_2s,
+                    t,
+                    error,
                     path_span: self.path_span,
                     initial_error,
                     allowed,
