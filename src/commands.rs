@@ -813,6 +813,19 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     // `run`'s choice of scenario; its line is not printed: an adapted
     // default's description, in the heading below, already says the same.
     let (mut sc, _) = run_scenario_with_tool(o.scenario.as_deref(), o.urdf.as_deref(), o.tool.as_deref())?;
+    // A --tool the robot refuses would refuse every row (exit 0, no fix):
+    // it is the flag's error, before anything runs.
+    if o.tool.is_some() {
+        crate::model::Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())
+            .and_then(|m| m.check_task_rank())
+            .map_err(|e| {
+                if e.field == "tool link" {
+                    Error::new("--tool", e.problem, e.fix.replace("[plant] tool", "--tool"))
+                } else {
+                    e.in_file(&sc.plant.urdf)
+                }
+            })?;
+    }
     let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
         sc.duration = positive("--duration", d, "seconds")?;

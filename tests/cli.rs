@@ -1642,6 +1642,12 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     let with = scenario("tool = \"tool0\"");
     let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--out", out]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    // A [model] tool before the last joint is named as such, with the fix
+    // for [model] tool (it was "cannot move its tool in the plant's task
+    // coordinates (x, y): its own are x, y").
+    let before = scenario("tool = \"link1\"");
+    let o = run(&["-q", "--scenario", before.to_str().unwrap(), "--out", out]);
+    assert_user_error(&o, &["model.tool", "before joint \"elbow\"", "as [model] tool"]);
     // A bad --tool is the flag's error, with a fix that names the flag.
     let o = run(&[
         "-q",

@@ -139,7 +139,15 @@ impl Setup {
                     )
                 })?;
                 let model_tool = sc.model.tool.as_deref().or(tool);
-                Model::from_urdf_text(&text, model_tool).map_err(|e| model_tool_error(&sc, file, e))?
+                let model =
+                    Model::from_urdf_text(&text, model_tool).map_err(|e| model_tool_error(&sc, file, e))?;
+                // A tool point that some joint of the controller's robot
+                // cannot move (a link before its last joint) is named as
+                // such, as the plant's is, before the task axes are compared.
+                model
+                    .check_task_rank()
+                    .map_err(|e| model_tool_error(&sc, file, e))?;
+                model
             }
             None => urdf_model,
         };
@@ -1053,7 +1061,7 @@ fn model_tool_error(sc: &Scenario, file: &std::path::Path, e: Error) -> Error {
         return e.in_file(file);
     }
     let (field, fix) = match (&sc.model.tool, &sc.plant.tool) {
-        (Some(_), _) => ("model.tool", e.fix.clone()),
+        (Some(_), _) => ("model.tool", e.fix.replace("[plant] tool", "[model] tool")),
         (None, Some(_)) => (
             "plant.tool",
             format!(
