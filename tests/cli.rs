@@ -1690,6 +1690,23 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
         out,
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // A --tool the robot lacks refuses the comparison as the flag's error
+    // (every row said "refused at setup: plant.tool", exit 0).
+    let o = run(&[
+        "compare",
+        "--plants",
+        "--urdf",
+        urdf,
+        "--tool",
+        "nosuch",
+        "--duration",
+        "0.05",
+        "-q",
+        "--no-plots",
+        "--out",
+        out,
+    ]);
+    assert_user_error(&o, &["--tool:", "no link \"nosuch\""]);
     let o = run(&[
         "finite-time",
         "--urdf",
