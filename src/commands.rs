@@ -429,7 +429,13 @@ pub fn run_scenario_with_tool(
     };
     let choice = match (scenario, urdf) {
         (None, Some(u)) if !same(u, &sc.plant.urdf) => {
-            crate::workspace::adapt_default(&mut sc, u).map_err(|e| e.in_file(u))?
+            crate::workspace::adapt_default(&mut sc, u).map_err(|e| {
+                if tool.is_some() {
+                    tool_flag_error(e, u)
+                } else {
+                    e.in_file(u)
+                }
+            })?
         }
         _ => format!("scenario {}: the path and conditions it defines", path.display()),
     };
@@ -437,6 +443,16 @@ pub fn run_scenario_with_tool(
         sc.plant.urdf = u.to_path_buf();
     }
     Ok((sc, choice))
+}
+
+/// A URDF's error about the tool link `--tool` named, as the flag's error
+/// (with a fix that names the flag); any other error is the URDF's.
+fn tool_flag_error(e: Error, urdf: &Path) -> Error {
+    if e.field == "tool link" {
+        Error::new("--tool", e.problem, e.fix.replace("[plant] tool", "--tool"))
+    } else {
+        e.in_file(urdf)
+    }
 }
 
 /// `tsm-testbed [run]`: load the scenario (or the default conditions on
@@ -818,13 +834,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     if o.tool.is_some() {
         crate::model::Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref())
             .and_then(|m| m.check_task_rank())
-            .map_err(|e| {
-                if e.field == "tool link" {
-                    Error::new("--tool", e.problem, e.fix.replace("[plant] tool", "--tool"))
-                } else {
-                    e.in_file(&sc.plant.urdf)
-                }
-            })?;
+            .map_err(|e| tool_flag_error(e, &sc.plant.urdf))?;
     }
     let scenario_path = o.scenario.as_deref().unwrap_or(Path::new(DEFAULT_SCENARIO));
     if let Some(d) = o.duration {
