@@ -570,11 +570,14 @@ struct FiniteTimeTrace {
     quarter_from: usize,
     seen: usize,
     floor: f64,
+    /// The plant's limits as `run` watches them, for the same warnings.
+    limits: crate::report::plant_limits::PlantLimitsMeter,
 }
 
 impl crate::sim::closed_loop::RowSink for FiniteTimeTrace {
     fn row(&mut self, r: &crate::sim::closed_loop::LogRow) -> Result<()> {
         let e = r.e.norm();
+        self.limits.push(r);
         self.decades.push(r.t, e);
         self.error.push(r.t, e);
         if self.seen >= self.quarter_from {
@@ -652,6 +655,7 @@ pub fn finite_time(
     let mut status_md =
         String::from("| α | status | floor: max ‖e‖ over the last quarter (m) |\n|---|---|---|\n");
     let mut md = String::from("| α | decade (m) | time in decade (s) |\n|---|---|---|\n");
+    let mut warnings_md = String::new();
     // Every α's scenario and set-up first, so a bad α or --dt is refused
     // before any run spends time.
     let mut setups = Vec::new();
@@ -702,6 +706,7 @@ pub fn finite_time(
             quarter_from: rows - rows / 4,
             seen: 0,
             floor: 0.0,
+            limits: crate::report::plant_limits::PlantLimitsMeter::new(setup),
         };
         let mut bar = crate::report::progress::Progress::new(&format!("α = {alpha}"), quiet);
         let progress = crate::report::progress::RunProgress {
@@ -735,6 +740,17 @@ pub fn finite_time(
         if decades.is_empty() {
             md += &format!("| {alpha}{tag} | none crossed | — |\n");
         }
+        // The run's warnings, as `run` prints them under its table.
+        let run_warnings: Vec<String> = crate::report::run_report::rho_warning(setup)
+            .into_iter()
+            .chain(crate::report::run_report::chatter_warning(setup, &run))
+            .chain(trace.limits.finish(&run).warnings())
+            .chain(setup.setup_warnings.iter().cloned())
+            .collect();
+        for w in &run_warnings {
+            s += &format!("  WARNING: {w}\n");
+            warnings_md += &format!("* α = {alpha}: {w}\n");
+        }
         let status = run.status.text().replace('|', "\\|");
         if ok {
             s += &format!("  floor (max ‖e‖ over the last quarter): {:.2e} m\n", trace.floor);
@@ -764,7 +780,13 @@ pub fn finite_time(
     let path = out.join("finite_time.svg");
     let mut set = OutputSet::new();
     set.write(&path, fig.to_svg().as_bytes())?;
-    set.write(&out.join("decades.md"), format!("{status_md}\n{md}").as_bytes())?;
+    if !warnings_md.is_empty() {
+        warnings_md = format!("\nWarnings:\n\n{warnings_md}");
+    }
+    set.write(
+        &out.join("decades.md"),
+        format!("{status_md}\n{md}{warnings_md}").as_bytes(),
+    )?;
     crate::report::html::write_files_page(
         &mut set,
         out,

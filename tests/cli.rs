@@ -1759,3 +1759,29 @@ fn errors_name_the_keys_line_under_a_commented_header() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `finite-time` prints each run's warnings as `run` does, and decades.md
+/// lists them (it showed none: near_singular's box that its path leaves).
+#[test]
+fn finite_time_prints_the_runs_warnings() {
+    let out = tmp("finite-time-warnings");
+    let o = run(&[
+        "finite-time",
+        "--scenario",
+        "scenarios/robustness/near_singular.toml",
+        "--alphas",
+        "1",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.code() != Some(2), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("WARNING: the desired path (first at t = "),
+        "{text}"
+    );
+    let md = std::fs::read_to_string(out.join("decades.md")).unwrap();
+    assert!(md.contains("* α = 1: the desired path (first at t = "), "{md}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
