@@ -1642,6 +1642,10 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     let with = scenario("tool = \"tool0\"");
     let o = run(&["-q", "--scenario", with.to_str().unwrap(), "--out", out]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    // The run names its tool link (two links were candidates).
+    let summary = std::fs::read_to_string(dir.join("out/summary.json")).unwrap();
+    assert!(summary.contains("\"tool_link\": \"tool\""), "{summary}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("tool link \"tool\""));
     // A [model] tool before the last joint is named as such, with the fix
     // for [model] tool (it was "cannot move its tool in the plant's task
     // coordinates (x, y): its own are x, y").

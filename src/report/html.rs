@@ -635,9 +635,10 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
         (
             "plant".into(),
             format!(
-                "{} ({}), dt = {} s, {} substeps",
+                "{} ({}, tool link {}), dt = {} s, {} substeps",
                 summary["plant"].as_str().unwrap_or("—"),
                 summary["plant_urdf"].as_str().unwrap_or("—"),
+                summary["tool_link"].as_str().unwrap_or("—"),
                 summary["dt"],
                 summary["substeps"]
             ),

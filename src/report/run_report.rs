@@ -38,6 +38,9 @@ pub struct Summary<'a> {
     pub plant: PlantKind,
     /// The plant's URDF path, as the scenario gives it.
     pub plant_urdf: String,
+    /// The link whose origin is the tool point (`plant.tool`, `--tool`, or
+    /// the chain's last link).
+    pub tool_link: String,
     /// Plant step = controller period h (s).
     pub dt: f64,
     /// Plant substeps per step.
@@ -239,6 +242,7 @@ impl RunReport {
             error_floor: run.error_floor(),
             plant: run.plant,
             plant_urdf: sc.plant.urdf.display().to_string(),
+            tool_link: setup.plant_model.tool.link.clone(),
             dt: sc.plant.dt,
             substeps: sc.plant.substeps,
             duration: sc.duration,
@@ -471,10 +475,11 @@ pub fn table(setup: &Setup, run: &Run, mismatch: &Mismatch) -> String {
     let sc = &setup.scenario;
     let m = &run.metrics;
     let mut s = format!(
-        "scenario \"{}\" on the {:?} plant ({}), {} s at dt = {} s × {} substeps\n",
+        "scenario \"{}\" on the {:?} plant ({}, tool link \"{}\"), {} s at dt = {} s × {} substeps\n",
         sc.name,
         run.plant,
         sc.plant.urdf.display(),
+        setup.plant_model.tool.link,
         sc.duration,
         sc.plant.dt,
         sc.plant.substeps
