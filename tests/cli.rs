@@ -1666,51 +1666,21 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     assert!(!stderr(&o).contains(".toml"), "{}", stderr(&o));
     // compare and finite-time take --tool for a URDF's default conditions.
     let urdf = two_path.to_str().unwrap();
-    let o = run(&[
-        "compare",
-        "--plants",
-        "--urdf",
-        urdf,
-        "--duration",
-        "0.05",
-        "-q",
-        "--no-plots",
-        "--out",
-        out,
-    ]);
-    assert_user_error(&o, &["ambiguous", "--tool tool"]);
-    let o = run(&[
-        "compare",
-        "--plants",
-        "--urdf",
-        urdf,
-        "--tool",
-        "tool",
-        "--duration",
-        "0.05",
-        "-q",
-        "--no-plots",
-        "--out",
-        out,
-    ]);
+    let compare_plants = |tool: &[&str]| {
+        let mut args = vec!["compare", "--plants", "--urdf", urdf];
+        args.extend_from_slice(tool);
+        args.extend_from_slice(&["--duration", "0.05", "-q", "--no-plots", "--out", out]);
+        run(&args)
+    };
+    assert_user_error(&compare_plants(&[]), &["ambiguous", "--tool tool"]);
+    let o = compare_plants(&["--tool", "tool"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     // A --tool the robot lacks refuses the comparison as the flag's error
     // (every row said "refused at setup: plant.tool", exit 0).
-    let o = run(&[
-        "compare",
-        "--plants",
-        "--urdf",
-        urdf,
-        "--tool",
-        "nosuch",
-        "--duration",
-        "0.05",
-        "-q",
-        "--no-plots",
-        "--out",
-        out,
-    ]);
-    assert_user_error(&o, &["--tool:", "no link \"nosuch\""]);
+    assert_user_error(
+        &compare_plants(&["--tool", "nosuch"]),
+        &["--tool:", "no link \"nosuch\""],
+    );
     let o = run(&[
         "finite-time",
         "--urdf",
