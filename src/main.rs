@@ -502,6 +502,7 @@ fn main() -> ExitCode {
             ExitCode::from(if failed { EXIT_FAILED_RUN } else { EXIT_OK })
         }
         Err(e) => {
+            tsm_testbed::report::output::park_if_interrupted();
             eprintln!("error: {e}");
             ExitCode::from(EXIT_BAD_INPUT)
         }

@@ -41,6 +41,16 @@ fn park_forever() -> ! {
     }
 }
 
+/// Once the interrupt handler has cleaned up, wait for its exit: an error
+/// the main thread meets then (a partial file the handler removed, read
+/// back for the report page) is a consequence of the interrupt, and must
+/// not end the process first with its own exit code (2 where 130 is due).
+pub fn park_if_interrupted() {
+    if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        park_forever();
+    }
+}
+
 fn forget(partial: &Path) {
     partials().retain(|p| p != partial);
 }
