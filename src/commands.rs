@@ -953,6 +953,16 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     }
     let plots = !o.no_plots && sc.output.plots;
     let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet)?;
+    // A scenario whose set-up refuses every row is bad input, as for `run`
+    // (exit 2, the error naming the file and field), not a table of
+    // refusals; a row refused alone (an inverse-J law at a singular start)
+    // stays a row.
+    if let Some(Err(first)) = entries.first().map(|e| &e.outcome)
+        && entries.iter().all(|e| e.outcome.is_err())
+    {
+        let given = [("duration", "--duration", o.duration.is_some())];
+        return Err(flag_or_file(first.clone(), &given, scenario_path));
+    }
     runs += entries.len();
     let command = format!(
         "tsm-testbed compare {}--controllers {}{}{}{}{}{}",

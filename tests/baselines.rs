@@ -869,3 +869,28 @@ fn compare_prints_each_runs_warnings_under_the_table() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// A scenario whose set-up refuses every row is bad input (exit 2 from the
+/// binary), as it is for `run`: the error names the file and the field
+/// (compare printed a table of refusals and exited 0).
+#[test]
+fn compare_refuses_a_scenario_every_row_refuses() {
+    let out = std::env::temp_dir().join(format!("tsm-compare-all-refused-{}", std::process::id()));
+    let e = compare_controllers(&CompareOptions {
+        scenario: Some("scenarios/fixture_on_path.toml".into()),
+        urdf: None,
+        tool: None,
+        controllers: Some(vec!["scenario".into(), "computed_torque".into()]),
+        plants: false,
+        tune: false,
+        out: Some(out.clone()),
+        duration: None,
+        no_plots: true,
+        quiet: true,
+    })
+    .expect_err("refused");
+    assert_eq!(e.field, "obstacles", "{e}");
+    assert!(e.to_string().contains("fixture_on_path.toml"), "{e}");
+    assert!(!out.join("comparison.md").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
