@@ -492,9 +492,12 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         println!("note: {note}");
     }
     let dir = sc.output_dir();
-    let tool_flag = [("plant.tool", "--tool", o.tool.is_some())];
-    let setup = Setup::new(&sc)
-        .map_err(|e| earlier_outputs_noted(flag_or_file(e, &tool_flag, scenario_path), &dir))?;
+    let flags = [
+        ("plant.tool", "--tool", o.tool.is_some()),
+        ("plant.urdf", "--urdf", o.urdf.is_some()),
+    ];
+    let setup =
+        Setup::new(&sc).map_err(|e| earlier_outputs_noted(flag_or_file(e, &flags, scenario_path), &dir))?;
     let mut bar =
         crate::report::progress::Progress::new(&format!("{} ({:?} plant)", sc.name, sc.plant.kind), quiet);
     // The report and the bar both watch the rows as the loop goes.

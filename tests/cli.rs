@@ -193,9 +193,12 @@ fn relative_paths_missing_from_another_directory_name_the_working_directory() {
     assert_user_error(
         &here(&["--scenario", scenario.to_str().unwrap(), "-q"]),
         &[
-            "robots/vertical_2r.urdf",
+            // The scenario's field, in its file (it was the URDF's own
+            // "URDF file" error, with the fix to pass --urdf robots/scara.urdf).
+            "vertical_circle_1x.toml: plant.urdf: robots/vertical_2r.urdf",
             "working directory",
             &where_,
+            "correct plant.urdf",
             "project's root",
         ],
     );

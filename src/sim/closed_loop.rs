@@ -107,7 +107,20 @@ impl Setup {
         let (text, urdf_file) = match source {
             PlantUrdf::File => {
                 let path = &sc.plant.urdf;
-                file_text = crate::model::urdf::read_text(path)?;
+                // Unreadable, it is the scenario's field (or the --urdf
+                // that set it: the command says which) that is wrong.
+                file_text = crate::model::urdf::read_text(path).map_err(|e| {
+                    // The reader's note on relative paths, where it has one.
+                    let note = e
+                        .fix
+                        .split_once("; ")
+                        .map_or(String::new(), |(_, n)| format!("; {n}"));
+                    Error::new(
+                        "plant.urdf",
+                        format!("{}: {}", path.display(), e.problem),
+                        format!("correct plant.urdf, or pass an existing URDF file with --urdf{note}"),
+                    )
+                })?;
                 (file_text.as_str(), Some(path.as_path()))
             }
             PlantUrdf::Text(text) => (text, None),
