@@ -693,6 +693,21 @@ pub fn finite_time(
                 if e.field == "plant.dt" {
                     return Error::new("--dt", e.problem, e.fix);
                 }
+                // A duration that is no whole number of --dt steps: the
+                // flag's to change (the scenario's own dt it replaces, and a
+                // duration edited for --dt would no longer fit that dt).
+                if e.field == "duration" {
+                    let steps = (sc.duration / dt).round().max(1.0);
+                    return Error::new(
+                        "--dt",
+                        format!("{} (at --dt {dt})", e.problem),
+                        format!(
+                            "give a --dt that divides duration = {} s, e.g. --dt {}",
+                            sc.duration,
+                            crate::scenario::twelve_digits(sc.duration / steps)
+                        ),
+                    );
+                }
                 e.problem += &format!(" (at --dt {dt})");
             }
             flag_or_file(e, &[("plant.tool", "--tool", tool.is_some())], scenario_path)

@@ -165,7 +165,7 @@ pub fn check_duration((field, duration): (&str, f64), (dt_field, dt): (&str, f64
 
 /// `x` rounded to 12 significant digits, for a value suggested in a fix: a
 /// product such as 1011 × 0.001 s prints as 1.011, not 1.0110000000000001.
-fn twelve_digits(x: f64) -> f64 {
+pub(crate) fn twelve_digits(x: f64) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }

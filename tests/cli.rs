@@ -765,6 +765,32 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
         &["--alphas", "α = 1 is given more than once", "give each α once"],
     );
     assert!(!out.join("decades.md").exists(), "no α ran");
+    // A --dt that does not divide the duration: the fix is a --dt that does
+    // (it offered a duration of 5.9997 s, which the scenario's dt refuses),
+    // and the --dt it offers is accepted.
+    let o = run(&[
+        "finite-time",
+        "--dt",
+        "0.0007",
+        "--alphas",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&o, &["--dt:", "give a --dt that divides duration = 6 s"]);
+    let e = stderr(&o);
+    let offered = e.split("e.g. --dt ").nth(1).unwrap().trim();
+    let o = run(&[
+        "finite-time",
+        "--dt",
+        offered,
+        "--alphas",
+        "1",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.code() != Some(2), "--dt {offered}: {}", stderr(&o));
     std::fs::remove_dir_all(&out).unwrap();
 }
 
