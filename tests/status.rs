@@ -578,6 +578,9 @@ fn report_html_lists_every_warning() {
             .replace('"', "&quot;");
         assert!(html.contains(&escaped), "report.html lacks the warning {w}");
     }
+    // The SCARA's joints are all revolute: its torques are in N·m, not the
+    // "N·m | N" of a robot with a prismatic joint.
+    assert!(html.contains("N·m") && !html.contains("N·m | N"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -253,8 +253,17 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
     let n = runs.first().map_or(0, |(_, r)| r.setup.plant_model.dof());
     let mut torques: Vec<Figure> = (0..n)
         .map(|i| {
-            let joint = &runs[0].1.setup.plant_model.chain.links[i].joint.name;
-            Figure::new(format!("{title}: τ{} ({joint})", i + 1), "t (s)", "τ (N·m | N)")
+            let joint = &runs[0].1.setup.plant_model.chain.links[i].joint;
+            // This joint's own unit: a force for a prismatic joint.
+            let unit = match joint.kind {
+                crate::model::chain::JointKind::Prismatic => "N",
+                crate::model::chain::JointKind::Revolute => "N·m",
+            };
+            Figure::new(
+                format!("{title}: τ{} ({})", i + 1, joint.name),
+                "t (s)",
+                format!("τ ({unit})"),
+            )
         })
         .collect();
     // Each run keeps its palette slot (colour and pattern: distinct for up

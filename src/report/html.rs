@@ -440,7 +440,8 @@ fn figures(summary: &Value, log: &RunColumns, model: &Model) -> Vec<Figure> {
     } else {
         format!("joint torques (effort limits {} off scale)", off_scale.join(", "))
     };
-    let mut torque = Figure::new(title, "t (s)", "τ (N·m | N)");
+    let unit = super::torque_unit(model);
+    let mut torque = Figure::new(title, "t (s)", format!("τ ({unit})"));
     for (i, d) in log.tau.iter().enumerate() {
         torque.push(d.series(format!("τ{} ({})", i + 1, model.chain.links[i].joint.name)));
     }
@@ -450,7 +451,7 @@ fn figures(summary: &Value, log: &RunColumns, model: &Model) -> Vec<Figure> {
     let mut dtau = Figure::new(
         "torque step |Δτ| per logged step (chattering)",
         "t (s)",
-        "|Δτ| (N·m | N)",
+        format!("|Δτ| ({unit})"),
     )
     .with_log_y();
     for (i, d) in log.dtau.iter().enumerate() {
@@ -558,7 +559,7 @@ fn replay_json(log: &RunColumns, model: &Model, summary: &Value) -> String {
     out
 }
 
-fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
+fn header_rows(summary: &Value, log: &RunColumns, model: &Model) -> Vec<(String, String)> {
     let num = |v: &Value, unit: &str| {
         v.as_f64()
             .map_or("—".to_string(), |x| format!("{} {unit}", readable(x, 4)))
@@ -645,7 +646,7 @@ fn header_rows(summary: &Value, log: &RunColumns) -> Vec<(String, String)> {
         ),
         (
             "max |τ|".into(),
-            num(&summary["metrics"]["max_abs_tau"], "N·m | N"),
+            num(&summary["metrics"]["max_abs_tau"], super::torque_unit(model)),
         ),
         (
             "max |Δτ| per step after 0.5 s / max |τ|".into(),
@@ -683,7 +684,7 @@ fn render(summary: &Value, log: &RunColumns, model: &Model) -> String {
     let plots = inline_svg(grid(&figs, 2));
     let data = replay_json(log, model, summary).replace("</", "<\\/");
     let mut rows = String::new();
-    for (k, v) in header_rows(summary, log) {
+    for (k, v) in header_rows(summary, log, model) {
         let _ = writeln!(rows, "<tr><th>{}</th><td>{}</td></tr>", esc(&k), esc(&v));
     }
     let mut html = String::new();

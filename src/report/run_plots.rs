@@ -171,7 +171,11 @@ pub fn figures(setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Vec<Fig
     let error = Figure::new(format!("{name}: task error"), "t (s)", "‖e‖ (m)")
         .with_log_y()
         .with_series(traces.error.series("‖e‖"));
-    let mut torque = Figure::new(format!("{name}: joint torques"), "t (s)", "τ (N·m | N)");
+    let mut torque = Figure::new(
+        format!("{name}: joint torques"),
+        "t (s)",
+        format!("τ ({})", super::torque_unit(&setup.plant_model)),
+    );
     for (i, (l, tr)) in setup
         .plant_model
         .chain
