@@ -6,6 +6,18 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// " (a relative path is read from the working directory, DIR)" where
+/// `path` is relative and was not found, else "": a stranger running from
+/// another directory sees why a shipped path is missing.
+pub fn working_directory_note(path: &Path, err: &std::io::Error) -> String {
+    if err.kind() == std::io::ErrorKind::NotFound && path.is_relative() {
+        let cwd = std::env::current_dir().map_or_else(|_| "?".into(), |d| d.display().to_string());
+        format!(" (a relative path is read from the working directory, {cwd})")
+    } else {
+        String::new()
+    }
+}
+
 /// A user-facing error: where it is, what is wrong, and how to fix it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Error {
@@ -48,11 +60,10 @@ impl Error {
     /// running from another directory sees why a shipped path is missing.
     pub fn unreadable(file: impl AsRef<Path>, what: &str, err: &std::io::Error, fix: &str) -> Self {
         let file = file.as_ref();
-        let relative_missing = err.kind() == std::io::ErrorKind::NotFound && file.is_relative();
-        let (problem, fix) = if relative_missing {
-            let cwd = std::env::current_dir().map_or_else(|_| "?".into(), |d| d.display().to_string());
+        let note = working_directory_note(file, err);
+        let (problem, fix) = if !note.is_empty() {
             (
-                format!("cannot read it: {err} (a relative path is read from the working directory, {cwd})"),
+                format!("cannot read it: {err}{note}"),
                 format!(
                     "{fix}; relative paths, on the command line and in scenario files, are read from the working directory, so run from the one they are relative to (the project's root for the shipped scenarios, robots and sweeps) or give absolute paths"
                 ),

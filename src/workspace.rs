@@ -223,8 +223,15 @@ pub fn default_circle(model: &Model, period: f64, duration: f64) -> Result<Defau
                         100.0 * at
                     )
                 };
+                // Say so where the sixth of the band did not fit and half of
+                // it is the radius.
+                let halved = if r < radius {
+                    " (half a sixth of the band: the full sixth did not fit)"
+                } else {
+                    ""
+                };
                 let description = format!(
-                    "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at {position} of its {plane} {lo:.4}…{hi:.4} m, radius {r:.4} m, one turn in {period} s{z_text}",
+                    "no --scenario: default conditions on a circle in robot \"{}\"'s own workspace — centre ({}) m at {position} of its {plane} {lo:.4}…{hi:.4} m, radius {r:.4} m{halved}, one turn in {period} s{z_text}",
                     model.chain.name,
                     centre.join(", "),
                 );

@@ -202,6 +202,21 @@ fn relative_paths_missing_from_another_directory_name_the_working_directory() {
             "project's root",
         ],
     );
+    // robustness --dir and a sweep spec's base scenario name it too.
+    assert_user_error(
+        &here(&["robustness", "--dir", "scenarios/robustness", "-q"]),
+        &["--dir", "working directory", &where_],
+    );
+    let spec = dir.join("s.toml");
+    std::fs::write(&spec, "scenario = \"scenarios/default.toml\"\ncases = 2\n").unwrap();
+    assert_user_error(
+        &here(&["sweep", spec.to_str().unwrap(), "-q"]),
+        &[
+            "base scenario scenarios/default.toml",
+            "working directory",
+            &where_,
+        ],
+    );
 }
 
 fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {

@@ -223,6 +223,17 @@ fn no_convergence_and_loop_failures_are_reported() {
         r.e[0] = 2e-3;
     }
     assert_eq!(RunStatus::of(&su, &l).label(), "no convergence");
+    // Its reason names the causes beyond a disturbance bound (it named only
+    // that, in runs that had no disturbance): noise, mismatch, kinematics.
+    let mut long = log(3001, |_| 0.0);
+    for r in &mut long.rows {
+        r.e[0] = 2e-3;
+    }
+    let reason = RunStatus::of(&su, &long).reason();
+    assert!(
+        reason.contains("measurement noise") && reason.contains("[model.scale] length"),
+        "{reason}"
+    );
     // Below 1e-3 m only over the run's last 5 % (3 s run, from 2.85 s): not
     // seen to settle (MIN_HOLD = 10 %), so still no convergence, and T(1e-3)
     // is "never" in the metrics; from 2.69 s on (just over 10 %) it counts.

@@ -33,7 +33,11 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).map_err(|e| {
         Error::new(
             "--dir",
-            format!("cannot read {}: {e}", dir.display()),
+            format!(
+                "cannot read {}: {e}{}",
+                dir.display(),
+                crate::error::working_directory_note(dir, &e)
+            ),
             "give a directory of scenario files, e.g. --dir scenarios/robustness",
         )
     })?;

@@ -375,7 +375,7 @@ impl fmt::Display for Failure {
                 };
                 write!(
                     f,
-                    "{head}: ‖e‖ never stayed below {CONVERGED:e} m for the last {hold} % of the run or longer ({when}) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a disturbance bound too large for the gains at this period?"
+                    "{head}: ‖e‖ never stayed below {CONVERGED:e} m for the last {hold} % of the run or longer ({when}) although s held its band; the switching gain reached γ = {gamma_max:.4} m/s³ (band up to {band_max:.3e} m/s²): a band of s too wide for the gains at this period — from a stated disturbance bound, the model mismatch ρ covers, or the measurement noise — or an error s does not see (the controller's model kinematics, [model.scale] length, off the plant's)?"
                 )
             }
         }

@@ -472,7 +472,11 @@ fn effective_base(scenario: &Path, set: &Table) -> Result<Table> {
     let scenario_text = crate::error::read_input_text(scenario).map_err(|e| {
         Error::new(
             "scenario",
-            format!("cannot read the base scenario {}: {e}", scenario.display()),
+            format!(
+                "cannot read the base scenario {}: {e}{}",
+                scenario.display(),
+                crate::error::working_directory_note(scenario, &e)
+            ),
             "give a scenario path relative to the working directory, e.g. scenario = \"scenarios/default.toml\"",
         )
     })?;
