@@ -48,6 +48,23 @@ fn cases() -> Vec<(Measurement, TaskReference)> {
         .collect()
 }
 
+/// `compare --controllers CONTROLLERS --scenario SCENARIO --no-plots -q
+/// --out OUT` (no --plants, --tune, --urdf, --tool or --duration).
+fn compare_options(scenario: &str, controllers: &[&str], out: &Path) -> CompareOptions {
+    CompareOptions {
+        scenario: Some(scenario.into()),
+        urdf: None,
+        tool: None,
+        controllers: Some(controllers.iter().map(|c| c.to_string()).collect()),
+        plants: false,
+        tune: false,
+        out: Some(out.to_path_buf()),
+        duration: None,
+        no_plots: true,
+        quiet: true,
+    }
+}
+
 /// Computed torque with a perfect model makes the closed-form plant obey
 /// ë + K_d ė + K_p e = 0 exactly, at every state (the law's defining property).
 #[test]
@@ -845,18 +862,11 @@ bound_scale = 1.0"#;
 #[test]
 fn compare_prints_each_runs_warnings_under_the_table() {
     let out = std::env::temp_dir().join(format!("tsm-compare-warnings-{}", std::process::id()));
-    let text = compare_controllers(&CompareOptions {
-        scenario: Some("scenarios/singular_near.toml".into()),
-        urdf: None,
-        tool: None,
-        controllers: Some(vec!["scenario".into()]),
-        plants: false,
-        tune: false,
-        out: Some(out.clone()),
-        duration: None,
-        no_plots: true,
-        quiet: true,
-    })
+    let text = compare_controllers(&compare_options(
+        "scenarios/singular_near.toml",
+        &["scenario"],
+        &out,
+    ))
     .unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("scenario/summary.json")).unwrap()).unwrap();
@@ -876,18 +886,11 @@ fn compare_prints_each_runs_warnings_under_the_table() {
 #[test]
 fn compare_refuses_a_scenario_every_row_refuses() {
     let out = std::env::temp_dir().join(format!("tsm-compare-all-refused-{}", std::process::id()));
-    let e = compare_controllers(&CompareOptions {
-        scenario: Some("scenarios/fixture_on_path.toml".into()),
-        urdf: None,
-        tool: None,
-        controllers: Some(vec!["scenario".into(), "computed_torque".into()]),
-        plants: false,
-        tune: false,
-        out: Some(out.clone()),
-        duration: None,
-        no_plots: true,
-        quiet: true,
-    })
+    let e = compare_controllers(&compare_options(
+        "scenarios/fixture_on_path.toml",
+        &["scenario", "computed_torque"],
+        &out,
+    ))
     .expect_err("refused");
     assert_eq!(e.field, "obstacles", "{e}");
     assert!(e.to_string().contains("fixture_on_path.toml"), "{e}");
