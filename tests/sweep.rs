@@ -1044,3 +1044,34 @@ fn the_min_clearance_column_is_each_cases_minimum_clearance() {
     assert!(seen.windows(2).any(|w| w[0] != w[1]), "{seen:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The summary's unit of max |τ| is the robot's: N·m for the SCARA (all
+/// revolute), "N·m | N" for the RRP (a prismatic quill), where it said N·m
+/// for every robot; a sweep that varies plant.urdf says "N·m | N".
+#[test]
+fn the_summarys_torque_unit_is_the_robots() {
+    let dir = workdir("torque_unit");
+    let scara = SweepSpec::load(Path::new("sweeps/default_mass.toml")).unwrap();
+    assert_eq!(scara.torque_unit(), "N·m");
+    let rrp = dir.join("rrp_spec.toml");
+    std::fs::write(
+        &rrp,
+        format!(
+            "scenario = \"scenarios/rrp.toml\"\noutput = \"{}\"\ncases = 2\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [0.9, 1.1]\n",
+            dir.join("rrp.csv").display()
+        ),
+    )
+    .unwrap();
+    assert_eq!(SweepSpec::load(&rrp).unwrap().torque_unit(), "N·m | N");
+    let urdfs = dir.join("urdf_spec.toml");
+    std::fs::write(
+        &urdfs,
+        format!(
+            "scenario = \"scenarios/default.toml\"\noutput = \"{}\"\ncases = 2\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"robots/scara.urdf\", \"robots/scara_payload.urdf\"]\n",
+            dir.join("u.csv").display()
+        ),
+    )
+    .unwrap();
+    assert_eq!(SweepSpec::load(&urdfs).unwrap().torque_unit(), "N·m | N");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -288,6 +288,23 @@ fn schema_check(table: &Table) -> std::result::Result<(), String> {
 }
 
 impl SweepSpec {
+    /// The unit of max |τ| in this sweep's summary: its robot's
+    /// ([`crate::report::torque_unit`]: "N·m", or "N·m | N" with a prismatic
+    /// joint), or "N·m | N" where the cases' robot may vary (an input sets
+    /// plant.urdf) or cannot be read here.
+    pub fn torque_unit(&self) -> &'static str {
+        let varies = self
+            .inputs
+            .iter()
+            .flat_map(|i| &i.paths)
+            .any(|p| p.to_string().starts_with("plant.urdf"));
+        let robot = scenario_from(&self.base)
+            .ok()
+            .filter(|_| !varies)
+            .and_then(|sc| crate::model::Model::from_urdf(&sc.plant.urdf, sc.plant.tool.as_deref()).ok());
+        robot.map_or("N·m | N", |m| crate::report::torque_unit(&m))
+    }
+
     /// Read and check a spec file.
     pub fn load(path: &Path) -> Result<SweepSpec> {
         let text = crate::error::read_input_text(path).map_err(|e| {

@@ -34,11 +34,12 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     a + frac * (b - a)
 }
 
-fn unit(metric: &str) -> &'static str {
+/// The unit of a metric column; `tau` is the robot's torque unit.
+fn unit(metric: &str, tau: &'static str) -> &'static str {
     match metric {
         m if is_time_column(m) => "s",
         "max_error_after_2s" | "rms_error_after_2s" | "min_clearance" => "m",
-        "max_abs_tau" => "N·m",
+        "max_abs_tau" => tau,
         _ => "–",
     }
 }
@@ -163,6 +164,7 @@ fn sibling(csv: &Path, suffix: &str) -> PathBuf {
 
 /// The percentile table (Markdown) of the rows of a finished CSV.
 pub fn table(spec: &SweepSpec, rows: &[Vec<String>]) -> String {
+    let tau = spec.torque_unit();
     let layout = Layout {
         inputs: spec.inputs.len(),
         metrics: metric_columns(),
@@ -187,7 +189,8 @@ pub fn table(spec: &SweepSpec, rows: &[Vec<String>]) -> String {
         s += &format!(
             "| {} | {} | {} | {} |\n",
             c.name,
-            unit(&c.name),
+            // `|` escaped: "N·m | N" is one cell.
+            unit(&c.name, tau).replace('|', "\\|"),
             v.len(),
             cells.join(" | ")
         );
@@ -218,7 +221,7 @@ fn percentile_name(p: f64) -> String {
 /// A histogram of the ok cases as a step polyline (bars' outlines), with a
 /// labelled line at each of the table's percentiles; the title counts the
 /// `failed` cases of the sweep (not in the histogram).
-fn histogram(c: &Column, failed: usize) -> Figure {
+fn histogram(c: &Column, failed: usize, tau: &'static str) -> Figure {
     let finite: Vec<f64> = c
         .values
         .iter()
@@ -238,9 +241,9 @@ fn histogram(c: &Column, failed: usize) -> Figure {
     }
     let title = format!("{} ({})", c.name, notes.join(", "));
     let x_label = if log {
-        format!("log10 {} [{}]", c.name, unit(&c.name))
+        format!("log10 {} [{}]", c.name, unit(&c.name, tau))
     } else {
-        format!("{} [{}]", c.name, unit(&c.name))
+        format!("{} [{}]", c.name, unit(&c.name, tau))
     };
     let mut f = Figure::new(title, x_label, "cases").with_size(380, 260);
     if x.is_empty() {
@@ -274,7 +277,7 @@ fn histogram(c: &Column, failed: usize) -> Figure {
         // A level never reached is +∞: named, not drawn.
         let x = if log { v.log10() } else { v };
         let u = if v.is_finite() {
-            format!(" {}", unit(&c.name))
+            format!(" {}", unit(&c.name, tau))
         } else {
             String::new()
         };
@@ -306,6 +309,7 @@ fn input_x(d: &Distribution, text: &str) -> Option<f64> {
 /// and failed ones as two series (palette slots 0 and 1), and every panel of
 /// one input on the same x range (that input's values over all rows).
 fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figure> {
+    let tau = spec.torque_unit();
     let x_of = |k: usize, i: usize| input_x(&spec.inputs[k].distribution, &rows[i][INDEX_COLUMNS.len() + k]);
     let spans: Vec<Option<(f64, f64)>> = (0..spec.inputs.len())
         .map(|k| {
@@ -366,7 +370,7 @@ fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figur
             let mut f = Figure::new(
                 format!("{} vs {}{failed_note}", c.name, inp.name),
                 x_label,
-                format!("{} [{}]", c.name, unit(&c.name)),
+                format!("{} [{}]", c.name, unit(&c.name, tau)),
             )
             .with_size(380, 260);
             if !x.is_empty() {
@@ -397,6 +401,7 @@ fn scatter(spec: &SweepSpec, cols: &[Column], rows: &[Vec<String>]) -> Vec<Figur
 
 /// Write the summary Markdown and the plots beside `csv`; return the table.
 pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(String, SummaryFiles)> {
+    let tau = spec.torque_unit();
     let layout = Layout {
         inputs: spec.inputs.len(),
         metrics: metric_columns(),
@@ -427,7 +432,7 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
     set.write(&files.markdown, md.as_bytes())?;
     let cols = columns(&layout, rows);
     let failed = rows.iter().filter(|r| r[layout.status_col()] != "ok").count();
-    let hists: Vec<Figure> = cols.iter().map(|c| histogram(c, failed)).collect();
+    let hists: Vec<Figure> = cols.iter().map(|c| histogram(c, failed, tau)).collect();
     set.write(&files.histograms, grid(&hists, 3).as_bytes())?;
     if let Some(p) = &files.scatter {
         let figs = scatter(spec, &cols, rows);
@@ -513,7 +518,7 @@ mod tests {
         };
         let cols = columns(&layout, &rows);
         let c = cols.iter().find(|c| c.name == "max_abs_tau").unwrap();
-        let f = histogram(c, 3);
+        let f = histogram(c, 3, "N·m");
         assert!(f.title.contains("20 ok, 3 failed"), "{}", f.title);
         let xs: Vec<f64> = f.v_lines.iter().map(|v| v.x).collect();
         let expected = PERCENTILES.map(|p| 1.0 + 19.0 * p);
