@@ -289,7 +289,7 @@ fn schema_check(table: &Table) -> std::result::Result<(), String> {
 
 impl SweepSpec {
     /// The unit of max |τ| in this sweep's summary: its robot's
-    /// ([`crate::report::torque_unit`]: "N·m", or "N·m | N" with a prismatic
+    /// (`report::torque_unit`: "N·m", or "N·m | N" with a prismatic
     /// joint), or "N·m | N" where the cases' robot may vary (an input sets
     /// plant.urdf) or cannot be read here.
     pub fn torque_unit(&self) -> &'static str {
