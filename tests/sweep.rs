@@ -1053,25 +1053,29 @@ fn the_summarys_torque_unit_is_the_robots() {
     let dir = workdir("torque_unit");
     let scara = SweepSpec::load(Path::new("sweeps/default_mass.toml")).unwrap();
     assert_eq!(scara.torque_unit(), "N·m");
-    let rrp = dir.join("rrp_spec.toml");
-    std::fs::write(
-        &rrp,
-        format!(
-            "scenario = \"scenarios/rrp.toml\"\noutput = \"{}\"\ncases = 2\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [0.9, 1.1]\n",
-            dir.join("rrp.csv").display()
+    // A two-case spec over `scenario` with one `input` table.
+    let unit_of = |scenario: &str, input: &str| {
+        let path = dir.join("unit_spec.toml");
+        let text = format!(
+            "scenario = \"{scenario}\"\noutput = \"{}\"\ncases = 2\n[[inputs]]\n{input}\n",
+            dir.join("unit.csv").display()
+        );
+        std::fs::write(&path, text).unwrap();
+        SweepSpec::load(&path).unwrap().torque_unit()
+    };
+    assert_eq!(
+        unit_of(
+            "scenarios/rrp.toml",
+            "path = \"model.scale.mass\"\nuniform = [0.9, 1.1]"
         ),
-    )
-    .unwrap();
-    assert_eq!(SweepSpec::load(&rrp).unwrap().torque_unit(), "N·m | N");
-    let urdfs = dir.join("urdf_spec.toml");
-    std::fs::write(
-        &urdfs,
-        format!(
-            "scenario = \"scenarios/default.toml\"\noutput = \"{}\"\ncases = 2\n[[inputs]]\npath = \"plant.urdf\"\nchoices = [\"robots/scara.urdf\", \"robots/scara_payload.urdf\"]\n",
-            dir.join("u.csv").display()
+        "N·m | N"
+    );
+    assert_eq!(
+        unit_of(
+            "scenarios/default.toml",
+            "path = \"plant.urdf\"\nchoices = [\"robots/scara.urdf\", \"robots/scara_payload.urdf\"]"
         ),
-    )
-    .unwrap();
-    assert_eq!(SweepSpec::load(&urdfs).unwrap().torque_unit(), "N·m | N");
+        "N·m | N"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

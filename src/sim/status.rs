@@ -194,10 +194,12 @@ impl Failure {
     /// When it happened (s); +∞ for no convergence, a verdict on the whole run.
     pub fn time(&self) -> f64 {
         match self {
-            Failure::Diverged { t, .. } | Failure::SlidingLost { t, .. } | Failure::Effort { t, .. } => *t,
+            Failure::Diverged { t, .. }
+            | Failure::SlidingLost { t, .. }
+            | Failure::Effort { t, .. }
+            | Failure::OffPath { t, .. } => *t,
             Failure::JointStop(c) => c.t,
             Failure::Contact(c) => c.t,
-            Failure::OffPath { t, .. } => *t,
             Failure::NoConvergence { .. } => f64::INFINITY,
         }
     }
