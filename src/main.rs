@@ -343,22 +343,6 @@ impl From<SweepArgs> for SweepRequest {
     }
 }
 
-/// The command that continues an interrupted sweep: the same spec, shard
-/// and CSV, with `--resume`.
-fn resume_command(a: &SweepArgs) -> String {
-    let mut cmd = format!("tsm-testbed sweep {} --resume", a.spec().display());
-    if let Some(s) = &a.shard {
-        cmd += &format!(" --shard {s}");
-    }
-    if let Some(o) = &a.out {
-        cmd += &format!(" --out {}", o.display());
-    }
-    if let Some(t) = a.threads {
-        cmd += &format!(" --threads {t}");
-    }
-    cmd
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let mut command = cli.command.unwrap_or(Command::Run(cli.run));
@@ -369,9 +353,9 @@ fn main() -> ExitCode {
     }
     match &command {
         // A merge runs no case: there is nothing to resume, only files to remove.
-        Command::Sweep(a) if !a.bisect && a.merge.is_empty() => {
-            commands::on_interrupt(Some(resume_command(a)))
-        }
+        Command::Sweep(a) if !a.bisect && a.merge.is_empty() => commands::on_interrupt(Some(
+            tsm_testbed::sweep::resume_command(a.spec(), a.shard.as_deref(), a.out.as_deref(), a.threads),
+        )),
         _ => commands::on_interrupt(None),
     }
     let result = match command {

@@ -1079,3 +1079,119 @@ fn the_summarys_torque_unit_is_the_robots() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: `--resume` and `--merge` took rows the sweep never writes: an
+/// unclosed quote (the merged CSV then read back as fewer records), an
+/// index written "01" (refused as "not what the spec draws", with the
+/// same values printed twice), a failed case without its reason and an ok
+/// case with one.
+#[test]
+fn resume_and_merge_refuse_rows_the_sweep_never_writes() {
+    let dir = workdir("unwritten");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 2")).unwrap();
+    let whole = sweep::run(&s, &opts(1)).unwrap();
+    let good = read(&whole.csv);
+    let lines: Vec<String> = good.lines().map(String::from).collect();
+    let cells = tsm_testbed::sweep::csvfile::parse_line(&lines[2]).unwrap();
+    let n = cells.len();
+    let (status, reason) = (n - 2, n - 1);
+    let with = |edit: &dyn Fn(&mut Vec<String>)| {
+        let mut c = cells.clone();
+        edit(&mut c);
+        tsm_testbed::sweep::csvfile::line(&c)
+    };
+    let flipped = if cells[status] == "ok" {
+        with(&|c| c[status] = "failed".into())
+    } else {
+        with(&|c| c[status] = "ok".into())
+    };
+    let flip_why = if cells[status] == "ok" {
+        "is failed without a reason"
+    } else {
+        "is ok but has a reason"
+    };
+    let unclosed = {
+        let mut c = cells.clone();
+        c[status] = "failed".into();
+        c[reason] = String::new();
+        tsm_testbed::sweep::csvfile::line(&c) + "\"unterminated"
+    };
+    let cases: [(String, &str); 5] = [
+        (unclosed, "a quoted cell is not closed"),
+        (format!("0{}", lines[2]), "\"01\" is not a case index"),
+        (format!("+{}", lines[2]), "\"+1\" is not a case index"),
+        (flipped, flip_why),
+        (
+            with(&|c| {
+                if c[status] == "ok" {
+                    c[reason] = "a reason".into()
+                } else {
+                    c[reason] = String::new()
+                }
+            }),
+            if cells[status] == "ok" {
+                "is ok but has a reason"
+            } else {
+                "is failed without a reason"
+            },
+        ),
+    ];
+    for (bad, why) in &cases {
+        let text = format!("{}\n{}\n{bad}\n", lines[0], lines[1]);
+        std::fs::write(&whole.csv, &text).unwrap();
+        let resumed = SweepOptions {
+            resume: true,
+            ..opts(1)
+        };
+        let e = sweep::run(&s, &resumed).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains(why), "{bad}: {e}");
+        assert_eq!(
+            read(&whole.csv),
+            text,
+            "a refused resume leaves the CSV as it was"
+        );
+        let out = dir.join("merged.csv");
+        let e = sweep::merge(&s, std::slice::from_ref(&whole.csv), Some(&out), false)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains(why), "{bad}: {e}");
+        assert!(!out.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: a sweep stopped by `--max-cases` said "complete it with --resume",
+/// and `--resume` alone then ran every case of the spec into the spec's
+/// CSV: the hint is now the whole command, shard and CSV included.
+#[test]
+fn a_sweep_stopped_early_names_the_whole_command_that_completes_it() {
+    let dir = workdir("early");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 4")).unwrap();
+    let out = dir.join("part.csv");
+    let o = SweepOptions {
+        shard: Shard { index: 1, count: 2 },
+        max_cases: Some(1),
+        out: Some(out.clone()),
+        ..opts(1)
+    };
+    let r = sweep::run(&s, &o).unwrap();
+    assert!(!r.complete());
+    let want = format!(
+        "tsm-testbed sweep {} --resume --shard 1/2 --out {} --threads 1",
+        s.file.display(),
+        out.display()
+    );
+    assert!(r.text.contains(&want), "{}", r.text);
+    // That command's options complete the shard: its two cases, no others.
+    let r = sweep::run(
+        &s,
+        &SweepOptions {
+            resume: true,
+            max_cases: None,
+            ..o
+        },
+    )
+    .unwrap();
+    assert!(r.complete() && r.ran == 1 && r.done == 2, "{}", r.text);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -39,22 +39,22 @@ impl Progress {
         let width = 30;
         let filled = ((fraction * width as f64).round() as usize).min(width);
         let elapsed = self.start.elapsed().as_secs_f64();
+        // No estimate before the first work is done (it would read ~0.0 s).
         let eta = if fraction > 0.0 {
-            elapsed * (1.0 - fraction) / fraction
+            format!(", ~{:.1} s left", elapsed * (1.0 - fraction) / fraction)
         } else {
-            0.0
+            String::new()
         };
         let sim = self
             .sim
             .map_or(String::new(), |(t, e)| format!("  t = {t:.2} s, ‖e‖ = {e:.2e} m"));
         eprint!(
-            "\r{} [{}{}] {:>3}%{sim}  {:.1} s, ~{:.1} s left ",
+            "\r{} [{}{}] {:>3}%{sim}  {:.1} s{eta} ",
             self.label,
             "#".repeat(filled),
             "-".repeat(width - filled),
             pct,
             elapsed,
-            eta
         );
         let _ = std::io::stderr().flush();
     }

@@ -248,6 +248,22 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
             )
             .in_file(path)
         })?;
+        // The sweep writes every row as `line` writes its cells: a line
+        // that reads back otherwise (an unclosed quote that swallowed the
+        // line's end, quotes where none are needed) was not written by it.
+        if line(&cells) != l {
+            let why = if l.matches('"').count() % 2 == 1 {
+                "a quoted cell is not closed"
+            } else {
+                "its quoting is not the sweep's"
+            };
+            return Err(Error::new(
+                at,
+                format!("the row is not as the sweep writes it: {why}"),
+                "the CSV is damaged: remove the line to re-run that case",
+            )
+            .in_file(path));
+        }
         if cells.len() != header.len() {
             return Err(Error::new(
                 at,
@@ -256,14 +272,22 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
             )
             .in_file(path));
         }
-        let index: u64 = cells[0].parse().map_err(|_| {
-            Error::new(
-                at.clone(),
-                format!("\"{}\" is not a case index", cells[0]),
-                "the CSV is damaged: remove the line to re-run that case",
-            )
-            .in_file(path)
-        })?;
+        // The index as the sweep writes it ("7", not "07" or "+7").
+        let index = cells[0]
+            .parse::<u64>()
+            .ok()
+            .filter(|i| i.to_string() == cells[0])
+            .ok_or_else(|| {
+                Error::new(
+                    at.clone(),
+                    format!(
+                        "\"{}\" is not a case index (the sweep writes 0, 1, 2, …)",
+                        cells[0]
+                    ),
+                    "the CSV is damaged: remove the line to re-run that case",
+                )
+                .in_file(path)
+            })?;
         check(index, &cells).map_err(|p| {
             let fix = p.fix.unwrap_or_else(|| {
                 "remove the line to re-run that case; if the CSV is from another spec or shard, write to another --out or start over with --force".into()

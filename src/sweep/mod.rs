@@ -200,6 +200,28 @@ impl SweepReport {
     }
 }
 
+/// The command that completes a sweep of the spec file `spec` that stopped
+/// early (`--max-cases`, an interrupt): the same spec, shard (`I/N`), CSV
+/// and threads, with `--resume`.
+pub fn resume_command(
+    spec: &Path,
+    shard: Option<&str>,
+    out: Option<&Path>,
+    threads: Option<usize>,
+) -> String {
+    let mut cmd = format!("tsm-testbed sweep {} --resume", spec.display());
+    if let Some(s) = shard {
+        cmd += &format!(" --shard {s}");
+    }
+    if let Some(o) = out {
+        cmd += &format!(" --out {}", o.display());
+    }
+    if let Some(t) = threads {
+        cmd += &format!(" --threads {t}");
+    }
+    cmd
+}
+
 /// The CSV path for `o`.
 fn csv_path(spec: &SweepSpec, o: &SweepOptions) -> PathBuf {
     if let Some(p) = &o.out {
@@ -342,11 +364,13 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         format!(" (shard {}/{})", o.shard.index, o.shard.count)
     };
     if done < total {
+        let shard = (o.shard != Shard::ALL).then(|| format!("{}/{}", o.shard.index, o.shard.count));
         text += &format!(
-            "sweep {}{shard_note}: ran {ran} case{}; {done} of {total} are in {} — complete it with --resume\n",
+            "sweep {}{shard_note}: ran {ran} case{}; {done} of {total} are in {} — complete it with\n  {}\n",
             spec.name,
             if ran == 1 { "" } else { "s" },
-            path.display()
+            path.display(),
+            resume_command(&spec.file, shard.as_deref(), o.out.as_deref(), o.threads)
         );
         return Ok(SweepReport {
             csv: path,
@@ -560,6 +584,19 @@ fn row_check<'a>(
         if status != "ok" && status != "failed" {
             return Err(format!(
                 "case {index}: status = \"{status}\" is neither ok nor failed: the CSV is corrupt"
+            )
+            .into());
+        }
+        // A failed case carries its reason, an ok one none (`outcome`).
+        let reason = &cells[want.len() + metrics.len() + 1];
+        if (status == "failed") == reason.is_empty() {
+            let what = if reason.is_empty() {
+                "is failed without a reason"
+            } else {
+                "is ok but has a reason"
+            };
+            return Err(format!(
+                "case {index} {what} (the sweep writes a reason exactly for a failed case): the CSV is corrupt"
             )
             .into());
         }
