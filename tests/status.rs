@@ -611,3 +611,26 @@ fn a_short_run_below_the_level_too_late_says_since_when() {
         "{reason}"
     );
 }
+
+/// QA: with two URDFs and `[model.scale]`, the mismatch line gave the mass
+/// difference against the scaled controller model ("plant +0.015 kg" for
+/// a 0.45 kg heavier plant at mass ×1.3), so a reader who applied the
+/// ×1.3 it also states counted the scale twice. It is the two URDFs' own
+/// difference: scara_payload.urdf adds a 0.5 kg payload to scara.urdf.
+#[test]
+fn the_mismatch_line_gives_the_urdfs_own_mass_difference() {
+    for mass in [1.0, 1.3, 2.0] {
+        let text = std::fs::read_to_string("scenarios/default.toml")
+            .unwrap()
+            .replacen(
+                "urdf = \"robots/scara.urdf\"",
+                "urdf = \"robots/scara_payload.urdf\"",
+                1,
+            )
+            .replacen("mass = 1.3", &format!("mass = {mass:?}"), 1);
+        let text = format!("{text}\n[model]\nurdf = \"robots/scara.urdf\"\n");
+        let su = Setup::new(&Scenario::parse(&text).unwrap()).unwrap();
+        let summary = Mismatch::of(&su).summary;
+        assert!(summary.contains("(plant +0.500 kg)"), "mass ×{mass}: {summary}");
+    }
+}

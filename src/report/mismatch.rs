@@ -148,13 +148,15 @@ impl Mismatch {
         let sensor = describe_sensor(setup);
         let drives = describe_drives(&sc.plant.actuator);
         let mut parts = Vec::new();
+        let s = &sc.model.scale;
         if controller_urdf != plant_urdf {
-            let dm: f64 = links.iter().map(|l| l.plant_mass - l.model_mass).sum();
+            // The two URDFs as written: the controller's masses before
+            // `[model.scale]`, which the next part states on its own.
+            let dm: f64 = links.iter().map(|l| l.plant_mass - l.model_mass / s.mass).sum();
             parts.push(format!(
                 "controller URDF {controller_urdf}, plant {plant_urdf} (plant {dm:+.3} kg)"
             ));
         }
-        let s = &sc.model.scale;
         if !s.is_identity() {
             let mut f = Vec::new();
             for (name, v) in [
