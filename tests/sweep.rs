@@ -1195,3 +1195,26 @@ fn a_sweep_stopped_early_names_the_whole_command_that_completes_it() {
     assert!(r.complete() && r.ran == 1 && r.done == 2, "{}", r.text);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: an unclamped normal on `controller.alpha` (mean 0.9, sd 0.2) was
+/// refused at load, "the scenario accepts the interval's ends but not this
+/// value between them", at mean + 0.618 sd = 1.024 — a normal without a
+/// clamp has no ends. As docs/sweep.md says, a value only its tail reaches
+/// fails that case alone, with the scenario's own message as the reason.
+#[test]
+fn an_unclamped_normal_is_not_refused_for_a_value_its_tail_reaches() {
+    let dir = workdir("tail");
+    let s = spec(
+        &dir,
+        "cases = 40\nseed = 3\n[[inputs]]\npath = \"controller.alpha\"\nnormal = { mean = 0.9, sd = 0.2 }\n",
+    )
+    .unwrap();
+    let beyond = (0..40)
+        .map(|i| s.case(i))
+        .find(|c| matches!(c.values[0], toml::Value::Float(a) if a > 1.0))
+        .expect("40 draws of N(0.9, 0.2²) reach beyond 1");
+    let outcome = run_scenario(s.scenario(&beyond));
+    let reason = outcome.failure.expect("α > 1 is refused");
+    assert!(reason.contains("alpha"), "{reason}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -145,14 +145,17 @@ impl Distribution {
     /// away from round numbers (its golden-section point): a field the
     /// scenario accepts only at some values (a duration must be a whole
     /// number of periods) passes at a uniform's two ends while almost every
-    /// draw between them is refused.
+    /// draw between them is refused. A normal without a clamp has no
+    /// interval: a value its tail reaches that the scenario refuses fails
+    /// that case alone (docs/sweep.md), so it is not tried.
     fn interior(&self) -> Option<f64> {
         match *self {
             Distribution::Uniform { lo, hi } if hi > lo => Some(golden_point(lo, hi)),
-            Distribution::Normal { mean, sd, clamp } if sd > 0.0 => {
-                let v = mean + GOLDEN_SECTION * sd;
-                Some(clamp.map_or(v, |(lo, hi)| v.clamp(lo, hi)))
-            }
+            Distribution::Normal {
+                mean,
+                sd,
+                clamp: Some((lo, hi)),
+            } if sd > 0.0 && hi > lo => Some((mean + GOLDEN_SECTION * sd).clamp(lo, hi)),
             _ => None,
         }
     }
