@@ -676,6 +676,17 @@ fn bad_specs_are_refused_with_the_field_and_the_fix() {
             "[bisect]\npath = \"duration\"\ninterval = [1, 2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),
             &["bisect.path \"duration\"", "at 1.618", "not a whole number of steps", "choices = ["],
         ),
+        // QA: a tolerance below f64's resolution between the ends ran 56
+        // probes to adjacent floats and claimed "8.882e-16 ≤ tolerance 0.000…1"
+        // (a 300-digit decimal); one as wide as the interval tried nothing.
+        (
+            "[bisect]\npath = \"model.scale.mass\"\ninterval = [1, 20]\ncriterion = \"status == ok\"\ntolerance = 1e-300\n".into(),
+            &["bisect.tolerance", "1e-300 is finer than f64 resolves between the ends", "give a width between"],
+        ),
+        (
+            "[bisect]\npath = \"model.scale.mass\"\ninterval = [1, 20]\ncriterion = \"status == ok\"\ntolerance = 1e300\n".into(),
+            &["bisect.tolerance", "1e300 is not smaller than the interval", "tolerance = 0.19"],
+        ),
         // QA: a third value was ignored (`[f64; 2]` took the first two).
         (
             "[bisect]\npath = \"duration\"\ninterval = [1.0, 0.5, 0.2]\ncriterion = \"status == ok\"\ntolerance = 0.1\n".into(),

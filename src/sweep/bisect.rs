@@ -163,7 +163,7 @@ pub fn report(spec: &SweepSpec, b: &BisectSpec, r: &Boundary) -> String {
         b.start,
         b.end,
         b.criterion,
-        b.tolerance
+        crate::report::number(b.tolerance)
     );
     let metric = b.criterion.metric();
     s += &format!(
@@ -195,7 +195,7 @@ pub fn report(spec: &SweepSpec, b: &BisectSpec, r: &Boundary) -> String {
         r.holds_at,
         r.fails_at,
         (r.fails_at - r.holds_at).abs(),
-        b.tolerance,
+        crate::report::number(b.tolerance),
         r.estimate(),
         r.probes.len()
     );

@@ -656,6 +656,33 @@ fn parse_bisect(b: BisectFile, base: &Table, scen: &str) -> Result<BisectSpec> {
             "give the width at which to stop, e.g. tolerance = 0.01",
         ));
     }
+    // Between the two ends, f64 resolves no finer than a few ulps of the
+    // larger: a smaller tolerance would never stop the search (it would end
+    // at two adjacent floats), and one as wide as the interval tries nothing.
+    let width = (end - start).abs();
+    let finest = 4.0 * f64::EPSILON * start.abs().max(end.abs());
+    if b.tolerance < finest || b.tolerance >= width {
+        return Err(Error::new(
+            "bisect.tolerance",
+            format!(
+                "{} is {} (the interval [{start}, {end}] is {} wide; f64 resolves ≈ {} there)",
+                crate::report::number(b.tolerance),
+                if b.tolerance >= width {
+                    "not smaller than the interval: no value between the ends would be tried"
+                } else {
+                    "finer than f64 resolves between the ends"
+                },
+                crate::report::number(width),
+                crate::report::number(finest)
+            ),
+            format!(
+                "give a width between {} and {}, e.g. tolerance = {}",
+                crate::report::number(finest),
+                crate::report::number(width),
+                crate::report::number(width / 100.0)
+            ),
+        ));
+    }
     let criterion = Criterion::parse(&b.criterion).map_err(|p| {
         Error::new(
             "bisect.criterion",
