@@ -697,10 +697,11 @@ pub fn finite_time(
                 // flag's to change (the scenario's own dt it replaces, and a
                 // duration edited for --dt would no longer fit that dt).
                 if e.field == "duration" {
-                    let steps = (sc.duration / dt).round().max(1.0);
+                    // At most the 10⁸ steps a run may take.
+                    let steps = (sc.duration / dt).round().clamp(1.0, 1e8);
                     return Error::new(
                         "--dt",
-                        format!("{} (at --dt {dt})", e.problem),
+                        format!("{} (at --dt {})", e.problem, crate::report::number(dt)),
                         format!(
                             "give a --dt that divides duration = {} s, e.g. --dt {}",
                             sc.duration,
@@ -708,7 +709,7 @@ pub fn finite_time(
                         ),
                     );
                 }
-                e.problem += &format!(" (at --dt {dt})");
+                e.problem += &format!(" (at --dt {})", crate::report::number(dt));
             }
             flag_or_file(e, &[("plant.tool", "--tool", tool.is_some())], scenario_path)
         };

@@ -806,6 +806,23 @@ fn finite_time_names_the_flag_that_gave_the_bad_value() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.code() != Some(2), "--dt {offered}: {}", stderr(&o));
+    // QA: a --dt too fine for 10⁸ steps was offered back as the fix.
+    let o = run(&[
+        "finite-time",
+        "--dt",
+        "1e-9",
+        "--alphas",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&o, &["--dt:", "more than 10⁸ steps", "(at --dt 1e-9)"]);
+    let e = stderr(&o);
+    let offered: f64 = e.split("e.g. --dt ").nth(1).unwrap().trim().parse().unwrap();
+    assert!(
+        offered > 1e-9 && 6.0 / offered <= 1e8 * (1.0 + 1e-9),
+        "offered --dt {offered}: {e}"
+    );
     std::fs::remove_dir_all(&out).unwrap();
 }
 
