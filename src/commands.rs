@@ -403,6 +403,9 @@ pub const DEFAULT_SCENARIO: &str = "scenarios/default.toml";
 /// without it [`DEFAULT_SCENARIO`], which with `--urdf` of another robot than
 /// its own becomes its conditions on that robot's default circle
 /// ([`crate::workspace`]). Also returns the line saying which path was chosen.
+/// The scenario's values are not yet validated: the caller sets its flags'
+/// fields, then calls [`crate::scenario::Scenario::validate`] (a flag
+/// overrides a field, even one the file got wrong).
 pub fn run_scenario(
     scenario: Option<&Path>,
     urdf: Option<&Path>,
@@ -419,7 +422,7 @@ pub fn run_scenario_with_tool(
 ) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
     let path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let mut sc = Scenario::load(path)?;
+    let mut sc = Scenario::load_unvalidated(path)?;
     if let Some(t) = tool {
         sc.plant.tool = Some(t.to_string());
     }
@@ -462,7 +465,6 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     use crate::sim::closed_loop::Setup;
     let (mut sc, choice) = run_scenario_with_tool(scenario, o.urdf.as_deref(), o.tool.as_deref())?;
     let scenario_path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    println!("{choice}");
     if let Some(p) = o.plant {
         sc.plant.kind = p;
     }
@@ -488,6 +490,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     ];
     sc.validate()
         .map_err(|e| flag_or_file(e, &given, scenario_path))?;
+    println!("{choice}");
     for note in sc.notes() {
         println!("note: {note}");
     }

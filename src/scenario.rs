@@ -718,6 +718,16 @@ impl Default for OutputSpec {
 impl Scenario {
     /// Read and check a scenario file.
     pub fn load(path: &Path) -> Result<Scenario> {
+        let s = Scenario::load_unvalidated(path)?;
+        s.validate().map_err(|e| e.in_file(path))?;
+        Ok(s)
+    }
+
+    /// Read a scenario file, its TOML syntax, keys and types checked but
+    /// not its values ([`Scenario::validate`]): for a command whose flags
+    /// override fields first (`--duration` replacing a duration that is no
+    /// whole number of the file's steps), and which validates after them.
+    pub fn load_unvalidated(path: &Path) -> Result<Scenario> {
         let text = crate::error::read_input_text(path).map_err(|e| {
             Error::unreadable(
                 path,
@@ -726,19 +736,25 @@ impl Scenario {
                 "pass an existing TOML file, e.g. --scenario scenarios/default.toml",
             )
         })?;
-        Scenario::parse(&text).map_err(|e| e.in_file(path))
+        Scenario::parse_unvalidated(&text).map_err(|e| e.in_file(path))
     }
 
     /// Parse and check scenario TOML.
     pub fn parse(text: &str) -> Result<Scenario> {
+        let s = Scenario::parse_unvalidated(text)?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Parse scenario TOML without [`Scenario::validate`] (see
+    /// [`Scenario::load_unvalidated`]).
+    fn parse_unvalidated(text: &str) -> Result<Scenario> {
         crate::error::refuse_empty_toml(
             text,
             "scenario",
             "start from a copy of scenarios/default.toml; the keys are in README.md (\"Scenario fields\")",
         )?;
-        let s: Scenario = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
-        s.validate()?;
-        Ok(s)
+        toml::from_str(text).map_err(|e| parse_error(text, &e))
     }
 
     /// What this (valid) scenario does that its author may not expect, as

@@ -299,11 +299,6 @@ fn bad_scenarios_get_clear_errors() {
             vec!["name", "one path component"],
         ),
         (
-            "empty_output_dir.toml",
-            variant("", "[output]\ndir = \"\""),
-            vec!["output.dir", "working directory"],
-        ),
-        (
             "outside.toml",
             variant("radius = 0.1", "radius = 0.5"),
             vec!["trajectory", "leaves the workspace", "t = "],
@@ -427,6 +422,14 @@ fn bad_scenarios_get_clear_errors() {
         assert_user_error(&o, &parts);
         assert!(!out.exists(), "{name}: a refused run must write nothing");
     }
+    // An empty output.dir, without the --out that would override it.
+    let p = write_scenario(
+        &dir,
+        "empty_output_dir.toml",
+        &variant("", "[output]\ndir = \"\""),
+    );
+    let o = run(&["--scenario", p.to_str().unwrap(), "-q"]);
+    assert_user_error(&o, &["output.dir", "working directory"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -1819,4 +1822,47 @@ fn finite_time_prints_the_runs_warnings() {
     let md = std::fs::read_to_string(out.join("decades.md")).unwrap();
     assert!(md.contains("* α = 1: the desired path (first at t = "), "{md}");
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// QA: `--duration` did not override a scenario duration that is no whole
+/// number of the file's steps: the file was refused on load, before the
+/// flags, with a fix ("e.g. 0.9999 s") that the flag could not apply. The
+/// flags now override first, and the values are checked after them.
+#[test]
+fn duration_flag_overrides_a_file_duration_that_does_not_fit_its_steps() {
+    let dir = tmp("duration-override");
+    let text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replacen("duration = 6.0", "duration = 1.0", 1)
+        .replacen("[plant]\n", "[plant]\ndt = 0.0003\n", 1);
+    let file = dir.join("odd.toml");
+    std::fs::write(&file, text).unwrap();
+    let (f, out) = (file.to_str().unwrap(), dir.join("out"));
+    // Alone, the file's duration is its own error (1 s is 3333.33 steps).
+    let o = run(&[
+        "--scenario",
+        f,
+        "--plant",
+        "analytic",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_user_error(&o, &[f, "duration", "not a whole number of steps", "0.9999"]);
+    // With the duration the fix offers as the flag, the run runs.
+    let o = run(&[
+        "--scenario",
+        f,
+        "--plant",
+        "analytic",
+        "--duration",
+        "0.9999",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let json = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(json.contains("\"duration\": 0.9999"), "{json}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
