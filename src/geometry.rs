@@ -452,21 +452,46 @@ impl Scene {
         })
     }
 
+    /// The closest pair at `q` when it touches or overlaps (distance ≤ 0),
+    /// and whether both its shapes are the robot's own links' (a
+    /// self-collision: the URDF's `<collision>` geometry, not an obstacle).
+    pub fn collision(&self, model: &Model, q: &[f64]) -> Option<(Clearance, bool)> {
+        let d = self.distances(model, q);
+        let (k, &distance) = d.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+        let (a, b, name) = &self.pairs[k];
+        let own = |i: usize| matches!(self.shapes[i].owner, Owner::Link { .. });
+        (distance <= 0.0).then(|| {
+            (
+                Clearance {
+                    distance,
+                    pair: name.clone(),
+                },
+                own(*a) && own(*b),
+            )
+        })
+    }
+
     /// Refuse a desired path whose poses collide: `path[i]` are the joint
-    /// values at `times[i]`; the error names the first time and pair.
+    /// values at `times[i]`; the error names the first time and pair. Two of
+    /// the robot's own links are the URDF's `<collision>` shapes meeting
+    /// (field [`SELF_COLLISION`], for the caller to name the URDF); a link
+    /// and an obstacle are the scenario's `obstacles`.
     pub fn check_path(&self, model: &Model, times: &[f64], path: &[nalgebra::DVector<f64>]) -> Result<()> {
         for (t, q) in times.iter().zip(path) {
-            if let Some(c) = self.clearance(model, q.as_slice())
-                && c.distance <= 0.0
-            {
-                return Err(Error::new(
-                    "obstacles",
-                    format!(
-                        "the desired path collides at t = {t:.3} s: {} (the arm's pose along the path, by IK)",
-                        c.pair
-                    ),
-                    "move the obstacle or the path so the arm clears it",
-                ));
+            if let Some((c, own)) = self.collision(model, q.as_slice()) {
+                let at = format!("the desired path collides at t = {t:.3} s: {}", c.pair);
+                return Err(if own {
+                    self_collision(
+                        format!("{at}: two of the arm's own links meet at its pose along the path (by IK)"),
+                        "move the path (trajectory) where these links clear each other",
+                    )
+                } else {
+                    Error::new(
+                        "obstacles",
+                        format!("{at} (the arm's pose along the path, by IK)"),
+                        "move the obstacle or the path so the arm clears it",
+                    )
+                });
             }
         }
         Ok(())
@@ -475,6 +500,24 @@ impl Scene {
     fn pair_name(&self, k: usize) -> &str {
         &self.pairs[k].2
     }
+}
+
+/// The field of a self-collision error ([`Scene::check_path`],
+/// [`self_collision`]): the URDF's collision geometry, which the caller
+/// names by its file.
+pub const SELF_COLLISION: &str = "<collision> shapes";
+
+/// A self-collision refused: `problem`, and `fix` for a path that merely
+/// passes through it, or else the URDF's shapes to correct (links that
+/// overlap at every pose: a shape that encloses a link two joints away).
+pub fn self_collision(problem: String, fix: &str) -> Error {
+    Error::new(
+        SELF_COLLISION,
+        problem,
+        format!(
+            "{fix}; if they overlap at every pose, their <collision> shapes in the URDF overlap by construction: shrink or move them"
+        ),
+    )
 }
 
 /// The buffers of [`Scene::distances_into`]: the bodies' poses, the shapes'

@@ -477,3 +477,39 @@ fn package_mesh_paths_resolve_in_a_ros_package_layout() {
     assert!(warnings.is_empty(), "{warnings:?}");
     std::fs::remove_dir_all(&ws).unwrap();
 }
+
+/// QA: two of the robot's own links whose `<collision>` shapes meet along
+/// the path were refused as the scenario's `obstacles` ("move the obstacle
+/// or the path"), in a scenario without obstacles. It is the URDF's
+/// geometry: the error names the URDF, the pair, and both ways out. Here
+/// link 2's shape is a 1 m sphere, which holds the base's column (0.45 m
+/// high, 0.4 m from the elbow at most) at every pose.
+#[test]
+fn the_arms_own_links_meeting_are_the_urdfs_error_not_the_obstacles() {
+    let dir = std::env::temp_dir().join(format!("tsm-self-collision-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = std::fs::read_to_string("robots/scara.urdf")
+        .unwrap()
+        .replace("<box size=\"0.3 0.05 0.04\"/>", "<sphere radius=\"1.0\"/>");
+    assert!(urdf.contains("radius=\"1.0\""));
+    let path = dir.join("scara_fat_link2.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let mut sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    assert!(sc.obstacles.is_empty());
+    sc.plant.urdf = path.clone();
+    let e = Setup::new(&sc).err().expect("refused");
+    let text = e.to_string();
+    assert_eq!(e.field, "<collision> shapes", "{text}");
+    assert!(
+        text.contains(path.to_str().unwrap())
+            && text.contains("base_link vs link2")
+            && text.contains("the arm's own links")
+            && e.fix.contains("shrink or move them")
+            && !text.contains("obstacle"),
+        "{text}"
+    );
+    // An obstacle on the path stays the scenario's.
+    let sc = Scenario::load(Path::new("scenarios/fixture_on_path.toml")).unwrap();
+    assert_eq!(Setup::new(&sc).err().expect("refused").field, "obstacles");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -17,7 +17,7 @@ use crate::control::bounds::{self, BoundEstimate, JointRegion, MHat};
 use crate::control::{BaselineController, ControlOutput, Controller, FiniteTimeController, Measurement};
 use crate::disturbance::Disturbances;
 use crate::error::{Error, Result};
-use crate::geometry::{ClearanceMonitor, Contact, MinClearance, Scene};
+use crate::geometry::{self, ClearanceMonitor, Contact, MinClearance, Scene};
 use crate::model::kinematics::body_poses;
 use crate::model::{Model, ik};
 use crate::plant::actuator::Actuators;
@@ -348,15 +348,28 @@ impl Setup {
         let times: Vec<f64> = (0..path_joints.len())
             .map(|i| sc.duration * i as f64 / (path_joints.len() - 1).max(1) as f64)
             .collect();
-        scene.check_path(&plant_model, &times, &path_joints)?;
-        if let Some(c) = scene.clearance(&plant_model, q0.as_slice())
-            && c.distance <= 0.0
-        {
-            return Err(Error::new(
-                "initial",
-                format!("the initial pose collides: {}", c.pair),
-                "start the arm clear of the obstacles",
-            ));
+        // The robot's own shapes meeting is the URDF's geometry (named by
+        // its file); a link against an obstacle is the scenario's.
+        let own_shapes = |e: Error| {
+            if e.field == geometry::SELF_COLLISION {
+                in_urdf(e)
+            } else {
+                e
+            }
+        };
+        scene
+            .check_path(&plant_model, &times, &path_joints)
+            .map_err(own_shapes)?;
+        if let Some((c, own)) = scene.collision(&plant_model, q0.as_slice()) {
+            let problem = format!("the initial pose collides: {}", c.pair);
+            return Err(if own {
+                own_shapes(geometry::self_collision(
+                    format!("{problem}: two of the arm's own links meet there"),
+                    "start the arm where these links clear each other (initial)",
+                ))
+            } else {
+                Error::new("initial", problem, "start the arm clear of the obstacles")
+            });
         }
         let qd0 = DVector::from_vec(joint_vec("initial.qd", &sc.initial.qd)?.unwrap_or_else(|| vec![0.0; n]));
         let initial = JointState {
