@@ -379,6 +379,9 @@ pub struct Candidate {
     pub gains: BaselineGains,
     /// The run's metrics; `None` when the set-up refused the gains.
     pub metrics: Option<Metrics>,
+    /// The run's status is ok: a failed run's metrics describe the run, not
+    /// an error floor, which no table shows.
+    pub ok: bool,
     /// Why it is not admissible: refused, failed, or over the budget.
     pub rejected: Option<String>,
 }
@@ -413,8 +416,8 @@ pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64, quiet: bool) -> Se
     bar.update(0.0);
     for gains in points {
         let spec = ControllerSpec::baseline(gains);
-        let (metrics, rejected) = match run_spec(sc, &spec, sc.plant.kind) {
-            Err(e) => (None, Some(format!("refused: {}", e.problem))),
+        let (metrics, ok, rejected) = match run_spec(sc, &spec, sc.plant.kind) {
+            Err(e) => (None, false, Some(format!("refused: {}", e.problem))),
             Ok(run) => {
                 let rejected = match run.status.is_ok() {
                     false => Some(run.status.text()),
@@ -429,12 +432,13 @@ pub fn tune(sc: &Scenario, kind: ControllerKind, budget: f64, quiet: bool) -> Se
                     )),
                     true => None,
                 };
-                (Some(run.metrics), rejected)
+                (Some(run.metrics), run.status.is_ok(), rejected)
             }
         };
         candidates.push(Candidate {
             gains,
             metrics,
+            ok,
             rejected,
         });
         bar.update(candidates.len() as f64 / n);

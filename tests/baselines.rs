@@ -897,3 +897,38 @@ fn compare_refuses_a_scenario_every_row_refuses() {
     assert!(!out.join("comparison.md").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// QA: the gain search's table printed a "max ‖e‖ after 2 s" for failed
+/// candidates, which README says no table shows (a failed run's metrics
+/// describe the run, not an error floor; the comparison table has "–").
+/// One run's metrics, as an ok and as a failed candidate: only the ok one
+/// shows its floor; both show their peak |τ|.
+#[test]
+fn the_gain_search_table_shows_no_floor_for_a_failed_candidate() {
+    let mut sc = load("default");
+    sc.duration = 2.5;
+    sc.plant.kind = PlantKind::Analytic;
+    let (_, run) = tsm_testbed::sim::closed_loop::simulate(&sc).unwrap();
+    let m = run.metrics;
+    assert!(m.max_error_after_2s.is_finite());
+    let candidate = |ok: bool| compare::Candidate {
+        gains: compare::TUNED_COMPUTED_TORQUE,
+        metrics: Some(m.clone()),
+        ok,
+        rejected: (!ok).then(|| "failed: a reason".to_string()),
+    };
+    let search = compare::Search {
+        kind: tsm_testbed::scenario::ControllerKind::ComputedTorque,
+        budget: 1e3,
+        candidates: vec![candidate(true), candidate(false)],
+        winner: Some(0),
+    };
+    let table = tsm_testbed::report::comparison::search_table(&search);
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| kp")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    let cells = |r: &str| r.split(" | ").map(str::to_string).collect::<Vec<_>>();
+    let (ok, failed) = (cells(rows[0]), cells(rows[1]));
+    assert!(ok[1].contains('e'), "the ok row's floor: {table}");
+    assert_eq!(failed[1], "–", "{table}");
+    assert_eq!(ok[2], failed[2], "both show the run's peak |τ|: {table}");
+}

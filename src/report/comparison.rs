@@ -350,8 +350,14 @@ pub fn search_table(s: &Search) -> String {
         s.budget
     );
     for (i, c) in s.candidates.iter().enumerate() {
+        // A failed run has no floor (README, "The run's status"): "–".
         let (floor, peak) = c.metrics.as_ref().map_or(("–".into(), "–".into()), |m| {
-            (sci(m.max_error_after_2s), fixed(m.max_abs_tau, 3))
+            let floor = if c.ok {
+                sci(m.max_error_after_2s)
+            } else {
+                "–".into()
+            };
+            (floor, fixed(m.max_abs_tau, 3))
         });
         let verdict = if s.winner == Some(i) {
             "**winner**".to_string()
