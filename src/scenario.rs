@@ -1137,6 +1137,19 @@ fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> 
 /// A TOML or type error as a named error: an unknown or missing key is
 /// named `table.key`, with the line it is on and the fix; any other error is
 /// named by its line and table.
+/// A line of the file as an error quotes it: cut to [`QUOTED_LINE_CHARS`]
+/// characters with "…" (a 200 kB line of nested arrays put the reason out
+/// of sight at the message's end).
+fn quoted_line(line: &str) -> String {
+    match line.char_indices().nth(QUOTED_LINE_CHARS) {
+        Some((cut, _)) => format!("{}…", &line[..cut]),
+        None => line.to_string(),
+    }
+}
+
+/// The most characters of a line an error quotes ([`quoted_line`]).
+const QUOTED_LINE_CHARS: usize = 120;
+
 fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     let msg = e.message().to_string();
     let Some(r) = e.span() else {
@@ -1160,7 +1173,8 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         l = at;
         k
     });
-    let line = text.lines().nth(l - 1).unwrap_or("").trim();
+    let raw_line = text.lines().nth(l - 1).unwrap_or("").trim();
+    let line = quoted_line(raw_line);
     let at = match &header {
         Some(t) => format!("line {l} in [{t}] (`{line}`)"),
         None => format!("line {l} (`{line}`)"),
@@ -1185,14 +1199,14 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
             .filter(|x| table_header(x) == array_header)
             .count();
         let own_line = key_line(text, &format!("[{table}]"), 0, &k).or_else(|| {
-            (table_header(line) == array_header)
+            (table_header(raw_line) == array_header)
                 .then(|| key_line(text, &array_header, entry, &k))
                 .flatten()
         });
         let at = match own_line {
             Some(l) => format!(
                 "line {l} in [{table}] (`{}`)",
-                text.lines().nth(l - 1).unwrap_or("").trim()
+                quoted_line(text.lines().nth(l - 1).unwrap_or("").trim())
             ),
             None => at,
         };
@@ -1339,6 +1353,16 @@ fn line_of(text: &str, offset: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// QA: a parse error quoted its whole line, 200 kB of nested arrays,
+    /// and the reason stood at the end of it. The line is cut, the reason
+    /// follows at once.
+    #[test]
+    fn a_parse_error_quotes_a_long_line_cut_short() {
+        let text = format!("name = \"x\"\nx = {}\n", "[".repeat(200_000));
+        let e = Scenario::parse(&text).unwrap_err().to_string();
+        assert!(e.len() < 600 && e.contains("line 2") && e.contains("…`)"), "{e}");
+    }
 
     /// The duration a refused duration's fix suggests is itself accepted,
     /// and is printed in at most 12 significant digits (1011 × 0.001 s

@@ -1229,3 +1229,25 @@ fn an_unclamped_normal_is_not_refused_for_a_value_its_tail_reaches() {
     assert!(reason.contains("alpha"), "{reason}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: a sweep CSV under a regular file failed with the OS's "File exists
+/// (os error 17)" and a fix to check the path's permissions; it names the
+/// file in the way, as `run --out` does, and where the path came from.
+#[test]
+fn a_sweep_csv_under_a_file_names_the_file_in_the_way() {
+    let dir = workdir("under-file");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 1")).unwrap();
+    let blocker = dir.join("afile");
+    std::fs::write(&blocker, "").unwrap();
+    let o = SweepOptions {
+        out: Some(blocker.join("sub").join("x.csv")),
+        ..opts(1)
+    };
+    let e = sweep::run(&s, &o).unwrap_err().to_string();
+    assert!(
+        e.contains(&format!("{} is a file, not a directory", blocker.display()))
+            && e.contains("the spec's output, or --out"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

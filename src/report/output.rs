@@ -77,6 +77,33 @@ pub struct AtomicFile {
     writer: Option<BufWriter<File>>,
 }
 
+/// Refuse an output directory `dir` whose nearest existing ancestor is not
+/// a directory (a file, or a device such as /dev/null, cannot hold the
+/// outputs); `given_by` names where the path came from, for the fix
+/// (`--out`, or a sweep spec's `output`).
+pub fn refuse_non_directory(dir: &Path, given_by: &str) -> Result<()> {
+    let Some(file) = dir.ancestors().find(|a| a.exists() && !a.is_dir()) else {
+        return Ok(());
+    };
+    let (what, fix) = if file.is_file() {
+        (
+            "a file",
+            format!("give a directory path for the outputs ({given_by}), or remove the file"),
+        )
+    } else {
+        (
+            "a device or a pipe",
+            format!("give a directory path for the outputs ({given_by})"),
+        )
+    };
+    Err(Error::new(
+        "output directory",
+        format!("{} is {what}, not a directory", file.display()),
+        fix,
+    )
+    .in_file(dir))
+}
+
 impl AtomicFile {
     /// Start writing `path` (its directory is created if needed).
     pub fn create(path: &Path) -> Result<AtomicFile> {
@@ -84,27 +111,7 @@ impl AtomicFile {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        // The nearest existing ancestor must be a directory (a file or a
-        // device such as /dev/null there cannot hold the outputs).
-        if let Some(file) = dir.ancestors().find(|a| a.exists() && !a.is_dir()) {
-            let (what, fix) = if file.is_file() {
-                (
-                    "a file",
-                    "give a directory path for the outputs (--out), or remove the file",
-                )
-            } else {
-                (
-                    "a device or a pipe",
-                    "give a directory path for the outputs (--out)",
-                )
-            };
-            return Err(Error::new(
-                "output directory",
-                format!("{} is {what}, not a directory", file.display()),
-                fix,
-            )
-            .in_file(dir));
-        }
+        refuse_non_directory(dir, "--out")?;
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
         let name = path
             .file_name()

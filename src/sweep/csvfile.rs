@@ -80,6 +80,7 @@ impl SweepCsv {
     /// Start a new CSV holding only the header (replacing any file at `path`).
     pub fn create(path: &Path, header: &[String]) -> Result<SweepCsv> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            crate::report::output::refuse_non_directory(dir, "the spec's output, or --out")?;
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
         }
         let mut file = File::create(path).map_err(|e| Error::io(path, "sweep CSV", e))?;
