@@ -83,18 +83,7 @@ pub fn model(
     } else {
         // The model prints at any state; say when no closed loop can run on it.
         let mut text = r.to_text(&model);
-        for (link, &qi) in model.chain.links.iter().zip(&q) {
-            let j = &link.joint;
-            if !(j.lower..=j.upper).contains(&qi) {
-                text += &format!(
-                    "note: --q puts joint \"{}\" at {}, beyond its URDF limits [{}, {}], where the arm cannot go (its stops); the model is evaluated there anyway\n",
-                    j.name,
-                    crate::report::number(qi),
-                    j.lower,
-                    j.upper
-                );
-            }
-        }
+        text += &beyond_limits_notes(&model, &q, "--q", "the model is evaluated there anyway");
         if let Err(e) = model.check_task_rank() {
             text += &format!(
                 "note: no closed loop runs on this robot: {}\n  fix: {}\n",
@@ -189,6 +178,38 @@ pub struct OpenLoopOptions {
     pub qd0: Option<Vec<f64>>,
 }
 
+/// A note for each joint that `flag` (a joint vector `q`) puts beyond its
+/// URDF limits, where the arm cannot go (its stops), saying what is done
+/// there anyway (`then`); empty when every joint is within its limits.
+fn beyond_limits_notes(model: &Model, q: &[f64], flag: &str, then: &str) -> String {
+    let mut text = String::new();
+    for (link, &qi) in model.chain.links.iter().zip(q) {
+        let j = &link.joint;
+        if !(j.lower..=j.upper).contains(&qi) {
+            text += &format!(
+                "note: {flag} puts joint \"{}\" at {}, beyond its URDF limits [{}, {}], where the arm cannot go (its stops); {then}\n",
+                j.name,
+                crate::report::number(qi),
+                j.lower,
+                j.upper
+            );
+        }
+    }
+    text
+}
+
+/// The notes of a plant comparison whose `--q0` starts beyond the limits:
+/// both plants run there (the engine without its stops, as the analytic
+/// plant has none), but no arm does.
+fn start_beyond_limits(model: &Model, initial: &JointState) -> String {
+    beyond_limits_notes(
+        model,
+        initial.q.as_slice(),
+        "--q0",
+        "both plants are compared there anyway (the engine without its stops, as the analytic plant has none)",
+    )
+}
+
 fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     positive("--dt", o.dt, "seconds")?;
     positive("--duration", o.duration, "seconds")?;
@@ -243,7 +264,8 @@ pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<Outcome> {
         Some(p) => format!("torque table {}", p.display()),
         None => "built-in multi-sine torque".to_string(),
     };
-    let mut s = format!(
+    let mut s = start_beyond_limits(&model, &initial);
+    s += &format!(
         "open loop: engine (Rapier multibody) vs analytic (RK4 × {}) plant, robot \"{}\", {source}, dt = {} s, {} s\n\n",
         open_loop::ANALYTIC_SUBSTEPS,
         model.chain.name,
@@ -334,7 +356,8 @@ pub fn compare_free_motion(o: &OpenLoopOptions) -> Result<Outcome> {
             "give a moderate nonzero --qd0, e.g. --qd0 1.5,-1.5 (the default)",
         ));
     }
-    let mut s = format!(
+    let mut s = start_beyond_limits(&model, &initial);
+    s += &format!(
         "free motion (τ = 0) of robot \"{}\" from q0 = {:?}, q̇0 = {:?}, dt = {} s, {} s; energy = kinetic + potential\n\n{:>9} {:>9} {:>14} {:>16} {:>16}\n",
         model.chain.name,
         initial.q.as_slice(),

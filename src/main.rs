@@ -459,6 +459,7 @@ fn main() -> ExitCode {
             out,
             ..
         } => {
+            let out_given = out.is_some();
             let o = commands::OpenLoopOptions {
                 urdf: urdf.unwrap_or_else(|| PathBuf::from("robots/scara.urdf")),
                 torque_csv,
@@ -471,6 +472,13 @@ fn main() -> ExitCode {
             };
             if open_loop {
                 commands::compare_open_loop(&o)
+            } else if out_given {
+                // Free motion prints its table and writes no file.
+                Err(tsm_testbed::Error::new(
+                    "--out",
+                    "--free-motion writes no file: it prints the energy drift",
+                    "drop --out (redirect the output to keep it), or use --open-loop, which writes OUT/open_loop.csv",
+                ))
             } else {
                 commands::compare_free_motion(&o)
             }

@@ -1457,7 +1457,7 @@ fn tune_refuses_a_run_too_short_for_its_criterion() {
 /// for the drift relative to K(0) (it printed NaN), and flags the mode ignores.
 #[test]
 fn compare_plants_refuse_what_they_would_not_do() {
-    let cases: [(&[&str], &[&str]); 8] = [
+    let cases: [(&[&str], &[&str]); 9] = [
         // One step each, so that the code before (no bound) finished, not hung.
         (
             &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
@@ -1482,12 +1482,38 @@ fn compare_plants_refuse_what_they_would_not_do() {
             &["--free-motion", "--torque-csv"],
         ),
         (&["--open-loop", "--tune"], &["--open-loop", "--tune"]),
+        // QA: free motion writes no file, and took --out without a word.
+        (
+            &["--free-motion", "--out", "free-motion-out"],
+            &["--out", "--free-motion writes no file", "--open-loop"],
+        ),
     ];
     let dir = tmp("compare-refused");
     for (args, parts) in cases {
-        let o = run(&[&["compare", "--out", dir.to_str().unwrap()][..], args].concat());
+        // Free motion takes no --out: its cases give their own.
+        let out: &[&str] = match args[0] {
+            "--free-motion" => &[],
+            _ => &["--out", dir.to_str().unwrap()],
+        };
+        let o = run(&[&["compare"][..], out, args].concat());
         assert_user_error(&o, parts);
         assert!(!dir.join("open_loop.csv").exists(), "{args:?}");
+    }
+    // QA: a start beyond the URDF limits ran without a word (`model --q`
+    // says so): both plants run there, without stops, but no arm does.
+    for mode in ["--free-motion", "--open-loop"] {
+        let mut args = vec!["compare", mode, "--q0", "10,0", "--duration", "0.01"];
+        if mode == "--open-loop" {
+            args.extend(["--out", dir.to_str().unwrap()]);
+        }
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(
+            stdout(&o)
+                .contains("note: --q0 puts joint \"shoulder\" at 10, beyond its URDF limits [-2.8, 2.8]"),
+            "{mode}: {}",
+            stdout(&o)
+        );
     }
     // The bound is the scenario's: `run` refuses the same count.
     let o = run(&["run", "--substeps", "1001", "--out", dir.to_str().unwrap()]);
