@@ -1368,8 +1368,10 @@ fn stdout(o: &Output) -> String {
 fn compare_plants_report_a_diverged_plant() {
     let dir = tmp("open-loop-nan");
     let out = dir.to_str().unwrap();
-    let base = ["compare", "--duration", "0.02", "--substeps", "2", "--out", out];
-    let o = run(&[&base[..], &["--open-loop", "--qd0", "1e4,0"]].concat());
+    let base = ["compare", "--duration", "0.02", "--substeps", "2"];
+    // Only the open loop writes a file (free motion refuses --out).
+    let open = ["--out", out, "--open-loop"];
+    let o = run(&[&base[..], &open, &["--qd0", "1e4,0"]].concat());
     let text = stdout(&o);
     assert_eq!(o.status.code(), Some(3), "{text}{}", stderr(&o));
     let row = text
@@ -1402,11 +1404,7 @@ fn compare_plants_report_a_diverged_plant() {
     // A huge torque table: the row was the max before the NaN (1.3e3).
     let torque = dir.join("tau.csv");
     std::fs::write(&torque, "t,tau1,tau2\n0,1e6,0\n").unwrap();
-    let o = run(&[
-        &base[..],
-        &["--open-loop", "--torque-csv", torque.to_str().unwrap()],
-    ]
-    .concat());
+    let o = run(&[&base[..], &open, &["--torque-csv", torque.to_str().unwrap()]].concat());
     assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
     assert!(stdout(&o).contains("analytic plant diverged"), "{}", stdout(&o));
     let o = run(&[&base[..], &["--free-motion", "--qd0", "1e4,0"]].concat());
@@ -1420,8 +1418,8 @@ fn compare_plants_report_a_diverged_plant() {
         analytic.contains("diverged at t = ") && !text.contains("NaN"),
         "{text}"
     );
-    for mode in ["--open-loop", "--free-motion"] {
-        let o = run(&[&base[..], &[mode, "--qd0", "1,0"]].concat());
+    for mode in [&open[..], &["--free-motion"]] {
+        let o = run(&[&base[..], mode, &["--qd0", "1,0"]].concat());
         assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
         assert!(!stdout(&o).contains("diverged"), "{}", stdout(&o));
     }
