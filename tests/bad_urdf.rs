@@ -623,3 +623,136 @@ fn a_loop_cut_off_from_the_base_is_named() {
     );
     assert!(!msg.contains("no revolute"), "{msg}");
 }
+
+/// The tester's misspellings, each of which urdf-rs's serde parse skipped,
+/// loading the default in its place (lower 0, upper 0, rpy 0, a zero
+/// origin, axis (1, 0, 0)) with no word. Each spelled right changes the
+/// chain (so the name matters); misspelled, it is refused, naming the line,
+/// the element with its joint, the unknown name, and the spec name meant.
+#[test]
+fn misspelled_urdf_names_are_refused_with_the_name_meant() {
+    let good = arm("revolute", GOOD_INERTIAL, "");
+    let j2 = |chain: &tsm_testbed::model::Chain| chain.links[1].joint.clone();
+    let plain = j2(&parse_chain(&good).unwrap());
+    // (right, misspelled, where, the unknown name, the suggestion)
+    let cases = [
+        (
+            r#"<limit lower="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            r#"<limit lowr="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            "joint \"j2\" <limit>",
+            "`lowr`",
+            "did you mean `lower`?",
+        ),
+        (
+            r#"<limit lower="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            r#"<limit lower="-2.6" uper="2.6" effort="10" velocity="1"/>"#,
+            "joint \"j2\" <limit>",
+            "`uper`",
+            "did you mean `upper`?",
+        ),
+        (
+            r#"<origin xyz="0.4 0 0" rpy="0 0 1.0"/>"#,
+            r#"<origin xyz="0.4 0 0" rpi="0 0 1.0"/>"#,
+            "joint \"j2\" <origin>",
+            "`rpi`",
+            "did you mean `rpy`?",
+        ),
+        (
+            r#"<origin xyz="0.5 0 0"/>"#,
+            r#"<orign xyz="0.5 0 0"/>"#,
+            "joint \"j2\"",
+            "<orign>",
+            "did you mean <origin>?",
+        ),
+        (
+            r#"<axis xyz="0 1 0"/>"#,
+            r#"<axsi xyz="0 1 0"/>"#,
+            "joint \"j2\"",
+            "<axsi>",
+            "did you mean <axis>?",
+        ),
+    ];
+    let j2_start = good.find("<joint name=\"j2\"").unwrap();
+    let (head, tail) = good.split_at(j2_start);
+    let j2_end = tail.find("</joint>").unwrap();
+    for (right, wrong, field, name, fix) in cases {
+        // Replace j2's element of that kind (its origin, axis or limit).
+        let kind = &right[..right.find(' ').unwrap()];
+        let at = tail[..j2_end].find(kind).unwrap();
+        let len = tail[at..].find("/>").unwrap() + 2;
+        let with = |element: &str| format!("{head}{}{element}{}", &tail[..at], &tail[at + len..]);
+        let loaded = j2(&parse_chain(&with(right)).unwrap());
+        assert_ne!(loaded, plain, "{right} changes nothing: the case tests nothing");
+        let e = parse_chain(&with(wrong)).expect_err(wrong);
+        let line = with(wrong).lines().position(|l| l.contains(wrong)).unwrap() + 1;
+        assert!(e.field.starts_with(&format!("line {line}: ")), "{e}");
+        assert!(e.field.ends_with(field), "{e}");
+        assert!(e.problem.contains(name), "{e}");
+        assert_eq!(e.fix, fix, "{e}");
+    }
+}
+
+/// A name far from every spec name gets the list of what the element takes.
+#[test]
+fn an_unknown_name_far_from_the_spec_lists_what_the_element_takes() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"effort="10" velocity="1"/>"#,
+        r#"effort="10" velocity="1" stiffness="5"/>"#,
+        1,
+    );
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.ends_with("joint \"j1\" <limit>"), "{e}");
+    assert!(e.problem.contains("`stiffness`"), "{e}");
+    assert_mentions(&e.fix, &["remove it", "lower, upper, effort, velocity"]);
+    // In a link's subtree as in a joint's: an element <inertial> does not hold.
+    let text = arm(
+        "revolute",
+        r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/><density value="7800"/></inertial>"#,
+        "",
+    );
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial>"), "{e}");
+    assert!(e.problem.contains("<density>"), "{e}");
+    assert_mentions(&e.fix, &["remove it", "<origin>, <mass>, <inertia>"]);
+}
+
+/// `<robotx>` as the root loaded as a robot: serde never looked at its name.
+#[test]
+fn the_root_element_must_be_robot() {
+    let text = arm("revolute", GOOD_INERTIAL, "")
+        .replacen("<robot ", "<robotx ", 1)
+        .replacen("</robot>", "</robotx>", 1);
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.contains("<robotx>"), "{e}");
+    assert!(e.fix.contains("did you mean <robot>?"), "{e}");
+}
+
+/// What the spec leaves open still loads, to the same chain as without it:
+/// namespaced names (xmlns:xacro on the root, an attribute of another
+/// vocabulary on a joint) and <robot>'s extension children (gazebo,
+/// transmission, ros2_control), whatever they hold.
+#[test]
+fn extensions_and_namespaced_names_still_load() {
+    let plain = parse_chain(&arm("revolute", GOOD_INERTIAL, "")).unwrap();
+    let extended = arm(
+        "revolute",
+        GOOD_INERTIAL,
+        r#"<gazebo reference="l1"><material>Gazebo/Orange</material><mu1>0.2</mu1></gazebo>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="m1"><mechanicalReduction>50</mechanicalReduction></actuator></transmission>
+  <ros2_control name="arm" type="system"><hardware><plugin>mock</plugin></hardware></ros2_control>"#,
+    )
+    .replacen(
+        "<robot name=\"t\">",
+        "<robot name=\"t\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\" xmlns:vendor=\"urn:vendor\">",
+        1,
+    )
+    .replacen(
+        "<joint name=\"j2\" type=\"revolute\">",
+        "<joint name=\"j2\" type=\"revolute\" vendor:id=\"7\">",
+        1,
+    );
+    let chain = parse_chain(&extended).unwrap();
+    assert_eq!(chain.links, plain.links);
+}

@@ -6,7 +6,9 @@
 //! the fix: floating / planar / spherical joints, mimic (coupled) joints,
 //! branching or looping trees,
 //! joints naming missing links, zero or negative mass, inertia that is not
-//! positive definite or breaks the triangle inequality, non-finite numbers.
+//! positive definite or breaks the triangle inequality, non-finite numbers,
+//! and any attribute or element the URDF spec does not define (a misspelled
+//! name that the XML reader would skip, loading the default in its place).
 
 use super::chain::{Chain, Inertia, Joint, JointKind, Link, LinkFrame};
 use crate::error::{Error, Result};
@@ -14,6 +16,8 @@ use crate::geometry::{Geometry, LinkCollision};
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
+
+mod names;
 
 /// Read and validate the URDF file at `path`.
 pub fn load_chain(path: &Path) -> Result<Chain> {
@@ -44,6 +48,11 @@ pub fn parse_chain(text: &str) -> Result<Chain> {
         ));
     }
     if let Some(bad) = content_after_robot(text) {
+        return Err(bad);
+    }
+    // urdf-rs's serde parse skips names it has no field for, so a typo
+    // (`lowr=`, `<orign>`, `<robotx>`) would load as the default.
+    if let Some(bad) = names::unknown_name(text) {
         return Err(bad);
     }
     let robot = urdf_rs::read_from_string(text).map_err(|e| {

@@ -1,0 +1,295 @@
+//! The names the URDF specification (<http://wiki.ros.org/urdf/XML>) defines
+//! for each element the loader reads, and a scan that refuses any other.
+//!
+//! urdf-rs reads the file through serde, which skips an attribute or element
+//! it has no field for: `<limit lowr="-2.6">` loads with lower = 0,
+//! `<orign>` in a joint with a zero origin, and `<robotx>` as a robot. The
+//! scan tokenizes the XML with quick-xml (urdf-rs's own dependency) and
+//! checks every name inside `<robot>`'s `<link>`, `<joint>` and `<material>`
+//! subtrees against the spec. Names with a namespace prefix (`xmlns:xacro`,
+//! `xacro:…`) and `<robot>`'s other children (`<gazebo>`, `<transmission>`,
+//! `<ros2_control>`: the spec's extension points) are left alone.
+
+use crate::error::Error;
+use quick_xml::events::{BytesStart, Event};
+
+/// What the spec lets one element hold.
+struct ElementSpec {
+    /// The element's tag name.
+    name: &'static str,
+    /// Its attributes.
+    attributes: &'static [&'static str],
+    /// Its child elements.
+    children: &'static [&'static str],
+}
+
+const fn spec(
+    name: &'static str,
+    attributes: &'static [&'static str],
+    children: &'static [&'static str],
+) -> ElementSpec {
+    ElementSpec {
+        name,
+        attributes,
+        children,
+    }
+}
+
+/// The URDF elements, by name: the same name holds the same things wherever
+/// it appears (`<origin>` in a joint, an inertial, a visual or a collision).
+/// `quat_xyzw` (URDF 1.1) and `<limit>`'s acceleration, deceleration and
+/// jerk (URDF 1.2) are the spec's later additions that urdf-rs reads;
+/// `<capsule>` is urdf-rs's, which the collision loader warns about.
+const ELEMENTS: [ElementSpec; 26] = [
+    spec("robot", &["name", "version"], &["link", "joint", "material"]),
+    spec("link", &["name"], &["inertial", "visual", "collision"]),
+    spec("inertial", &[], &["origin", "mass", "inertia"]),
+    spec("origin", &["xyz", "rpy", "quat_xyzw"], &[]),
+    spec("mass", &["value"], &[]),
+    spec("inertia", &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"], &[]),
+    spec("visual", &["name"], &["origin", "geometry", "material"]),
+    spec("collision", &["name"], &["origin", "geometry"]),
+    spec("geometry", &[], &["box", "cylinder", "sphere", "mesh", "capsule"]),
+    spec("box", &["size"], &[]),
+    spec("cylinder", &["radius", "length"], &[]),
+    spec("sphere", &["radius"], &[]),
+    spec("capsule", &["radius", "length"], &[]),
+    spec("mesh", &["filename", "scale"], &[]),
+    spec("material", &["name"], &["color", "texture"]),
+    spec("color", &["rgba"], &[]),
+    spec("texture", &["filename"], &[]),
+    spec(
+        "joint",
+        &["name", "type"],
+        &[
+            "origin",
+            "parent",
+            "child",
+            "axis",
+            "calibration",
+            "dynamics",
+            "limit",
+            "mimic",
+            "safety_controller",
+        ],
+    ),
+    spec("parent", &["link"], &[]),
+    spec("child", &["link"], &[]),
+    spec("axis", &["xyz"], &[]),
+    spec("calibration", &["rising", "falling"], &[]),
+    spec("dynamics", &["damping", "friction"], &[]),
+    spec(
+        "limit",
+        &[
+            "lower",
+            "upper",
+            "effort",
+            "velocity",
+            "acceleration",
+            "deceleration",
+            "jerk",
+        ],
+        &[],
+    ),
+    spec("mimic", &["joint", "multiplier", "offset"], &[]),
+    spec(
+        "safety_controller",
+        &["soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"],
+        &[],
+    ),
+];
+
+fn element_spec(name: &str) -> Option<&'static ElementSpec> {
+    ELEMENTS.iter().find(|e| e.name == name)
+}
+
+/// One open element during the scan.
+enum Open {
+    /// An element the spec defines: its spec, and how errors name it
+    /// (`joint "elbow" <limit>`).
+    Checked(&'static ElementSpec, String),
+    /// Inside an extension (`<gazebo>`, a namespaced element): not checked.
+    Skipped,
+}
+
+/// The first name in `text` that the URDF spec does not define where it
+/// stands — the root element if it is not `<robot>`, an attribute or a
+/// child element of an element the loader reads — as an error naming its
+/// line, its element and owner, and the fix; None if every name is the
+/// spec's. Malformed XML ends the scan with None: urdf-rs's refusal, and
+/// the messages built on it, say what is wrong there.
+pub(super) fn unknown_name(text: &str) -> Option<Error> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut open: Vec<Open> = Vec::new();
+    let mut seen_root = false;
+    loop {
+        // Text is an event of its own, so before a tag the position is its `<`.
+        let at = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
+        let (tag, empty) = match reader.read_event() {
+            Ok(Event::Start(tag)) => (tag, false),
+            Ok(Event::Empty(tag)) => (tag, true),
+            Ok(Event::End(_)) => {
+                open.pop();
+                continue;
+            }
+            Ok(Event::Eof) | Err(_) => return None,
+            Ok(_) => continue,
+        };
+        let line = text.get(..at).map_or(0, |t| t.matches('\n').count()) + 1;
+        let name = String::from_utf8_lossy(tag.name().as_ref()).into_owned();
+        let entered = match open.last() {
+            None if seen_root => return None, // a second root: urdf-rs refuses it
+            None => {
+                seen_root = true;
+                if name != "robot" {
+                    return Some(Error::new(
+                        format!("line {line}: <{name}>"),
+                        format!(
+                            "the root element is <{name}>: a URDF robot description is one <robot> element"
+                        ),
+                        match suggestion(&name, &["robot"]) {
+                            Some(s) => format!("did you mean <{s}>? Write <robot name=\"…\"> … </robot>"),
+                            None => "pass a URDF file, whose root element is <robot name=\"…\">".to_string(),
+                        },
+                    ));
+                }
+                match checked(&tag, "robot", "<robot>".to_string(), line) {
+                    Ok(entered) => entered,
+                    Err(e) => return Some(e),
+                }
+            }
+            Some(Open::Skipped) => Open::Skipped,
+            // A namespaced element is another vocabulary's (xacro's, an
+            // extension's); the spec says nothing of what is inside it.
+            Some(Open::Checked(..)) if name.contains(':') => Open::Skipped,
+            Some(Open::Checked(parent, owner)) => {
+                if !parent.children.contains(&name.as_str()) {
+                    // <robot>'s other children are the spec's extensions.
+                    if parent.name == "robot" {
+                        Open::Skipped
+                    } else {
+                        return Some(unknown_child(parent, owner, &name, line));
+                    }
+                } else {
+                    let label = if parent.name == "robot" {
+                        match attribute(&tag, "name") {
+                            Some(n) => format!("{name} \"{n}\""),
+                            None => format!("<{name}>"),
+                        }
+                    } else {
+                        format!("{owner} <{name}>")
+                    };
+                    match checked(&tag, &name, label, line) {
+                        Ok(entered) => entered,
+                        Err(e) => return Some(e),
+                    }
+                }
+            }
+        };
+        if !empty {
+            open.push(entered);
+        }
+    }
+}
+
+/// `tag` (the element `name`, called `label` in errors) entered as checked,
+/// or the error for its first attribute the spec does not define.
+fn checked(tag: &BytesStart, name: &str, label: String, line: usize) -> Result<Open, Error> {
+    let spec = element_spec(name).expect("a spec element");
+    for attr in tag.attributes().with_checks(false).flatten() {
+        let attr = String::from_utf8_lossy(attr.key.as_ref()).into_owned();
+        // `xmlns` and prefixed names (`xmlns:xacro`, `xml:lang`) are XML's.
+        if attr == "xmlns" || attr.contains(':') || spec.attributes.contains(&attr.as_str()) {
+            continue;
+        }
+        let problem = format!(
+            "`{attr}` is not an attribute of <{name}> in the URDF spec (http://wiki.ros.org/urdf/XML): the URDF reader would ignore it and load the default"
+        );
+        let fix = match suggestion(&attr, spec.attributes) {
+            Some(s) => format!("did you mean `{s}`?"),
+            None if spec.attributes.is_empty() => format!("remove it; <{name}> takes no attributes"),
+            None => format!("remove it; <{name}> takes {}", spec.attributes.join(", ")),
+        };
+        return Err(Error::new(format!("line {line}: {label}"), problem, fix));
+    }
+    Ok(Open::Checked(spec, label))
+}
+
+/// The error for a child element `name` that `parent` (called `owner`)
+/// does not hold in the spec.
+fn unknown_child(parent: &ElementSpec, owner: &str, name: &str, line: usize) -> Error {
+    let problem = format!(
+        "<{name}> is not an element of <{}> in the URDF spec (http://wiki.ros.org/urdf/XML): the URDF reader would ignore it and load the default",
+        parent.name
+    );
+    let fix = match suggestion(name, parent.children) {
+        Some(s) => format!("did you mean <{s}>?"),
+        None if parent.children.is_empty() => {
+            format!("remove it; <{}> holds no elements", parent.name)
+        }
+        None => format!(
+            "remove it; <{}> holds {}",
+            parent.name,
+            parent
+                .children
+                .iter()
+                .map(|c| format!("<{c}>"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    Error::new(format!("line {line}: {owner}"), problem, fix)
+}
+
+/// The value of `tag`'s attribute `key`, if it has one.
+fn attribute(tag: &BytesStart, key: &str) -> Option<String> {
+    tag.attributes()
+        .with_checks(false)
+        .flatten()
+        .find(|a| a.key.as_ref() == key.as_bytes())
+        .map(|a| String::from_utf8_lossy(&a.value).into_owned())
+}
+
+/// The spec name in `names` nearest to `word`, if it is within 2 edits
+/// (a typo: `lowr` → `lower`, `axsi` → `axis`), first on a tie.
+fn suggestion(word: &str, names: &[&'static str]) -> Option<&'static str> {
+    names
+        .iter()
+        .map(|n| (edit_distance(word, n), *n))
+        .filter(|(d, _)| *d <= 2)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, n)| n)
+}
+
+/// Levenshtein distance between `a` and `b` (insertions, deletions and
+/// substitutions of one character each cost 1), by the two-row dynamic
+/// programme: d[i][j] = min(d[i-1][j] + 1, d[i][j-1] + 1, d[i-1][j-1] + [a_i ≠ b_j]).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.to_lowercase().chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut row = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            row[j + 1] = (prev[j + 1] + 1)
+                .min(row[j] + 1)
+                .min(prev[j] + usize::from(ca != cb));
+        }
+        prev = row;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::edit_distance;
+
+    #[test]
+    fn edit_distance_counts_single_character_edits() {
+        assert_eq!(edit_distance("lowr", "lower"), 1);
+        assert_eq!(edit_distance("axsi", "axis"), 2);
+        assert_eq!(edit_distance("rpy", "rpy"), 0);
+        assert_eq!(edit_distance("", "xyz"), 3);
+        assert_eq!(edit_distance("Upper", "upper"), 0);
+    }
+}
