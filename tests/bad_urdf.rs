@@ -756,3 +756,25 @@ fn extensions_and_namespaced_names_still_load() {
     let chain = parse_chain(&extended).unwrap();
     assert_eq!(chain.links, plain.links);
 }
+
+/// A link mass of 1e200 kg, or principal moments of 1e200 kg·m², passed the
+/// URDF checks and overflowed the dynamics: the run then blamed the
+/// scenario's [bounds] ("c4 is NaN", "the mass matrix is not positive
+/// definite"). Refused at load, naming the link, the field and the bound;
+/// a link at the bounds (1e9 kg, 1e12 kg·m²) still loads.
+#[test]
+fn link_mass_and_inertia_beyond_physical_bounds_are_refused_at_load() {
+    let inertial = |mass: &str, moment: &str| {
+        format!(
+            r#"<inertial><mass value="{mass}"/><inertia ixx="{moment}" ixy="0" ixz="0" iyy="{moment}" iyz="0" izz="{moment}"/></inertial>"#
+        )
+    };
+    let e = parse_chain(&arm("revolute", &inertial("3e150", "0.01"), "")).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial> <mass value>"), "{e}");
+    assert_mentions(&e.problem, &["3e150 kg", "1e9 kg"]);
+    let e = parse_chain(&arm("revolute", &inertial("1", "2e180"), "")).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial> <inertia>"), "{e}");
+    assert_mentions(&e.problem, &["2e180 kg·m²", "1e12 kg·m²"]);
+    let heavy = parse_chain(&arm("revolute", &inertial("1e9", "1e12"), "")).unwrap();
+    assert_eq!(heavy.links[1].inertia.mass, 1e9);
+}

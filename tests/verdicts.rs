@@ -285,7 +285,8 @@ fn an_unwritable_output_is_refused_before_the_run() {
 #[test]
 fn errors_blame_the_right_thing() {
     let dir = tmp("blame");
-    // URDF mass 1e300 was reported as the scenario's bounds.rho.
+    // URDF mass 1e300 was reported as the scenario's bounds.rho; it is
+    // now refused as the URDF is loaded, above the mass bound.
     let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
         "<mass value=\"3\"/>",
         "<mass value=\"1e300\"/>",
@@ -300,11 +301,24 @@ fn errors_blame_the_right_thing() {
         "--out",
         dir.join("o").to_str().unwrap(),
     ]);
-    assert_refused(
-        &o,
-        &["heavy.urdf", "<inertial><mass>", "1e300 kg"],
-        &["bounds.rho"],
+    assert_refused(&o, &["heavy.urdf", "<mass value>", "1e300 kg"], &["bounds"]);
+    // Principal moments of 1e200 kg·m² were "bounds: the controller
+    // model's mass matrix is not positive definite".
+    let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+        r#"<inertia ixx="0.005" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/>"#,
+        r#"<inertia ixx="1e200" ixy="0" ixz="0" iyy="1e200" iyz="0" izz="1e200"/>"#,
+        1,
     );
+    let spinning = dir.join("spinning.urdf");
+    std::fs::write(&spinning, urdf).unwrap();
+    let o = run(&[
+        "--urdf",
+        spinning.to_str().unwrap(),
+        "-q",
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["spinning.urdf", "<inertia>", "1e200 kg·m²"], &["bounds"]);
     // poles = 1e6 was blamed on α.
     let p = default_with(&dir, "poles.toml", &[("poles = 8", "poles = 1e6")]);
     let o = run(&["--scenario", p.to_str().unwrap(), "-q"]);

@@ -5,7 +5,8 @@
 //! body they hang from). Rejected, each with an error naming the element and
 //! the fix: floating / planar / spherical joints, mimic (coupled) joints,
 //! branching or looping trees,
-//! joints naming missing links, zero or negative mass, inertia that is not
+//! joints naming missing links, zero or negative mass, a mass or inertia
+//! beyond [`MAX_MASS`] / [`MAX_PRINCIPAL_INERTIA`], inertia that is not
 //! positive definite or breaks the triangle inequality, non-finite numbers,
 //! and any attribute or element the URDF spec does not define (a misspelled
 //! name that the XML reader would skip, loading the default in its place).
@@ -388,6 +389,15 @@ fn attributes(tag: &str) -> Vec<(&str, &str)> {
 /// Largest joint or inertial origin offset accepted (m).
 pub const MAX_OFFSET: f64 = 100.0;
 
+/// Largest link mass accepted (kg): a million tonnes, far above any robot
+/// link, far below the magnitudes (1e200 kg) whose mass matrix overflows.
+pub const MAX_MASS: f64 = 1e9;
+
+/// Largest principal moment of inertia accepted for one link, about its
+/// centre of mass (kg·m²): about [`MAX_MASS`] at 30 m from its centre
+/// (1e9 · 30² ≈ 1e12), as far beyond any robot link.
+pub const MAX_PRINCIPAL_INERTIA: f64 = 1e12;
+
 fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;
@@ -439,9 +449,41 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
             "give the link's real mass in kg (> 0), or remove <inertial> for a massless frame",
         ));
     }
+    // A finite but absurd mass (say 1e200 kg) overflows the dynamics: the
+    // bound estimate then fails on NaN and blames the scenario's [bounds].
+    if m > MAX_MASS {
+        return Err(Error::new(
+            format!("{what} <mass value>"),
+            format!(
+                "mass is {} kg, above the {} kg accepted: no robot link comes near it, and such magnitudes overflow the dynamics",
+                crate::report::number(m),
+                crate::report::number(MAX_MASS)
+            ),
+            "give the link's mass in kg (a robot link weighs grams to tonnes)",
+        ));
+    }
     let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
     let eig = tensor.symmetric_eigen().eigenvalues;
     let (a, b, c) = (eig[0], eig[1], eig[2]);
+    // Likewise an absurd inertia. The eigen decomposition of 1e300-sized
+    // terms can overflow to inf or NaN; the terms themselves (none exceeds
+    // the largest principal moment of a rigid body's tensor) still show it.
+    let largest = eig
+        .iter()
+        .chain(&[i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz])
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    if largest > MAX_PRINCIPAL_INERTIA || !eig.iter().all(|v| v.is_finite()) {
+        return Err(Error::new(
+            format!("{what} <inertia>"),
+            format!(
+                "the inertia reaches {} kg·m², above the {} kg·m² accepted for a principal moment: no robot link comes near it, and such magnitudes overflow the dynamics",
+                crate::report::number(largest),
+                crate::report::number(MAX_PRINCIPAL_INERTIA)
+            ),
+            "give the inertia about the link's centre of mass in kg·m² (a robot link's is well below 1e4 kg·m²)",
+        ));
+    }
     let scale = a.abs().max(b.abs()).max(c.abs()).max(1e-300);
     let tol = 1e-12 * scale;
     // A zero principal moment is a point mass (all three) or a slender rod

@@ -639,8 +639,9 @@ fn check_encoders(sensor: &crate::scenario::sensor::SensorSpec, model: &Model) -
 const MAX_MASS_CONDITION: f64 = 1e12;
 
 /// Refuse a controller model whose mass matrix at `q` is numerically
-/// singular (e.g. a link mass of 1e300 kg beside one of 2 kg), naming the
-/// heaviest link of its URDF.
+/// singular (link masses or inertias whose ratios reach 1e12; the URDF
+/// loader already refuses magnitudes that overflow), naming the heaviest
+/// link of its URDF.
 fn check_conditioning(model: &Model, q: &[f64], sc: &Scenario) -> Result<()> {
     let ev = model.mass_matrix(q).symmetric_eigen().eigenvalues;
     let (lo, hi) = ev
