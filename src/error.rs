@@ -139,13 +139,29 @@ pub fn read_input(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// [`read_input`] as UTF-8 text, at most [`MAX_TEXT_INPUT_BYTES`].
+/// [`read_input`] as UTF-8 text, at most [`MAX_TEXT_INPUT_BYTES`]. Bytes
+/// that are not UTF-8, or a NUL (valid UTF-8, but in no text input: UTF-16
+/// without a byte-order mark has one in every ASCII character), are an
+/// error of kind `InvalidData` that says what the file looks like.
 pub fn read_input_text(path: &Path) -> std::io::Result<String> {
-    String::from_utf8(read_input(path, MAX_TEXT_INPUT_BYTES)?).map_err(|_| {
-        std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            "stream did not contain valid UTF-8",
-        )
+    let bytes = read_input(path, MAX_TEXT_INPUT_BYTES)?;
+    let not_text = |what: String| std::io::Error::new(std::io::ErrorKind::InvalidData, what);
+    // UTF-16's byte-order marks: FF FE (little-endian), FE FF (big-endian).
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Err(not_text(
+            "it is UTF-16 text (it begins with a UTF-16 byte-order mark), not UTF-8".to_string(),
+        ));
+    }
+    if let Some(at) = bytes.iter().position(|&b| b == 0) {
+        return Err(not_text(format!(
+            "it is not UTF-8 text: byte {at} is NUL, as in UTF-16 text or a binary file"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        not_text(format!(
+            "it is not UTF-8 text: byte {} is not UTF-8",
+            e.utf8_error().valid_up_to()
+        ))
     })
 }
 

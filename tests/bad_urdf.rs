@@ -778,3 +778,34 @@ fn link_mass_and_inertia_beyond_physical_bounds_are_refused_at_load() {
     let heavy = parse_chain(&arm("revolute", &inertial("1e9", "1e12"), "")).unwrap();
     assert_eq!(heavy.links[1].inertia.mass, 1e9);
 }
+
+/// A UTF-16 or binary file passed as the URDF was "cannot read it: stream
+/// did not contain valid UTF-8", fix "pass an existing URDF file" — for a
+/// file that exists. The message says what the bytes are and how to fix
+/// them; the same robot saved as UTF-8 (with or without a byte-order mark)
+/// loads.
+#[test]
+fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
+    let dir = std::env::temp_dir().join(format!("bad_urdf_encoding_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let utf16le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    let with_bom = [&[0xFF, 0xFE][..], &utf16le].concat();
+    let utf8_bom = [&[0xEF, 0xBB, 0xBF][..], text.as_bytes()].concat();
+    let binary: Vec<u8> = (0..=255u8).rev().collect();
+    for (name, bytes, says) in [
+        ("utf16_bom.urdf", &with_bom, "UTF-16"),
+        ("utf16.urdf", &utf16le, "NUL"),
+        ("binary.urdf", &binary, "not UTF-8"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let e = Model::from_urdf(&path, None).unwrap_err().to_string();
+        assert_mentions(&e, &[name, says, "save it as UTF-8 XML", "binary file"]);
+        assert!(!e.contains("pass an existing"), "{e}");
+    }
+    let path = dir.join("utf8_bom.urdf");
+    std::fs::write(&path, utf8_bom).unwrap();
+    assert_eq!(Model::from_urdf(&path, None).unwrap().chain.dof(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
