@@ -809,3 +809,33 @@ fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
     assert_eq!(Model::from_urdf(&path, None).unwrap().chain.dof(), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `quat_xyzw` (URDF 1.1) in a file that declares no version 1.1 is dropped
+/// by the reader, as urdfdom drops it: the rotation loaded as none. It is
+/// refused with the fix; declared, it loads the same rotation as its rpy.
+#[test]
+fn quat_xyzw_without_urdf_1_1_is_refused_and_with_it_is_the_rotation() {
+    let yaw: f64 = 1.0;
+    let quat = format!(
+        r#"<origin xyz="0.4 0 0" quat_xyzw="0 0 {} {}"/>"#,
+        (yaw / 2.0).sin(),
+        (yaw / 2.0).cos()
+    );
+    let with =
+        |origin: &str| arm("revolute", GOOD_INERTIAL, "").replacen(r#"<origin xyz="0.4 0 0"/>"#, origin, 1);
+    let e = parse_chain(&with(&quat)).unwrap_err();
+    assert!(e.field.ends_with("joint \"j2\" <origin>"), "{e}");
+    assert_mentions(&e.to_string(), &["`quat_xyzw`", "version=\"1.1\"", "rpy"]);
+    let declared = with(&quat).replacen("<robot name=\"t\">", "<robot name=\"t\" version=\"1.1\">", 1);
+    let by_quat = parse_chain(&declared).unwrap().links[1].joint.origin;
+    let by_rpy = parse_chain(&with(r#"<origin xyz="0.4 0 0" rpy="0 0 1"/>"#))
+        .unwrap()
+        .links[1]
+        .joint
+        .origin;
+    assert!(
+        by_quat.rotation.angle_to(&by_rpy.rotation) < 1e-12,
+        "{by_quat} vs {by_rpy}"
+    );
+    assert!(by_quat.rotation.angle() > 0.99, "{by_quat}");
+}

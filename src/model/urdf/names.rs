@@ -122,6 +122,8 @@ pub(super) fn unknown_name(text: &str) -> Option<Error> {
     let mut reader = quick_xml::Reader::from_str(text);
     let mut open: Vec<Open> = Vec::new();
     let mut seen_root = false;
+    // Does <robot version> declare URDF 1.1 or later, which reads quat_xyzw?
+    let mut reads_quat = false;
     loop {
         // Text is an event of its own, so before a tag the position is its `<`.
         let at = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
@@ -153,6 +155,7 @@ pub(super) fn unknown_name(text: &str) -> Option<Error> {
                         },
                     ));
                 }
+                reads_quat = attribute(&tag, "version").is_some_and(|v| declares_1_1(&v));
                 match checked(&tag, "robot", "<robot>".to_string(), line) {
                     Ok(entered) => entered,
                     Err(e) => return Some(e),
@@ -179,6 +182,15 @@ pub(super) fn unknown_name(text: &str) -> Option<Error> {
                     } else {
                         format!("{owner} <{name}>")
                     };
+                    // urdf-rs, like urdfdom, drops quat_xyzw in a URDF 1.0
+                    // file: the rotation would load as none.
+                    if name == "origin" && !reads_quat && attribute(&tag, "quat_xyzw").is_some() {
+                        return Some(Error::new(
+                            format!("line {line}: {label}"),
+                            "`quat_xyzw` is URDF 1.1's, but <robot> declares no version 1.1 or later: the URDF reader would ignore it and load no rotation",
+                            "declare it, <robot name=\"…\" version=\"1.1\">, or write the rotation as rpy=\"roll pitch yaw\"",
+                        ));
+                    }
                     match checked(&tag, &name, label, line) {
                         Ok(entered) => entered,
                         Err(e) => return Some(e),
@@ -239,6 +251,16 @@ fn unknown_child(parent: &ElementSpec, owner: &str, name: &str, line: usize) -> 
         ),
     };
     Error::new(format!("line {line}: {owner}"), problem, fix)
+}
+
+/// Whether a `<robot version>` value is URDF 1.1 or later, read as urdf-rs
+/// reads it ("MAJOR.MINOR"; anything else is 1.0).
+fn declares_1_1(version: &str) -> bool {
+    let parsed = version
+        .trim()
+        .split_once('.')
+        .and_then(|(major, minor)| Some((major.parse::<u32>().ok()?, minor.parse::<u32>().ok()?)));
+    parsed.is_some_and(|v| v >= (1, 1))
 }
 
 /// The value of `tag`'s attribute `key`, if it has one.
