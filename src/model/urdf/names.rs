@@ -124,6 +124,9 @@ pub(super) fn unknown_name(text: &str) -> Option<Error> {
     let mut seen_root = false;
     // Does <robot version> declare URDF 1.1 or later, which reads quat_xyzw?
     let mut reads_quat = false;
+    // The line of the byte at `counted`, advanced tag by tag: counting from
+    // the start at every tag took seconds on a URDF of 20 000 links.
+    let (mut line, mut counted) = (1, 0);
     loop {
         // Text is an event of its own, so before a tag the position is its `<`.
         let at = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
@@ -137,71 +140,90 @@ pub(super) fn unknown_name(text: &str) -> Option<Error> {
             Ok(Event::Eof) | Err(_) => return None,
             Ok(_) => continue,
         };
-        let line = text.get(..at).map_or(0, |t| t.matches('\n').count()) + 1;
+        if let Some(skipped) = text.get(counted..at) {
+            line += skipped.matches('\n').count();
+            counted = at;
+        }
         let name = String::from_utf8_lossy(tag.name().as_ref()).into_owned();
         let entered = match open.last() {
             None if seen_root => return None, // a second root: urdf-rs refuses it
             None => {
                 seen_root = true;
-                if name != "robot" {
-                    return Some(Error::new(
-                        format!("line {line}: <{name}>"),
-                        format!(
-                            "the root element is <{name}>: a URDF robot description is one <robot> element"
-                        ),
-                        match suggestion(&name, &["robot"]) {
-                            Some(s) => format!("did you mean <{s}>? Write <robot name=\"…\"> … </robot>"),
-                            None => "pass a URDF file, whose root element is <robot name=\"…\">".to_string(),
-                        },
-                    ));
-                }
                 reads_quat = attribute(&tag, "version").is_some_and(|v| declares_1_1(&v));
-                match checked(&tag, "robot", "<robot>".to_string(), line) {
-                    Ok(entered) => entered,
-                    Err(e) => return Some(e),
-                }
+                root(&tag, &name, line)
             }
-            Some(Open::Skipped) => Open::Skipped,
-            // A namespaced element is another vocabulary's (xacro's, an
-            // extension's); the spec says nothing of what is inside it.
-            Some(Open::Checked(..)) if name.contains(':') => Open::Skipped,
-            Some(Open::Checked(parent, owner)) => {
-                if !parent.children.contains(&name.as_str()) {
-                    // <robot>'s other children are the spec's extensions.
-                    if parent.name == "robot" {
-                        Open::Skipped
-                    } else {
-                        return Some(unknown_child(parent, owner, &name, line));
-                    }
-                } else {
-                    let label = if parent.name == "robot" {
-                        match attribute(&tag, "name") {
-                            Some(n) => format!("{name} \"{n}\""),
-                            None => format!("<{name}>"),
-                        }
-                    } else {
-                        format!("{owner} <{name}>")
-                    };
-                    // urdf-rs, like urdfdom, drops quat_xyzw in a URDF 1.0
-                    // file: the rotation would load as none.
-                    if name == "origin" && !reads_quat && attribute(&tag, "quat_xyzw").is_some() {
-                        return Some(Error::new(
-                            format!("line {line}: {label}"),
-                            "`quat_xyzw` is URDF 1.1's, but <robot> declares no version 1.1 or later: the URDF reader would ignore it and load no rotation",
-                            "declare it, <robot name=\"…\" version=\"1.1\">, or write the rotation as rpy=\"roll pitch yaw\"",
-                        ));
-                    }
-                    match checked(&tag, &name, label, line) {
-                        Ok(entered) => entered,
-                        Err(e) => return Some(e),
-                    }
-                }
-            }
+            Some(Open::Skipped) => Ok(Open::Skipped),
+            Some(Open::Checked(parent, owner)) => child(parent, owner, &tag, &name, line, reads_quat),
+        };
+        let entered = match entered {
+            Ok(entered) => entered,
+            Err(e) => return Some(e),
         };
         if !empty {
             open.push(entered);
         }
     }
+}
+
+/// The root element `tag`, named `name`, entered; an error unless it is a
+/// `<robot>` with the spec's attributes.
+fn root(tag: &BytesStart, name: &str, line: usize) -> Result<Open, Error> {
+    if name != "robot" {
+        return Err(Error::new(
+            format!("line {line}: <{name}>"),
+            format!("the root element is <{name}>: a URDF robot description is one <robot> element"),
+            match suggestion(name, &["robot"]) {
+                Some(s) => format!("did you mean <{s}>? Write <robot name=\"…\"> … </robot>"),
+                None => "pass a URDF file, whose root element is <robot name=\"…\">".to_string(),
+            },
+        ));
+    }
+    checked(tag, "robot", "<robot>".to_string(), line)
+}
+
+/// The element `tag`, named `name`, entered inside `parent` (called
+/// `owner` in errors); an error if the spec does not put it there or it has
+/// an attribute the spec does not define. `reads_quat`: whether the file
+/// declares URDF 1.1 or later.
+fn child(
+    parent: &'static ElementSpec,
+    owner: &str,
+    tag: &BytesStart,
+    name: &str,
+    line: usize,
+    reads_quat: bool,
+) -> Result<Open, Error> {
+    // A namespaced element is another vocabulary's (xacro's, an
+    // extension's); the spec says nothing of what is inside it.
+    if name.contains(':') {
+        return Ok(Open::Skipped);
+    }
+    if !parent.children.contains(&name) {
+        // <robot>'s other children are the spec's extensions.
+        return if parent.name == "robot" {
+            Ok(Open::Skipped)
+        } else {
+            Err(unknown_child(parent, owner, name, line))
+        };
+    }
+    let label = if parent.name == "robot" {
+        match attribute(tag, "name") {
+            Some(n) => format!("{name} \"{n}\""),
+            None => format!("<{name}>"),
+        }
+    } else {
+        format!("{owner} <{name}>")
+    };
+    // urdf-rs, like urdfdom, drops quat_xyzw in a URDF 1.0 file: the
+    // rotation would load as none.
+    if name == "origin" && !reads_quat && attribute(tag, "quat_xyzw").is_some() {
+        return Err(Error::new(
+            format!("line {line}: {label}"),
+            "`quat_xyzw` is URDF 1.1's, but <robot> declares no version 1.1 or later: the URDF reader would ignore it and load no rotation",
+            "declare it, <robot name=\"…\" version=\"1.1\">, or write the rotation as rpy=\"roll pitch yaw\"",
+        ));
+    }
+    checked(tag, name, label, line)
 }
 
 /// `tag` (the element `name`, called `label` in errors) entered as checked,
