@@ -623,3 +623,219 @@ fn a_loop_cut_off_from_the_base_is_named() {
     );
     assert!(!msg.contains("no revolute"), "{msg}");
 }
+
+/// The tester's misspellings, each of which urdf-rs's serde parse skipped,
+/// loading the default in its place (lower 0, upper 0, rpy 0, a zero
+/// origin, axis (1, 0, 0)) with no word. Each spelled right changes the
+/// chain (so the name matters); misspelled, it is refused, naming the line,
+/// the element with its joint, the unknown name, and the spec name meant.
+#[test]
+fn misspelled_urdf_names_are_refused_with_the_name_meant() {
+    let good = arm("revolute", GOOD_INERTIAL, "");
+    let j2 = |chain: &tsm_testbed::model::Chain| chain.links[1].joint.clone();
+    let plain = j2(&parse_chain(&good).unwrap());
+    // (right, misspelled, where, the unknown name, the suggestion)
+    let cases = [
+        (
+            r#"<limit lower="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            r#"<limit lowr="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            "joint \"j2\" <limit>",
+            "`lowr`",
+            "did you mean `lower`?",
+        ),
+        (
+            r#"<limit lower="-2.6" upper="2.6" effort="10" velocity="1"/>"#,
+            r#"<limit lower="-2.6" uper="2.6" effort="10" velocity="1"/>"#,
+            "joint \"j2\" <limit>",
+            "`uper`",
+            "did you mean `upper`?",
+        ),
+        (
+            r#"<origin xyz="0.4 0 0" rpy="0 0 1.0"/>"#,
+            r#"<origin xyz="0.4 0 0" rpi="0 0 1.0"/>"#,
+            "joint \"j2\" <origin>",
+            "`rpi`",
+            "did you mean `rpy`?",
+        ),
+        (
+            r#"<origin xyz="0.5 0 0"/>"#,
+            r#"<orign xyz="0.5 0 0"/>"#,
+            "joint \"j2\"",
+            "<orign>",
+            "did you mean <origin>?",
+        ),
+        (
+            r#"<axis xyz="0 1 0"/>"#,
+            r#"<axsi xyz="0 1 0"/>"#,
+            "joint \"j2\"",
+            "<axsi>",
+            "did you mean <axis>?",
+        ),
+    ];
+    let j2_start = good.find("<joint name=\"j2\"").unwrap();
+    let (head, tail) = good.split_at(j2_start);
+    let j2_end = tail.find("</joint>").unwrap();
+    for (right, wrong, field, name, fix) in cases {
+        // Replace j2's element of that kind (its origin, axis or limit).
+        let kind = &right[..right.find(' ').unwrap()];
+        let at = tail[..j2_end].find(kind).unwrap();
+        let len = tail[at..].find("/>").unwrap() + 2;
+        let with = |element: &str| format!("{head}{}{element}{}", &tail[..at], &tail[at + len..]);
+        let loaded = j2(&parse_chain(&with(right)).unwrap());
+        assert_ne!(loaded, plain, "{right} changes nothing: the case tests nothing");
+        let e = parse_chain(&with(wrong)).expect_err(wrong);
+        let line = with(wrong).lines().position(|l| l.contains(wrong)).unwrap() + 1;
+        assert!(e.field.starts_with(&format!("line {line}: ")), "{e}");
+        assert!(e.field.ends_with(field), "{e}");
+        assert!(e.problem.contains(name), "{e}");
+        assert_eq!(e.fix, fix, "{e}");
+    }
+}
+
+/// A name far from every spec name gets the list of what the element takes.
+#[test]
+fn an_unknown_name_far_from_the_spec_lists_what_the_element_takes() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"effort="10" velocity="1"/>"#,
+        r#"effort="10" velocity="1" stiffness="5"/>"#,
+        1,
+    );
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.ends_with("joint \"j1\" <limit>"), "{e}");
+    assert!(e.problem.contains("`stiffness`"), "{e}");
+    assert_mentions(&e.fix, &["remove it", "lower, upper, effort, velocity"]);
+    // In a link's subtree as in a joint's: an element <inertial> does not hold.
+    let text = arm(
+        "revolute",
+        r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/><density value="7800"/></inertial>"#,
+        "",
+    );
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial>"), "{e}");
+    assert!(e.problem.contains("<density>"), "{e}");
+    assert_mentions(&e.fix, &["remove it", "<origin>, <mass>, <inertia>"]);
+}
+
+/// `<robotx>` as the root loaded as a robot: serde never looked at its name.
+#[test]
+fn the_root_element_must_be_robot() {
+    let text = arm("revolute", GOOD_INERTIAL, "")
+        .replacen("<robot ", "<robotx ", 1)
+        .replacen("</robot>", "</robotx>", 1);
+    let e = parse_chain(&text).unwrap_err();
+    assert!(e.field.contains("<robotx>"), "{e}");
+    assert!(e.fix.contains("did you mean <robot>?"), "{e}");
+}
+
+/// What the spec leaves open still loads, to the same chain as without it:
+/// namespaced names (xmlns:xacro on the root, an attribute of another
+/// vocabulary on a joint) and <robot>'s extension children (gazebo,
+/// transmission, ros2_control), whatever they hold.
+#[test]
+fn extensions_and_namespaced_names_still_load() {
+    let plain = parse_chain(&arm("revolute", GOOD_INERTIAL, "")).unwrap();
+    let extended = arm(
+        "revolute",
+        GOOD_INERTIAL,
+        r#"<gazebo reference="l1"><material>Gazebo/Orange</material><mu1>0.2</mu1></gazebo>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="m1"><mechanicalReduction>50</mechanicalReduction></actuator></transmission>
+  <ros2_control name="arm" type="system"><hardware><plugin>mock</plugin></hardware></ros2_control>"#,
+    )
+    .replacen(
+        "<robot name=\"t\">",
+        "<robot name=\"t\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\" xmlns:vendor=\"urn:vendor\">",
+        1,
+    )
+    .replacen(
+        "<joint name=\"j2\" type=\"revolute\">",
+        "<joint name=\"j2\" type=\"revolute\" vendor:id=\"7\">",
+        1,
+    );
+    let chain = parse_chain(&extended).unwrap();
+    assert_eq!(chain.links, plain.links);
+}
+
+/// A link mass of 1e200 kg, or principal moments of 1e200 kg·m², passed the
+/// URDF checks and overflowed the dynamics: the run then blamed the
+/// scenario's [bounds] ("c4 is NaN", "the mass matrix is not positive
+/// definite"). Refused at load, naming the link, the field and the bound;
+/// a link at the bounds (1e9 kg, 1e12 kg·m²) still loads.
+#[test]
+fn link_mass_and_inertia_beyond_physical_bounds_are_refused_at_load() {
+    let inertial = |mass: &str, moment: &str| {
+        format!(
+            r#"<inertial><mass value="{mass}"/><inertia ixx="{moment}" ixy="0" ixz="0" iyy="{moment}" iyz="0" izz="{moment}"/></inertial>"#
+        )
+    };
+    let e = parse_chain(&arm("revolute", &inertial("3e150", "0.01"), "")).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial> <mass value>"), "{e}");
+    assert_mentions(&e.problem, &["3e150 kg", "1e9 kg"]);
+    let e = parse_chain(&arm("revolute", &inertial("1", "2e180"), "")).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial> <inertia>"), "{e}");
+    assert_mentions(&e.problem, &["2e180 kg·m²", "1e12 kg·m²"]);
+    let heavy = parse_chain(&arm("revolute", &inertial("1e9", "1e12"), "")).unwrap();
+    assert_eq!(heavy.links[1].inertia.mass, 1e9);
+}
+
+/// A UTF-16 or binary file passed as the URDF was "cannot read it: stream
+/// did not contain valid UTF-8", fix "pass an existing URDF file" — for a
+/// file that exists. The message says what the bytes are and how to fix
+/// them; the same robot saved as UTF-8 (with or without a byte-order mark)
+/// loads.
+#[test]
+fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
+    let dir = std::env::temp_dir().join(format!("bad_urdf_encoding_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let utf16le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    let with_bom = [&[0xFF, 0xFE][..], &utf16le].concat();
+    let utf8_bom = [&[0xEF, 0xBB, 0xBF][..], text.as_bytes()].concat();
+    let binary: Vec<u8> = (0..=255u8).rev().collect();
+    for (name, bytes, says) in [
+        ("utf16_bom.urdf", &with_bom, "UTF-16"),
+        ("utf16.urdf", &utf16le, "NUL"),
+        ("binary.urdf", &binary, "not UTF-8"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let e = Model::from_urdf(&path, None).unwrap_err().to_string();
+        assert_mentions(&e, &[name, says, "save it as UTF-8 XML", "binary file"]);
+        assert!(!e.contains("pass an existing"), "{e}");
+    }
+    let path = dir.join("utf8_bom.urdf");
+    std::fs::write(&path, utf8_bom).unwrap();
+    assert_eq!(Model::from_urdf(&path, None).unwrap().chain.dof(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `quat_xyzw` (URDF 1.1) in a file that declares no version 1.1 is dropped
+/// by the reader, as urdfdom drops it: the rotation loaded as none. It is
+/// refused with the fix; declared, it loads the same rotation as its rpy.
+#[test]
+fn quat_xyzw_without_urdf_1_1_is_refused_and_with_it_is_the_rotation() {
+    let yaw: f64 = 1.0;
+    let quat = format!(
+        r#"<origin xyz="0.4 0 0" quat_xyzw="0 0 {} {}"/>"#,
+        (yaw / 2.0).sin(),
+        (yaw / 2.0).cos()
+    );
+    let with =
+        |origin: &str| arm("revolute", GOOD_INERTIAL, "").replacen(r#"<origin xyz="0.4 0 0"/>"#, origin, 1);
+    let e = parse_chain(&with(&quat)).unwrap_err();
+    assert!(e.field.ends_with("joint \"j2\" <origin>"), "{e}");
+    assert_mentions(&e.to_string(), &["`quat_xyzw`", "version=\"1.1\"", "rpy"]);
+    let declared = with(&quat).replacen("<robot name=\"t\">", "<robot name=\"t\" version=\"1.1\">", 1);
+    let by_quat = parse_chain(&declared).unwrap().links[1].joint.origin;
+    let by_rpy = parse_chain(&with(r#"<origin xyz="0.4 0 0" rpy="0 0 1"/>"#))
+        .unwrap()
+        .links[1]
+        .joint
+        .origin;
+    assert!(
+        by_quat.rotation.angle_to(&by_rpy.rotation) < 1e-12,
+        "{by_quat} vs {by_rpy}"
+    );
+    assert!(by_quat.rotation.angle() > 0.99, "{by_quat}");
+}
