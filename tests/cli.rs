@@ -900,7 +900,8 @@ fn an_endless_input_is_refused_not_read_forever() {
 /// removed the partials it knew of, and the main thread created the next
 /// before the handler's exit. Creating a partial and interrupting are now
 /// ordered by one lock. Signalled as soon as a plot's partial appears, the
-/// moment of the race, runs leave no partial file.
+/// moment of the race, runs leave no partial file; an interrupted run also
+/// removes the output directory it created (nothing of it was written).
 #[test]
 fn a_signal_while_the_report_is_written_leaves_no_partial_file() {
     let dir = tmp("sigint_plots");
@@ -934,6 +935,11 @@ fn a_signal_while_the_report_is_written_leaves_no_partial_file() {
             "round {round}: {:?}",
             o.status
         );
+        if !out.exists() {
+            // Interrupted before its commit: gone, as it was before the run.
+            assert_eq!(o.status.code(), Some(130), "round {round}");
+            continue;
+        }
         let left: Vec<String> = std::fs::read_dir(&out)
             .unwrap()
             .flatten()

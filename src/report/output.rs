@@ -12,6 +12,14 @@
 //! each of its directories (`flock`, advisory: these processes take it), so
 //! two sets do not interleave and the directory holds one whole output —
 //! the last committed.
+//!
+//! One set can hold a whole command's output, not only one run's: `compare`
+//! and `robustness` gather every run's set into theirs
+//! ([`OutputSet::absorb`]) and commit once, beside their own tables, so an
+//! error or an interrupt anywhere leaves every file and subdirectory as it
+//! was. Directories a set had to create are removed again when it is not
+//! committed, and so is a directory it was to remove ([`OutputSet::remove_dir_on_commit`])
+//! kept until the commit.
 
 use crate::error::{Error, Result};
 use std::fs::File;
@@ -19,17 +27,31 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// The partial files being written now, so that an interrupt (Ctrl-C, which
-/// ends the process without unwinding, so no `Drop` runs) can remove them:
-/// [`remove_partials`].
-static PARTIALS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// What an interrupt must undo: the partial files being written now, and
+/// the directories created for them (in creation order, parents first),
+/// not yet committed. An interrupt (Ctrl-C) ends the process without
+/// unwinding, so no `Drop` runs: [`remove_partials`] does it.
+struct Pending {
+    partials: Vec<PathBuf>,
+    dirs: Vec<PathBuf>,
+}
+
+static PARTIALS: Mutex<Pending> = Mutex::new(Pending {
+    partials: Vec::new(),
+    dirs: Vec::new(),
+});
+
+/// Set, under the [`PARTIALS`] lock, once any set has moved a file into
+/// place: until then an interrupt can say that nothing of the command was
+/// written.
+static COMMITTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Set, under the [`PARTIALS`] lock, by [`remove_partials`]: the process is
 /// ending, and no partial file may be created after the list was emptied
 /// (the main thread goes on writing until the handler's exit ends it).
 static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-fn partials() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+fn partials() -> std::sync::MutexGuard<'static, Pending> {
     // A panic while the lock was held leaves the list itself intact.
     PARTIALS.lock().unwrap_or_else(|e| e.into_inner())
 }
@@ -52,20 +74,45 @@ pub fn park_if_interrupted() {
 }
 
 fn forget(partial: &Path) {
-    partials().retain(|p| p != partial);
+    partials().partials.retain(|p| p != partial);
 }
 
-/// Remove every partial file still being written (for the interrupt
-/// handler, `commands::on_interrupt`); returns how many there were. Files
-/// already moved into place are whole and stay.
+/// Remove `dirs`, directories created for files that are not kept, deepest
+/// first, each only if empty (`remove_dir`: a directory where another file
+/// went meanwhile stays); they are no longer the interrupt's to remove.
+fn remove_created(dirs: &[PathBuf]) {
+    if dirs.is_empty() {
+        return;
+    }
+    let mut list = partials();
+    for d in dirs.iter().rev() {
+        let _ = std::fs::remove_dir(d);
+    }
+    list.dirs.retain(|d| !dirs.contains(d));
+}
+
+/// Whether any output set has moved a file into place in this process (for
+/// the interrupt handler: none means the command wrote nothing).
+pub fn anything_committed() -> bool {
+    COMMITTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// Remove every partial file still being written, and then the directories
+/// created for them that are empty now (for the interrupt handler,
+/// `commands::on_interrupt`); returns how many partial files there were.
+/// Files already moved into place are whole and stay.
 pub fn remove_partials() -> usize {
     let mut list = partials();
     INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
-    for p in list.iter() {
+    for p in list.partials.iter() {
         let _ = std::fs::remove_file(p);
     }
-    let n = list.len();
-    list.clear();
+    for d in list.dirs.iter().rev() {
+        let _ = std::fs::remove_dir(d);
+    }
+    let n = list.partials.len();
+    list.partials.clear();
+    list.dirs.clear();
     n
 }
 
@@ -75,6 +122,9 @@ pub struct AtomicFile {
     path: PathBuf,
     partial: PathBuf,
     writer: Option<BufWriter<File>>,
+    /// The directories created for this file, parents first: removed again
+    /// if it is not kept.
+    created: Vec<PathBuf>,
 }
 
 impl AtomicFile {
@@ -105,7 +155,6 @@ impl AtomicFile {
             )
             .in_file(dir));
         }
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e))?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -114,19 +163,38 @@ impl AtomicFile {
         // Created and listed under the lock, so an interrupt either removes
         // it or finds the process past creating any (a file created between
         // the handler's removal and its exit was left behind).
+        // The directories too: an interrupt removes those it finds empty.
         let mut list = partials();
         if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
             // The handler is ending the process: create nothing, and wait.
             drop(list);
             park_forever();
         }
-        let file = File::create(&partial).map_err(|e| Error::io(&partial, "output file", e))?;
-        list.push(partial.clone());
+        let mut created: Vec<PathBuf> = dir
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        created.reverse();
+        let made = std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "output directory", e));
+        list.dirs.extend(created.iter().cloned());
+        let file =
+            made.and_then(|()| File::create(&partial).map_err(|e| Error::io(&partial, "output file", e)));
+        let file = match file {
+            Ok(f) => f,
+            Err(e) => {
+                drop(list);
+                remove_created(&created);
+                return Err(e);
+            }
+        };
+        list.partials.push(partial.clone());
         drop(list);
         Ok(AtomicFile {
             path: path.to_path_buf(),
             partial,
             writer: Some(BufWriter::new(file)),
+            created,
         })
     }
 
@@ -144,6 +212,7 @@ impl AtomicFile {
             path: std::mem::take(&mut self.path),
             partial: std::mem::take(&mut self.partial),
             in_place: false,
+            created: std::mem::take(&mut self.created),
         };
         let file = w
             .into_inner()
@@ -168,16 +237,19 @@ impl Drop for AtomicFile {
             self.writer = None;
             let _ = std::fs::remove_file(&self.partial);
             forget(&self.partial);
+            remove_created(&self.created);
         }
     }
 }
 
 /// A partial file written whole and synced, waiting for its set's commit;
-/// dropped before it, it removes the partial.
+/// dropped before it, it removes the partial (and the directories created
+/// for it, until its set takes them over).
 struct Written {
     path: PathBuf,
     partial: PathBuf,
     in_place: bool,
+    created: Vec<PathBuf>,
 }
 
 impl Drop for Written {
@@ -185,6 +257,7 @@ impl Drop for Written {
         if !self.in_place {
             let _ = std::fs::remove_file(&self.partial);
             forget(&self.partial);
+            remove_created(&self.created);
         }
     }
 }
@@ -196,13 +269,20 @@ impl Drop for Written {
 /// ([`OutputSet::write`], [`OutputSet::add`]); [`OutputSet::commit`] then
 /// only renames, which needs no space. Dropped without a commit (an error,
 /// a full disk), the set removes its partials and the directory is as it
-/// was; an interrupt removes them too ([`remove_partials`]).
+/// was (the directories it created removed); an interrupt removes them too
+/// ([`remove_partials`]).
 #[derive(Default)]
 pub struct OutputSet {
     files: Vec<Written>,
     /// Files of an earlier command to remove on commit (e.g. the plots of
     /// an earlier run, when this one writes none).
     stale: Vec<PathBuf>,
+    /// Directories of an earlier command to remove on commit (the run
+    /// directory of a comparison row refused this time).
+    stale_dirs: Vec<PathBuf>,
+    /// The directories created for the set's files, parents first: removed
+    /// (once empty) if the set is dropped without its commit.
+    created: Vec<PathBuf>,
 }
 
 /// The hidden name an earlier file at `path` has while a commit replaces
@@ -223,7 +303,9 @@ impl OutputSet {
 
     /// Finish writing `file` (flush and sync its partial) and keep it for the commit.
     pub fn add(&mut self, file: AtomicFile) -> Result<()> {
-        let written = file.close()?;
+        let mut written = file.close()?;
+        // The set removes them, once all its partials are gone.
+        self.created.append(&mut written.created);
         // Two files of one set at one path would share one partial.
         debug_assert!(
             self.files.iter().all(|w| w.path != written.path),
@@ -258,6 +340,22 @@ impl OutputSet {
         self.stale.push(path.to_path_buf());
     }
 
+    /// Remove the directory `path` and all it holds on commit (if it exists
+    /// then), with the rest of the set; until then it stays as it is.
+    pub fn remove_dir_on_commit(&mut self, path: &Path) {
+        self.stale_dirs.push(path.to_path_buf());
+    }
+
+    /// Take over every file and removal of `other`, to be committed with
+    /// this set's: the outputs of several runs and the files about them go
+    /// in together (a comparison), or none of them.
+    pub fn absorb(&mut self, mut other: OutputSet) {
+        self.files.append(&mut other.files);
+        self.stale.append(&mut other.stale);
+        self.stale_dirs.append(&mut other.stale_dirs);
+        self.created.append(&mut other.created);
+    }
+
     /// Move every file of the set into place and remove the stale ones, or,
     /// if any step fails, put every earlier file back and remove the
     /// partials: all or nothing. Holds the partials' lock throughout, so
@@ -275,11 +373,16 @@ impl OutputSet {
             }
             let result = self.rename_all();
             if result.is_ok() {
-                list.retain(|p| !self.files.iter().any(|w| &w.partial == p));
+                list.partials
+                    .retain(|p| !self.files.iter().any(|w| &w.partial == p));
+                list.dirs.retain(|d| !self.created.contains(d));
+                self.created.clear();
+                COMMITTED.store(true, std::sync::atomic::Ordering::SeqCst);
             }
             result
         };
-        // On failure the files' drops (after the lock is released) remove the partials.
+        // On failure the set's drop (after the lock is released) removes
+        // the partials and the directories created for them.
         result
     }
 
@@ -294,6 +397,7 @@ impl OutputSet {
             .iter()
             .map(|w| w.path.as_path())
             .chain(self.stale.iter().map(PathBuf::as_path))
+            .chain(self.stale_dirs.iter().map(PathBuf::as_path))
             .filter_map(Path::parent)
             .map(|d| {
                 if d.as_os_str().is_empty() {
@@ -313,7 +417,7 @@ impl OutputSet {
     }
 
     fn rename_all(&mut self) -> Result<()> {
-        if let ([w], []) = (&mut self.files[..], &self.stale[..]) {
+        if let ([w], [], []) = (&mut self.files[..], &self.stale[..], &self.stale_dirs[..]) {
             // One file: a rename replaces the earlier one atomically, with
             // nothing to undo (and no moment without a file at the path).
             std::fs::rename(&w.partial, &w.path).map_err(|e| Error::io(&w.path, "output file", e))?;
@@ -346,6 +450,15 @@ impl OutputSet {
                 std::fs::rename(path, aside(path)).map_err(|e| Error::io(path, "output file", e))?;
                 moved_aside.push(path.clone());
             }
+            // A stale directory goes aside whole (one rename), and is
+            // removed with its contents only once the set is in.
+            for path in &self.stale_dirs {
+                if std::fs::symlink_metadata(path).is_err() || moved_aside.contains(path) {
+                    continue;
+                }
+                std::fs::rename(path, aside(path)).map_err(|e| Error::io(path, "output directory", e))?;
+                moved_aside.push(path.clone());
+            }
             // 2. Move the new files into place.
             for w in &self.files {
                 std::fs::rename(&w.partial, &w.path).map_err(|e| Error::io(&w.path, "output file", e))?;
@@ -368,10 +481,44 @@ impl OutputSet {
             w.in_place = true;
         }
         for path in &moved_aside {
-            let _ = std::fs::remove_file(aside(path));
+            let old = aside(path);
+            if std::fs::symlink_metadata(&old).is_ok_and(|m| m.is_dir()) {
+                let _ = std::fs::remove_dir_all(&old);
+            } else {
+                let _ = std::fs::remove_file(&old);
+            }
         }
         Ok(())
     }
+}
+
+impl Drop for OutputSet {
+    fn drop(&mut self) {
+        // Not committed (or committed: then `created` is empty): the
+        // partials first, so that the directories made for them are empty.
+        self.files.clear();
+        remove_created(&std::mem::take(&mut self.created));
+    }
+}
+
+/// `e`, with a note when the output directory `dir` still holds the outputs
+/// of an earlier `what` (a file of `markers` is there): a command whose
+/// outputs could not all be written, or that was refused, leaves nothing of
+/// its own (its [`OutputSet`] is not committed), and the files left there —
+/// `holds` — are not this command's.
+pub fn earlier_outputs_noted(mut e: Error, dir: &Path, what: &str, markers: &[&str], holds: &str) -> Error {
+    if markers.iter().any(|m| dir.join(m).is_file()) {
+        let note = format!(
+            "note: nothing of this {what} was written; {}/ still holds the outputs of an earlier {what}, untouched and consistent among themselves ({holds}), not this {what}'s",
+            dir.display()
+        );
+        e.fix = if e.fix.is_empty() {
+            note
+        } else {
+            format!("{}\n  {note}", e.fix)
+        };
+    }
+    e
 }
 
 /// Write `contents` to `path` atomically.
@@ -442,10 +589,9 @@ mod tests {
             // dropped without commit, as when a run fails part way
         }
         assert!(!path.exists());
-        assert_eq!(
-            std::fs::read_dir(&dir).unwrap().count(),
-            0,
-            "no partial file left"
+        assert!(
+            !dir.exists(),
+            "no partial file left, nor the directory created for it"
         );
         let mut c = CsvOut::create(&path, &["a".into(), "b".into()]).unwrap();
         c.row(&[1.0, 0.1]).unwrap();
@@ -504,6 +650,75 @@ mod tests {
             .map(|(n, t)| (n.to_string(), t.to_string()))
             .collect();
         assert_eq!(listing(&dir), after);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Every entry under `dir` by relative path, a file with its text.
+    fn tree(dir: &Path) -> Vec<(String, Option<String>)> {
+        let mut v = Vec::new();
+        let mut todo = vec![dir.to_path_buf()];
+        while let Some(d) = todo.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                let name = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                if p.is_dir() {
+                    v.push((name, None));
+                    todo.push(p);
+                } else {
+                    v.push((name, Some(std::fs::read_to_string(&p).unwrap())));
+                }
+            }
+        }
+        v.sort();
+        v
+    }
+
+    /// One set holding two runs' directories (as `compare` gathers them,
+    /// [`OutputSet::absorb`]): a failed commit leaves the tree as it was —
+    /// the directory to remove whole, no new directory, no hidden file —
+    /// and so does a set dropped before its commit; a commit replaces,
+    /// adds and removes all of it.
+    #[test]
+    fn a_set_of_directories_goes_in_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("tsm-set-dirs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("a")).unwrap();
+        std::fs::create_dir_all(dir.join("refused")).unwrap();
+        std::fs::write(dir.join("a/x"), "old a").unwrap();
+        std::fs::write(dir.join("refused/x"), "old refused").unwrap();
+        std::fs::write(dir.join("table"), "old table").unwrap();
+        let before = tree(&dir);
+        let build = || {
+            let mut run_a = OutputSet::new();
+            run_a.write(&dir.join("a/x"), b"new a").unwrap();
+            let mut run_b = OutputSet::new();
+            run_b.write(&dir.join("new/deeper/x"), b"new b").unwrap();
+            let mut set = OutputSet::new();
+            set.absorb(run_a);
+            set.absorb(run_b);
+            set.remove_dir_on_commit(&dir.join("refused"));
+            set.write(&dir.join("table"), b"new table").unwrap();
+            set
+        };
+        drop(build());
+        assert_eq!(tree(&dir), before, "dropped before its commit");
+        let set = build();
+        std::fs::remove_file(set.current(&dir.join("table"))).unwrap();
+        assert!(set.commit().is_err());
+        assert_eq!(tree(&dir), before, "a failed commit");
+        build().commit().unwrap();
+        let after: Vec<(String, Option<String>)> = [
+            ("a", None),
+            ("a/x", Some("new a")),
+            ("new", None),
+            ("new/deeper", None),
+            ("new/deeper/x", Some("new b")),
+            ("table", Some("new table")),
+        ]
+        .iter()
+        .map(|(n, t)| (n.to_string(), t.map(str::to_string)))
+        .collect();
+        assert_eq!(tree(&dir), after);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
