@@ -549,19 +549,14 @@ fn flag_or_file(e: Error, given: &[(&str, &str, bool)], file: &Path) -> Error {
 /// be written, leaves nothing of its own (`report::output::OutputSet`), and
 /// the files left there — a summary.json with its status among them — are
 /// not this run's.
-fn earlier_outputs_noted(mut e: Error, dir: &Path) -> Error {
-    if dir.join("summary.json").is_file() {
-        let note = format!(
-            "note: nothing of this run was written; {}/ still holds the outputs of an earlier run, untouched and consistent among themselves (its summary.json and status), not this run's",
-            dir.display()
-        );
-        e.fix = if e.fix.is_empty() {
-            note
-        } else {
-            format!("{}\n  {note}", e.fix)
-        };
-    }
-    e
+fn earlier_outputs_noted(e: Error, dir: &Path) -> Error {
+    crate::report::output::earlier_outputs_noted(
+        e,
+        dir,
+        "run",
+        &["summary.json"],
+        "its summary.json and status",
+    )
 }
 
 /// The online data of one α run of `finite-time`: the decades of the error
@@ -821,14 +816,16 @@ pub fn finite_time(
     Ok(Outcome { text: s, failed })
 }
 
-/// Create `dir` if needed and check a file can be written in it, before any
-/// run spends time on outputs it could not keep.
+/// Check a file can be created in `dir` (created for the check if needed),
+/// before any run spends time on outputs it could not keep.
 pub fn check_writable(dir: &Path) -> Result<()> {
-    // Named by the process, as the output files' partials are: two runs
-    // checking one directory at once must not remove each other's probe.
-    let probe = dir.join(format!(".write-check.{}.partial", std::process::id()));
-    crate::report::output::write_file(&probe, b"")?;
-    std::fs::remove_file(&probe).map_err(|e| Error::io(&probe, "output directory", e))
+    // A partial file created and dropped, `.write-check.PID.partial`:
+    // nothing is committed, so the directory is left as it was (one this
+    // check created is removed again), and a later error or interrupt of
+    // the command still leaves nothing of it behind. Named by the process,
+    // as every partial is: two runs checking one directory at once do not
+    // remove each other's probe.
+    crate::report::output::AtomicFile::create(&dir.join("write-check")).map(drop)
 }
 
 /// Options of `compare --controllers` and `compare --plants`.
@@ -970,7 +967,21 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         }
     }
     let plots = !o.no_plots && sc.output.plots;
-    let entries = compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet)?;
+    // Every run's report and the comparison's own files are one set: on an
+    // error or an interrupt none is in place, so `dir` never holds this
+    // comparison's runs beside an earlier one's table.
+    let noted = |e| {
+        crate::report::output::earlier_outputs_noted(
+            e,
+            &dir,
+            "comparison",
+            &["comparison.md", "comparison.csv"],
+            "its comparison.md, comparison.csv and per-run directories",
+        )
+    };
+    let mut outputs = crate::report::output::OutputSet::new();
+    let entries =
+        compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet, &mut outputs).map_err(noted)?;
     // A scenario whose set-up refuses every row is bad input, as for `run`
     // (exit 2, the error naming the file and field), not a table of
     // refusals; a row refused alone (an inverse-J law at a singular start)
@@ -979,7 +990,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         && entries.iter().all(|e| e.outcome.is_err())
     {
         let given = [("duration", "--duration", o.duration.is_some())];
-        return Err(flag_or_file(first.clone(), &given, scenario_path));
+        return Err(noted(flag_or_file(first.clone(), &given, scenario_path)));
     }
     runs += entries.len();
     let command = format!(
@@ -1024,7 +1035,8 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             serde_json::to_string(&sc.disturbances).expect("plain data")
         }
     );
-    let table = comparison::write(&dir, &heading, &entries, &notes, plots)?;
+    let table = comparison::write(&mut outputs, &dir, &heading, &entries, &notes, plots).map_err(noted)?;
+    outputs.commit().map_err(noted)?;
     Ok(format!(
         "{heading}\n\n{}\n{table}\n{notes}{runs} runs in {:.1} s; outputs in {}/ (comparison.md, comparison.csv, per-run directories)\n",
         comparison::preset_lines(&entries),
@@ -1046,11 +1058,21 @@ pub fn on_interrupt(then: Option<String>) {
     let _ = ctrlc::set_handler(move || {
         use std::io::Write;
         let removed = crate::report::output::remove_partials();
+        // Read after the removal, which stops every later commit: whether
+        // any file of this command is in place, now and for good.
+        let written = crate::report::output::anything_committed();
         // Not eprintln!: it panics when stderr is gone (a closed pipe, a
         // parent that died), and a panic here would end this handler's
         // thread before the exit below: the process would ignore the signal.
         let _ = match &then {
             Some(then) => writeln!(std::io::stderr(), "\ninterrupted; to continue: {then}"),
+            // Run, compare and robustness commit their outputs once, at the
+            // end: interrupted before it, they wrote nothing.
+            None if !written => writeln!(
+                std::io::stderr(),
+                "\ninterrupted: {} removed; note: nothing of this command was written: its output directory is as it was before it",
+                crate::error::count(removed, "unfinished output file")
+            ),
             None => writeln!(
                 std::io::stderr(),
                 "\ninterrupted: {} removed; every output file in place is whole (files this command had not finished are absent, or still those of an earlier run)",

@@ -12,6 +12,7 @@
 
 use crate::control::BaselineGains;
 use crate::error::{Error, Result};
+use crate::report::output::OutputSet;
 use crate::report::progress::Progress;
 use crate::report::run_plots::RunTraces;
 use crate::report::run_report::RunReport;
@@ -217,14 +218,16 @@ pub fn run_spec(sc: &Scenario, spec: &ControllerSpec, plant: PlantKind) -> Resul
 }
 
 /// Run `spec` on `sc` with the plant `plant`, writing its report (log.csv,
-/// summary.json, plots if `plots`) into `dir` as it runs. The outer error is
-/// an output that cannot be written; the inner one a run its setup refuses.
+/// summary.json, plots if `plots`) into `dir` as it runs, kept in `outputs`
+/// for the caller's commit. The outer error is an output that cannot be
+/// written; the inner one a run its setup refuses.
 pub fn run_spec_into(
     sc: &Scenario,
     spec: &ControllerSpec,
     plant: PlantKind,
     dir: &Path,
     plots: bool,
+    outputs: &mut OutputSet,
 ) -> Result<Result<Run>> {
     let built = scenario_for(sc, spec, plant).and_then(|sc| {
         let setup = Setup::new(&sc)?;
@@ -235,11 +238,10 @@ pub fn run_spec_into(
     let (setup, mut plant_box, mut controller) = match built {
         Ok(b) => b,
         Err(e) => {
-            // A refused run has no outputs: remove an earlier comparison's.
-            if dir.is_dir() {
-                std::fs::remove_dir_all(dir)
-                    .map_err(|e| Error::io(dir, "stale outputs of an earlier run", e))?;
-            }
+            // A refused run has no outputs: an earlier comparison's go,
+            // with the commit of this one (until then the directory is
+            // whole, and stays so if this comparison fails).
+            outputs.remove_dir_on_commit(dir);
             return Ok(Err(e));
         }
     };
@@ -252,7 +254,7 @@ pub fn run_spec_into(
         &mut report,
         &mut |_| {},
     )?;
-    let finished = report.finish(&setup, &run)?;
+    let finished = report.finish_into(&setup, &run, outputs)?;
     Ok(Ok(Run {
         setup,
         metrics: run.metrics,
@@ -263,9 +265,10 @@ pub fn run_spec_into(
 }
 
 /// Run every preset on the scenario's plant, or (`plants`) on both plants,
-/// each writing its report into `dir/<label>/` as it runs. A preset that its
-/// setup refuses is kept as an entry with the error; an output that cannot
-/// be written stops the comparison.
+/// each writing its report into `dir/<label>/` as it runs, all kept in
+/// `outputs` for one commit with the comparison's own files. A preset that
+/// its setup refuses is kept as an entry with the error; an output that
+/// cannot be written stops the comparison.
 pub fn run_all(
     sc: &Scenario,
     presets: &[Preset],
@@ -273,6 +276,7 @@ pub fn run_all(
     dir: &Path,
     plots: bool,
     quiet: bool,
+    outputs: &mut OutputSet,
 ) -> Result<Vec<Entry>> {
     let kinds: Vec<PlantKind> = if plants {
         vec![PlantKind::Analytic, PlantKind::Engine]
@@ -290,7 +294,7 @@ pub fn run_all(
             } else {
                 p.name.clone()
             };
-            let outcome = run_spec_into(sc, &p.spec, kind, &dir.join(&label), plots)?;
+            let outcome = run_spec_into(sc, &p.spec, kind, &dir.join(&label), plots, outputs)?;
             out.push(Entry {
                 label,
                 preset: p.clone(),

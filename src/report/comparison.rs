@@ -289,12 +289,19 @@ pub fn figures(title: &str, entries: &[Entry]) -> Vec<Figure> {
 /// dashboard.svg into `dir` (each run wrote its own outputs into
 /// `dir/<label>/` as it ran: [`crate::compare::run_all`]); without plots,
 /// the plots of an earlier comparison in `dir` are removed. `heading` opens comparison.md; `notes` (e.g. the
-/// gain search) follow the table. Returns the Markdown table.
-pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: bool) -> Result<String> {
-    // The directory's own files move into place together (or not at all).
-    let mut set = OutputSet::new();
-    mark_stale_plots(&mut set, dir, plots);
-    write_csv(&mut set, &dir.join("comparison.csv"), entries)?;
+/// gain search) follow the table. The files are kept in `set`, whose
+/// commit (the caller's, with the runs' files) moves them into place.
+/// Returns the Markdown table.
+pub fn write(
+    set: &mut OutputSet,
+    dir: &Path,
+    heading: &str,
+    entries: &[Entry],
+    notes: &str,
+    plots: bool,
+) -> Result<String> {
+    mark_stale_plots(set, dir, plots);
+    write_csv(set, &dir.join("comparison.csv"), entries)?;
     let table = markdown_table(entries) + &warning_lines(entries);
     let md = format!(
         "{heading}\n\n{}\n{table}\n{LEGEND}\n\n{notes}",
@@ -313,14 +320,7 @@ pub fn write(dir: &Path, heading: &str, entries: &[Entry], notes: &str, plots: b
         }
         set.write(&dir.join("dashboard.svg"), grid(&figs, 2).as_bytes())?;
     }
-    super::html::write_files_page(
-        &mut set,
-        dir,
-        "comparison",
-        &["comparison.md"],
-        &["dashboard.svg"],
-    )?;
-    set.commit()?;
+    super::html::write_files_page(set, dir, "comparison", &["comparison.md"], &["dashboard.svg"])?;
     Ok(table)
 }
 

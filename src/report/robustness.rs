@@ -4,7 +4,8 @@
 //! step, and the run's status — a failed run shows its failure instead of a
 //! floor. The table is markdown, ready for the README.
 
-use super::run_report::run_into;
+use super::output::OutputSet;
+use super::run_report::run_into_set;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::sim::closed_loop::Setup;
@@ -62,13 +63,13 @@ fn set_up(path: &Path) -> Result<Setup> {
 }
 
 /// Run a set-up scenario; write its report (log.csv, summary.json, no
-/// plots) into `out/<stem of path>/`.
-fn run_set_up(path: &Path, setup: &Setup, out: &Path) -> Result<Row> {
+/// plots) into `out/<stem of path>/`, kept in `outputs` for the suite's commit.
+fn run_set_up(path: &Path, setup: &Setup, out: &Path, outputs: &mut OutputSet) -> Result<Row> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let (run, _, _) = run_into(&out.join(&stem), setup, false, &mut |_| {})?;
+    let (run, _, _) = run_into_set(&out.join(&stem), setup, false, &mut |_| {}, outputs)?;
     Ok(Row {
         scenario: stem,
         description: setup.scenario.description.clone(),
@@ -112,18 +113,31 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
             ));
         }
     }
+    // Every run's report, the table and its page move into place together,
+    // or (an error, an interrupt) none does: `out` then describes the
+    // earlier suite alone, never its table beside this suite's runs.
+    let noted = |e| {
+        super::output::earlier_outputs_noted(
+            e,
+            out,
+            "robustness suite",
+            &["robustness.md"],
+            "its robustness.md and each scenario's directory",
+        )
+    };
+    let mut outputs = OutputSet::new();
     let mut rows = Vec::new();
     for (f, setup) in &set {
-        let row = run_set_up(f, setup, out)?;
+        let row = run_set_up(f, setup, out, &mut outputs).map_err(noted)?;
         progress(&row);
         rows.push(row);
     }
     let table = markdown(&rows);
-    // The table and its page move into place together.
-    let mut page = super::output::OutputSet::new();
-    page.write(&out.join("robustness.md"), table.as_bytes())?;
-    super::html::write_files_page(&mut page, out, "robustness", &["robustness.md"], &[])?;
-    page.commit()?;
+    outputs
+        .write(&out.join("robustness.md"), table.as_bytes())
+        .map_err(noted)?;
+    super::html::write_files_page(&mut outputs, out, "robustness", &["robustness.md"], &[]).map_err(noted)?;
+    outputs.commit().map_err(noted)?;
     Ok((rows, table))
 }
 

@@ -222,9 +222,19 @@ impl RunReport {
     /// plot traces (if plots were asked for). On an error nothing of this
     /// run is in place: the directory is as it was before.
     pub fn finish(self, setup: &Setup, run: &Run) -> Result<Finished> {
+        let mut outputs = OutputSet::new();
+        let finished = self.finish_into(setup, run, &mut outputs)?;
+        outputs.commit()?;
+        Ok(finished)
+    }
+
+    /// [`RunReport::finish`], with the run's files kept in `outputs` rather
+    /// than committed: a command of several runs (compare, robustness)
+    /// commits them all at once, with its own files, or none.
+    pub fn finish_into(self, setup: &Setup, run: &Run, outputs: &mut OutputSet) -> Result<Finished> {
         let sc: &Scenario = &setup.scenario;
-        let mut outputs = self.outputs;
-        self.log.finish_into(&mut outputs)?;
+        outputs.absorb(self.outputs);
+        self.log.finish_into(outputs)?;
         let mismatch = Mismatch::of(setup);
         let limits = self.limits.finish(run);
         let chatter = chatter_warning(setup, run);
@@ -264,11 +274,10 @@ impl RunReport {
                 .as_bytes(),
         )?;
         if let Some(t) = &self.traces {
-            write_plots(&mut outputs, &self.dir, setup, t, &run.status)?;
+            write_plots(outputs, &self.dir, setup, t, &run.status)?;
         }
         // The page a person opens, built from the files just written.
-        super::html::write_run_html(&mut outputs, &self.dir, &setup.plant_model)?;
-        outputs.commit()?;
+        super::html::write_run_html(outputs, &self.dir, &setup.plant_model)?;
         let mut text = table(setup, run, &mismatch);
         for (k, v) in limits.lines() {
             text += &line(&k, &v);
@@ -329,9 +338,24 @@ pub fn run_into(
     plots: bool,
     progress: &mut dyn FnMut(f64),
 ) -> Result<(Run, String, Option<RunTraces>)> {
+    let mut outputs = OutputSet::new();
+    let done = run_into_set(dir, setup, plots, progress, &mut outputs)?;
+    outputs.commit()?;
+    Ok(done)
+}
+
+/// [`run_into`], with the report's files kept in `outputs` (committed by the
+/// caller, with the other runs of its command) rather than moved into place.
+pub fn run_into_set(
+    dir: &Path,
+    setup: &Setup,
+    plots: bool,
+    progress: &mut dyn FnMut(f64),
+    outputs: &mut OutputSet,
+) -> Result<(Run, String, Option<RunTraces>)> {
     let mut report = RunReport::start(dir, setup, plots)?;
     let run = closed_loop::run_setup(setup, &mut report, progress)?;
-    let Finished { table, traces, .. } = report.finish(setup, &run)?;
+    let Finished { table, traces, .. } = report.finish_into(setup, &run, outputs)?;
     Ok((run, table, traces))
 }
 
