@@ -614,6 +614,11 @@ fn help_teaches_the_main_commands() {
 /// Start the binary with `args`, wait (at most 60 s) until `ready` holds,
 /// send it SIGINT, and return its output (stderr captured).
 fn interrupt_when(args: &[&str], ready: impl Fn() -> bool) -> std::process::Output {
+    signal_when("-INT", args, ready)
+}
+
+/// [`interrupt_when`] with the signal `signal` (`-INT`, `-TERM`).
+fn signal_when(signal: &str, args: &[&str], ready: impl Fn() -> bool) -> std::process::Output {
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_tsm-testbed"))
         .args(args)
         .stderr(std::process::Stdio::piped())
@@ -626,7 +631,7 @@ fn interrupt_when(args: &[&str], ready: impl Fn() -> bool) -> std::process::Outp
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
@@ -1150,6 +1155,260 @@ fn a_run_whose_last_output_cannot_be_written_leaves_the_directory_as_it_was() {
     expected.extend(tsm_testbed::report::run_plots::PLOT_FILES);
     expected.sort();
     assert_eq!(names, expected);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every file and directory under `dir`, by path relative to it, each
+/// file with its bytes (a directory: None), sorted: two trees compare equal
+/// only if they hold the same entries with the same contents.
+fn tree(dir: &Path) -> Vec<(String, Option<Vec<u8>>)> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<(String, Option<Vec<u8>>)>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let e = e.unwrap();
+            let path = e.path();
+            let name = path.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            if e.file_type().unwrap().is_dir() {
+                out.push((name, None));
+                walk(root, &path, out);
+            } else {
+                out.push((name, Some(std::fs::read(&path).unwrap())));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+/// `dir` holds exactly the tree `before` ([`tree`]), byte for byte; else
+/// the failure names the entries that differ (not their bytes).
+fn assert_tree_unchanged(dir: &Path, before: &[(String, Option<Vec<u8>>)]) {
+    let after = tree(dir);
+    let differ: Vec<&String> = before
+        .iter()
+        .filter(|e| !after.contains(e))
+        .chain(after.iter().filter(|e| !before.contains(e)))
+        .map(|(name, _)| name)
+        .collect();
+    assert!(differ.is_empty(), "changed, added or removed: {differ:?}");
+}
+
+/// `dir/summary.json`'s duration.
+fn summary_duration(dir: &Path) -> f64 {
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    s["duration"].as_f64().unwrap()
+}
+
+/// QA: a comparison whose own table could not be put in place (a directory
+/// stands at comparison.md) had already replaced its runs' directories:
+/// `scenario/summary.json` said one scenario, comparison.csv beside it
+/// another. Now the runs' reports and the comparison's files are one set:
+/// the failed comparison (exit 2) says nothing of it was written, and the
+/// directory is byte for byte what it was — no run replaced, no directory
+/// of a new row, no partial file. Once the way is clear, the comparison
+/// writes all of it.
+#[test]
+fn a_compare_whose_table_cannot_be_written_leaves_the_directory_as_it_was() {
+    let dir = tmp("compare_set");
+    let out = dir.join("out");
+    let compare = |scenario: &str, controllers: &str| {
+        run(&[
+            "compare",
+            "--controllers",
+            controllers,
+            "--scenario",
+            scenario,
+            "--duration",
+            "0.3",
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let first = compare("scenarios/default.toml", "scenario,computed_torque");
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    std::fs::remove_file(out.join("comparison.md")).unwrap();
+    std::fs::create_dir(out.join("comparison.md")).unwrap();
+    let before = tree(&out);
+    let second = compare("scenarios/paper.toml", "scenario,computed_torque,transpose_pd");
+    assert_user_error(
+        &second,
+        &[
+            "comparison.md",
+            "is a directory",
+            "nothing of this comparison was written",
+        ],
+    );
+    assert_tree_unchanged(&out, &before);
+    // The way clear, every file is the new comparison's.
+    std::fs::remove_dir(out.join("comparison.md")).unwrap();
+    let third = compare("scenarios/paper.toml", "scenario,computed_torque,transpose_pd");
+    assert_eq!(third.status.code(), Some(0), "{}", stderr(&third));
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("transpose_pd"), "{md}");
+    for label in ["scenario", "computed_torque", "transpose_pd"] {
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join(label).join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["scenario"], "paper", "{label}");
+    }
+    let hidden: Vec<String> = tree(&out)
+        .into_iter()
+        .map(|(n, _)| n)
+        .filter(|n| n.ends_with(".partial") || n.ends_with(".previous"))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM during a comparison, once its first run is finished and the
+/// second running: exit 130, the message says nothing was written, and the
+/// directory is byte for byte the earlier comparison's (its first run's
+/// directory was already replaced, beside the earlier table).
+#[test]
+fn an_interrupted_compare_leaves_the_directory_as_it_was() {
+    let dir = tmp("compare_sigterm");
+    let out = dir.join("out");
+    let args = |duration: &'static str| {
+        vec![
+            "compare".to_string(),
+            "--controllers".into(),
+            "scenario,computed_torque".into(),
+            "--no-plots".into(),
+            "--duration".into(),
+            duration.into(),
+            "-q".into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ]
+    };
+    let first_args = args("0.2");
+    let first = run(&first_args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    let before = tree(&out);
+    // The first run (scenario) is done once the second's log is streaming.
+    let second = out.join("computed_torque");
+    let long_args = args("120");
+    let o = signal_when(
+        "-TERM",
+        &long_args.iter().map(String::as_str).collect::<Vec<_>>(),
+        || second.is_dir() && log_partial_with_data(&second),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("nothing of this command was written"), "{err}");
+    assert_tree_unchanged(&out, &before);
+    assert_eq!(summary_duration(&out.join("scenario")), 0.2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A suite of `scenarios`, (file name, duration in s) of the default
+/// scenario, written into a fresh `dir/NAME`.
+fn suite(dir: &Path, name: &str, scenarios: &[(&str, &str)]) -> PathBuf {
+    let s = dir.join(name);
+    let _ = std::fs::remove_dir_all(&s);
+    std::fs::create_dir_all(&s).unwrap();
+    for (file, duration) in scenarios {
+        write_scenario(
+            &s,
+            file,
+            &variant("duration = 6.0", &format!("duration = {duration}")),
+        );
+    }
+    s
+}
+
+/// QA: a robustness suite whose last report could not be put in place (a
+/// directory at `b/report.html`) had already replaced `a/`, beside the
+/// earlier robustness.md. Now the suite is one set: exit 2, a note that
+/// nothing was written, and the directory byte for byte as it was — `a/`
+/// the earlier run's, no directory for the new scenario `c`.
+#[test]
+fn a_robustness_suite_whose_report_cannot_be_written_leaves_the_directory_as_it_was() {
+    let dir = tmp("robustness_set");
+    let out = dir.join("out");
+    let robustness = |suite: &Path| {
+        run(&[
+            "robustness",
+            "--dir",
+            suite.to_str().unwrap(),
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let earlier = suite(&dir, "s1", &[("a.toml", "0.2"), ("b.toml", "0.2")]);
+    let first = robustness(&earlier);
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    std::fs::remove_file(out.join("b").join("report.html")).unwrap();
+    std::fs::create_dir(out.join("b").join("report.html")).unwrap();
+    let before = tree(&out);
+    let later = suite(
+        &dir,
+        "s2",
+        &[("a.toml", "0.3"), ("b.toml", "0.3"), ("c.toml", "0.3")],
+    );
+    let second = robustness(&later);
+    assert_user_error(
+        &second,
+        &[
+            "report.html",
+            "is a directory",
+            "nothing of this robustness suite was written",
+        ],
+    );
+    assert_tree_unchanged(&out, &before);
+    assert_eq!(summary_duration(&out.join("a")), 0.2);
+    // The way clear, every file is the new suite's.
+    std::fs::remove_dir(out.join("b").join("report.html")).unwrap();
+    let third = robustness(&later);
+    assert_eq!(third.status.code(), Some(0), "{}", stderr(&third));
+    for s in ["a", "b", "c"] {
+        assert_eq!(summary_duration(&out.join(s)), 0.3, "{s}");
+    }
+    let md = std::fs::read_to_string(out.join("robustness.md")).unwrap();
+    assert!(md.contains("| c |"), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM during a robustness suite, once its first scenario is finished
+/// and a new one (no directory of it before) running: exit 130, nothing
+/// written, the directory byte for byte as it was.
+#[test]
+fn an_interrupted_robustness_suite_leaves_the_directory_as_it_was() {
+    let dir = tmp("robustness_sigterm");
+    let out = dir.join("out");
+    let earlier = suite(&dir, "s1", &[("a.toml", "0.2")]);
+    let first = run(&[
+        "robustness",
+        "--dir",
+        earlier.to_str().unwrap(),
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    let before = tree(&out);
+    let later = suite(&dir, "s2", &[("a.toml", "0.3"), ("c.toml", "600.0")]);
+    let c = out.join("c");
+    let o = signal_when(
+        "-TERM",
+        &[
+            "robustness",
+            "--dir",
+            later.to_str().unwrap(),
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        || c.is_dir() && log_partial_with_data(&c),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("nothing of this command was written"), "{err}");
+    assert_tree_unchanged(&out, &before);
+    assert_eq!(summary_duration(&out.join("a")), 0.2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
