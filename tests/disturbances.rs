@@ -653,3 +653,38 @@ fn a_log_of_millions_of_rows_is_noted() {
     sc.output.log_every = 10;
     assert!(sc.notes().is_empty(), "{:?}", sc.notes());
 }
+
+/// QA: a payload of 1e50 kg passed the scenario's checks and panicked in
+/// both plants ("unphysical inertia": beside a few-kg link the combined
+/// inertia rounds to one that is not positive semi-definite). A payload is
+/// held to the URDF's bound on a link's mass; at that bound, 1e9 kg, both
+/// plants run (the law then asks more torque than the drives have: a
+/// failed run, exit 3, not a panic).
+#[test]
+fn a_payload_beyond_a_links_mass_bound_is_refused_and_one_at_it_runs() {
+    let ramp = |m: f64| {
+        format!(
+            "kind = \"payload_ramp\"\nmass_from = 0.0\nmass_to = {m:e}\nstart = 0.1\nduration = 0.2\npoint = [0.1, 0.2, 0.3]"
+        )
+    };
+    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    let e = Scenario::parse(&format!("{text}\n[[disturbances]]\n{}\n", ramp(1e50)))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("disturbances[0].mass_to") && e.contains("1e9"), "{e}");
+    let max = tsm_testbed::model::urdf::MAX_MASS;
+    for kind in [
+        tsm_testbed::scenario::PlantKind::Analytic,
+        tsm_testbed::scenario::PlantKind::Engine,
+    ] {
+        let mut sc = scenario_with(&ramp(max), 0.4);
+        sc.plant.kind = kind;
+        let (_, run) = closed_loop::simulate(&sc).unwrap();
+        assert_eq!(
+            run.rows,
+            401,
+            "{kind:?}: the run goes to its end: {}",
+            run.status.text()
+        );
+    }
+}

@@ -413,8 +413,8 @@ impl DisturbanceSpec {
                 duration,
                 ..
             } => {
-                check.nonneg("mass_from", *mass_from, "kg")?;
-                check.nonneg("mass_to", *mass_to, "kg, e.g. mass_to = 0.5")?;
+                check.mass("mass_from", *mass_from, "kg")?;
+                check.mass("mass_to", *mass_to, "kg, e.g. mass_to = 0.5")?;
                 check.nonneg("start", *start, "s")?;
                 check.positive("duration", *duration, "s, e.g. duration = 0.5")
             }
@@ -450,6 +450,27 @@ impl Checker<'_> {
                 format!("give a value ≥ 0 ({hint})"),
             ))
         }
+    }
+
+    /// A payload mass (kg): ≥ 0 and at most a URDF link's bound
+    /// ([`MAX_MASS`](crate::model::urdf::MAX_MASS)): beside a link of a
+    /// few kg, a point mass of 1e50 kg rounds the combined inertia to one
+    /// that is not positive semi-definite.
+    fn mass(&self, name: &str, v: f64, hint: &str) -> Result<()> {
+        self.nonneg(name, v, hint)?;
+        let max = crate::model::urdf::MAX_MASS;
+        if v > max {
+            return Err(Error::new(
+                (self.field)(name),
+                format!(
+                    "{} kg is beyond the {} kg a link may weigh (URDF masses are held to it too)",
+                    crate::report::number(v),
+                    crate::report::number(max)
+                ),
+                format!("give a mass ≤ {} ({hint})", crate::report::number(max)),
+            ));
+        }
+        Ok(())
     }
 
     fn positive(&self, name: &str, v: f64, hint: &str) -> Result<()> {
