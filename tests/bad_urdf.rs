@@ -688,32 +688,56 @@ fn misspelled_urdf_names_are_refused_with_the_name_meant() {
         assert!(e.field.starts_with(&format!("line {line}: ")), "{e}");
         assert!(e.field.ends_with(field), "{e}");
         assert!(e.problem.contains(name), "{e}");
-        assert_eq!(e.fix, fix, "{e}");
+        assert!(e.fix.starts_with(fix), "{e}");
     }
 }
 
-/// A name far from every spec name gets the list of what the element takes.
+/// A name far from every spec name is an extension, not a typo: real
+/// robots' URDFs carry many (in Gepetto's example-robot-data: `<material>`
+/// inside `<collision>` in tiago and baxter, `command_effort` on anymal's
+/// `<limit>`, `<link type="laser">` in pr2, `<contact>` in hyq), and ROS's
+/// reader ignores them, as this one does: the chain is the plain arm's.
+/// (A first version of the name check refused all of them.)
 #[test]
-fn an_unknown_name_far_from_the_spec_lists_what_the_element_takes() {
-    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+fn names_far_from_the_spec_are_extensions_and_load_as_without_them() {
+    let plain = parse_chain(&arm("revolute", GOOD_INERTIAL, "")).unwrap();
+    let extended = arm(
+        "revolute",
+        r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/><density value="7800"/></inertial>
+    <contact><lateral_friction value="1"/></contact>
+    <collision><geometry><box size="0.1 0.1 0.1"/></geometry><material name="grey"/></collision>"#,
+        "",
+    )
+    .replacen(
         r#"effort="10" velocity="1"/>"#,
-        r#"effort="10" velocity="1" stiffness="5"/>"#,
+        r#"effort="10" velocity="1" command_effort="5"/>"#,
         1,
-    );
-    let e = parse_chain(&text).unwrap_err();
-    assert!(e.field.ends_with("joint \"j1\" <limit>"), "{e}");
-    assert!(e.problem.contains("`stiffness`"), "{e}");
-    assert_mentions(&e.fix, &["remove it", "lower, upper, effort, velocity"]);
-    // In a link's subtree as in a joint's: an element <inertial> does not hold.
+    )
+    .replacen("<link name=\"l2\"", "<link name=\"l2\" type=\"laser\"", 1);
+    for part in [
+        "command_effort",
+        "type=\"laser\"",
+        "<density",
+        "<contact>",
+        "<material name=\"grey\"/></collision>",
+    ] {
+        assert!(extended.contains(part), "{part} in {extended}");
+    }
+    assert_eq!(parse_chain(&extended).unwrap(), plain);
+}
+
+/// A URDF that xacro expanded may keep commented-out macros (talos in
+/// example-robot-data): a comment is not a macro, and the file loads.
+#[test]
+fn a_commented_out_xacro_macro_is_not_a_xacro_file() {
+    let plain = parse_chain(&arm("revolute", GOOD_INERTIAL, "")).unwrap();
     let text = arm(
         "revolute",
-        r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/><density value="7800"/></inertial>"#,
-        "",
+        GOOD_INERTIAL,
+        "<!-- <xacro:gripper name=\"g\"/>\n <xacro:gripper name=\"h\"/> -->",
     );
-    let e = parse_chain(&text).unwrap_err();
-    assert!(e.field.ends_with("link \"l2\" <inertial>"), "{e}");
-    assert!(e.problem.contains("<density>"), "{e}");
-    assert_mentions(&e.fix, &["remove it", "<origin>, <mass>, <inertia>"]);
+    assert!(text.contains("<xacro:gripper"));
+    assert_eq!(parse_chain(&text).unwrap(), plain);
 }
 
 /// `<robotx>` as the root loaded as a robot: serde never looked at its name.

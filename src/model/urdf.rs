@@ -39,11 +39,25 @@ pub fn read_text(path: &Path) -> Result<String> {
     })
 }
 
+/// Whether byte `at` of the XML `text` is inside a comment `<!-- … -->`.
+fn in_comment(text: &str, at: usize) -> bool {
+    let before = &text[..at];
+    match (before.rfind("<!--"), before.rfind("-->")) {
+        (Some(open), Some(close)) => open > close,
+        (open, _) => open.is_some(),
+    }
+}
+
 /// Parse and validate URDF text.
 pub fn parse_chain(text: &str) -> Result<Chain> {
     // The XML parser reads a xacro file's macros as unknown elements and
     // drops them: the robot would come out with some of its links, or none.
-    if let Some(l) = text.lines().position(|l| l.contains("<xacro:")) {
+    // Outside comments: a URDF expanded by xacro may keep commented-out macros.
+    let macro_at = text
+        .match_indices("<xacro:")
+        .map(|(at, _)| at)
+        .find(|&at| !in_comment(text, at));
+    if let Some(l) = macro_at.map(|at| text[..at].matches('\n').count()) {
         return Err(Error::new(
             format!("line {} (`{}`)", l + 1, text.lines().nth(l).unwrap_or("").trim()),
             "this is a xacro file, not URDF: its macros and properties must be expanded first",

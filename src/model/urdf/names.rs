@@ -1,14 +1,18 @@
 //! The names the URDF specification (<http://wiki.ros.org/urdf/XML>) defines
-//! for each element the loader reads, and a scan that refuses any other.
+//! for each element the loader reads, and a scan that refuses their typos.
 //!
 //! urdf-rs reads the file through serde, which skips an attribute or element
 //! it has no field for: `<limit lowr="-2.6">` loads with lower = 0,
 //! `<orign>` in a joint with a zero origin, and `<robotx>` as a robot. The
 //! scan tokenizes the XML with quick-xml (urdf-rs's own dependency) and
-//! checks every name inside `<robot>`'s `<link>`, `<joint>` and `<material>`
-//! subtrees against the spec. Names with a namespace prefix (`xmlns:xacro`,
-//! `xacro:…`) and `<robot>`'s other children (`<gazebo>`, `<transmission>`,
-//! `<ros2_control>`: the spec's extension points) are left alone.
+//! checks every name inside `<robot>` against the spec. A name within two
+//! edits of a spec name the element lacks is a typo, refused with the name
+//! meant. Any other name is an extension, ignored as ROS's own reader
+//! ignores it: real robots' URDFs carry many (`<material>` inside
+//! `<collision>`, `<contact>`, `<self_filter>`, `command_effort=`,
+//! `dont_collapse=`, `<link type=…>`, all in Gepetto's example-robot-data),
+//! and so do `<robot>`'s `<gazebo>`, `<transmission>` and `<ros2_control>`.
+//! Names with a namespace prefix (`xmlns:xacro`, `xacro:…`) are XML's.
 
 use crate::error::Error;
 use quick_xml::events::{BytesStart, Event};
@@ -199,11 +203,11 @@ fn child(
         return Ok(Open::Skipped);
     }
     if !parent.children.contains(&name) {
-        // <robot>'s other children are the spec's extensions.
-        return if parent.name == "robot" {
-            Ok(Open::Skipped)
-        } else {
-            Err(unknown_child(parent, owner, name, line))
+        // A near miss of a spec element is a typo; anything else is an
+        // extension, whose content the spec says nothing of.
+        return match suggestion(name, parent.children) {
+            Some(meant) => Err(unknown_child(parent, owner, name, meant, line)),
+            None => Ok(Open::Skipped),
         };
     }
     let label = if parent.name == "robot" {
@@ -236,43 +240,43 @@ fn checked(tag: &BytesStart, name: &str, label: String, line: usize) -> Result<O
         if attr == "xmlns" || attr.contains(':') || spec.attributes.contains(&attr.as_str()) {
             continue;
         }
-        let problem = format!(
-            "`{attr}` is not an attribute of <{name}> in the URDF spec (http://wiki.ros.org/urdf/XML): the URDF reader would ignore it and load the default"
-        );
-        let fix = match suggestion(&attr, spec.attributes) {
-            Some(s) => format!("did you mean `{s}`?"),
-            None if spec.attributes.is_empty() => format!("remove it; <{name}> takes no attributes"),
-            None => format!("remove it; <{name}> takes {}", spec.attributes.join(", ")),
+        // A near miss of an attribute the element lacks is a typo, whose
+        // attribute would load as its default; any other is an extension.
+        let Some(meant) = suggestion(&attr, spec.attributes).filter(|m| attribute(tag, m).is_none()) else {
+            continue;
         };
-        return Err(Error::new(format!("line {line}: {label}"), problem, fix));
+        let problem = format!(
+            "`{attr}` is not an attribute of <{name}> in the URDF spec (http://wiki.ros.org/urdf/XML), and <{name}> has no `{meant}`: the URDF reader would ignore `{attr}` and load the default for `{meant}`"
+        );
+        return Err(Error::new(
+            format!("line {line}: {label}"),
+            problem,
+            format!(
+                "did you mean `{meant}`? (<{name}> takes {})",
+                spec.attributes.join(", ")
+            ),
+        ));
     }
     Ok(Open::Checked(spec, label))
 }
 
 /// The error for a child element `name` that `parent` (called `owner`)
-/// does not hold in the spec.
-fn unknown_child(parent: &ElementSpec, owner: &str, name: &str, line: usize) -> Error {
+/// does not hold in the spec, a near miss of its child `meant`.
+fn unknown_child(parent: &ElementSpec, owner: &str, name: &str, meant: &str, line: usize) -> Error {
     let problem = format!(
-        "<{name}> is not an element of <{}> in the URDF spec (http://wiki.ros.org/urdf/XML): the URDF reader would ignore it and load the default",
+        "<{name}> is not an element of <{}> in the URDF spec (http://wiki.ros.org/urdf/XML): the URDF reader would ignore it and load the default for <{meant}>",
         parent.name
     );
-    let fix = match suggestion(name, parent.children) {
-        Some(s) => format!("did you mean <{s}>?"),
-        None if parent.children.is_empty() => {
-            format!("remove it; <{}> holds no elements", parent.name)
-        }
-        None => format!(
-            "remove it; <{}> holds {}",
+    let holds: Vec<String> = parent.children.iter().map(|c| format!("<{c}>")).collect();
+    Error::new(
+        format!("line {line}: {owner}"),
+        problem,
+        format!(
+            "did you mean <{meant}>? (<{}> holds {})",
             parent.name,
-            parent
-                .children
-                .iter()
-                .map(|c| format!("<{c}>"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            holds.join(", ")
         ),
-    };
-    Error::new(format!("line {line}: {owner}"), problem, fix)
+    )
 }
 
 /// Whether a `<robot version>` value is URDF 1.1 or later, read as urdf-rs
