@@ -60,6 +60,17 @@ impl Error {
     /// running from another directory sees why a shipped path is missing.
     pub fn unreadable(file: impl AsRef<Path>, what: &str, err: &std::io::Error, fix: &str) -> Self {
         let file = file.as_ref();
+        // The file exists but is not UTF-8 text (`read_input_text`): UTF-16,
+        // as some Windows editors save, or a binary file given in its place.
+        let not_text;
+        let fix = if err.kind() == std::io::ErrorKind::InvalidData {
+            not_text = format!(
+                "save it as UTF-8 text (e.g. `iconv -f UTF-16 -t UTF-8 in > out`), or pass the {what} rather than a binary file"
+            );
+            &not_text
+        } else {
+            fix
+        };
         let note = working_directory_note(file, err);
         let (problem, fix) = if !note.is_empty() {
             (

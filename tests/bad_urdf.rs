@@ -825,7 +825,15 @@ fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
         let path = dir.join(name);
         std::fs::write(&path, bytes).unwrap();
         let e = Model::from_urdf(&path, None).unwrap_err().to_string();
-        assert_mentions(&e, &[name, says, "save it as UTF-8 XML", "binary file"]);
+        assert_mentions(
+            &e,
+            &[
+                name,
+                says,
+                "save it as UTF-8 text",
+                "URDF file rather than a binary file",
+            ],
+        );
         assert!(!e.contains("pass an existing"), "{e}");
     }
     let path = dir.join("utf8_bom.urdf");

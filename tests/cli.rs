@@ -2155,3 +2155,23 @@ fn duration_flag_overrides_a_file_duration_that_does_not_fit_its_steps() {
     assert!(json.contains("\"duration\": 0.9999"), "{json}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A scenario or sweep spec saved as UTF-16 (or a binary file given in its
+/// place) exists: its fix says how to make it text, not "pass an existing
+/// TOML file" (what the URDF's got first, and these kept).
+#[test]
+fn a_toml_input_that_is_not_utf8_says_so() {
+    let dir = tmp("utf16-toml");
+    let file = dir.join("u16.toml");
+    std::fs::write(&file, b"\xff\xfen\x00a\x00m\x00e\x00").unwrap();
+    let f = file.to_str().unwrap();
+    for (args, what) in [
+        (vec!["--scenario", f, "-q"], "scenario file"),
+        (vec!["sweep", f, "-q"], "sweep spec"),
+    ] {
+        let o = run(&args);
+        assert_user_error(&o, &[f, what, "UTF-16", "save it as UTF-8 text"]);
+        assert!(!stderr(&o).contains("pass an existing"), "{}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -28,14 +28,12 @@ pub fn load_chain(path: &Path) -> Result<Chain> {
 /// The text of the URDF file at `path`, or an error naming it and the fix.
 pub fn read_text(path: &Path) -> Result<String> {
     crate::error::read_input_text(path).map_err(|e| {
-        // The file exists: it is UTF-16 text (as some Windows editors save
-        // XML) or not text at all (a mesh or an archive passed as --urdf).
-        let fix = if e.kind() == std::io::ErrorKind::InvalidData {
-            "save it as UTF-8 XML (e.g. `iconv -f UTF-16 -t UTF-8 in.urdf > out.urdf`), or pass the .urdf rather than a binary file"
-        } else {
-            "pass an existing URDF file, e.g. --urdf robots/scara.urdf"
-        };
-        Error::unreadable(path, "URDF file", &e, fix)
+        Error::unreadable(
+            path,
+            "URDF file",
+            &e,
+            "pass an existing URDF file, e.g. --urdf robots/scara.urdf",
+        )
     })
 }
 
