@@ -871,3 +871,26 @@ fn quat_xyzw_without_urdf_1_1_is_refused_and_with_it_is_the_rotation() {
     );
     assert!(by_quat.rotation.angle() > 0.99, "{by_quat}");
 }
+
+/// QA: a typo whose nearest spec name is one the element already has
+/// loaded as an extension: `<origin rpy="0 0 0" xpy="0.4 0 0">` (1 edit
+/// from the present `rpy`, 2 from the lacking `xyz`) put the elbow at the
+/// shoulder, and `ryp` beside `xyz` dropped the rotation. Only the names
+/// the element lacks are candidates; a swap of two letters is one edit.
+#[test]
+fn a_typo_is_read_against_the_names_the_element_lacks() {
+    let text =
+        |origin: &str| arm("revolute", GOOD_INERTIAL, "").replacen("<origin xyz=\"0.4 0 0\"/>", origin, 1);
+    assert!(text("X").contains("X"), "the arm has the origin replaced");
+    for (origin, meant) in [
+        (r#"<origin rpy="0 0 0" xpy="0.4 0 0"/>"#, "xyz"),
+        (r#"<origin xyz="0.4 0 0" ryp="0 0 0.3"/>"#, "rpy"),
+        (r#"<origin ryp="0 0 0.3"/>"#, "rpy"),
+    ] {
+        let e = parse_chain(&text(origin)).unwrap_err();
+        assert!(
+            e.fix.starts_with(&format!("did you mean `{meant}`?")),
+            "{origin}: {e}"
+        );
+    }
+}

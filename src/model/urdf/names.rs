@@ -242,7 +242,15 @@ fn checked(tag: &BytesStart, name: &str, label: String, line: usize) -> Result<O
         }
         // A near miss of an attribute the element lacks is a typo, whose
         // attribute would load as its default; any other is an extension.
-        let Some(meant) = suggestion(&attr, spec.attributes).filter(|m| attribute(tag, m).is_none()) else {
+        // Only names the element lacks can be meant: `xpy` beside `rpy`
+        // is `xyz` (2 edits) mistyped, though it is 1 edit from `rpy`.
+        let lacked: Vec<&'static str> = spec
+            .attributes
+            .iter()
+            .copied()
+            .filter(|m| attribute(tag, m).is_none())
+            .collect();
+        let Some(meant) = suggestion(&attr, &lacked) else {
             continue;
         };
         let problem = format!(
@@ -309,23 +317,33 @@ fn suggestion(word: &str, names: &[&'static str]) -> Option<&'static str> {
         .map(|(_, n)| n)
 }
 
-/// Levenshtein distance between `a` and `b` (insertions, deletions and
-/// substitutions of one character each cost 1), by the two-row dynamic
-/// programme: d[i][j] = min(d[i-1][j] + 1, d[i][j-1] + 1, d[i-1][j-1] + [a_i ≠ b_j]).
+/// The optimal-string-alignment distance between `a` (case folded) and `b`:
+/// insertions, deletions, substitutions and swaps of two adjacent
+/// characters cost 1 each (`ryp` → `rpy` is one swap, not two
+/// substitutions), by the dynamic programme d[i][j] = min(d[i−1][j] + 1,
+/// d[i][j−1] + 1, d[i−1][j−1] + [a_i ≠ b_j], d[i−2][j−2] + 1 for a swap).
 fn edit_distance(a: &str, b: &str) -> usize {
     let a: Vec<char> = a.to_lowercase().chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.iter().enumerate() {
-        let mut row = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            row[j + 1] = (prev[j + 1] + 1)
-                .min(row[j] + 1)
-                .min(prev[j] + usize::from(ca != cb));
-        }
-        prev = row;
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
     }
-    prev[b.len()]
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + usize::from(a[i - 1] != b[j - 1]));
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = v;
+        }
+    }
+    d[a.len()][b.len()]
 }
 
 #[cfg(test)]
@@ -335,7 +353,9 @@ mod tests {
     #[test]
     fn edit_distance_counts_single_character_edits() {
         assert_eq!(edit_distance("lowr", "lower"), 1);
-        assert_eq!(edit_distance("axsi", "axis"), 2);
+        assert_eq!(edit_distance("axsi", "axis"), 1);
+        assert_eq!(edit_distance("ryp", "rpy"), 1);
+        assert_eq!(edit_distance("xpy", "xyz"), 2);
         assert_eq!(edit_distance("rpy", "rpy"), 0);
         assert_eq!(edit_distance("", "xyz"), 3);
         assert_eq!(edit_distance("Upper", "upper"), 0);
