@@ -801,6 +801,13 @@ fn link_mass_and_inertia_beyond_physical_bounds_are_refused_at_load() {
     assert_mentions(&e.problem, &["2e180 kg·m²", "1e12 kg·m²"]);
     let heavy = parse_chain(&arm("revolute", &inertial("1e9", "1e12"), "")).unwrap();
     assert_eq!(heavy.links[1].inertia.mass, 1e9);
+    // QA: links of 1e-160 kg overflowed M⁻¹, and the run blamed [bounds]
+    // and det J (J was regular). Below a nanogram is refused at load.
+    let e = parse_chain(&arm("revolute", &inertial("3e-160", "1e-160"), "")).unwrap_err();
+    assert!(e.field.ends_with("link \"l2\" <inertial> <mass value>"), "{e}");
+    assert_mentions(&e.problem, &["3e-160 kg", "1e-12 kg"]);
+    let light = parse_chain(&arm("revolute", &inertial("1e-12", "1e-14"), "")).unwrap();
+    assert_eq!(light.links[1].inertia.mass, 1e-12);
 }
 
 /// A UTF-16 or binary file passed as the URDF was "cannot read it: stream

@@ -407,6 +407,12 @@ pub const MAX_OFFSET: f64 = 100.0;
 /// link, far below the magnitudes (1e200 kg) whose mass matrix overflows.
 pub const MAX_MASS: f64 = 1e9;
 
+/// Smallest positive link mass accepted (kg): a nanogram, a million times
+/// lighter than the lightest link of the 69 URDFs of Gepetto's
+/// example-robot-data (1e-6 kg), far above the masses (1e-160 kg) whose
+/// inverse mass matrix overflows the bound estimate.
+pub const MIN_MASS: f64 = 1e-12;
+
 /// Largest principal moment of inertia accepted for one link, about its
 /// centre of mass (kg·m²): about [`MAX_MASS`] at 30 m from its centre
 /// (1e9 · 30² ≈ 1e12), as far beyond any robot link.
@@ -461,6 +467,19 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
             format!("{what} <mass value>"),
             format!("mass is {m}, but a link with inertia must have a positive mass"),
             "give the link's real mass in kg (> 0), or remove <inertial> for a massless frame",
+        ));
+    }
+    // An absurdly light link (1e-160 kg) overflows M⁻¹ in the bound
+    // estimate, which then blamed the scenario's [bounds] and det J.
+    if m < MIN_MASS {
+        return Err(Error::new(
+            format!("{what} <mass value>"),
+            format!(
+                "mass is {} kg, below the {} kg accepted: no robot link is that light, and such magnitudes overflow the inverse of the mass matrix",
+                crate::report::number(m),
+                crate::report::number(MIN_MASS)
+            ),
+            "give the link's mass in kg (a robot link weighs grams to tonnes), or remove <inertial> for a massless frame",
         ));
     }
     // A finite but absurd mass (say 1e200 kg) overflows the dynamics: the
