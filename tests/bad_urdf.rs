@@ -563,8 +563,18 @@ fn missing_and_duplicate_urdf_fields_name_their_line_and_element() {
         &[
             &format!("line {}: <link>", line_of(&two, "<link name=\"l2\"")),
             "<inertial> twice",
+            "merge the two into one for the link's whole mass",
         ],
     );
+    // QA: every duplicate's fix spoke of <inertial>.
+    let two_limits = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"<limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+        r#"<limit lower="-1" upper="1" effort="10" velocity="1"/><limit lower="-2" upper="2" effort="10" velocity="1"/>"#,
+        1,
+    );
+    let e = err(&two_limits);
+    assert_mentions(&e, &["<limit> twice", "keep one <limit>"]);
+    assert!(!e.contains("inertial"), "{e}");
     let no_mass = arm(
         "revolute",
         r#"<inertial><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,

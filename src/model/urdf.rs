@@ -300,9 +300,14 @@ fn missing_or_duplicate(text: &str, message: &str) -> Option<Error> {
                 return Some(Error::new(
                     format!("line {line}: <{name}>"),
                     format!("<{name}> holds <{d}> twice"),
-                    format!(
-                        "keep one <{d}> in it (merge the two, e.g. one <inertial> for the link's whole mass)"
-                    ),
+                    if d == "inertial" {
+                        "keep one <inertial> in it: merge the two into one for the link's whole mass"
+                            .to_string()
+                    } else {
+                        format!(
+                            "keep one <{d}> in it: the reader would take one and drop the other without a word"
+                        )
+                    },
                 ));
             }
             None
