@@ -1251,3 +1251,48 @@ fn a_sweep_csv_under_a_file_names_the_file_in_the_way() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: an editor's touches were refused with a wrong diagnosis: a blank
+/// line at the end ("its quoting is not the sweep's"), spaces after a row's
+/// cells (the same), spaces after the header's (the CSV and spec headers
+/// printed alike, and "the spec's inputs changed"). A blank line holds no
+/// case and is skipped; spaces are named as spaces.
+#[test]
+fn resume_and_merge_read_an_editors_touches_as_what_they_are() {
+    let dir = workdir("editor");
+    let s = spec(&dir, &INPUTS.replace("cases = 8", "cases = 2")).unwrap();
+    let whole = sweep::run(&s, &opts(1)).unwrap();
+    let good = read(&whole.csv);
+    let resumed = SweepOptions {
+        resume: true,
+        ..opts(1)
+    };
+    let merged = dir.join("merged.csv");
+    // A blank line at the end: the resume finds both cases there, and the
+    // merge writes the CSV the sweep wrote.
+    std::fs::write(&whole.csv, format!("{good}\n")).unwrap();
+    let r = sweep::run(&s, &resumed).unwrap();
+    assert!(r.complete() && r.ran == 0, "{}", r.text);
+    assert_eq!(read(&whole.csv), good, "rewritten as the sweep writes it");
+    std::fs::write(&whole.csv, format!("{good}\n")).unwrap();
+    sweep::merge(&s, std::slice::from_ref(&whole.csv), Some(&merged), false).unwrap();
+    assert_eq!(read(&merged), good);
+    // Spaces after a row's cells, and after the header's.
+    let lines: Vec<&str> = good.lines().collect();
+    for (bad, why) in [
+        (
+            format!("{}\n{}\n{} \n", lines[0], lines[1], lines[2]),
+            "line 3: case 1 is ok but its reason cell holds spaces",
+        ),
+        (
+            format!("{} \n{}\n{}\n", lines[0], lines[1], lines[2]),
+            "the header's cells have spaces around them",
+        ),
+    ] {
+        std::fs::write(&whole.csv, &bad).unwrap();
+        let e = sweep::run(&s, &resumed).unwrap_err().to_string();
+        assert!(e.contains(why), "{e}");
+        assert!(!e.contains("inputs changed"), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -215,6 +215,19 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     let mut lines = text.lines().enumerate();
     let (_, first) = lines.next().expect("non-empty");
     let found = parse_line(first).map_err(|p| Error::new("line 1 (header)", p, "").in_file(path))?;
+    if found != header
+        && found
+            .iter()
+            .map(|c| c.trim())
+            .eq(header.iter().map(|h| h.as_str()))
+    {
+        return Err(Error::new(
+            "line 1 (header)",
+            "the header's cells have spaces around them (an editor's?): the sweep writes none",
+            "remove the spaces, or start over with --force",
+        )
+        .in_file(path));
+    }
     if found != header {
         let ours = found.first().is_some_and(|c| c == "index") && found.iter().any(|h| h == "status");
         let why = if !ours {
@@ -238,7 +251,9 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     let mut rows = BTreeMap::new();
     for (k, l) in lines {
         let at = format!("line {}", k + 1);
-        if l == first {
+        // A repeated header (concatenated shards) or a blank line (an
+        // editor's, at the end) holds no case.
+        if l == first || l.is_empty() {
             continue;
         }
         let cells = parse_line(l).map_err(|p| {
@@ -255,6 +270,8 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
         if line(&cells) != l {
             let why = if l.matches('"').count() % 2 == 1 {
                 "a quoted cell is not closed"
+            } else if cells.iter().any(|c| c.trim() != c) {
+                "a cell has spaces around it (an editor's?), which the sweep never writes"
             } else {
                 "its quoting is not the sweep's"
             };
@@ -339,7 +356,7 @@ pub fn read_rows(path: &Path, header: &[String], check: &RowCheck) -> Result<BTr
     if text.is_empty() || !text.ends_with('\n') {
         return Err(Error::new(
             "shard CSV",
-            "is empty or ends in a torn line: that shard did not finish",
+            "is empty or does not end with a newline: its last line may be torn (a shard cut off while writing a row), which a merge cannot tell from a whole one",
             "complete it with `sweep SPEC --shard I/N --resume --out` this file, then merge again",
         )
         .in_file(path));

@@ -592,6 +592,8 @@ fn row_check<'a>(
         if (status == "failed") == reason.is_empty() {
             let what = if reason.is_empty() {
                 "is failed without a reason"
+            } else if reason.trim().is_empty() {
+                "is ok but its reason cell holds spaces (an editor's, after the line?)"
             } else {
                 "is ok but has a reason"
             };
