@@ -836,9 +836,10 @@ pub fn finite_time(
     )?;
     set.commit()?;
     s += &format!(
-        "wrote {} and {}\n",
+        "wrote {}, {} and {}\n",
         path.display(),
-        out.join("decades.md").display()
+        out.join("decades.md").display(),
+        out.join("report.html").display()
     );
     Ok(Outcome { text: s, failed })
 }

@@ -184,7 +184,7 @@ enum Command {
         #[arg(long, conflicts_with_all = ["open_loop", "free_motion"])]
         scenario: Option<PathBuf>,
         /// Do not write SVG plots (--controllers / --plants).
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["open_loop", "free_motion"])]
         no_plots: bool,
         /// The robot's URDF file: the plant of both plants (open loop, free motion;
         /// default robots/scara.urdf), or of --controllers / --plants as `run --urdf`.
@@ -442,8 +442,10 @@ fn main() -> ExitCode {
             })
             .map(|(_, table)| {
                 Outcome::report(format!(
-                    "{table}\nwrote {}\n",
-                    out.join("robustness.md").display()
+                    "{table}\nwrote {}, {} and each scenario's run in {}/<scenario>/\n",
+                    out.join("robustness.md").display(),
+                    out.join("report.html").display(),
+                    out.display()
                 ))
             })
         }

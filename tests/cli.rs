@@ -1720,7 +1720,7 @@ fn tune_refuses_a_run_too_short_for_its_criterion() {
 /// for the drift relative to K(0) (it printed NaN), and flags the mode ignores.
 #[test]
 fn compare_plants_refuse_what_they_would_not_do() {
-    let cases: [(&[&str], &[&str]); 9] = [
+    let cases: [(&[&str], &[&str]); 10] = [
         // One step each, so that the code before (no bound) finished, not hung.
         (
             &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
@@ -1745,6 +1745,8 @@ fn compare_plants_refuse_what_they_would_not_do() {
             &["--free-motion", "--torque-csv"],
         ),
         (&["--open-loop", "--tune"], &["--open-loop", "--tune"]),
+        // QA: --no-plots (closed loop only) was taken without a word.
+        (&["--open-loop", "--no-plots"], &["--open-loop", "--no-plots"]),
         // QA: free motion writes no file, and took --out without a word.
         (
             &["--free-motion", "--out", "free-motion-out"],
