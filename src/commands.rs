@@ -422,6 +422,11 @@ pub struct RunOverrides {
 /// The scenario a run without `--scenario` starts from.
 pub const DEFAULT_SCENARIO: &str = "scenarios/default.toml";
 
+/// [`DEFAULT_SCENARIO`]'s text, built in: a run with `--urdf` of the user's
+/// own robot outside the project's root (no `scenarios/` there) starts from
+/// it, as from the project's root.
+const DEFAULT_SCENARIO_TEXT: &str = include_str!("../scenarios/default.toml");
+
 /// The scenario of a run before the other flags: `scenario` if given;
 /// without it [`DEFAULT_SCENARIO`], which with `--urdf` of another robot than
 /// its own becomes its conditions on that robot's default circle
@@ -445,7 +450,11 @@ pub fn run_scenario_with_tool(
 ) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
     let path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let mut sc = Scenario::load_unvalidated(path)?;
+    let mut sc = match (scenario, urdf) {
+        // Another robot's default conditions need only the default's text.
+        (None, Some(_)) if !path.exists() => Scenario::parse_unvalidated(DEFAULT_SCENARIO_TEXT)?,
+        _ => Scenario::load_unvalidated(path)?,
+    };
     if let Some(t) = tool {
         sc.plant.tool = Some(t.to_string());
     }

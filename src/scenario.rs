@@ -748,7 +748,7 @@ impl Scenario {
 
     /// Parse scenario TOML without [`Scenario::validate`] (see
     /// [`Scenario::load_unvalidated`]).
-    fn parse_unvalidated(text: &str) -> Result<Scenario> {
+    pub fn parse_unvalidated(text: &str) -> Result<Scenario> {
         crate::error::refuse_empty_toml(
             text,
             "scenario",

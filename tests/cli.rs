@@ -2177,3 +2177,38 @@ fn a_toml_input_that_is_not_utf8_says_so() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: `--urdf` of one's own robot from outside the project's root
+/// failed on `scenarios/default.toml` (a file the user never named), and
+/// the fix it offered (`--scenario` that file) ran the SCARA's circle, not
+/// the robot's. The default's text is built in: the robot gets its own
+/// default conditions from any directory.
+#[test]
+fn own_robot_default_conditions_run_from_any_directory() {
+    let dir = tmp("elsewhere-urdf");
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/rrp.urdf");
+    std::fs::copy(&urdf, dir.join("arm.urdf")).unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args([
+            "--urdf",
+            "arm.urdf",
+            "-q",
+            "--duration",
+            "0.5",
+            "--no-plots",
+            "--out",
+            "o",
+        ])
+        .output()
+        .unwrap();
+    let text = stdout(&o);
+    assert!(
+        matches!(o.status.code(), Some(0 | 3))
+            && text.contains("default conditions on a circle in robot \"rrp\""),
+        "{text}{}",
+        stderr(&o)
+    );
+    assert!(dir.join("o/summary.json").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
