@@ -527,6 +527,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
         println!("note: {note}");
     }
     let dir = sc.output_dir();
+    crate::report::output::refuse_other_commands_outputs(&dir, "run")?;
     let flags = [
         ("plant.tool", "--tool", o.tool.is_some()),
         ("plant.urdf", "--urdf", o.urdf.is_some()),
@@ -674,6 +675,7 @@ pub fn finite_time(
             "give each α once, e.g. --alphas 0.9,1",
         ));
     }
+    crate::report::output::refuse_other_commands_outputs(out, "finite-time")?;
     check_writable(out)?;
     let mut fig = Figure::new(
         format!("{}: finite time (α < 1) against exponential (α = 1)", base.name),
@@ -950,6 +952,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
             format!("compare-{}", sc.name)
         })
     });
+    crate::report::output::refuse_other_commands_outputs(&dir, "compare")?;
     check_writable(&dir)?;
     // The scenario's own notes (`run` prints them too), then the tuning's.
     let mut notes: String = sc.notes().iter().map(|n| format!("note: {n}\n")).collect();
@@ -1019,6 +1022,8 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let mut outputs = crate::report::output::OutputSet::new();
     let entries =
         compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet, &mut outputs).map_err(noted)?;
+    let kept: Vec<PathBuf> = entries.iter().map(|e| dir.join(&e.label)).collect();
+    outputs.remove_other_runs_on_commit(&dir, "comparison.md", &kept);
     // A scenario whose set-up refuses every row is bad input, as for `run`
     // (exit 2, the error naming the file and field), not a table of
     // refusals; a row refused alone (an inverse-J law at a singular start)

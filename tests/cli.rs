@@ -182,7 +182,9 @@ fn relative_paths_missing_from_another_directory_name_the_working_directory() {
     assert_user_error(
         &here(&["--urdf", "robots/scara.urdf", "-q"]),
         &[
-            "scenarios/default.toml",
+            // The default scenario's text is built in: the missing file
+            // is the URDF.
+            "--urdf: robots/scara.urdf",
             "working directory",
             &where_,
             "project's root",
@@ -2021,10 +2023,13 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
     assert!(!stderr(&o).contains(".toml"), "{}", stderr(&o));
     // compare and finite-time take --tool for a URDF's default conditions.
     let urdf = two_path.to_str().unwrap();
+    // Each command its own directory (a run's refuses a comparison).
+    let (cmp_out, ft_out) = (format!("{out}_compare"), format!("{out}_finite_time"));
+    let (cmp_out, ft_out) = (cmp_out.as_str(), ft_out.as_str());
     let compare_plants = |tool: &[&str]| {
         let mut args = vec!["compare", "--plants", "--urdf", urdf];
         args.extend_from_slice(tool);
-        args.extend_from_slice(&["--duration", "0.05", "-q", "--no-plots", "--out", out]);
+        args.extend_from_slice(&["--duration", "0.05", "-q", "--no-plots", "--out", cmp_out]);
         run(&args)
     };
     assert_user_error(&compare_plants(&[]), &["ambiguous", "--tool tool"]);
@@ -2046,7 +2051,7 @@ fn the_tool_link_is_named_by_flag_plant_tool_or_model_tool() {
         "1",
         "-q",
         "--out",
-        out,
+        ft_out,
     ]);
     assert!(o.status.code() != Some(2), "{}", stderr(&o));
     // [model] tool without model.urdf names nothing.
@@ -2210,5 +2215,97 @@ fn own_robot_default_conditions_run_from_any_directory() {
         stderr(&o)
     );
     assert!(dir.join("o/summary.json").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: a `compare` of fewer presets (a suite of fewer scenarios) into the
+/// directory of an earlier one left the others' run directories beside a
+/// table that does not list them, and a `compare` into a run's directory
+/// left the run's summary.json beside the comparison. The earlier
+/// command's runs go with the commit; another command's directory is
+/// refused, untouched; run directories beside no earlier table (`--out`
+/// a directory of runs) are not this command's, and stay.
+#[test]
+fn a_commands_directory_holds_its_own_runs_only() {
+    let dir = tmp("own-runs");
+    let d = dir.to_str().unwrap();
+    let compare = |out: &str, presets: &str| {
+        run(&[
+            "compare",
+            "-q",
+            "--no-plots",
+            "--duration",
+            "0.3",
+            "--controllers",
+            presets,
+            "--out",
+            out,
+        ])
+    };
+    let cmp = format!("{d}/cmp");
+    assert_eq!(
+        compare(&cmp, "default,sliding_mode,computed_torque")
+            .status
+            .code(),
+        Some(0)
+    );
+    let o = compare(&cmp, "default,transpose_pd");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut subdirs: Vec<String> = std::fs::read_dir(&cmp)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    subdirs.sort();
+    assert_eq!(subdirs, ["default", "transpose_pd"]);
+    // Into a run's directory: refused, and the run's files stay as they were.
+    let run_dir = format!("{d}/run");
+    // (0.3 s is too short for the law to be judged ok: a failed run, exit 3.)
+    let o = run(&["-q", "--no-plots", "--duration", "0.3", "--out", &run_dir]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let before = std::fs::read(format!("{run_dir}/summary.json")).unwrap();
+    let o = compare(&run_dir, "default");
+    assert_user_error(&o, &[&run_dir, "holds the outputs of `run`", "--out"]);
+    assert_eq!(std::fs::read(format!("{run_dir}/summary.json")).unwrap(), before);
+    assert!(!Path::new(&run_dir).join("comparison.md").exists());
+    // A directory of runs (no earlier comparison in it): its runs stay.
+    let runs = format!("{d}/runs");
+    let o = run(&[
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--out",
+        &format!("{runs}/mine"),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert_eq!(compare(&runs, "default").status.code(), Some(0));
+    assert!(Path::new(&runs).join("mine/summary.json").is_file());
+    // A suite of fewer scenarios.
+    let (two, one) = (dir.join("two"), dir.join("one"));
+    for (d, names) in [(&two, &["a.toml", "b.toml"][..]), (&one, &["a.toml"][..])] {
+        std::fs::create_dir_all(d).unwrap();
+        for n in names {
+            write_scenario(d, n, &variant("duration = 6.0", "duration = 0.3"));
+        }
+    }
+    let suite = format!("{d}/suite");
+    for src in [&two, &one] {
+        let o = run(&[
+            "robustness",
+            "-q",
+            "--dir",
+            src.to_str().unwrap(),
+            "--out",
+            &suite,
+        ]);
+        assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    }
+    assert!(Path::new(&suite).join("a/summary.json").is_file());
+    assert!(
+        !Path::new(&suite).join("b").exists(),
+        "b is not in the suite that wrote the table"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -127,6 +127,36 @@ pub struct AtomicFile {
     created: Vec<PathBuf>,
 }
 
+/// The files by which a directory holds each command's outputs (all of
+/// them present): a run's report, a comparison's, a suite's, finite time's.
+const COMMAND_MARKERS: [(&str, &[&str]); 4] = [
+    ("run", &["summary.json", "log.csv"]),
+    ("compare", &["comparison.md"]),
+    ("robustness", &["robustness.md"]),
+    ("finite-time", &["decades.md"]),
+];
+
+/// Refuse to write `command`'s outputs (run, compare, robustness or finite-time) into
+/// `dir` when it holds another command's: the two would stand mixed, and
+/// neither directory describe one command (a comparison into a run's
+/// directory left the run's summary.json beside the comparison's table).
+pub fn refuse_other_commands_outputs(dir: &Path, command: &str) -> Result<()> {
+    for (other, markers) in COMMAND_MARKERS {
+        if other != command && markers.iter().all(|m| dir.join(m).is_file()) {
+            return Err(Error::new(
+                "output directory",
+                format!(
+                    "holds the outputs of `{other}` ({}): `{command}`'s would stand mixed with them",
+                    markers.join(", ")
+                ),
+                format!("give `{command}` a directory of its own (--out), or remove that one first"),
+            )
+            .in_file(dir));
+        }
+    }
+    Ok(())
+}
+
 /// Refuse an output directory `dir` whose nearest existing ancestor is not
 /// a directory (a file, or a device such as /dev/null, cannot hold the
 /// outputs); `given_by` names where the path came from, for the fix
@@ -351,6 +381,30 @@ impl OutputSet {
     /// then), with the rest of the set; until then it stays as it is.
     pub fn remove_dir_on_commit(&mut self, path: &Path) {
         self.stale_dirs.push(path.to_path_buf());
+    }
+
+    /// Remove, on commit, every subdirectory of `dir` that holds an earlier
+    /// run's report (a `summary.json` beside a `log.csv`) and is not one of
+    /// `kept`, when `dir` holds an earlier table of the same command
+    /// (`table`: comparison.md, robustness.md), whose runs they are: a
+    /// command's directory then describes its own runs only, where a
+    /// comparison of fewer presets (a suite of fewer scenarios) left the
+    /// others' directories beside its table. Without that table the
+    /// directories are not an earlier command's (`--out out` beside
+    /// out/default/), and are left alone.
+    pub fn remove_other_runs_on_commit(&mut self, dir: &Path, table: &str, kept: &[PathBuf]) {
+        if !dir.join(table).is_file() {
+            return;
+        }
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for sub in entries.flatten().map(|e| e.path()) {
+            let a_run = COMMAND_MARKERS[0].1.iter().all(|m| sub.join(m).is_file());
+            if sub.is_dir() && a_run && !kept.contains(&sub) {
+                self.remove_dir_on_commit(&sub);
+            }
+        }
     }
 
     /// Take over every file and removal of `other`, to be committed with

@@ -125,13 +125,17 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
             "its robustness.md and each scenario's directory",
         )
     };
+    super::output::refuse_other_commands_outputs(out, "robustness")?;
     let mut outputs = OutputSet::new();
     let mut rows = Vec::new();
+    let mut kept = Vec::new();
     for (f, setup) in &set {
         let row = run_set_up(f, setup, out, &mut outputs).map_err(noted)?;
         progress(&row);
+        kept.push(out.join(&row.scenario));
         rows.push(row);
     }
+    outputs.remove_other_runs_on_commit(out, "robustness.md", &kept);
     let table = markdown(&rows);
     outputs
         .write(&out.join("robustness.md"), table.as_bytes())
