@@ -450,10 +450,12 @@ pub fn run_scenario_with_tool(
 ) -> Result<(crate::scenario::Scenario, String)> {
     use crate::scenario::Scenario;
     let path = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
-    let mut sc = match (scenario, urdf) {
-        // Another robot's default conditions need only the default's text.
-        (None, Some(_)) if !path.exists() => Scenario::parse_unvalidated(DEFAULT_SCENARIO_TEXT)?,
-        _ => Scenario::load_unvalidated(path)?,
+    // Another robot's default conditions need only the default's text.
+    let built_in = scenario.is_none() && urdf.is_some() && !path.exists();
+    let mut sc = if built_in {
+        Scenario::parse_unvalidated(DEFAULT_SCENARIO_TEXT)?
+    } else {
+        Scenario::load_unvalidated(path)?
     };
     if let Some(t) = tool {
         sc.plant.tool = Some(t.to_string());
@@ -463,7 +465,9 @@ pub fn run_scenario_with_tool(
         _ => a == b,
     };
     let choice = match (scenario, urdf) {
-        (None, Some(u)) if !same(u, &sc.plant.urdf) => {
+        // The built-in text's robots/scara.urdf names no file here: any
+        // URDF given gets its own circle (a file of that name may be any robot).
+        (None, Some(u)) if built_in || !same(u, &sc.plant.urdf) => {
             crate::workspace::adapt_default(&mut sc, u).map_err(|e| {
                 if tool.is_some() {
                     tool_flag_error(e, u)
@@ -1023,7 +1027,8 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let entries =
         compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet, &mut outputs).map_err(noted)?;
     let kept: Vec<PathBuf> = entries.iter().map(|e| dir.join(&e.label)).collect();
-    outputs.remove_other_runs_on_commit(&dir, "comparison.md", &kept);
+    let earlier = comparison::earlier_rows(&dir.join("comparison.csv"));
+    outputs.remove_earlier_runs_on_commit(&dir, &earlier, &kept);
     // A scenario whose set-up refuses every row is bad input, as for `run`
     // (exit 2, the error naming the file and field), not a table of
     // refusals; a row refused alone (an inverse-J law at a singular start)

@@ -229,6 +229,9 @@ pub fn run_spec_into(
     plots: bool,
     outputs: &mut OutputSet,
 ) -> Result<Result<Run>> {
+    // The run's directory may hold another command's outputs (a finite
+    // time's, a comparison's): refused, as `--out` is.
+    crate::report::output::refuse_other_commands_outputs(dir, "run")?;
     let built = scenario_for(sc, spec, plant).and_then(|sc| {
         let setup = Setup::new(&sc)?;
         let plant = setup.plant(plant)?;

@@ -184,7 +184,7 @@ fn relative_paths_missing_from_another_directory_name_the_working_directory() {
         &[
             // The default scenario's text is built in: the missing file
             // is the URDF.
-            "--urdf: robots/scara.urdf",
+            "robots/scara.urdf: URDF file",
             "working directory",
             &where_,
             "project's root",
@@ -2215,6 +2215,31 @@ fn own_robot_default_conditions_run_from_any_directory() {
         stderr(&o)
     );
     assert!(dir.join("o/summary.json").is_file());
+    // QA: a robot saved there as robots/scara.urdf ran the SCARA's circle
+    // (the built-in text names that path): outside the root any --urdf
+    // gets its own.
+    std::fs::create_dir_all(dir.join("robots")).unwrap();
+    std::fs::copy(&urdf, dir.join("robots/scara.urdf")).unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args([
+            "--urdf",
+            "robots/scara.urdf",
+            "-q",
+            "--duration",
+            "0.5",
+            "--no-plots",
+            "--out",
+            "o2",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        stdout(&o).contains("default conditions on a circle in robot \"rrp\""),
+        "{}{}",
+        stdout(&o),
+        stderr(&o)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -2280,8 +2305,23 @@ fn a_commands_directory_holds_its_own_runs_only() {
         &format!("{runs}/mine"),
     ]);
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
-    assert_eq!(compare(&runs, "default").status.code(), Some(0));
-    assert!(Path::new(&runs).join("mine/summary.json").is_file());
+    // Twice: the second finds the first's table, which lists no `mine`
+    // (QA: the first version removed every run directory the rerun did not
+    // write, a user's own among them).
+    for _ in 0..2 {
+        assert_eq!(compare(&runs, "default").status.code(), Some(0));
+        assert!(Path::new(&runs).join("mine/summary.json").is_file());
+    }
+    // A preset's directory that holds another command's outputs is refused
+    // as --out is, untouched (QA: a finite time's report.html was replaced).
+    let ft = format!("{d}/cmp/paper");
+    let o = run(&["finite-time", "-q", "--alphas", "1", "--out", &ft]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let page = std::fs::read(format!("{ft}/report.html")).unwrap();
+    let o = compare(&cmp, "default,paper");
+    assert_user_error(&o, &[&ft, "holds the outputs of `finite-time`"]);
+    assert_eq!(std::fs::read(format!("{ft}/report.html")).unwrap(), page);
+    assert!(!Path::new(&ft).join("summary.json").exists());
     // A suite of fewer scenarios.
     let (two, one) = (dir.join("two"), dir.join("one"));
     for (d, names) in [(&two, &["a.toml", "b.toml"][..]), (&one, &["a.toml"][..])] {
@@ -2307,5 +2347,25 @@ fn a_commands_directory_holds_its_own_runs_only() {
         !Path::new(&suite).join("b").exists(),
         "b is not in the suite that wrote the table"
     );
+    // A run of the user's beside the suite's, which no table lists, stays.
+    let o = run(&[
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--out",
+        &format!("{suite}/mine"),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let o = run(&[
+        "robustness",
+        "-q",
+        "--dir",
+        one.to_str().unwrap(),
+        "--out",
+        &suite,
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert!(Path::new(&suite).join("mine/summary.json").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1274,7 +1274,9 @@ fn resume_and_merge_read_an_editors_touches_as_what_they_are() {
     let r = sweep::run(&s, &resumed).unwrap();
     assert!(r.complete() && r.ran == 0, "{}", r.text);
     assert_eq!(read(&whole.csv), good, "rewritten as the sweep writes it");
-    std::fs::write(&whole.csv, format!("{good}\n")).unwrap();
+    // And a line of spaces only (QA: "1 cells, the header has 15 … re-run
+    // that case", for a line that holds none).
+    std::fs::write(&whole.csv, format!("{good}  \n")).unwrap();
     sweep::merge(&s, std::slice::from_ref(&whole.csv), Some(&merged), false).unwrap();
     assert_eq!(read(&merged), good);
     // Spaces after a row's cells, and after the header's.

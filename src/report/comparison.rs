@@ -176,6 +176,24 @@ pub fn preset_lines(entries: &[Entry]) -> String {
     s
 }
 
+/// The run names (first column: each run's directory) of the comparison.csv
+/// at `path`; none when there is no such file or it does not read as one.
+pub fn earlier_rows(path: &Path) -> Vec<String> {
+    let Ok(mut r) = csv::Reader::from_path(path) else {
+        return Vec::new();
+    };
+    if r.headers()
+        .map(|h| h.get(0) != Some("controller"))
+        .unwrap_or(true)
+    {
+        return Vec::new();
+    }
+    r.records()
+        .flatten()
+        .filter_map(|rec| rec.get(0).map(str::to_string))
+        .collect()
+}
+
 /// comparison.csv: one row per run, the metrics of comparison.md as numbers
 /// (shortest round-trip form; empty = none, e.g. a T(ε) never reached).
 fn write_csv(set: &mut OutputSet, path: &Path, entries: &[Entry]) -> Result<()> {

@@ -383,25 +383,25 @@ impl OutputSet {
         self.stale_dirs.push(path.to_path_buf());
     }
 
-    /// Remove, on commit, every subdirectory of `dir` that holds an earlier
-    /// run's report (a `summary.json` beside a `log.csv`) and is not one of
-    /// `kept`, when `dir` holds an earlier table of the same command
-    /// (`table`: comparison.md, robustness.md), whose runs they are: a
-    /// command's directory then describes its own runs only, where a
-    /// comparison of fewer presets (a suite of fewer scenarios) left the
-    /// others' directories beside its table. Without that table the
-    /// directories are not an earlier command's (`--out out` beside
-    /// out/default/), and are left alone.
-    pub fn remove_other_runs_on_commit(&mut self, dir: &Path, table: &str, kept: &[PathBuf]) {
-        if !dir.join(table).is_file() {
-            return;
-        }
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for sub in entries.flatten().map(|e| e.path()) {
+    /// Remove, on commit, the run directories of `dir` that an earlier
+    /// table of the same command listed (`listed`: the row names of its
+    /// comparison.csv or robustness.md, each a subdirectory's name) and
+    /// this command does not write (`kept`), if each still holds a run's
+    /// report (`summary.json` beside `log.csv`): the directory then
+    /// describes this command's runs only, where a comparison of fewer
+    /// presets (a suite of fewer scenarios) left the others' beside its
+    /// table. Nothing the earlier table did not list is touched.
+    pub fn remove_earlier_runs_on_commit(&mut self, dir: &Path, listed: &[String], kept: &[PathBuf]) {
+        for name in listed {
+            // A row name is one path component (a preset's or a scenario
+            // file's stem); anything else is no directory of the table's.
+            if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
+                continue;
+            }
+            let sub = dir.join(name);
             let a_run = COMMAND_MARKERS[0].1.iter().all(|m| sub.join(m).is_file());
-            if sub.is_dir() && a_run && !kept.contains(&sub) {
+            let real_dir = std::fs::symlink_metadata(&sub).is_ok_and(|m| m.is_dir());
+            if real_dir && a_run && !kept.contains(&sub) {
                 self.remove_dir_on_commit(&sub);
             }
         }

@@ -69,6 +69,7 @@ fn run_set_up(path: &Path, setup: &Setup, out: &Path, outputs: &mut OutputSet) -
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    super::output::refuse_other_commands_outputs(&out.join(&stem), "run")?;
     let (run, _, _) = run_into_set(&out.join(&stem), setup, false, &mut |_| {}, outputs)?;
     Ok(Row {
         scenario: stem,
@@ -135,7 +136,8 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
         kept.push(out.join(&row.scenario));
         rows.push(row);
     }
-    outputs.remove_other_runs_on_commit(out, "robustness.md", &kept);
+    let earlier = earlier_rows(&out.join("robustness.md"));
+    outputs.remove_earlier_runs_on_commit(out, &earlier, &kept);
     let table = markdown(&rows);
     outputs
         .write(&out.join("robustness.md"), table.as_bytes())
@@ -143,6 +145,19 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
     super::html::write_files_page(&mut outputs, out, "robustness", &["robustness.md"], &[]).map_err(noted)?;
     outputs.commit().map_err(noted)?;
     Ok((rows, table))
+}
+
+/// The scenario names (first column: each run's directory) of the
+/// robustness.md at `path`; none when there is no such file.
+fn earlier_rows(path: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    text.lines()
+        .skip(2) // the header and its |---| line
+        .filter_map(|l| l.strip_prefix("| ")?.split(" | ").next())
+        .map(str::to_string)
+        .collect()
 }
 
 fn time(t: Option<f64>) -> String {

@@ -252,8 +252,8 @@ fn parse_rows(path: &Path, text: &str, header: &[String], check: &RowCheck) -> R
     for (k, l) in lines {
         let at = format!("line {}", k + 1);
         // A repeated header (concatenated shards) or a blank line (an
-        // editor's, at the end) holds no case.
-        if l == first || l.is_empty() {
+        // editor's, at the end; spaces only) holds no case.
+        if l == first || l.trim().is_empty() {
             continue;
         }
         let cells = parse_line(l).map_err(|p| {
