@@ -1026,7 +1026,12 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
     let mut outputs = crate::report::output::OutputSet::new();
     let entries =
         compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet, &mut outputs).map_err(noted)?;
-    let kept: Vec<PathBuf> = entries.iter().map(|e| dir.join(&e.label)).collect();
+    // A refused row writes no run: its directory is not kept.
+    let kept: Vec<PathBuf> = entries
+        .iter()
+        .filter(|e| e.outcome.is_ok())
+        .map(|e| dir.join(&e.label))
+        .collect();
     let earlier = comparison::earlier_rows(&dir.join("comparison.csv"));
     outputs.remove_earlier_runs_on_commit(&dir, &earlier, &kept);
     // A scenario whose set-up refuses every row is bad input, as for `run`

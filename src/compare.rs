@@ -240,13 +240,10 @@ pub fn run_spec_into(
     });
     let (setup, mut plant_box, mut controller) = match built {
         Ok(b) => b,
-        Err(e) => {
-            // A refused run has no outputs: an earlier comparison's go,
-            // with the commit of this one (until then the directory is
-            // whole, and stays so if this comparison fails).
-            outputs.remove_dir_on_commit(dir);
-            return Ok(Err(e));
-        }
+        // A refused run has no outputs; an earlier comparison's run there
+        // goes with this one's commit if that comparison's table listed it
+        // (`OutputSet::remove_earlier_runs_on_commit`), and nothing else.
+        Err(e) => return Ok(Err(e)),
     };
     let mut report = RunReport::start(dir, &setup, plots)?;
     let run = closed_loop::run(

@@ -2369,3 +2369,58 @@ fn a_commands_directory_holds_its_own_runs_only() {
     assert!(Path::new(&suite).join("mine/summary.json").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: a row refused at set-up removed whatever stood at OUT/<label> (a
+/// user's directory of notes), and `--no-plots` removed a user's
+/// error.svg or path.svg from a directory where no comparison or run had
+/// been. Only what an earlier comparison (run) of that directory wrote,
+/// and its table listed, goes.
+#[test]
+fn nothing_a_command_did_not_write_is_removed() {
+    let dir = tmp("not-ours");
+    let d = dir.to_str().unwrap();
+    // The scenario's own law refused (ρ ≥ 1), computed torque running.
+    let bad = variant("mass = 1.3", "mass = 4.0")
+        .replacen("inertia = 1.3", "inertia = 4.0", 1)
+        .replacen("safety = 1.4", "safety = 5.0", 1);
+    let bad = write_scenario(&dir, "bad.toml", &bad);
+    let out = format!("{d}/cmp");
+    std::fs::create_dir_all(format!("{out}/scenario")).unwrap();
+    std::fs::write(format!("{out}/scenario/notes.txt"), "mine").unwrap();
+    std::fs::write(format!("{out}/error.svg"), "my figure").unwrap();
+    let o = run(&[
+        "compare",
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--controllers",
+        "scenario,computed_torque",
+        "--scenario",
+        bad.to_str().unwrap(),
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(format!("{out}/comparison.csv")).unwrap();
+    assert!(csv.contains("scenario,engine,refused"), "{csv}");
+    assert_eq!(
+        std::fs::read_to_string(format!("{out}/scenario/notes.txt")).unwrap(),
+        "mine"
+    );
+    assert_eq!(
+        std::fs::read_to_string(format!("{out}/error.svg")).unwrap(),
+        "my figure"
+    );
+    // A run without plots into a directory of no run keeps a user's path.svg.
+    let r = format!("{d}/run");
+    std::fs::create_dir_all(&r).unwrap();
+    std::fs::write(format!("{r}/path.svg"), "my path").unwrap();
+    let o = run(&["-q", "--no-plots", "--duration", "0.3", "--out", &r]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(format!("{r}/path.svg")).unwrap(),
+        "my path"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -345,6 +345,11 @@ pub fn write(
 /// Without plots, mark the overlay plots an earlier comparison left in
 /// `dir` for removal with `set`'s commit (with plots they are rewritten).
 fn mark_stale_plots(set: &mut OutputSet, dir: &Path, plots: bool) {
+    // Only beside an earlier comparison's table are they its plots: a
+    // user's error.svg elsewhere is not ours to remove.
+    if !dir.join("comparison.md").is_file() {
+        return;
+    }
     let Ok(list) = std::fs::read_dir(dir) else {
         return;
     };

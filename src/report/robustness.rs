@@ -155,9 +155,27 @@ fn earlier_rows(path: &Path) -> Vec<String> {
     };
     text.lines()
         .skip(2) // the header and its |---| line
-        .filter_map(|l| l.strip_prefix("| ")?.split(" | ").next())
-        .map(str::to_string)
+        .filter_map(|l| first_cell(l.strip_prefix("| ")?))
         .collect()
+}
+
+/// The first cell of a table row's text after its opening "| ", as
+/// [`markdown`] wrote it with `md_cell`: up to the first unescaped " | ",
+/// with each "\|" read back as "|" (a scenario file `x | y.toml`).
+fn first_cell(rest: &str) -> Option<String> {
+    let mut cell = String::new();
+    let mut chars = rest.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                cell.push('|');
+                chars.next();
+            }
+            '|' => return cell.strip_suffix(' ').map(str::to_string),
+            c => cell.push(c),
+        }
+    }
+    None
 }
 
 fn time(t: Option<f64>) -> String {
@@ -194,8 +212,26 @@ pub fn markdown(rows: &[Row]) -> String {
             .collect();
         s += &format!(
             "| {} | {floor} | {} | {} | {} | {dtau} | {status} |\n",
-            r.scenario, ts[0], ts[1], ts[2],
+            super::comparison::md_cell(&r.scenario),
+            ts[0],
+            ts[1],
+            ts[2],
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_cell;
+
+    /// A scenario's name is read back as `markdown` wrote it: "x | y"
+    /// (escaped "x \\| y") is one cell, not "x" (QA: a rerun removed a
+    /// user's run directory x and kept "x | y").
+    #[test]
+    fn a_rows_first_cell_reads_escaped_bars_back() {
+        assert_eq!(first_cell("x \\| y | 1.0e-6 m | ok |").as_deref(), Some("x | y"));
+        assert_eq!(first_cell("plain | ok |").as_deref(), Some("plain"));
+        assert_eq!(first_cell("no end"), None);
+    }
 }
