@@ -481,3 +481,31 @@ fn the_table_says_none_where_a_short_run_has_no_metric() {
         lines[3]
     );
 }
+
+/// QA: a suite holding a.toml and a.TOML, or report.html.toml, was refused
+/// halfway with a wrong cause ("no such file", "a directory stands where
+/// this file goes"): their runs would share OUT/a/, or stand where the
+/// suite's page goes. Refused up front, naming both files.
+#[test]
+fn scenario_files_whose_runs_would_share_a_directory_are_refused() {
+    let dir = std::env::temp_dir().join(format!("tsm-suite-clash-{}", std::process::id()));
+    let text = std::fs::read_to_string("scenarios/default.toml").unwrap();
+    for (names, says) in [
+        (&["a.toml", "a.TOML"][..], "would both write their run to OUT/a/"),
+        (
+            &["report.html.toml"][..],
+            "where the suite writes its own report.html",
+        ),
+    ] {
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for n in names {
+            std::fs::write(dir.join(n), &text).unwrap();
+        }
+        let e = tsm_testbed::report::robustness::scenario_files(&dir)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(says) && e.contains(names[names.len() - 1]), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

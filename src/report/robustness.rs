@@ -54,6 +54,41 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
             "point --dir at a directory of scenario files, e.g. scenarios/robustness",
         ));
     }
+    // Each scenario's run goes to OUT/<stem>/: two stems alike (a.toml and
+    // a.TOML) would write one directory, and a stem that is one of the
+    // suite's own files (report.html.toml) would stand where that file goes.
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    for (k, f) in files.iter().enumerate() {
+        let name = stem(f);
+        if let Some(g) = files[..k].iter().find(|g| stem(g).eq_ignore_ascii_case(&name)) {
+            return Err(Error::new(
+                "--dir",
+                format!(
+                    "{} and {} would both write their run to OUT/{name}/",
+                    g.display(),
+                    f.display()
+                ),
+                "rename one of the two files",
+            ));
+        }
+        if ["report.html", "robustness.md"]
+            .iter()
+            .any(|r| r.eq_ignore_ascii_case(&name))
+        {
+            return Err(Error::new(
+                "--dir",
+                format!(
+                    "{}'s run would go to OUT/{name}/, where the suite writes its own {name}",
+                    f.display()
+                ),
+                "rename the file",
+            ));
+        }
+    }
     Ok(files)
 }
 
