@@ -1033,7 +1033,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         .map(|e| dir.join(&e.label))
         .collect();
     let earlier = comparison::earlier_rows(&dir.join("comparison.csv"));
-    outputs.remove_earlier_runs_on_commit(&dir, &earlier, &kept);
+    outputs.remove_earlier_runs_on_commit(&dir, &earlier, &kept, &crate::report::run_report::is_run_file);
     // A scenario whose set-up refuses every row is bad input, as for `run`
     // (exit 2, the error naming the file and field), not a table of
     // refusals; a row refused alone (an inverse-J law at a singular start)

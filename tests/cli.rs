@@ -2274,6 +2274,8 @@ fn a_commands_directory_holds_its_own_runs_only() {
             .code(),
         Some(0)
     );
+    // A run directory the user added a file to is theirs too, and stays.
+    std::fs::write(format!("{cmp}/sliding_mode/notes.txt"), "mine").unwrap();
     let o = compare(&cmp, "default,transpose_pd");
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let mut subdirs: Vec<String> = std::fs::read_dir(&cmp)
@@ -2283,7 +2285,8 @@ fn a_commands_directory_holds_its_own_runs_only() {
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
     subdirs.sort();
-    assert_eq!(subdirs, ["default", "transpose_pd"]);
+    assert_eq!(subdirs, ["default", "sliding_mode", "transpose_pd"]);
+    assert!(Path::new(&cmp).join("sliding_mode/notes.txt").is_file());
     // Into a run's directory: refused, and the run's files stay as they were.
     let run_dir = format!("{d}/run");
     // (0.3 s is too short for the law to be judged ok: a failed run, exit 3.)

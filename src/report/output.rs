@@ -127,6 +127,17 @@ pub struct AtomicFile {
     created: Vec<PathBuf>,
 }
 
+/// Whether the directory `dir` holds nothing but files `ours` names a
+/// run's own (its report, log, page and plots): one a user added files to
+/// is theirs too, and stays.
+fn only_run_files(dir: &Path, ours: &dyn Fn(&str) -> bool) -> bool {
+    std::fs::read_dir(dir).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .all(|e| e.file_type().is_ok_and(|t| t.is_file()) && ours(&e.file_name().to_string_lossy()))
+    })
+}
+
 /// The files by which a directory holds each command's outputs (all of
 /// them present): a run's report, a comparison's, a suite's, finite time's.
 const COMMAND_MARKERS: [(&str, &[&str]); 4] = [
@@ -391,7 +402,15 @@ impl OutputSet {
     /// describes this command's runs only, where a comparison of fewer
     /// presets (a suite of fewer scenarios) left the others' beside its
     /// table. Nothing the earlier table did not list is touched.
-    pub fn remove_earlier_runs_on_commit(&mut self, dir: &Path, listed: &[String], kept: &[PathBuf]) {
+    /// `run_file` says whether a file name is one a run writes: a listed
+    /// directory holding anything else (a user's notes) stays.
+    pub fn remove_earlier_runs_on_commit(
+        &mut self,
+        dir: &Path,
+        listed: &[String],
+        kept: &[PathBuf],
+        run_file: &dyn Fn(&str) -> bool,
+    ) {
         for name in listed {
             // A row name is one path component (a preset's or a scenario
             // file's stem); anything else is no directory of the table's.
@@ -401,7 +420,7 @@ impl OutputSet {
             let sub = dir.join(name);
             let a_run = COMMAND_MARKERS[0].1.iter().all(|m| sub.join(m).is_file());
             let real_dir = std::fs::symlink_metadata(&sub).is_ok_and(|m| m.is_dir());
-            if real_dir && a_run && !kept.contains(&sub) {
+            if real_dir && a_run && only_run_files(&sub, run_file) && !kept.contains(&sub) {
                 self.remove_dir_on_commit(&sub);
             }
         }

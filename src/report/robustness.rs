@@ -172,7 +172,7 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
         rows.push(row);
     }
     let earlier = earlier_rows(&out.join("robustness.md"));
-    outputs.remove_earlier_runs_on_commit(out, &earlier, &kept);
+    outputs.remove_earlier_runs_on_commit(out, &earlier, &kept, &super::run_report::is_run_file);
     let table = markdown(&rows);
     outputs
         .write(&out.join("robustness.md"), table.as_bytes())

@@ -171,6 +171,12 @@ impl RowSink for LogWriter {
     }
 }
 
+/// Whether `name` is a file a run writes into its directory: its report
+/// (summary.json, log.csv), its page and its plots.
+pub fn is_run_file(name: &str) -> bool {
+    ["summary.json", "log.csv", "report.html"].contains(&name) || PLOT_FILES.contains(&name)
+}
+
 /// The report of one run, written while it runs: log.csv streamed, plot
 /// traces kept bounded; [`RunReport::finish`] adds summary.json, the plots
 /// and report.html, and moves them all into place together (an
