@@ -834,6 +834,7 @@ pub fn finite_time(
     // The plot, the table and their page move into place together.
     let path = out.join("finite_time.svg");
     let mut set = OutputSet::new();
+    set.refuse_others_at_commit(out, "finite-time");
     set.write(&path, fig.to_svg().as_bytes())?;
     if !warnings_md.is_empty() {
         warnings_md = format!("\nWarnings:\n\n{warnings_md}");
@@ -1024,6 +1025,7 @@ pub fn compare_controllers(o: &CompareOptions) -> Result<String> {
         )
     };
     let mut outputs = crate::report::output::OutputSet::new();
+    outputs.refuse_others_at_commit(&dir, "compare");
     let entries =
         compare::run_all(&sc, &presets, o.plants, &dir, plots, o.quiet, &mut outputs).map_err(noted)?;
     // A refused row writes no run: its directory is not kept.

@@ -331,6 +331,11 @@ pub struct OutputSet {
     /// The directories created for the set's files, parents first: removed
     /// (once empty) if the set is dropped without its commit.
     created: Vec<PathBuf>,
+    /// (directory, command): checked again under the commit's lock that no
+    /// other command's outputs stand there ([`refuse_other_commands_outputs`]),
+    /// since two commands started at once into one new directory both pass
+    /// the check made at their start.
+    guards: Vec<(PathBuf, &'static str)>,
 }
 
 /// The hidden name an earlier file at `path` has while a commit replaces
@@ -426,6 +431,12 @@ impl OutputSet {
         }
     }
 
+    /// Refuse the commit if, under its lock, `dir` holds another command's
+    /// outputs than `command`'s (see the field `guards`).
+    pub fn refuse_others_at_commit(&mut self, dir: &Path, command: &'static str) {
+        self.guards.push((dir.to_path_buf(), command));
+    }
+
     /// Take over every file and removal of `other`, to be committed with
     /// this set's: the outputs of several runs and the files about them go
     /// in together (a comparison), or none of them.
@@ -434,6 +445,7 @@ impl OutputSet {
         self.stale.append(&mut other.stale);
         self.stale_dirs.append(&mut other.stale_dirs);
         self.created.append(&mut other.created);
+        self.guards.append(&mut other.guards);
     }
 
     /// Move every file of the set into place and remove the stale ones, or,
@@ -451,7 +463,11 @@ impl OutputSet {
                 drop(list);
                 park_forever();
             }
-            let result = self.rename_all();
+            let result = self
+                .guards
+                .iter()
+                .try_for_each(|(dir, command)| refuse_other_commands_outputs(dir, command))
+                .and_then(|()| self.rename_all());
             if result.is_ok() {
                 list.partials
                     .retain(|p| !self.files.iter().any(|w| &w.partial == p));
@@ -751,6 +767,31 @@ mod tests {
         }
         v.sort();
         v
+    }
+
+    /// QA: two commands started at once into one new directory both passed
+    /// the check made at their start and both committed, a comparison's
+    /// table beside a run's report. The later commit, under the lock, finds
+    /// the earlier one's outputs and is refused; the directory keeps the
+    /// earlier command's alone.
+    #[test]
+    fn the_later_of_two_commands_into_one_directory_is_refused_at_commit() {
+        let dir = std::env::temp_dir().join(format!("tsm-set-race-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut run = OutputSet::new();
+        run.refuse_others_at_commit(&dir, "run");
+        run.write(&dir.join("summary.json"), b"{}").unwrap();
+        run.write(&dir.join("log.csv"), b"t\n").unwrap();
+        let mut compare = OutputSet::new();
+        compare.refuse_others_at_commit(&dir, "compare");
+        compare.write(&dir.join("comparison.md"), b"| a |").unwrap();
+        run.commit().unwrap();
+        let e = compare.commit().unwrap_err().to_string();
+        assert!(e.contains("holds the outputs of `run`"), "{e}");
+        let after = tree(&dir);
+        assert!(!dir.join("comparison.md").exists(), "{after:?}");
+        assert!(dir.join("summary.json").is_file() && dir.join("log.csv").is_file());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// One set holding two runs' directories (as `compare` gathers them,

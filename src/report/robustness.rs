@@ -163,6 +163,7 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
     };
     super::output::refuse_other_commands_outputs(out, "robustness")?;
     let mut outputs = OutputSet::new();
+    outputs.refuse_others_at_commit(out, "robustness");
     let mut rows = Vec::new();
     let mut kept = Vec::new();
     for (f, setup) in &set {

@@ -208,6 +208,7 @@ impl RunReport {
         let m = setup.plant_model.task_dim();
         let log = LogWriter::create(&dir.join("log.csv"), n, m, setup.scenario.output.log_every)?;
         let mut outputs = OutputSet::new();
+        outputs.refuse_others_at_commit(dir, "run");
         // An earlier run's plots (beside its summary.json and log.csv):
         // a user's path.svg in a directory of no run is not ours to remove.
         let earlier_run = ["summary.json", "log.csv"].iter().all(|f| dir.join(f).is_file());
