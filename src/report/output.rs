@@ -147,6 +147,12 @@ const COMMAND_MARKERS: [(&str, &[&str]); 4] = [
     ("finite-time", &["decades.md"]),
 ];
 
+/// Whether `dir` holds a run's report (its `summary.json` beside its
+/// `log.csv`, the run marker of [`refuse_other_commands_outputs`]).
+pub fn holds_run_report(dir: &Path) -> bool {
+    COMMAND_MARKERS[0].1.iter().all(|m| dir.join(m).is_file())
+}
+
 /// Refuse to write `command`'s outputs (run, compare, robustness or finite-time) into
 /// `dir` when it holds another command's: the two would stand mixed, and
 /// neither directory describe one command (a comparison into a run's
@@ -423,7 +429,7 @@ impl OutputSet {
                 continue;
             }
             let sub = dir.join(name);
-            let a_run = COMMAND_MARKERS[0].1.iter().all(|m| sub.join(m).is_file());
+            let a_run = holds_run_report(&sub);
             let real_dir = std::fs::symlink_metadata(&sub).is_ok_and(|m| m.is_dir());
             if real_dir && a_run && only_run_files(&sub, run_file) && !kept.contains(&sub) {
                 self.remove_dir_on_commit(&sub);

@@ -211,8 +211,7 @@ impl RunReport {
         outputs.refuse_others_at_commit(dir, "run");
         // An earlier run's plots (beside its summary.json and log.csv):
         // a user's path.svg in a directory of no run is not ours to remove.
-        let earlier_run = ["summary.json", "log.csv"].iter().all(|f| dir.join(f).is_file());
-        if !plots && earlier_run {
+        if !plots && super::output::holds_run_report(dir) {
             for f in PLOT_FILES {
                 outputs.remove_on_commit(&dir.join(f));
             }
