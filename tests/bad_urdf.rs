@@ -876,12 +876,12 @@ fn quat_xyzw_without_urdf_1_1_is_refused_and_with_it_is_the_rotation() {
     assert!(e.field.ends_with("joint \"j2\" <origin>"), "{e}");
     assert_mentions(&e.to_string(), &["`quat_xyzw`", "version=\"1.1\"", "rpy"]);
     let declared = with(&quat).replacen("<robot name=\"t\">", "<robot name=\"t\" version=\"1.1\">", 1);
-    let by_quat = parse_chain(&declared).unwrap().links[1].joint.origin;
-    let by_rpy = parse_chain(&with(r#"<origin xyz="0.4 0 0" rpy="0 0 1"/>"#))
+    let by_quat = *parse_chain(&declared).unwrap().links[1].joint.origin();
+    let by_rpy = *parse_chain(&with(r#"<origin xyz="0.4 0 0" rpy="0 0 1"/>"#))
         .unwrap()
         .links[1]
         .joint
-        .origin;
+        .origin();
     assert!(
         by_quat.rotation.angle_to(&by_rpy.rotation) < 1e-12,
         "{by_quat} vs {by_rpy}"

@@ -82,8 +82,13 @@ pub struct Joint {
     /// Revolute or prismatic: whether q is an angle (rad) or a distance (m).
     pub kind: JointKind,
     /// Pose of the joint frame (at q = 0) in the parent body's frame; fixed
-    /// joints between the two moving links are folded into it.
-    pub origin: Isometry3<f64>,
+    /// joints between the two moving links are folded into it
+    /// ([`Joint::origin`]).
+    pub(crate) origin: Isometry3<f64>,
+    /// `origin`'s rotation as a matrix, converted once by the loader: the
+    /// forward kinematics compose it at every call, several times a control
+    /// period ([`Joint::origin_rotation`]).
+    pub(crate) origin_rotation: Matrix3<f64>,
     /// Unit joint axis, in the joint frame (= the body frame).
     pub axis: Unit<Vector3<f64>>,
     /// Lower position limit (rad or m); −∞ for a continuous joint.
@@ -107,6 +112,17 @@ pub struct Joint {
 }
 
 impl Joint {
+    /// Pose of the joint frame (at q = 0) in the parent body's frame; fixed
+    /// joints between the two moving links are folded into it.
+    pub fn origin(&self) -> &Isometry3<f64> {
+        &self.origin
+    }
+
+    /// The rotation of [`Joint::origin`] as a matrix (parent ← joint frame).
+    pub fn origin_rotation(&self) -> &Matrix3<f64> {
+        &self.origin_rotation
+    }
+
     /// The joint's mechanical stops [lower, upper] (rad | m): the URDF
     /// `<limit>` when both ends are finite; `None` for a `continuous` joint.
     pub fn stop(&self) -> Option<[f64; 2]> {

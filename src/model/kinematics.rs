@@ -100,13 +100,13 @@ pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>
     pos[0] = Vector3::zeros();
     for (k, link) in chain.links.iter().enumerate() {
         let j = &link.joint;
-        let r0 = j.origin.rotation.to_rotation_matrix().into_inner();
+        let r0 = j.origin_rotation();
         let p0 = lift3::<T>(&j.origin.translation.vector);
         // Joint frame in the parent body: origin · motion(q).
         let (r_joint, p_joint) = match j.kind {
-            JointKind::Revolute => (const_times_matrix(&r0, &axis_angle(&j.axis, q[k])), p0),
+            JointKind::Revolute => (const_times_matrix(r0, &axis_angle(&j.axis, q[k])), p0),
             JointKind::Prismatic => (
-                lift33::<T>(&r0),
+                lift33::<T>(r0),
                 p0 + (r0 * j.axis.into_inner()).map(|x| q[k].scale(x)),
             ),
         };
@@ -307,8 +307,8 @@ impl Model {
                 }
                 JointKind::Prismatic => x + a.map(|c| q[k - 1].scale(c)),
             };
-            let r0 = j.origin.rotation.to_rotation_matrix().into_inner();
-            x = const_times(&r0, &local) + lift3::<T>(&j.origin.translation.vector);
+            let r0 = j.origin_rotation();
+            x = const_times(r0, &local) + lift3::<T>(&j.origin.translation.vector);
         }
         x
     }

@@ -892,6 +892,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 name: jt.name.clone(),
                 kind,
                 origin: pending_pose[&j],
+                origin_rotation: pending_pose[&j].rotation.to_rotation_matrix().into_inner(),
                 axis: Unit::new_normalize(axis_v),
                 lower,
                 upper,
