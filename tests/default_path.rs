@@ -373,3 +373,39 @@ fn a_wall_mounted_arm_gets_a_circle_away_from_its_singularity() {
     assert!(rho < 0.9, "ρ = {rho}");
     runs(sc, PlantKind::Engine);
 }
+
+/// Revolute limits standing for "unlimited" (±1e9 … ±1e30; ±1e16 is SDF's
+/// default, which some exporters write into URDF) hold every angle: the
+/// robot gets the default path the same arm with ±π limits gets, and runs.
+/// The search drew its configurations from the limits themselves, angles
+/// near 1e16 rad whose doubles lie ~1 rad apart, and no IK converged
+/// ("out of reach" at a residual of 2e-10 m, or no circle found).
+#[test]
+fn revolute_limits_wider_than_a_turn_get_a_default_path_and_run() {
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let dir = std::env::temp_dir().join(format!("tsm-wide-limits-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let with_limits = |bound: &str, name: &str| {
+        let urdf = dir.join(format!("{name}.urdf"));
+        let t = text
+            .replace(
+                r#"lower="-2.8" upper="2.8""#,
+                &format!(r#"lower="-{bound}" upper="{bound}""#),
+            )
+            .replace(
+                r#"lower="-2.6" upper="2.6""#,
+                &format!(r#"lower="-{bound}" upper="{bound}""#),
+            )
+            .replacen(r#"name="scara""#, &format!(r#"name="{name}""#), 1);
+        assert_ne!(t, text, "the limits were rewritten");
+        std::fs::write(&urdf, t).unwrap();
+        run_scenario(None, Some(&urdf)).unwrap().0
+    };
+    let one_turn = with_limits("3.141592653589793", "one_turn");
+    for bound in ["1e9", "1e16", "1e30"] {
+        let sc = with_limits(bound, &format!("wide_{}", bound.replace('.', "_")));
+        assert_eq!(sc.trajectory, one_turn.trajectory, "±{bound}");
+        assert_eq!(sc.initial, one_turn.initial, "±{bound}");
+        runs(sc, PlantKind::Engine);
+    }
+}

@@ -205,9 +205,16 @@ impl Chain {
     }
 
     /// Each joint's range shrunk by `margin` of it at both ends: its limits,
-    /// or ±π where the URDF gives none (a continuous joint). The box that
-    /// workspace samples and the task-axis choice draw configurations from.
+    /// or ±π where the URDF gives none (a continuous joint). A revolute
+    /// joint whose limits span more than a turn gets one turn of them,
+    /// [−π, π] where the limits allow (else the turn nearest it): every
+    /// angle is in it once, where limits standing for "unlimited" (±1e16,
+    /// SDF's default, written by some exporters) would put the samples at
+    /// angles whose doubles lie ~1 rad apart, and no IK could converge from
+    /// them. The box that workspace samples and the task-axis choice draw
+    /// configurations from.
     pub fn joint_box(&self, margin: f64) -> Vec<(f64, f64)> {
+        use std::f64::consts::{PI, TAU};
         self.links
             .iter()
             .map(|l| {
@@ -217,7 +224,13 @@ impl Chain {
                 {
                     (l.joint.lower, l.joint.upper)
                 } else {
-                    (-std::f64::consts::PI, std::f64::consts::PI)
+                    (-PI, PI)
+                };
+                let (lo, hi) = if l.joint.kind == JointKind::Revolute && hi - lo > TAU {
+                    let lo = (-PI).clamp(lo, hi - TAU);
+                    (lo, lo + TAU)
+                } else {
+                    (lo, hi)
                 };
                 let m = margin * (hi - lo);
                 (lo + m, hi - m)
