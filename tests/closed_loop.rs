@@ -284,3 +284,58 @@ fn an_explicit_bound_region_the_path_leaves_is_warned_about() {
         w[0]
     );
 }
+
+/// A `bounds.mu` of the user's (M̂ = μ I) sets ρ = ‖μ J M⁻¹ Jᵀ − I‖ =
+/// max(|1 − μλ|, |μΛ − 1|) over the estimate's [λ, Λ] (eq. 10), computed
+/// here from the printed λ, Λ: the override kept the estimate's ρ (0.79 at
+/// every μ), so γ and the ρ < 1 check were another μ's, and μ = 100 (ρ ≈ 190)
+/// ran. A μ that puts ρ over 1 is refused naming `bounds.mu`, and both fixes
+/// it offers work; a ρ given beside μ is the one used.
+#[test]
+fn a_given_mu_sets_rho_and_a_mu_beyond_two_over_lambda_is_refused() {
+    let mut sc = load("paper");
+    sc.duration = 0.5;
+    let est = closed_loop::Setup::new(&sc)
+        .unwrap()
+        .bounds
+        .expect("the finite-time law's");
+    let (lambda, cap) = (est.lambda, est.lambda_cap);
+    let expected = |mu: f64| (1.0 - mu * lambda).abs().max((mu * cap - 1.0).abs());
+    assert!(
+        (expected(est.mu) - est.rho).abs() < 1e-12,
+        "the estimate's own μ gives its ρ"
+    );
+
+    let mut half = sc.clone();
+    half.bounds.mu = Some(0.5 * est.mu);
+    let b = closed_loop::Setup::new(&half).unwrap().bounds.unwrap();
+    assert_eq!(b.mu, 0.5 * est.mu);
+    assert_eq!(b.rho, expected(0.5 * est.mu));
+    assert!(
+        b.rho > est.rho + 0.05,
+        "a μ off the optimum widens ρ: {} vs {}",
+        b.rho,
+        est.rho
+    );
+
+    let mut big = sc.clone();
+    big.bounds.mu = Some(100.0);
+    let err = closed_loop::Setup::new(&big).err().expect("ρ ≥ 1 is refused");
+    assert_eq!(err.field, "bounds.mu", "{err}");
+    assert!(err.problem.contains("μ = 100"), "{}", err.problem);
+    assert!(err.fix.contains("remove bounds.mu"), "{}", err.fix);
+    // Both fixes: without the override, and with a μ under 2/Λ.
+    big.bounds.mu = None;
+    assert!(closed_loop::Setup::new(&big).is_ok());
+    big.bounds.mu = Some(1.9 / cap);
+    let b = closed_loop::Setup::new(&big)
+        .expect("μ < 2/Λ sets up")
+        .bounds
+        .unwrap();
+    assert!(b.rho < 1.0, "{}", b.rho);
+
+    let mut both = sc.clone();
+    both.bounds.mu = Some(0.5 * est.mu);
+    both.bounds.rho = Some(0.3);
+    assert_eq!(closed_loop::Setup::new(&both).unwrap().bounds.unwrap().rho, 0.3);
+}

@@ -521,6 +521,26 @@ fn finite_time_bounds(
         // brings ρ under 1, only a region that leaves the singularity out.
         let explicit_region = b.region_lower.is_some();
         let singular = est.lambda <= 0.0 || est.lambda.is_nan();
+        if let (Some(mu), None, false) = (b.mu, b.rho, singular) {
+            // The user's μ, not the region, puts ρ over 1.
+            return Err(Error::new(
+                "bounds.mu",
+                format!(
+                    "μ = {} gives ρ = ‖μ J M⁻¹ Jᵀ − I‖ = {} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
+                    crate::report::number(mu),
+                    crate::report::number(est.rho),
+                    est.lambda,
+                    est.lambda_cap,
+                    b.safety
+                ),
+                format!(
+                    "remove bounds.mu (the estimate μ = 2/(λ + Λ) = {} gives ρ = {}), or choose 0 < μ < 2/Λ = {}",
+                    crate::report::number(2.0 / (est.lambda + est.lambda_cap)),
+                    bounds::rho_text((est.lambda_cap - est.lambda) / (est.lambda_cap + est.lambda)),
+                    crate::report::number(2.0 / est.lambda_cap)
+                ),
+            ));
+        }
         let mut fixes = Vec::new();
         if singular {
             fixes.push(if explicit_region {
@@ -683,10 +703,16 @@ fn check_conditioning(model: &Model, q: &[f64], sc: &Scenario) -> Result<()> {
     .in_file(urdf))
 }
 
+/// The scenario's `[bounds]` overrides on the estimate. A μ of the user's
+/// (M̂ = μ I) sets ρ too, unless ρ is given as well: R = μ J M⁻¹ Jᵀ has its
+/// eigenvalues in [μλ, μΛ], so ‖R − I‖ = max(|1 − μλ|, |μΛ − 1|) (eq. 10;
+/// the estimate's μ = 2/(λ + Λ) gives the estimate's ρ). It kept the
+/// estimate's ρ, so the law's γ and the ρ < 1 check were those of another μ.
 fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
     let b = &sc.bounds;
     if let Some(v) = b.mu {
         est.mu = v;
+        est.rho = mu_rho(v, est);
     }
     if let Some(v) = b.rho {
         est.rho = v;
@@ -708,6 +734,13 @@ fn apply_overrides(est: &mut BoundEstimate, sc: &Scenario) {
     if let Some(v) = b.c6 {
         est.c6 = v;
     }
+}
+
+/// ‖μ J M⁻¹ Jᵀ − I‖ over the estimate's eigenvalue bounds [λ, Λ] (eq. 10).
+fn mu_rho(mu: f64, est: &BoundEstimate) -> f64 {
+    (1.0 - mu * est.lambda)
+        .abs()
+        .max((mu * est.lambda_cap - 1.0).abs())
 }
 
 /// The scenario's `[plant] armature` (kg·m² | kg per joint) on the plant's
