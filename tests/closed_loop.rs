@@ -339,3 +339,42 @@ fn a_given_mu_sets_rho_and_a_mu_beyond_two_over_lambda_is_refused() {
     both.bounds.rho = Some(0.3);
     assert_eq!(closed_loop::Setup::new(&both).unwrap().bounds.unwrap().rho, 0.3);
 }
+
+/// A scenario that gives `initial.q` (no `q_seed`) and whose path cannot be
+/// followed from it is told the start to give as `initial.q`, and that
+/// start runs: the fix named `initial.q_seed`, which the path's IK then
+/// followed while the arm still started at the old q, far off that branch
+/// (refused again, for ρ ≥ 1 over a region holding both).
+#[test]
+fn a_path_unreachable_from_the_given_initial_q_is_told_the_initial_q_that_reaches_it() {
+    let text = r#"
+name = "given_q_off_branch"
+duration = 1.5
+[plant]
+urdf = "robots/scara.urdf"
+[trajectory]
+kind = "point_to_point"
+p0 = [-0.6158887586548536, -0.018803998801770416]
+p1 = [-0.5920900848992617, -0.17059274536843155]
+duration = 1.0
+[initial]
+q = [2.75, 1.0]
+[controller]
+kind = "finite_time"
+poles = 8
+"#;
+    let mut sc = Scenario::parse(text).unwrap();
+    let err = closed_loop::Setup::new(&sc).err().expect("refused");
+    assert_eq!(err.field, "trajectory", "{err}");
+    assert!(
+        err.problem.contains("IK from initial.q [2.7500, 1.0000]"),
+        "{}",
+        err.problem
+    );
+    let at = err.fix.find("initial.q = [").expect("an initial.q in the fix") + "initial.q = [".len();
+    let end = at + err.fix[at..].find(']').unwrap();
+    let q: Vec<f64> = err.fix[at..end].split(", ").map(|v| v.parse().unwrap()).collect();
+    sc.initial.q = Some(q);
+    let run = run(sc, PlantKind::Analytic);
+    assert!(run.status.is_ok(), "{}", run.status.text());
+}

@@ -266,6 +266,14 @@ impl Setup {
             Some(seed) => check_limits(&plant_model, &seed, "initial.q_seed").map(|()| Some(seed))?,
             None => joint_vec("initial.q", &sc.initial.q)?,
         };
+        // Where the path's IK starts from: what a fix for another start
+        // must change (the arm starts at `initial.q` when it is given, so a
+        // q_seed alone would follow the path from elsewhere).
+        let start_field = if sc.initial.q_seed.is_none() && sc.initial.q.is_some() {
+            "initial.q"
+        } else {
+            "initial.q_seed"
+        };
         let seed = seed.unwrap_or_else(|| {
             plant_model
                 .chain
@@ -282,7 +290,7 @@ impl Setup {
         });
         // The path in joint space, by IK continuation along it (the plant's
         // geometry: a path the real arm cannot reach is refused before the run).
-        let path_joints = path_in_joint_space(&plant_model, &sc.trajectory, sc.duration, &seed)?;
+        let path_joints = path_in_joint_space(&plant_model, &sc.trajectory, sc.duration, &seed, start_field)?;
         check_path_clear_of_stops(&plant_model, &path_joints, sc.duration)?;
         let q0 = match (&sc.initial.q, &sc.initial.task_offset) {
             (Some(_), _) => DVector::from_vec(joint_vec("initial.q", &sc.initial.q)?.expect("given")),
@@ -827,12 +835,15 @@ fn check_path_clear_of_stops(model: &Model, path: &[DVector<f64>], duration: f64
 /// When the path cannot be followed from `seed`'s branch, other start
 /// configurations are tried (`other_start`): if one reaches the whole path,
 /// the error says the point is out of reach only on this branch and names
-/// the `initial.q_seed` that works, instead of calling it out of reach.
+/// the start that works, instead of calling it out of reach: as the
+/// scenario field `start_field` the seed came from (`initial.q_seed`, or
+/// `initial.q` for a run that starts at its given q).
 pub fn path_in_joint_space(
     model: &Model,
     traj: &Trajectory,
     duration: f64,
     seed: &[f64],
+    start_field: &str,
 ) -> Result<Vec<DVector<f64>>> {
     follow_path(model, traj, duration, seed).map_err(|(t, target, res)| {
         let robot = &model.chain.name;
@@ -841,12 +852,12 @@ pub fn path_in_joint_space(
             Some(q) => Error::new(
                 "trajectory",
                 format!(
-                    "robot \"{robot}\" cannot follow the path from the configuration it starts in (IK from q_seed {}): at t = {t:.3} s the point {at} m is out of reach on that branch (closest IK residual {res:.3e} m); from the start configuration {} the whole path is reachable",
+                    "robot \"{robot}\" cannot follow the path from the configuration it starts in (IK from {start_field} {}): at t = {t:.3} s the point {at} m is out of reach on that branch (closest IK residual {res:.3e} m); from the start configuration {} the whole path is reachable",
                     joints(seed),
                     joints(q.as_slice())
                 ),
                 format!(
-                    "start there: initial.q_seed = {} (rad | m), or move or shrink the path",
+                    "start there: {start_field} = {} (rad | m), or move or shrink the path",
                     joints(q.as_slice())
                 ),
             ),
