@@ -152,6 +152,43 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64> {
     }
 }
 
+/// Refuse a run into `dir` when it is one of the run directories a
+/// comparison's or a suite's table beside it lists: that table would go on
+/// describing a run that is no longer there (the comparison and its runs
+/// are one set, README "Output directories"). Rerunning the comparison
+/// (suite) replaces its runs together.
+fn refuse_a_tables_run_directory(dir: &Path) -> Result<()> {
+    let (Some(parent), Some(name)) = (dir.parent(), dir.file_name().and_then(|n| n.to_str())) else {
+        return Ok(());
+    };
+    let tables = [
+        (
+            "comparison",
+            "comparison.csv",
+            crate::report::comparison::earlier_rows(&parent.join("comparison.csv")),
+        ),
+        (
+            "robustness suite",
+            "robustness.md",
+            crate::report::robustness::earlier_rows(&parent.join("robustness.md")),
+        ),
+    ];
+    for (what, file, rows) in tables {
+        if rows.iter().any(|r| r == name) {
+            return Err(Error::new(
+                "output directory",
+                format!(
+                    "is the run directory \"{name}\" of the {what} in {} (its {file} lists it): a run of its own there would leave that table describing a run that is no longer there",
+                    parent.display()
+                ),
+                format!("give the run a directory of its own (--out), or rerun the {what}, which replaces its runs together"),
+            )
+            .in_file(dir));
+        }
+    }
+    Ok(())
+}
+
 /// Options of `compare --open-loop` and `compare --free-motion`.
 #[derive(Debug, Clone)]
 pub struct OpenLoopOptions {
@@ -256,6 +293,9 @@ fn diverged_note(count: usize) -> String {
 /// failed.
 pub fn compare_open_loop(o: &OpenLoopOptions) -> Result<Outcome> {
     let (model, initial) = validate_open_loop(o)?;
+    // Before the work: open_loop.csv beside a run's report (or a table)
+    // would leave that directory describing two commands.
+    crate::report::output::refuse_other_commands_outputs(&o.out, "compare --open-loop")?;
     let program = match &o.torque_csv {
         Some(p) => TorqueProgram::from_csv(p, model.dof())?,
         None => TorqueProgram::multi_sine(&model, initial.q.as_slice()),
@@ -532,6 +572,7 @@ pub fn run(scenario: Option<&Path>, o: &RunOverrides, quiet: bool) -> Result<Out
     }
     let dir = sc.output_dir();
     crate::report::output::refuse_other_commands_outputs(&dir, "run")?;
+    refuse_a_tables_run_directory(&dir)?;
     let flags = [
         ("plant.tool", "--tool", o.tool.is_some()),
         ("plant.urdf", "--urdf", o.urdf.is_some()),

@@ -2427,3 +2427,95 @@ fn nothing_a_command_did_not_write_is_removed() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `compare --open-loop` keeps to directories of its own, as every other
+/// command does: into a run's directory (or a table's) it is refused before
+/// any work, nothing written; a run into its directory is refused in turn;
+/// into its own earlier directory it writes again. (QA: open_loop.csv was
+/// written beside a run's summary.json, a comparison.md, a robustness.md
+/// and a decades.md.)
+#[test]
+fn open_loop_comparison_is_refused_into_another_commands_directory_and_back() {
+    let dir = tmp("open_loop_dirs");
+    let d = dir.to_str().unwrap();
+    let run_dir = format!("{d}/run");
+    let o = run(&["-q", "--no-plots", "--duration", "0.3", "--out", &run_dir]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let open_loop = |out: &str| {
+        run(&[
+            "compare",
+            "--open-loop",
+            "--urdf",
+            "robots/scara.urdf",
+            "--duration",
+            "0.2",
+            "--out",
+            out,
+        ])
+    };
+    let o = open_loop(&run_dir);
+    assert_user_error(&o, &[&run_dir, "holds the outputs of `run`", "--out"]);
+    assert!(!Path::new(&run_dir).join("open_loop.csv").exists());
+
+    let ol = format!("{d}/open_loop");
+    for _ in 0..2 {
+        let o = open_loop(&ol);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(Path::new(&ol).join("open_loop.csv").is_file());
+    }
+    let o = run(&["-q", "--no-plots", "--duration", "0.3", "--out", &ol]);
+    assert_user_error(&o, &[&ol, "holds the outputs of `compare --open-loop`"]);
+    assert!(!Path::new(&ol).join("summary.json").exists());
+}
+
+/// A run into one of the run directories a comparison's (suite's) table
+/// lists is refused, the table's run untouched: the table would describe a
+/// run no longer there. A run directory the table does not list, beside
+/// it, is the user's, and takes a run. (QA: `run --out cmp/default`
+/// replaced the comparison's run under its comparison.md.)
+#[test]
+fn a_run_into_a_run_directory_a_table_lists_is_refused() {
+    let dir = tmp("table_run_dirs");
+    let d = dir.to_str().unwrap();
+    let cmp = format!("{d}/cmp");
+    let o = run(&[
+        "compare",
+        "--controllers",
+        "default",
+        "--duration",
+        "0.3",
+        "-q",
+        "--no-plots",
+        "--out",
+        &cmp,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let listed = format!("{cmp}/default");
+    let before = std::fs::read(format!("{listed}/summary.json")).unwrap();
+    let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &listed]);
+    assert_user_error(&o, &[&listed, "comparison.csv lists it", "--out"]);
+    assert_eq!(std::fs::read(format!("{listed}/summary.json")).unwrap(), before);
+    let mine = format!("{cmp}/mine");
+    let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &mine]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+
+    let suite_src = dir.join("suite_src");
+    std::fs::create_dir_all(&suite_src).unwrap();
+    let text = std::fs::read_to_string("scenarios/default.toml")
+        .unwrap()
+        .replace("duration = 6.0", "duration = 0.3");
+    std::fs::write(suite_src.join("a.toml"), text).unwrap();
+    let suite = format!("{d}/suite");
+    let o = run(&[
+        "robustness",
+        "-q",
+        "--dir",
+        suite_src.to_str().unwrap(),
+        "--out",
+        &suite,
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let listed = format!("{suite}/a");
+    let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &listed]);
+    assert_user_error(&o, &[&listed, "robustness.md lists it"]);
+}

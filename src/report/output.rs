@@ -139,10 +139,12 @@ fn only_run_files(dir: &Path, ours: &dyn Fn(&str) -> bool) -> bool {
 }
 
 /// The files by which a directory holds each command's outputs (all of
-/// them present): a run's report, a comparison's, a suite's, finite time's.
-const COMMAND_MARKERS: [(&str, &[&str]); 4] = [
+/// them present): a run's report, a comparison's, the open loop's table, a
+/// suite's, finite time's.
+const COMMAND_MARKERS: [(&str, &[&str]); 5] = [
     ("run", &["summary.json", "log.csv"]),
     ("compare", &["comparison.md"]),
+    ("compare --open-loop", &["open_loop.csv"]),
     ("robustness", &["robustness.md"]),
     ("finite-time", &["decades.md"]),
 ];
@@ -153,7 +155,8 @@ pub fn holds_run_report(dir: &Path) -> bool {
     COMMAND_MARKERS[0].1.iter().all(|m| dir.join(m).is_file())
 }
 
-/// Refuse to write `command`'s outputs (run, compare, robustness or finite-time) into
+/// Refuse to write `command`'s outputs (run, compare, compare --open-loop,
+/// robustness or finite-time) into
 /// `dir` when it holds another command's: the two would stand mixed, and
 /// neither directory describe one command (a comparison into a run's
 /// directory left the run's summary.json beside the comparison's table).

@@ -185,7 +185,7 @@ pub fn run_dir(dir: &Path, out: &Path, progress: &mut dyn FnMut(&Row)) -> Result
 
 /// The scenario names (first column: each run's directory) of the
 /// robustness.md at `path`; none when there is no such file.
-fn earlier_rows(path: &Path) -> Vec<String> {
+pub fn earlier_rows(path: &Path) -> Vec<String> {
     let Ok(text) = std::fs::read_to_string(path) else {
         return Vec::new();
     };
