@@ -81,6 +81,12 @@ pub const PRESET_NAMES: [&str; 9] = [
     "super_twisting",
 ];
 
+/// Where a baseline's fixed gains come from, and how to tune them instead:
+/// `--tune` goes with `compare --controllers` only (`--plants` compares one
+/// law's plants, with the gains as given), so the hint names that command.
+const TUNED_ON: &str =
+    "gains tuned on scenarios/comparison.toml (`compare --controllers … --tune` tunes them on this scenario)";
+
 /// The preset called `name`; `scenario` is the scenario's own `[controller]`.
 pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
     let (about, spec) = match name {
@@ -107,23 +113,23 @@ pub fn preset(name: &str, sc: &Scenario) -> Result<Preset> {
             )
         }
         "computed_torque" => (
-            "task-space computed torque (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
+            format!("task-space computed torque (inverse J), {TUNED_ON}"),
             ControllerSpec::baseline(TUNED_COMPUTED_TORQUE),
         ),
         "transpose_pd" => (
-            "Jacobian-transpose PD + ĥ, gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
+            format!("Jacobian-transpose PD + ĥ, {TUNED_ON}"),
             ControllerSpec::baseline(TUNED_TRANSPOSE_PD),
         ),
         "sliding_mode" => (
-            "boundary-layer sliding mode (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
+            format!("boundary-layer sliding mode (inverse J), {TUNED_ON}"),
             ControllerSpec::baseline(TUNED_SLIDING_MODE),
         ),
         "pid_computed_torque" => (
-            "task-space PID computed torque with anti-windup (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
+            format!("task-space PID computed torque with anti-windup (inverse J), {TUNED_ON}"),
             ControllerSpec::baseline(TUNED_PID_COMPUTED_TORQUE),
         ),
         "super_twisting" => (
-            "super-twisting second-order sliding mode (inverse J), gains tuned on scenarios/comparison.toml (`--tune` tunes them on this scenario)".to_string(),
+            format!("super-twisting second-order sliding mode (inverse J), {TUNED_ON}"),
             ControllerSpec::baseline(TUNED_SUPER_TWISTING),
         ),
         other => {

@@ -911,3 +911,39 @@ fn a_typo_is_read_against_the_names_the_element_lacks() {
         );
     }
 }
+
+/// A moving link's massless `<inertial>` is named as what it is, and the
+/// fix for a zero mass with inertia does not offer removing `<inertial>`
+/// for a body a joint moves (that only gives the zero-mass error): the
+/// messages said "neither it nor any link fixed to it has an <inertial>"
+/// of a link that had one (all zeros), and "or remove <inertial> for a
+/// massless frame" of a moving body.
+#[test]
+fn a_moving_links_massless_inertial_is_named_and_its_fix_works() {
+    let zeros =
+        r#"<inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#;
+    let e = err(&arm("revolute", zeros, ""));
+    assert_mentions(
+        &e,
+        &["\"j2\"", "zero mass", "an all-zero <inertial> counts as none"],
+    );
+    let e = err(&arm("revolute", "", ""));
+    assert_mentions(&e, &["\"j2\"", "zero mass"]);
+    let no_mass = r#"<inertial><mass value="0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+    let e = err(&arm("revolute", no_mass, ""));
+    assert_mentions(
+        &e,
+        &[
+            "<mass value>",
+            "give the link's real mass",
+            "a body a joint moves needs a mass",
+        ],
+    );
+    // The fix that works: a real mass.
+    parse_chain(&arm(
+        "revolute",
+        &no_mass.replace(r#"<mass value="0"/>"#, r#"<mass value="1"/>"#),
+        "",
+    ))
+    .unwrap();
+}

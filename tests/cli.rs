@@ -2519,3 +2519,34 @@ fn a_run_into_a_run_directory_a_table_lists_is_refused() {
     let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &listed]);
     assert_user_error(&o, &[&listed, "robustness.md lists it"]);
 }
+
+/// `compare --plants` (which refuses `--tune`) does not tell the user to
+/// add `--tune`: a baseline's gains line names `compare --controllers …
+/// --tune`, the command that takes it.
+#[test]
+fn the_tuned_gains_hint_names_the_command_that_takes_tune() {
+    let out = tmp("tune_hint");
+    let o = run(&[
+        "compare",
+        "--plants",
+        "--controllers",
+        "computed_torque",
+        "--duration",
+        "0.3",
+        "-q",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert!(text.contains("`compare --controllers … --tune`"), "{text}");
+    let o = run(&[
+        "compare",
+        "--plants",
+        "--controllers",
+        "computed_torque",
+        "--tune",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "--plants still refuses --tune");
+}

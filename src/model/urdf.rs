@@ -471,7 +471,7 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
         return Err(Error::new(
             format!("{what} <mass value>"),
             format!("mass is {m}, but a link with inertia must have a positive mass"),
-            "give the link's real mass in kg (> 0), or remove <inertial> for a massless frame",
+            "give the link's real mass in kg (> 0); remove <inertial> only from a massless frame fixed to a body with mass (a body a joint moves needs a mass)",
         ));
     }
     // An absurdly light link (1e-160 kg) overflows M⁻¹ in the bound
@@ -484,7 +484,7 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Option<Inertia>> {
                 crate::report::number(m),
                 crate::report::number(MIN_MASS)
             ),
-            "give the link's mass in kg (a robot link weighs grams to tonnes), or remove <inertial> for a massless frame",
+            "give the link's mass in kg (a robot link weighs grams to tonnes); remove <inertial> only from a massless frame fixed to a body with mass (a body a joint moves needs a mass)",
         ));
     }
     // A finite but absurd mass (say 1e200 kg) overflows the dynamics: the
@@ -922,7 +922,7 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             return Err(Error::new(
                 format!("link \"{}\" <inertial>", link.name),
                 format!(
-                    "the body moved by joint \"{}\" has zero mass (neither it nor any link fixed to it has an <inertial>)",
+                    "the body moved by joint \"{}\" has zero mass (neither it nor any link fixed to it has an <inertial> with a mass; an all-zero <inertial> counts as none)",
                     link.joint.name
                 ),
                 "give the link an <inertial> with its mass (kg) and inertia (kg·m²)",
