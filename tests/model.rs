@@ -696,3 +696,54 @@ fn a_tool_before_the_last_joint_is_refused_for_what_it_is() {
     assert!(!err.problem.contains("axis"), "{}", err.problem);
     assert!(err.fix.contains("last moving joint"), "{}", err.fix);
 }
+
+/// A controller URDF of other link lengths, axes or tool point is named as
+/// such on the mismatch line, in the URDFs' own lengths (before `[model.scale]
+/// length`), with the joint where the origins differ most: vendor_arm as the
+/// SCARA's model (elbow 0.35 m out against 0.40 m) read "plant -1.400 kg"
+/// alone. The same URDF as the plant's, scaled in length, keeps its line.
+#[test]
+fn a_controller_urdf_of_other_geometry_is_named_on_the_mismatch_line() {
+    use tsm_testbed::report::mismatch::Mismatch;
+    use tsm_testbed::scenario::Scenario;
+    use tsm_testbed::sim::closed_loop::Setup;
+    let mut sc = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    sc.model.urdf = Some("robots/vendor_arm.urdf".into());
+    sc.model.tool = Some("tool0".into());
+    let plant = Model::from_urdf(Path::new("robots/scara.urdf"), None).unwrap();
+    let ctrl = Model::from_urdf(Path::new("robots/vendor_arm.urdf"), Some("tool0")).unwrap();
+    // The largest joint-origin difference, computed here from the two chains.
+    let (worst, name) = plant
+        .chain
+        .links
+        .iter()
+        .zip(&ctrl.chain.links)
+        .map(|(p, c)| {
+            let d = p.joint.origin().translation.vector - c.joint.origin().translation.vector;
+            (d.norm(), p.joint.name.clone())
+        })
+        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    assert!(worst > 0.01, "the two arms differ in length: {worst}");
+    let line = Mismatch::of(&Setup::new(&sc).unwrap()).summary;
+    assert!(
+        line.contains(&format!(
+            "joint origins differ by up to {worst:.3} m (joint \"{name}\")"
+        )),
+        "{line}"
+    );
+    // A copy of the plant's URDF, its lengths scaled by the scenario: the
+    // URDFs as written agree, so nothing is said of geometry.
+    let dir = std::env::temp_dir().join(format!("tsm-model-geometry-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let copy = dir.join("scara_copy.urdf");
+    std::fs::copy("robots/scara.urdf", &copy).unwrap();
+    let mut same = Scenario::load(Path::new("scenarios/default.toml")).unwrap();
+    same.model.urdf = Some(copy);
+    same.model.scale.length = 1.1;
+    let line = Mismatch::of(&Setup::new(&same).unwrap()).summary;
+    assert!(
+        line.contains("controller URDF") && !line.contains("differ"),
+        "{line}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

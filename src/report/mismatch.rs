@@ -153,8 +153,11 @@ impl Mismatch {
             // The two URDFs as written: the controller's masses before
             // `[model.scale]`, which the next part states on its own.
             let dm: f64 = links.iter().map(|l| l.plant_mass - l.model_mass / s.mass).sum();
+            let geometry = geometry_difference(&setup.plant_model, &setup.controller_model, s.length)
+                .map(|g| format!("; {g}"))
+                .unwrap_or_default();
             parts.push(format!(
-                "controller URDF {controller_urdf}, plant {plant_urdf} (plant {dm:+.3} kg)"
+                "controller URDF {controller_urdf}, plant {plant_urdf} (plant {dm:+.3} kg{geometry})"
             ));
         }
         if !s.is_identity() {
@@ -225,6 +228,53 @@ impl Mismatch {
             drives,
         }
     }
+}
+
+/// How the two URDFs' geometry differs, as they write it (the controller's
+/// lengths before `[model.scale] length`): the largest difference between
+/// corresponding joints' origins, joint axes that differ, and the tool
+/// point's offset; `None` when they agree to 1e-12 m. A controller URDF of
+/// other link lengths read as a mass difference alone.
+fn geometry_difference(
+    plant: &crate::model::Model,
+    model: &crate::model::Model,
+    length_scale: f64,
+) -> Option<String> {
+    let mut parts = Vec::new();
+    let joints = plant.chain.links.iter().zip(&model.chain.links);
+    let (worst, name) = joints
+        .clone()
+        .map(|(p, c)| {
+            let d = (p.joint.origin().translation.vector
+                - c.joint.origin().translation.vector / length_scale)
+                .norm();
+            (d, &p.joint.name)
+        })
+        .fold(
+            (0.0, None),
+            |(w, n), (d, name)| if d > w { (d, Some(name)) } else { (w, n) },
+        );
+    if let Some(name) = name.filter(|_| worst > 1e-12) {
+        parts.push(format!(
+            "joint origins differ by up to {} m (joint \"{name}\")",
+            crate::report::readable(worst, 3)
+        ));
+    }
+    let axes: Vec<&str> = joints
+        .filter(|(p, c)| (p.joint.axis.into_inner() - c.joint.axis.into_inner()).norm() > 1e-12)
+        .map(|(p, _)| p.joint.name.as_str())
+        .collect();
+    if !axes.is_empty() {
+        parts.push(format!("joint axes differ ({})", axes.join(", ")));
+    }
+    let tool = (plant.tool.offset - model.tool.offset / length_scale).norm();
+    if plant.tool.body != model.tool.body || tool > 1e-12 {
+        parts.push(format!(
+            "the tool point differs by {} m in its body",
+            crate::report::readable(tool, 3)
+        ));
+    }
+    (!parts.is_empty()).then(|| parts.join(", "))
 }
 
 /// The drives' lag and rate limit per joint, or "" when they have neither.
