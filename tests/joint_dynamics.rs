@@ -212,4 +212,14 @@ fn armature_and_friction_are_reported_as_mismatch() {
     sc.plant.armature = Some(vec![0.02]);
     let e = Setup::new(&sc).err().expect("one value for two joints");
     assert_eq!(e.field, "plant.armature");
+    // Past a link's own inertia bound (1e12): refused before the run, where
+    // 1e300 ran and failed "sliding lost" without a word of the armature.
+    for huge in [1e300, 1.01e12] {
+        sc.plant.armature = Some(vec![huge, 0.0]);
+        let e = Setup::new(&sc).err().expect("absurd armature");
+        assert_eq!(e.field, "plant.armature", "{e}");
+        assert!(e.problem.contains("above the 1e12"), "{e}");
+    }
+    sc.plant.armature = Some(vec![1e12, 0.0]);
+    assert!(Setup::new(&sc).is_ok(), "the bound itself is accepted");
 }

@@ -770,6 +770,20 @@ fn set_armature(plant_model: &mut Model, armature: &Option<Vec<f64>>) -> Result<
             "give the reflected rotor inertia, ≥ 0 (0 = none)",
         ));
     }
+    // The bound a link's own inertia is held to (an armature of 1e300 was
+    // accepted and the run failed "sliding lost", naming nothing of it).
+    let max = crate::model::urdf::MAX_PRINCIPAL_INERTIA;
+    if let Some(bad) = a.iter().find(|&&x| x > max) {
+        return Err(Error::new(
+            "plant.armature",
+            format!(
+                "{} is above the {} accepted (kg·m² | kg), the bound of a link's own inertia: no drive reflects that much, and such magnitudes overflow the dynamics",
+                crate::report::number(bad),
+                crate::report::number(max)
+            ),
+            "give the reflected rotor inertia (kg·m² | kg; gear ratio² × rotor inertia)",
+        ));
+    }
     for (l, &v) in plant_model.chain.links.iter_mut().zip(a) {
         l.joint.armature = v;
     }
