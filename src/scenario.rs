@@ -793,6 +793,22 @@ impl Scenario {
 
     /// Check every value that TOML's types alone do not.
     pub fn validate(&self) -> Result<()> {
+        if self.name.len() > MAX_NAME_BYTES {
+            // Checked first: a long name that is otherwise well formed would
+            // be told about characters it already gets right.
+            let head: String = self.name.chars().take(40).collect();
+            return Err(Error::new(
+                "name",
+                format!(
+                    "\"{}…\" is {} bytes long: the output directory out/<name>/ takes a name of at most {MAX_NAME_BYTES} bytes (UTF-8)",
+                    head.escape_debug(),
+                    self.name.len()
+                ),
+                format!(
+                    "shorten name to at most {MAX_NAME_BYTES} bytes (e.g. name = \"my_scenario\"); a longer text can go in description = \"…\""
+                ),
+            ));
+        }
         if !is_output_name(&self.name) {
             return Err(Error::new(
                 "name",
@@ -1018,14 +1034,19 @@ impl Scenario {
 /// Rows of log.csv above which a scenario is noted (≈ 0.5 GB for a 2R arm).
 const LARGE_LOG_ROWS: f64 = 1e6;
 
+/// The longest output name (bytes): file systems take 255 bytes a path
+/// component, and a run's files add their own names beside it.
+pub const MAX_NAME_BYTES: usize = 200;
+
 /// Whether `name` is one safe path component for an output directory or
 /// file: not empty, no separator or control character, not starting with
 /// '.' (so neither `..` nor a hidden file), no leading or trailing
-/// whitespace (a directory `out/  /` no one can tell apart), at most 200 bytes.
+/// whitespace (a directory `out/  /` no one can tell apart), at most
+/// [`MAX_NAME_BYTES`] bytes.
 pub fn is_output_name(name: &str) -> bool {
     !name.is_empty()
         && name.trim() == name
-        && name.len() <= 200
+        && name.len() <= MAX_NAME_BYTES
         && !name.starts_with('.')
         && !name
             .chars()
@@ -1053,7 +1074,7 @@ pub fn output_name_from(name: &str) -> String {
     if s.is_empty() {
         s = "robot".into();
     }
-    while s.len() > 200 {
+    while s.len() > MAX_NAME_BYTES {
         s.pop();
     }
     s
