@@ -480,7 +480,10 @@ impl FiniteTimeSpec {
             return Err(Error::new(
                 "controller.switching.implicit_averaged",
                 format!("{n} periods is not a number ≥ 1"),
-                "give the averaging length in periods, e.g. switching = { implicit_averaged = 4 } (1 = the raw one-step estimate)",
+                // N is a least length, not the length: the law averages over
+                // max(N, (1 + ρ)/(1 − ρ)) periods (drift_periods), so 1 is not
+                // the unaveraged estimate; that is its own option.
+                "give the least averaging length in periods, e.g. switching = { implicit_averaged = 4 } (the law averages over max(N, (1 + ρ)/(1 − ρ)) periods, so 1 leaves the length to the bound ρ); for the raw one-step estimate write switching = \"implicit_one_step\"",
             ));
         }
         if let Some(MHat::DampedTaskInertia { eps_d }) = self.m_hat

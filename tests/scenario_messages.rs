@@ -96,3 +96,32 @@ fn a_long_name_is_refused_for_its_length() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: the fix for `implicit_averaged = 0` said "1 = the raw one-step
+/// estimate", but 1 is a least length (the law averages over
+/// max(N, (1 + ρ)/(1 − ρ)) periods); the raw estimate is its own option.
+#[test]
+fn implicit_averaged_fix_names_the_one_step_option() {
+    let dir = tmp("avg");
+    let b = base(&dir.join("o"));
+    let e = refused(
+        &dir,
+        "avg.toml",
+        &b.replace(
+            "poles = 8\n",
+            "poles = 8\nswitching = { implicit_averaged = 0 }\n",
+        ),
+    );
+    assert!(
+        e.contains("switching = \"implicit_one_step\"")
+            && e.contains("max(N, (1 + ρ)/(1 − ρ))")
+            && !e.contains("1 = the raw"),
+        "{e}"
+    );
+    accepted(
+        &dir,
+        "avg.toml",
+        &b.replace("poles = 8\n", "poles = 8\nswitching = \"implicit_one_step\"\n"),
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
