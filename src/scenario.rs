@@ -830,8 +830,10 @@ impl Scenario {
         {
             return Err(Error::new(
                 "output.dir",
-                "is empty: every output would be written into the working directory",
-                "name a directory, e.g. dir = \"out/my_run\", or leave the key out for out/<name>/",
+                // "." is the working directory and is accepted: an empty
+                // path is refused only as a likely slip (a value not filled in).
+                "is empty (or blank): an empty path is refused as a likely mistake",
+                "name a directory, e.g. dir = \"out/my_run\"; write dir = \".\" for the working directory itself, or leave the key out for out/<name>/",
             ));
         }
         let pos = |field: &str, v: f64, unit: &str| -> Result<()> {

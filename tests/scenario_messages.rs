@@ -125,3 +125,23 @@ fn implicit_averaged_fix_names_the_one_step_option() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: `output.dir = ""` was refused because outputs "would be written into
+/// the working directory", which `dir = "."` does, accepted. The empty path
+/// is refused as a likely mistake, and "." (the fix) writes there.
+#[test]
+fn an_empty_output_dir_is_refused_as_a_mistake_and_dot_works() {
+    let dir = tmp("dot");
+    let b = base(&dir.join("o"));
+    let line = format!("dir = \"{}\"", dir.join("o").display());
+    let e = refused(&dir, "empty.toml", &b.replace(&line, "dir = \"\""));
+    assert!(
+        e.contains("likely mistake")
+            && e.contains("write dir = \".\" for the working directory")
+            && !e.contains("would be written"),
+        "{e}"
+    );
+    accepted(&dir, "empty.toml", &b.replace(&line, "dir = \".\""));
+    assert!(dir.join("summary.json").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
