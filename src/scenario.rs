@@ -1113,22 +1113,22 @@ fn culprit_key(text: &str, message: &str) -> Option<(String, Option<usize>)> {
     if let Some(toml::Value::Array(a)) = raw.get("disturbances") {
         for (i, v) in a.iter().enumerate() {
             if let Some(k) = v.as_table().and_then(|t| key_of::<DisturbanceSpec>(t, message)) {
-                let line = key_line(text, "[[disturbances]]", i, &k);
-                return Some((format!("disturbances[{i}].{k}"), line));
+                let path = format!("disturbances[{i}].{k}");
+                return Some((path.clone(), key_line(text, &path)));
             }
         }
     }
     if let Some(toml::Value::Table(t)) = raw.get("trajectory")
         && let Some(k) = key_of::<Trajectory>(t, message)
     {
-        let line = key_line(text, "[trajectory]", 0, &k);
-        return Some((format!("trajectory.{k}"), line));
+        let path = format!("trajectory.{k}");
+        return Some((path.clone(), key_line(text, &path)));
     }
     if let Some(toml::Value::Table(t)) = raw.get("controller")
         && let Some(k) = key_of::<ControllerSpec>(t, message)
     {
-        let line = key_line(text, "[controller]", 0, &k);
-        return Some((format!("controller.{k}"), line));
+        let path = format!("controller.{k}");
+        return Some((path.clone(), key_line(text, &path)));
     }
     None
 }
@@ -1139,25 +1139,13 @@ fn table_header(line: &str) -> &str {
     line.split('#').next().unwrap_or(line).trim()
 }
 
-/// The line (1-based) of `key = …` in the `index`-th table headed `header`.
-fn key_line(text: &str, header: &str, index: usize, key: &str) -> Option<usize> {
-    let mut seen = 0;
-    let mut inside = false;
-    for (k, l) in text.lines().enumerate() {
-        let t = l.trim();
-        if t.starts_with('[') {
-            inside = table_header(t) == header && {
-                seen += 1;
-                seen == index + 1
-            };
-        } else if inside
-            && t.strip_prefix(key)
-                .is_some_and(|rest| rest.trim_start().starts_with('='))
-        {
-            return Some(k + 1);
-        }
-    }
-    None
+/// The line (1-based) of the key at `path` (`disturbances[1].coefficient`),
+/// from the parser's spans ([`spanned_keys`]).
+fn key_line(text: &str, path: &str) -> Option<usize> {
+    spanned_keys(text)
+        .iter()
+        .find(|x| x.path == path)
+        .map(|x| line_of(text, x.span.start))
 }
 
 /// A TOML or type error as a named error: an unknown or missing key is
@@ -1214,35 +1202,15 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         }
     };
     if let Some(k) = key("unknown field `") {
-        // serde points at the table's header: name the key's own line when
-        // the table is a plain one ([[…]] arrays keep the header's line).
-        // In an array of tables ([[disturbances]]) the span is the entry's
-        // header: the key's line is in that entry (counted from its header).
-        let array_header = format!("[[{table}]]");
-        let entry = text
-            .lines()
-            .take(l - 1)
-            .filter(|x| table_header(x) == array_header)
-            .count();
-        let own_line = key_line(text, &format!("[{table}]"), 0, &k).or_else(|| {
-            (table_header(raw_line) == array_header)
-                .then(|| key_line(text, &array_header, entry, &k))
-                .flatten()
+        return unknown_key(text, &msg, &k, r).unwrap_or_else(|| {
+            Error::new(
+                field(&k),
+                format!("{msg}, at {at}"),
+                format!(
+                    "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
+                ),
+            )
         });
-        let at = match own_line {
-            Some(l) => format!(
-                "line {l} in [{table}] (`{}`)",
-                quoted_line(text.lines().nth(l - 1).unwrap_or("").trim())
-            ),
-            None => at,
-        };
-        return Error::new(
-            field(&k),
-            format!("{msg}, at {at}"),
-            format!(
-                "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
-            ),
-        );
     }
     if let Some(k) = variant_key {
         return Error::new(
@@ -1324,6 +1292,175 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         msg,
         "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
     )
+}
+
+/// A key of the scenario file where the TOML parser found it: its path
+/// (`disturbances[1].coeficient`), the keys beside it, whether it names a
+/// table (`[inital]`, `[[disturbance]]`) and the span of its name.
+struct KeyAt {
+    path: String,
+    /// The path of the table holding it ("" at the top level).
+    parent: String,
+    name: String,
+    siblings: Vec<String>,
+    is_table: bool,
+    /// Where its name stands.
+    span: std::ops::Range<usize>,
+    /// Where its value stands: a `[table]`'s header, an array's first one.
+    value: std::ops::Range<usize>,
+}
+
+/// Every key of `text` with its span, in the order of the file, from the
+/// parser's own spans: serde reports an unknown key of a tagged table
+/// (`[[disturbances]]`, `[controller]`) at the table, and of the second
+/// entry of an array at the array's first header, so the key's own line
+/// and entry are found here, not by searching the text.
+fn spanned_keys(text: &str) -> Vec<KeyAt> {
+    use toml::de::{DeTable, DeValue};
+    fn walk(t: &DeTable, parent: &str, out: &mut Vec<KeyAt>) {
+        let siblings: Vec<String> = t.keys().map(|k| k.get_ref().to_string()).collect();
+        for (k, v) in t.iter() {
+            let name = k.get_ref().to_string();
+            let path = if parent.is_empty() {
+                name.clone()
+            } else {
+                format!("{parent}.{name}")
+            };
+            let is_table = match v.get_ref() {
+                DeValue::Table(_) => true,
+                DeValue::Array(a) => !a.is_empty() && a.iter().all(|x| x.get_ref().is_table()),
+                _ => false,
+            };
+            out.push(KeyAt {
+                path: path.clone(),
+                parent: parent.to_string(),
+                name: name.clone(),
+                siblings: siblings.iter().filter(|s| **s != name).cloned().collect(),
+                is_table,
+                span: k.span(),
+                value: v.span(),
+            });
+            match v.get_ref() {
+                DeValue::Table(t) => walk(t, &path, out),
+                DeValue::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        if let DeValue::Table(t) = x.get_ref() {
+                            walk(t, &format!("{path}[{i}]"), out);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if let Ok(doc) = DeTable::parse(text) {
+        walk(doc.get_ref(), "", &mut out);
+    }
+    out.sort_by_key(|k| k.span.start);
+    out
+}
+
+/// The names serde's message lists after "expected" (`a`, `b`, …).
+fn expected_names(msg: &str) -> Vec<&str> {
+    msg.split_once("expected")
+        .map(|(_, rest)| rest.split('`').skip(1).step_by(2).collect())
+        .unwrap_or_default()
+}
+
+/// The error for serde's "unknown field `k`" at span `r`: the key's own
+/// path and line, and a "did you mean" when a valid name is close. serde
+/// points at the key itself in a plain table (`[[obstacles]]`), at the
+/// table in a tagged one: then the key is the first `k` under that table
+/// whose neighbours are keys serde expects (so of two entries the one it
+/// rejected, and a nested `m_hat = { … = { epsd = … } }` at its own line).
+fn unknown_key(text: &str, msg: &str, k: &str, r: std::ops::Range<usize>) -> Option<Error> {
+    let keys = spanned_keys(text);
+    let expected = expected_names(msg);
+    let found = keys
+        .iter()
+        .find(|x| x.name == k && x.span.contains(&r.start))
+        .or_else(|| {
+            // The table serde points at: the outermost one whose value holds
+            // r (an array's span is its first header, which is also its
+            // first entry's, so the entry is not known from r).
+            let table = keys.iter().find(|x| x.is_table && x.value.contains(&r.start))?;
+            let under = |x: &&KeyAt| {
+                x.name == k
+                    && x.path
+                        .strip_prefix(table.path.as_str())
+                        .is_some_and(|rest| rest.starts_with(['.', '[']))
+            };
+            let fits = |x: &&KeyAt| x.siblings.iter().all(|s| expected.contains(&s.as_str()));
+            keys.iter()
+                .filter(under)
+                .find(fits)
+                .or_else(|| keys.iter().find(under))
+        })?;
+    let l = line_of(text, found.span.start);
+    let quoted = quoted_line(text.lines().nth(l - 1).unwrap_or("").trim());
+    let at = match table_at(text, l) {
+        Some((_, t)) => format!("line {l} in [{t}] (`{quoted}`)"),
+        None => format!("line {l} (`{quoted}`)"),
+    };
+    let meant = crate::error::suggestion(k, &expected);
+    let raw = text.lines().nth(l - 1).unwrap_or("").trim();
+    let in_table = if found.parent.is_empty() {
+        "at the top level".to_string()
+    } else {
+        format!("in [{}]", found.parent)
+    };
+    if found.is_table {
+        // A misspelt table name: serde's "unknown field" and the table's
+        // path twice (`inital.inital`) read as a key inside it.
+        let at = format!("line {l} (`{quoted}`)");
+        let problem = match meant {
+            Some(m) => format!("unknown table `{k}` {in_table}, at {at}, did you mean `{m}`?"),
+            None => format!(
+                "unknown table `{k}` {in_table}, at {at}; the names there are {}",
+                expected
+                    .iter()
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        let fix = match meant {
+            // The header as written with the name replaced, so the fix is
+            // the line to write (`[plant.actuator]`, `[[disturbances]]`).
+            Some(m) if raw.starts_with('[') => {
+                let header = table_header(raw);
+                match header.rfind(k) {
+                    Some(p) => format!(
+                        "write {}{m}{} for {header}; every table's keys are in README.md (\"Scenario fields\")",
+                        &header[..p],
+                        &header[p + k.len()..]
+                    ),
+                    None => format!(
+                        "rename the table {k} to {m}; every table's keys are in README.md (\"Scenario fields\")"
+                    ),
+                }
+            }
+            Some(m) => format!(
+                "rename the table {k} to {m}; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+            None => format!(
+                "remove the table `{k}`, or rename it to one of the names listed; every table's keys are in README.md (\"Scenario fields\")"
+            ),
+        };
+        return Some(Error::new(found.path.clone(), problem, fix));
+    }
+    let fix = match meant {
+        Some(m) => format!("rename {k} to {m}; every table's keys are in README.md (\"Scenario fields\")"),
+        None => format!(
+            "remove {k}, or use one of the keys listed; every table's keys are in README.md (\"Scenario fields\")"
+        ),
+    };
+    let problem = match meant {
+        Some(m) => format!("{msg}, at {at}, did you mean `{m}`?"),
+        None => format!("{msg}, at {at}"),
+    };
+    Some(Error::new(found.path.clone(), problem, fix))
 }
 
 /// The scenario's tables without a default, each with a minimal example of

@@ -397,7 +397,7 @@ fn bad_scenarios_get_clear_errors() {
                 "",
                 "[[disturbances]]\nkind = \"drag\"\ncoefficient = 1.0\ncoeficient = 2",
             ),
-            vec!["disturbances.coeficient", "(`coeficient = 2`)"],
+            vec!["disturbances[0].coeficient", "(`coeficient = 2`)"],
         ),
         (
             "seed_beyond_limits.toml",

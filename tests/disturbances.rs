@@ -512,10 +512,10 @@ fn bad_disturbances_are_clear_errors() {
         assert!(e.problem.contains(problem), "{entry}: {e}");
         assert!(!e.fix.is_empty(), "{entry}: {e}");
     }
-    // Unknown keys and kinds name themselves (table.key, TOML's message, the line).
+    // Unknown keys and kinds name themselves (table[i].key, TOML's message, the line).
     let e = parse_err("kind = \"drag\"\ncoefficient = 5.0\ncoeficient = 1.0");
     assert!(
-        e.field == "disturbances.coeficient" && e.problem.contains("line"),
+        e.field == "disturbances[0].coeficient" && e.problem.contains("line"),
         "{e}"
     );
     let e = parse_err("kind = \"wind\"\nspeed = 3.0");

@@ -73,6 +73,124 @@ fn accepted(dir: &Path, file: &str, text: &str) {
     );
 }
 
+/// The 1-based line of `text` that is `line`.
+fn line_of(text: &str, line: &str) -> usize {
+    text.lines().position(|l| l == line).unwrap() + 1
+}
+
+/// QA: a typo in the second `[[disturbances]]` entry was reported at the
+/// first entry's header, without the entry's index, and a nested
+/// `m_hat = { damped_task_inertia = { epsd = … } }` at `[controller]`. Both
+/// now name the whole path at the key's own line (as `[[obstacles]]` did
+/// already, now with its index), and the suggested name is accepted.
+#[test]
+fn a_typo_is_named_by_its_path_at_its_own_line() {
+    let dir = tmp("typo");
+    let out = dir.join("o");
+    let drag = "[[disturbances]]\nkind = \"drag\"\ncoefficient = 1.0\n";
+    let sphere = "[[obstacles]]\nshape = \"sphere\"\nradius = 0.01\nposition = [1, 1, 0]\n";
+    let cases = [
+        (
+            format!(
+                "{}{drag}{}",
+                base(&out),
+                drag.replace("coefficient", "coeficient")
+            ),
+            "coeficient = 1.0",
+            "disturbances[1].coeficient",
+            ("coeficient", "coefficient"),
+        ),
+        (
+            base(&out).replace(
+                "poles = 8\n",
+                "poles = 8\nm_hat = { damped_task_inertia = { epsd = 0.01 } }\n",
+            ),
+            "m_hat = { damped_task_inertia = { epsd = 0.01 } }",
+            "controller.m_hat.damped_task_inertia.epsd",
+            ("epsd", "eps_d"),
+        ),
+        (
+            format!("{}{sphere}{}", base(&out), sphere.replace("position", "positon")),
+            "positon = [1, 1, 0]",
+            "obstacles[1].positon",
+            ("positon", "position"),
+        ),
+    ];
+    for (text, bad, path, (typo, meant)) in cases {
+        let e = refused(&dir, "typo.toml", &text);
+        let line = line_of(&text, bad);
+        assert!(
+            e.contains(&format!("{path}: unknown field `{typo}`"))
+                && e.contains(&format!("line {line} "))
+                && e.contains(&format!("rename {typo} to {meant}")),
+            "{path} at line {line}: {e}"
+        );
+        accepted(&dir, "typo.toml", &text.replace(typo, meant));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: a misspelt table read "inital.inital: unknown field `inital`" with no
+/// suggestion. It is named once, as a table, with the nearest name and the
+/// header to write (which is accepted); a name near none lists the names.
+#[test]
+fn a_misspelt_table_is_named_once_with_the_nearest_name() {
+    let dir = tmp("table");
+    let out = dir.join("o");
+    let b = base(&out);
+    let cases = [
+        (
+            b.replace("[initial]", "[inital]"),
+            "inital",
+            "initial",
+            "[inital]",
+            "[initial]",
+        ),
+        (
+            format!("{b}[model.scal]\nmass = 1.1\n"),
+            "model.scal",
+            "scale",
+            "[model.scal]",
+            "[model.scale]",
+        ),
+        (
+            format!("{b}[plant.actuatr]\nanti_windup_time = 0.001\n"),
+            "plant.actuatr",
+            "actuator",
+            "[plant.actuatr]",
+            "[plant.actuator]",
+        ),
+        (
+            format!("{b}[[disturbance]]\nkind = \"drag\"\ncoefficient = 1.0\n"),
+            "disturbance",
+            "disturbances",
+            "[[disturbance]]",
+            "[[disturbances]]",
+        ),
+    ];
+    for (text, path, meant, header, fixed) in cases {
+        let e = refused(&dir, "table.toml", &text);
+        let name = path.rsplit('.').next().unwrap();
+        assert!(
+            e.contains(&format!("{path}: unknown table `{name}`"))
+                && e.contains(&format!("line {} ", line_of(&text, header)))
+                && e.contains(&format!("did you mean `{meant}`?"))
+                && e.contains(&format!("write {fixed} for {header}"))
+                && !e.contains(&format!("{path}.{name}")),
+            "{e}"
+        );
+        accepted(&dir, "table.toml", &text.replace(header, fixed));
+    }
+    let e = refused(&dir, "far.toml", &format!("{b}[zzzzzz]\nx = 1\n"));
+    assert!(
+        e.contains("unknown table `zzzzzz` at the top level")
+            && e.contains("`initial`, `controller`")
+            && !e.contains("did you mean"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// QA: a name over 200 bytes was refused for its characters, all of them
 /// allowed. The length rule is stated, and 200 bytes are accepted.
 #[test]

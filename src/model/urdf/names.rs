@@ -14,7 +14,7 @@
 //! and so do `<robot>`'s `<gazebo>`, `<transmission>` and `<ros2_control>`.
 //! Names with a namespace prefix (`xmlns:xacro`, `xacro:…`) are XML's.
 
-use crate::error::Error;
+use crate::error::{Error, suggestion};
 use quick_xml::events::{BytesStart, Event};
 
 /// What the spec lets one element hold.
@@ -304,69 +304,4 @@ fn attribute(tag: &BytesStart, key: &str) -> Option<String> {
         .flatten()
         .find(|a| a.key.as_ref() == key.as_bytes())
         .map(|a| String::from_utf8_lossy(&a.value).into_owned())
-}
-
-/// The spec name in `names` nearest to `word`, if it is within 2 edits
-/// (a typo: `lowr` → `lower`, `axsi` → `axis`), first on a tie.
-fn suggestion(word: &str, names: &[&'static str]) -> Option<&'static str> {
-    names
-        .iter()
-        .map(|n| (edit_distance(word, n), *n))
-        .filter(|(d, _)| *d <= 2)
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, n)| n)
-}
-
-/// The optimal-string-alignment distance between `a` (case folded) and `b`:
-/// insertions, deletions, substitutions and swaps of two adjacent
-/// characters cost 1 each (`ryp` → `rpy` is one swap, not two
-/// substitutions), by the dynamic programme d[i][j] = min(d[i−1][j] + 1,
-/// d[i][j−1] + 1, d[i−1][j−1] + [a_i ≠ b_j], d[i−2][j−2] + 1 for a swap).
-fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.to_lowercase().chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    // d[i][j]: the distance between a's first i and b's first j characters.
-    let mut d: Vec<Vec<usize>> = (0..=a.len())
-        .map(|i| {
-            (0..=b.len())
-                .map(|j| {
-                    if i == 0 {
-                        j
-                    } else if j == 0 {
-                        i
-                    } else {
-                        0
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    for i in 1..=a.len() {
-        for j in 1..=b.len() {
-            let mut v = (d[i - 1][j] + 1)
-                .min(d[i][j - 1] + 1)
-                .min(d[i - 1][j - 1] + usize::from(a[i - 1] != b[j - 1]));
-            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
-                v = v.min(d[i - 2][j - 2] + 1);
-            }
-            d[i][j] = v;
-        }
-    }
-    d[a.len()][b.len()]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::edit_distance;
-
-    #[test]
-    fn edit_distance_counts_single_character_edits() {
-        assert_eq!(edit_distance("lowr", "lower"), 1);
-        assert_eq!(edit_distance("axsi", "axis"), 1);
-        assert_eq!(edit_distance("ryp", "rpy"), 1);
-        assert_eq!(edit_distance("xpy", "xyz"), 2);
-        assert_eq!(edit_distance("rpy", "rpy"), 0);
-        assert_eq!(edit_distance("", "xyz"), 3);
-        assert_eq!(edit_distance("Upper", "upper"), 0);
-    }
 }
