@@ -166,12 +166,10 @@ pub fn check_duration((field, duration): (&str, f64), (dt_field, dt): (&str, f64
 /// `x` rounded to 12 significant digits, for a value suggested in a fix: a
 /// product such as 1011 × 0.001 s prints as 1.011, not 1.0110000000000001.
 pub(crate) fn twelve_digits(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let scale = 10f64.powi(11 - x.abs().log10().floor() as i32);
-    let rounded = (x * scale).round() / scale;
-    if rounded.is_finite() { rounded } else { x }
+    // Rounded in decimal by the formatter, not by scaling: x × 10^(11 − e)
+    // loses the digits at the far exponents (3.3e299 came back as
+    // 3.3333333333300015e299), and the formatter's rounding is exact.
+    format!("{x:.11e}").parse().unwrap_or(x)
 }
 
 /// Check a substep count is within 1…[`MAX_SUBSTEPS`]; `field` (a scenario

@@ -263,3 +263,36 @@ fn an_empty_output_dir_is_refused_as_a_mistake_and_dot_works() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// QA: `mass = 1e300`, `safety = 1e300` and gains of 1e300 were printed in
+/// hundreds of digits. No number in these messages has more than 12 digits.
+#[test]
+fn huge_values_are_printed_compactly() {
+    let dir = tmp("huge");
+    let b = base(&dir.join("o"));
+    for (file, text, says) in [
+        (
+            "mass.toml",
+            format!("{b}[model.scale]\nmass = 1e300\n"),
+            "scale factor 1e300",
+        ),
+        (
+            "safety.toml",
+            format!("{b}[bounds]\nsafety = 1e300\n"),
+            "ρ = 9.928e299",
+        ),
+        (
+            "gains.toml",
+            b.replace("poles = 8", "k1 = 1e300\nk2 = 1e300\nk3 = 1e300"),
+            "k3 = 1e300",
+        ),
+    ] {
+        let e = refused(&dir, file, &text);
+        let longest = e
+            .split(|c: char| !c.is_ascii_digit())
+            .map(str::len)
+            .max()
+            .unwrap();
+        assert!(longest <= 12 && e.contains(says), "{file}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

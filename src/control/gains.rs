@@ -69,7 +69,12 @@ impl FiniteTimeGains {
             // From `poles` (k1 = p³ overflows for p beyond ≈ 5.6e102) or given.
             return Err(Error::new(
                 "controller.poles / k1, k2, k3",
-                format!("the gains k1 = {k1}, k2 = {k2}, k3 = {k3} are not all finite numbers"),
+                format!(
+                    "the gains k1 = {}, k2 = {}, k3 = {} are not all finite numbers",
+                    crate::report::number(k1),
+                    crate::report::number(k2),
+                    crate::report::number(k3)
+                ),
                 "choose a triple pole p well below 1/plant.dt (e.g. poles = 8), or finite k1, k2, k3",
             ));
         }

@@ -335,7 +335,10 @@ impl ParameterScales {
             if !(v.is_finite() && (1.0 / MAX_SCALE..=MAX_SCALE).contains(&v)) {
                 return Err(crate::error::Error::new(
                     format!("{section}.{name}"),
-                    format!("scale factor {v} is not a number in [1e-6, 1e6]"),
+                    format!(
+                        "scale factor {} is not a number in [1e-6, 1e6]",
+                        crate::report::number(v)
+                    ),
                     "use a factor between 1e-6 and 1e6 (1 = as in the URDF; 1.3 = 30 % more)",
                 ));
             }

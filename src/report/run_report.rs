@@ -446,8 +446,8 @@ pub fn rho_warning_for(rho: f64, damped: Option<(f64, f64)>) -> Option<String> {
             Some(_) => "lower bounds.safety if the model is closer to the plant than it allows".to_string(),
         };
         format!(
-            "ρ = {rho_text} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {:.0}× its ρ = 0 value, so expect chattering or divergence; {advice}",
-            1.0 / (1.0 - rho),
+            "ρ = {rho_text} is close to 1: the switching gain γ ∝ 1/(1 − ρ) is {}× its ρ = 0 value, so expect chattering or divergence; {advice}",
+            super::number((1.0 / (1.0 - rho)).round()),
         )
     })
 }

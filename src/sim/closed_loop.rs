@@ -548,8 +548,11 @@ fn finite_time_bounds(
                 "bounds.rho"
             },
             format!(
-                "ρ = {:.4} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
-                est.rho, est.lambda, est.lambda_cap, b.safety
+                "ρ = {} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
+                crate::report::readable(est.rho, 4),
+                est.lambda,
+                est.lambda_cap,
+                crate::report::number(b.safety)
             ),
             fixes.join("; or "),
         ));
@@ -564,13 +567,13 @@ fn finite_time_bounds(
             "controller.poles / k1, k2, k3",
             format!(
                 "the error dynamics' poles (k3 = {}, so at least one pole of {} 1/s) are faster than the control rate 1/h = {} 1/s: the sampled law cannot follow them",
-                gains.k3,
-                gains.k3 / 3.0,
-                1.0 / h
+                crate::report::number(gains.k3),
+                crate::report::number(crate::scenario::twelve_digits(gains.k3 / 3.0)),
+                crate::report::number(crate::scenario::twelve_digits(1.0 / h))
             ),
             format!(
                 "choose poles well below 1/h = {} 1/s (poles = 8 needs h ≤ 0.125 s, and works best at h ≤ 1e-3 s), or shorten plant.dt",
-                1.0 / h
+                crate::report::number(crate::scenario::twelve_digits(1.0 / h))
             ),
         ));
     }
@@ -583,10 +586,10 @@ fn finite_time_bounds(
                 "controller.alpha",
                 format!(
                     "with k1 = {}, k2 = {}, k3 = {} the nominal chain e⃛ = w does not converge for α = {}{} (checked numerically, DESIGN §4)",
-                    gains.k1,
-                    gains.k2,
-                    gains.k3,
-                    gains.alpha,
+                    crate::report::number(gains.k1),
+                    crate::report::number(gains.k2),
+                    crate::report::number(gains.k3),
+                    crate::report::number(gains.alpha),
                     if check.growing {
                         ": it oscillates with growing amplitude"
                     } else {
@@ -595,13 +598,14 @@ fn finite_time_bounds(
                 ),
                 match gains.convergent_scale(0.05) {
                     Some(s) if (gains.k1 - (gains.k3 / 3.0).powi(3)).abs() <= 1e-9 * gains.k1 => format!(
-                        "raise α towards 1, or use slower poles: at α = {} this chain converges up to poles ≈ {:.0} (it is not invariant under the pole scale; poles = 8 works with 0.9)",
-                        gains.alpha,
-                        s * gains.k3 / 3.0
+                        "raise α towards 1, or use slower poles: at α = {} this chain converges up to poles ≈ {} (it is not invariant under the pole scale; poles = 8 works with 0.9)",
+                        crate::report::number(gains.alpha),
+                        crate::report::number((s * gains.k3 / 3.0).round())
                     ),
                     Some(s) => format!(
-                        "raise α towards 1, or slow the gains: at α = {} this chain converges with k1 s³, k2 s², k3 s for s up to {s:.3} (it is not invariant under that scale)",
-                        gains.alpha
+                        "raise α towards 1, or slow the gains: at α = {} this chain converges with k1 s³, k2 s², k3 s for s up to {} (it is not invariant under that scale)",
+                        crate::report::number(gains.alpha),
+                        crate::report::readable(s, 3)
                     ),
                     None => "raise α towards 1 (0.9 works with a triple pole of 8)".to_string(),
                 },
