@@ -794,32 +794,7 @@ impl Scenario {
 
     /// Check every value that TOML's types alone do not.
     pub fn validate(&self) -> Result<()> {
-        if self.name.len() > MAX_NAME_BYTES {
-            // Checked first: a long name that is otherwise well formed would
-            // be told about characters it already gets right.
-            let head: String = self.name.chars().take(40).collect();
-            return Err(Error::new(
-                "name",
-                format!(
-                    "\"{}…\" is {} bytes long: the output directory out/<name>/ takes a name of at most {MAX_NAME_BYTES} bytes (UTF-8)",
-                    head.escape_debug(),
-                    self.name.len()
-                ),
-                format!(
-                    "shorten name to at most {MAX_NAME_BYTES} bytes (e.g. name = \"my_scenario\"); a longer text can go in description = \"…\""
-                ),
-            ));
-        }
-        if !is_output_name(&self.name) {
-            return Err(Error::new(
-                "name",
-                format!(
-                    "\"{}\" cannot name the output directory out/<name>/ (it must be one path component)",
-                    self.name.escape_debug()
-                ),
-                "use letters, digits, '_', '-' and '.', not starting with '.' nor with or after a space, e.g. name = \"my_scenario\"",
-            ));
-        }
+        check_output_name(&self.name, "name", "the output directory out/<name>/")?;
         if self
             .output
             .dir
@@ -1040,6 +1015,41 @@ const LARGE_LOG_ROWS: f64 = 1e6;
 /// The longest output name (bytes): file systems take 255 bytes a path
 /// component, and a run's files add their own names beside it.
 pub const MAX_NAME_BYTES: usize = 200;
+
+/// Refuse `name` (the field `field`) where it cannot name `what` (e.g.
+/// "the output directory out/<name>/"): one path component of at most
+/// [`MAX_NAME_BYTES`] ([`is_output_name`]). Its length is checked first: a
+/// long name that is otherwise well formed would be told about characters
+/// it already gets right. One check for a scenario's and a sweep spec's name.
+pub fn check_output_name(name: &str, field: &str, what: &str) -> Result<()> {
+    if name.len() > MAX_NAME_BYTES {
+        let head: String = name.chars().take(40).collect();
+        return Err(Error::new(
+            field,
+            format!(
+                "\"{}…\" is {} bytes long: {what} takes a name of at most {MAX_NAME_BYTES} bytes (UTF-8)",
+                head.escape_debug(),
+                name.len()
+            ),
+            format!(
+                "shorten {field} to at most {MAX_NAME_BYTES} bytes (e.g. {field} = \"my_scenario\"); a longer text can go in description = \"…\""
+            ),
+        ));
+    }
+    if !is_output_name(name) {
+        return Err(Error::new(
+            field,
+            format!(
+                "\"{}\" cannot name {what} (it must be one path component)",
+                name.escape_debug()
+            ),
+            format!(
+                "use letters, digits, '_', '-' and '.', not starting with '.' nor with or after a space, e.g. {field} = \"my_scenario\""
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// Whether `name` is one safe path component for an output directory or
 /// file: not empty, no separator or control character, not starting with

@@ -1298,3 +1298,26 @@ fn resume_and_merge_read_an_editors_touches_as_what_they_are() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A spec's `name` is held to a scenario's rule by the same check: one
+/// longer than 200 bytes is refused for its length (it was told to "use
+/// letters, digits, '_' and '-'", which it did), a separator for being more
+/// than one path component, and the fix for the characters lists what is
+/// allowed ('.' and inner spaces were accepted but not offered).
+#[test]
+fn a_spec_name_is_refused_for_its_length_or_its_characters_with_the_scenarios_rule() {
+    let dir = workdir("spec_name");
+    let long = "a".repeat(201);
+    let e = spec(&dir, &format!("name = \"{long}\"\n{INPUTS}")).expect_err("too long");
+    assert_eq!(e.field, "name", "{e}");
+    assert!(
+        e.problem.contains("201 bytes long") && e.problem.contains("at most 200 bytes"),
+        "{e}"
+    );
+    assert!(e.fix.contains("shorten name"), "{e}");
+    let e = spec(&dir, &format!("name = \"a/b\"\n{INPUTS}")).expect_err("a separator");
+    assert!(e.problem.contains("one path component"), "{e}");
+    assert!(e.fix.contains("'.'"), "{e}");
+    spec(&dir, &format!("name = \"{}\"\n{INPUTS}", "a".repeat(200))).expect("200 bytes is the bound");
+    spec(&dir, &format!("name = \"my sweep.v2\"\n{INPUTS}")).expect("what the fix offers");
+}

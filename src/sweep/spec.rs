@@ -351,13 +351,7 @@ impl SweepSpec {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "sweep".into()),
         };
-        if !crate::scenario::is_output_name(&name) {
-            return Err(Error::new(
-                "name",
-                format!("\"{name}\" cannot name an output file"),
-                "use letters, digits, '_' and '-'",
-            ));
-        }
+        crate::scenario::check_output_name(&name, "name", "the sweep's default output out/sweep/<name>.csv")?;
         if let Some(n) = f.cases
             && !(1..=10_000_000).contains(&n)
         {
