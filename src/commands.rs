@@ -158,8 +158,16 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64> {
 /// are one set, README "Output directories"). Rerunning the comparison
 /// (suite) replaces its runs together.
 fn refuse_a_tables_run_directory(dir: &Path) -> Result<()> {
-    let (Some(parent), Some(name)) = (dir.parent(), dir.file_name().and_then(|n| n.to_str())) else {
+    // Through any symlink to the directory it names (a link to a listed
+    // run directory wrote into it), and with a parent to name ("out", not "").
+    let real = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let (Some(parent), Some(name)) = (real.parent(), real.file_name().and_then(|n| n.to_str())) else {
         return Ok(());
+    };
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
     };
     let tables = [
         (

@@ -2495,6 +2495,15 @@ fn a_run_into_a_run_directory_a_table_lists_is_refused() {
     let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &listed]);
     assert_user_error(&o, &[&listed, "comparison.csv lists it", "--out"]);
     assert_eq!(std::fs::read(format!("{listed}/summary.json")).unwrap(), before);
+    // Through a symlink to it, too (QA: the link wrote into the run).
+    #[cfg(unix)]
+    {
+        let link = format!("{d}/link");
+        std::os::unix::fs::symlink(&listed, &link).unwrap();
+        let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &link]);
+        assert_user_error(&o, &["comparison.csv lists it"]);
+        assert_eq!(std::fs::read(format!("{listed}/summary.json")).unwrap(), before);
+    }
     let mine = format!("{cmp}/mine");
     let o = run(&["-q", "--no-plots", "--duration", "0.2", "--out", &mine]);
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));

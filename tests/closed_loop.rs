@@ -374,7 +374,18 @@ poles = 8
     let at = err.fix.find("initial.q = [").expect("an initial.q in the fix") + "initial.q = [".len();
     let end = at + err.fix[at..].find(']').unwrap();
     let q: Vec<f64> = err.fix[at..end].split(", ").map(|v| v.parse().unwrap()).collect();
-    sc.initial.q = Some(q);
-    let run = run(sc, PlantKind::Analytic);
-    assert!(run.status.is_ok(), "{}", run.status.text());
+    let shown = err.fix[at - 1..=end].to_string(); // "[a, b]"
+    sc.initial.q = Some(q.clone());
+    let ok = run(sc.clone(), PlantKind::Analytic);
+    assert!(ok.status.is_ok(), "{}", ok.status.text());
+    // Given both (the IK from q_seed, the arm at q), the fix moves both.
+    sc.initial.q = Some(vec![2.75, 1.0]);
+    sc.initial.q_seed = Some(vec![2.75, 1.0]);
+    let err = closed_loop::Setup::new(&sc).err().expect("refused");
+    let both = format!("initial.q = {shown} and initial.q_seed = {shown}");
+    assert!(err.fix.contains(&both), "{both:?} in {}", err.fix);
+    sc.initial.q = Some(q.clone());
+    sc.initial.q_seed = Some(q);
+    let ok = run(sc, PlantKind::Analytic);
+    assert!(ok.status.is_ok(), "{}", ok.status.text());
 }

@@ -232,7 +232,8 @@ impl Mismatch {
 
 /// How the two URDFs' geometry differs, as they write it (the controller's
 /// lengths before `[model.scale] length`): the largest difference between
-/// corresponding joints' origins, joint axes that differ, and the tool
+/// corresponding joints' origins, origins rotated otherwise, joint axes
+/// that differ, and the tool
 /// point's offset; `None` when they agree to 1e-12 m. A controller URDF of
 /// other link lengths read as a mass difference alone.
 fn geometry_difference(
@@ -258,6 +259,18 @@ fn geometry_difference(
         parts.push(format!(
             "joint origins differ by up to {} m (joint \"{name}\")",
             crate::report::readable(worst, 3)
+        ));
+    }
+    // An origin's rotation (rpy) turns everything beyond the joint.
+    let turned: Vec<&str> = joints
+        .clone()
+        .filter(|(p, c)| p.joint.origin().rotation.angle_to(&c.joint.origin().rotation) > 1e-12)
+        .map(|(p, _)| p.joint.name.as_str())
+        .collect();
+    if !turned.is_empty() {
+        parts.push(format!(
+            "joint origins are rotated otherwise ({})",
+            turned.join(", ")
         ));
     }
     let axes: Vec<&str> = joints

@@ -269,10 +269,11 @@ impl Setup {
         // Where the path's IK starts from: what a fix for another start
         // must change (the arm starts at `initial.q` when it is given, so a
         // q_seed alone would follow the path from elsewhere).
-        let start_field = if sc.initial.q_seed.is_none() && sc.initial.q.is_some() {
-            "initial.q"
-        } else {
-            "initial.q_seed"
+        let start_field = match (&sc.initial.q, &sc.initial.q_seed) {
+            (Some(_), None) => "initial.q",
+            // The path's IK starts from q_seed, the arm at q: both must move.
+            (Some(_), Some(_)) => "initial.q and initial.q_seed",
+            (None, _) => "initial.q_seed",
         };
         let seed = seed.unwrap_or_else(|| {
             plant_model
@@ -536,16 +537,16 @@ fn finite_time_bounds(
                 format!(
                     "μ = {} gives ρ = ‖μ J M⁻¹ Jᵀ − I‖ = {} ≥ 1 over the joint region (λ = {:.4e}, Λ = {:.4e} of J M⁻¹ Jᵀ with safety {}): eq. (10) cannot hold",
                     crate::report::number(mu),
-                    crate::report::number(est.rho),
+                    bounds::rho_text(est.rho),
                     est.lambda,
                     est.lambda_cap,
                     b.safety
                 ),
                 format!(
-                    "remove bounds.mu (the estimate μ = 2/(λ + Λ) = {} gives ρ = {}), or choose 0 < μ < 2/Λ = {}",
-                    crate::report::number(2.0 / (est.lambda + est.lambda_cap)),
+                    "remove bounds.mu (the estimate μ = 2/(λ + Λ) = {} gives the least ρ, {}), or choose μ near it: ρ rises towards 1 as μ falls towards 0 or rises towards 2/Λ = {}",
+                    crate::report::readable(2.0 / (est.lambda + est.lambda_cap), 4),
                     bounds::rho_text((est.lambda_cap - est.lambda) / (est.lambda_cap + est.lambda)),
-                    crate::report::number(2.0 / est.lambda_cap)
+                    crate::report::readable(2.0 / est.lambda_cap, 4)
                 ),
             ));
         }
@@ -875,8 +876,12 @@ pub fn path_in_joint_space(
                     joints(q.as_slice())
                 ),
                 format!(
-                    "start there: {start_field} = {} (rad | m), or move or shrink the path",
-                    joints(q.as_slice())
+                    "start there: {} (rad | m), or move or shrink the path",
+                    start_field
+                        .split(" and ")
+                        .map(|f| format!("{f} = {}", joints(q.as_slice())))
+                        .collect::<Vec<_>>()
+                        .join(" and ")
                 ),
             ),
             None => Error::new(
