@@ -135,8 +135,9 @@ pub fn check_duration((field, duration): (&str, f64), (dt_field, dt): (&str, f64
         return Err(Error::new(
             field,
             format!(
-                "{} s at {dt_field} = {dt} s is more than 10⁸ steps",
-                crate::report::number(duration)
+                "{} s at {dt_field} = {} s is more than 10⁸ steps",
+                crate::report::number(duration),
+                crate::report::number(dt)
             ),
             format!("shorten {field} or raise {dt_field}"),
         ));
@@ -863,7 +864,10 @@ impl Scenario {
         if !(b.margin.is_finite() && (0.0..=MAX_MARGIN).contains(&b.margin)) {
             return Err(Error::new(
                 "bounds.margin",
-                format!("{} is not in [0, {MAX_MARGIN}] (rad | m)", b.margin),
+                format!(
+                    "{} is not in [0, {MAX_MARGIN}] (rad | m)",
+                    crate::report::number(b.margin)
+                ),
                 "e.g. margin = 0.1",
             ));
         }

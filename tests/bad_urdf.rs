@@ -947,3 +947,16 @@ fn a_moving_links_massless_inertial_is_named_and_its_fix_works() {
     ))
     .unwrap();
 }
+
+/// A joint fixed by equal limits echoes them compactly (`1e16`, not
+/// seventeen digits).
+#[test]
+fn equal_huge_limits_are_echoed_compactly() {
+    let text = arm("revolute", GOOD_INERTIAL, "").replacen(
+        r#"<limit lower="-1" upper="1""#,
+        r#"<limit lower="1e16" upper="1e16""#,
+        1,
+    );
+    let e = err(&text);
+    assert_mentions(&e, &["lower = upper = 1e16"]);
+}

@@ -285,6 +285,22 @@ fn huge_values_are_printed_compactly() {
             b.replace("poles = 8", "k1 = 1e300\nk2 = 1e300\nk3 = 1e300"),
             "k3 = 1e300",
         ),
+        // A later round: the path's point, the step count, the margin.
+        (
+            "radius.toml",
+            b.replace("radius = 0.1", "radius = 1e300"),
+            "(1e300",
+        ),
+        (
+            "dt.toml",
+            b.replace("[plant]\n", "[plant]\ndt = 1e-300\n"),
+            "plant.dt = 1e-300 s",
+        ),
+        (
+            "margin.toml",
+            format!("{b}[bounds]\nmargin = 1e300\n"),
+            "1e300 is not in [0,",
+        ),
     ] {
         let e = refused(&dir, file, &text);
         let longest = e

@@ -282,12 +282,14 @@ impl DisturbanceSpec {
             }
             DisturbanceSpec::SinusoidForce { frequency, .. } if frequency > nyquist => {
                 notes.push(format!(
-                    "disturbances[{i}].frequency = {frequency} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): the force is evaluated once per period, so the plant feels it aliased"
+                    "disturbances[{i}].frequency = {} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): the force is evaluated once per period, so the plant feels it aliased",
+                    crate::report::number(frequency)
                 ));
             }
             DisturbanceSpec::RandomForce { max_frequency, .. } if max_frequency > nyquist => {
                 notes.push(format!(
-                    "disturbances[{i}].max_frequency = {max_frequency} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): its faster components are evaluated once per period, so the plant feels them aliased"
+                    "disturbances[{i}].max_frequency = {} Hz is above half the control rate ({nyquist} Hz at dt = {dt} s): its faster components are evaluated once per period, so the plant feels them aliased",
+                    crate::report::number(max_frequency)
                 ));
             }
             _ => {}

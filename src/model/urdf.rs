@@ -821,7 +821,8 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
             return Err(Error::new(
                 format!("joint \"{}\" <limit>", jt.name),
                 format!(
-                    "lower = upper = {lower}: a {} joint needs <limit> with lower < upper to move (the URDF spec requires the limit; a missing <limit> reads as lower = upper = 0)",
+                    "lower = upper = {}: a {} joint needs <limit> with lower < upper to move (the URDF spec requires the limit; a missing <limit> reads as lower = upper = 0)",
+                    crate::report::number(lower),
                     if jt.joint_type == urdf_rs::JointType::Prismatic {
                         "prismatic"
                     } else {

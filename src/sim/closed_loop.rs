@@ -814,7 +814,10 @@ fn check_limits(model: &Model, q: &[f64], what: &str) -> Result<()> {
 /// A point for messages, each coordinate rounded to the micrometre:
 /// "(0.45, 0.25)", not "[0.44999999999999996, 0.25]".
 fn point(p: &[f64]) -> String {
-    let c: Vec<String> = p.iter().map(|v| format!("{}", (v * 1e6).round() / 1e6)).collect();
+    let c: Vec<String> = p
+        .iter()
+        .map(|v| crate::report::number((v * 1e6).round() / 1e6))
+        .collect();
     format!("({})", c.join(", "))
 }
 
