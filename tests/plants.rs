@@ -165,3 +165,41 @@ fn the_plants_are_compared_on_a_four_joint_arm() {
         assert!((1.7..2.3).contains(&(w[0] / w[1])), "not first order: {diffs:?}");
     }
 }
+
+/// The open-loop comparison's default start on a SCARA whose revolute
+/// limits stand for "unlimited" (±1e16) is the one its ±π twin gets (half
+/// way to π), and the multi-sine then moves the arm: half the upper limit
+/// started it at 5e15 rad, where its doubles lie ~1 rad apart, and every
+/// difference read 0. The SCARA's own start stays [1.4, 1.3].
+#[test]
+fn the_default_open_loop_start_of_unlimited_revolute_joints_is_one_turn_in() {
+    assert_eq!(open_loop::default_start(&scara()), vec![1.4, 1.3]);
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let wide = text
+        .replace(r#"lower="-2.8" upper="2.8""#, r#"lower="-1e16" upper="1e16""#)
+        .replace(r#"lower="-2.6" upper="2.6""#, r#"lower="-1e16" upper="1e16""#);
+    assert_ne!(wide, text);
+    let model = Model::from_urdf_text(&wide, None).unwrap();
+    let q0 = open_loop::default_start(&model);
+    assert_eq!(q0, vec![0.5 * std::f64::consts::PI; 2]);
+    let spec = OpenLoopSpec {
+        dt: 1e-3,
+        substeps: 4,
+        duration: 0.5,
+        initial: JointState {
+            q: DVector::from_vec(q0.clone()),
+            qd: DVector::zeros(2),
+        },
+    };
+    let r = open_loop::run(&model, &TorqueProgram::multi_sine(&model, &q0), &spec).unwrap();
+    let travel = r
+        .analytic
+        .iter()
+        .map(|s| (&s.q - &r.analytic[0].q).amax())
+        .fold(0.0, f64::max);
+    assert!(
+        travel > 0.01 && r.max_q_diff > 0.0,
+        "travel {travel}, difference {}",
+        r.max_q_diff
+    );
+}

@@ -14,16 +14,27 @@ use nalgebra::DVector;
 use std::path::Path;
 
 /// The default start of an open-loop comparison: half way to each joint's
-/// upper limit (0 for a continuous joint), at rest — away from the SCARA's
-/// stretched singularity at q = 0 (rad | m); for a joint whose range does
-/// not hold that point (e.g. [2.7, 3.6] rad), the middle of its range.
+/// upper limit (0 for a continuous joint; for a revolute joint over a turn
+/// wide, of the one turn `Chain::joint_box` takes), at rest — away from the
+/// SCARA's stretched singularity at q = 0 (rad | m); for a joint whose range
+/// does not hold that point (e.g. [2.7, 3.6] rad), the middle of its range.
 pub fn default_start(model: &Model) -> Vec<f64> {
+    // Finite limits as the workspace search takes them: a revolute joint's
+    // over a turn wide is one turn of them (`Chain::joint_box`), where half
+    // of ±1e16 started it at 5e15 rad, an angle whose doubles lie ~1 rad
+    // apart, and the comparison measured no motion at all.
+    let one_turn = model.chain.joint_box(0.0);
     model
         .chain
         .links
         .iter()
-        .map(|l| {
-            let (lo, hi) = (l.joint.lower, l.joint.upper);
+        .zip(one_turn)
+        .map(|(l, window)| {
+            let (lo, hi) = if l.joint.lower.is_finite() && l.joint.upper.is_finite() {
+                window
+            } else {
+                (l.joint.lower, l.joint.upper)
+            };
             if !hi.is_finite() {
                 0.0
             } else if (lo..=hi).contains(&(0.5 * hi)) {
