@@ -1021,7 +1021,7 @@ const LARGE_LOG_ROWS: f64 = 1e6;
 pub const MAX_NAME_BYTES: usize = 200;
 
 /// Refuse `name` (the field `field`) where it cannot name `what` (e.g.
-/// "the output directory out/<name>/"): one path component of at most
+/// "the output directory `out/<name>/`"): one path component of at most
 /// [`MAX_NAME_BYTES`] ([`is_output_name`]). Its length is checked first: a
 /// long name that is otherwise well formed would be told about characters
 /// it already gets right. One check for a scenario's and a sweep spec's name.
