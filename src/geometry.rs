@@ -128,6 +128,26 @@ pub struct LinkCollision {
     pub geometry: Geometry,
 }
 
+/// The values an obstacle's `shape` takes.
+pub const SHAPES: [&str; 3] = ["box", "sphere", "cylinder"];
+
+/// The error for an obstacle's `shape = "other"` at `field`, `at` the
+/// place it stands (", at line …" or ""), with the nearest valid shape.
+pub(crate) fn unknown_shape(other: &str, field: &str, at: &str) -> Error {
+    match crate::error::suggestion(other, &SHAPES) {
+        Some(m) => Error::new(
+            field,
+            format!("unknown shape \"{other}\"{at}, did you mean \"{m}\"?"),
+            format!("write shape = \"{m}\" (the shapes are \"box\", \"sphere\" and \"cylinder\")"),
+        ),
+        None => Error::new(
+            field,
+            format!("unknown shape \"{other}\"{at}"),
+            "use shape = \"box\", \"sphere\" or \"cylinder\"",
+        ),
+    }
+}
+
 /// `[[obstacles]]`: a fixed shape in the world.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -221,11 +241,7 @@ impl ObstacleSpec {
                     length: positive("length", self.length)?,
                 })
             }
-            other => Err(Error::new(
-                field("shape"),
-                format!("unknown shape \"{other}\""),
-                "use shape = \"box\", \"sphere\" or \"cylinder\"",
-            )),
+            other => Err(unknown_shape(other, &field("shape"), "")),
         }
     }
 

@@ -756,7 +756,22 @@ impl Scenario {
             "scenario",
             "start from a copy of scenarios/default.toml; the keys are in README.md (\"Scenario fields\")",
         )?;
-        toml::from_str(text).map_err(|e| parse_error(text, &e))
+        let s: Scenario = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
+        // An unknown shape is a value serde takes (a string): refused here,
+        // where the text is, so the error has its line.
+        for (i, o) in s.obstacles.iter().enumerate() {
+            if !crate::geometry::SHAPES.contains(&o.shape.as_str()) {
+                let path = format!("obstacles[{i}].shape");
+                let at = key_line(text, &path)
+                    .map(|l| {
+                        let line = quoted_line(text.lines().nth(l - 1).unwrap_or("").trim());
+                        format!(", at line {l} (`{line}`)")
+                    })
+                    .unwrap_or_default();
+                return Err(crate::geometry::unknown_shape(&o.shape, &path, &at));
+            }
+        }
+        Ok(s)
     }
 
     /// What this (valid) scenario does that its author may not expect, as
@@ -1225,13 +1240,26 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         });
     }
     if let Some(k) = variant_key {
-        return Error::new(
-            field(&k),
-            format!("{msg}, at {at}"),
-            format!(
-                "use one of the values listed for {k}; every table's keys are in README.md (\"Scenario fields\")"
+        // The entry by its index (`disturbances[2].kind`), from the spans.
+        let path = spanned_keys(text)
+            .into_iter()
+            .find(|x| x.name == k && line_of(text, x.span.start) == l)
+            .map_or_else(|| field(&k), |x| x.path);
+        let v = key("unknown variant `").unwrap_or_default();
+        return match crate::error::suggestion(&v, &expected_names(&msg)) {
+            Some(m) => Error::new(
+                path,
+                format!("{msg}, at {at}, did you mean `{m}`?"),
+                format!("write {k} = \"{m}\"; every table's keys are in README.md (\"Scenario fields\")"),
             ),
-        );
+            None => Error::new(
+                path,
+                format!("{msg}, at {at}"),
+                format!(
+                    "use one of the values listed for {k}; every table's keys are in README.md (\"Scenario fields\")"
+                ),
+            ),
+        };
     }
     if let Some(k) = key("missing field `") {
         if table.is_empty() {
@@ -1262,16 +1290,34 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     // In a tagged table serde points at the table's header: name the key
     // (and its own line) instead.
     let at_header = line.starts_with('[');
+    let variant = key("unknown variant `");
     if let Some((key, key_at)) = culprit_key(text, &msg).filter(|_| at_header) {
         let at = match key_at {
             Some(k) => format!("line {k} (`{}`)", text.lines().nth(k - 1).unwrap_or("").trim()),
             None => at,
         };
+        // An externally tagged table (`switching = { implicit = … }`):
+        // its one key names the variant.
+        if let Some(v) = variant
+            && let Some(m) = crate::error::suggestion(&v, &expected_names(&msg))
+        {
+            return Error::new(
+                key,
+                format!("{msg}, at {at}, did you mean `{m}`?"),
+                format!("rename {v} to {m}; every table's keys are in README.md (\"Scenario fields\")"),
+            );
+        }
+        if msg.contains("expected map with a single key") {
+            return one_key_table(text, &key, &at);
+        }
         return Error::new(
             key,
             format!("{msg}, at {at}"),
             "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
         );
+    }
+    if msg.starts_with("duplicate key") {
+        return duplicate_key(text, r.start, &at);
     }
     // serde's type names, said in TOML's words with the TOML fix.
     if let Some((before, _)) = msg.split_once("expected struct ") {
@@ -1304,6 +1350,154 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
         msg,
         "fix the key or value; the keys of each table are listed in README.md (\"Scenario fields\")",
     )
+}
+
+/// The error for an externally tagged table at `path` (`switching = {
+/// implicit_averaged = 4, extra = 1 }`) with more than one key: serde says
+/// only "expected map with a single key"; name the keys that are not a
+/// variant (or, if all are, all but the first) and the variants.
+fn one_key_table(text: &str, path: &str, at: &str) -> Error {
+    let keys: Vec<String> = spanned_keys(text)
+        .into_iter()
+        .filter(|x| x.parent == path)
+        .map(|x| x.name)
+        .collect();
+    let variants = variant_names(text, path);
+    let variants: Vec<&str> = variants.iter().map(String::as_str).collect();
+    let mut extra: Vec<&String> = keys.iter().filter(|k| !variants.contains(&k.as_str())).collect();
+    if extra.len() == keys.len() || extra.is_empty() {
+        extra = keys.iter().skip(1).collect();
+    }
+    let tick = |v: &[&str]| v.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+    let extra: Vec<&str> = extra.iter().map(|k| k.as_str()).collect();
+    let name = path.rsplit('.').next().unwrap_or(path);
+    let listed = if variants.is_empty() {
+        String::new()
+    } else {
+        format!(", one of {}", tick(&variants))
+    };
+    Error::new(
+        path,
+        format!(
+            "{name} takes exactly one key, its variant, but it has {}: {} too many, at {at}",
+            crate::error::count(keys.len(), "key"),
+            tick(&extra)
+        ),
+        format!(
+            "remove {}: {name} = {{ … }} takes exactly one key{listed}; every table's keys are in README.md (\"Scenario fields\")",
+            extra.join(", ")
+        ),
+    )
+}
+
+/// The variant names serde expects at `path` (`controller.switching`):
+/// the scenario parsed with that value replaced by an unknown variant.
+fn variant_names(text: &str, path: &str) -> Vec<String> {
+    let Ok(mut raw) = toml::from_str::<toml::Table>(text) else {
+        return Vec::new();
+    };
+    let mut parts = path.split('.').peekable();
+    let mut t = &mut raw;
+    while let Some(p) = parts.next() {
+        let (name, index) = match p.split_once('[') {
+            Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+            None => (p, None),
+        };
+        if parts.peek().is_none() {
+            let mut probe = toml::Table::new();
+            probe.insert("\u{1}".into(), toml::Value::Integer(0));
+            t.insert(name.into(), toml::Value::Table(probe));
+            break;
+        }
+        let next = match (t.get_mut(name), index) {
+            (Some(toml::Value::Table(x)), None) => x,
+            (Some(toml::Value::Array(a)), Some(i)) => match a.get_mut(i) {
+                Some(toml::Value::Table(x)) => x,
+                _ => return Vec::new(),
+            },
+            _ => return Vec::new(),
+        };
+        t = next;
+    }
+    let Err(e) = toml::Value::Table(raw).try_into::<Scenario>() else {
+        return Vec::new();
+    };
+    if !e.message().starts_with("unknown variant `\u{1}`") {
+        return Vec::new();
+    }
+    expected_names(e.message())
+        .into_iter()
+        .map(str::to_string)
+        .collect()
+}
+
+/// The error for the parser's "duplicate key" at offset `at_offset`: the
+/// key's (or `[table]`'s) path, and both lines.
+fn duplicate_key(text: &str, at_offset: usize, at: &str) -> Error {
+    let l = line_of(text, at_offset);
+    let raw = text.lines().nth(l - 1).unwrap_or("").trim();
+    let keys = spanned_keys(text);
+    let name: String = text[at_offset.min(text.len())..]
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '-')
+        .collect();
+    if raw.starts_with('[') {
+        // A table header given twice: the parser's tree keeps the second
+        // header's span, so the first is the same header on an earlier line.
+        let header = table_header(raw);
+        let path = header.trim_matches(['[', ']']).trim();
+        if let Some(fl) = text.lines().take(l - 1).position(|x| table_header(x) == header) {
+            let fl = fl + 1;
+            return Error::new(
+                path,
+                format!("duplicate table: {header} is given at line {fl} and again at {at}"),
+                format!(
+                    "remove one of the two (line {fl} or line {l}), or merge their keys under one {header}; a table is given once"
+                ),
+            );
+        }
+    }
+    let first = if raw.starts_with('[') {
+        None
+    } else {
+        // A key given twice: the nearest same-named key before it in the
+        // same table (of an array, the same entry).
+        let table = table_at(text, l).map(|(_, t)| t).unwrap_or_default();
+        let strip = |p: &str| {
+            let mut s = String::new();
+            let mut depth = 0;
+            for c in p.chars() {
+                match c {
+                    '[' => depth += 1,
+                    ']' => depth -= 1,
+                    _ if depth == 0 => s.push(c),
+                    _ => {}
+                }
+            }
+            s
+        };
+        let before = |x: &&KeyAt| x.name == name && x.span.start < at_offset;
+        keys.iter()
+            .rev()
+            .find(|x| before(x) && (table.is_empty() || strip(&x.parent).starts_with(&table)))
+            .or_else(|| keys.iter().rev().find(before))
+    };
+    let what = if raw.starts_with('[') { "table" } else { "key" };
+    match first {
+        Some(f) => {
+            let fl = line_of(text, f.span.start);
+            Error::new(
+                f.path.clone(),
+                format!("duplicate {what}: it is given at line {fl} and again at {at}"),
+                format!("remove one of the two (line {fl} or line {l}); a {what} is given once"),
+            )
+        }
+        None => Error::new(
+            at,
+            format!("duplicate {what}"),
+            format!("remove one of the two; a {what} is given once"),
+        ),
+    }
 }
 
 /// A key of the scenario file where the TOML parser found it: its path
@@ -1366,9 +1560,10 @@ fn spanned_keys(text: &str) -> Vec<KeyAt> {
         }
     }
     let mut out = Vec::new();
-    if let Ok(doc) = DeTable::parse(text) {
-        walk(doc.get_ref(), "", &mut out);
-    }
+    // Recoverable: of a duplicated key the tree keeps the first, which the
+    // duplicate's error names.
+    let (doc, _) = DeTable::parse_recoverable(text);
+    walk(doc.get_ref(), "", &mut out);
     out.sort_by_key(|k| k.span.start);
     out
 }

@@ -312,3 +312,151 @@ fn huge_values_are_printed_compactly() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: a bad value had no "did you mean" and, in the third
+/// `[[disturbances]]` entry, no index (`disturbances.kind`); a variant key
+/// of a one-key table (`m_hat = { … }`, `switching = { … }`) had none
+/// either; an obstacle's unknown shape had no line. Each names its path,
+/// its line and the nearest valid value, and the fix is accepted.
+#[test]
+fn an_unknown_value_is_named_with_the_nearest_valid_one() {
+    let dir = tmp("variant");
+    let out = dir.join("o");
+    let b = base(&out);
+    let drag = "[[disturbances]]\nkind = \"drag\"\ncoefficient = 1.0\n";
+    let sphere = "[[obstacles]]\nshape = \"sphere\"\nradius = 0.01\nposition = [1, 1, 0]\n";
+    let with_line = |line: &str| b.replace("poles = 8\n", &format!("poles = 8\n{line}\n"));
+    let cases = [
+        (
+            format!(
+                "{b}{drag}{drag}{}",
+                drag.replace("\"drag\"", "\"viscous_fricton\"")
+            ),
+            "kind = \"viscous_fricton\"",
+            "disturbances[2].kind",
+            ("viscous_fricton", "viscous_friction"),
+            "write kind = \"viscous_friction\"",
+        ),
+        (
+            with_line("m_hat = { damped_task_inertai = { eps_d = 0.01 } }"),
+            "m_hat = { damped_task_inertai = { eps_d = 0.01 } }",
+            "controller.m_hat",
+            ("damped_task_inertai", "damped_task_inertia"),
+            "rename damped_task_inertai to damped_task_inertia",
+        ),
+        (
+            with_line("switching = { implicit_averagd = 4 }"),
+            "switching = { implicit_averagd = 4 }",
+            "controller.switching",
+            ("implicit_averagd", "implicit_averaged"),
+            "rename implicit_averagd to implicit_averaged",
+        ),
+        (
+            format!("{b}{sphere}{}", sphere.replace("\"sphere\"", "\"spher\"")),
+            "shape = \"spher\"",
+            "obstacles[1].shape",
+            ("spher", "sphere"),
+            "write shape = \"sphere\"",
+        ),
+    ];
+    for (text, bad, path, (typo, meant), fix) in cases {
+        let e = refused(&dir, "variant.toml", &text);
+        assert!(
+            e.contains(&format!("{path}: unknown "))
+                && e.contains(&format!("line {} ", line_of(&text, bad)))
+                && (e.contains(&format!("did you mean `{meant}`?"))
+                    || e.contains(&format!("did you mean \"{meant}\"?")))
+                && e.contains(fix),
+            "{path}: {e}"
+        );
+        accepted(
+            &dir,
+            "variant.toml",
+            &text.replace(bad, &bad.replace(typo, meant)),
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: `switching = { implicit_averaged = 4, extra = 1 }` read "invalid
+/// value: map, expected map with a single key" and never named `extra`.
+/// The extra key is named, with the rule and the variants, and its
+/// removal is accepted.
+#[test]
+fn a_one_key_table_with_more_keys_names_the_extra_ones() {
+    let dir = tmp("onekey");
+    let b = base(&dir.join("o"));
+    let bad = "switching = { implicit_averaged = 4, extra = 1 }";
+    let text = b.replace("poles = 8\n", &format!("poles = 8\n{bad}\n"));
+    let e = refused(&dir, "onekey.toml", &text);
+    assert!(
+        e.contains("controller.switching: switching takes exactly one key")
+            && e.contains("`extra` too many")
+            && e.contains(&format!("line {} ", line_of(&text, bad)))
+            && e.contains("remove extra")
+            && e.contains("`implicit_averaged`")
+            && !e.contains("expected map with a single key"),
+        "{e}"
+    );
+    accepted(
+        &dir,
+        "onekey.toml",
+        &text.replace(bad, "switching = { implicit_averaged = 4 }"),
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: a key or table given twice read "duplicate key" at the right line
+/// with no path and "fix the key or value". It is named by its path (a
+/// `[[disturbances]]` entry by its index), with both lines, and removing
+/// the second is accepted.
+#[test]
+fn a_duplicate_key_or_table_is_named_with_both_lines() {
+    let dir = tmp("dup");
+    let b = base(&dir.join("o"));
+    let drag = "[[disturbances]]\nkind = \"drag\"\ncoefficient = 1.0\n";
+    let cases = [
+        (
+            format!("{b}[controller]\nkind = \"finite_time\"\n"),
+            "[controller]",
+            "[controller]\nkind = \"finite_time\"\n",
+            "controller: duplicate table",
+        ),
+        (
+            b.replace("poles = 8\n", "poles = 8\npoles = 9\n"),
+            "poles = 8",
+            "poles = 9\n",
+            "controller.poles: duplicate key",
+        ),
+        (
+            format!("{b}{drag}{drag}coefficient = 2.0\n"),
+            "coefficient = 1.0",
+            "coefficient = 2.0\n",
+            "disturbances[1].coefficient: duplicate key",
+        ),
+    ];
+    for (text, first, second, named) in cases {
+        let e = refused(&dir, "dup.toml", &text);
+        // The first: `first`'s last line before the second's.
+        let lines: Vec<&str> = text.lines().collect();
+        let l2 = lines
+            .iter()
+            .rposition(|l| *l == second.lines().next().unwrap())
+            .unwrap()
+            + 1;
+        let l1 = lines[..l2 - 1].iter().rposition(|l| *l == first).unwrap() + 1;
+        assert!(
+            e.contains(named)
+                && e.contains(&format!("given at line {l1} and again at line {l2}"))
+                && e.contains(&format!("remove one of the two (line {l1} or line {l2})")),
+            "{named}: {e}"
+        );
+        let at = text.rfind(second).unwrap();
+        accepted(
+            &dir,
+            "dup.toml",
+            &format!("{}{}", &text[..at], &text[at + second.len()..]),
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
