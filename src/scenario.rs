@@ -763,10 +763,7 @@ impl Scenario {
             if !crate::geometry::SHAPES.contains(&o.shape.as_str()) {
                 let path = format!("obstacles[{i}].shape");
                 let at = key_line(text, &path)
-                    .map(|l| {
-                        let line = quoted_line(text.lines().nth(l - 1).unwrap_or("").trim());
-                        format!(", at line {l} (`{line}`)")
-                    })
+                    .map(|l| format!(", at {}", line_quoted(text, l, None)))
                     .unwrap_or_default();
                 return Err(crate::geometry::unknown_shape(&o.shape, &path, &at));
             }
@@ -1191,6 +1188,17 @@ fn quoted_line(line: &str) -> String {
 /// The most characters of a line an error quotes ([`quoted_line`]).
 const QUOTED_LINE_CHARS: usize = 120;
 
+/// Line `l` (1-based) of `text` as an error places it: "line 17 in
+/// [controller] (`epsd = 0.01`)", or without the table where `table` is
+/// `None`, its text cut by [`quoted_line`].
+fn line_quoted(text: &str, l: usize, table: Option<&str>) -> String {
+    let quoted = quoted_line(text.lines().nth(l - 1).unwrap_or("").trim());
+    match table {
+        Some(t) => format!("line {l} in [{t}] (`{quoted}`)"),
+        None => format!("line {l} (`{quoted}`)"),
+    }
+}
+
 fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     let msg = e.message().to_string();
     let Some(r) = e.span() else {
@@ -1216,10 +1224,7 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     });
     let raw_line = text.lines().nth(l - 1).unwrap_or("").trim();
     let line = quoted_line(raw_line);
-    let at = match &header {
-        Some(t) => format!("line {l} in [{t}] (`{line}`)"),
-        None => format!("line {l} (`{line}`)"),
-    };
+    let at = line_quoted(text, l, header.as_deref());
     let table = header.clone().unwrap_or_default();
     let field = |k: &str| {
         if table.is_empty() {
@@ -1605,11 +1610,7 @@ fn unknown_key(text: &str, msg: &str, k: &str, r: std::ops::Range<usize>) -> Opt
                 .or_else(|| keys.iter().find(under))
         })?;
     let l = line_of(text, found.span.start);
-    let quoted = quoted_line(text.lines().nth(l - 1).unwrap_or("").trim());
-    let at = match table_at(text, l) {
-        Some((_, t)) => format!("line {l} in [{t}] (`{quoted}`)"),
-        None => format!("line {l} (`{quoted}`)"),
-    };
+    let at = line_quoted(text, l, table_at(text, l).map(|(_, t)| t).as_deref());
     let meant = crate::error::suggestion(k, &expected);
     let raw = text.lines().nth(l - 1).unwrap_or("").trim();
     let in_table = if found.parent.is_empty() {
@@ -1620,7 +1621,7 @@ fn unknown_key(text: &str, msg: &str, k: &str, r: std::ops::Range<usize>) -> Opt
     if found.is_table {
         // A misspelt table name: serde's "unknown field" and the table's
         // path twice (`inital.inital`) read as a key inside it.
-        let at = format!("line {l} (`{quoted}`)");
+        let at = line_quoted(text, l, None);
         let problem = match meant {
             Some(m) => format!("unknown table `{k}` {in_table}, at {at}, did you mean `{m}`?"),
             None => format!(
