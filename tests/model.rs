@@ -217,6 +217,56 @@ fn dual_rnea_poses_are_the_f64_poses_to_the_bit() {
     }
 }
 
+/// The law takes the tool point's motion (p, ṗ, p̈, the known jerk) from
+/// the dual RNEA's forward pass (`FModelData::task_motion_into`: the tool
+/// point's acceleration and their ε parts) instead of a Taylor-mode pass of
+/// the tool point (`Model::task_motion`). Two independent computations of
+/// the same four vectors: they agree to rounding on every shipped robot,
+/// revolute and prismatic, gravity in either.
+#[test]
+fn dual_rnea_task_motion_equals_the_taylor_mode_one() {
+    use tsm_testbed::model::dynamics::FModelData;
+    use tsm_testbed::model::kinematics::TaskMotion;
+    let mut rng = Rng::new(23);
+    let mut robots: Vec<_> = std::fs::read_dir("robots")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    assert!(robots.len() >= 3, "{robots:?}");
+    for path in robots {
+        let model = Model::from_urdf(&path, None).unwrap();
+        let (n, m) = (model.dof(), model.task_dim());
+        let mut data = FModelData::new(n);
+        let z = DVector::zeros(m);
+        let mut dual = TaskMotion {
+            p: z.clone(),
+            v: z.clone(),
+            a: z.clone(),
+            known_jerk: z,
+        };
+        for _ in 0..50 {
+            let (q, qd, qdd) = random_state(&mut rng, n);
+            model.f_model_into(&mut data, &q, &qd, &qdd);
+            data.task_motion_into(&model, &mut dual);
+            let taylor = model.task_motion(&q, &qd, &qdd);
+            for (what, a, b) in [
+                ("p", &dual.p, &taylor.p),
+                ("ṗ", &dual.v, &taylor.v),
+                ("p̈", &dual.a, &taylor.a),
+                ("known jerk", &dual.known_jerk, &taylor.known_jerk),
+            ] {
+                assert!(
+                    (a - b).norm() <= 1e-12 * (1.0 + b.norm()),
+                    "{}: {what} {a} vs {b}",
+                    path.display()
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn mass_matrix_derivatives_equal_finite_differences() {
     let mut rng = Rng::new(6);

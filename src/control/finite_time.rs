@@ -22,9 +22,9 @@ use super::gains::FiniteTimeGains;
 use super::{ControlOutput, Controller, Measurement, sig_scalar};
 use crate::model::Model;
 use crate::model::dynamics::{DynamicsData, FModelData};
-use crate::model::kinematics::{BodyPoses, KinematicsData};
+use crate::model::kinematics::{BodyPoses, KinematicsData, TaskMotion};
 use crate::trajectory::TaskReference;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use serde::{Deserialize, Serialize};
 
 /// F̂ of eq. (8).
@@ -221,80 +221,87 @@ struct LawData {
     v_dot: DVector<f64>,
 }
 
-/// M̂ of eqs. (8), (10) at q and its intermediates.
+/// M̂ of eqs. (8), (10) at q, held as what applies it to a vector: μ, or
+/// the Cholesky factor of M̂⁻¹ = J M⁻¹ Jᵀ + ε_d I. The law needs only M̂ u,
+/// one solve, never M̂ itself.
 struct TaskInertiaData {
     /// RNEA/CRBA workspace: M(q), and ID at the first update.
     dynamics: DynamicsData<f64>,
-    /// M⁻¹ Jᵀ (n × m).
-    minv_jt: DMatrix<f64>,
-    /// J M⁻¹ Jᵀ + ε_d I (m × m), factorised in place.
-    task: DMatrix<f64>,
-    /// Output: M̂ (m × m).
-    m_hat: DMatrix<f64>,
+    /// L⁻¹ Jᵀ (n × m), with M = L Lᵀ.
+    l_inv_jt: DMatrix<f64>,
+    /// M̂⁻¹ = (L⁻¹ Jᵀ)ᵀ (L⁻¹ Jᵀ) + ε_d I (m × m), factorised in place
+    /// (Cholesky) once [`TaskInertiaData::factorise`] succeeded.
+    task: Option<Cholesky<f64, Dyn>>,
 }
 
 impl TaskInertiaData {
     fn new(n: usize, m: usize) -> Self {
         TaskInertiaData {
             dynamics: DynamicsData::new(n),
-            minv_jt: DMatrix::zeros(n, m),
-            task: DMatrix::zeros(m, m),
-            m_hat: DMatrix::zeros(m, m),
+            l_inv_jt: DMatrix::zeros(n, m),
+            task: Some(Cholesky::new_unchecked(DMatrix::identity(m, m))),
         }
     }
 
-    /// M̂ at q into `self.m_hat`, or why it does not exist: the damped task
+    /// Prepare M̂ at q, or say why it does not exist: the damped task
     /// inertia (J M⁻¹ Jᵀ + ε_d I)⁻¹ needs M(q) and J M⁻¹ Jᵀ + ε_d I positive
     /// definite, which fails at a singular J with ε_d = 0, or at a measured q
     /// where the model's M is not finite (a diverging or absurdly noisy
-    /// measurement). Both matrices are factorised in place (Cholesky).
-    /// `poses` are the body poses at q (those the Jacobian `j` was built on).
-    fn compute(
+    /// measurement). Both matrices are factorised in place (Cholesky), and
+    /// J M⁻¹ Jᵀ is formed as XᵀX with X = L⁻¹ Jᵀ (one triangular solve, and
+    /// symmetric by construction). `poses` are the body poses at q (those
+    /// the Jacobian `j` was built on). Nothing to do for M̂ = μ I.
+    fn factorise(
         &mut self,
         model: &Model,
         m_hat: MHat,
-        mu: f64,
         q: &[f64],
         poses: &BodyPoses<f64>,
         j: &DMatrix<f64>,
     ) -> Result<(), String> {
-        match m_hat {
-            MHat::ScaledIdentity => {
-                self.m_hat.fill_with_identity();
-                self.m_hat *= mu;
-                Ok(())
+        let MHat::DampedTaskInertia { eps_d } = m_hat else {
+            return Ok(());
+        };
+        let (n, m) = (j.ncols(), j.nrows());
+        self.dynamics.poses.rot.copy_from_slice(&poses.rot);
+        self.dynamics.poses.pos.copy_from_slice(&poses.pos);
+        model.crba_at_poses_into(&mut self.dynamics);
+        let mass = std::mem::replace(&mut self.dynamics.mass, DMatrix::zeros(0, 0));
+        let Some(chol) = mass.cholesky() else {
+            self.dynamics.mass = DMatrix::zeros(n, n);
+            return Err(format!(
+                "the model's mass matrix is not positive definite at q = {q:?}"
+            ));
+        };
+        j.transpose_to(&mut self.l_inv_jt);
+        chol.l_dirty()
+            .solve_lower_triangular_unchecked_mut(&mut self.l_inv_jt);
+        self.dynamics.mass = chol.unpack_dirty();
+        let mut task = match self.task.take() {
+            Some(chol) => chol.unpack_dirty(),
+            None => DMatrix::zeros(m, m),
+        };
+        self.l_inv_jt.tr_mul_to(&self.l_inv_jt, &mut task);
+        for i in 0..m {
+            task[(i, i)] += eps_d;
+        }
+        self.task = task.cholesky();
+        if self.task.is_none() {
+            return Err(format!(
+                "J M⁻¹ Jᵀ + ε_d I is singular at q = {q:?} (ε_d = {eps_d}): the damped task inertia needs ε_d > 0 where J can be singular"
+            ));
+        }
+        Ok(())
+    }
+
+    /// x ← M̂ x, at the q of the last successful [`TaskInertiaData::factorise`].
+    fn apply(&self, m_hat: MHat, mu: f64, x: &mut DVector<f64>) {
+        match (m_hat, &self.task) {
+            (MHat::DampedTaskInertia { .. }, Some(chol)) => chol.solve_mut(x),
+            (MHat::DampedTaskInertia { .. }, None) => {
+                unreachable!("applied only after a successful factorise")
             }
-            MHat::DampedTaskInertia { eps_d } => {
-                self.dynamics.poses.rot.copy_from_slice(&poses.rot);
-                self.dynamics.poses.pos.copy_from_slice(&poses.pos);
-                model.crba_at_poses_into(&mut self.dynamics);
-                let mass = std::mem::replace(&mut self.dynamics.mass, DMatrix::zeros(0, 0));
-                let Some(chol) = mass.cholesky() else {
-                    self.dynamics.mass = DMatrix::zeros(q.len(), q.len());
-                    return Err(format!(
-                        "the model's mass matrix is not positive definite at q = {q:?}"
-                    ));
-                };
-                j.transpose_to(&mut self.minv_jt);
-                chol.solve_mut(&mut self.minv_jt);
-                self.dynamics.mass = chol.unpack_dirty();
-                j.mul_to(&self.minv_jt, &mut self.task);
-                for i in 0..self.task.nrows() {
-                    self.task[(i, i)] += eps_d;
-                }
-                let m = self.task.nrows();
-                let task = std::mem::replace(&mut self.task, DMatrix::zeros(0, 0));
-                let Some(chol) = task.cholesky() else {
-                    self.task = DMatrix::zeros(m, m);
-                    return Err(format!(
-                        "J M⁻¹ Jᵀ + ε_d I is singular at q = {q:?} (ε_d = {eps_d}): the damped task inertia needs ε_d > 0 where J can be singular"
-                    ));
-                };
-                self.m_hat.fill_with_identity();
-                chol.solve_mut(&mut self.m_hat);
-                self.task = chol.unpack_dirty();
-                Ok(())
-            }
+            (MHat::ScaledIdentity, _) => *x *= mu,
         }
     }
 }
@@ -332,7 +339,11 @@ impl TaskError {
     ) {
         let (q, qd, qdd) = (m.q.as_slice(), m.qd.as_slice(), m.qdd.as_slice());
         model.task_motion_into(kin, q, qd, qdd);
-        let x = &kin.motion;
+        self.set_from(&kin.motion, r);
+    }
+
+    /// From the tool point's motion `x` (p, ṗ, p̈) and the reference (eq. 2).
+    pub fn set_from(&mut self, x: &TaskMotion, r: &TaskReference) {
         for i in 0..self.e.len() {
             self.e[i] = x.p[i] - r.p[i];
             self.ed[i] = x.v[i] - r.v[i];
@@ -467,10 +478,17 @@ impl FiniteTimeController {
 
     /// M̂ at q (m × m), or why it does not exist (see `TaskInertiaData::compute`).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
-        let mut data = TaskInertiaData::new(self.model.dof(), self.model.task_dim());
+        let m = self.model.task_dim();
+        let mut data = TaskInertiaData::new(self.model.dof(), m);
         let poses = crate::model::kinematics::body_poses(&self.model.chain, q);
-        data.compute(&self.model, self.config.m_hat, self.bounds.mu, q, &poses, j)?;
-        Ok(data.m_hat)
+        data.factorise(&self.model, self.config.m_hat, q, &poses, j)?;
+        let mut m_hat = DMatrix::identity(m, m);
+        for mut column in m_hat.column_iter_mut() {
+            let mut x = DVector::from(column.clone_owned());
+            data.apply(self.config.m_hat, self.bounds.mu, &mut x);
+            column.copy_from(&x);
+        }
+        Ok(m_hat)
     }
 
     /// The switching term u_s (m/s³) for the sliding variable s at gain γ
@@ -581,8 +599,26 @@ impl Controller for FiniteTimeController {
             self.has_last = true;
         }
         let ws = &mut self.ws;
-        ws.err.measure_into(&self.model, &mut ws.kin, &ws.m, &ws.r);
         let (q, qd, qdd) = (ws.m.q.as_slice(), ws.m.qd.as_slice(), ws.m.qdd.as_slice());
+        // F̂, the tool point's motion (p, ṗ, p̈ and the known jerk) and J at
+        // q. With F̂ model-based, the dual RNEA behind F_model gives all
+        // three: the motion from its forward pass, and the body poses at q as
+        // its real parts, on which J is built; no kinematics pass of its own.
+        match self.config.f_hat {
+            FHat::ModelBased => {
+                self.model.f_model_into(&mut ws.f_model, q, qd, qdd);
+                ws.f_hat.copy_from(&ws.f_model.f);
+                ws.f_model.task_motion_into(&self.model, &mut ws.kin.motion);
+                ws.f_model.poses_into(&mut ws.kin.poses);
+                self.model.task_jacobian_at_poses_into(&mut ws.kin);
+            }
+            FHat::ModelFree => {
+                ws.f_hat.fill(0.0);
+                self.model.task_motion_into(&mut ws.kin, q, qd, qdd);
+                self.model.task_jacobian_into(&mut ws.kin, q);
+            }
+        }
+        ws.err.set_from(&ws.kin.motion, &ws.r);
         if !self.started {
             // t = 0: s(0) = 0 by construction; v(0) = the model's torque for the
             // measured motion, so the torque starts where the model says it must.
@@ -595,21 +631,6 @@ impl Controller for FiniteTimeController {
         // s = ë − ë(0) − ∫ w (left Riemann sum of the previous periods).
         for i in 0..ws.s.len() {
             ws.s[i] = ws.err.edd[i] - self.edd0[i] - self.w_integral[i];
-        }
-        // F̂, and J at q: the dual RNEA behind F_model has the body poses at
-        // q as its real parts, so J is built on those rather than on poses
-        // computed again.
-        match self.config.f_hat {
-            FHat::ModelBased => {
-                self.model.f_model_into(&mut ws.f_model, q, qd, qdd);
-                ws.f_hat.copy_from(&ws.f_model.f);
-                ws.f_model.poses_into(&mut ws.kin.poses);
-                self.model.task_jacobian_at_poses_into(&mut ws.kin);
-            }
-            FHat::ModelFree => {
-                ws.f_hat.fill(0.0);
-                self.model.task_jacobian_into(&mut ws.kin, q);
-            }
         }
         // The applied feed p⃛_d + w − K, K = 2 J̇ q̈ + J̈ q̇ when compensated
         // (DESIGN §4): γ must cover (R − I) times what is applied.
@@ -646,10 +667,9 @@ impl Controller for FiniteTimeController {
         out.e.copy_from(&ws.err.e);
         out.p.copy_from(&ws.kin.motion.p);
         let j = &ws.kin.jacobian;
-        if let Err(why) = ws.inertia.compute(
+        if let Err(why) = ws.inertia.factorise(
             &self.model,
             self.config.m_hat,
-            self.bounds.mu,
             ws.m.q.as_slice(),
             &ws.kin.poses,
             j,
@@ -662,7 +682,9 @@ impl Controller for FiniteTimeController {
         }
         // Eq. (8): v̇ = Jᵀ M̂ u + F̂, v integrated by the left Riemann sum; the
         // torque held over the period is the ramp's mean or its end.
-        ws.m_hat_u.gemv(1.0, &ws.inertia.m_hat, &ws.u, 0.0);
+        ws.m_hat_u.copy_from(&ws.u);
+        ws.inertia
+            .apply(self.config.m_hat, self.bounds.mu, &mut ws.m_hat_u);
         ws.v_dot.copy_from(&ws.f_hat);
         ws.v_dot.gemv_tr(1.0, j, &ws.m_hat_u, 1.0);
         let held = match self.config.torque_hold {

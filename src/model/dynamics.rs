@@ -13,7 +13,9 @@
 
 use super::Model;
 use super::chain::JointKind;
-use super::kinematics::{BodyPoses, body_poses, body_poses_into, const_times, lift3, lift33, times_const};
+use super::kinematics::{
+    BodyPoses, TaskMotion, body_poses, body_poses_into, const_times, lift3, lift33, times_const,
+};
 use super::scalar::{Dual, Real};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -91,6 +93,37 @@ impl FModelData {
         }
         for (p, d) in out.pos.iter_mut().zip(&dual.pos) {
             *p = d.map(|x| x.re);
+        }
+    }
+
+    /// Into `motion`: the tool point's [`TaskMotion`] at the q, q̇, q̈ of the
+    /// last [`Model::f_model_into`], from its dual forward pass rather than
+    /// a kinematics pass of its own. Its seeds (q + ε q̇, q̇ + ε q̈, q̈ + ε 0)
+    /// make every ε part the time derivative along the motion with q⃛ = 0,
+    /// so the tool point p (a dual) has ṗ = J q̇ as its ε part, and its
+    /// acceleration a_tool = a_b + ω̇_b × d + ω_b × (ω_b × d) (d = p − o_b;
+    /// a_b carries gravity as a_0 = −g) has p̈ − g as its real part and the
+    /// known jerk 2 J̇ q̈ + J̈ q̇ as its ε part. The same quantities as
+    /// [`Model::task_motion_into`] (Taylor mode) to rounding; the tests hold
+    /// the two together.
+    pub fn task_motion_into(&self, model: &Model, motion: &mut TaskMotion) {
+        let b = model.tool.body;
+        let r = &self.rnea;
+        let p = r.poses.point(b, &model.tool.offset);
+        let d = p - r.poses.pos[b];
+        let (w, wd) = (&r.omega[b], &r.omega_dot[b]);
+        let a = r.accel[b] + wd.cross(&d) + w.cross(&w.cross(&d));
+        let TaskMotion {
+            p: pos,
+            v,
+            a: acc,
+            known_jerk,
+        } = motion;
+        for (i, &axis) in model.task_axes.iter().enumerate() {
+            pos[i] = p[axis].re;
+            v[i] = p[axis].eps;
+            acc[i] = a[axis].re + model.gravity[axis];
+            known_jerk[i] = a[axis].eps;
         }
     }
 
