@@ -89,6 +89,12 @@ pub struct Joint {
     /// forward kinematics compose it at every call, several times a control
     /// period ([`Joint::origin_rotation`]).
     pub(crate) origin_rotation: Matrix3<f64>,
+    /// `Some(i)` for a revolute joint whose origin rotation is exactly the
+    /// identity and whose axis is exactly the i-th coordinate axis (the
+    /// common URDF case, Pinocchio's `JointModelRX/RY/RZ`): its rotation then
+    /// turns two columns of the parent's, and the forward kinematics takes
+    /// that path ([`Joint::coordinate_axis`]). Set by the loader.
+    pub(crate) coordinate_axis: Option<usize>,
     /// Unit joint axis, in the joint frame (= the body frame).
     pub axis: Unit<Vector3<f64>>,
     /// Lower position limit (rad or m); −∞ for a continuous joint.
@@ -121,6 +127,26 @@ impl Joint {
     /// The rotation of [`Joint::origin`] as a matrix (parent ← joint frame).
     pub fn origin_rotation(&self) -> &Matrix3<f64> {
         &self.origin_rotation
+    }
+
+    /// The coordinate axis i (0 = x, 1 = y, 2 = z) a revolute joint turns
+    /// about, when its origin rotation is exactly the identity and its axis
+    /// exactly e_i; `None` otherwise (prismatic joints too).
+    pub fn coordinate_axis(&self) -> Option<usize> {
+        self.coordinate_axis
+    }
+
+    /// [`Joint::coordinate_axis`] from the joint's kind, origin rotation
+    /// and axis: what the loader stores.
+    pub(crate) fn find_coordinate_axis(
+        kind: JointKind,
+        origin_rotation: &Matrix3<f64>,
+        axis: &Vector3<f64>,
+    ) -> Option<usize> {
+        if kind != JointKind::Revolute || *origin_rotation != Matrix3::identity() {
+            return None;
+        }
+        (0..3).find(|&i| *axis == Vector3::ith(i, 1.0))
     }
 
     /// The joint's mechanical stops [lower, upper] (rad | m): the URDF

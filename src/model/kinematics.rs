@@ -100,6 +100,25 @@ pub fn body_poses_into<T: Real>(chain: &Chain, q: &[T], poses: &mut BodyPoses<T>
     pos[0] = Vector3::zeros();
     for (k, link) in chain.links.iter().enumerate() {
         let j = &link.joint;
+        if let Some(axis) = j.coordinate_axis() {
+            // R_k+1 = R_k Rot(e_axis, q): the parent's columns u, v (the
+            // plane the joint turns in, in cyclic order after the axis)
+            // turned by q, its axis column kept; 12 products, where the
+            // general path composes two 3 × 3 products and Rodrigues.
+            let (s, c) = q[k].sin_cos();
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let parent = if k == 0 { Matrix3::identity() } else { rot[k] };
+            let mut r = parent;
+            for i in 0..3 {
+                let (a, b) = (parent[(i, u)], parent[(i, v)]);
+                r[(i, u)] = a * c + b * s;
+                r[(i, v)] = b * c - a * s;
+            }
+            let p0 = lift3::<T>(&j.origin.translation.vector);
+            pos[k + 1] = if k == 0 { p0 } else { rot[k] * p0 + pos[k] };
+            rot[k + 1] = r;
+            continue;
+        }
         let r0 = j.origin_rotation();
         let p0 = lift3::<T>(&j.origin.translation.vector);
         // Joint frame in the parent body: origin · motion(q).
@@ -394,5 +413,68 @@ impl Model {
     /// (so q⃛ = 0), [`TaskMotion::known_jerk`].
     pub fn task_known_jerk(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> DVector<f64> {
         self.task_motion(q, qd, qdd).known_jerk
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// The coordinate-axis path of [`body_poses_into`] against the general
+    /// one (Rodrigues composed with the origin rotation), on every shipped
+    /// robot: the same chain with the fast path switched off gives the same
+    /// poses to rounding, in f64 and in duals. The shipped robots turn
+    /// about z, y and −z (the last takes the general path in both).
+    #[test]
+    fn coordinate_axis_poses_equal_the_general_path() {
+        use crate::model::scalar::Dual;
+        let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots");
+        let mut rng = Rng::new(29);
+        let mut fast_joints = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|x| x != "urdf") {
+                continue;
+            }
+            let model = Model::from_urdf(&path, None).unwrap();
+            let fast = &model.chain;
+            let mut general = fast.clone();
+            for link in &mut general.links {
+                fast_joints += usize::from(link.joint.coordinate_axis.is_some());
+                link.joint.coordinate_axis = None;
+            }
+            for _ in 0..20 {
+                let q: Vec<f64> = (0..fast.dof()).map(|_| rng.range(-3.0, 3.0)).collect();
+                let qd: Vec<Dual<f64>> = q.iter().map(|&x| Dual::var(x, rng.range(-2.0, 2.0))).collect();
+                let (a, b) = (body_poses(fast, &q), body_poses(&general, &q));
+                let (ad, bd) = (body_poses(fast, &qd), body_poses(&general, &qd));
+                for k in 0..a.rot.len() {
+                    let close = |x: f64, y: f64| (x - y).abs() <= 1e-14;
+                    for (x, y) in a.rot[k]
+                        .iter()
+                        .zip(b.rot[k].iter())
+                        .chain(a.pos[k].iter().zip(b.pos[k].iter()))
+                    {
+                        assert!(close(*x, *y), "{}: body {k}: {x} vs {y}", path.display());
+                    }
+                    for (x, y) in ad.rot[k]
+                        .iter()
+                        .zip(bd.rot[k].iter())
+                        .chain(ad.pos[k].iter().zip(bd.pos[k].iter()))
+                    {
+                        assert!(
+                            close(x.re, y.re) && close(x.eps, y.eps),
+                            "{}: body {k}: {x:?} vs {y:?}",
+                            path.display()
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            fast_joints >= 4,
+            "the shipped robots exercise the coordinate-axis path"
+        );
     }
 }

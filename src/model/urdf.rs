@@ -887,14 +887,17 @@ fn build_chain(robot: &urdf_rs::Robot) -> Result<Chain> {
                 ));
             }
         }
+        let origin_rotation = pending_pose[&j].rotation.to_rotation_matrix().into_inner();
+        let axis = Unit::new_normalize(axis_v);
         chain.links.push(Link {
             name: jt.child.link.clone(),
             joint: Joint {
                 name: jt.name.clone(),
                 kind,
                 origin: pending_pose[&j],
-                origin_rotation: pending_pose[&j].rotation.to_rotation_matrix().into_inner(),
-                axis: Unit::new_normalize(axis_v),
+                origin_rotation,
+                coordinate_axis: Joint::find_coordinate_axis(kind, &origin_rotation, &axis),
+                axis,
                 lower,
                 upper,
                 effort: (effort.is_finite() && effort > 0.0).then_some(effort),
