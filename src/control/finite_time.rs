@@ -344,11 +344,9 @@ impl TaskError {
 
     /// From the tool point's motion `x` (p, ṗ, p̈) and the reference (eq. 2).
     pub fn set_from(&mut self, x: &TaskMotion, r: &TaskReference) {
-        for i in 0..self.e.len() {
-            self.e[i] = x.p[i] - r.p[i];
-            self.ed[i] = x.v[i] - r.v[i];
-            self.edd[i] = x.a[i] - r.a[i];
-        }
+        elementwise(&mut self.e, &x.p, &r.p, |a, b| a - b);
+        elementwise(&mut self.ed, &x.v, &r.v, |a, b| a - b);
+        elementwise(&mut self.edd, &x.a, &r.a, |a, b| a - b);
     }
 
     /// [`TaskError::measure_into`] into new vectors: (error, p, J).
@@ -365,6 +363,21 @@ impl TaskError {
     }
 }
 
+/// out_i = f(a_i, b_i): the law's elementwise vector arithmetic, over
+/// slices (one length check, not one per index).
+fn elementwise(out: &mut DVector<f64>, a: &DVector<f64>, b: &DVector<f64>, f: impl Fn(f64, f64) -> f64) {
+    for ((o, &x), &y) in out.as_mut_slice().iter_mut().zip(a.as_slice()).zip(b.as_slice()) {
+        *o = f(x, y);
+    }
+}
+
+/// out_i = f(out_i, a_i), as [`elementwise`].
+fn in_place(out: &mut DVector<f64>, a: &DVector<f64>, f: impl Fn(f64, f64) -> f64) {
+    for (o, &x) in out.as_mut_slice().iter_mut().zip(a.as_slice()) {
+        *o = f(*o, x);
+    }
+}
+
 /// Into `mid`: the mean of two measurements' q and q̇ with `now`'s q̈ (the
 /// finite difference over the period is already its mean), and the mean of
 /// two references: both at the period's midpoint t_k − h/2 to O(h²) (DESIGN §8).
@@ -376,9 +389,7 @@ fn midpoint_into(
     mid: (&mut Measurement, &mut TaskReference),
 ) {
     let mean = |out: &mut DVector<f64>, a: &DVector<f64>, b: &DVector<f64>| {
-        for i in 0..out.len() {
-            out[i] = (a[i] + b[i]) * 0.5;
-        }
+        elementwise(out, a, b, |x, y| (x + y) * 0.5);
     };
     let (m, r) = mid;
     mean(&mut m.q, &now.q, &before.q);
@@ -629,16 +640,13 @@ impl Controller for FiniteTimeController {
         }
         nominal_into(&self.config.gains, &ws.err, &mut ws.w);
         // s = ë − ë(0) − ∫ w (left Riemann sum of the previous periods).
-        for i in 0..ws.s.len() {
-            ws.s[i] = ws.err.edd[i] - self.edd0[i] - self.w_integral[i];
-        }
+        elementwise(&mut ws.s, &ws.err.edd, &self.edd0, |a, b| a - b);
+        in_place(&mut ws.s, &self.w_integral, |s, w| s - w);
         // The applied feed p⃛_d + w − K, K = 2 J̇ q̈ + J̈ q̇ when compensated
         // (DESIGN §4): γ must cover (R − I) times what is applied.
-        for i in 0..ws.feed.len() {
-            ws.feed[i] = ws.r.j[i] + ws.w[i];
-            if self.config.compensate_kinematics {
-                ws.feed[i] -= ws.kin.motion.known_jerk[i];
-            }
+        elementwise(&mut ws.feed, &ws.r.j, &ws.w, |a, b| a + b);
+        if self.config.compensate_kinematics {
+            in_place(&mut ws.feed, &ws.kin.motion.known_jerk, |f, k| f - k);
         }
         let alpha1 = (self.alpha1)(t, &self.ws.m);
         let big_w = self.q_bound(&self.ws.m, &self.ws.f_hat, alpha1);
@@ -656,9 +664,7 @@ impl Controller for FiniteTimeController {
         }
         self.switching_term(gamma);
         let ws = &mut self.ws;
-        for i in 0..ws.u.len() {
-            ws.u[i] = ws.feed[i] + ws.u_s[i];
-        }
+        elementwise(&mut ws.u, &ws.feed, &ws.u_s, |a, b| a + b);
         self.last_switch.0.copy_from(&ws.s);
         self.last_switch.1.copy_from(&ws.u_s);
         self.has_last_switch = true;
@@ -691,13 +697,9 @@ impl Controller for FiniteTimeController {
             TorqueHold::RampMean => 0.5 * h,
             TorqueHold::RampEnd => h,
         };
-        for i in 0..self.v.len() {
-            out.tau[i] = self.v[i] + ws.v_dot[i] * held;
-            self.v[i] += ws.v_dot[i] * h;
-        }
-        for i in 0..self.w_integral.len() {
-            self.w_integral[i] += ws.w[i] * h;
-        }
+        elementwise(&mut out.tau, &self.v, &ws.v_dot, |v, v_dot| v + v_dot * held);
+        in_place(&mut self.v, &ws.v_dot, |v, v_dot| v + v_dot * h);
+        in_place(&mut self.w_integral, &ws.w, |wi, w| wi + w * h);
     }
 
     fn holds_sliding_band(&self) -> bool {
