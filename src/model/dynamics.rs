@@ -38,6 +38,11 @@ pub struct DynamicsData<T: Real> {
     moment_com: Vec<Vector3<T>>,
     /// c_k − o_k: body k's centre of mass from its origin (m, world), n + 1.
     com_arm: Vec<Vector3<T>>,
+    /// z_k: joint k's axis (world), n + 1 (entry 0 unused): the forward
+    /// pass's, for the backward pass.
+    axis: Vec<Vector3<T>>,
+    /// S_k = (ω, v) of joint k's unit motion about the world origin (CRBA), n + 1 (entry 0 unused).
+    motion: Vec<(Vector3<T>, Vector3<T>)>,
     /// n zeros: the q̈ (or q̇) of [`Model::bias_into`].
     zeros: Vec<T>,
     /// Output of [`Model::rnea_into`] / [`Model::bias_into`]: τ (N·m | N), n.
@@ -60,7 +65,9 @@ impl<T: Real> DynamicsData<T> {
             accel: v.clone(),
             force: v.clone(),
             moment_com: v.clone(),
-            com_arm: v,
+            com_arm: v.clone(),
+            axis: v.clone(),
+            motion: vec![(Vector3::zeros(), Vector3::zeros()); n + 1],
             zeros: vec![T::zero(); n],
             tau: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),
@@ -171,6 +178,7 @@ impl Model {
             force: f,
             moment_com: nc,
             com_arm: c,
+            axis,
             tau,
             ..
         } = data;
@@ -180,6 +188,7 @@ impl Model {
         for k in 1..=n {
             let link = &chain.links[k - 1];
             let z = poses.axis(chain, k);
+            axis[k] = z;
             if k == 1 {
                 // The fixed base: ω_0 = ω̇_0 = 0, so every term in ω_0, ω̇_0 vanishes.
                 (w[1], wd[1], a[1]) = match link.joint.kind {
@@ -207,13 +216,13 @@ impl Model {
             c[k] = rc;
             let ac = a[k] + wd[k].cross(&rc) + w[k].cross(&w[k].cross(&rc));
             f[k] = ac.map(|x| x.scale(link.inertia.mass));
-            // I_k ω̇ + ω × I_k ω with I_k = R I Rᵀ, applied through the body
-            // frame (R (I (Rᵀ x))) rather than formed as a matrix.
+            // I_k ω̇ + ω × I_k ω with I_k = R I Rᵀ: formed in the body frame,
+            // R (I ω̇_b + ω_b × I ω_b) with ω_b = Rᵀ ω, ω̇_b = Rᵀ ω̇ (the cross
+            // product turns with the frame), rather than I_k as a matrix.
             let rot = &poses.rot[k];
             let inertia = &link.inertia.inertia;
-            let i_wd = rot * const_times(inertia, &(rot.transpose() * wd[k]));
-            let i_w = rot * const_times(inertia, &(rot.transpose() * w[k]));
-            nc[k] = i_wd + w[k].cross(&i_w);
+            let (w_b, wd_b) = (rot.tr_mul(&w[k]), rot.tr_mul(&wd[k]));
+            nc[k] = rot * (const_times(inertia, &wd_b) + w_b.cross(&const_times(inertia, &w_b)));
         }
         let mut force = Vector3::<T>::zeros(); // F_{k+1}
         let mut moment = Vector3::<T>::zeros(); // N_{k+1}, about o_{k+1}
@@ -225,7 +234,7 @@ impl Model {
             };
             moment = nc[k] + c[k].cross(&f[k]) + moment + arm_next.cross(&force);
             force = f[k] + force;
-            let z = poses.axis(chain, k);
+            let z = axis[k];
             tau[k - 1] = match chain.links[k - 1].joint.kind {
                 JointKind::Revolute => z.dot(&moment),
                 JointKind::Prismatic => z.dot(&force),
@@ -256,18 +265,24 @@ impl Model {
     pub fn crba_at_poses_into<T: Real>(&self, data: &mut DynamicsData<T>) {
         let chain = &self.chain;
         let n = chain.dof();
-        let (poses, mm) = (&data.poses, &mut data.mass);
+        let DynamicsData {
+            poses,
+            mass: mm,
+            motion,
+            ..
+        } = data;
+        // S_k once per joint: the inner loop below reads every S_j, j ≤ k.
+        for (k, s) in motion.iter_mut().enumerate().skip(1) {
+            let z = poses.axis(chain, k);
+            *s = match chain.links[k - 1].joint.kind {
+                JointKind::Revolute => (z, poses.pos[k].cross(&z)),
+                JointKind::Prismatic => (Vector3::zeros(), z),
+            };
+        }
         // Composite spatial inertia accumulated from the tip.
         let mut m_c = T::zero();
         let mut h_c = Vector3::<T>::zeros();
         let mut i_c = nalgebra::Matrix3::<T>::zeros();
-        let motion = |k: usize| -> (Vector3<T>, Vector3<T>) {
-            let z = poses.axis(chain, k);
-            match chain.links[k - 1].joint.kind {
-                JointKind::Revolute => (z, poses.pos[k].cross(&z)),
-                JointKind::Prismatic => (Vector3::zeros(), z),
-            }
-        };
         for k in (1..=n).rev() {
             let link = &chain.links[k - 1];
             let m = T::cst(link.inertia.mass);
@@ -278,11 +293,10 @@ impl Model {
             h_c += c * m;
             i_c += ic + (nalgebra::Matrix3::identity() * cc - c * c.transpose()) * m;
             // Spatial force of the composite when moving along S_k.
-            let (wk, vk) = motion(k);
+            let (wk, vk) = motion[k];
             let fw = i_c * wk + h_c.cross(&vk);
             let fv = vk * m_c + wk.cross(&h_c);
-            for j in 1..=k {
-                let (wj, vj) = motion(j);
+            for (j, (wj, vj)) in motion.iter().enumerate().take(k + 1).skip(1) {
                 let val = wj.dot(&fw) + vj.dot(&fv);
                 mm[(j - 1, k - 1)] = val;
                 mm[(k - 1, j - 1)] = val;
