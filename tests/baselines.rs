@@ -324,8 +324,8 @@ fn inverse_j_baselines_fail_at_the_singularity_and_transpose_laws_stall() {
     // non-finite at t ≈ 1.95 s; the saturating drives keep it finite (no
     // stop is reached) and the run fails on effort. (With ideal drives,
     // `actuator_limits = false`, the command grows without bound, pushes the
-    // joints through their stops from t = 2.060 s and the run diverges at
-    // t = 2.078 s: docs/comparison.md.)
+    // joints through their stops from t = 2.054 s and the run diverges at
+    // t = 2.058 s: docs/comparison.md.)
     let sc = load("singular_through");
     let smc = ControllerSpec::baseline(BaselineGains::SlidingMode {
         lambda: 10.0,
