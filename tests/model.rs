@@ -42,6 +42,19 @@ fn rel_close(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: f64) -> bool {
     (a - b).norm() <= tol * b.norm().max(1e-300)
 }
 
+/// Every URDF in robots/, sorted (at least the three arm kinds: revolute,
+/// prismatic, a vendor-style description).
+fn shipped_robots() -> Vec<std::path::PathBuf> {
+    let mut robots: Vec<_> = std::fs::read_dir("robots")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    assert!(robots.len() >= 3, "{robots:?}");
+    robots
+}
+
 fn random_state(rng: &mut Rng, n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let q = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
     let qd = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
@@ -183,14 +196,7 @@ fn dual_rnea_poses_are_the_f64_poses_to_the_bit() {
     use tsm_testbed::model::dynamics::FModelData;
     use tsm_testbed::model::kinematics::{KinematicsData, body_poses};
     let mut rng = Rng::new(17);
-    let mut robots: Vec<_> = std::fs::read_dir("robots")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    robots.sort();
-    assert!(robots.len() >= 3, "{robots:?}");
-    for path in robots {
+    for path in shipped_robots() {
         let model = Model::from_urdf(&path, None).unwrap();
         let n = model.dof();
         let mut data = FModelData::new(n);
@@ -228,14 +234,7 @@ fn dual_rnea_task_motion_equals_the_taylor_mode_one() {
     use tsm_testbed::model::dynamics::FModelData;
     use tsm_testbed::model::kinematics::TaskMotion;
     let mut rng = Rng::new(23);
-    let mut robots: Vec<_> = std::fs::read_dir("robots")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    robots.sort();
-    assert!(robots.len() >= 3, "{robots:?}");
-    for path in robots {
+    for path in shipped_robots() {
         let model = Model::from_urdf(&path, None).unwrap();
         let (n, m) = (model.dof(), model.task_dim());
         let mut data = FModelData::new(n);
