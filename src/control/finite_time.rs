@@ -487,7 +487,7 @@ impl FiniteTimeController {
             + b.c3 * b.lambda_max * alpha1
     }
 
-    /// M̂ at q (m × m), or why it does not exist (see `TaskInertiaData::compute`).
+    /// M̂ at q (m × m), or why it does not exist (see `TaskInertiaData::factorise`).
     pub fn m_hat(&self, q: &[f64], j: &DMatrix<f64>) -> Result<DMatrix<f64>, String> {
         let m = self.model.task_dim();
         let mut data = TaskInertiaData::new(self.model.dof(), m);
