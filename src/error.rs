@@ -64,8 +64,17 @@ impl Error {
         // as some Windows editors save, or a binary file given in its place.
         let not_text;
         let fix = if err.kind() == std::io::ErrorKind::InvalidData {
+            // The conversion to suggest is the one from what the bytes look
+            // like: UTF-16 (a byte-order mark or NUL bytes), or else a
+            // legacy 8-bit encoding (a byte above 0x7F that is not UTF-8,
+            // as Latin-1 writes `§` or `é`).
+            let from = if err.to_string().contains("UTF-16") {
+                "UTF-16"
+            } else {
+                "ISO-8859-1"
+            };
             not_text = format!(
-                "save it as UTF-8 text (e.g. `iconv -f UTF-16 -t UTF-8 in > out`), or pass the {what} rather than a binary file"
+                "save it as UTF-8 text (e.g. `iconv -f {from} -t UTF-8 in > out`, with -f the encoding it was written in), or pass the {what} rather than a binary file"
             );
             &not_text
         } else {

@@ -319,8 +319,8 @@ impl Scene {
             let (shape, r) = c.geometry.shape().ok_or_else(|| {
                 Error::new(
                     format!("link \"{}\" <collision>", c.link),
-                    "the mesh's convex hull is degenerate (flat or fewer than 4 points)",
-                    "use a closed mesh, or a box/cylinder/sphere",
+                    "parry builds no convex hull from the mesh's vertices (after its scale): they coincide or lie on one line",
+                    "use a mesh that spans an area or a volume, or a box/cylinder/sphere",
                 )
             })?;
             shapes.push(Placed {
@@ -1080,6 +1080,28 @@ mod tests {
         let path = dir.join("good.stl");
         std::fs::write(&path, tet("1 1 1")).unwrap();
         assert_eq!(read_stl(&path, [1.0; 3]).unwrap().len(), 6);
+    }
+
+    /// What the "no convex hull" error says of a mesh (`Scene::new`): parry
+    /// builds a hull from a flat set of vertices (one triangle), and none
+    /// from vertices that coincide or lie on one line.
+    #[test]
+    fn hulls_exist_for_flat_vertices_and_not_for_a_point_or_a_line() {
+        let hull = |pts: &[[f64; 3]]| Geometry::ConvexHull { points: pts.to_vec() }.shape().is_some();
+        assert!(hull(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]));
+        assert!(hull(&[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0]
+        ]));
+        assert!(!hull(&[[0.5, 0.5, 0.5]; 4]));
+        assert!(!hull(&[
+            [0.0, 0.0, 0.0],
+            [1.0, 1.0, 1.0],
+            [2.0, 2.0, 2.0],
+            [3.0, 3.0, 3.0]
+        ]));
     }
 
     /// parry's sphere–box distance against hand geometry: a unit-radius

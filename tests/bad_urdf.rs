@@ -412,14 +412,20 @@ fn unreadable_numbers_and_joint_types_name_their_line_and_attribute() {
             ],
         ),
     ];
-    for (from, to, parts) in cases {
+    // QA: a misspelt attribute is named by its line too, and the line is
+    // the same whatever ends the lines: LF, CR LF, or CR alone (classic Mac
+    // OS, which XML reads as line ends too), where every error said line 1.
+    let typo = (r#"lower="-1""#, r#"lowr="-1""#, vec!["`lowr`"]);
+    for (from, to, parts) in cases.into_iter().chain([typo]) {
         assert!(good.contains(from), "the test arm has no {from:?}");
-        let text = good.replacen(from, to, 1);
         let line = line_of(from.lines().next().unwrap());
-        let msg = err(&text);
-        assert_mentions(&msg, &[&format!("line {line}: ")]);
-        assert_mentions(&msg, &parts);
-        assert_mentions(&msg, &["fix:"]);
+        for ends in ["\n", "\r\n", "\r"] {
+            let text = good.replacen(from, to, 1).replace('\n', ends);
+            let msg = err(&text);
+            assert_mentions(&msg, &[&format!("line {line}: ")]);
+            assert_mentions(&msg, &parts);
+            assert_mentions(&msg, &["fix:"]);
+        }
     }
 }
 
@@ -834,10 +840,19 @@ fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
     let with_bom = [&[0xFF, 0xFE][..], &utf16le].concat();
     let utf8_bom = [&[0xEF, 0xBB, 0xBF][..], text.as_bytes()].concat();
     let binary: Vec<u8> = (0..=255u8).rev().collect();
-    for (name, bytes, says) in [
-        ("utf16_bom.urdf", &with_bom, "UTF-16"),
-        ("utf16.urdf", &utf16le, "NUL"),
-        ("binary.urdf", &binary, "not UTF-8"),
+    // QA: a Latin-1 file (the robot's `§` as the single byte 0xA7) was told
+    // to convert from UTF-16, which garbles it; the conversion offered is
+    // from what the bytes look like.
+    assert!(text.contains('§'), "the shipped URDF has a non-ASCII character");
+    let latin1: Vec<u8> = text
+        .chars()
+        .map(|c| u8::try_from(u32::from(c)).unwrap_or(b'?'))
+        .collect();
+    for (name, bytes, says, from) in [
+        ("utf16_bom.urdf", &with_bom, "UTF-16", "-f UTF-16"),
+        ("utf16.urdf", &utf16le, "NUL", "-f UTF-16"),
+        ("binary.urdf", &binary, "not UTF-8", "-f UTF-16"),
+        ("latin1.urdf", &latin1, "is not UTF-8", "-f ISO-8859-1"),
     ] {
         let path = dir.join(name);
         std::fs::write(&path, bytes).unwrap();
@@ -848,10 +863,14 @@ fn a_urdf_that_is_not_utf8_text_is_named_as_such() {
                 name,
                 says,
                 "save it as UTF-8 text",
+                from,
                 "URDF file rather than a binary file",
             ],
         );
         assert!(!e.contains("pass an existing"), "{e}");
+        if name == "latin1.urdf" {
+            assert!(!e.contains("UTF-16"), "{e}");
+        }
     }
     let path = dir.join("utf8_bom.urdf");
     std::fs::write(&path, utf8_bom).unwrap();

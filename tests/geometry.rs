@@ -200,6 +200,70 @@ fn contact_in_the_loop_fails_the_run() {
     );
 }
 
+/// An ASCII STL of the cube [−0.05, 0.05]³ (m): one degenerate facet per
+/// corner is enough, since only the vertices make the hull.
+fn cube_stl() -> String {
+    let mut stl = String::from("solid cube\n");
+    for x in [-0.05, 0.05] {
+        for y in [-0.05, 0.05] {
+            for z in [-0.05, 0.05] {
+                stl += &format!(
+                    "facet normal 0 0 1\nouter loop\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nendloop\nendfacet\n"
+                );
+            }
+        }
+    }
+    stl + "endsolid cube\n"
+}
+
+/// QA: `<mesh scale="0 0 0">` was blamed on the mesh ("degenerate hull: use
+/// a closed mesh"), `scale="1 1 0"` loaded a flat cube, and a NaN factor
+/// became a warning with the shape dropped and the run ok. A zero or
+/// non-finite factor is the URDF's error, named by its attribute; a
+/// negative one mirrors the mesh, and a factor scales it: by hand, the
+/// cube of edge 0.1 m scaled by 2 has its face 0.1 m from link 2's
+/// (0.15, 0, 0), so a 5 cm sphere at (0.55, 0.2, 0.5) is 0.2 − 0.1 − 0.05
+/// = 0.05 m away (0.1 m at scale 1, and mirrored).
+#[test]
+fn mesh_scale_factors_must_be_finite_and_nonzero() {
+    let dir = std::env::temp_dir().join(format!("tsm-mesh-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("cube.stl"), cube_stl()).unwrap();
+    let scaled = |scale: &str| {
+        let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
+            "<box size=\"0.3 0.05 0.04\"/>",
+            &format!("<mesh filename=\"cube.stl\" scale=\"{scale}\"/>"),
+            1,
+        );
+        let path = dir.join(format!("scale_{}.urdf", scale.replace(' ', "_")));
+        std::fs::write(&path, urdf).unwrap();
+        let m = Model::from_urdf(&path, None).unwrap();
+        load_collisions(&path, &m.chain).map(|(links, warnings)| (m, links, warnings))
+    };
+    for bad in ["0 0 0", "1 1 0", "nan 1 1", "1 inf 1"] {
+        let e = scaled(bad)
+            .err()
+            .unwrap_or_else(|| panic!("scale=\"{bad}\" loaded"));
+        let text = e.to_string();
+        for part in [
+            "scale_",
+            "link \"link2\" <collision> <geometry> <mesh scale>",
+            "finite, nonzero",
+            "fix:",
+        ] {
+            assert!(text.contains(part), "scale=\"{bad}\": no {part:?} in {text}");
+        }
+    }
+    for (scale, distance) in [("1 1 1", 0.1), ("-1 1 1", 0.1), ("2 2 2", 0.05)] {
+        let (m, links, warnings) = scaled(scale).unwrap();
+        assert!(warnings.is_empty(), "{scale}: {warnings:?}");
+        let s = Scene::new(&m, &links, &[sphere(0.05, [0.55, 0.2, 0.5])]).unwrap();
+        let link2 = s.clearance(&m, &[0.0, 0.0]).unwrap();
+        assert!((link2.distance - distance).abs() < 1e-9, "{scale}: {link2:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A mesh collision is its convex hull when the file can be read (an ASCII
 /// STL cube of edge 0.1 m here: distance to a sphere by hand) and a warning
 /// naming the file when it cannot.
@@ -207,19 +271,7 @@ fn contact_in_the_loop_fails_the_run() {
 fn meshes_are_convex_hulls_or_named_warnings() {
     let dir = std::env::temp_dir().join(format!("tsm-mesh-{}", std::process::id()));
     std::fs::create_dir_all(dir.join("meshes")).unwrap();
-    let mut stl = String::from("solid cube\n");
-    for x in [-0.05, 0.05] {
-        for y in [-0.05, 0.05] {
-            for z in [-0.05, 0.05] {
-                // One degenerate facet per corner is enough: only the vertices matter.
-                stl += &format!(
-                    "facet normal 0 0 1\nouter loop\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nvertex {x} {y} {z}\nendloop\nendfacet\n"
-                );
-            }
-        }
-    }
-    stl += "endsolid cube\n";
-    std::fs::write(dir.join("meshes/cube.stl"), stl).unwrap();
+    std::fs::write(dir.join("meshes/cube.stl"), cube_stl()).unwrap();
     let urdf = std::fs::read_to_string("robots/scara.urdf").unwrap().replacen(
         "<box size=\"0.3 0.05 0.04\"/>",
         "<mesh filename=\"package://meshes/cube.stl\"/></geometry></collision>\n    <collision><geometry><mesh filename=\"meshes/missing.stl\"/>",

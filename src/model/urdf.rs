@@ -46,8 +46,26 @@ fn in_comment(text: &str, at: usize) -> bool {
     }
 }
 
+/// `text` with every CR that no LF follows made an LF: XML's end-of-line
+/// handling (XML 1.0 §2.11, a lone CR ends a line as CR LF does) for the
+/// one case the line numbers in this module's errors, which count LFs,
+/// would miss: classic Mac OS line ends. One byte for one, so every byte
+/// offset stays; LF and CR LF files are returned as they are.
+fn lone_cr_as_lf(text: &str) -> std::borrow::Cow<'_, str> {
+    let bytes = text.as_bytes();
+    let lone = |i: usize| bytes[i] == b'\r' && bytes.get(i + 1) != Some(&b'\n');
+    if !(0..bytes.len()).any(lone) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let out: Vec<u8> = (0..bytes.len())
+        .map(|i| if lone(i) { b'\n' } else { bytes[i] })
+        .collect();
+    std::borrow::Cow::Owned(String::from_utf8(out).expect("an ASCII byte replaced by another"))
+}
+
 /// Parse and validate URDF text.
 pub fn parse_chain(text: &str) -> Result<Chain> {
+    let text = &*lone_cr_as_lf(text);
     // The XML parser reads a xacro file's macros as unknown elements and
     // drops them: the robot would come out with some of its links, or none.
     // Outside comments: a URDF expanded by xacro may keep commented-out macros.
@@ -1021,6 +1039,7 @@ pub fn parse_collisions(
     source: &str,
     chain: &Chain,
 ) -> Result<(Vec<LinkCollision>, Vec<String>)> {
+    let text = &*lone_cr_as_lf(text);
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| Error::new("<robot>", format!("not valid URDF XML: {e}"), "fix the XML"))?;
     let mut out = Vec::new();
@@ -1067,6 +1086,23 @@ pub fn parse_collisions(
                 G::Mesh { filename, scale } => {
                     let file = mesh_path(dir, filename);
                     let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                    // A zero factor flattens the mesh and a non-finite one
+                    // leaves no vertex: the URDF is wrong, whatever the file
+                    // holds. A negative factor mirrors it (URDFs use that
+                    // for the left and right of a symmetric robot).
+                    if let Some(bad) = scale.iter().find(|f| !(f.is_finite() && **f != 0.0)) {
+                        return Err(Error::new(
+                            format!("{what} <geometry> <mesh scale>"),
+                            format!(
+                                "the factor {} of scale=\"{} {} {}\" is not a finite, nonzero number",
+                                crate::report::number(*bad),
+                                crate::report::number(scale[0]),
+                                crate::report::number(scale[1]),
+                                crate::report::number(scale[2])
+                            ),
+                            "give three finite, nonzero factors, e.g. scale=\"0.001 0.001 0.001\" for a mesh in mm (negative ones mirror it), or leave scale out for 1 1 1",
+                        ));
+                    }
                     match crate::geometry::read_stl(&file, scale) {
                         Ok(points) => Geometry::ConvexHull { points },
                         Err(why) => {
