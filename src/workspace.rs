@@ -174,6 +174,9 @@ impl Reach {
     }
 }
 
+/// The smallest radius (m) of a default circle: 1 mm (`default_circle`).
+pub const MIN_RADIUS: f64 = 1e-3;
+
 /// A circle of period `period` (s) at mid-reach of `model`'s workspace,
 /// every point of which is reachable inside the joint limits.
 pub fn default_circle(model: &Model, period: f64, duration: f64) -> Result<DefaultPath> {
@@ -195,9 +198,12 @@ pub fn default_circle(model: &Model, period: f64, duration: f64) -> Result<Defau
     } else {
         format!("reach in the {}-{} plane", axes[0], axes[1])
     };
-    if radius.is_nan() || radius <= 1e-3 {
+    if radius.is_nan() || radius <= MIN_RADIUS {
+        // A smaller circle would fit, but not the default conditions: the
+        // run's error levels (1e-3 … 1e-5 m) are absolute, and the largest
+        // would not be small against the path.
         return Err(unreachable(format!(
-            "its {plane} spans only {lo:.4}…{hi:.4} m: no circle fits"
+            "its {plane} spans only {lo:.4}…{hi:.4} m: a sixth of it, {radius:.2e} m, is below the 1 mm smallest circle of the default conditions (the run's error levels, 1e-3 to 1e-5 m, are absolute and would not be small against a smaller path)"
         )));
     }
     // The median direction first, then turned by ±30°, ±60°, …; at

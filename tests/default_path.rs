@@ -181,7 +181,7 @@ fn a_smaller_robot_starts_proportionally_closer_to_its_path() {
     // The SCARA at a tenth of its size: lengths × 0.1, masses × 1e-3,
     // inertias × 1e-5, efforts × 1e-4 (every number rewritten by hand here).
     let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
-    let scaled = scale_numbers(&text);
+    let scaled = scale_numbers(&text, 0.1);
     let dir = std::env::temp_dir().join(format!("tsm-default-path-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let urdf = dir.join("micro_scara.urdf");
@@ -194,10 +194,29 @@ fn a_smaller_robot_starts_proportionally_closer_to_its_path() {
     assert!(run.status.is_ok(), "{}", run.status.text());
 }
 
-/// robots/scara.urdf with lengths (xyz, size, radius, length) × 0.1, masses
-/// × 1e-3, inertias × 1e-5 and efforts × 1e-4: the same arm at a tenth of
-/// its size, dynamically similar.
-fn scale_numbers(text: &str) -> String {
+/// QA: the SCARA at a hundredth of its size (a 7 mm reach) was refused with
+/// "no circle fits", although a circle of a sixth of its band runs: the
+/// default conditions stop at a 1 mm circle, and the error says so, with
+/// the radius they would have taken.
+#[test]
+fn a_robot_too_small_for_the_default_conditions_is_told_why() {
+    let text = std::fs::read_to_string("robots/scara.urdf").unwrap();
+    let dir = std::env::temp_dir().join(format!("tsm-default-tiny-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("tiny_scara.urdf");
+    std::fs::write(&urdf, scale_numbers(&text, 0.01)).unwrap();
+    let e = run_scenario(None, Some(&urdf)).unwrap_err().to_string();
+    for part in ["tiny_scara.urdf", "default path", "below the 1 mm", "--scenario"] {
+        assert!(e.contains(part), "no {part:?} in {e}");
+    }
+    assert!(!e.contains("no circle fits"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// robots/scara.urdf with lengths (xyz, size, radius, length) × `s`, masses
+/// × s³, inertias × s⁵ and efforts × s⁴: the same arm at `s` times its size,
+/// dynamically similar.
+fn scale_numbers(text: &str, s: f64) -> String {
     let mut out = String::new();
     let mut rest = text;
     while let Some(at) = rest.find("=\"") {
@@ -206,10 +225,10 @@ fn scale_numbers(text: &str) -> String {
         let end = at + 2 + rest[at + 2..].find('"').unwrap();
         let value = &rest[at + 2..end];
         let k = match key {
-            "xyz" | "size" | "radius" | "length" => 0.1,
-            "value" => 1e-3,
-            "ixx" | "iyy" | "izz" | "ixy" | "ixz" | "iyz" => 1e-5,
-            "effort" => 1e-4,
+            "xyz" | "size" | "radius" | "length" => s,
+            "value" => s.powi(3),
+            "ixx" | "iyy" | "izz" | "ixy" | "ixz" | "iyz" => s.powi(5),
+            "effort" => s.powi(4),
             _ => 1.0,
         };
         out += &rest[..at + 2];
