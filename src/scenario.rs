@@ -1461,6 +1461,16 @@ fn duplicate_key(text: &str, at_offset: usize, at: &str) -> Error {
                 ),
             );
         }
+        // QA: the table made earlier another way, which the parser does not
+        // name: by a dotted key (`plant.urdf = …` before `[plant]`), or as
+        // an array of tables (`[[disturbances]]` before `[disturbances]`).
+        if let Some((fl, how, fix)) = earlier_table(text, l, path) {
+            return Error::new(
+                path,
+                format!("duplicate table: {header} is made at line {fl} by {how}, and again at {at}"),
+                format!("{fix}; a table is given once"),
+            );
+        }
     }
     let first = if raw.starts_with('[') {
         None
@@ -1503,6 +1513,46 @@ fn duplicate_key(text: &str, at_offset: usize, at: &str) -> Error {
             format!("remove one of the two; a {what} is given once"),
         ),
     }
+}
+
+/// Where the table `path` is made before line `l` (1-based) other than by
+/// a `[path]` header: (its line, how, the fix). By a dotted key, at the top
+/// level or in a parent table (`plant.urdf = …`, or `scale.mass = …` under
+/// `[model]`), or by an `[[path]]` header (an array of tables).
+fn earlier_table(text: &str, l: usize, path: &str) -> Option<(usize, String, String)> {
+    for (i, x) in text.lines().enumerate().take(l - 1) {
+        let code = table_header(x);
+        if code.starts_with("[[") && code.trim_matches(['[', ']']).trim() == path {
+            return Some((
+                i + 1,
+                format!("the array-of-tables header [[{path}]]"),
+                format!(
+                    "write every entry as [[{path}]] (an array of tables), or give the table once as [{path}] with no [[{path}]]"
+                ),
+            ));
+        }
+        if code.starts_with('[') {
+            continue;
+        }
+        let Some((key, _)) = code.split_once('=') else {
+            continue;
+        };
+        let key: String = key.split('.').map(str::trim).collect::<Vec<_>>().join(".");
+        let full = match table_at(text, i + 1) {
+            Some((_, table)) if !table.is_empty() => format!("{table}.{key}"),
+            _ => key.clone(),
+        };
+        if let Some(rest) = full.strip_prefix(path).and_then(|r| r.strip_prefix('.')) {
+            return Some((
+                i + 1,
+                format!("the dotted key {key}"),
+                format!(
+                    "move it under [{path}] as {rest} = …, or drop [{path}] and write its keys dotted too"
+                ),
+            ));
+        }
+    }
+    None
 }
 
 /// A key of the scenario file where the TOML parser found it: its path

@@ -460,3 +460,61 @@ fn a_duplicate_key_or_table_is_named_with_both_lines() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// QA: a table made by a dotted key (`plant.kind = …`) or as an array of
+/// tables (`[[disturbances]]`) and then given a `[header]` read "duplicate
+/// table" at the header's line alone. The error names the earlier line and
+/// how it made the table, and the fix it gives is accepted.
+#[test]
+fn a_table_made_twice_in_two_ways_names_both_lines() {
+    let dir = tmp("dup_ways");
+    let b = base(&dir.join("o"));
+    let line = |text: &str, l: &str| text.lines().position(|x| x == l).unwrap() + 1;
+    let drag = "kind = \"drag\"\ncoefficient = 1.0\n";
+    let cases = [
+        (
+            b.replacen("seed = 3\n", "seed = 3\nplant.kind = \"engine\"\n", 1),
+            "plant.kind = \"engine\"",
+            "[plant]",
+            vec![
+                "plant: duplicate table",
+                "the dotted key plant.kind",
+                "move it under [plant] as kind = …",
+            ],
+            b.replacen("[plant]\n", "[plant]\nkind = \"engine\"\n", 1),
+        ),
+        (
+            format!("{b}[model]\nscale.mass = 1.3\n[model.scale]\ninertia = 1.3\n"),
+            "scale.mass = 1.3",
+            "[model.scale]",
+            vec![
+                "model.scale: duplicate table",
+                "the dotted key scale.mass",
+                "as mass = …",
+            ],
+            format!("{b}[model.scale]\nmass = 1.3\ninertia = 1.3\n"),
+        ),
+        (
+            format!("{b}[[disturbances]]\n{drag}[disturbances]\n{drag}"),
+            "[[disturbances]]",
+            "[disturbances]",
+            vec![
+                "disturbances: duplicate table",
+                "the array-of-tables header [[disturbances]]",
+                "write every entry as [[disturbances]]",
+            ],
+            format!("{b}[[disturbances]]\n{drag}[[disturbances]]\n{drag}"),
+        ),
+    ];
+    for (text, first, second, parts, fixed) in cases {
+        let e = refused(&dir, "dup.toml", &text);
+        let (l1, l2) = (line(&text, first), line(&text, second));
+        assert!(e.contains(&format!("is made at line {l1} by ")), "{first}: {e}");
+        assert!(e.contains(&format!("and again at line {l2}")), "{first}: {e}");
+        for part in parts {
+            assert!(e.contains(part), "{first}: no {part:?} in {e}");
+        }
+        accepted(&dir, "dup.toml", &fixed);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
