@@ -2468,6 +2468,194 @@ fn open_loop_comparison_is_refused_into_another_commands_directory_and_back() {
     assert!(!Path::new(&ol).join("summary.json").exists());
 }
 
+/// QA: `sweep --out RUN_DIR/s.csv` exited 0 and wrote its CSV and summary
+/// (s_summary.md, s_histograms.svg, s_scatter.svg, s_report.html) beside a
+/// run's summary.json — and the same into a comparison's directory, one of
+/// its run directories and finite time's — where every other command
+/// refuses another's directory. A sweep (and `--merge`) is refused there
+/// now, nothing written; in turn a sweep's directory, known by its CSV from
+/// the first case on, is refused to the other commands; another sweep's CSV
+/// beside it is no obstacle.
+#[test]
+fn a_sweep_keeps_to_directories_of_its_own() {
+    let dir = tmp("sweep_dirs");
+    let d = dir.to_str().unwrap();
+    let scenario = write_scenario(&dir, "r.toml", &variant("duration = 6.0", "duration = 0.3"));
+    let spec = dir.join("sw.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "name = \"sw\"\nscenario = \"{}\"\ncases = 2\n[set]\nduration = 0.05\n[[inputs]]\npath = \"model.scale.mass\"\nuniform = [1.0, 1.2]\n",
+            scenario.display()
+        ),
+    )
+    .unwrap();
+    let spec_s = spec.to_str().unwrap();
+    let sweep = |csv: &str, more: &[&str]| {
+        let mut args = vec!["sweep", spec_s, "-q", "--out", csv];
+        args.extend_from_slice(more);
+        run(&args)
+    };
+    // The files of the sweep whose CSV is csv_dir/stem.csv that exist.
+    let sweep_files = |csv_dir: &str, stem: &str| -> Vec<String> {
+        [
+            ".csv",
+            "_summary.md",
+            "_histograms.svg",
+            "_scatter.svg",
+            "_report.html",
+        ]
+        .iter()
+        .map(|suffix| format!("{csv_dir}/{stem}{suffix}"))
+        .filter(|p| Path::new(p).exists())
+        .collect()
+    };
+
+    // Another command's directory: refused, untouched, nothing of the sweep's there.
+    let run_dir = format!("{d}/run");
+    let o = run(&[
+        "-q",
+        "--no-plots",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        &run_dir,
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let cmp = format!("{d}/cmp");
+    let o = run(&[
+        "compare",
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--controllers",
+        "default",
+        "--out",
+        &cmp,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let ft = format!("{d}/ft");
+    let o = run(&["finite-time", "-q", "--alphas", "1", "--out", &ft]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let cmp_run = format!("{cmp}/default");
+    for (other_dir, other, marker) in [
+        (&run_dir, "run", "summary.json"),
+        (&cmp, "compare", "comparison.md"),
+        (&cmp_run, "run", "summary.json"),
+        (&ft, "finite-time", "decades.md"),
+    ] {
+        let before = std::fs::read(format!("{other_dir}/{marker}")).unwrap();
+        for force in [&[][..], &["--force"][..]] {
+            let o = sweep(&format!("{other_dir}/s.csv"), force);
+            assert_user_error(
+                &o,
+                &[
+                    other_dir,
+                    &format!("holds the outputs of `{other}`"),
+                    marker,
+                    "a directory of its own (--out",
+                ],
+            );
+            assert_eq!(sweep_files(other_dir, "s"), Vec::<String>::new(), "{other_dir}");
+        }
+        assert_eq!(std::fs::read(format!("{other_dir}/{marker}")).unwrap(), before);
+    }
+
+    // A sweep's own directory: a second sweep's CSV beside the first is
+    // fine; the other commands are refused there, the sweep's files untouched.
+    let sw = format!("{d}/sw");
+    for stem in ["s", "t"] {
+        let o = sweep(&format!("{sw}/{stem}.csv"), &[]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(
+            sweep_files(&sw, stem).len(),
+            5,
+            "{stem}: {:?}",
+            sweep_files(&sw, stem)
+        );
+    }
+    let csv_before = std::fs::read(format!("{sw}/s.csv")).unwrap();
+    let o = run(&[
+        "-q",
+        "--no-plots",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        &sw,
+    ]);
+    assert_user_error(
+        &o,
+        &[&sw, "holds the outputs of `sweep`", "s.csv", "t.csv", "--out"],
+    );
+    let o = run(&[
+        "compare",
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--controllers",
+        "default",
+        "--out",
+        &sw,
+    ]);
+    assert_user_error(&o, &[&sw, "holds the outputs of `sweep`", "--out"]);
+    for f in ["summary.json", "log.csv", "comparison.md", "default"] {
+        assert!(!Path::new(&sw).join(f).exists(), "{f} beside the sweep's files");
+    }
+    assert_eq!(std::fs::read(format!("{sw}/s.csv")).unwrap(), csv_before);
+
+    // A sweep stopped early has only its CSV, and that marks its directory.
+    let partial = format!("{d}/partial");
+    let o = sweep(&format!("{partial}/p.csv"), &["--max-cases", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(sweep_files(&partial, "p"), [format!("{partial}/p.csv")]);
+    let o = run(&[
+        "-q",
+        "--no-plots",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        &partial,
+    ]);
+    assert_user_error(&o, &[&partial, "holds the outputs of `sweep`", "p.csv"]);
+
+    // `--merge` writes a CSV and a summary too: refused into a run's directory.
+    let shards = format!("{d}/shards");
+    for shard in ["0/2", "1/2"] {
+        let i = &shard[..1];
+        let o = sweep(&format!("{shards}/sw.shard{i}of2.csv"), &["--shard", shard]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let (a, b) = (
+        format!("{shards}/sw.shard0of2.csv"),
+        format!("{shards}/sw.shard1of2.csv"),
+    );
+    let o = run(&[
+        "sweep",
+        spec_s,
+        "--merge",
+        &a,
+        &b,
+        "--out",
+        &format!("{run_dir}/m.csv"),
+    ]);
+    assert_user_error(&o, &[&run_dir, "holds the outputs of `run`"]);
+    assert_eq!(sweep_files(&run_dir, "m"), Vec::<String>::new());
+    // (Beside its shards, a sweep's CSVs, the merge is at home.)
+    let o = run(&[
+        "sweep",
+        spec_s,
+        "--merge",
+        &a,
+        &b,
+        "--out",
+        &format!("{shards}/m.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A run into one of the run directories a comparison's (suite's) table
 /// lists is refused, the table's run untouched: the table would describe a
 /// run no longer there. A run directory the table does not list, beside

@@ -140,7 +140,8 @@ fn only_run_files(dir: &Path, ours: &dyn Fn(&str) -> bool) -> bool {
 
 /// The files by which a directory holds each command's outputs (all of
 /// them present): a run's report, a comparison's, the open loop's table, a
-/// suite's, finite time's.
+/// suite's, finite time's. A sweep's files are named after its CSV instead
+/// ([`sweep_csvs`]).
 const COMMAND_MARKERS: [(&str, &[&str]); 5] = [
     ("run", &["summary.json", "log.csv"]),
     ("compare", &["comparison.md"]),
@@ -155,26 +156,80 @@ pub fn holds_run_report(dir: &Path) -> bool {
     COMMAND_MARKERS[0].1.iter().all(|m| dir.join(m).is_file())
 }
 
+/// The names of the sweep CSVs in `dir`, sorted: the `.csv` files whose
+/// header begins with a sweep's index columns. A sweep names its files
+/// after its CSV (`<stem>.csv`, `<stem>_summary.md`, …), so no fixed name
+/// marks its directory, and its CSV stands there from the first case on,
+/// long before the summary beside it (a sweep stopped with `--max-cases`
+/// has only the CSV): the header is what marks it.
+fn sweep_csvs(dir: &Path) -> Vec<String> {
+    use std::io::{BufRead, Read};
+    let header = format!("{},", crate::sweep::spec::INDEX_COLUMNS.join(","));
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = entries
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".csv"))
+        .filter(|n| {
+            // The first line only, and no more of it than the header's start.
+            let Ok(f) = File::open(dir.join(n)) else {
+                return false;
+            };
+            let mut first = Vec::new();
+            let read = std::io::BufReader::new(f)
+                .take(header.len() as u64)
+                .read_until(b'\n', &mut first);
+            read.is_ok() && first == header.as_bytes()
+        })
+        .collect();
+    names.sort();
+    names
+}
+
 /// Refuse to write `command`'s outputs (run, compare, compare --open-loop,
-/// robustness or finite-time) into
+/// robustness, finite-time or sweep) into
 /// `dir` when it holds another command's: the two would stand mixed, and
 /// neither directory describe one command (a comparison into a run's
-/// directory left the run's summary.json beside the comparison's table).
+/// directory left the run's summary.json beside the comparison's table, a
+/// sweep into it its CSV and summary). Sweeps of other CSVs are the same
+/// command: one directory holds many (out/sweep/ by default), each file
+/// named after its own CSV.
 pub fn refuse_other_commands_outputs(dir: &Path, command: &str) -> Result<()> {
-    for (other, markers) in COMMAND_MARKERS {
-        if other != command && markers.iter().all(|m| dir.join(m).is_file()) {
-            return Err(Error::new(
-                "output directory",
-                format!(
-                    "holds the outputs of `{other}` ({}): `{command}`'s would stand mixed with them",
-                    markers.join(", ")
-                ),
-                format!("give `{command}` a directory of its own (--out), or remove that one first"),
-            )
-            .in_file(dir));
-        }
-    }
-    Ok(())
+    let fixed = COMMAND_MARKERS
+        .iter()
+        .find(|(other, markers)| *other != command && markers.iter().all(|m| dir.join(m).is_file()))
+        .map(|(other, markers)| (*other, markers.join(", ")));
+    let other = fixed.or_else(|| {
+        let csvs = if command == "sweep" {
+            Vec::new()
+        } else {
+            sweep_csvs(dir)
+        };
+        (!csvs.is_empty()).then(|| ("sweep", csvs.join(", ")))
+    });
+    let Some((other, files)) = other else {
+        return Ok(());
+    };
+    // A sweep's --out (or its spec's output) is the CSV's path, not a directory.
+    let fix = if command == "sweep" {
+        "give the sweep's CSV a directory of its own (--out DIR/NAME.csv, or the spec's output), or remove that one first".to_string()
+    } else {
+        format!("give `{command}` a directory of its own (--out), or remove that one first")
+    };
+    let shown = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    Err(Error::new(
+        "output directory",
+        format!("holds the outputs of `{other}` ({files}): `{command}`'s would stand mixed with them"),
+        fix,
+    )
+    .in_file(shown))
 }
 
 /// Refuse an output directory `dir` whose nearest existing ancestor is not

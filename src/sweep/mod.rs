@@ -257,6 +257,7 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
     let header = spec.header();
     let mut notes = Vec::new();
     refuse_non_file_output(&path)?;
+    crate::report::output::refuse_other_commands_outputs(output_dir(&path), "sweep")?;
     let csv = if path.exists() && o.resume {
         let check = row_check(
             spec,
@@ -400,6 +401,14 @@ pub fn run(spec: &SweepSpec, o: &SweepOptions) -> Result<SweepReport> {
         summary: Some(files),
         text,
     })
+}
+
+/// The directory of the sweep's CSV at `csv`, where its summary files go
+/// too ("." for a bare file name).
+pub fn output_dir(csv: &Path) -> &Path {
+    csv.parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// A sweep's outputs — the CSV at `csv` and the summary files beside it —
@@ -628,6 +637,7 @@ pub fn merge(spec: &SweepSpec, shards: &[PathBuf], out: Option<&Path>, force: bo
     let path = out.map_or_else(|| spec.output.clone(), Path::to_path_buf);
     refuse_outputs_that_are_inputs(spec, &path, out.is_some(), shards)?;
     refuse_non_file_output(&path)?;
+    crate::report::output::refuse_other_commands_outputs(output_dir(&path), "sweep")?;
     if path.exists() && !force {
         return Err(Error::new(
             "sweep CSV",

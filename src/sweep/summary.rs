@@ -429,6 +429,9 @@ pub fn write(spec: &SweepSpec, csv: &Path, rows: &[Vec<String>]) -> Result<(Stri
     md += ".\n";
     // The summary, its plots and its page move into place together.
     let mut set = OutputSet::new();
+    // Checked at the sweep's start, and again under the commit's lock: a
+    // command started meanwhile into this directory may have committed there.
+    set.refuse_others_at_commit(super::output_dir(csv), "sweep");
     set.write(&files.markdown, md.as_bytes())?;
     let cols = columns(&layout, rows);
     let failed = rows.iter().filter(|r| r[layout.status_col()] != "ok").count();
