@@ -229,3 +229,45 @@ fn ideal_drives_are_named_on_the_mismatch_line() {
         line(&sc)
     );
 }
+
+/// QA: `anti_windup_time` was recorded nowhere — not in the terminal table,
+/// summary.json or report.html — so a saturated run with anti-windup and
+/// one without read the same but for their numbers. The law's options now
+/// carry its tracking time (the scenario's value, here changed from the
+/// shipped file's, so the one read back is the one set), or "off".
+#[test]
+fn the_anti_windup_tracking_time_is_recorded_with_the_laws_options() {
+    let label = tsm_testbed::control::finite_time::ANTI_WINDUP_OPTION;
+    let mut on = load("saturation_anti_windup");
+    on.plant.actuator.anti_windup_time = Some(0.004);
+    let off = load("saturation");
+    assert_eq!(off.plant.actuator.anti_windup_time, None);
+    for (name, mut sc, want) in [("on", on, "0.004"), ("off", off, "off")] {
+        sc.plant.kind = PlantKind::Analytic;
+        sc.duration = 0.05;
+        let setup = Setup::new(&sc).unwrap();
+        let dir = std::env::temp_dir().join(format!("tsm-anti-windup-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (_, table, _) =
+            tsm_testbed::report::run_report::run_into(&dir, &setup, false, &mut |_| {}).unwrap();
+        let line = table
+            .lines()
+            .find(|l| l.contains(label))
+            .unwrap_or_else(|| panic!("{name}: no {label:?} in {table}"));
+        assert_eq!(line.split_whitespace().last(), Some(want), "{name}: {line}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["options"][label], want, "{name}: {}", summary["options"]);
+        // The page's controller row names it when it is on, and only then.
+        let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+        if want == "off" {
+            assert!(
+                !page.contains("anti-windup T_t"),
+                "{name}: anti-windup on the page"
+            );
+        } else {
+            assert!(page.contains(&format!("anti-windup T_t = {want} s")), "{name}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

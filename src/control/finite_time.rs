@@ -27,6 +27,11 @@ use crate::trajectory::TaskReference;
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use serde::{Deserialize, Serialize};
 
+/// The label of the anti-windup option in [`Controller::describe`] (and so
+/// in summary.json's `options`): the tracking time T_t, or "off". The run's
+/// report.html reads it back by this label for its controller row.
+pub const ANTI_WINDUP_OPTION: &str = "anti-windup tracking time T_t (s)";
+
 /// F̂ of eq. (8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -792,6 +797,15 @@ impl Controller for FiniteTimeController {
                     TorqueHold::RampMean => "ramp mean v_k + h v̇_k/2".into(),
                     TorqueHold::RampEnd => "ramp end v_k + h v̇_k [R option]".into(),
                 },
+            ),
+            (
+                // Set from the scenario's [plant.actuator] (it is the drive
+                // that reports the applied torque), but an option of the law:
+                // recorded with the others, so a run's outputs say whether v
+                // was moved onto the applied torque.
+                ANTI_WINDUP_OPTION.into(),
+                self.anti_windup
+                    .map_or_else(|| "off".into(), |tt| format!("{tt}")),
             ),
             (
                 "λ, Λ of J M⁻¹ Jᵀ".into(),

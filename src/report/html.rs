@@ -617,10 +617,7 @@ fn header_rows(summary: &Value, log: &RunColumns, model: &Model) -> Vec<(String,
                 .map_or("—".to_string(), crate::control::bounds::rho_text),
         ),
         ("γ range".into(), gamma),
-        (
-            "controller".into(),
-            summary["controller"].as_str().unwrap_or("—").to_string(),
-        ),
+        ("controller".into(), controller_text(summary)),
         (
             "mismatch".into(),
             summary["mismatch"]["summary"].as_str().unwrap_or("—").to_string(),
@@ -664,6 +661,17 @@ fn main_view(model: &Model) -> [usize; 2] {
         [model.task_axes[0], model.task_axes[1]]
     } else {
         [0, 1]
+    }
+}
+
+/// The controller's name, with its anti-windup tracking time when that is
+/// on: a law that moved v onto the applied torque behaves otherwise under
+/// saturation, and the page should not show its run as the plain law's.
+fn controller_text(summary: &Value) -> String {
+    let name = summary["controller"].as_str().unwrap_or("—");
+    match summary["options"][crate::control::finite_time::ANTI_WINDUP_OPTION].as_str() {
+        Some(tt) if tt != "off" => format!("{name}, anti-windup T_t = {tt} s"),
+        _ => name.to_string(),
     }
 }
 
