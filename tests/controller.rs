@@ -492,3 +492,83 @@ fn controller_option_errors_name_the_field() {
         (Switching::Implicit, MHat::ScaledIdentity)
     );
 }
+
+/// The tester's scenario r.toml (a circle, 1 s) with `poles` and `alpha`.
+fn circle_with(poles: f64, alpha: f64) -> tsm_testbed::scenario::Scenario {
+    let text = format!(
+        "name = \"r\"\nduration = 1.0\n[plant]\nurdf = \"robots/scara.urdf\"\n\
+         [trajectory]\nkind = \"circle\"\ncenter = [0.35, 0.25]\nradius = 0.1\nperiod = 4.0\n\
+         [initial]\ntask_offset = [0.03, -0.02]\nq_seed = [0.0, 1.5]\n\
+         [controller]\nkind = \"finite_time\"\npoles = {poles}\nalpha = {alpha}\n"
+    );
+    tsm_testbed::scenario::Scenario::parse(&text).unwrap()
+}
+
+/// The refusal of α at too fast poles suggests slower ones, and entering the
+/// suggestion is accepted: it printed "converges up to poles ≈ 7" at α = 0.7
+/// (the 2 % edge rounded to the nearest integer), where 6.9 is refused. The
+/// suggestion is also close to the edge, found here by an independent scan of
+/// the bare chain down from the refused pole in steps of 1 %: no further than
+/// 10 % below the largest pole the scan finds passing, and below the grid
+/// point above it, which fails. At α = 0.6 the passing poles are scattered
+/// (the chain settles only near the end of the check's horizon, so poles a
+/// few % apart pass and fail), there is no edge to be near: only that the
+/// suggestion passes, and is slower, is asserted there.
+#[test]
+fn the_suggested_slower_poles_pass_the_check_that_refused_the_faster_ones() {
+    use tsm_testbed::sim::closed_loop::Setup;
+    let passes = |p: f64, alpha: f64| {
+        let g = FiniteTimeGains::triple_pole(p, alpha);
+        g.check_chain(0.05, g.chain_horizon()).converged
+    };
+    for (alpha, refused, scattered) in [
+        (0.6, 8.0, true),
+        (0.65, 5.0, false),
+        (0.7, 6.9, false),
+        (0.7, 8.0, false),
+        (0.8, 20.0, false),
+        (0.9, 200.0, false),
+    ] {
+        let e = Setup::new(&circle_with(refused, alpha))
+            .err()
+            .unwrap_or_else(|| panic!("α = {alpha}, poles = {refused} is accepted"));
+        assert_eq!(e.field, "controller.alpha", "{e}");
+        // The number after "converges … poles", whatever the words between.
+        let tail = e
+            .fix
+            .split_once("converges")
+            .and_then(|(_, t)| t.split_once("poles"))
+            .map(|(_, t)| t.trim_start_matches(|c: char| !c.is_ascii_digit()))
+            .unwrap_or_else(|| panic!("α = {alpha}: no poles in the fix: {e}"));
+        let text: String = tail
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect();
+        let suggested: f64 = text
+            .parse()
+            .unwrap_or_else(|_| panic!("α = {alpha}: {text:?} in {e}"));
+        assert!(suggested > 0.0 && suggested < refused, "α = {alpha}: {suggested}");
+        // At most three significant digits: a number to type, not the edge's bits.
+        assert!(
+            text.trim_start_matches(['0', '.']).replace('.', "").len() <= 3,
+            "{text}"
+        );
+        if let Err(e) = Setup::new(&circle_with(suggested, alpha)) {
+            panic!("α = {alpha}: the suggested poles = {suggested} are refused: {e}");
+        }
+        assert!(passes(suggested, alpha), "α = {alpha}, poles = {suggested}");
+        if scattered {
+            continue;
+        }
+        let mut p = refused;
+        while !passes(p, alpha) {
+            p /= 1.01;
+            assert!(p > 0.1 * refused, "α = {alpha}: nothing passes down to {p}");
+        }
+        let edge = p;
+        assert!(
+            suggested >= 0.9 * edge && suggested < edge * 1.01,
+            "α = {alpha}: suggested {suggested}, the scan's largest passing pole {edge}"
+        );
+    }
+}

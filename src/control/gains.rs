@@ -188,22 +188,43 @@ impl FiniteTimeGains {
 }
 
 impl FiniteTimeGains {
+    /// Whether a run with these gains passes the chain check from `e0`: the
+    /// test the refusal of α applies (over [`FiniteTimeGains::chain_horizon`],
+    /// remembered), and the one every suggested replacement is held to.
+    pub fn chain_converges(&self, e0: f64) -> bool {
+        self.check_chain_memo(e0, self.chain_horizon()).converged
+    }
+
+    /// Whether these are a triple pole p = k3/3 (k2 = 3p², k1 = p³, to 1e-9),
+    /// as `poles = p` gives: then a suggestion can be a value of `poles`.
+    pub fn is_triple_pole(&self) -> bool {
+        let t = FiniteTimeGains::triple_pole(self.k3 / 3.0, self.alpha);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        close(self.k1, t.k1) && close(self.k2, t.k2)
+    }
+
+    /// These gains with time scale `s`: k1 s³, k2 s², k3 s (the poles times s).
+    pub fn scaled(&self, s: f64) -> FiniteTimeGains {
+        FiniteTimeGains {
+            k1: self.k1 * s * s * s,
+            k2: self.k2 * s * s,
+            k3: self.k3 * s,
+            ..*self
+        }
+    }
+
     /// Where the chain does not converge with these gains: the largest time
-    /// scale s ≤ 1 (to 2 %) at which the gains k1 s³, k2 s², k3 s — the
+    /// scale s ≤ 1 (to 0.5 %) at which the gains k1 s³, k2 s², k3 s — the
     /// poles times s — converge at the same α, from the same start `e0`;
     /// `None` if none down to s = 2⁻¹⁰. The chain is not invariant under a
     /// change of time scale (the exponents < 1 weigh each term's scale
     /// differently), so fast poles can fail at an α that slow ones pass.
+    /// The bisection assumes the converging scales below the first one found
+    /// are one interval; where they are not (α = 0.6, whose chain settles only
+    /// near the end of the horizon and passes at scattered poles), it finds
+    /// one edge, not necessarily the highest.
     pub fn convergent_scale(&self, e0: f64) -> Option<f64> {
-        let at = |s: f64| {
-            let g = FiniteTimeGains {
-                k1: self.k1 * s * s * s,
-                k2: self.k2 * s * s,
-                k3: self.k3 * s,
-                ..*self
-            };
-            g.check_chain_memo(e0, g.chain_horizon()).converged
-        };
+        let at = |s: f64| self.scaled(s).chain_converges(e0);
         let mut hi = 1.0;
         let mut lo = (1..=10).map(|k| 0.5f64.powi(k)).find(|&s| {
             let ok = at(s);
@@ -212,7 +233,7 @@ impl FiniteTimeGains {
             }
             ok
         })?;
-        while hi / lo > 1.02 {
+        while hi / lo > 1.005 {
             let mid = (lo * hi).sqrt();
             if at(mid) {
                 lo = mid;
@@ -222,6 +243,58 @@ impl FiniteTimeGains {
         }
         Some(lo)
     }
+
+    /// The scale to suggest where these gains are refused: the
+    /// [`FiniteTimeGains::convergent_scale`] rounded down (see
+    /// [`round_down_passing`]) to a value whose scaled gains pass the check
+    /// themselves. Rounding to the nearest could print a value just past the
+    /// edge, which the same check then refuses.
+    pub fn suggested_scale(&self, e0: f64) -> Option<f64> {
+        let s = self.convergent_scale(e0)?;
+        round_down_passing(s, |c| self.scaled(c).chain_converges(e0))
+    }
+
+    /// For a triple pole (k3 = 3p, k2 = 3p², k1 = p³) the chain check
+    /// refuses: the pole to suggest instead, the largest converging one
+    /// below p (to 0.5 %) rounded down (see [`round_down_passing`]) to a
+    /// value that `poles = …` passes with when entered — checked on
+    /// [`FiniteTimeGains::triple_pole`] of that very number, as the scenario
+    /// builds it. Rounding the edge to the nearest integer printed
+    /// "poles ≈ 7" at α = 0.7, where 6.9 is refused. `None` for gains that
+    /// are not a triple pole or where no slower pole converges.
+    pub fn suggested_poles(&self, e0: f64) -> Option<f64> {
+        if !self.is_triple_pole() {
+            return None;
+        }
+        let p = self.k3 / 3.0;
+        let s = self.convergent_scale(e0)?;
+        round_down_passing(s * p, |c| {
+            FiniteTimeGains::triple_pole(c, self.alpha).chain_converges(e0)
+        })
+    }
+}
+
+/// `limit` rounded down to two significant digits (three where two would
+/// lose more than 5 %: 10.9 is 10.9, not 10), then, should that value not
+/// pass `passes`, stepped down by its last digit, at most three times; `None`
+/// if none of them passes (the passing values there are scattered, and a
+/// number that happens to pass would be no advice). Down, never to the
+/// nearest: `limit` is the last value known to pass, and the next one up may
+/// not.
+pub fn round_down_passing(limit: f64, passes: impl Fn(f64) -> bool) -> Option<f64> {
+    if !(limit.is_finite() && limit > 0.0) {
+        return None;
+    }
+    let unit = |digits: i32| 10f64.powi(limit.log10().floor() as i32 + 1 - digits);
+    let mut step = unit(2);
+    if (limit / step).floor() * step < 0.95 * limit {
+        step = unit(3);
+    }
+    let top = (limit / step).floor();
+    (0..4)
+        .map(|i| crate::scenario::twelve_digits((top - i as f64) * step))
+        .filter(|&c| c > 0.0 && c <= limit)
+        .find(|&c| passes(c))
 }
 
 /// Outcome of [`FiniteTimeGains::check_chain`].
@@ -255,6 +328,21 @@ mod tests {
         assert!(s < 1.0);
         assert!(conv(500.0 * s), "poles {}", 500.0 * s);
         assert!(!conv(500.0 * s * 1.03), "poles {}", 500.0 * s * 1.03);
+    }
+
+    /// The suggestion is rounded down, never up, to a short decimal within 5 %
+    /// of the edge, and steps down where the rounded value does not pass.
+    #[test]
+    fn round_down_passing_stays_below_the_edge() {
+        let all = |_: f64| true;
+        assert_eq!(round_down_passing(6.58, all), Some(6.5));
+        assert_eq!(round_down_passing(6.99, all), Some(6.9));
+        assert_eq!(round_down_passing(10.97, all), Some(10.9)); // 10 would lose 9 %
+        assert_eq!(round_down_passing(147.3, all), Some(140.0));
+        assert_eq!(round_down_passing(0.8546, all), Some(0.85));
+        assert_eq!(round_down_passing(6.58, |c| c < 6.45), Some(6.4));
+        assert_eq!(round_down_passing(6.58, |_| false), None);
+        assert_eq!(round_down_passing(f64::NAN, all), None);
     }
 
     #[test]

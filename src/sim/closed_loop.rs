@@ -625,19 +625,23 @@ fn finite_time_bounds(
                         ""
                     }
                 ),
-                match gains.convergent_scale(0.05) {
-                    Some(s) if (gains.k1 - (gains.k3 / 3.0).powi(3)).abs() <= 1e-9 * gains.k1 => format!(
-                        "raise α towards 1, or use slower poles: at α = {} this chain converges up to poles ≈ {} (it is not invariant under the pole scale; poles = 8 works with 0.9)",
+                // The suggestion is a value the same check passes when it
+                // is entered: rounded down from the edge, never to the
+                // nearest (poles ≈ 7 was printed where 6.9 is refused).
+                if gains.is_triple_pole() {
+                    gains.suggested_poles(0.05).map(|p| format!(
+                        "raise α towards 1, or use slower poles: at α = {} this chain converges with poles = {} (its edge is a little above; it is not invariant under the pole scale; poles = 8 works with 0.9)",
                         crate::report::number(gains.alpha),
-                        crate::report::number((s * gains.k3 / 3.0).round())
-                    ),
-                    Some(s) => format!(
-                        "raise α towards 1, or slow the gains: at α = {} this chain converges with k1 s³, k2 s², k3 s for s up to {} (it is not invariant under that scale)",
+                        crate::report::number(p)
+                    ))
+                } else {
+                    gains.suggested_scale(0.05).map(|s| format!(
+                        "raise α towards 1, or slow the gains: at α = {} this chain converges with k1 s³, k2 s², k3 s for s = {} (its edge is a little above; it is not invariant under that scale)",
                         crate::report::number(gains.alpha),
-                        crate::report::readable(s, 3)
-                    ),
-                    None => "raise α towards 1 (0.9 works with a triple pole of 8)".to_string(),
-                },
+                        crate::report::number(s)
+                    ))
+                }
+                .unwrap_or_else(|| "raise α towards 1 (0.9 works with a triple pole of 8)".to_string()),
             ));
         }
     }
