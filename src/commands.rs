@@ -691,8 +691,9 @@ pub struct ScenarioChoice<'a> {
 /// `tsm-testbed finite-time`: the scenario (chosen as [`run_scenario`]
 /// chooses it) once per α on one plant; prints the time the error envelope
 /// spends in each decade and writes an overlay of log ‖e‖ (DESIGN §5: finite
-/// time shown, not claimed). A failed run shows its failure and no floor;
-/// `failed` if any run failed.
+/// time shown, not claimed). A failed run shows its failure, no floor, and
+/// the decades its envelope crossed, held to the end or not; `failed` if any
+/// run failed.
 pub fn finite_time(
     choice: ScenarioChoice<'_>,
     alphas: &[f64],
@@ -833,7 +834,16 @@ pub fn finite_time(
             }
         );
         let tag = if ok { "" } else { " (failed run)" };
-        let decades = trace.decades.decades();
+        // An ok run's decades stop at the last level it was seen to settle
+        // below (its floor); a failed run has no floor, and its decades are
+        // those its envelope crossed, as its status line says (the α = 1 run
+        // that failed below 1e-3 m "only since t = 0.978 s" was "none
+        // crossed", its 1e-2 → 1e-3 decade dropped for want of the hold).
+        let decades = if ok {
+            trace.decades.decades()
+        } else {
+            trace.decades.crossed()
+        };
         for d in &decades {
             s += &format!("  {:.0e} → {:.0e} m: {:.3} s\n", d.from, d.to, d.duration);
             md += &format!(
@@ -866,12 +876,7 @@ pub fn finite_time(
         // The envelope E(t), the quantity the decade argument rests on (the
         // trace keeps each column's maximum, so its envelope is exact there),
         // with the decade times in its legend entry.
-        let times: Vec<String> = trace
-            .decades
-            .decades()
-            .iter()
-            .map(|d| format!("{:.3}", d.duration))
-            .collect();
+        let times: Vec<String> = decades.iter().map(|d| format!("{:.3}", d.duration)).collect();
         let mut envelope = trace.error.series(format!(
             "E(t), α = {alpha}{}: decades {} s",
             if ok { "" } else { " (FAILED)" },

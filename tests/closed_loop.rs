@@ -389,3 +389,102 @@ poles = 8
     let ok = run(sc, PlantKind::Analytic);
     assert!(ok.status.is_ok(), "{}", ok.status.text());
 }
+
+/// A failed `finite-time` run reports the decades its envelope crossed, as
+/// its status line does: α = 1 over 1 s falls below 1e-2 m at 0.571 s and
+/// below 1e-3 m only at 0.978 s, inside the last 10 % of the run, so it fails
+/// ("below 1e-3 m only since t = 0.978 s") — and decades.md said "none
+/// crossed". The decades are checked against the envelope
+/// E(t_k) = max_{j ≥ k} ‖e(t_j)‖ computed here from the same run's rows
+/// (`record`, with α and the plant set as `finite-time` sets them), and the
+/// row still says the run failed.
+#[test]
+fn a_failed_finite_time_run_reports_the_decades_its_envelope_crossed() {
+    let text = "name = \"r\"\nduration = 1.0\n[plant]\nurdf = \"robots/scara.urdf\"\n\
+                [trajectory]\nkind = \"circle\"\ncenter = [0.35, 0.25]\nradius = 0.1\nperiod = 4.0\n\
+                [initial]\ntask_offset = [0.03, -0.02]\nq_seed = [0.0, 1.5]\n\
+                [controller]\nkind = \"finite_time\"\npoles = 8\n";
+    let dir = std::env::temp_dir().join(format!("tsm-closed-loop-{}-ft-failed", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("r.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let outcome = tsm_testbed::commands::finite_time(
+        tsm_testbed::commands::ScenarioChoice {
+            scenario: Some(&file),
+            urdf: None,
+            tool: None,
+        },
+        &[1.0],
+        PlantKind::Analytic,
+        None,
+        &out,
+        true,
+    )
+    .expect("finite-time runs");
+    assert!(outcome.failed, "{}", outcome.text);
+    let md = std::fs::read_to_string(out.join("decades.md")).unwrap();
+    assert!(md.contains("| 1 | failed: no convergence"), "{md}");
+    // decades.md's rows for α = 1: (from, to, seconds).
+    let rows: Vec<(f64, f64, f64)> = md
+        .lines()
+        .filter_map(|l| l.strip_prefix("| 1 (failed run) | "))
+        .filter(|l| !l.starts_with("none crossed"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let (from, to) = cells[0].split_once(" → ").expect("a decade");
+            (
+                from.parse().unwrap(),
+                to.parse().unwrap(),
+                cells[1].parse().unwrap(),
+            )
+        })
+        .collect();
+    assert!(
+        md.lines().any(|l| l.starts_with("| 1 (failed run) | ")),
+        "the α = 1 rows are marked as a failed run: {md}"
+    );
+    // The same run, independently: its envelope's crossing of each level
+    // 1e-2, 1e-3, …, and the decades between crossed levels.
+    let mut sc = Scenario::parse(text).unwrap();
+    sc.controller.finite_time_mut().unwrap().alpha = 1.0;
+    let log = record(sc, PlantKind::Analytic);
+    let norms: Vec<f64> = log.rows.iter().map(|r| r.e.norm()).collect();
+    let mut env = norms.clone();
+    for k in (0..env.len() - 1).rev() {
+        env[k] = env[k].max(env[k + 1]);
+    }
+    let crossing = |level: f64| env.iter().position(|&e| e < level).map(|k| log.rows[k].t);
+    let mut expected = Vec::new();
+    let mut level = 1e-2;
+    while let (Some(a), Some(b)) = (crossing(level), crossing(level / 10.0)) {
+        expected.push((level, level / 10.0, b - a));
+        level /= 10.0;
+    }
+    assert!(
+        !expected.is_empty(),
+        "the run crosses no decade: envelope from {:e}",
+        env[0]
+    );
+    let t_end = log.rows.last().unwrap().t;
+    let last = crossing(expected.last().unwrap().1).unwrap();
+    assert!(
+        t_end - last < 0.1 * t_end,
+        "the last decade ends at {last} s, held over the last 10 %: not the case under test"
+    );
+    assert_eq!(
+        rows.len(),
+        expected.len(),
+        "decades.md {rows:?}, the envelope's {expected:?}"
+    );
+    for (got, want) in rows.iter().zip(&expected) {
+        assert!(
+            (got.0 / want.0 - 1.0).abs() < 1e-9
+                && (got.1 / want.1 - 1.0).abs() < 1e-9
+                && (got.2 - want.2).abs() <= 5e-4 + 1e-9,
+            "decades.md {got:?}, the envelope's {want:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

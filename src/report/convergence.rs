@@ -65,11 +65,29 @@ impl DecadeClocks {
     }
 
     /// The decades crossed completely, from `top` downwards, stopping at the
-    /// first level never reached (the floor).
+    /// first level never reached (the floor). A level counts once the error
+    /// has stayed below it for the hold of [`ConvergenceClock::settled_by`]
+    /// (the last 10 % of the run): a dip in the last periods is not a floor.
     pub fn decades(&self) -> Vec<Decade> {
+        self.decades_by(|c| c.settled_by(self.t_end))
+    }
+
+    /// The decades the envelope crossed by the last instant, held there or
+    /// not: each level at its crossing time ([`ConvergenceClock::since`]),
+    /// the time E(t) falls below it. A failed run's decades: it claims no
+    /// floor for a hold to protect, its metrics describe the run, and its
+    /// status names that crossing ("below 1e-3 m only since t = 0.978 s"),
+    /// where [`DecadeClocks::decades`] left out the decade it ended.
+    pub fn crossed(&self) -> Vec<Decade> {
+        self.decades_by(ConvergenceClock::since)
+    }
+
+    /// The decades whose both levels have a time by `at`, from `top` down to
+    /// the first level without one.
+    fn decades_by(&self, at: impl Fn(&ConvergenceClock) -> Option<f64>) -> Vec<Decade> {
         let mut out = Vec::new();
         for w in self.clocks.windows(2) {
-            match (w[0].settled_by(self.t_end), w[1].settled_by(self.t_end)) {
+            match (at(&w[0]), at(&w[1])) {
                 (Some(a), Some(b)) => out.push(Decade {
                     from: w[0].level,
                     to: w[1].level,
@@ -109,6 +127,41 @@ mod tests {
     /// Time (s) at which the envelope first drops below `level`.
     pub fn crossing(t: &[f64], env: &[f64], level: f64) -> Option<f64> {
         env.iter().position(|&e| e < level).map(|k| t[k])
+    }
+
+    /// A decade ended in the last 10 % of the series: `crossed` has it, at
+    /// the envelope's crossings; `decades` does not (its lower level is not
+    /// held). Above that they agree.
+    #[test]
+    fn crossed_keeps_a_decade_ended_in_the_last_tenth() {
+        let t: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
+        // 1e-2 at 0.475 s and 1e-3 at 0.95 s, plus a bump at 0.5 s (3×,
+        // above 1e-2) that the envelope carries back: E crosses 1e-2 after it.
+        let e: Vec<f64> = t
+            .iter()
+            .map(|&t| 0.1 * 10f64.powf(-2.0 * t / 0.95) * if (t - 0.5).abs() < 1e-9 { 3.0 } else { 1.0 })
+            .collect();
+        let mut c = DecadeClocks::new(1e-2);
+        for (&t, &e) in t.iter().zip(&e) {
+            c.push(t, e);
+        }
+        let env = envelope(&e);
+        let (a, b) = (
+            crossing(&t, &env, 1e-2).unwrap(),
+            crossing(&t, &env, 1e-3).unwrap(),
+        );
+        assert!(
+            a > 0.5 && b > 0.9,
+            "the bump delays 1e-2, 1e-3 is in the last tenth: {a} {b}"
+        );
+        let crossed = c.crossed();
+        assert_eq!(crossed.len(), 1, "{crossed:?}");
+        assert_eq!((crossed[0].from, crossed[0].to), (1e-2, 1e-3));
+        assert!(
+            (crossed[0].duration - (b - a)).abs() < 1e-12,
+            "{crossed:?} {a} {b}"
+        );
+        assert!(c.decades().is_empty(), "{:?}", c.decades());
     }
 
     /// Exponential decay e^{−λt}: every decade takes ln(10)/λ.
