@@ -1324,6 +1324,18 @@ fn parse_error(text: &str, e: &toml::de::Error) -> Error {
     if msg.starts_with("duplicate key") {
         return duplicate_key(text, r.start, &at);
     }
+    // `model = { … }` and then a `[model.scale]` header: TOML closes an
+    // inline table where it ends; name the line that made it.
+    if msg.contains("cannot extend value of type inline table") && raw_line.starts_with('[') {
+        let path = table_header(raw_line).trim_matches(['[', ']']).trim();
+        if let Some((fl, how, fix)) = earlier_table(text, l, path) {
+            return Error::new(
+                path,
+                format!("the header at {at} adds to {how} at line {fl}, which TOML closes where it ends"),
+                format!("{fix}; a table is given once"),
+            );
+        }
+    }
     // serde's type names, said in TOML's words with the TOML fix.
     if let Some((before, _)) = msg.split_once("expected struct ") {
         let k = line.split('=').next().unwrap_or("").trim();
@@ -1534,7 +1546,7 @@ fn earlier_table(text: &str, l: usize, path: &str) -> Option<(usize, String, Str
         if code.starts_with('[') {
             continue;
         }
-        let Some((key, _)) = code.split_once('=') else {
+        let Some((key, value)) = code.split_once('=') else {
             continue;
         };
         let key: String = key.split('.').map(str::trim).collect::<Vec<_>>().join(".");
@@ -1542,6 +1554,21 @@ fn earlier_table(text: &str, l: usize, path: &str) -> Option<(usize, String, Str
             Some((_, table)) if !table.is_empty() => format!("{table}.{key}"),
             _ => key.clone(),
         };
+        // An inline table is closed where it ends: no header may add to it
+        // or to a table inside it.
+        if value.trim_start().starts_with('{') && (full == path || path.starts_with(&format!("{full}."))) {
+            let last = key.rsplit('.').next().unwrap_or(&key);
+            let fix = if full == path {
+                format!(
+                    "write its keys under [{path}] instead of {{ … }}, or give them all in the inline table"
+                )
+            } else {
+                format!(
+                    "write {last}'s keys under a [{full}] header instead of {{ … }} (then [{path}] may follow), or give [{path}]'s keys inside the inline table"
+                )
+            };
+            return Some((i + 1, format!("the inline table {key} = {{ … }}"), fix));
+        }
         if let Some(rest) = full.strip_prefix(path).and_then(|r| r.strip_prefix('.')) {
             return Some((
                 i + 1,

@@ -505,6 +505,17 @@ fn a_table_made_twice_in_two_ways_names_both_lines() {
             ],
             format!("{b}[[disturbances]]\n{drag}[[disturbances]]\n{drag}"),
         ),
+        (
+            b.replacen("seed = 3\n", "seed = 3\nplant = { kind = \"engine\" }\n", 1),
+            "plant = { kind = \"engine\" }",
+            "[plant]",
+            vec![
+                "plant: duplicate table",
+                "the inline table plant = { … }",
+                "write its keys under [plant]",
+            ],
+            b.replacen("[plant]\n", "[plant]\nkind = \"engine\"\n", 1),
+        ),
     ];
     for (text, first, second, parts, fixed) in cases {
         let e = refused(&dir, "dup.toml", &text);
@@ -516,5 +527,42 @@ fn a_table_made_twice_in_two_ways_names_both_lines() {
         }
         accepted(&dir, "dup.toml", &fixed);
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// QA: `model = { … }` and then a `[model.scale]` header gave the TOML
+/// parser's "cannot extend value of type inline table" with "fix the key
+/// or value" and the header's line alone: the error names the inline
+/// table's line, and its fix is accepted.
+#[test]
+fn a_header_inside_an_inline_table_names_the_inline_table() {
+    let dir = tmp("inline_parent");
+    let b = base(&dir.join("o"));
+    let inline = "model = { scale = { mass = 1.3 } }";
+    let text =
+        b.replacen("seed = 3\n", &format!("seed = 3\n{inline}\n"), 1) + "[model.scale]\ninertia = 1.3\n";
+    let e = refused(&dir, "inline.toml", &text);
+    let line = |l: &str| text.lines().position(|x| x == l).unwrap() + 1;
+    for part in [
+        "model.scale: ".to_string(),
+        format!(
+            "adds to the inline table model = {{ … }} at line {}",
+            line(inline)
+        ),
+        format!("line {}", line("[model.scale]")),
+        "write model's keys under a [model] header".to_string(),
+    ] {
+        assert!(e.contains(&part), "no {part:?} in {e}");
+    }
+    // The fix's second way: [model.scale]'s keys inside the inline table.
+    accepted(
+        &dir,
+        "inline.toml",
+        &b.replacen(
+            "seed = 3\n",
+            "seed = 3\nmodel = { scale = { mass = 1.3, inertia = 1.3 } }\n",
+            1,
+        ),
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -197,7 +197,7 @@ pub fn figures(setup: &Setup, traces: &RunTraces, status: &RunStatus) -> Vec<Fig
 /// Say the run's status in every title ("ok", or "FAILED" with the first failure's label)
 /// and, on every figure with a time axis (all but the first, the path), draw
 /// each failure that has an instant as a vertical line at that time,
-/// labelled with its headline: a diverged run's dashboard says it failed and
+/// labelled with its time and what happened (`Failure::marker`): a diverged run's dashboard says it failed and
 /// where. (No convergence is a verdict on the whole run: title only.)
 pub fn mark_status(figs: &mut [Figure], status: &RunStatus) {
     let word = if status.is_ok() {
@@ -211,11 +211,10 @@ pub fn mark_status(figs: &mut [Figure], status: &RunStatus) {
             continue;
         }
         for failure in &status.failures {
-            let t = failure.time();
-            if t.is_finite() {
+            if let Some(label) = failure.marker() {
                 f.v_lines.push(VLine {
-                    x: t,
-                    label: failure.headline(),
+                    x: failure.time(),
+                    label,
                 });
             }
         }
@@ -290,7 +289,7 @@ mod tests {
     }
 
     /// A failed run's time plots carry a line at each failure instant,
-    /// labelled with its headline, and every title says the status; an ok
+    /// labelled with its time and what happened, and every title says the status; an ok
     /// run's titles say ok and carry no line.
     #[test]
     fn status_marks_titles_and_failure_instants() {
@@ -330,10 +329,14 @@ mod tests {
                 fig.v_lines,
                 vec![VLine {
                     x: 0.625,
-                    label: diverged.headline()
+                    label: diverged.marker().unwrap()
                 }]
             );
-            assert!(fig.to_svg().contains(&diverged.headline()[..10]));
+            // QA: the legend cut a long headline ("torque beyond the
+            // actuator at t = …") before its time; the marker's label
+            // starts with it, and the drawn legend keeps it.
+            assert!(diverged.marker().unwrap().starts_with("t = 0.625 s: diverged"));
+            assert!(fig.to_svg().contains("t = 0.625 s"), "{}", fig.title);
         }
         let mut ok = figs();
         mark_status(&mut ok, &RunStatus { failures: vec![] });

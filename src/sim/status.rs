@@ -204,6 +204,31 @@ impl Failure {
         }
     }
 
+    /// The label of its marker on a plot's time axis: when, then what
+    /// (`t = 0.023 s: torque beyond the actuator`), so that a legend which
+    /// cuts a long label short (with "…") keeps the time; `None` for a
+    /// verdict on the whole run (no instant to mark).
+    pub fn marker(&self) -> Option<String> {
+        let t = self.time();
+        if !t.is_finite() {
+            return None;
+        }
+        let what = match self {
+            Failure::Diverged { cause, .. } => match cause {
+                Divergence::NonFiniteState => "diverged (non-finite plant state)".to_string(),
+                Divergence::NonFiniteTorque { .. } => "diverged (non-finite torque)".to_string(),
+                Divergence::ErrorBeyond { error } => format!("diverged (‖e‖ = {error:.3e} m)"),
+            },
+            Failure::SlidingLost { .. } => "sliding lost".to_string(),
+            Failure::Effort { .. } => "torque beyond the actuator".to_string(),
+            Failure::NoConvergence { .. } => "no convergence".to_string(),
+            Failure::OffPath { .. } => "off the path".to_string(),
+            Failure::JointStop(c) => format!("joint {} reached its stop", c.joint),
+            Failure::Contact(c) => format!("contact ({})", c.pair),
+        };
+        Some(format!("t = {t:.3} s: {what}"))
+    }
+
     /// What happened and when, in a few words (the robustness table's status).
     pub fn headline(&self) -> String {
         match self {
