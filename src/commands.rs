@@ -269,6 +269,22 @@ fn validate_open_loop(o: &OpenLoopOptions) -> Result<(Model, JointState)> {
     for &sub in &o.substeps {
         crate::scenario::check_substeps("--substeps", sub, "e.g. --substeps 1,2,4,8,16")?;
     }
+    // Each count is one engine run and one row: a repeated one would print
+    // the same row twice (as --alphas and --controllers refuse a repeat).
+    if let Some((_, sub)) = o
+        .substeps
+        .iter()
+        .enumerate()
+        .find(|(k, s)| o.substeps[..*k].contains(s))
+    {
+        return Err(Error::new(
+            "--substeps",
+            format!(
+                "{sub} is listed more than once: each substep count is one engine run and one row of the table"
+            ),
+            "give each count once, e.g. --substeps 1,2,4,8,16",
+        ));
+    }
     // Joint space only: the plants are compared on any number of joints
     // (the task-space law needs 2 or 3).
     let model = Model::joint_space(crate::model::urdf::load_chain(&o.urdf)?);

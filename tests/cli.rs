@@ -1722,11 +1722,20 @@ fn tune_refuses_a_run_too_short_for_its_criterion() {
 /// for the drift relative to K(0) (it printed NaN), and flags the mode ignores.
 #[test]
 fn compare_plants_refuse_what_they_would_not_do() {
-    let cases: [(&[&str], &[&str]); 10] = [
+    let cases: [(&[&str], &[&str]); 12] = [
         // One step each, so that the code before (no bound) finished, not hung.
         (
             &["--open-loop", "--substeps", "4,1001", "--duration", "0.001"],
             &["--substeps", "1…1000"],
+        ),
+        // QA: a repeated count printed its row twice (--alphas refuses a repeat).
+        (
+            &["--open-loop", "--substeps", "4,4", "--duration", "0.001"],
+            &["--substeps", "4 is listed more than once"],
+        ),
+        (
+            &["--free-motion", "--substeps", "1,2,1", "--duration", "0.001"],
+            &["--substeps", "1 is listed more than once"],
         ),
         (
             &["--free-motion", "--substeps", "2000", "--duration", "0.001"],
