@@ -2505,6 +2505,30 @@ fn a_sweep_keeps_to_directories_of_its_own() {
         args.extend_from_slice(more);
         run(&args)
     };
+    // A run and a comparison into `out`, as a user would start them.
+    let run_into = |out: &str| {
+        run(&[
+            "-q",
+            "--no-plots",
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--out",
+            out,
+        ])
+    };
+    let compare_into = |out: &str| {
+        run(&[
+            "compare",
+            "-q",
+            "--no-plots",
+            "--duration",
+            "0.3",
+            "--controllers",
+            "default",
+            "--out",
+            out,
+        ])
+    };
     // The files of the sweep whose CSV is csv_dir/stem.csv that exist.
     let sweep_files = |csv_dir: &str, stem: &str| -> Vec<String> {
         [
@@ -2522,27 +2546,10 @@ fn a_sweep_keeps_to_directories_of_its_own() {
 
     // Another command's directory: refused, untouched, nothing of the sweep's there.
     let run_dir = format!("{d}/run");
-    let o = run(&[
-        "-q",
-        "--no-plots",
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--out",
-        &run_dir,
-    ]);
+    let o = run_into(&run_dir);
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
     let cmp = format!("{d}/cmp");
-    let o = run(&[
-        "compare",
-        "-q",
-        "--no-plots",
-        "--duration",
-        "0.3",
-        "--controllers",
-        "default",
-        "--out",
-        &cmp,
-    ]);
+    let o = compare_into(&cmp);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let ft = format!("{d}/ft");
     let o = run(&["finite-time", "-q", "--alphas", "1", "--out", &ft]);
@@ -2585,29 +2592,12 @@ fn a_sweep_keeps_to_directories_of_its_own() {
         );
     }
     let csv_before = std::fs::read(format!("{sw}/s.csv")).unwrap();
-    let o = run(&[
-        "-q",
-        "--no-plots",
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--out",
-        &sw,
-    ]);
+    let o = run_into(&sw);
     assert_user_error(
         &o,
         &[&sw, "holds the outputs of `sweep`", "s.csv", "t.csv", "--out"],
     );
-    let o = run(&[
-        "compare",
-        "-q",
-        "--no-plots",
-        "--duration",
-        "0.3",
-        "--controllers",
-        "default",
-        "--out",
-        &sw,
-    ]);
+    let o = compare_into(&sw);
     assert_user_error(&o, &[&sw, "holds the outputs of `sweep`", "--out"]);
     for f in ["summary.json", "log.csv", "comparison.md", "default"] {
         assert!(!Path::new(&sw).join(f).exists(), "{f} beside the sweep's files");
