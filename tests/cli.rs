@@ -13,6 +13,21 @@ fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("binary runs")
 }
 
+/// A short `compare --controllers PRESETS` of the default scenario into `out`, no plots.
+fn compare_quick(out: &str, presets: &str) -> Output {
+    run(&[
+        "compare",
+        "-q",
+        "--no-plots",
+        "--duration",
+        "0.3",
+        "--controllers",
+        presets,
+        "--out",
+        out,
+    ])
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -2263,19 +2278,7 @@ fn own_robot_default_conditions_run_from_any_directory() {
 fn a_commands_directory_holds_its_own_runs_only() {
     let dir = tmp("own-runs");
     let d = dir.to_str().unwrap();
-    let compare = |out: &str, presets: &str| {
-        run(&[
-            "compare",
-            "-q",
-            "--no-plots",
-            "--duration",
-            "0.3",
-            "--controllers",
-            presets,
-            "--out",
-            out,
-        ])
-    };
+    let compare = compare_quick;
     let cmp = format!("{d}/cmp");
     assert_eq!(
         compare(&cmp, "default,sliding_mode,computed_torque")
@@ -2516,19 +2519,7 @@ fn a_sweep_keeps_to_directories_of_its_own() {
             out,
         ])
     };
-    let compare_into = |out: &str| {
-        run(&[
-            "compare",
-            "-q",
-            "--no-plots",
-            "--duration",
-            "0.3",
-            "--controllers",
-            "default",
-            "--out",
-            out,
-        ])
-    };
+    let compare_into = |out: &str| compare_quick(out, "default");
     // The files of the sweep whose CSV is csv_dir/stem.csv that exist.
     let sweep_files = |csv_dir: &str, stem: &str| -> Vec<String> {
         [
