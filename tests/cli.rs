@@ -2621,27 +2621,12 @@ fn a_sweep_keeps_to_directories_of_its_own() {
         format!("{shards}/sw.shard0of2.csv"),
         format!("{shards}/sw.shard1of2.csv"),
     );
-    let o = run(&[
-        "sweep",
-        spec_s,
-        "--merge",
-        &a,
-        &b,
-        "--out",
-        &format!("{run_dir}/m.csv"),
-    ]);
+    let merge = |csv: &str| run(&["sweep", spec_s, "--merge", &a, &b, "--out", csv]);
+    let o = merge(&format!("{run_dir}/m.csv"));
     assert_user_error(&o, &[&run_dir, "holds the outputs of `run`"]);
     assert_eq!(sweep_files(&run_dir, "m"), Vec::<String>::new());
     // (Beside its shards, a sweep's CSVs, the merge is at home.)
-    let o = run(&[
-        "sweep",
-        spec_s,
-        "--merge",
-        &a,
-        &b,
-        "--out",
-        &format!("{shards}/m.csv"),
-    ]);
+    let o = merge(&format!("{shards}/m.csv"));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
 }
