@@ -76,6 +76,47 @@ fn held_torque_stays_at_the_stop() {
     );
 }
 
+/// QA: both joints held against their lower stops at once (−60 and −30
+/// N·m, the SCARA's effort limits) read a q̇1 of −0.04 rad/s for a second
+/// while q1 did not move: the two engaged stops are coupled through M, and
+/// one PGS sweep left the shoulder a residual velocity into its stop that
+/// the position bias cancelled. Held there, each joint stays within 1e-6
+/// rad of its limit and its q̇ is the derivative of its q: the change of q
+/// over each step, divided by the step, agrees with q̇ to 1e-5 rad/s, and
+/// both are that small.
+#[test]
+fn two_stops_held_at_once_read_a_velocity_that_is_the_derivative_of_q() {
+    let m = scara();
+    let dt = 1e-3;
+    let tau = DVector::from_column_slice(&[-60.0, -30.0]);
+    let mut engine = EnginePlant::new(&m, dt, 4).unwrap();
+    engine.set_state(&start([-2.7, -2.5], [-1.0, -1.0]));
+    for _ in 0..300 {
+        engine.step(&tau, &[]);
+    }
+    let limits = [-2.8, -2.6];
+    for k in 0..700 {
+        let before = engine.state();
+        engine.step(&tau, &[]);
+        let after = engine.state();
+        for (j, limit) in limits.iter().enumerate() {
+            assert!(
+                (after.q[j] - limit).abs() < 1e-6,
+                "step {k}: q{} = {} off its stop {limit}",
+                j + 1,
+                after.q[j]
+            );
+            let rate = (after.q[j] - before.q[j]) / dt;
+            assert!(
+                (after.qd[j] - rate).abs() < 1e-5 && after.qd[j].abs() < 1e-5,
+                "step {k}: q̇{} = {:e} rad/s, Δq/dt = {rate:e}",
+                j + 1,
+                after.qd[j]
+            );
+        }
+    }
+}
+
 /// A `continuous` joint has no stop, in the URDF loader and in the engine.
 #[test]
 fn continuous_joint_has_no_stop() {

@@ -57,7 +57,12 @@
 //! arriving at speed ω overshoots by at most ≈ ω·h (0.75 mrad at 3 rad/s) for
 //! one substep, and a torque held against it keeps q at the limit (measured:
 //! within 2.1·10⁻¹² rad under 5 N·m on the SCARA's elbow,
-//! `tests/stops.rs::held_torque_stays_at_the_stop`). A softer,
+//! `tests/stops.rs::held_torque_stays_at_the_stop`). Two stops engaged at
+//! once are coupled through the mass matrix, as dry friction couples the
+//! joints: those substeps take the friction's PGS sweeps, without which the
+//! first joint kept a residual velocity into its stop that the position
+//! bias cancelled, a q̇ that was not q's derivative (`tests/stops.rs`, two
+//! stops held at once; substeps with one stop or none are as before). A softer,
 //! bouncing stop would need a spring model of the real end stop, which the
 //! URDF does not describe; the plant stays rigid and the loop reports every
 //! contact (`sim::stops`).
@@ -135,6 +140,15 @@ pub struct EnginePlant {
     range: JointRange,
     /// Whether the URDF joint stops are enforced (module docs, "Joint stops").
     stops: bool,
+    /// Each joint's stop [lower, upper] as the engine enforces it (none
+    /// without stops), n.
+    stop_limits: Vec<Option<[f64; 2]>>,
+    /// How many joints are beyond their stop at the start of the next
+    /// substep: where Rapier enables their limit constraints.
+    beyond: usize,
+    /// PGS sweeps per substep with at most one stop engaged: 1, or
+    /// `FRICTION_SWEEPS` with dry friction (module docs, "Joint stops").
+    sweeps: usize,
 }
 
 impl EnginePlant {
@@ -182,11 +196,12 @@ impl EnginePlant {
         // on the shoulder; the analytic plant, `FRICTION_SWEEPS`, does the
         // same sweeps). Without friction one pass, as before.
         let dry_friction = chain.links.iter().any(|l| l.joint.friction > 0.0);
-        params.num_internal_pgs_iterations = if dry_friction {
+        let sweeps = if dry_friction {
             super::analytic::FRICTION_SWEEPS
         } else {
             1
         };
+        params.num_internal_pgs_iterations = sweeps;
         params.max_ccd_substeps = 0;
         params.normalized_max_linear_velocity = f64::MAX;
 
@@ -291,6 +306,13 @@ impl EnginePlant {
             qdd_measured: DVector::zeros(n),
             range: JointRange::at(&vec![0.0; n]),
             stops,
+            stop_limits: chain
+                .links
+                .iter()
+                .map(|l| l.joint.stop().filter(|_| stops))
+                .collect(),
+            beyond: 0,
+            sweeps,
         };
         plant.set_state(&JointState {
             q: DVector::zeros(n),
@@ -346,6 +368,13 @@ impl EnginePlant {
     }
 
     /// Joint k's coordinate q_k (k = 1…n) from the multibody.
+    /// Whether joint k at `q` is beyond its stop, as Rapier 0.36.1 tests it
+    /// at a substep's start to enable the limit's constraint
+    /// (`unit_joint_limit_constraint`: q < lower or upper < q).
+    fn is_beyond_stop(&self, k: usize, q: f64) -> bool {
+        self.stop_limits[k - 1].is_some_and(|[lower, upper]| q < lower || upper < q)
+    }
+
     fn joint_coord(&self, k: usize) -> f64 {
         let link = self.multibody().link(self.links[k]).expect("link exists");
         let axis = match self.model.chain.links[k - 1].joint.kind {
@@ -527,6 +556,9 @@ impl Plant for EnginePlant {
         }
         self.qdd_measured.fill(0.0);
         self.range.reset_to(state.q.as_slice());
+        self.beyond = (1..=n)
+            .filter(|&k| self.is_beyond_stop(k, self.joint_coord(k)))
+            .count();
     }
 
     fn state(&self) -> JointState {
@@ -573,12 +605,26 @@ impl Plant for EnginePlant {
         let mut qd_before = std::mem::take(&mut self.qd_before);
         self.read_qd(&mut qd_before);
         for substep in 0..self.substeps {
+            // Two stops engaged at once are coupled through M, as dry
+            // friction couples the joints: one PGS sweep then leaves the
+            // first a residual velocity into its stop while the position
+            // bias holds its q (a q̇ that is not q's derivative: 0.04 rad/s
+            // logged for a joint held still, QA). The friction's sweeps
+            // then; one sweep solves a single engaged stop exactly.
+            self.world.integration_parameters.num_internal_pgs_iterations = if self.beyond >= 2 {
+                self.sweeps.max(super::analytic::FRICTION_SWEEPS)
+            } else {
+                self.sweeps
+            };
             self.apply_loads(tau, forces);
             self.world.step();
+            let mut beyond = 0;
             for k in 1..=n {
                 let qk = self.joint_coord(k);
                 self.range.record(substep, k - 1, qk);
+                beyond += usize::from(self.is_beyond_stop(k, qk));
             }
+            self.beyond = beyond;
         }
         let mut qd_after = std::mem::take(&mut self.qdd_measured);
         self.read_qd(&mut qd_after);
