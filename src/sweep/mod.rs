@@ -411,13 +411,6 @@ pub fn output_dir(csv: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-/// A sweep's outputs — the CSV at `csv` and the summary files beside it —
-/// are never a file the sweep reads: its spec, its base scenario or a URDF
-/// its cases can name (`--force` replaced them with a CSV). Paths are
-/// compared canonicalized (`./spec.toml`, `a/../spec.toml` and a symlink
-/// are the spec too); an output that does not exist yet replaces nothing.
-/// `from_flag`: the CSV path was given with `--out`, else it is the spec's
-/// `output`. Checked before anything is written.
 /// The sweep's CSV path must be a file or nothing yet: a directory there,
 /// or a device such as /dev/full, is not a CSV to resume or replace.
 fn refuse_non_file_output(path: &Path) -> Result<()> {
@@ -447,6 +440,13 @@ fn refuse_non_file_output(path: &Path) -> Result<()> {
     ))
 }
 
+/// A sweep's outputs — the CSV at `csv` and the summary files beside it —
+/// are never a file the sweep reads: its spec, its base scenario or a URDF
+/// its cases can name (`--force` replaced them with a CSV). Paths are
+/// compared canonicalized (`./spec.toml`, `a/../spec.toml` and a symlink
+/// are the spec too); an output that does not exist yet replaces nothing.
+/// `from_flag`: the CSV path was given with `--out`, else it is the spec's
+/// `output`. Checked before anything is written.
 fn refuse_outputs_that_are_inputs(
     spec: &SweepSpec,
     csv: &Path,
