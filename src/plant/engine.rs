@@ -367,7 +367,6 @@ impl EnginePlant {
         &self.world.multibody_joints[self.multibody]
     }
 
-    /// Joint k's coordinate q_k (k = 1…n) from the multibody.
     /// Whether joint k at `q` is beyond its stop, as Rapier 0.36.1 tests it
     /// at a substep's start to enable the limit's constraint
     /// (`unit_joint_limit_constraint`: q < lower or upper < q).
@@ -375,6 +374,7 @@ impl EnginePlant {
         self.stop_limits[k - 1].is_some_and(|[lower, upper]| q < lower || upper < q)
     }
 
+    /// Joint k's coordinate q_k (k = 1…n) from the multibody.
     fn joint_coord(&self, k: usize) -> f64 {
         let link = self.multibody().link(self.links[k]).expect("link exists");
         let axis = match self.model.chain.links[k - 1].joint.kind {
