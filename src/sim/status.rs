@@ -204,6 +204,28 @@ impl Failure {
         }
     }
 
+    /// What happened, and what follows the time in its headline (" (…)" or
+    /// nothing): the words [`Failure::headline`] and [`Failure::marker`]
+    /// share.
+    fn words(&self) -> (String, String) {
+        match self {
+            Failure::Diverged { cause, .. } => {
+                let why = match cause {
+                    Divergence::NonFiniteState => "non-finite plant state".to_string(),
+                    Divergence::NonFiniteTorque { .. } => "non-finite torque".to_string(),
+                    Divergence::ErrorBeyond { error } => format!("‖e‖ = {error:.3e} m"),
+                };
+                ("diverged".into(), format!(" ({why})"))
+            }
+            Failure::SlidingLost { .. } => ("sliding lost".into(), String::new()),
+            Failure::Effort { .. } => ("torque beyond the actuator".into(), String::new()),
+            Failure::NoConvergence { .. } => ("no convergence".into(), String::new()),
+            Failure::OffPath { .. } => ("off the path".into(), String::new()),
+            Failure::JointStop(c) => (format!("joint {} reached its stop", c.joint), String::new()),
+            Failure::Contact(c) => ("contact".into(), format!(" ({})", c.pair)),
+        }
+    }
+
     /// The label of its marker on a plot's time axis: when, then what
     /// (`t = 0.023 s: torque beyond the actuator`), so that a legend which
     /// cuts a long label short (with "…") keeps the time; `None` for a
@@ -213,42 +235,19 @@ impl Failure {
         if !t.is_finite() {
             return None;
         }
-        let what = match self {
-            Failure::Diverged { cause, .. } => match cause {
-                Divergence::NonFiniteState => "diverged (non-finite plant state)".to_string(),
-                Divergence::NonFiniteTorque { .. } => "diverged (non-finite torque)".to_string(),
-                Divergence::ErrorBeyond { error } => format!("diverged (‖e‖ = {error:.3e} m)"),
-            },
-            Failure::SlidingLost { .. } => "sliding lost".to_string(),
-            Failure::Effort { .. } => "torque beyond the actuator".to_string(),
-            Failure::NoConvergence { .. } => "no convergence".to_string(),
-            Failure::OffPath { .. } => "off the path".to_string(),
-            Failure::JointStop(c) => format!("joint {} reached its stop", c.joint),
-            Failure::Contact(c) => format!("contact ({})", c.pair),
-        };
-        Some(format!("t = {t:.3} s: {what}"))
+        let (what, detail) = self.words();
+        Some(format!("t = {t:.3} s: {what}{detail}"))
     }
 
     /// What happened and when, in a few words (the robustness table's status).
     pub fn headline(&self) -> String {
+        let (what, detail) = self.words();
+        let t = self.time();
         match self {
-            Failure::Diverged { t, cause } => match cause {
-                Divergence::NonFiniteState => {
-                    format!("diverged at t = {t:.4} s (non-finite plant state)")
-                }
-                Divergence::NonFiniteTorque { .. } => {
-                    format!("diverged at t = {t:.4} s (non-finite torque)")
-                }
-                Divergence::ErrorBeyond { error } => {
-                    format!("diverged at t = {t:.4} s (‖e‖ = {error:.3e} m)")
-                }
-            },
-            Failure::SlidingLost { t, .. } => format!("sliding lost at t = {t:.3} s"),
-            Failure::Effort { t, .. } => format!("torque beyond the actuator at t = {t:.3} s"),
-            Failure::NoConvergence { .. } => "no convergence".into(),
-            Failure::OffPath { .. } => "off the path".into(),
-            Failure::JointStop(c) => format!("joint {} reached its stop at t = {:.3} s", c.joint, c.t),
-            Failure::Contact(c) => format!("contact at t = {:.3} s ({})", c.t, c.pair),
+            // Verdicts on the run (or a whole stretch of it) say no time.
+            Failure::NoConvergence { .. } | Failure::OffPath { .. } => what,
+            Failure::Diverged { .. } => format!("{what} at t = {t:.4} s{detail}"),
+            _ => format!("{what} at t = {t:.3} s{detail}"),
         }
     }
 }
